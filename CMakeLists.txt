@@ -1,0 +1,30 @@
+cmake_minimum_required(VERSION 3.25)
+project(eti VERSION 0.1.0 LANGUAGES C CXX)
+
+set(CMAKE_CXX_STANDARD 20)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+set(CMAKE_CXX_EXTENSIONS OFF)
+set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
+
+option(ETI_WERROR "Treat warnings as errors" ON)
+option(ETI_SANITIZE "Build with AddressSanitizer + UndefinedBehaviorSanitizer" OFF)
+option(ETI_BUILD_TESTS "Build the test suite" ON)
+
+list(APPEND CMAKE_MODULE_PATH "${CMAKE_CURRENT_SOURCE_DIR}/cmake")
+include(EtiWarnings)
+include(EtiDependencies)
+include(EtiModule)
+
+add_subdirectory(common)
+add_subdirectory(data-schema)
+add_subdirectory(sim)
+add_subdirectory(recorder)
+add_subdirectory(replay)
+add_subdirectory(features)
+add_subdirectory(scoring)
+add_subdirectory(cli)
+
+if(ETI_BUILD_TESTS)
+  enable_testing()
+  add_subdirectory(tests)
+endif()

@@ -1,0 +1,12 @@
+// eti schema: prints the machine-readable trial-log schema this build was made with.
+#include <iostream>
+
+#include "eti/schema/trial_log.hpp"
+#include "registry.hpp"
+
+namespace {
+const eti::cli::Registration registration("schema", [](CLI::App& root) {
+  CLI::App* command = root.add_subcommand("schema", "Print the trial-log schema (JSON) this build reads and writes");
+  command->callback([] { std::cout << eti::schema::embedded_text("trial-log-v1.json"); });
+});
+}  // namespace

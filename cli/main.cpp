@@ -1,0 +1,39 @@
+#include <fmt/format.h>
+
+#include <algorithm>
+#include <iostream>
+
+#include "eti/common/error.hpp"
+#include "eti/common/version.hpp"
+#include "registry.hpp"
+
+namespace eti::cli {
+std::vector<CommandEntry>& command_registry() {
+  static std::vector<CommandEntry> registry;
+  return registry;
+}
+}  // namespace eti::cli
+
+int main(int argc, char** argv) {
+  CLI::App app{"eti: physics-based neonatal endotracheal intubation training toolchain"};
+  app.set_version_flag("--version", fmt::format("eti {} (git {}, {})", eti::tool_version(), eti::git_hash(),
+                                                eti::build_flags()));
+  app.require_subcommand(1);
+  auto& registry = eti::cli::command_registry();
+  std::sort(registry.begin(), registry.end(), [](const auto& a, const auto& b) { return a.name < b.name; });
+  for (const auto& entry : registry) entry.setup(app);
+  try {
+    app.parse(argc, argv);
+  } catch (const CLI::ParseError& e) {
+    return app.exit(e);
+  } catch (const eti::cli::ExitStatus& status) {
+    return status.code;
+  } catch (const eti::Error& e) {
+    std::cerr << "eti: error: " << e.what() << "\n";
+    return 1;
+  } catch (const std::exception& e) {
+    std::cerr << "eti: internal error: " << e.what() << "\n";
+    return 3;
+  }
+  return 0;
+}

@@ -1,0 +1,15 @@
+# Warning and sanitizer flags shared by every target of the project (not by third-party code).
+add_library(eti_build_flags INTERFACE)
+target_compile_options(eti_build_flags INTERFACE -Wall -Wextra -Wpedantic)
+if(ETI_WERROR)
+  target_compile_options(eti_build_flags INTERFACE -Werror)
+endif()
+if(ETI_SANITIZE)
+  target_compile_options(eti_build_flags INTERFACE -fsanitize=address,undefined -fno-omit-frame-pointer
+                                                   -fno-sanitize-recover=undefined)
+  target_link_options(eti_build_flags INTERFACE -fsanitize=address,undefined)
+endif()
+set(ETI_BUILD_FLAGS_STRING "${CMAKE_BUILD_TYPE} ${CMAKE_CXX_COMPILER_ID}-${CMAKE_CXX_COMPILER_VERSION}")
+if(ETI_SANITIZE)
+  string(APPEND ETI_BUILD_FLAGS_STRING " asan+ubsan")
+endif()

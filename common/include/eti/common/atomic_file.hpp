@@ -1,0 +1,17 @@
+#pragma once
+#include <filesystem>
+#include <functional>
+#include <string_view>
+
+namespace eti {
+/// Writes `final_path` atomically: `write` fills a temporary file beside it, which is renamed over the target
+/// only when `write` returns normally. On any exception the temporary is removed and the target is untouched.
+void write_file_atomically(const std::filesystem::path& final_path,
+                           const std::function<void(const std::filesystem::path& temp_path)>& write);
+
+/// Convenience: writes the whole text atomically.
+void write_text_atomically(const std::filesystem::path& final_path, std::string_view text);
+
+/// Reads a whole text file; throws eti::Error naming the path when it cannot be read.
+std::string read_text_file(const std::filesystem::path& path);
+}  // namespace eti

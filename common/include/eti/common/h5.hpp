@@ -1,0 +1,95 @@
+#pragma once
+// Thin RAII layer over the HDF5 C API: every hid_t is owned by a Handle that closes it with the right function.
+// Errors become eti::Error with the file/object path in the message; HDF5's own stack printing is silenced.
+#include <hdf5.h>
+
+#include <cstdint>
+#include <filesystem>
+#include <optional>
+#include <string>
+#include <string_view>
+#include <vector>
+
+namespace eti::h5 {
+
+/// Owns one HDF5 identifier; move-only.
+class Handle {
+ public:
+  using Closer = herr_t (*)(hid_t);
+  Handle() = default;
+  Handle(hid_t id, Closer closer) : id_(id), closer_(closer) {}
+  Handle(const Handle&) = delete;
+  Handle& operator=(const Handle&) = delete;
+  Handle(Handle&& other) noexcept : id_(other.id_), closer_(other.closer_) { other.id_ = H5I_INVALID_HID; }
+  Handle& operator=(Handle&& other) noexcept;
+  ~Handle() { reset(); }
+  void reset();
+  hid_t get() const { return id_; }
+  bool valid() const { return id_ >= 0; }
+
+ private:
+  hid_t id_ = H5I_INVALID_HID;
+  Closer closer_ = nullptr;
+};
+
+/// Stops HDF5 from printing its error stack to stderr (we report our own one-line errors). Idempotent.
+void silence_library_errors();
+
+/// True when the file starts with the HDF5 signature (a quick "is this HDF5 at all" test).
+bool looks_like_hdf5(const std::filesystem::path& path);
+
+Handle create_file(const std::filesystem::path& path);  // truncates
+Handle open_file_read(const std::filesystem::path& path);
+Handle open_file_write(const std::filesystem::path& path);
+void flush(hid_t file);
+
+/// Whether `path` (relative to loc, '/'-separated) exists, checking each component so that missing parents are
+/// not an error.
+bool exists(hid_t loc, std::string_view path);
+bool is_group(hid_t loc, std::string_view path);
+bool is_dataset(hid_t loc, std::string_view path);
+Handle open_group(hid_t loc, std::string_view path);
+/// Creates the group and any missing parents; returns the group.
+Handle require_group(hid_t loc, std::string_view path);
+Handle open_dataset(hid_t loc, std::string_view path);
+/// Names of the direct children of a group, in name order.
+std::vector<std::string> list_children(hid_t group);
+
+/// The element type of a dataset or attribute, as the schema names it: f64, f32, i64, i32, u64, u32, u8,
+/// string; "other" for anything else.
+std::string dtype_name(hid_t type);
+std::string dataset_dtype(hid_t loc, std::string_view path);
+std::vector<hsize_t> dataset_shape(hid_t loc, std::string_view path);
+
+template <class T>
+hid_t native_type();
+
+/// Writes a dataset with the given shape (row-major); `units` becomes its "units" attribute (SI, or "1").
+/// `chunk_rows` > 0 makes the first dimension unlimited and chunked so the dataset can be appended to.
+template <class T>
+void write_dataset(hid_t loc, std::string_view path, const std::vector<T>& data, const std::vector<hsize_t>& shape,
+                   std::string_view units, hsize_t chunk_rows = 0);
+template <class T>
+std::vector<T> read_dataset(hid_t loc, std::string_view path, std::vector<hsize_t>* shape = nullptr);
+/// Appends rows to a chunked dataset created with chunk_rows > 0; `data` holds whole rows.
+template <class T>
+void append_rows(hid_t loc, std::string_view path, const std::vector<T>& data);
+
+void write_string_dataset(hid_t loc, std::string_view path, std::string_view text);
+std::string read_string_dataset(hid_t loc, std::string_view path);
+void write_string_list(hid_t loc, std::string_view path, const std::vector<std::string>& values);
+std::vector<std::string> read_string_list(hid_t loc, std::string_view path);
+
+bool has_attribute(hid_t object, std::string_view name);
+std::string attribute_dtype(hid_t object, std::string_view name);
+void write_attribute(hid_t object, std::string_view name, std::string_view value);
+void write_attribute(hid_t object, std::string_view name, const char* value);
+void write_attribute(hid_t object, std::string_view name, double value);
+void write_attribute(hid_t object, std::string_view name, std::int64_t value);
+std::string read_string_attribute(hid_t object, std::string_view name);
+double read_double_attribute(hid_t object, std::string_view name);
+std::int64_t read_int_attribute(hid_t object, std::string_view name);
+
+/// Name of an object for messages ("/probes/gum_force_N").
+std::string object_name(hid_t object);
+}  // namespace eti::h5

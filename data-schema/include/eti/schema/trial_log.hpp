@@ -1,0 +1,55 @@
+#pragma once
+// The trial-log contract (data-schema/trial-log-v1.json) for readers and writers, and the validator.
+#include <nlohmann/json.hpp>
+
+#include <filesystem>
+#include <string>
+#include <string_view>
+#include <vector>
+
+#include "eti/common/h5.hpp"
+
+namespace eti::schema {
+
+inline constexpr int kTrialLogMajor = 1;
+inline constexpr int kTrialLogMinor = 0;
+inline constexpr std::string_view kTrialLogName = "eti-trial-log";
+
+/// Text of an embedded schema file by name (e.g. "trial-log-v1.json"); generated at build time.
+std::string_view embedded_text(std::string_view name);
+/// The parsed machine-readable trial-log schema (the same JSON that ships in data-schema/).
+const nlohmann::json& trial_log_schema();
+
+struct SchemaVersion {
+  int major = 0;
+  int minor = 0;
+};
+/// Parses "MAJOR.MINOR"; throws eti::Error on anything else.
+SchemaVersion parse_schema_version(std::string_view text);
+
+/// Opens a trial log for reading after checking that it is HDF5, names the trial-log schema and has a major
+/// version this tool reads. Throws eti::Error with a one-line message otherwise.
+h5::Handle open_trial_log(const std::filesystem::path& path);
+
+/// Writes the root attributes every trial log starts with (schema name, this tool's version, creation time).
+void write_trial_log_header(hid_t file);
+
+struct ValidationIssue {
+  enum class Severity { error, warning };
+  Severity severity;
+  std::string message;  // one line, naming the object
+};
+
+struct ValidationReport {
+  std::vector<ValidationIssue> issues;
+  std::string schema_version;  // as found in the file, empty if unreadable
+  long long frame_count = -1;  // length of the 'frames' dimension, -1 if unknown
+  bool ok() const;
+  size_t error_count() const;
+};
+
+/// Checks a file against the machine-readable schema: HDF5 at all, version, required groups / datasets /
+/// attributes, dtypes, shapes (with named dimensions), units attributes, monotonic time, finite values, enums and
+/// ranges. Never throws for a bad file: every problem becomes an issue.
+ValidationReport validate_trial_log(const std::filesystem::path& path);
+}  // namespace eti::schema

@@ -1,0 +1,29 @@
+# One test executable per folder under tests/ (tests/<module>/*.cpp -> test_<module>), discovered by CTest.
+# Shared helpers for tests live in tests/support.
+include(GoogleTest)
+file(GLOB support_sources CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/support/*.cpp)
+add_library(eti_test_support STATIC ${support_sources} ${PROJECT_SOURCE_DIR}/cmake/empty_module.cpp)
+target_include_directories(eti_test_support PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/support)
+target_link_libraries(eti_test_support PUBLIC eti_schema eti_common GTest::gtest GTest::gmock PRIVATE eti_build_flags)
+
+file(GLOB test_folders LIST_DIRECTORIES true RELATIVE ${CMAKE_CURRENT_SOURCE_DIR} ${CMAKE_CURRENT_SOURCE_DIR}/*)
+foreach(folder ${test_folders})
+  if(NOT IS_DIRECTORY ${CMAKE_CURRENT_SOURCE_DIR}/${folder} OR folder STREQUAL "support")
+    continue()
+  endif()
+  file(GLOB sources CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/${folder}/*.cpp)
+  if(NOT sources)
+    continue()
+  endif()
+  add_executable(test_${folder} ${sources})
+  target_link_libraries(test_${folder} PRIVATE eti_test_support eti_recorder eti_replay eti_features eti_scoring
+                                               eti_sim eti_schema eti_common GTest::gtest_main eti_build_flags)
+  target_compile_definitions(test_${folder} PRIVATE ETI_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
+                                                    ETI_BINARY_DIR="${PROJECT_BINARY_DIR}")
+  gtest_discover_tests(test_${folder} DISCOVERY_TIMEOUT 60 PROPERTIES LABELS ${folder})
+endforeach()
+
+# CLI-level checks: the real `eti` binary on real files, asserting exit status and message.
+if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/cli/cli_tests.cmake)
+  include(${CMAKE_CURRENT_SOURCE_DIR}/cli/cli_tests.cmake)
+endif()
