@@ -23,6 +23,16 @@ struct Registration {
   }
 };
 
+/// Returns the subcommand `name` of `parent`, creating it (with `description`) the first time. Lets several files
+/// add sub-subcommands to one group, e.g. `eti bench sim` and `eti bench scoring`.
+inline CLI::App& subcommand_group(CLI::App& parent, const std::string& name, const std::string& description) {
+  for (CLI::App* existing : parent.get_subcommands([](CLI::App*) { return true; }))
+    if (existing->get_name() == name) return *existing;
+  CLI::App* group = parent.add_subcommand(name, description);
+  group->require_subcommand(1);
+  return *group;
+}
+
 /// Exit status for a command callback: thrown from a callback to end the program with this status after its own
 /// message has been printed.
 struct ExitStatus {

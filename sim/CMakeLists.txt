@@ -1,2 +1,11 @@
-# The unified PBD/XPBD particle engine; depends only on common + Eigen (+ OpenMP for parallel loops).
-eti_module(NAME sim DEPS eti_common Eigen3::Eigen OpenMP::OpenMP_CXX)
+# sim/geometry: shapes, distance queries, BVH, SDF, voxelization, clusters, skinning (no solver state).
+# sim/: the unified PBD/XPBD particle engine on top of it (+ OpenMP for deterministic parallel loops).
+file(GLOB_RECURSE geometry_sources CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/geometry/src/*.cpp)
+if(NOT geometry_sources)
+  set(geometry_sources ${PROJECT_SOURCE_DIR}/cmake/empty_module.cpp)
+endif()
+add_library(eti_geometry STATIC ${geometry_sources})
+target_include_directories(eti_geometry PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/geometry/include)
+target_link_libraries(eti_geometry PUBLIC eti_common Eigen3::Eigen PRIVATE eti_build_flags)
+
+eti_module(NAME sim DEPS eti_geometry eti_common Eigen3::Eigen OpenMP::OpenMP_CXX)

@@ -16,8 +16,17 @@ foreach(folder ${test_folders})
     continue()
   endif()
   add_executable(test_${folder} ${sources})
-  target_link_libraries(test_${folder} PRIVATE eti_test_support eti_recorder eti_replay eti_features eti_scoring
-                                               eti_sim eti_schema eti_common GTest::gtest_main eti_build_flags)
+  # A test folder links only its own module (tests/<m>/ -> eti_<m>), so one module's work in progress never blocks
+  # another's tests. A folder may name more in tests/<m>/deps.txt (one target per line).
+  set(extra_deps "")
+  if(TARGET eti_${folder})
+    list(APPEND extra_deps eti_${folder})
+  endif()
+  if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/${folder}/deps.txt)
+    file(STRINGS ${CMAKE_CURRENT_SOURCE_DIR}/${folder}/deps.txt listed_deps)
+    list(APPEND extra_deps ${listed_deps})
+  endif()
+  target_link_libraries(test_${folder} PRIVATE eti_test_support ${extra_deps} GTest::gtest_main eti_build_flags)
   target_compile_definitions(test_${folder} PRIVATE ETI_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
                                                     ETI_BINARY_DIR="${PROJECT_BINARY_DIR}")
   gtest_discover_tests(test_${folder} DISCOVERY_TIMEOUT 60 PROPERTIES LABELS ${folder})
