@@ -32,7 +32,8 @@ foreach(folder ${test_folders})
   gtest_discover_tests(test_${folder} DISCOVERY_TIMEOUT 60 PROPERTIES LABELS ${folder})
 endforeach()
 
-# CLI-level checks: the real `eti` binary on real files, asserting exit status and message.
-if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/cli/cli_tests.cmake)
-  include(${CMAKE_CURRENT_SOURCE_DIR}/cli/cli_tests.cmake)
+# The CLI tests run the real `eti` binary.
+if(TARGET test_cli)
+  add_dependencies(test_cli eti)
+  target_compile_definitions(test_cli PRIVATE ETI_EXECUTABLE="$<TARGET_FILE:eti>")
 endif()

@@ -1,0 +1,99 @@
+// The `eti` binary itself: version, help, and `eti validate` exit statuses and messages.
+#include <gtest/gtest.h>
+
+#include <fstream>
+
+#include "eti/common/h5.hpp"
+#include "run_command.hpp"
+#include "trial_log_fixture.hpp"
+
+namespace eti {
+namespace {
+using test::run_command;
+using test::shell_quote;
+
+std::string eti_command(const std::string& arguments) { return shell_quote(ETI_EXECUTABLE) + " " + arguments; }
+
+size_t line_count(const std::string& text) {
+  size_t lines = 0;
+  for (char c : text) lines += c == '\n' ? 1 : 0;
+  return lines;
+}
+
+TEST(Cli, VersionNamesGitHash) {
+  const auto result = run_command(eti_command("--version"));
+  EXPECT_EQ(result.exit_status, 0);
+  EXPECT_EQ(result.stdout_text.rfind("eti 0.", 0), 0u) << result.stdout_text;
+  EXPECT_NE(result.stdout_text.find("(git "), std::string::npos);
+  EXPECT_EQ(result.stdout_text.find("git unknown"), std::string::npos) << "configure did not find the git hash";
+}
+
+TEST(Cli, HelpListsValidate) {
+  const auto result = run_command(eti_command("--help"));
+  EXPECT_EQ(result.exit_status, 0);
+  EXPECT_NE(result.stdout_text.find("validate"), std::string::npos);
+}
+
+TEST(Cli, UnknownSubcommandFails) {
+  const auto result = run_command(eti_command("frobnicate"));
+  EXPECT_NE(result.exit_status, 0);
+}
+
+TEST(Cli, ValidateAcceptsGoodLog) {
+  test::TempDir dir;
+  test::write_minimal_trial_log(dir / "good.h5");
+  const auto result = run_command(eti_command("validate " + shell_quote((dir / "good.h5").string())));
+  EXPECT_EQ(result.exit_status, 0) << result.stderr_text;
+  EXPECT_NE(result.stdout_text.find("ok (trial-log schema 1.0, 120 frames)"), std::string::npos);
+}
+
+TEST(Cli, ValidateRejectsEachBadFileWithOneLine) {
+  test::TempDir dir;
+  const auto good = dir / "good.h5";
+  test::write_minimal_trial_log(good);
+  const auto missing = dir / "missing.h5";
+  std::filesystem::copy_file(good, missing);
+  {
+    h5::Handle file = h5::open_file_write(missing);
+    H5Ldelete(file.get(), "events/kind", H5P_DEFAULT);
+  }
+  const auto newer = dir / "newer.h5";
+  std::filesystem::copy_file(good, newer);
+  {
+    h5::Handle file = h5::open_file_write(newer);
+    h5::write_attribute(file.get(), "schema_version", "3.1");
+  }
+  const auto truncated = dir / "truncated.h5";
+  std::filesystem::copy_file(good, truncated);
+  std::filesystem::resize_file(truncated, std::filesystem::file_size(good) / 3);
+  const auto text = dir / "text.h5";
+  std::ofstream(text) << "not a log\n";
+
+  const std::vector<std::pair<std::filesystem::path, std::string>> cases = {
+      {missing, "missing dataset 'events/kind'"},
+      {newer, "newer than this tool reads"},
+      {truncated, "error:"},
+      {text, "not an HDF5 file"},
+      {dir / "absent.h5", "no such file"}};
+  for (const auto& [path, expected] : cases) {
+    const auto result = run_command(eti_command("validate " + shell_quote(path.string())));
+    EXPECT_EQ(result.exit_status, 1) << path;
+    EXPECT_EQ(line_count(result.stderr_text), 1u) << result.stderr_text;
+    EXPECT_NE(result.stderr_text.find(expected), std::string::npos) << result.stderr_text;
+    EXPECT_EQ(result.stderr_text.rfind(path.string() + ": error: ", 0), 0u) << result.stderr_text;
+  }
+}
+
+TEST(Cli, ValidateReportsEveryFileAndFailsIfAnyFails) {
+  test::TempDir dir;
+  test::write_minimal_trial_log(dir / "a.h5");
+  std::ofstream(dir / "b.h5") << "x";
+  const auto result =
+      run_command(eti_command("validate " + shell_quote((dir / "a.h5").string()) + " " +
+                              shell_quote((dir / "b.h5").string())));
+  EXPECT_EQ(result.exit_status, 1);
+  EXPECT_NE(result.stdout_text.find("a.h5: ok"), std::string::npos);
+  EXPECT_NE(result.stderr_text.find("b.h5: error: not an HDF5 file"), std::string::npos);
+}
+}  // namespace
+}  // namespace eti
