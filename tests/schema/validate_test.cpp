@@ -214,3 +214,20 @@ TEST(EmbeddedSchema, IsTheShippedFile) {
 }
 }  // namespace
 }  // namespace eti
+
+namespace eti {
+namespace {
+TEST(SchemaDocument, GeneratedSectionMatchesSchema) {
+  std::ifstream document(std::string(ETI_SOURCE_DIR) + "/data-schema/trial-log-v1.md");
+  std::string text((std::istreambuf_iterator<char>(document)), std::istreambuf_iterator<char>());
+  const std::string begin = "<!-- BEGIN GENERATED: eti schema --markdown -->\n";
+  const std::string end = "<!-- END GENERATED -->";
+  const size_t start = text.find(begin);
+  const size_t stop = text.find(end);
+  ASSERT_NE(start, std::string::npos);
+  ASSERT_NE(stop, std::string::npos);
+  EXPECT_EQ(text.substr(start + begin.size(), stop - start - begin.size()), schema::trial_log_schema_markdown())
+      << "regenerate with: eti schema --markdown";
+}
+}  // namespace
+}  // namespace eti

@@ -53,3 +53,10 @@ struct ValidationReport {
 /// ranges. Never throws for a bad file: every problem becomes an issue.
 ValidationReport validate_trial_log(const std::filesystem::path& path);
 }  // namespace eti::schema
+
+namespace eti::schema {
+/// Renders the machine-readable trial-log schema as Markdown tables (groups, attributes, datasets with dtype,
+/// shape, units, rules; dimensions; enums). data-schema/trial-log-v1.md embeds exactly this text, and a test keeps
+/// the two equal, so the document can never drift from the schema the validator uses.
+std::string trial_log_schema_markdown();
+}  // namespace eti::schema
