@@ -1,6 +1,7 @@
-# cmake -DOUTPUT=out.cpp -DINPUTS="a.json;b.json" -P EmbedText.cmake
+# cmake -DOUTPUT=out.cpp -DINPUTS="a.json|b.json" -P EmbedText.cmake
 # Writes out.cpp defining eti::schema::embedded_text(name) for each input's file name.
 set(body "#include <string_view>\n#include <stdexcept>\n#include <string>\nnamespace eti::schema {\nstd::string_view embedded_text(std::string_view name) {\n")
+string(REPLACE "|" ";" INPUTS "${INPUTS}")
 foreach(input ${INPUTS})
   get_filename_component(name ${input} NAME)
   file(READ ${input} content HEX)

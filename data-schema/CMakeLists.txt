@@ -1,11 +1,14 @@
 # The machine-readable schemas are the single source of truth. They are embedded into the library at build time
 # (so `eti` is self-contained) by generating a C++ source that holds each JSON file's text.
-set(schema_files ${CMAKE_CURRENT_SOURCE_DIR}/trial-log-v1.json)
+set(schema_files ${CMAKE_CURRENT_SOURCE_DIR}/trial-log-v1.json ${PROJECT_SOURCE_DIR}/scenes/term-default.json
+                 ${PROJECT_SOURCE_DIR}/scenes/preterm-difficult.json)
 set(generated ${CMAKE_CURRENT_BINARY_DIR}/embedded_schemas.cpp)
+string(REPLACE ";" "|" schema_file_list "${schema_files}")
 add_custom_command(
   OUTPUT ${generated}
-  COMMAND ${CMAKE_COMMAND} -DOUTPUT=${generated} "-DINPUTS=${schema_files}" -P ${PROJECT_SOURCE_DIR}/cmake/EmbedText.cmake
+  COMMAND ${CMAKE_COMMAND} -DOUTPUT=${generated} "-DINPUTS=${schema_file_list}" -P ${PROJECT_SOURCE_DIR}/cmake/EmbedText.cmake
   DEPENDS ${schema_files} ${PROJECT_SOURCE_DIR}/cmake/EmbedText.cmake
-  COMMENT "Embedding data-schema JSON")
+  COMMENT "Embedding data-schema JSON"
+  VERBATIM)
 eti_module(NAME schema DEPS eti_common)
 target_sources(eti_schema PRIVATE ${generated})

@@ -1,0 +1,90 @@
+#pragma once
+// The scene description (data-schema/scene-v1.md): JSON text read strictly into a typed struct. Unknown keys,
+// wrong types and impossible values are one-line errors naming the key.
+#include <array>
+#include <optional>
+#include <string>
+#include <string_view>
+#include <vector>
+
+namespace eti::schema {
+
+inline constexpr int kSceneMajor = 1;
+inline constexpr int kSceneMinor = 0;
+
+struct SolverSettings {
+  double dt_s = 1.0 / 60.0;
+  int substeps = 8;
+  int iterations = 2;
+  int threads = 0;  // 0 = all cores; results are bit-identical at any count
+  std::array<double, 3> gravity_m_per_s2 = {0.0, 0.0, -9.81};
+  double damping_per_s = 0.5;
+};
+
+struct ControlRange {
+  double min_deg = 0;
+  double max_deg = 0;
+  double initial_deg = 0;
+};
+
+struct Difficulty {
+  double tongue_scale = 1.0;
+  double jaw_opening_scale = 1.0;
+  double epiglottis_stiffness_scale = 1.0;
+  bool saliva = false;
+  bool gloss = false;
+};
+
+struct Laryngoscope {
+  std::string blade;     // miller-0 | miller-1
+  std::string coupling;  // direct | virtual
+  std::string sensor;
+};
+
+struct EndotrachealTube {
+  double inner_diameter_mm = 3.0;
+  std::string sensor;
+};
+
+struct SuctionCatheter {
+  std::string sensor;
+};
+
+struct Haptics {
+  std::string device;  // logging (offline) | the name of a device driver
+  double rate_hz = 1000.0;
+};
+
+struct Recording {
+  int snapshot_every_frames = 60;
+  int flush_every_frames = 30;
+};
+
+struct SceneDescription {
+  std::string version;
+  std::string name;
+  std::string description;
+  long long seed = 1;
+  SolverSettings solver;
+  std::string patient_preset;  // term | preterm
+  double patient_mass_kg = 3.5;
+  Difficulty difficulty;
+  ControlRange head_elevation, jaw_opening, table_angle;
+  std::optional<Laryngoscope> laryngoscope;
+  std::optional<EndotrachealTube> ett;
+  std::optional<SuctionCatheter> suction;
+  std::optional<Haptics> haptics;
+  std::vector<std::string> probes;
+  Recording recording;
+};
+
+/// Parses and checks a scene description; `origin` names the source in messages. Throws eti::Error.
+SceneDescription parse_scene(std::string_view json_text, std::string_view origin);
+
+/// The scenes shipped with the tool, embedded at build time ("term-default", "preterm-difficult").
+std::vector<std::string> builtin_scene_names();
+std::string_view builtin_scene_text(std::string_view name);
+
+/// A scene argument as users give it: a built-in name or a path to a .json file. Returns the text.
+std::string load_scene_text(std::string_view name_or_path);
+}  // namespace eti::schema

@@ -1,0 +1,232 @@
+#include "eti/schema/scene.hpp"
+
+#include <fmt/format.h>
+
+#include <cmath>
+#include <filesystem>
+#include <nlohmann/json.hpp>
+#include <set>
+
+#include "eti/common/atomic_file.hpp"
+#include "eti/common/error.hpp"
+#include "eti/schema/trial_log.hpp"
+
+namespace eti::schema {
+namespace {
+using nlohmann::json;
+
+// Reads one JSON object strictly: every key must be consumed, so a misspelt key is an error, not a default.
+class ObjectReader {
+ public:
+  ObjectReader(const json& object, std::string path, std::string_view origin)
+      : object_(object), path_(std::move(path)), origin_(origin) {
+    if (!object_.is_object()) fail(path_, "should be an object");
+  }
+
+  [[noreturn]] void fail(const std::string& key, const std::string& problem) const {
+    throw Error(fmt::format("{}: scene key '{}' {}", origin_, key, problem));
+  }
+
+  std::string key_path(const std::string& key) const { return path_.empty() ? key : path_ + "." + key; }
+
+  bool has(const std::string& key) const { return object_.contains(key); }
+
+  const json& value(const std::string& key, bool required) {
+    seen_.insert(key);
+    if (!object_.contains(key)) {
+      if (required) fail(key_path(key), "is missing");
+      static const json null_value;
+      return null_value;
+    }
+    return object_.at(key);
+  }
+
+  double number(const std::string& key, double fallback, double low, double high) {
+    const json& v = value(key, false);
+    if (v.is_null()) return fallback;
+    if (!v.is_number()) fail(key_path(key), "should be a number");
+    const double x = v.get<double>();
+    if (!std::isfinite(x) || x < low || x > high)
+      fail(key_path(key), fmt::format("is {}, outside [{}, {}]", x, low, high));
+    return x;
+  }
+
+  long long integer(const std::string& key, long long fallback, long long low, long long high) {
+    const json& v = value(key, false);
+    if (v.is_null()) return fallback;
+    if (!v.is_number_integer()) fail(key_path(key), "should be an integer");
+    const long long x = v.get<long long>();
+    if (x < low || x > high) fail(key_path(key), fmt::format("is {}, outside [{}, {}]", x, low, high));
+    return x;
+  }
+
+  bool boolean(const std::string& key, bool fallback) {
+    const json& v = value(key, false);
+    if (v.is_null()) return fallback;
+    if (!v.is_boolean()) fail(key_path(key), "should be true or false");
+    return v.get<bool>();
+  }
+
+  std::string text(const std::string& key, bool required, const std::vector<std::string>& allowed = {}) {
+    const json& v = value(key, required);
+    if (v.is_null()) return "";
+    if (!v.is_string()) fail(key_path(key), "should be a string");
+    std::string s = v.get<std::string>();
+    if (!allowed.empty() && std::find(allowed.begin(), allowed.end(), s) == allowed.end())
+      fail(key_path(key), fmt::format("is '{}', not one of {}", s, json(allowed).dump()));
+    return s;
+  }
+
+  ObjectReader child(const std::string& key) { return ObjectReader(value(key, true), key_path(key), origin_); }
+
+  void finish() const {
+    for (const auto& [key, unused] : object_.items())
+      if (!seen_.contains(key)) fail(key_path(key), "is not a known key");
+  }
+
+ private:
+  const json& object_;
+  std::string path_;
+  std::string origin_;
+  std::set<std::string> seen_;
+};
+
+ControlRange read_control(ObjectReader& parent, const std::string& key, double low, double high) {
+  ObjectReader reader = parent.child(key);
+  ControlRange range;
+  range.min_deg = reader.number("min", 0.0, low, high);
+  range.max_deg = reader.number("max", 0.0, low, high);
+  range.initial_deg = reader.number("initial", range.min_deg, low, high);
+  reader.finish();
+  if (range.min_deg > range.max_deg) parent.fail(parent.key_path(key), "has min > max");
+  if (range.initial_deg < range.min_deg || range.initial_deg > range.max_deg)
+    parent.fail(parent.key_path(key), "has initial outside [min, max]");
+  return range;
+}
+}  // namespace
+
+SceneDescription parse_scene(std::string_view json_text, std::string_view origin) {
+  json document;
+  try {
+    document = json::parse(json_text);
+  } catch (const json::parse_error& e) {
+    throw Error(fmt::format("{}: scene is not valid JSON (byte {})", origin, e.byte));
+  }
+  ObjectReader root(document, "", origin);
+  if (root.text("format", true) != "eti-scene") root.fail("format", "should be 'eti-scene'");
+  SceneDescription scene;
+  scene.version = root.text("version", true);
+  const SchemaVersion version = parse_schema_version(scene.version);
+  if (version.major != kSceneMajor)
+    throw Error(fmt::format("{}: scene version {} is not readable by this tool ({}.x)", origin, scene.version,
+                            kSceneMajor));
+  scene.name = root.text("name", true);
+  if (scene.name.empty()) root.fail("name", "is empty");
+  scene.description = root.text("description", false);
+  scene.seed = root.integer("seed", 1, 0, (1LL << 62));
+
+  ObjectReader solver = root.child("solver");
+  scene.solver.dt_s = solver.number("dt_s", scene.solver.dt_s, 1e-5, 0.1);
+  scene.solver.substeps = static_cast<int>(solver.integer("substeps", scene.solver.substeps, 1, 10000));
+  scene.solver.iterations = static_cast<int>(solver.integer("iterations", scene.solver.iterations, 1, 10000));
+  scene.solver.threads = static_cast<int>(solver.integer("threads", 0, 0, 256));
+  if (solver.has("gravity_m_per_s2")) {
+    const json& g = solver.value("gravity_m_per_s2", true);
+    if (!g.is_array() || g.size() != 3) solver.fail("solver.gravity_m_per_s2", "should be [x, y, z]");
+    for (size_t i = 0; i < 3; ++i) {
+      if (!g[i].is_number() || !std::isfinite(g[i].get<double>()))
+        solver.fail("solver.gravity_m_per_s2", "should hold three numbers");
+      scene.solver.gravity_m_per_s2[i] = g[i].get<double>();
+    }
+  }
+  scene.solver.damping_per_s = solver.number("damping_per_s", scene.solver.damping_per_s, 0.0, 1e3);
+  solver.finish();
+
+  ObjectReader patient = root.child("patient");
+  scene.patient_preset = patient.text("preset", true, {"term", "preterm"});
+  scene.patient_mass_kg = patient.number("mass_kg", scene.patient_preset == "term" ? 3.5 : 1.5, 0.4, 6.0);
+  patient.finish();
+
+  if (root.has("difficulty")) {
+    ObjectReader difficulty = root.child("difficulty");
+    scene.difficulty.tongue_scale = difficulty.number("tongue_scale", 1.0, 0.5, 2.0);
+    scene.difficulty.jaw_opening_scale = difficulty.number("jaw_opening_scale", 1.0, 0.3, 1.5);
+    scene.difficulty.epiglottis_stiffness_scale = difficulty.number("epiglottis_stiffness_scale", 1.0, 0.1, 10.0);
+    scene.difficulty.saliva = difficulty.boolean("saliva", false);
+    scene.difficulty.gloss = difficulty.boolean("gloss", false);
+    difficulty.finish();
+  }
+
+  ObjectReader controls = root.child("controls");
+  scene.head_elevation = read_control(controls, "head_elevation_deg", -10.0, 45.0);
+  scene.jaw_opening = read_control(controls, "jaw_opening_deg", 0.0, 45.0);
+  scene.table_angle = read_control(controls, "table_angle_deg", -45.0, 45.0);
+  controls.finish();
+
+  ObjectReader instruments = root.child("instruments");
+  if (instruments.has("laryngoscope")) {
+    ObjectReader reader = instruments.child("laryngoscope");
+    scene.laryngoscope = Laryngoscope{reader.text("blade", true, {"miller-0", "miller-1"}),
+                                      reader.text("coupling", false, {"direct", "virtual"}),
+                                      reader.text("sensor", true)};
+    if (scene.laryngoscope->coupling.empty()) scene.laryngoscope->coupling = "virtual";
+    reader.finish();
+  }
+  if (instruments.has("ett")) {
+    ObjectReader reader = instruments.child("ett");
+    scene.ett = EndotrachealTube{reader.number("inner_diameter_mm", 3.0, 2.0, 4.0), reader.text("sensor", true)};
+    reader.finish();
+  }
+  if (instruments.has("suction")) {
+    ObjectReader reader = instruments.child("suction");
+    scene.suction = SuctionCatheter{reader.text("sensor", true)};
+    reader.finish();
+  }
+  instruments.finish();
+
+  if (root.has("haptics")) {
+    ObjectReader reader = root.child("haptics");
+    scene.haptics = Haptics{reader.text("device", true), reader.number("rate_hz", 1000.0, 100.0, 10000.0)};
+    reader.finish();
+  }
+
+  static const std::vector<std::string> known_probes = {"blade_in_mouth", "gum",   "insertion_depth",
+                                                        "blade_angles",   "sightline", "glottic_opening",
+                                                        "ett",            "epiglottis_contact"};
+  if (root.has("probes")) {
+    const json& probes = root.value("probes", true);
+    if (!probes.is_array()) root.fail("probes", "should be a list of probe names");
+    for (const json& probe : probes) {
+      if (!probe.is_string() ||
+          std::find(known_probes.begin(), known_probes.end(), probe.get<std::string>()) == known_probes.end())
+        root.fail("probes", fmt::format("holds {}, not one of {}", probe.dump(), json(known_probes).dump()));
+      scene.probes.push_back(probe.get<std::string>());
+    }
+  }
+  if (root.has("recording")) {
+    ObjectReader reader = root.child("recording");
+    scene.recording.snapshot_every_frames = static_cast<int>(reader.integer("snapshot_every_frames", 60, 1, 1 << 20));
+    scene.recording.flush_every_frames = static_cast<int>(reader.integer("flush_every_frames", 30, 1, 1 << 20));
+    reader.finish();
+  }
+  root.finish();
+  return scene;
+}
+
+std::vector<std::string> builtin_scene_names() { return {"term-default", "preterm-difficult"}; }
+
+std::string_view builtin_scene_text(std::string_view name) {
+  for (const std::string& known : builtin_scene_names())
+    if (known == name) return embedded_text(known + ".json");
+  throw Error(fmt::format("no built-in scene '{}' (built-in: term-default, preterm-difficult)", name));
+}
+
+std::string load_scene_text(std::string_view name_or_path) {
+  for (const std::string& known : builtin_scene_names())
+    if (known == name_or_path) return std::string(builtin_scene_text(known));
+  const std::filesystem::path path(name_or_path);
+  if (!std::filesystem::exists(path))
+    throw Error(fmt::format("scene '{}' is neither a built-in scene nor an existing file", name_or_path));
+  return read_text_file(path);
+}
+}  // namespace eti::schema
