@@ -1,0 +1,192 @@
+#include "eti/recorder/example_log.hpp"
+
+#include <fmt/chrono.h>
+#include <fmt/format.h>
+
+#include <chrono>
+#include <cmath>
+#include <numbers>
+#include <random>
+#include <vector>
+
+#include "eti/common/atomic_file.hpp"
+#include "eti/common/error.hpp"
+#include "eti/common/h5.hpp"
+#include "eti/common/version.hpp"
+#include "eti/schema/scene.hpp"
+#include "eti/schema/trial_log.hpp"
+
+namespace eti::recorder {
+namespace {
+constexpr double kPi = std::numbers::pi;
+
+double smoothstep(double x) {
+  x = std::clamp(x, 0.0, 1.0);
+  return x * x * (3 - 2 * x);
+}
+
+// One laryngoscopy attempt: blade in the mouth over [start, end].
+struct Attempt {
+  double start_s;
+  double end_s;
+};
+
+void write_events(hid_t root, const std::vector<std::tuple<double, int, double>>& events, double dt_s) {
+  std::vector<double> time, value;
+  std::vector<std::int64_t> tick;
+  std::vector<std::int32_t> kind;
+  for (const auto& [t, k, v] : events) {
+    time.push_back(t);
+    tick.push_back(static_cast<std::int64_t>(std::floor(t / dt_s)));
+    kind.push_back(k);
+    value.push_back(v);
+  }
+  const hsize_t n = time.size();
+  h5::write_dataset(root, "events/time_s", time, {n}, "s");
+  h5::write_dataset(root, "events/tick", tick, {n}, "tick");
+  h5::write_dataset(root, "events/kind", kind, {n}, "1");
+  h5::write_dataset(root, "events/value", value, {n}, "1");
+}
+
+void write_file(const std::filesystem::path& path, const ExampleTrial& trial) {
+  const schema::SceneDescription scene = schema::parse_scene(trial.scene_text, "example scene");
+  std::mt19937_64 rng(trial.seed);
+  std::normal_distribution<double> noise(0.0, 1.0);
+  const double skill = std::clamp(trial.skill, 0.0, 1.0);
+
+  h5::Handle file = h5::create_file(path);
+  const hid_t root = file.get();
+  schema::write_trial_log_header(root);
+  h5::Handle meta = h5::require_group(root, "meta");
+  const auto now = std::chrono::floor<std::chrono::seconds>(std::chrono::system_clock::now());
+  h5::write_attribute(meta.get(), "trial_id", trial.trial_id);
+  h5::write_attribute(meta.get(), "subject_id", trial.subject_id);
+  h5::write_attribute(meta.get(), "session_id", trial.session_id);
+  h5::write_attribute(meta.get(), "condition", trial.condition);
+  h5::write_attribute(meta.get(), "tool_version", tool_version());
+  h5::write_attribute(meta.get(), "git_hash", git_hash());
+  h5::write_attribute(meta.get(), "build_flags", build_flags());
+  h5::write_attribute(meta.get(), "start_utc", fmt::format("{:%Y-%m-%dT%H:%M:%SZ}", now));
+  h5::write_attribute(meta.get(), "seed", static_cast<std::int64_t>(trial.seed));
+  h5::write_attribute(meta.get(), "dt_s", trial.dt_s);
+  h5::write_attribute(meta.get(), "substeps", std::int64_t{scene.solver.substeps});
+  h5::write_attribute(meta.get(), "iterations", std::int64_t{scene.solver.iterations});
+  h5::write_attribute(meta.get(), "threads", std::int64_t{1});
+  h5::write_attribute(meta.get(), "input_source", "example:analytic");
+  h5::write_attribute(meta.get(), "scene_name", scene.name);
+  h5::Handle scene_group = h5::require_group(root, "scene");
+  h5::write_attribute(scene_group.get(), "format", "json");
+  h5::write_string_dataset(root, "scene/text", trial.scene_text);
+  h5::require_group(root, "inputs");
+
+  const auto frame_count = static_cast<hsize_t>(std::llround(trial.duration_s / trial.dt_s));
+  if (frame_count < 60) throw Error("example trial must last at least 60 frames");
+  // Timeline: a novice needs a second attempt and more time; an expert one quick attempt.
+  const double end_s = frame_count * trial.dt_s;
+  std::vector<Attempt> attempts;
+  const double first_start = 1.5;
+  if (skill < 0.5) {
+    attempts.push_back({first_start, first_start + 0.3 * end_s});
+    attempts.push_back({attempts[0].end_s + 2.0, end_s - 2.0});
+  } else {
+    attempts.push_back({first_start, end_s - 2.0});
+  }
+  const double ett_insert_s = attempts.back().start_s + 0.55 * (attempts.back().end_s - attempts.back().start_s);
+  const double ett_placed_s = ett_insert_s + 0.25 * (attempts.back().end_s - ett_insert_s);
+  const double head_angle_rad = (12.0 + 10.0 * skill) * kPi / 180.0;
+  const double rocking_deg = 1.0 + 4.0 * (1.0 - skill);
+
+  std::vector<std::int64_t> tick(frame_count);
+  std::vector<double> time(frame_count), head(frame_count), jaw(frame_count), table(frame_count, 0.0);
+  std::vector<double> depth(frame_count), gum_force(frame_count), gum_pen(frame_count), pitch(frame_count),
+      yaw(frame_count), roll(frame_count), glottic(frame_count), ett_pos(3 * frame_count), ett_vel(3 * frame_count),
+      blade_pos(3 * frame_count), blade_quat(4 * frame_count);
+  std::vector<std::uint8_t> in_mouth(frame_count), ett_in_mouth(frame_count), in_airway(frame_count),
+      in_esophagus(frame_count, 0), on_epiglottis(frame_count);
+  std::vector<std::uint64_t> hash(frame_count);
+  std::uint64_t running_hash = 0xcbf29ce484222325ULL ^ trial.seed;
+  for (hsize_t i = 0; i < frame_count; ++i) {
+    const double t = (i + 1) * trial.dt_s;
+    tick[i] = static_cast<std::int64_t>(i);
+    time[i] = t;
+    head[i] = head_angle_rad * smoothstep(t / 1.0);
+    jaw[i] = (20.0 * kPi / 180.0) * smoothstep((t - 0.5) / 1.0);
+    const Attempt* active = nullptr;
+    for (const Attempt& a : attempts)
+      if (t >= a.start_s && t <= a.end_s) active = &a;
+    in_mouth[i] = active != nullptr;
+    if (active != nullptr) {
+      const double u = (t - active->start_s) / (active->end_s - active->start_s);
+      const double reach = smoothstep(u / 0.3) * (1.0 - smoothstep((u - 0.9) / 0.1));
+      depth[i] = (0.045 + 0.02 * reach) * (u < 0.97 ? 1.0 : 0.5) * std::min(1.0, u / 0.05);
+      gum_pen[i] = std::max(0.0, 0.0015 * reach * (1.0 - skill) * (1 + 0.3 * std::sin(2.3 * t)));
+      gum_force[i] = std::max(0.0, (0.5 + 4.0 * (1.0 - skill)) * reach * (1 + 0.2 * std::sin(1.7 * t)) +
+                                       0.05 * noise(rng));
+      pitch[i] = (25.0 + rocking_deg * std::sin(2 * kPi * 0.35 * t) + 0.3 * noise(rng)) * kPi / 180.0 * reach;
+      yaw[i] = (rocking_deg * 0.8 * std::sin(2 * kPi * 0.27 * t + 1.0) + 0.3 * noise(rng)) * kPi / 180.0 * reach;
+      roll[i] = 0.02 * std::sin(0.5 * t);
+      glottic[i] = std::clamp(reach * (0.45 + 0.45 * skill + 0.08 * std::sin(0.9 * t)), 0.0, 1.0);
+      on_epiglottis[i] = reach > 0.5 ? 1 : 0;
+    }
+    const double ett_u = (t - ett_insert_s) / (ett_placed_s - ett_insert_s);
+    ett_in_mouth[i] = t >= ett_insert_s && t <= attempts.back().end_s;
+    const double ett_speed_m_per_s = ett_in_mouth[i] && ett_u <= 1.0 ? 0.08 * std::sin(kPi * ett_u) : 0.0;
+    in_airway[i] = t >= ett_placed_s;
+    ett_vel[3 * i] = ett_speed_m_per_s;
+    ett_pos[3 * i] = 0.02 + 0.07 * smoothstep(ett_u);
+    blade_pos[3 * i] = depth[i];
+    blade_pos[3 * i + 2] = 0.01 * std::sin(pitch[i]);
+    blade_quat[4 * i] = std::cos(pitch[i] / 2);
+    blade_quat[4 * i + 2] = std::sin(pitch[i] / 2);
+    // A stand-in for the simulator's state hash: a running FNV-style mix of the frame's values.
+    running_hash = (running_hash ^ std::hash<double>{}(depth[i] + pitch[i])) * 0x100000001b3ULL;
+    hash[i] = running_hash;
+  }
+  const hsize_t n = frame_count;
+  h5::write_dataset(root, "frames/tick", tick, {n}, "tick");
+  h5::write_dataset(root, "frames/time_s", time, {n}, "s");
+  h5::write_dataset(root, "frames/state_hash", hash, {n}, "1");
+  h5::write_dataset(root, "frames/controls/head_angle_rad", head, {n}, "rad");
+  h5::write_dataset(root, "frames/controls/jaw_angle_rad", jaw, {n}, "rad");
+  h5::write_dataset(root, "frames/controls/table_angle_rad", table, {n}, "rad");
+  h5::write_dataset(root, "frames/instruments/laryngoscope/kinematic_position_m", blade_pos, {n, 3}, "m");
+  h5::write_dataset(root, "frames/instruments/laryngoscope/kinematic_orientation_wxyz", blade_quat, {n, 4}, "1");
+  h5::write_dataset(root, "probes/blade_in_mouth", in_mouth, {n}, "1");
+  h5::write_dataset(root, "probes/gum_penetration_m", gum_pen, {n}, "m");
+  h5::write_dataset(root, "probes/gum_force_N", gum_force, {n}, "N");
+  h5::write_dataset(root, "probes/insertion_depth_m", depth, {n}, "m");
+  h5::write_dataset(root, "probes/blade_pitch_rad", pitch, {n}, "rad");
+  h5::write_dataset(root, "probes/blade_yaw_rad", yaw, {n}, "rad");
+  h5::write_dataset(root, "probes/blade_roll_rad", roll, {n}, "rad");
+  h5::write_dataset(root, "probes/glottic_opening_frac", glottic, {n}, "1");
+  h5::write_dataset(root, "probes/ett_tip_position_m", ett_pos, {n, 3}, "m");
+  h5::write_dataset(root, "probes/ett_tip_velocity_m_per_s", ett_vel, {n, 3}, "m/s");
+  h5::write_dataset(root, "probes/ett_in_mouth", ett_in_mouth, {n}, "1");
+  h5::write_dataset(root, "probes/ett_in_airway", in_airway, {n}, "1");
+  h5::write_dataset(root, "probes/ett_in_esophagus", in_esophagus, {n}, "1");
+  h5::write_dataset(root, "probes/blade_on_epiglottis", on_epiglottis, {n}, "1");
+
+  std::vector<std::tuple<double, int, double>> events = {{0.0, 0, 0.0}, {0.5, 8, head_angle_rad}};
+  for (const Attempt& a : attempts) {
+    events.emplace_back(a.start_s, 2, 0.0);
+    if (&a == &attempts.back()) {
+      events.emplace_back(ett_insert_s, 4, 0.0);
+      events.emplace_back(ett_placed_s, 13, 0.0);
+    }
+    events.emplace_back(a.end_s, 3, 0.0);
+  }
+  events.emplace_back(end_s, 14, 1.0);
+  events.emplace_back(end_s, 1, 0.0);
+  write_events(root, events, trial.dt_s);
+
+  h5::Handle outcome = h5::require_group(root, "outcome");
+  h5::write_attribute(outcome.get(), "result", "trachea");
+  h5::write_attribute(outcome.get(), "end_time_s", end_s);
+  h5::write_attribute(outcome.get(), "placement_time_s", ett_placed_s);
+}
+}  // namespace
+
+void write_example_log(const std::filesystem::path& path, const ExampleTrial& trial) {
+  write_file_atomically(path, [&](const std::filesystem::path& temp_path) { write_file(temp_path, trial); });
+}
+}  // namespace eti::recorder
