@@ -1,0 +1,36 @@
+#pragma once
+// Minimal RFC 4180 CSV reading: a header row and data rows of text fields, with columns selected by name.
+#include <cstddef>
+#include <filesystem>
+#include <optional>
+#include <string>
+#include <string_view>
+#include <vector>
+
+namespace eti::scoring {
+
+/// A parsed CSV file. Row numbers in messages are 1-based file lines of records (the header is row 1).
+struct CsvTable {
+  std::string source;  // file name used in messages
+  std::vector<std::string> header;
+  std::vector<std::vector<std::string>> rows;
+
+  /// Column index by name; throws eti::Error naming the file and the column when it is missing.
+  std::size_t column(std::string_view name) const;
+  std::optional<std::size_t> find_column(std::string_view name) const;
+  /// 1-based record number of data row `row` (header is record 1).
+  static std::size_t record_number(std::size_t row) { return row + 2; }
+};
+
+/// Parses CSV text. Rejects duplicated header names, ragged rows and unterminated quotes with a one-line
+/// eti::Error naming `source` and the row.
+CsvTable parse_csv(std::string_view text, std::string source);
+CsvTable read_csv_file(const std::filesystem::path& path);
+
+/// Quotes a field for CSV output when it needs it.
+std::string csv_field(std::string_view text);
+
+/// Parses a number as written by the features writer: `NA` gives nullopt; anything else must be a whole
+/// finite or non-finite decimal number (NaN is returned as NaN so the caller can name it).
+std::optional<double> parse_number_or_na(std::string_view text, bool* ok);
+}  // namespace eti::scoring

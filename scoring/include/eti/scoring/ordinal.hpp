@@ -1,0 +1,71 @@
+#pragma once
+// Cumulative-logit proportional-odds model, logit P(Y <= j) = b0_j + b'x (j = 1..K-1; a positive b pushes toward
+// lower categories), fitted by maximum likelihood, which is the multinomial GEE under an independence working
+// correlation; covariance by the cluster-robust sandwich A^-1 B A^-1 (A the expected information, B the sum over
+// clusters of the outer products of the summed scores).
+#include <Eigen/Dense>
+#include <string>
+#include <string_view>
+#include <vector>
+
+#include "eti/common/error.hpp"
+
+namespace eti::scoring {
+
+/// A fit that cannot be trusted (singular information, failed step halving, non-convergence, non-finite
+/// values, constant columns). Always thrown instead of returning a garbage coefficient.
+class FitError : public Error {
+ public:
+  using Error::Error;
+};
+
+/// Sandwich flavours. CR0: no small-sample factor. CR1: G/(G-1) * (N-1)/(N-q). CR2: Bell-McCaffrey bias-reduced
+/// (each cluster's working residuals premultiplied by (I - H_gg)^(-1/2)).
+enum class Covariance { cr0, cr1, cr2 };
+std::string_view covariance_name(Covariance covariance);
+Covariance parse_covariance(std::string_view text);  // "CR0", "CR1", "CR2" (case-insensitive)
+
+struct FitOptions {
+  Covariance covariance = Covariance::cr0;
+  bool compute_covariance = true;  // false for CV refits where only the point estimates matter
+  int max_iterations = 100;
+  double step_tolerance = 1e-9;  // largest Newton step on the standardized scale at convergence
+  /// Optional warm start on the original scale: thresholds (K-1) then coefficients (p).
+  const Eigen::VectorXd* start = nullptr;
+  /// Column names for messages (optional).
+  const std::vector<std::string>* column_names = nullptr;
+};
+
+struct OrdinalFit {
+  int levels = 0;
+  Eigen::VectorXd thresholds;    // b0_1 < ... < b0_{K-1}
+  Eigen::VectorXd coefficients;  // b
+  /// Covariances of (thresholds, coefficients) in that order; empty when not requested.
+  Eigen::MatrixXd robust_covariance;
+  Eigen::MatrixXd model_covariance;  // inverse expected information (naive)
+  double log_likelihood = 0;
+  int iterations = 0;
+  Covariance covariance = Covariance::cr0;
+
+  int parameter_count() const { return static_cast<int>(thresholds.size() + coefficients.size()); }
+  double threshold_se(int j) const;
+  double coefficient_se(int k) const;
+  double coefficient_chi2(int k) const;  // robust Wald chi-square (1 df)
+  double coefficient_p(int k) const;
+  double threshold_p(int j) const;
+  Eigen::VectorXd parameters() const;  // thresholds then coefficients
+};
+
+/// Fits the model. x: n x p (p may be 0), category: 0..levels-1 with every level observed, cluster: 0..G-1.
+OrdinalFit fit_ordinal(const Eigen::MatrixXd& x, const std::vector<int>& category, int levels,
+                       const std::vector<int>& cluster, const FitOptions& options = {});
+
+/// Category probabilities P(Y = c), c = 0..K-1, for one linear predictor b'x.
+void category_probabilities(const Eigen::VectorXd& thresholds, double linear_predictor, double* probabilities);
+
+/// Index of the largest probability; ties within `tie_tolerance` go to the lowest category.
+int most_probable(const double* probabilities, int levels, double tie_tolerance = 1e-7);
+
+/// Upper tail of the chi-square distribution (GSL).
+double chi2_upper_tail(double chi2, double df);
+}  // namespace eti::scoring
