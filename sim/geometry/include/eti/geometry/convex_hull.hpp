@@ -5,6 +5,8 @@
 #include <span>
 #include <vector>
 
+#include "eti/geometry/triangle_mesh.hpp"
+
 namespace eti::geometry {
 struct FacePlane {
   Eigen::Vector3d normal;  // outward unit normal
@@ -24,13 +26,17 @@ class ConvexHull {
   /// Signed distance of a local point to the largest-violation plane: exact inside, a lower bound outside.
   double plane_distance(const Eigen::Vector3d& point, std::size_t* plane_index = nullptr) const;
 
+  /// The hull's surface as a closed triangle mesh (BVH closest points for outside queries, ray casts).
+  const TriangleMesh& surface() const { return *surface_; }
+
+  /// Used by build(); `triangles` must form a closed outward surface over `vertices`.
   ConvexHull(std::vector<Eigen::Vector3d> vertices, std::vector<Eigen::Vector3i> triangles,
-             std::vector<FacePlane> planes)
-      : vertices_(std::move(vertices)), triangles_(std::move(triangles)), planes_(std::move(planes)) {}
+             std::vector<FacePlane> planes);
 
  private:
   std::vector<Eigen::Vector3d> vertices_;
   std::vector<Eigen::Vector3i> triangles_;
   std::vector<FacePlane> planes_;
+  std::shared_ptr<const TriangleMesh> surface_;
 };
 }  // namespace eti::geometry
