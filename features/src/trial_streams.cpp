@@ -1,0 +1,138 @@
+#include "eti/features/trial_streams.hpp"
+
+#include <fmt/format.h>
+#include <fmt/ranges.h>
+
+#include <cmath>
+#include <type_traits>
+
+#include "eti/common/error.hpp"
+#include "eti/common/h5.hpp"
+#include "eti/schema/trial_log.hpp"
+
+namespace eti::features {
+namespace {
+std::string required_string(hid_t meta, const char* name) {
+  if (!h5::has_attribute(meta, name)) throw Error(fmt::format("meta has no attribute '{}'", name));
+  return h5::read_string_attribute(meta, name);
+}
+
+template <class T>
+Stream<T> read_stream(hid_t root, const std::string& path, std::size_t frames, std::size_t width) {
+  Stream<T> stream;
+  if (!h5::is_dataset(root, path)) {
+    stream.missing_reason = fmt::format("no {} in the log", path);
+    return stream;
+  }
+  try {
+    std::vector<hsize_t> shape;
+    stream.values = h5::read_dataset<T>(root, path, &shape);
+    const bool shape_ok = !shape.empty() && shape[0] == frames &&
+                          (width == 1 ? shape.size() == 1 : shape.size() == 2 && shape[1] == width);
+    if (!shape_ok) {
+      stream.missing_reason = fmt::format("{} has shape [{}], expected {} frames{}", path, fmt::join(shape, "x"),
+                                          frames, width == 1 ? "" : fmt::format(" x {}", width));
+    } else if constexpr (std::is_floating_point_v<T>) {
+      for (std::size_t i = 0; i < stream.values.size(); ++i)
+        if (!std::isfinite(stream.values[i])) {
+          stream.missing_reason = fmt::format("{} is not finite at frame {}", path, i / width);
+          break;
+        }
+    }
+  } catch (const Error& e) {
+    stream.missing_reason = fmt::format("{} is unreadable ({})", path, e.what());
+  }
+  if (!stream.missing_reason.empty()) stream.values.clear();
+  return stream;
+}
+
+std::string outcome_name(double code) {
+  switch (static_cast<int>(std::lround(code))) {
+    case 1:
+      return "trachea";
+    case 2:
+      return "esophagus";
+    case 3:
+      return "aborted";
+    default:
+      return "none";
+  }
+}
+}  // namespace
+
+TrialStreams read_trial_streams(const std::filesystem::path& path) {
+  try {
+    h5::Handle file = schema::open_trial_log(path);
+    const hid_t root = file.get();
+    TrialStreams trial;
+    if (!h5::is_group(root, "meta")) throw Error("no 'meta' group");
+    h5::Handle meta = h5::open_group(root, "meta");
+    trial.trial_id = required_string(meta.get(), "trial_id");
+    trial.subject_id = required_string(meta.get(), "subject_id");
+    trial.session_id = required_string(meta.get(), "session_id");
+    trial.condition = required_string(meta.get(), "condition");
+    if (!h5::has_attribute(meta.get(), "dt_s")) throw Error("meta has no attribute 'dt_s'");
+    trial.dt_s = h5::read_double_attribute(meta.get(), "dt_s");
+    if (!(trial.dt_s > 0) || !std::isfinite(trial.dt_s))
+      throw Error(fmt::format("meta/dt_s {} is not > 0", trial.dt_s));
+
+    if (!h5::is_dataset(root, "frames/time_s")) throw Error("no frames/time_s");
+    trial.time_s = h5::read_dataset<double>(root, "frames/time_s");
+    if (trial.time_s.empty()) throw Error("frames/time_s is empty");
+    for (std::size_t i = 0; i < trial.time_s.size(); ++i) {
+      if (!std::isfinite(trial.time_s[i])) throw Error(fmt::format("frames/time_s is not finite at frame {}", i));
+      if (i > 0 && !(trial.time_s[i] > trial.time_s[i - 1]))
+        throw Error(fmt::format("frames/time_s does not increase at frame {}", i));
+    }
+
+    if (!h5::is_dataset(root, "events/time_s") || !h5::is_dataset(root, "events/kind"))
+      throw Error("no events/time_s or events/kind");
+    const auto event_time = h5::read_dataset<double>(root, "events/time_s");
+    const auto event_kind = h5::read_dataset<std::int32_t>(root, "events/kind");
+    std::vector<double> event_value(event_time.size(), 0.0);
+    if (h5::is_dataset(root, "events/value")) event_value = h5::read_dataset<double>(root, "events/value");
+    if (event_kind.size() != event_time.size() || event_value.size() != event_time.size())
+      throw Error("events/time_s, events/kind and events/value differ in length");
+    for (std::size_t i = 0; i < event_time.size(); ++i) {
+      if (!std::isfinite(event_time[i])) throw Error(fmt::format("events/time_s is not finite at event {}", i));
+      if (i > 0 && event_time[i] < event_time[i - 1])
+        throw Error(fmt::format("events/time_s decreases at event {}", i));
+      trial.events.push_back({event_time[i], event_kind[i], event_value[i]});
+    }
+
+    if (h5::is_group(root, "outcome")) {
+      h5::Handle outcome = h5::open_group(root, "outcome");
+      if (h5::has_attribute(outcome.get(), "result"))
+        trial.outcome = h5::read_string_attribute(outcome.get(), "result");
+      if (h5::has_attribute(outcome.get(), "placement_time_s"))
+        trial.placement_time_s = h5::read_double_attribute(outcome.get(), "placement_time_s");
+      if (h5::has_attribute(outcome.get(), "end_time_s"))
+        trial.end_time_s = h5::read_double_attribute(outcome.get(), "end_time_s");
+    } else {
+      for (const TimedEvent& event : trial.events)
+        if (event.kind == 14) trial.outcome = outcome_name(event.value);
+    }
+    if (trial.outcome != "none" && trial.outcome != "trachea" && trial.outcome != "esophagus" &&
+        trial.outcome != "aborted")
+      throw Error(fmt::format("outcome/result '{}' is not none, trachea, esophagus or aborted", trial.outcome));
+
+    const std::size_t frames = trial.time_s.size();
+    trial.blade_in_mouth = read_stream<std::uint8_t>(root, "probes/blade_in_mouth", frames, 1);
+    trial.ett_in_mouth = read_stream<std::uint8_t>(root, "probes/ett_in_mouth", frames, 1);
+    trial.blade_on_epiglottis = read_stream<std::uint8_t>(root, "probes/blade_on_epiglottis", frames, 1);
+    trial.gum_force_N = read_stream<double>(root, "probes/gum_force_N", frames, 1);
+    trial.insertion_depth_m = read_stream<double>(root, "probes/insertion_depth_m", frames, 1);
+    trial.blade_pitch_rad = read_stream<double>(root, "probes/blade_pitch_rad", frames, 1);
+    trial.blade_yaw_rad = read_stream<double>(root, "probes/blade_yaw_rad", frames, 1);
+    trial.glottic_opening_frac = read_stream<double>(root, "probes/glottic_opening_frac", frames, 1);
+    trial.ett_tip_velocity_m_per_s = read_stream<double>(root, "probes/ett_tip_velocity_m_per_s", frames, 3);
+    trial.head_angle_rad = read_stream<double>(root, "frames/controls/head_angle_rad", frames, 1);
+    return trial;
+  } catch (const Error& e) {
+    const std::string message = e.what();
+    // open_trial_log already names the file; add it where the message does not.
+    if (message.rfind(path.string(), 0) == 0) throw;
+    throw Error(fmt::format("{}: {}", path.string(), message));
+  }
+}
+}  // namespace eti::features
