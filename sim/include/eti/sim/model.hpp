@@ -1,0 +1,190 @@
+#pragma once
+// The compiled, immutable description of a particle scene: particles' rest data, masses and phases, constraints,
+// clusters, kinematic frames, collision shapes, fluid material and solver settings. Build one with ModelBuilder
+// (builder.hpp); everything that changes while the scene runs lives in State (state.hpp).
+#include <Eigen/Core>
+#include <cstdint>
+#include <optional>
+#include <vector>
+
+#include "eti/geometry/pose.hpp"
+#include "eti/geometry/shapes.hpp"
+
+namespace eti::sim {
+using Pose = eti::geometry::Pose;
+
+/// How hard a constraint is enforced. `pbd`: the seed's stiffness k in [0, 1], which scales every projection (so the
+/// effective stiffness depends on iterations and time step). `xpbd`: compliance alpha >= 0 (inverse stiffness, in the
+/// constraint's units: m/N for distances, rad/(N m) for bending angles); 0 is rigid. XPBD is independent of the
+/// iteration count and of the time step, and its multiplier divided by h^2 is the constraint force.
+struct Stiffness {
+  enum class Kind : std::uint8_t { pbd, xpbd };
+  Kind kind = Kind::pbd;
+  double value = 1.0;
+
+  static Stiffness pbd(double k) { return {Kind::pbd, k}; }
+  static Stiffness xpbd(double compliance) { return {Kind::xpbd, compliance}; }
+  static Stiffness rigid() { return {Kind::xpbd, 0.0}; }
+};
+
+/// Particle phase: which object (group) a particle belongs to and how it collides (seed 4.2).
+namespace phase_flags {
+inline constexpr std::uint8_t self_collide = 1;  // collide with particles of the same group
+inline constexpr std::uint8_t fluid = 2;         // carries a PBF density constraint
+}  // namespace phase_flags
+inline constexpr std::uint32_t all_channels = 0xffffffffu;
+
+struct Phase {
+  std::int32_t group = 0;
+  std::uint8_t flags = 0;
+  /// Particles collide with particles or shapes only when their channel masks share a bit; 0 collides with nothing.
+  std::uint32_t channels = all_channels;
+};
+
+/// |p_a - p_b| - rest_length; stretch applies when longer than rest, compress when shorter.
+struct DistanceConstraint {
+  std::int32_t a = -1;
+  std::int32_t b = -1;
+  double rest_length_m = 0.0;
+  Stiffness stretch;
+  Stiffness compress;
+};
+
+/// Dihedral angle between triangles (wing_a, edge_a, edge_b) and (wing_b, edge_b, edge_a) about the shared edge,
+/// minus the rest angle (0 for a flat sheet). Independent of edge lengths (seed eq. 4.16).
+struct BendingConstraint {
+  std::int32_t wing_a = -1;
+  std::int32_t wing_b = -1;
+  std::int32_t edge_a = -1;
+  std::int32_t edge_b = -1;
+  double rest_angle_rad = 0.0;
+  Stiffness stiffness;
+};
+
+/// Particle held at a point fixed in a kinematic frame: |p - frame(local_offset)| (rest length 0).
+struct FrameAttachment {
+  std::int32_t particle = -1;
+  std::int32_t frame = -1;
+  Eigen::Vector3d local_offset_m = Eigen::Vector3d::Zero();
+  Stiffness stiffness;
+};
+
+/// A kinematic particle (zero inverse mass) whose position is set from a frame each substep.
+struct KinematicBinding {
+  std::int32_t particle = -1;
+  std::int32_t frame = -1;
+  Eigen::Vector3d local_offset_m = Eigen::Vector3d::Zero();
+};
+
+/// Shape-matching clusters (seed 4.5.3-4.5.4) in compressed rows: cluster c owns members [offsets[c], offsets[c+1]).
+/// Goals of overlapping clusters are blended per particle (seed eq. 4.21). A single cluster with stiffness 1 is a
+/// rigid body.
+struct ClusterSet {
+  std::vector<std::int32_t> offsets{0};
+  std::vector<std::int32_t> members;                   // particle indices
+  std::vector<std::int32_t> member_clusters;           // the cluster of each membership slot
+  std::vector<double> member_weights;                  // m_i / (number of clusters holding particle i)
+  std::vector<Eigen::Vector3d> member_rest_offsets_m;  // rest position minus the cluster's weighted rest centre
+  std::vector<double> stiffness;                       // alpha in [0, 1] per cluster
+  std::vector<Eigen::Vector3d> rest_centers_m;
+  std::vector<double> total_weights;
+  std::vector<std::uint8_t> volumetric;  // rest shape spans 3D (inversion is detectable)
+  // Per particle, the membership slots that hold its goals: slots [particle_offsets[i], particle_offsets[i+1]).
+  std::vector<std::int32_t> particle_offsets;
+  std::vector<std::int32_t> particle_slots;
+
+  std::size_t size() const { return stiffness.size(); }
+  bool empty() const { return stiffness.empty(); }
+};
+
+/// Collision material of a shape; a particle touches it when their channel masks share a bit.
+struct ShapeMaterial {
+  double margin_m = 0.0;  // contacts are made this far beyond touching (speculative), so fast particles do not tunnel
+  double static_friction = 0.0;
+  double dynamic_friction = 0.0;
+  std::uint32_t channels = all_channels;
+};
+
+/// A collision shape placed in the world by `local_pose` relative to a kinematic frame (frame -1: the world, static).
+struct Shape {
+  eti::geometry::ShapeGeometry geometry;
+  Pose local_pose;
+  std::int32_t frame = -1;
+  ShapeMaterial material;
+};
+
+/// Position-based fluids (Macklin & Mueller 2013) for particles flagged phase_flags::fluid.
+struct FluidSettings {
+  double rest_density_kg_per_m3 = 1000.0;
+  double kernel_radius_m = 0.0;  // smoothing length h of the poly6 / spiky kernels
+  double relaxation = 1e-6;      // CFM epsilon, relative to the constraint gradient scale (1/h^2)
+  double tensile_k = 0.1;        // artificial pressure s_corr = -k (W(r)/W(dq))^n
+  double tensile_n = 4.0;
+  double tensile_dq_ratio = 0.2;   // dq = ratio * h
+  double xsph_viscosity = 0.01;    // c in v_i += c sum_j (v_j - v_i) W_ij m/rho_j
+  double vorticity_epsilon = 0.0;  // vorticity confinement strength (m/s^2 scale); 0 disables it
+};
+
+enum class InvertedClusterPolicy : std::uint8_t { fail, recover };
+
+struct SolverSettings {
+  double frame_dt_s = 1.0 / 60.0;
+  int substeps = 1;
+  int iterations = 1;
+  Eigen::Vector3d gravity_m_per_s2{0.0, -9.81, 0.0};
+  double damping_per_s = 0.0;  // velocities decay as exp(-damping * t)
+  /// Collision radius of every particle (seed 3.7: "a single collision radius"); particles touch at 2 radii.
+  double particle_radius_m = 0.0;
+  double particle_collision_margin_m = 0.0;  // neighbour search reach beyond touching
+  double particle_friction = 0.0;            // particle-particle friction coefficient
+  double collision_relaxation = 1.0;         // Jacobi averaging factor (omega) for particle contacts
+  int max_shape_contacts_per_particle = 4;
+  /// Speed that declares the state exploding (explicit failure rather than garbage).
+  double max_speed_m_per_s = 1000.0;
+  InvertedClusterPolicy inverted_clusters = InvertedClusterPolicy::fail;
+};
+
+/// The compiled scene. Built only by ModelBuilder::build(), which validates everything and precomputes the solver's
+/// data (constraint colourings, cluster rest data); never changes afterwards.
+struct Model {
+  SolverSettings settings;
+
+  // Particles.
+  std::vector<Eigen::Vector3d> rest_positions_m;
+  std::vector<Eigen::Vector3d> initial_velocities_m_per_s;
+  std::vector<double> masses_kg;              // the declared mass (used for cluster weights even when pinned)
+  std::vector<double> inverse_masses_per_kg;  // 0 for pinned and kinematic particles
+  std::vector<Phase> phases;
+
+  // Constraints, in the order they were added (their index is what the builder returned).
+  std::vector<DistanceConstraint> distances;
+  std::vector<DistanceConstraint> particle_attachments;
+  std::vector<BendingConstraint> bendings;
+  std::vector<FrameAttachment> frame_attachments;
+  std::vector<KinematicBinding> kinematic_bindings;
+  ClusterSet clusters;
+
+  // Kinematic frames (driven by StepInputs) and collision shapes.
+  std::vector<Pose> initial_frame_poses;
+  std::vector<Shape> shapes;
+
+  std::optional<FluidSettings> fluid;
+
+  /// Solver order for Gauss-Seidel groups: indices into the lists above, grouped by colour so that no two constraints
+  /// of one colour move the same particle; colour k is [colour_starts[k], colour_starts[k+1]).
+  struct Colouring {
+    std::vector<std::int32_t> order;
+    std::vector<std::int32_t> colour_starts{0};
+  };
+  Colouring distance_colouring;
+  Colouring attachment_colouring;
+  Colouring bending_colouring;
+  Colouring frame_attachment_colouring;
+
+  std::vector<std::int32_t> fluid_particles;  // ascending
+  bool particle_collisions = false;           // some pair of particles can collide (radius > 0, channels overlap)
+
+  std::size_t particle_count() const { return rest_positions_m.size(); }
+  double substep_dt_s() const { return settings.frame_dt_s / settings.substeps; }
+};
+}  // namespace eti::sim

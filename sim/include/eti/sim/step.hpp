@@ -1,0 +1,28 @@
+#pragma once
+// Advancing time: step() is the only function that changes a State's physical part.
+#include <vector>
+
+#include "eti/sim/model.hpp"
+#include "eti/sim/state.hpp"
+
+namespace eti::sim {
+/// What the outside world sets for one frame.
+struct StepInputs {
+  /// Target pose of every kinematic frame at the end of this frame (empty: frames keep their poses). Frames move
+  /// by linear/spherical interpolation across the substeps, and shapes on them move with them.
+  std::vector<Pose> frame_poses;
+};
+
+/// How to run (never what is computed: results are bit-identical for every thread count).
+struct ExecutionOptions {
+  int threads = 0;                // 0: OpenMP's default
+  bool compute_residuals = true;  // fill State::residuals after the step
+};
+
+/// Advances `state` by one frame (settings.frame_dt_s, in settings.substeps substeps of settings.iterations
+/// iterations). Returns the state's status: when the solver meets a non-finite value, an exploding speed or a
+/// degenerate/inverted cluster it stops, sets State::status and State::failure, and leaves the positions of the last
+/// good substep; a failed state is not stepped again. Throws eti::Error for inputs that do not fit the model.
+SolverStatus step(const Model& model, State& state, const StepInputs& inputs = {},
+                  const ExecutionOptions& options = {});
+}  // namespace eti::sim

@@ -1,0 +1,348 @@
+// ModelBuilder: validation and compilation of a particle scene into an immutable Model.
+#include "eti/sim/builder.hpp"
+
+#include <fmt/format.h>
+
+#include <Eigen/Eigenvalues>
+#include <algorithm>
+#include <array>
+#include <cmath>
+#include <map>
+#include <string>
+
+#include "colouring.hpp"
+#include "eti/common/error.hpp"
+#include "solver_parts.hpp"
+
+namespace eti::sim {
+namespace {
+bool finite(const Eigen::Vector3d& v) { return v.allFinite(); }
+
+void check_stiffness(const Stiffness& stiffness, const std::string& what) {
+  if (stiffness.kind == Stiffness::Kind::pbd) {
+    if (!(stiffness.value >= 0.0 && stiffness.value <= 1.0))
+      throw Error(fmt::format("{}: PBD stiffness {} is outside [0, 1]", what, stiffness.value));
+  } else if (!(stiffness.value >= 0.0) || !std::isfinite(stiffness.value)) {
+    throw Error(fmt::format("{}: XPBD compliance {} must be finite and >= 0", what, stiffness.value));
+  }
+}
+
+void check_settings(const SolverSettings& s) {
+  if (!(s.frame_dt_s > 0.0) || !std::isfinite(s.frame_dt_s))
+    throw Error(fmt::format("solver settings: frame_dt_s {} must be finite and > 0", s.frame_dt_s));
+  if (s.substeps < 1) throw Error(fmt::format("solver settings: substeps {} must be >= 1", s.substeps));
+  if (s.iterations < 1) throw Error(fmt::format("solver settings: iterations {} must be >= 1", s.iterations));
+  if (!finite(s.gravity_m_per_s2)) throw Error("solver settings: gravity is not finite");
+  if (!(s.damping_per_s >= 0.0) || !std::isfinite(s.damping_per_s))
+    throw Error(fmt::format("solver settings: damping_per_s {} must be finite and >= 0", s.damping_per_s));
+  if (!(s.particle_radius_m >= 0.0) || !std::isfinite(s.particle_radius_m))
+    throw Error(fmt::format("solver settings: particle_radius_m {} must be finite and >= 0", s.particle_radius_m));
+  if (!(s.particle_collision_margin_m >= 0.0) || !std::isfinite(s.particle_collision_margin_m))
+    throw Error("solver settings: particle_collision_margin_m must be finite and >= 0");
+  if (!(s.particle_friction >= 0.0) || !std::isfinite(s.particle_friction))
+    throw Error("solver settings: particle_friction must be finite and >= 0");
+  if (!(s.collision_relaxation > 0.0 && s.collision_relaxation <= 2.0))
+    throw Error(fmt::format("solver settings: collision_relaxation {} is outside (0, 2]", s.collision_relaxation));
+  if (s.max_shape_contacts_per_particle < 1 || s.max_shape_contacts_per_particle > 255)
+    throw Error("solver settings: max_shape_contacts_per_particle must be in [1, 255]");
+  if (!(s.max_speed_m_per_s > 0.0)) throw Error("solver settings: max_speed_m_per_s must be > 0");
+}
+
+void check_fluid(const FluidSettings& f) {
+  if (!(f.rest_density_kg_per_m3 > 0.0) || !std::isfinite(f.rest_density_kg_per_m3))
+    throw Error("fluid: rest_density_kg_per_m3 must be finite and > 0");
+  if (!(f.kernel_radius_m > 0.0) || !std::isfinite(f.kernel_radius_m))
+    throw Error("fluid: kernel_radius_m must be finite and > 0");
+  if (!(f.relaxation > 0.0) || !std::isfinite(f.relaxation)) throw Error("fluid: relaxation must be finite and > 0");
+  if (!(f.tensile_k >= 0.0) || !(f.tensile_n > 0.0) || !(f.tensile_dq_ratio > 0.0 && f.tensile_dq_ratio < 1.0))
+    throw Error("fluid: tensile correction needs k >= 0, n > 0 and 0 < dq_ratio < 1");
+  if (!(f.xsph_viscosity >= 0.0 && f.xsph_viscosity <= 1.0)) throw Error("fluid: xsph_viscosity must be in [0, 1]");
+  if (!(f.vorticity_epsilon >= 0.0) || !std::isfinite(f.vorticity_epsilon))
+    throw Error("fluid: vorticity_epsilon must be finite and >= 0");
+}
+
+}  // namespace
+
+/// Dihedral angle at rest, the same function the solver uses.
+static double rest_dihedral(const Model& m, const BendingConstraint& b) {
+  const auto& x = m.rest_positions_m;
+  return detail::dihedral_angle(x[static_cast<std::size_t>(b.wing_a)], x[static_cast<std::size_t>(b.wing_b)],
+                                x[static_cast<std::size_t>(b.edge_a)], x[static_cast<std::size_t>(b.edge_b)]);
+}
+
+void ModelBuilder::check_particle(std::int32_t particle, const char* what) const {
+  if (particle < 0 || static_cast<std::size_t>(particle) >= model_.rest_positions_m.size())
+    throw Error(
+        fmt::format("{}: particle {} does not exist ({} particles)", what, particle, model_.rest_positions_m.size()));
+}
+
+const Eigen::Vector3d& ModelBuilder::position(std::int32_t particle) const {
+  check_particle(particle, "position");
+  return model_.rest_positions_m[static_cast<std::size_t>(particle)];
+}
+
+std::int32_t ModelBuilder::add_particle(const Eigen::Vector3d& position_m, double mass_kg, const Phase& phase,
+                                        const Eigen::Vector3d& velocity_m_per_s) {
+  const auto index = static_cast<std::int32_t>(model_.rest_positions_m.size());
+  if (!finite(position_m) || !finite(velocity_m_per_s))
+    throw Error(fmt::format("particle {}: position or velocity is not finite", index));
+  if (!(mass_kg >= 0.0) || !std::isfinite(mass_kg))
+    throw Error(fmt::format("particle {}: mass {} kg must be finite and >= 0", index, mass_kg));
+  model_.rest_positions_m.push_back(position_m);
+  model_.initial_velocities_m_per_s.push_back(velocity_m_per_s);
+  model_.masses_kg.push_back(mass_kg);
+  model_.inverse_masses_per_kg.push_back(mass_kg > 0.0 ? 1.0 / mass_kg : 0.0);
+  model_.phases.push_back(phase);
+  return index;
+}
+
+void ModelBuilder::pin(std::int32_t particle) {
+  check_particle(particle, "pin");
+  model_.inverse_masses_per_kg[static_cast<std::size_t>(particle)] = 0.0;
+  model_.initial_velocities_m_per_s[static_cast<std::size_t>(particle)].setZero();
+}
+
+std::int32_t ModelBuilder::add_distance(std::int32_t a, std::int32_t b, Stiffness stretch) {
+  return add_distance(a, b, stretch, stretch);
+}
+
+std::int32_t ModelBuilder::add_distance(std::int32_t a, std::int32_t b, Stiffness stretch, Stiffness compress,
+                                        double rest_length_m) {
+  const auto index = static_cast<std::int32_t>(model_.distances.size());
+  const std::string what = fmt::format("distance constraint {}", index);
+  check_particle(a, what.c_str());
+  check_particle(b, what.c_str());
+  if (a == b) throw Error(fmt::format("{}: joins particle {} to itself", what, a));
+  check_stiffness(stretch, what);
+  check_stiffness(compress, what);
+  if (rest_length_m < 0.0) rest_length_m = (position(a) - position(b)).norm();
+  if (!std::isfinite(rest_length_m)) throw Error(fmt::format("{}: rest length is not finite", what));
+  model_.distances.push_back({a, b, rest_length_m, stretch, compress});
+  return index;
+}
+
+std::int32_t ModelBuilder::add_bending(std::int32_t wing_a, std::int32_t wing_b, std::int32_t edge_a,
+                                       std::int32_t edge_b, Stiffness stiffness) {
+  const auto index = static_cast<std::int32_t>(model_.bendings.size());
+  const std::string what = fmt::format("bending constraint {}", index);
+  for (const std::int32_t p : {wing_a, wing_b, edge_a, edge_b}) check_particle(p, what.c_str());
+  std::array<std::int32_t, 4> ids{wing_a, wing_b, edge_a, edge_b};
+  std::sort(ids.begin(), ids.end());
+  if (std::adjacent_find(ids.begin(), ids.end()) != ids.end())
+    throw Error(fmt::format("{}: its four particles must be distinct", what));
+  check_stiffness(stiffness, what);
+  const Eigen::Vector3d edge = position(edge_b) - position(edge_a);
+  const double area_a = edge.cross(position(wing_a) - position(edge_a)).norm();
+  const double area_b = edge.cross(position(wing_b) - position(edge_a)).norm();
+  if (!(area_a > 1e-12 * edge.squaredNorm()) || !(area_b > 1e-12 * edge.squaredNorm()))
+    throw Error(fmt::format("{}: a triangle is degenerate at rest", what));
+  BendingConstraint bending{wing_a, wing_b, edge_a, edge_b, 0.0, stiffness};
+  bending.rest_angle_rad = rest_dihedral(model_, bending);
+  model_.bendings.push_back(bending);
+  return index;
+}
+
+std::int32_t ModelBuilder::add_particle_attachment(std::int32_t a, std::int32_t b, Stiffness stiffness) {
+  const auto index = static_cast<std::int32_t>(model_.particle_attachments.size());
+  const std::string what = fmt::format("particle attachment {}", index);
+  check_particle(a, what.c_str());
+  check_particle(b, what.c_str());
+  if (a == b) throw Error(fmt::format("{}: attaches particle {} to itself", what, a));
+  check_stiffness(stiffness, what);
+  model_.particle_attachments.push_back({a, b, (position(a) - position(b)).norm(), stiffness, stiffness});
+  return index;
+}
+
+std::int32_t ModelBuilder::add_frame(const Pose& initial_pose) {
+  const auto index = static_cast<std::int32_t>(model_.initial_frame_poses.size());
+  if (!finite(initial_pose.position) || !initial_pose.orientation.coeffs().allFinite() ||
+      std::abs(initial_pose.orientation.norm() - 1.0) > 1e-9)
+    throw Error(fmt::format("frame {}: pose must be finite with a unit quaternion", index));
+  model_.initial_frame_poses.push_back(initial_pose);
+  return index;
+}
+
+std::int32_t ModelBuilder::add_frame_attachment(std::int32_t particle, std::int32_t frame, Stiffness stiffness) {
+  const auto index = static_cast<std::int32_t>(model_.frame_attachments.size());
+  const std::string what = fmt::format("frame attachment {}", index);
+  check_particle(particle, what.c_str());
+  if (frame < 0 || static_cast<std::size_t>(frame) >= model_.initial_frame_poses.size())
+    throw Error(fmt::format("{}: frame {} does not exist", what, frame));
+  check_stiffness(stiffness, what);
+  const Pose& pose = model_.initial_frame_poses[static_cast<std::size_t>(frame)];
+  model_.frame_attachments.push_back({particle, frame, pose.inverse_apply(position(particle)), stiffness});
+  return index;
+}
+
+void ModelBuilder::bind_to_frame(std::int32_t particle, std::int32_t frame) {
+  check_particle(particle, "bind_to_frame");
+  if (frame < 0 || static_cast<std::size_t>(frame) >= model_.initial_frame_poses.size())
+    throw Error(fmt::format("bind_to_frame: frame {} does not exist", frame));
+  for (const KinematicBinding& existing : model_.kinematic_bindings)
+    if (existing.particle == particle)
+      throw Error(fmt::format("bind_to_frame: particle {} is already kinematic", particle));
+  const Pose& pose = model_.initial_frame_poses[static_cast<std::size_t>(frame)];
+  model_.kinematic_bindings.push_back({particle, frame, pose.inverse_apply(position(particle))});
+  model_.inverse_masses_per_kg[static_cast<std::size_t>(particle)] = 0.0;
+}
+
+std::int32_t ModelBuilder::add_cluster(std::span<const std::int32_t> members, double stiffness) {
+  const auto index = static_cast<std::int32_t>(cluster_members_.size());
+  const std::string what = fmt::format("cluster {}", index);
+  if (members.size() < 3) throw Error(fmt::format("{}: needs at least 3 particles, has {}", what, members.size()));
+  std::vector<std::int32_t> sorted(members.begin(), members.end());
+  for (const std::int32_t p : sorted) check_particle(p, what.c_str());
+  std::sort(sorted.begin(), sorted.end());
+  if (std::adjacent_find(sorted.begin(), sorted.end()) != sorted.end())
+    throw Error(fmt::format("{}: lists a particle twice", what));
+  if (!(stiffness >= 0.0 && stiffness <= 1.0))
+    throw Error(fmt::format("{}: stiffness {} is outside [0, 1]", what, stiffness));
+  cluster_members_.push_back(std::move(sorted));
+  cluster_stiffness_.push_back(stiffness);
+  return index;
+}
+
+std::int32_t ModelBuilder::add_shape(const eti::geometry::ShapeGeometry& geometry, const Pose& local_pose,
+                                     const ShapeMaterial& material, std::int32_t frame) {
+  const auto index = static_cast<std::int32_t>(model_.shapes.size());
+  const std::string what = fmt::format("shape {}", index);
+  eti::geometry::validate_shape(geometry);
+  if (frame < -1 || frame >= static_cast<std::int32_t>(model_.initial_frame_poses.size()))
+    throw Error(fmt::format("{}: frame {} does not exist", what, frame));
+  if (!finite(local_pose.position) || std::abs(local_pose.orientation.norm() - 1.0) > 1e-9)
+    throw Error(fmt::format("{}: pose must be finite with a unit quaternion", what));
+  if (!(material.margin_m >= 0.0) || !std::isfinite(material.margin_m) || !(material.static_friction >= 0.0) ||
+      !(material.dynamic_friction >= 0.0) || !std::isfinite(material.static_friction) ||
+      !std::isfinite(material.dynamic_friction))
+    throw Error(fmt::format("{}: margin and friction coefficients must be finite and >= 0", what));
+  model_.shapes.push_back({geometry, local_pose, frame, material});
+  return index;
+}
+
+namespace {
+void compile_clusters(Model& model, const std::vector<std::vector<std::int32_t>>& members,
+                      const std::vector<double>& stiffness) {
+  ClusterSet& set = model.clusters;
+  const std::size_t n = model.particle_count();
+  std::vector<std::int32_t> membership_count(n, 0);
+  for (const auto& list : members)
+    for (const std::int32_t p : list) ++membership_count[static_cast<std::size_t>(p)];
+  for (std::size_t c = 0; c < members.size(); ++c) {
+    double total = 0.0;
+    Eigen::Vector3d centre = Eigen::Vector3d::Zero();
+    for (const std::int32_t p : members[c]) {
+      const auto i = static_cast<std::size_t>(p);
+      const double weight = model.masses_kg[i] / membership_count[i];
+      total += weight;
+      centre += weight * model.rest_positions_m[i];
+    }
+    if (!(total > 0.0)) throw Error(fmt::format("cluster {}: its particles have no mass", c));
+    centre /= total;
+    Eigen::Matrix3d spread = Eigen::Matrix3d::Zero();
+    for (const std::int32_t p : members[c]) {
+      const auto i = static_cast<std::size_t>(p);
+      const double weight = model.masses_kg[i] / membership_count[i];
+      const Eigen::Vector3d offset = model.rest_positions_m[i] - centre;
+      spread += weight * offset * offset.transpose();
+      set.members.push_back(p);
+      set.member_clusters.push_back(static_cast<std::int32_t>(c));
+      set.member_weights.push_back(weight);
+      set.member_rest_offsets_m.push_back(offset);
+    }
+    Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> eigen(spread, Eigen::EigenvaluesOnly);
+    const Eigen::Vector3d values = eigen.eigenvalues();  // ascending
+    if (!(values[1] > 1e-12 * values[2]))
+      throw Error(fmt::format("cluster {}: its rest particles are collinear (shape matching is undefined)", c));
+    set.volumetric.push_back(values[0] > 1e-6 * values[2] ? 1 : 0);
+    set.offsets.push_back(static_cast<std::int32_t>(set.members.size()));
+    set.stiffness.push_back(stiffness[c]);
+    set.rest_centers_m.push_back(centre);
+    set.total_weights.push_back(total);
+  }
+  // Per particle, its slots in ascending cluster order.
+  set.particle_offsets.assign(n + 1, 0);
+  for (const std::int32_t p : set.members) ++set.particle_offsets[static_cast<std::size_t>(p) + 1];
+  for (std::size_t i = 0; i < n; ++i) set.particle_offsets[i + 1] += set.particle_offsets[i];
+  set.particle_slots.resize(set.members.size());
+  std::vector<std::int32_t> fill(set.particle_offsets.begin(), set.particle_offsets.end() - 1);
+  for (std::size_t slot = 0; slot < set.members.size(); ++slot)
+    set.particle_slots[static_cast<std::size_t>(fill[static_cast<std::size_t>(set.members[slot])]++)] =
+        static_cast<std::int32_t>(slot);
+}
+
+/// Whether any two particles could ever collide (so that a scene without collisions builds no hash).
+bool any_collision_pair(const Model& model) {
+  if (!(model.settings.particle_radius_m > 0.0)) return false;
+  struct GroupInfo {
+    std::size_t solid_count = 0;
+    std::size_t count = 0;
+    bool self_collide = false;
+    std::uint32_t channels = 0;
+  };
+  std::map<std::int32_t, GroupInfo> groups;
+  for (const Phase& phase : model.phases) {
+    if (phase.channels == 0) continue;
+    GroupInfo& info = groups[phase.group];
+    ++info.count;
+    if (!(phase.flags & phase_flags::fluid)) ++info.solid_count;
+    info.self_collide = info.self_collide || (phase.flags & phase_flags::self_collide);
+    info.channels |= phase.channels;
+  }
+  for (const auto& [group, info] : groups)
+    if (info.self_collide && info.count >= 2 && info.solid_count >= 1) return true;
+  for (auto a = groups.begin(); a != groups.end(); ++a)
+    for (auto b = std::next(a); b != groups.end(); ++b)
+      if ((a->second.channels & b->second.channels) != 0 && (a->second.solid_count + b->second.solid_count) > 0)
+        return true;
+  return false;
+}
+}  // namespace
+
+Model ModelBuilder::build() const {
+  Model model = model_;
+  check_settings(model.settings);
+  const std::size_t n = model.particle_count();
+
+  // Fluid particles: dynamic, one mass, and a fluid material declared.
+  for (std::size_t i = 0; i < n; ++i)
+    if (model.phases[i].flags & phase_flags::fluid) model.fluid_particles.push_back(static_cast<std::int32_t>(i));
+  if (!model.fluid_particles.empty()) {
+    if (!model.fluid) throw Error("particles are flagged fluid but no fluid settings were given (set_fluid)");
+    check_fluid(*model.fluid);
+    const double mass = model.masses_kg[static_cast<std::size_t>(model.fluid_particles.front())];
+    for (const std::int32_t p : model.fluid_particles) {
+      const auto i = static_cast<std::size_t>(p);
+      if (model.inverse_masses_per_kg[i] == 0.0)
+        throw Error(fmt::format("fluid particle {} is pinned or kinematic; fluid particles must be dynamic", p));
+      if (std::abs(model.masses_kg[i] - mass) > 1e-12 * mass)
+        throw Error(fmt::format("fluid particle {} has mass {} kg, others {} kg; one fluid has one particle mass", p,
+                                model.masses_kg[i], mass));
+    }
+  } else {
+    model.fluid.reset();  // declared but unused: costs nothing
+  }
+
+  for (const DistanceConstraint& d : model.distances)
+    if (d.rest_length_m < 0.0) throw Error("distance constraint with negative rest length");
+
+  compile_clusters(model, cluster_members_, cluster_stiffness_);
+  model.particle_collisions = any_collision_pair(model);
+
+  const auto& w = model.inverse_masses_per_kg;
+  model.distance_colouring = detail::colour_constraints(model.distances.size(), n, w, [&](std::size_t c) {
+    return std::array<std::int32_t, 4>{model.distances[c].a, model.distances[c].b, -1, -1};
+  });
+  model.attachment_colouring = detail::colour_constraints(model.particle_attachments.size(), n, w, [&](std::size_t c) {
+    return std::array<std::int32_t, 4>{model.particle_attachments[c].a, model.particle_attachments[c].b, -1, -1};
+  });
+  model.bending_colouring = detail::colour_constraints(model.bendings.size(), n, w, [&](std::size_t c) {
+    const BendingConstraint& b = model.bendings[c];
+    return std::array<std::int32_t, 4>{b.wing_a, b.wing_b, b.edge_a, b.edge_b};
+  });
+  model.frame_attachment_colouring =
+      detail::colour_constraints(model.frame_attachments.size(), n, w, [&](std::size_t c) {
+        return std::array<std::int32_t, 4>{model.frame_attachments[c].particle, -1, -1, -1};
+      });
+  return model;
+}
+}  // namespace eti::sim

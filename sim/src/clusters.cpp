@@ -1,0 +1,123 @@
+// Shape matching (Mueller et al. 2005) over overlapping clusters with blended goals (seed eq. 4.21). Jacobi over
+// clusters: every cluster computes its goals from the same positions, then every particle moves toward the
+// stiffness-weighted mean of its goals. Cluster weights m_i / n_i (n_i: clusters holding particle i) make the
+// blended correction conserve linear and angular momentum.
+#include <fmt/format.h>
+
+#include <Eigen/Geometry>
+#include <cmath>
+#include <limits>
+
+#include "parallel.hpp"
+#include "solver_parts.hpp"
+
+namespace eti::sim::detail {
+namespace {
+/// Rotation part of A by the iterative method of Mueller et al. 2016 ("A robust method to extract the rotational
+/// part of deformations"), warm-started from the cluster's previous rotation. Always returns a proper rotation.
+void extract_rotation(const Eigen::Matrix3d& a, Eigen::Quaterniond& q) {
+  for (int iteration = 0; iteration < 20; ++iteration) {
+    const Eigen::Matrix3d r = q.toRotationMatrix();
+    const Eigen::Vector3d omega_numerator =
+        r.col(0).cross(a.col(0)) + r.col(1).cross(a.col(1)) + r.col(2).cross(a.col(2));
+    const double denominator = std::abs(r.col(0).dot(a.col(0)) + r.col(1).dot(a.col(1)) + r.col(2).dot(a.col(2)));
+    const Eigen::Vector3d omega = omega_numerator / (denominator + 1e-300);
+    const double angle = omega.norm();
+    if (angle < 1e-12) break;
+    q = Eigen::Quaterniond(Eigen::AngleAxisd(angle, omega / angle)) * q;
+    q.normalize();
+  }
+}
+
+struct ClusterFrame {
+  Eigen::Vector3d centre;
+  SolverStatus status;
+};
+
+/// Fits cluster c to positions p, writes its goals into `goals` (one per membership slot) and updates its rotation.
+ClusterFrame fit_cluster(const ClusterSet& set, std::size_t c, const std::vector<Eigen::Vector3d>& p,
+                         Eigen::Quaterniond& rotation, std::vector<Eigen::Vector3d>& goals) {
+  const auto begin = static_cast<std::size_t>(set.offsets[c]);
+  const auto end = static_cast<std::size_t>(set.offsets[c + 1]);
+  Eigen::Vector3d centre = Eigen::Vector3d::Zero();
+  for (std::size_t k = begin; k < end; ++k)
+    centre += set.member_weights[k] * p[static_cast<std::size_t>(set.members[k])];
+  centre /= set.total_weights[c];
+  Eigen::Matrix3d a = Eigen::Matrix3d::Zero();
+  for (std::size_t k = begin; k < end; ++k)
+    a += (set.member_weights[k] * (p[static_cast<std::size_t>(set.members[k])] - centre)) *
+         set.member_rest_offsets_m[k].transpose();
+  // Degenerate: the particles collapsed onto a line or a point (A has rank <= 1), so no rotation is defined.
+  const Eigen::Matrix3d ata = a.transpose() * a;
+  const double i1 = ata.trace();
+  const double i2 = 0.5 * (i1 * i1 - (ata * ata).trace());
+  ClusterFrame frame{centre, SolverStatus::ok};
+  if (!(i1 > 0.0) || !(i2 > 1e-16 * i1 * i1) || !std::isfinite(i1)) {
+    frame.status = SolverStatus::degenerate_cluster;
+    return frame;
+  }
+  if (set.volumetric[c] && a.determinant() < -1e-9 * i1 * std::sqrt(i1)) frame.status = SolverStatus::inverted_cluster;
+  extract_rotation(a, rotation);
+  const Eigen::Matrix3d r = rotation.toRotationMatrix();
+  for (std::size_t k = begin; k < end; ++k) goals[k] = r * set.member_rest_offsets_m[k] + centre;
+  return frame;
+}
+}  // namespace
+
+PhaseFailure project_clusters(SubstepContext& ctx) {
+  const ClusterSet& set = ctx.model.clusters;
+  Workspace& ws = ctx.ws;
+  auto& p = ws.predicted;
+  const auto cluster_count = static_cast<std::int64_t>(set.size());
+  parallel_for(cluster_count, ctx.threads, [&](std::int64_t c) {
+    const auto index = static_cast<std::size_t>(c);
+    ws.cluster_status[index] = static_cast<std::uint8_t>(
+        fit_cluster(set, index, p, ctx.state.cluster_rotations[index], ws.member_goals).status);
+  });
+  const bool recover = ctx.model.settings.inverted_clusters == InvertedClusterPolicy::recover;
+  const std::int64_t bad = parallel_first_failure(cluster_count, ctx.threads, [&](std::int64_t c) {
+    const auto status = static_cast<SolverStatus>(ws.cluster_status[static_cast<std::size_t>(c)]);
+    return status == SolverStatus::degenerate_cluster || (status == SolverStatus::inverted_cluster && !recover);
+  });
+  if (bad >= 0) {
+    const auto status = static_cast<SolverStatus>(ws.cluster_status[static_cast<std::size_t>(bad)]);
+    return {status, status == SolverStatus::degenerate_cluster
+                        ? fmt::format("cluster {} degenerated: its particles collapsed onto a line or a point", bad)
+                        : fmt::format("cluster {} inverted: its particles were pushed through each other", bad)};
+  }
+  const auto& w = ctx.model.inverse_masses_per_kg;
+  parallel_for(static_cast<std::int64_t>(ws.clustered_particles.size()), ctx.threads, [&](std::int64_t r) {
+    const auto i = static_cast<std::size_t>(ws.clustered_particles[static_cast<std::size_t>(r)]);
+    if (w[i] == 0.0) return;
+    const auto begin = static_cast<std::size_t>(set.particle_offsets[i]);
+    const auto end = static_cast<std::size_t>(set.particle_offsets[i + 1]);
+    Eigen::Vector3d correction = Eigen::Vector3d::Zero();
+    for (std::size_t s = begin; s < end; ++s) {
+      const auto slot = static_cast<std::size_t>(set.particle_slots[s]);
+      correction += set.stiffness[static_cast<std::size_t>(set.member_clusters[slot])] * (ws.member_goals[slot] - p[i]);
+    }
+    p[i] += correction / static_cast<double>(end - begin);
+  });
+  return {};
+}
+
+void compute_cluster_residuals(const Model& model, State& state, Workspace& ws, int threads) {
+  const ClusterSet& set = model.clusters;
+  auto& out = state.residuals.cluster_max_goal_distance_m;
+  out.resize(set.size());
+  parallel_for(static_cast<std::int64_t>(set.size()), threads, [&](std::int64_t c) {
+    const auto index = static_cast<std::size_t>(c);
+    Eigen::Quaterniond rotation = state.cluster_rotations[index];  // a copy: residuals never change the state
+    const ClusterFrame frame = fit_cluster(set, index, state.positions_m, rotation, ws.member_goals);
+    double worst = std::numeric_limits<double>::infinity();  // no fit: unbounded error
+    if (frame.status != SolverStatus::degenerate_cluster) {
+      worst = 0.0;
+      for (auto k = static_cast<std::size_t>(set.offsets[index]); k < static_cast<std::size_t>(set.offsets[index + 1]);
+           ++k)
+        worst =
+            std::max(worst, (ws.member_goals[k] - state.positions_m[static_cast<std::size_t>(set.members[k])]).norm());
+    }
+    out[index] = worst;
+  });
+}
+}  // namespace eti::sim::detail

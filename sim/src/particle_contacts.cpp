@@ -1,0 +1,98 @@
+// Particle-particle collisions: neighbour search through the spatial hash, filtered by group, self-collision flag
+// and channels, then Jacobi projection of |p_i - p_j| >= 2r with averaging and friction (Macklin et al. 2014).
+#include <algorithm>
+#include <cmath>
+
+#include "parallel.hpp"
+#include "solver_parts.hpp"
+
+namespace eti::sim::detail {
+namespace {
+bool may_collide(const Model& model, std::int32_t i, std::int32_t j) {
+  const Phase& a = model.phases[static_cast<std::size_t>(i)];
+  const Phase& b = model.phases[static_cast<std::size_t>(j)];
+  if ((a.channels & b.channels) == 0) return false;
+  if ((a.flags & phase_flags::fluid) && (b.flags & phase_flags::fluid)) return false;  // the density constraint acts
+  if (model.inverse_masses_per_kg[static_cast<std::size_t>(i)] == 0.0 &&
+      model.inverse_masses_per_kg[static_cast<std::size_t>(j)] == 0.0)
+    return false;
+  if (a.group != b.group) return true;
+  if (!(a.flags & phase_flags::self_collide)) return false;
+  // Within one object, particles that start closer than a contact apart are neighbours by construction.
+  const double contact = 2.0 * model.settings.particle_radius_m;
+  return (model.rest_positions_m[static_cast<std::size_t>(i)] - model.rest_positions_m[static_cast<std::size_t>(j)])
+             .squaredNorm() >= contact * contact;
+}
+}  // namespace
+
+void find_particle_neighbours(SubstepContext& ctx) {
+  const Model& model = ctx.model;
+  Workspace& ws = ctx.ws;
+  const auto& p = ws.predicted;
+  const double contact_reach = 2.0 * model.settings.particle_radius_m + model.settings.particle_collision_margin_m;
+  const double fluid_reach = model.fluid ? model.fluid->kernel_radius_m : 0.0;
+  ws.hash.build(ws.hashed_particles, p, std::max(contact_reach, fluid_reach), ctx.threads);
+  if (model.particle_collisions) {
+    const double reach_sq = contact_reach * contact_reach;
+    build_neighbour_lists(
+        ws.hash, ws.colliding_particles, p, ctx.threads, ws.contact_neighbours, [&](std::int32_t i, std::int32_t j) {
+          return (p[static_cast<std::size_t>(i)] - p[static_cast<std::size_t>(j)]).squaredNorm() < reach_sq &&
+                 may_collide(model, i, j);
+        });
+  }
+  if (model.fluid) {
+    const double reach_sq = fluid_reach * fluid_reach;
+    const auto& phases = model.phases;
+    build_neighbour_lists(
+        ws.hash, model.fluid_particles, p, ctx.threads, ws.fluid_neighbours, [&](std::int32_t i, std::int32_t j) {
+          return (phases[static_cast<std::size_t>(j)].flags & phase_flags::fluid) &&
+                 (p[static_cast<std::size_t>(i)] - p[static_cast<std::size_t>(j)]).squaredNorm() < reach_sq;
+        });
+  }
+}
+
+void project_particle_contacts(SubstepContext& ctx) {
+  const Model& model = ctx.model;
+  Workspace& ws = ctx.ws;
+  auto& p = ws.predicted;
+  const auto& x = ctx.state.positions_m;
+  const auto& w = model.inverse_masses_per_kg;
+  const double contact = 2.0 * model.settings.particle_radius_m;
+  const double friction = model.settings.particle_friction;
+  const double omega = model.settings.collision_relaxation;
+  const auto rows = static_cast<std::int64_t>(ws.colliding_particles.size());
+  parallel_for(rows, ctx.threads, [&](std::int64_t r) {
+    const auto row = static_cast<std::size_t>(r);
+    const auto i = static_cast<std::size_t>(ws.colliding_particles[row]);
+    Eigen::Vector3d sum = Eigen::Vector3d::Zero();
+    int count = 0;
+    if (w[i] > 0.0) {
+      for (auto k = static_cast<std::size_t>(ws.contact_neighbours.offsets[row]);
+           k < static_cast<std::size_t>(ws.contact_neighbours.offsets[row + 1]); ++k) {
+        const auto j = static_cast<std::size_t>(ws.contact_neighbours.indices[k]);
+        const Eigen::Vector3d delta = p[i] - p[j];
+        const double distance_sq = delta.squaredNorm();
+        if (distance_sq >= contact * contact || distance_sq < 1e-24) continue;
+        const double distance = std::sqrt(distance_sq);
+        const Eigen::Vector3d normal = delta / distance;
+        const double penetration = contact - distance;
+        const double share = w[i] / (w[i] + w[j]);
+        Eigen::Vector3d correction = (share * penetration) * normal;
+        if (friction > 0.0) {
+          const Eigen::Vector3d relative = (p[i] - x[i]) - (p[j] - x[j]);
+          const Eigen::Vector3d tangential = relative - relative.dot(normal) * normal;
+          const double slip = tangential.norm();
+          if (slip > 0.0) correction -= share * std::min(friction * penetration / slip, 1.0) * tangential;
+        }
+        sum += correction;
+        ++count;
+      }
+    }
+    ws.deltas[row] = count > 0 ? Eigen::Vector3d((omega / count) * sum) : Eigen::Vector3d::Zero();
+  });
+  parallel_for(rows, ctx.threads, [&](std::int64_t r) {
+    const auto row = static_cast<std::size_t>(r);
+    p[static_cast<std::size_t>(ws.colliding_particles[row])] += ws.deltas[row];
+  });
+}
+}  // namespace eti::sim::detail

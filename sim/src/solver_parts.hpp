@@ -1,0 +1,50 @@
+#pragma once
+// The phases of one substep, each in its own file. All are deterministic for any thread count.
+#include <cstdint>
+#include <string>
+
+#include "eti/sim/model.hpp"
+#include "eti/sim/state.hpp"
+#include "workspace.hpp"
+
+namespace eti::sim::detail {
+struct SubstepContext {
+  const Model& model;
+  State& state;
+  Workspace& ws;
+  double h;  // substep length (s)
+  int threads;
+};
+
+/// A failure found inside a phase (status ok when none).
+struct PhaseFailure {
+  SolverStatus status = SolverStatus::ok;
+  std::string message;
+};
+
+// constraints.cpp: distance, particle attachment, bending and frame attachment projections (coloured Gauss-Seidel).
+void project_distances(SubstepContext& ctx);
+void project_bendings(SubstepContext& ctx);
+void project_frame_attachments(SubstepContext& ctx);
+void compute_constraint_residuals(const Model& model, State& state, int threads);
+/// Signed dihedral angle of a bending constraint's four points (rad, in (-pi, pi]); exposed for tests.
+double dihedral_angle(const Eigen::Vector3d& wing_a, const Eigen::Vector3d& wing_b, const Eigen::Vector3d& edge_a,
+                      const Eigen::Vector3d& edge_b);
+
+// clusters.cpp: shape matching with blended goals (Jacobi over clusters).
+PhaseFailure project_clusters(SubstepContext& ctx);
+void compute_cluster_residuals(const Model& model, State& state, Workspace& ws, int threads);
+
+// particle_contacts.cpp / fluid.cpp: neighbour search and the constraints that use it.
+void find_particle_neighbours(SubstepContext& ctx);
+void project_particle_contacts(SubstepContext& ctx);
+void project_fluid_density(SubstepContext& ctx);
+void apply_fluid_velocity_effects(SubstepContext& ctx);
+void compute_fluid_residuals(const Model& model, State& state, Workspace& ws, int threads);
+
+// shape_contacts.cpp: particle-vs-shape contacts.
+void update_shape_poses(SubstepContext& ctx);
+void detect_shape_contacts(SubstepContext& ctx);
+void project_shape_contacts(SubstepContext& ctx);
+void export_shape_contacts(SubstepContext& ctx);
+}  // namespace eti::sim::detail

@@ -1,0 +1,67 @@
+#pragma once
+// Uniform-grid spatial hash over a subset of particles, rebuilt each substep, and neighbour lists built from it.
+// Bucket contents are ordered by particle index and every query scans cells in a fixed order, so neighbour lists
+// are the same for any thread count.
+#include <Eigen/Core>
+#include <cstdint>
+#include <vector>
+
+namespace eti::sim::detail {
+class SpatialHash {
+ public:
+  /// Indexes `members` (ascending particle indices) at `positions` with cubic cells of `cell_size_m`.
+  void build(const std::vector<std::int32_t>& members, const std::vector<Eigen::Vector3d>& positions,
+             double cell_size_m, int threads);
+
+  /// Calls visit(j) for every member j in the 27 cells around `point` (each once).
+  template <class Visit>
+  void for_each_near(const Eigen::Vector3d& point, Visit&& visit) const {
+    const Eigen::Vector3i centre = cell_of(point);
+    for (int dz = -1; dz <= 1; ++dz)
+      for (int dy = -1; dy <= 1; ++dy)
+        for (int dx = -1; dx <= 1; ++dx) {
+          const Eigen::Vector3i cell = centre + Eigen::Vector3i(dx, dy, dz);
+          const std::uint32_t bucket = bucket_of(cell);
+          for (std::int32_t k = bucket_starts_[bucket]; k < bucket_starts_[bucket + 1]; ++k)
+            if (entry_cells_[static_cast<std::size_t>(k)] == cell) visit(entries_[static_cast<std::size_t>(k)]);
+        }
+  }
+
+  Eigen::Vector3i cell_of(const Eigen::Vector3d& point) const;
+
+ private:
+  std::uint32_t bucket_of(const Eigen::Vector3i& cell) const {
+    const auto x = static_cast<std::uint32_t>(cell.x()) * 73856093u;
+    const auto y = static_cast<std::uint32_t>(cell.y()) * 19349663u;
+    const auto z = static_cast<std::uint32_t>(cell.z()) * 83492791u;
+    return (x ^ y ^ z) & bucket_mask_;
+  }
+
+  double inverse_cell_size_ = 1.0;
+  std::uint32_t bucket_mask_ = 0;
+  std::vector<std::int32_t> bucket_starts_;
+  std::vector<std::int32_t> entries_;
+  std::vector<Eigen::Vector3i> entry_cells_;
+  std::vector<Eigen::Vector3i> member_cells_;
+  std::vector<std::uint32_t> member_buckets_;
+  std::vector<std::int32_t> fill_;
+};
+
+/// Compressed neighbour rows: row r is indices[offsets[r] .. offsets[r+1]).
+struct NeighbourLists {
+  std::vector<std::int32_t> offsets;
+  std::vector<std::int32_t> indices;
+  std::vector<std::vector<std::int32_t>> thread_buffers;
+  std::vector<std::int32_t> thread_totals;
+};
+
+/// Fills `lists` with one row per entry of `rows` (particle indices): the members j != rows[r] that `accept(i, j)`.
+/// Each thread fills a contiguous range of rows into its own buffer; buffers are joined in thread order, which gives
+/// the serial result for any thread count.
+template <class Accept>
+void build_neighbour_lists(const SpatialHash& hash, const std::vector<std::int32_t>& rows,
+                           const std::vector<Eigen::Vector3d>& positions, int threads, NeighbourLists& lists,
+                           Accept&& accept);
+}  // namespace eti::sim::detail
+
+#include "spatial_hash_impl.hpp"

@@ -1,0 +1,47 @@
+#pragma once
+// Template body of build_neighbour_lists (included by spatial_hash.hpp).
+#include <omp.h>
+
+#include <algorithm>
+
+#include "parallel.hpp"
+
+namespace eti::sim::detail {
+template <class Accept>
+void build_neighbour_lists(const SpatialHash& hash, const std::vector<std::int32_t>& rows,
+                           const std::vector<Eigen::Vector3d>& positions, int threads, NeighbourLists& lists,
+                           Accept&& accept) {
+  const auto row_count = static_cast<std::int64_t>(rows.size());
+  const int team = (threads > 1 && row_count >= parallel_threshold) ? threads : 1;
+  lists.offsets.resize(rows.size() + 1);
+  if (lists.thread_buffers.size() < static_cast<std::size_t>(team)) lists.thread_buffers.resize(team);
+  lists.thread_totals.assign(static_cast<std::size_t>(team) + 1, 0);
+#pragma omp parallel num_threads(team) if (team > 1)
+  {
+    const int thread = omp_get_thread_num();
+    const int thread_count = omp_get_num_threads();
+    const std::int64_t begin = row_count * thread / thread_count;
+    const std::int64_t end = row_count * (thread + 1) / thread_count;
+    std::vector<std::int32_t>& buffer = lists.thread_buffers[static_cast<std::size_t>(thread)];
+    buffer.clear();
+    for (std::int64_t r = begin; r < end; ++r) {
+      const std::int32_t i = rows[static_cast<std::size_t>(r)];
+      lists.offsets[static_cast<std::size_t>(r)] = static_cast<std::int32_t>(buffer.size());  // local for now
+      hash.for_each_near(positions[static_cast<std::size_t>(i)], [&](std::int32_t j) {
+        if (j != i && accept(i, j)) buffer.push_back(j);
+      });
+    }
+    lists.thread_totals[static_cast<std::size_t>(thread) + 1] = static_cast<std::int32_t>(buffer.size());
+#pragma omp barrier
+#pragma omp single
+    {
+      for (int t = 0; t < thread_count; ++t) lists.thread_totals[t + 1] += lists.thread_totals[t];
+      lists.indices.resize(static_cast<std::size_t>(lists.thread_totals[thread_count]));
+      lists.offsets[rows.size()] = lists.thread_totals[thread_count];
+    }
+    const std::int32_t base = lists.thread_totals[static_cast<std::size_t>(thread)];
+    for (std::int64_t r = begin; r < end; ++r) lists.offsets[static_cast<std::size_t>(r)] += base;
+    std::copy(buffer.begin(), buffer.end(), lists.indices.begin() + base);
+  }
+}
+}  // namespace eti::sim::detail

@@ -1,0 +1,238 @@
+// One frame: substeps of semi-implicit prediction, collision detection, constraint iterations and velocity update
+// (seed Algorithm 2 with substepping, Macklin et al. 2019). Only phases the model declares run or allocate.
+#include "eti/sim/step.hpp"
+
+#include <fmt/format.h>
+#include <omp.h>
+
+#include <chrono>
+#include <cmath>
+
+#include "eti/common/error.hpp"
+#include "parallel.hpp"
+#include "solver_parts.hpp"
+
+namespace eti::sim {
+namespace {
+using detail::Workspace;
+using Clock = std::chrono::steady_clock;
+
+double elapsed_ms(Clock::time_point since) {
+  return std::chrono::duration<double, std::milli>(Clock::now() - since).count();
+}
+
+void check_state_fits(const Model& model, const State& state) {
+  const std::size_t n = model.particle_count();
+  if (state.positions_m.size() != n || state.velocities_m_per_s.size() != n ||
+      state.frame_poses.size() != model.initial_frame_poses.size() ||
+      state.cluster_rotations.size() != model.clusters.size() ||
+      state.distance_lambdas.size() != model.distances.size() ||
+      state.attachment_lambdas.size() != model.particle_attachments.size() ||
+      state.bending_lambdas.size() != model.bendings.size() ||
+      state.frame_attachment_lambdas.size() != model.frame_attachments.size())
+    throw Error(
+        fmt::format("step: the state does not belong to this model ({} particles in the state, {} in the model)",
+                    state.positions_m.size(), n));
+}
+
+std::vector<Pose> checked_targets(const Model& model, const State& state, const StepInputs& inputs) {
+  if (inputs.frame_poses.empty()) return state.frame_poses;
+  if (inputs.frame_poses.size() != model.initial_frame_poses.size())
+    throw Error(fmt::format("step inputs: {} frame poses given, the model has {} frames", inputs.frame_poses.size(),
+                            model.initial_frame_poses.size()));
+  std::vector<Pose> targets = inputs.frame_poses;
+  for (std::size_t f = 0; f < targets.size(); ++f) {
+    Pose& pose = targets[f];
+    if (!pose.position.allFinite() || !pose.orientation.coeffs().allFinite() ||
+        std::abs(pose.orientation.norm() - 1.0) > 1e-6)
+      throw Error(fmt::format("step inputs: frame {} pose must be finite with a unit quaternion", f));
+    pose.orientation.normalize();
+  }
+  return targets;
+}
+
+Pose interpolate(const Pose& from, const Pose& to, double t) {
+  if (t <= 0.0) return from;
+  if (t >= 1.0) return to;
+  return {(1.0 - t) * from.position + t * to.position, from.orientation.slerp(t, to.orientation)};
+}
+
+void prepare(const Model& model, Workspace& ws) {
+  if (ws.prepared_for == &model && ws.predicted.size() == model.particle_count()) return;
+  ws = Workspace{};
+  ws.prepared_for = &model;
+  const std::size_t n = model.particle_count();
+  ws.predicted.resize(n);
+  if (!model.shapes.empty()) {
+    ws.shape_begin_poses.resize(model.shapes.size());
+    ws.shape_end_poses.resize(model.shapes.size());
+    ws.shape_boxes.resize(model.shapes.size());
+    ws.contact_slots.resize(n * static_cast<std::size_t>(model.settings.max_shape_contacts_per_particle));
+    ws.contact_counts.assign(n, 0);
+  }
+  if (model.particle_collisions || model.fluid) {
+    for (std::size_t i = 0; i < n; ++i) {
+      const Phase& phase = model.phases[i];
+      const bool collides = model.particle_collisions && phase.channels != 0;
+      if (collides) ws.colliding_particles.push_back(static_cast<std::int32_t>(i));
+      if (collides || (model.fluid && (phase.flags & phase_flags::fluid)))
+        ws.hashed_particles.push_back(static_cast<std::int32_t>(i));
+    }
+    ws.deltas.resize(ws.colliding_particles.size());
+  }
+  if (!model.clusters.empty()) {
+    ws.member_goals.resize(model.clusters.members.size());
+    ws.cluster_status.resize(model.clusters.size());
+    for (std::size_t i = 0; i < n; ++i)
+      if (model.clusters.particle_offsets[i + 1] > model.clusters.particle_offsets[i])
+        ws.clustered_particles.push_back(static_cast<std::int32_t>(i));
+  }
+  if (model.fluid) {
+    const std::size_t rows = model.fluid_particles.size();
+    ws.fluid_densities.resize(rows);
+    ws.fluid_lambdas.resize(rows);
+    ws.fluid_velocities.resize(rows);
+    ws.deltas_fluid.resize(rows);
+    if (model.fluid->vorticity_epsilon > 0.0) ws.fluid_vorticities.resize(rows);
+    ws.fluid_row_of_particle.assign(n, -1);
+    for (std::size_t r = 0; r < rows; ++r)
+      ws.fluid_row_of_particle[static_cast<std::size_t>(model.fluid_particles[r])] = static_cast<std::int32_t>(r);
+  }
+}
+
+SolverStatus fail(State& state, SolverStatus status, std::string message) {
+  state.status = status;
+  state.failure = std::move(message);
+  return status;
+}
+
+void reset_lambdas(State& state) {
+  std::fill(state.distance_lambdas.begin(), state.distance_lambdas.end(), 0.0);
+  std::fill(state.attachment_lambdas.begin(), state.attachment_lambdas.end(), 0.0);
+  std::fill(state.bending_lambdas.begin(), state.bending_lambdas.end(), 0.0);
+  std::fill(state.frame_attachment_lambdas.begin(), state.frame_attachment_lambdas.end(), 0.0);
+}
+}  // namespace
+
+SolverStatus step(const Model& model, State& state, const StepInputs& inputs, const ExecutionOptions& options) {
+  check_state_fits(model, state);
+  const std::vector<Pose> targets = checked_targets(model, state, inputs);
+  if (!state.ok()) return state.status;
+  const auto frame_started = Clock::now();
+  StepTiming timing;
+
+  Workspace& ws = state.scratch.get();
+  prepare(model, ws);
+  const int threads = options.threads > 0 ? options.threads : omp_get_max_threads();
+  const SolverSettings& settings = model.settings;
+  const double h = model.substep_dt_s();
+  const double damping = std::exp(-settings.damping_per_s * h);
+  const auto n = static_cast<std::int64_t>(model.particle_count());
+  const auto& w = model.inverse_masses_per_kg;
+  auto& x = state.positions_m;
+  auto& v = state.velocities_m_per_s;
+  auto& p = ws.predicted;
+  detail::SubstepContext ctx{model, state, ws, h, threads};
+
+  ws.frame_start = state.frame_poses;
+  ws.substep_begin_frames.resize(targets.size());
+  ws.substep_end_frames.resize(targets.size());
+  for (int s = 0; s < settings.substeps; ++s) {
+    const double t0 = static_cast<double>(s) / settings.substeps;
+    const double t1 = static_cast<double>(s + 1) / settings.substeps;
+    for (std::size_t f = 0; f < targets.size(); ++f) {
+      ws.substep_begin_frames[f] = interpolate(ws.frame_start[f], targets[f], t0);
+      ws.substep_end_frames[f] = interpolate(ws.frame_start[f], targets[f], t1);
+    }
+
+    // Prediction (semi-implicit Euler): v += h g, p = x + h v; pinned particles stay, kinematic ones follow frames.
+    auto phase_started = Clock::now();
+    detail::parallel_for(n, threads, [&](std::int64_t k) {
+      const auto i = static_cast<std::size_t>(k);
+      if (w[i] > 0.0) {
+        v[i] += h * settings.gravity_m_per_s2;
+        p[i] = x[i] + h * v[i];
+      } else {
+        p[i] = x[i];
+      }
+    });
+    for (const KinematicBinding& binding : model.kinematic_bindings)
+      p[static_cast<std::size_t>(binding.particle)] =
+          ws.substep_end_frames[static_cast<std::size_t>(binding.frame)].apply(binding.local_offset_m);
+    const std::int64_t wild = detail::parallel_first_failure(
+        n, threads, [&](std::int64_t k) { return !p[static_cast<std::size_t>(k)].allFinite(); });
+    if (wild >= 0)
+      return fail(
+          state, SolverStatus::non_finite,
+          fmt::format("particle {} predicted a non-finite position in frame {} substep {}", wild, state.frame, s));
+    reset_lambdas(state);
+
+    if (!model.shapes.empty()) {
+      detail::update_shape_poses(ctx);
+      detail::detect_shape_contacts(ctx);
+    }
+    if (!ws.hashed_particles.empty()) detail::find_particle_neighbours(ctx);
+    timing.collision_detection_ms += elapsed_ms(phase_started);
+
+    phase_started = Clock::now();
+    for (int iteration = 0; iteration < settings.iterations; ++iteration) {
+      if (!model.distances.empty() || !model.particle_attachments.empty()) detail::project_distances(ctx);
+      if (!model.bendings.empty()) detail::project_bendings(ctx);
+      if (!model.frame_attachments.empty()) detail::project_frame_attachments(ctx);
+      if (!model.clusters.empty()) {
+        const detail::PhaseFailure failure = detail::project_clusters(ctx);
+        if (failure.status != SolverStatus::ok)
+          return fail(state, failure.status, fmt::format("{} (frame {} substep {})", failure.message, state.frame, s));
+      }
+      if (model.fluid) detail::project_fluid_density(ctx);
+      if (model.particle_collisions) detail::project_particle_contacts(ctx);
+      if (!model.shapes.empty()) detail::project_shape_contacts(ctx);
+    }
+    timing.constraints_ms += elapsed_ms(phase_started);
+
+    // Velocity update; nothing is committed if any particle went non-finite or too fast.
+    phase_started = Clock::now();
+    const double max_speed_sq = settings.max_speed_m_per_s * settings.max_speed_m_per_s;
+    const std::int64_t bad = detail::parallel_first_failure(n, threads, [&](std::int64_t k) {
+      const auto i = static_cast<std::size_t>(k);
+      const Eigen::Vector3d velocity = (p[i] - x[i]) / h;
+      return !p[i].allFinite() || !velocity.allFinite() || velocity.squaredNorm() > max_speed_sq;
+    });
+    if (bad >= 0) {
+      const auto i = static_cast<std::size_t>(bad);
+      const Eigen::Vector3d velocity = (p[i] - x[i]) / h;
+      if (!p[i].allFinite() || !velocity.allFinite())
+        return fail(
+            state, SolverStatus::non_finite,
+            fmt::format("particle {} reached a non-finite position in frame {} substep {}", bad, state.frame, s));
+      return fail(state, SolverStatus::exploding,
+                  fmt::format("particle {} reached {:.3g} m/s (limit {:.3g} m/s) in frame {} substep {}", bad,
+                              velocity.norm(), settings.max_speed_m_per_s, state.frame, s));
+    }
+    detail::parallel_for(n, threads, [&](std::int64_t k) {
+      const auto i = static_cast<std::size_t>(k);
+      v[i] = w[i] > 0.0 ? Eigen::Vector3d(damping * (p[i] - x[i]) / h) : Eigen::Vector3d((p[i] - x[i]) / h);
+      x[i] = p[i];
+    });
+    if (model.fluid) detail::apply_fluid_velocity_effects(ctx);
+    state.frame_poses = ws.substep_end_frames;
+    timing.velocity_update_ms += elapsed_ms(phase_started);
+  }
+  if (!model.shapes.empty()) {
+    detail::export_shape_contacts(ctx);
+  } else {
+    state.contacts.clear();
+  }
+  ++state.frame;
+  state.time_s = static_cast<double>(state.frame) * settings.frame_dt_s;
+  state.last_substep_dt_s = h;
+  if (options.compute_residuals) {
+    detail::compute_constraint_residuals(model, state, threads);
+    if (!model.clusters.empty()) detail::compute_cluster_residuals(model, state, ws, threads);
+    if (model.fluid) detail::compute_fluid_residuals(model, state, ws, threads);
+  }
+  timing.total_ms = elapsed_ms(frame_started);
+  state.timing = timing;
+  return state.status;
+}
+}  // namespace eti::sim

@@ -1,0 +1,59 @@
+#pragma once
+// The solver's scratch memory, sized from what the Model declares (a phase the model lacks allocates nothing).
+#include <Eigen/Core>
+#include <cstdint>
+#include <vector>
+
+#include "eti/geometry/aabb.hpp"
+#include "eti/sim/model.hpp"
+#include "spatial_hash.hpp"
+
+namespace eti::sim::detail {
+/// A contact between a particle and a shape, made at detection and solved as a half-space each iteration.
+struct ShapeContactSlot {
+  std::int32_t shape = -1;
+  Eigen::Vector3d point = Eigen::Vector3d::Zero();
+  Eigen::Vector3d normal = Eigen::Vector3d::Zero();
+  Eigen::Vector3d shape_displacement = Eigen::Vector3d::Zero();  // motion of the contact point over the substep
+  double depth_m = 0.0;
+  double normal_correction_m = 0.0;  // accumulated over the iterations
+};
+
+struct Workspace {
+  const Model* prepared_for = nullptr;
+
+  std::vector<Eigen::Vector3d> predicted;       // p: the positions being projected
+  std::vector<Pose> frame_start;                // kinematic frames at the start of the frame
+  std::vector<Pose> substep_begin_frames;       // ... at the start of the current substep
+  std::vector<Pose> substep_end_frames;         // ... at its end
+  std::vector<std::int32_t> frame_of_particle;  // per kinematic binding, resolved
+
+  // Shapes (only when the model has shapes).
+  std::vector<Pose> shape_begin_poses;
+  std::vector<Pose> shape_end_poses;
+  std::vector<eti::geometry::Aabb> shape_boxes;
+  std::vector<ShapeContactSlot> contact_slots;  // max_shape_contacts_per_particle per particle
+  std::vector<std::uint8_t> contact_counts;
+
+  // Particle neighbours (only with particle collisions or fluid).
+  std::vector<std::int32_t> hashed_particles;
+  std::vector<std::int32_t> colliding_particles;
+  SpatialHash hash;
+  NeighbourLists contact_neighbours;  // one row per colliding particle
+  NeighbourLists fluid_neighbours;    // one row per fluid particle
+  std::vector<Eigen::Vector3d> deltas;
+
+  // Clusters (only with clusters).
+  std::vector<Eigen::Vector3d> member_goals;
+  std::vector<std::uint8_t> cluster_status;  // SolverStatus per cluster for the last projection
+  std::vector<std::int32_t> clustered_particles;
+
+  // Fluid (only with fluid).
+  std::vector<double> fluid_densities;
+  std::vector<double> fluid_lambdas;
+  std::vector<Eigen::Vector3d> fluid_velocities;
+  std::vector<Eigen::Vector3d> fluid_vorticities;
+  std::vector<Eigen::Vector3d> deltas_fluid;
+  std::vector<std::int32_t> fluid_row_of_particle;  // -1 for non-fluid particles
+};
+}  // namespace eti::sim::detail
