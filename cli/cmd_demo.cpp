@@ -34,9 +34,10 @@ void run_demo(const DemoOptions& options) {
   trial.skill = options.skill;
   trial.condition = scene.patient_preset;
   eti::recorder::write_example_log(log_path, trial);
-  std::cout << fmt::format("  1. trial log     {}  (example trial from analytic curves: the simulator-driven\n"
-                           "                     recorder replaces this stage when it lands)\n",
-                           log_path.string());
+  std::cout << fmt::format(
+      "  1. trial log     {}  (example trial from analytic curves: the simulator-driven\n"
+      "                     recorder replaces this stage when it lands)\n",
+      log_path.string());
 
   const auto report = eti::schema::validate_trial_log(log_path);
   if (!report.ok()) {

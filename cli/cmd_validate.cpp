@@ -55,7 +55,8 @@ int run_validate(const ValidateOptions& options) {
 
 const eti::cli::Registration registration("validate", [](CLI::App& root) {
   auto options = std::make_shared<ValidateOptions>();
-  CLI::App* command = root.add_subcommand("validate", "Check trial logs (.h5) and scene descriptions (.json) against the data schema");
+  CLI::App* command =
+      root.add_subcommand("validate", "Check trial logs (.h5) and scene descriptions (.json) against the data schema");
   command->add_option("files", options->files, "trial logs (.h5) or scene files (.json)")->required();
   command->add_flag("-q,--quiet", options->quiet, "print only problems");
   command->callback([options] {

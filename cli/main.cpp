@@ -16,8 +16,8 @@ std::vector<CommandEntry>& command_registry() {
 
 int main(int argc, char** argv) {
   CLI::App app{"eti: physics-based neonatal endotracheal intubation training toolchain"};
-  app.set_version_flag("--version", fmt::format("eti {} (git {}, {})", eti::tool_version(), eti::git_hash(),
-                                                eti::build_flags()));
+  app.set_version_flag("--version",
+                       fmt::format("eti {} (git {}, {})", eti::tool_version(), eti::git_hash(), eti::build_flags()));
   app.require_subcommand(1);
   auto& registry = eti::cli::command_registry();
   std::sort(registry.begin(), registry.end(), [](const auto& a, const auto& b) { return a.name < b.name; });

@@ -1,7 +1,6 @@
 #pragma once
 // Self-registration of subcommands: a cmd_*.cpp file defines a setup function and a static Registration.
 #include <CLI/CLI.hpp>
-
 #include <functional>
 #include <string>
 #include <vector>

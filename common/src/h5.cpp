@@ -152,11 +152,16 @@ std::string dtype_name(hid_t type) {
   if (type_class == H5T_INTEGER) {
     const bool is_signed = H5Tget_sign(type) == H5T_SGN_2;
     switch (size) {
-      case 1: return is_signed ? "i8" : "u8";
-      case 2: return is_signed ? "i16" : "u16";
-      case 4: return is_signed ? "i32" : "u32";
-      case 8: return is_signed ? "i64" : "u64";
-      default: return "other";
+      case 1:
+        return is_signed ? "i8" : "u8";
+      case 2:
+        return is_signed ? "i16" : "u16";
+      case 4:
+        return is_signed ? "i32" : "u32";
+      case 8:
+        return is_signed ? "i64" : "u64";
+      default:
+        return "other";
     }
   }
   return "other";
@@ -178,13 +183,34 @@ std::vector<hsize_t> dataset_shape(hid_t loc, std::string_view path) {
   return shape;
 }
 
-template <> hid_t native_type<double>() { return H5T_NATIVE_DOUBLE; }
-template <> hid_t native_type<float>() { return H5T_NATIVE_FLOAT; }
-template <> hid_t native_type<std::int64_t>() { return H5T_NATIVE_INT64; }
-template <> hid_t native_type<std::int32_t>() { return H5T_NATIVE_INT32; }
-template <> hid_t native_type<std::uint64_t>() { return H5T_NATIVE_UINT64; }
-template <> hid_t native_type<std::uint32_t>() { return H5T_NATIVE_UINT32; }
-template <> hid_t native_type<std::uint8_t>() { return H5T_NATIVE_UINT8; }
+template <>
+hid_t native_type<double>() {
+  return H5T_NATIVE_DOUBLE;
+}
+template <>
+hid_t native_type<float>() {
+  return H5T_NATIVE_FLOAT;
+}
+template <>
+hid_t native_type<std::int64_t>() {
+  return H5T_NATIVE_INT64;
+}
+template <>
+hid_t native_type<std::int32_t>() {
+  return H5T_NATIVE_INT32;
+}
+template <>
+hid_t native_type<std::uint64_t>() {
+  return H5T_NATIVE_UINT64;
+}
+template <>
+hid_t native_type<std::uint32_t>() {
+  return H5T_NATIVE_UINT32;
+}
+template <>
+hid_t native_type<std::uint8_t>() {
+  return H5T_NATIVE_UINT8;
+}
 
 namespace {
 hsize_t element_count(const std::vector<hsize_t>& shape) {
@@ -208,8 +234,8 @@ void write_dataset(hid_t loc, std::string_view path, const std::vector<T>& data,
   }
   Handle link_props(H5Pcreate(H5P_LINK_CREATE), H5Pclose);
   H5Pset_create_intermediate_group(link_props.get(), 1);
-  Handle dataset(H5Dcreate2(loc, to_string(path).c_str(), native_type<T>(), space.get(), link_props.get(),
-                            props.get(), H5P_DEFAULT),
+  Handle dataset(H5Dcreate2(loc, to_string(path).c_str(), native_type<T>(), space.get(), link_props.get(), props.get(),
+                            H5P_DEFAULT),
                  H5Dclose);
   if (!dataset.valid()) throw Error(fmt::format("cannot create dataset '{}'", path));
   if (!data.empty())
@@ -255,10 +281,10 @@ void append_rows(hid_t loc, std::string_view path, const std::vector<T>& data) {
         fmt::format("append '{}'", path));
 }
 
-#define ETI_H5_INSTANTIATE(T)                                                                              \
+#define ETI_H5_INSTANTIATE(T)                                                                                 \
   template void write_dataset<T>(hid_t, std::string_view, const std::vector<T>&, const std::vector<hsize_t>&, \
-                                 std::string_view, hsize_t);                                              \
-  template std::vector<T> read_dataset<T>(hid_t, std::string_view, std::vector<hsize_t>*);                \
+                                 std::string_view, hsize_t);                                                  \
+  template std::vector<T> read_dataset<T>(hid_t, std::string_view, std::vector<hsize_t>*);                    \
   template void append_rows<T>(hid_t, std::string_view, const std::vector<T>&);
 ETI_H5_INSTANTIATE(double)
 ETI_H5_INSTANTIATE(float)
@@ -287,9 +313,9 @@ void write_string_list(hid_t loc, std::string_view path, const std::vector<std::
   Handle space = make_dataspace({static_cast<hsize_t>(values.size())}, false);
   Handle link_props(H5Pcreate(H5P_LINK_CREATE), H5Pclose);
   H5Pset_create_intermediate_group(link_props.get(), 1);
-  Handle dataset(H5Dcreate2(loc, to_string(path).c_str(), type.get(), space.get(), link_props.get(), H5P_DEFAULT,
-                            H5P_DEFAULT),
-                 H5Dclose);
+  Handle dataset(
+      H5Dcreate2(loc, to_string(path).c_str(), type.get(), space.get(), link_props.get(), H5P_DEFAULT, H5P_DEFAULT),
+      H5Dclose);
   if (!dataset.valid()) throw Error(fmt::format("cannot create dataset '{}'", path));
   std::vector<const char*> pointers;
   pointers.reserve(values.size());
@@ -343,8 +369,7 @@ template <class T>
 void write_scalar_attribute(hid_t object, std::string_view name, hid_t type, const T* value) {
   if (has_attribute(object, name)) H5Adelete(object, to_string(name).c_str());
   Handle space(H5Screate(H5S_SCALAR), H5Sclose);
-  Handle attribute(H5Acreate2(object, to_string(name).c_str(), type, space.get(), H5P_DEFAULT, H5P_DEFAULT),
-                   H5Aclose);
+  Handle attribute(H5Acreate2(object, to_string(name).c_str(), type, space.get(), H5P_DEFAULT, H5P_DEFAULT), H5Aclose);
   if (!attribute.valid()) throw Error(fmt::format("cannot create attribute '{}'", name));
   check(H5Awrite(attribute.get(), type, value), fmt::format("write attribute '{}'", name));
 }

@@ -118,8 +118,8 @@ SceneDescription parse_scene(std::string_view json_text, std::string_view origin
   scene.version = root.text("version", true);
   const SchemaVersion version = parse_schema_version(scene.version);
   if (version.major != kSceneMajor)
-    throw Error(fmt::format("{}: scene version {} is not readable by this tool ({}.x)", origin, scene.version,
-                            kSceneMajor));
+    throw Error(
+        fmt::format("{}: scene version {} is not readable by this tool ({}.x)", origin, scene.version, kSceneMajor));
   scene.name = root.text("name", true);
   if (scene.name.empty()) root.fail("name", "is empty");
   scene.description = root.text("description", false);
@@ -166,9 +166,9 @@ SceneDescription parse_scene(std::string_view json_text, std::string_view origin
   ObjectReader instruments = root.child("instruments");
   if (instruments.has("laryngoscope")) {
     ObjectReader reader = instruments.child("laryngoscope");
-    scene.laryngoscope = Laryngoscope{reader.text("blade", true, {"miller-0", "miller-1"}),
-                                      reader.text("coupling", false, {"direct", "virtual"}),
-                                      reader.text("sensor", true)};
+    scene.laryngoscope =
+        Laryngoscope{reader.text("blade", true, {"miller-0", "miller-1"}),
+                     reader.text("coupling", false, {"direct", "virtual"}), reader.text("sensor", true)};
     if (scene.laryngoscope->coupling.empty()) scene.laryngoscope->coupling = "virtual";
     reader.finish();
   }
@@ -190,9 +190,9 @@ SceneDescription parse_scene(std::string_view json_text, std::string_view origin
     reader.finish();
   }
 
-  static const std::vector<std::string> known_probes = {"blade_in_mouth", "gum",   "insertion_depth",
-                                                        "blade_angles",   "sightline", "glottic_opening",
-                                                        "ett",            "epiglottis_contact"};
+  static const std::vector<std::string> known_probes = {
+      "blade_in_mouth",  "gum", "insertion_depth",   "blade_angles", "sightline",
+      "glottic_opening", "ett", "epiglottis_contact"};
   if (root.has("probes")) {
     const json& probes = root.value("probes", true);
     if (!probes.is_array()) root.fail("probes", "should be a list of probe names");

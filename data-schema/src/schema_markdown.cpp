@@ -24,7 +24,8 @@ std::string rules_text(const json& dataset) {
   if (dataset.value("finite", false)) rules.emplace_back("finite");
   if (dataset.contains("enum")) rules.push_back("enum " + dataset.at("enum").get<std::string>());
   if (dataset.contains("range"))
-    rules.push_back(fmt::format("in [{}, {}]", dataset.at("range")[0].get<double>(), dataset.at("range")[1].get<double>()));
+    rules.push_back(
+        fmt::format("in [{}, {}]", dataset.at("range")[0].get<double>(), dataset.at("range")[1].get<double>()));
   std::string text;
   for (size_t i = 0; i < rules.size(); ++i) text += (i > 0 ? ", " : "") + rules[i];
   return text;
@@ -44,8 +45,8 @@ std::string trial_log_schema_markdown() {
                                                     : attribute.value("description", ""));
   out += "\n### Dimensions\n\n| name | scope | meaning |\n|---|---|---|\n";
   for (const auto& [name, dimension] : schema.at("dimensions").items())
-    out += fmt::format("| `{}` | {} | {} |\n", name, dimension.value("scope", "file"),
-                       dimension.value("description", ""));
+    out +=
+        fmt::format("| `{}` | {} | {} |\n", name, dimension.value("scope", "file"), dimension.value("description", ""));
   for (const json& group : schema.at("groups")) {
     const std::string required = group.value("required", false) ? "required" : "optional";
     out += fmt::format("\n### `/{}` ({})\n\n{}\n", group.at("path").get<std::string>(), required,
@@ -59,8 +60,8 @@ std::string trial_log_schema_markdown() {
         if (attribute.contains("equals")) meaning = "= `" + attribute.at("equals").get<std::string>() + "`";
         if (attribute.contains("one_of")) meaning = "one of " + attribute.at("one_of").dump();
         out += fmt::format("| `{}` | {} | {} | {} |\n", attribute.at("name").get<std::string>(),
-                           attribute.at("dtype").get<std::string>(),
-                           attribute.value("required", false) ? "yes" : "no", meaning);
+                           attribute.at("dtype").get<std::string>(), attribute.value("required", false) ? "yes" : "no",
+                           meaning);
       }
     }
     if (group.contains("datasets")) {

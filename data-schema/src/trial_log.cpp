@@ -35,16 +35,15 @@ h5::Handle open_trial_log(const std::filesystem::path& path) {
   if (!h5::has_attribute(root, "schema_name") || !h5::has_attribute(root, "schema_version"))
     throw Error(fmt::format("{}: not a trial log (no schema_name / schema_version attribute)", path.string()));
   const std::string name = h5::read_string_attribute(root, "schema_name");
-  if (name != kTrialLogName)
-    throw Error(fmt::format("{}: schema '{}' is not {}", path.string(), name, kTrialLogName));
+  if (name != kTrialLogName) throw Error(fmt::format("{}: schema '{}' is not {}", path.string(), name, kTrialLogName));
   const std::string version_text = h5::read_string_attribute(root, "schema_version");
   const SchemaVersion version = parse_schema_version(version_text);
   if (version.major > kTrialLogMajor)
-    throw Error(fmt::format("{}: trial-log schema {} is newer than this tool reads ({}.x); upgrade eti",
-                            path.string(), version_text, kTrialLogMajor));
-  if (version.major < kTrialLogMajor)
-    throw Error(fmt::format("{}: trial-log schema {} is older than this tool reads ({}.x)", path.string(),
+    throw Error(fmt::format("{}: trial-log schema {} is newer than this tool reads ({}.x); upgrade eti", path.string(),
                             version_text, kTrialLogMajor));
+  if (version.major < kTrialLogMajor)
+    throw Error(fmt::format("{}: trial-log schema {} is older than this tool reads ({}.x)", path.string(), version_text,
+                            kTrialLogMajor));
   return file;
 }
 

@@ -84,8 +84,8 @@ class Validator {
     if (spec.contains("one_of")) {
       bool found = false;
       for (const json& option : spec.at("one_of")) found = found || option.get<std::string>() == value;
-      if (!found) error(fmt::format("{}: attribute '{}' is '{}', not one of {}", place, name, value,
-                                    spec.at("one_of").dump()));
+      if (!found)
+        error(fmt::format("{}: attribute '{}' is '{}', not one of {}", place, name, value, spec.at("one_of").dump()));
     }
   }
 
@@ -135,7 +135,8 @@ class Validator {
         continue;
       }
       h5::Handle group = h5::open_group(file, path);
-      for (const json& attribute : spec.value("attributes", json::array())) check_attribute(group.get(), path, attribute);
+      for (const json& attribute : spec.value("attributes", json::array()))
+        check_attribute(group.get(), path, attribute);
       std::map<std::string, DimensionBinding> group_dimensions;
       for (const json& dataset : spec.value("datasets", json::array()))
         check_dataset(file, path + "/" + dataset.at("name").get<std::string>(), dataset, group_dimensions);
@@ -211,8 +212,8 @@ class Validator {
 
   void check_values(hid_t file, const std::string& path, const json& spec, const std::string& dtype,
                     const std::vector<hsize_t>& shape) {
-    const bool wants_values = spec.contains("monotonic") || spec.value("finite", false) || spec.contains("enum") ||
-                              spec.contains("range");
+    const bool wants_values =
+        spec.contains("monotonic") || spec.value("finite", false) || spec.contains("enum") || spec.contains("range");
     if (!wants_values) return;
     // Integers up to 2^53 are exact in double, far beyond any tick or event code a trial produces.
     const std::vector<double> values = h5::read_dataset<double>(file, path);

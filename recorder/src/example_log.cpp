@@ -120,8 +120,8 @@ void write_file(const std::filesystem::path& path, const ExampleTrial& trial) {
       const double reach = smoothstep(u / 0.3) * (1.0 - smoothstep((u - 0.9) / 0.1));
       depth[i] = (0.045 + 0.02 * reach) * (u < 0.97 ? 1.0 : 0.5) * std::min(1.0, u / 0.05);
       gum_pen[i] = std::max(0.0, 0.0015 * reach * (1.0 - skill) * (1 + 0.3 * std::sin(2.3 * t)));
-      gum_force[i] = std::max(0.0, (0.5 + 4.0 * (1.0 - skill)) * reach * (1 + 0.2 * std::sin(1.7 * t)) +
-                                       0.05 * noise(rng));
+      gum_force[i] =
+          std::max(0.0, (0.5 + 4.0 * (1.0 - skill)) * reach * (1 + 0.2 * std::sin(1.7 * t)) + 0.05 * noise(rng));
       pitch[i] = (25.0 + rocking_deg * std::sin(2 * kPi * 0.35 * t) + 0.3 * noise(rng)) * kPi / 180.0 * reach;
       yaw[i] = (rocking_deg * 0.8 * std::sin(2 * kPi * 0.27 * t + 1.0) + 0.3 * noise(rng)) * kPi / 180.0 * reach;
       roll[i] = 0.02 * std::sin(0.5 * t);

@@ -69,12 +69,11 @@ TEST(Cli, ValidateRejectsEachBadFileWithOneLine) {
   const auto text = dir / "text.h5";
   std::ofstream(text) << "not a log\n";
 
-  const std::vector<std::pair<std::filesystem::path, std::string>> cases = {
-      {missing, "missing dataset 'events/kind'"},
-      {newer, "newer than this tool reads"},
-      {truncated, "error:"},
-      {text, "not an HDF5 file"},
-      {dir / "absent.h5", "no such file"}};
+  const std::vector<std::pair<std::filesystem::path, std::string>> cases = {{missing, "missing dataset 'events/kind'"},
+                                                                            {newer, "newer than this tool reads"},
+                                                                            {truncated, "error:"},
+                                                                            {text, "not an HDF5 file"},
+                                                                            {dir / "absent.h5", "no such file"}};
   for (const auto& [path, expected] : cases) {
     const auto result = run_command(eti_command("validate " + shell_quote(path.string())));
     EXPECT_EQ(result.exit_status, 1) << path;
@@ -88,9 +87,8 @@ TEST(Cli, ValidateReportsEveryFileAndFailsIfAnyFails) {
   test::TempDir dir;
   test::write_minimal_trial_log(dir / "a.h5");
   std::ofstream(dir / "b.h5") << "x";
-  const auto result =
-      run_command(eti_command("validate " + shell_quote((dir / "a.h5").string()) + " " +
-                              shell_quote((dir / "b.h5").string())));
+  const auto result = run_command(
+      eti_command("validate " + shell_quote((dir / "a.h5").string()) + " " + shell_quote((dir / "b.h5").string())));
   EXPECT_EQ(result.exit_status, 1);
   EXPECT_NE(result.stdout_text.find("a.h5: ok"), std::string::npos);
   EXPECT_NE(result.stderr_text.find("b.h5: error: not an HDF5 file"), std::string::npos);

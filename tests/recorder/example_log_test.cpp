@@ -1,12 +1,13 @@
 // The example log: schema-valid for every skill, the timeline it promises, and readable by an independent HDF5
 // reader (h5py) with a units attribute on every dataset.
+#include "eti/recorder/example_log.hpp"
+
 #include <gtest/gtest.h>
 
 #include <algorithm>
 #include <fstream>
 
 #include "eti/common/h5.hpp"
-#include "eti/recorder/example_log.hpp"
 #include "eti/schema/scene.hpp"
 #include "eti/schema/trial_log.hpp"
 #include "run_command.hpp"

@@ -1,10 +1,11 @@
 // The scene description reader: the shipped scenes parse, and each kind of malformed scene is a one-line error.
+#include "eti/schema/scene.hpp"
+
 #include <gtest/gtest.h>
 
 #include <nlohmann/json.hpp>
 
 #include "eti/common/error.hpp"
-#include "eti/schema/scene.hpp"
 
 namespace eti {
 namespace {

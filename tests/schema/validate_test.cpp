@@ -11,8 +11,8 @@
 
 namespace eti {
 namespace {
-using schema::ValidationIssue;
 using schema::validate_trial_log;
+using schema::ValidationIssue;
 
 std::string joined_errors(const schema::ValidationReport& report) {
   std::string text;
@@ -119,8 +119,7 @@ TEST_F(ValidatorTest, ValueOutsideRangeIsNamed) {
   std::vector<double> fraction(120, 0.5);
   fraction[3] = 1.5;
   replace_dataset_with(path, "probes/glottic_opening_frac", fraction, {120}, "1");
-  EXPECT_EQ(joined_errors(validate_trial_log(path)),
-            "'probes/glottic_opening_frac' row 3 holds 1.5, outside [0, 1]\n");
+  EXPECT_EQ(joined_errors(validate_trial_log(path)), "'probes/glottic_opening_frac' row 3 holds 1.5, outside [0, 1]\n");
 }
 
 TEST_F(ValidatorTest, UnknownEventKindIsNamed) {

@@ -96,8 +96,8 @@ void write_minimal_trial_log(const fs::path& path, const MinimalLogOptions& opti
   h5::write_dataset(root, "frames/controls/jaw_angle_rad", zeros, {frames}, "rad");
   h5::write_dataset(root, "frames/controls/table_angle_rad", zeros, {frames}, "rad");
   h5::write_dataset(root, "frames/instruments/laryngoscope/kinematic_position_m", frame_position, {frames, 3}, "m");
-  h5::write_dataset(root, "frames/instruments/laryngoscope/kinematic_orientation_wxyz", frame_orientation,
-                    {frames, 4}, "1");
+  h5::write_dataset(root, "frames/instruments/laryngoscope/kinematic_orientation_wxyz", frame_orientation, {frames, 4},
+                    "1");
 
   if (options.with_probes) {
     h5::write_dataset(root, "probes/blade_in_mouth", in_mouth, {frames}, "1");

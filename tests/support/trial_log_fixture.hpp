@@ -21,9 +21,9 @@ class TempDir {
 };
 
 struct MinimalLogOptions {
-  int frame_count = 120;         // 2 s at 60 Hz
+  int frame_count = 120;  // 2 s at 60 Hz
   double dt_s = 1.0 / 60.0;
-  int sensor_samples = 240;      // 120 Hz tracker
+  int sensor_samples = 240;  // 120 Hz tracker
   bool with_probes = true;
   bool with_outcome = true;
   std::string subject_id = "S01";

@@ -1,8 +1,7 @@
 #pragma once
 // The trial-log contract (data-schema/trial-log-v1.json) for readers and writers, and the validator.
-#include <nlohmann/json.hpp>
-
 #include <filesystem>
+#include <nlohmann/json.hpp>
 #include <string>
 #include <string_view>
 #include <vector>

@@ -12,11 +12,11 @@ struct ExampleTrial {
   std::string subject_id = "demo-subject";
   std::string session_id = "demo";
   std::string condition = "term";
-  std::string scene_text;          // the scene description stored in /scene/text (required)
-  std::uint64_t seed = 1;          // noise and timing jitter
+  std::string scene_text;  // the scene description stored in /scene/text (required)
+  std::uint64_t seed = 1;  // noise and timing jitter
   double duration_s = 30.0;
   double dt_s = 1.0 / 60.0;
-  double skill = 0.5;              // 0 = novice (slow, more rocking, two attempts), 1 = expert
+  double skill = 0.5;  // 0 = novice (slow, more rocking, two attempts), 1 = expert
 };
 
 /// Writes the example log atomically to `path`.
