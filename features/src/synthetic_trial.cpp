@@ -123,6 +123,7 @@ TrialLogContent make_synthetic_trial(const SyntheticTrialOptions& options) {
   const double ett_in = 0.66 * T, ett_out = 0.86 * T, placed = 0.83 * T;    // ETT attempt
   const double slip_from = 0.60 * T, slip_to = 0.62 * T;                    // contact lost, blade stays in
   const double head_at = 0.03 * T;
+  constexpr double kLiftOff_s = 0.1;  // the blade leaves the epiglottis as it is withdrawn: not a slip
 
   std::mt19937_64 rng(options.seed);
   std::normal_distribution<double> noise(0.0, 1.0);
@@ -152,7 +153,7 @@ TrialLogContent make_synthetic_trial(const SyntheticTrialOptions& options) {
       velocity[3 * i + 1] = 0.01 * noise(rng);
       velocity[3 * i + 2] = 0.02 * std::cos(std::numbers::pi * (t - ett_in) / (ett_out - ett_in));
     }
-    contact[i] = ((t >= a1 + 0.1 * T && t < b1 - 0.05 * T) || (t >= a2 + 0.05 * T && t < b2 - 0.05 * T)) &&
+    contact[i] = ((t >= a1 + 0.1 * T && t < b1 - kLiftOff_s) || (t >= a2 + 0.05 * T && t < b2 - kLiftOff_s)) &&
                  !(t >= slip_from && t < slip_to);
     head[i] = t >= head_at ? 0.35 : 0.0;
   }
@@ -165,13 +166,13 @@ TrialLogContent make_synthetic_trial(const SyntheticTrialOptions& options) {
   content.probes_vec3 = {{"ett_tip_velocity_m_per_s", velocity}};
   content.head_angle_rad = head;
 
-  // Events at the frame times where the states change, in time order.
+  // Events at the frame times where the states change (sorted below).
   auto frame_time = [&](double t) { return std::ceil(t / content.dt_s - 1e-9) * content.dt_s; };
   content.events = {{0.0, 0, 0.0},
                     {frame_time(head_at), 8, 0.35},
                     {frame_time(a1), 2, 0.0},
                     {frame_time(a1 + 0.1 * T), 11, 0.0},
-                    {frame_time(b1 - 0.05 * T), 12, 0.0},
+                    {frame_time(b1 - kLiftOff_s), 12, 0.0},
                     {frame_time(b1), 3, 0.0},
                     {frame_time(a2), 2, 0.0},
                     {frame_time(a2 + 0.05 * T), 11, 0.0},
@@ -179,11 +180,13 @@ TrialLogContent make_synthetic_trial(const SyntheticTrialOptions& options) {
                     {frame_time(slip_to), 11, 0.0},
                     {frame_time(ett_in), 4, 0.0},
                     {frame_time(placed), 13, 0.0},
-                    {frame_time(b2 - 0.05 * T), 12, 0.0},
+                    {frame_time(b2 - kLiftOff_s), 12, 0.0},
                     {frame_time(ett_out), 5, 0.0},
                     {frame_time(b2), 3, 0.0},
                     {static_cast<double>(n - 1) * content.dt_s, 14, 1.0},
                     {static_cast<double>(n - 1) * content.dt_s, 1, 0.0}};
+  std::stable_sort(content.events.begin(), content.events.end(),
+                   [](const TimedEvent& a, const TimedEvent& b) { return a.time_s < b.time_s; });
   content.outcome_result = "trachea";
   content.placement_time_s = frame_time(placed);
   return content;
