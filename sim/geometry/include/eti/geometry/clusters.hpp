@@ -16,7 +16,7 @@ struct ClusterOptions {
   double member_radius_m = 0.0;
   /// Seed order: particle index order when empty, otherwise a Fisher-Yates shuffle driven by std::mt19937_64 with this
   /// seed (both fully specified by the standard, so the result is the same everywhere).
-  std::optional<std::uint64_t> shuffle_seed;
+  std::optional<std::uint64_t> shuffle_seed = std::nullopt;
 };
 
 struct Cluster {
