@@ -1,0 +1,139 @@
+// Shape matching: a rigid cluster keeps its shape while tumbling, a soft overlapping-cluster block recovers from a
+// squeeze, and degenerate or inverted clusters stop the solver with an explicit status.
+#include "eti/geometry/clusters.hpp"
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+
+#include "eti/common/error.hpp"
+#include "sim_test_util.hpp"
+
+namespace eti::sim {
+namespace {
+using testing::add_block;
+using testing::rigid_fit_error;
+using testing::run;
+
+TEST(SimClusters, RigidClusterKeepsItsShapeWhileTumbling) {
+  ModelBuilder builder;
+  builder.settings().substeps = 2;
+  builder.settings().iterations = 2;
+  const Eigen::Vector3d spin(3.0, -5.0, 7.0);  // rad/s
+  const auto block = add_block(builder, {-0.1, 1.0, -0.05}, 5, 4, 3, 0.05, 0.01);
+  Model model;
+  {
+    builder.add_cluster(block, 1.0);
+    model = builder.build();
+  }
+  State state = initial_state(model);
+  Eigen::Vector3d centre = Eigen::Vector3d::Zero();
+  for (const auto i : block) centre += state.positions_m[static_cast<std::size_t>(i)] / block.size();
+  for (const auto i : block)
+    state.velocities_m_per_s[static_cast<std::size_t>(i)] =
+        Eigen::Vector3d(0.5, 2.0, 0.0) + spin.cross(state.positions_m[static_cast<std::size_t>(i)] - centre);
+  double worst = 0.0;
+  double turned = 0.0;
+  for (int frame = 0; frame < 120; ++frame) {
+    ASSERT_EQ(step(model, state), SolverStatus::ok) << state.failure;
+    worst = std::max(worst, rigid_fit_error(model.rest_positions_m, state.positions_m, block));
+    turned = std::max(turned, Eigen::AngleAxisd(state.cluster_rotations[0]).angle());
+  }
+  EXPECT_LT(worst, 1e-12);  // m: exactly rigid, up to rounding
+  EXPECT_GT(turned, 1.0);   // rad: it did tumble
+  EXPECT_LT(state.residuals.cluster_max_goal_distance_m[0], 1e-12);
+}
+
+TEST(SimClusters, SoftBlockReturnsToRestAfterASqueeze) {
+  ModelBuilder builder;
+  builder.settings().gravity_m_per_s2.setZero();
+  builder.settings().substeps = 2;
+  builder.settings().iterations = 3;
+  builder.settings().damping_per_s = 2.0;
+  const double spacing = 0.02;
+  const auto block = add_block(builder, {0, 0, 0}, 8, 8, 8, spacing, 0.001);
+  std::vector<Eigen::Vector3d> rest;
+  for (const auto i : block) rest.push_back(builder.position(i));
+  eti::geometry::ClusterOptions options;
+  options.seed_spacing_m = 2.5 * spacing;
+  options.member_radius_m = 3.2 * spacing;
+  const auto clusters = eti::geometry::generate_clusters(rest, options);
+  ASSERT_GT(clusters.size(), 8u);
+  for (const auto& cluster : clusters) builder.add_cluster(cluster.members, 0.4);
+  const Model model = builder.build();
+  State state = initial_state(model);
+  // Squeeze: the top half pressed down by up to 30 %, then released.
+  for (auto& x : state.positions_m) x.y() = x.y() * (1.0 - 0.3 * x.y() / (7 * spacing));
+  const double squeezed = rigid_fit_error(model.rest_positions_m, state.positions_m, block);
+  ASSERT_GT(squeezed, 0.01);
+  ASSERT_EQ(run(model, state, 180), SolverStatus::ok) << state.failure;
+  const double recovered = rigid_fit_error(model.rest_positions_m, state.positions_m, block);
+  EXPECT_LT(recovered, 1e-4);  // m, against 0.042 m squeezed; the block is 0.14 m across
+  double kinetic = 0.0;
+  for (std::size_t i = 0; i < model.particle_count(); ++i)
+    kinetic += 0.5 * model.masses_kg[i] * state.velocities_m_per_s[i].squaredNorm();
+  EXPECT_LT(kinetic, 1e-9);  // J: at rest
+}
+
+TEST(SimClusters, CollinearClusterIsRejectedWhenBuilt) {
+  ModelBuilder builder;
+  std::vector<std::int32_t> line;
+  for (int i = 0; i < 4; ++i) line.push_back(builder.add_particle({0.1 * i, 0, 0}, 1.0));
+  builder.add_cluster(line, 1.0);
+  try {
+    (void)builder.build();
+    FAIL() << "collinear cluster accepted";
+  } catch (const Error& error) {
+    EXPECT_STREQ(error.what(), "cluster 0: its rest particles are collinear (shape matching is undefined)");
+  }
+}
+
+TEST(SimClusters, CollapsedClusterFailsExplicitly) {
+  ModelBuilder builder;
+  builder.settings().gravity_m_per_s2.setZero();
+  const auto block = add_block(builder, {0, 0, 0}, 2, 2, 2, 0.1, 1.0);
+  builder.add_cluster(block, 0.5);
+  const Model model = builder.build();
+  State state = initial_state(model);
+  for (auto& x : state.positions_m) x = Eigen::Vector3d(x.x(), 0.0, 0.0);  // squashed onto a line
+  const std::vector<Eigen::Vector3d> before = state.positions_m;
+  EXPECT_EQ(step(model, state), SolverStatus::degenerate_cluster);
+  EXPECT_EQ(state.failure, "cluster 0 degenerated: its particles collapsed onto a line or a point (frame 0 substep 0)");
+  EXPECT_EQ(state.positions_m, before);                             // nothing of the failed substep was committed
+  EXPECT_EQ(step(model, state), SolverStatus::degenerate_cluster);  // a failed state stays failed
+  EXPECT_EQ(state.frame, 0u);
+}
+
+TEST(SimClusters, InvertedClusterFailsOrRecoversAsDeclared) {
+  for (const auto policy : {InvertedClusterPolicy::fail, InvertedClusterPolicy::recover}) {
+    ModelBuilder builder;
+    builder.settings().gravity_m_per_s2.setZero();
+    builder.settings().iterations = 4;
+    builder.settings().inverted_clusters = policy;
+    const auto block = add_block(builder, {0, 0, 0}, 3, 3, 3, 0.1, 1.0);
+    builder.add_cluster(block, 1.0);
+    const Model model = builder.build();
+    State state = initial_state(model);
+    for (auto& x : state.positions_m) x.x() = -x.x();  // mirrored: inside out
+    if (policy == InvertedClusterPolicy::fail) {
+      EXPECT_EQ(step(model, state), SolverStatus::inverted_cluster);
+      EXPECT_NE(state.failure.find("cluster 0 inverted"), std::string::npos);
+    } else {
+      ASSERT_EQ(run(model, state, 30), SolverStatus::ok);
+      EXPECT_LT(rigid_fit_error(model.rest_positions_m, state.positions_m, block), 1e-9);  // turned right side out
+    }
+  }
+}
+
+TEST(SimClusters, ExplodingStateFailsExplicitly) {
+  ModelBuilder builder;
+  builder.settings().max_speed_m_per_s = 100.0;
+  builder.add_particle({0, 0, 0}, 1.0, {}, {0, 150.0, 0});
+  const Model model = builder.build();
+  State state = initial_state(model);
+  EXPECT_EQ(step(model, state), SolverStatus::exploding);
+  EXPECT_NE(state.failure.find("particle 0 reached 150 m/s (limit 100 m/s)"), std::string::npos) << state.failure;
+  EXPECT_EQ(state.positions_m[0], Eigen::Vector3d::Zero());
+}
+}  // namespace
+}  // namespace eti::sim
