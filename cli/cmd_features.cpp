@@ -1,0 +1,129 @@
+// eti features LOG... [-o features.csv] [--json] [--strict] [-j N]: the performance features of trial logs, one row
+// per trial (data-schema/features-v1.md). eti features --plot LOG... -o DIR: PNG plots of each trial.
+#include <fmt/format.h>
+#include <unistd.h>
+
+#include <iostream>
+#include <memory>
+
+#include "eti/common/atomic_file.hpp"
+#include "eti/common/error.hpp"
+#include "eti/features/batch.hpp"
+#include "eti/features/features_csv.hpp"
+#include "eti/features/plot.hpp"
+#include "registry.hpp"
+
+namespace {
+namespace fs = std::filesystem;
+using namespace eti::features;
+
+struct FeaturesOptions {
+  std::vector<std::string> inputs;
+  std::string output;
+  bool json = false;
+  bool plot = false;
+  bool strict = false;
+  unsigned threads = 2;
+};
+
+// "\reti features: [#########...........] 12/40 logs" on stderr, only when stderr is a terminal.
+class ProgressLine {
+ public:
+  explicit ProgressLine(std::size_t total) : enabled_(isatty(STDERR_FILENO) == 1 && total > 1), total_(total) {}
+  void update(std::size_t finished) {
+    if (!enabled_) return;
+    constexpr std::size_t kWidth = 30;
+    const std::size_t filled = finished * kWidth / total_;
+    std::cerr << fmt::format("\reti features: [{}{}] {}/{} logs", std::string(filled, '#'),
+                             std::string(kWidth - filled, '.'), finished, total_)
+              << std::flush;
+  }
+  void finish() {
+    if (enabled_) std::cerr << "\n";
+  }
+
+ private:
+  bool enabled_;
+  std::size_t total_;
+};
+
+void print_failures(const std::vector<std::pair<std::string, std::string>>& failures, std::size_t total,
+                    const char* what) {
+  if (failures.empty()) return;
+  std::cerr << fmt::format("eti features: {} of {} logs {}:\n", failures.size(), total, what);
+  for (const auto& [log, reason] : failures) {
+    std::string message = reason;
+    if (message.rfind(log + ": ", 0) == 0) message.erase(0, log.size() + 2);
+    std::cerr << fmt::format("  {}: {}\n", log, message);
+  }
+}
+
+int run_plots(const FeaturesOptions& options, const std::vector<fs::path>& logs) {
+  if (options.output.empty()) throw eti::Error("--plot needs -o DIR (the directory for the PNG files)");
+  std::vector<std::pair<std::string, std::string>> failures;
+  for (const fs::path& log : logs) {
+    try {
+      for (const fs::path& png : write_trial_plots(log, options.output)) std::cout << png.string() << "\n";
+    } catch (const eti::Error& e) {
+      if (options.strict) throw;
+      failures.emplace_back(log.string(), e.what());
+    }
+  }
+  print_failures(failures, logs.size(), "could not be plotted");
+  return failures.empty() ? 0 : 1;
+}
+
+int run_features(const FeaturesOptions& options) {
+  const std::vector<fs::path> logs = collect_trial_logs({options.inputs.begin(), options.inputs.end()});
+  if (options.plot) return run_plots(options, logs);
+
+  ProgressLine progress(logs.size());
+  const std::vector<FeatureRow> rows = extract_batch(
+      logs, {},
+      {.threads = options.threads, .progress = [&](std::size_t finished, std::size_t) { progress.update(finished); }});
+  progress.finish();
+
+  std::vector<std::pair<std::string, std::string>> failures;
+  std::size_t rows_with_na = 0;
+  for (const FeatureRow& row : rows) {
+    if (!row.log_error.empty())
+      failures.emplace_back(row.source, row.log_error);
+    else if (!row.na_reasons_text().empty())
+      ++rows_with_na;
+  }
+  print_failures(failures, rows.size(),
+                 options.strict ? "could not be read (--strict: no output written)"
+                                : "could not be read (their rows are NA with the reason)");
+  if (rows_with_na > 0)
+    std::cerr << fmt::format("eti features: {} of {} trials have NA features (see na_reasons)\n", rows_with_na,
+                             rows.size());
+  if (options.strict && !failures.empty()) return 1;
+
+  const std::string text = options.json ? features_json(rows).dump(2) + "\n" : features_csv(rows);
+  if (options.output.empty() || options.output == "-")
+    std::cout << text << std::flush;
+  else
+    eti::write_text_atomically(options.output, text);
+  return 0;
+}
+
+const eti::cli::Registration registration("features", [](CLI::App& root) {
+  auto options = std::make_shared<FeaturesOptions>();
+  CLI::App* command = root.add_subcommand(
+      "features",
+      "Performance features of trial logs (one CSV row per trial; definitions in data-schema/features-v1.md)");
+  command->add_option("logs", options->inputs, "trial logs (.h5) or directories searched for *.h5")->required();
+  command->add_option("-o,--output", options->output,
+                      "output file (default stdout); with --plot the directory for the PNG files");
+  command->add_flag("--json", options->json, "write JSON instead of CSV");
+  command->add_flag("--plot", options->plot, "write PNG plots (angles with denoised curve and peaks; depth and force)");
+  command->add_flag("--strict", options->strict, "a log that cannot be read is fatal (exit 1, nothing written)");
+  command->add_option("-j,--threads", options->threads, "worker threads for a batch")
+      ->default_val(2)
+      ->check(CLI::Range(1u, 64u));
+  command->callback([options] {
+    const int status = run_features(*options);
+    if (status != 0) throw eti::cli::ExitStatus{status};
+  });
+});
+}  // namespace
