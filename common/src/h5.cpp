@@ -69,6 +69,9 @@ Handle open_file_read(const std::filesystem::path& path) {
   if (!std::filesystem::exists(path)) throw Error(fmt::format("{}: no such file", path.string()));
   if (!looks_like_hdf5(path)) throw Error(fmt::format("{}: not an HDF5 file", path.string()));
   hid_t file = H5Fopen(path.c_str(), H5F_ACC_RDONLY, H5P_DEFAULT);
+  // A recording killed while streaming in SWMR mode keeps its "open for writing" mark; SWMR-read mode opens it
+  // anyway and sees everything flushed before the kill.
+  if (file < 0) file = H5Fopen(path.c_str(), H5F_ACC_RDONLY | H5F_ACC_SWMR_READ, H5P_DEFAULT);
   if (file < 0) throw Error(fmt::format("{}: cannot open HDF5 file (truncated or corrupt)", path.string()));
   return Handle(file, H5Fclose);
 }

@@ -25,6 +25,9 @@ class Validator {
 
   void run(hid_t file) {
     if (!check_root(file)) return;
+    // A log without its outcome is a recording that stopped early: a flush cut short may have extended some
+    // datasets and not others, so lengths along one dimension may differ by the rows of that flush.
+    incomplete_ = !h5::exists(file, "outcome");
     for (const json& group_spec : schema_.at("groups")) check_group_spec(file, group_spec);
     if (auto it = file_dimensions_.find("frames"); it != file_dimensions_.end())
       report_.frame_count = static_cast<long long>(it->second.length);
@@ -152,6 +155,15 @@ class Validator {
     }
     auto& table = dimensions.at(name).value("scope", "file") == "group" ? group_dimensions : file_dimensions_;
     auto [it, inserted] = table.emplace(name, DimensionBinding{length, path});
+    if (!inserted && incomplete_ && length != it->second.length) {
+      // The shortest length is the count of complete rows.
+      warning(
+          fmt::format("'{}' has {} along '{}', '{}' has {} (rows in flight when the recording stopped; "
+                      "readers use the shortest)",
+                      path, length, name, it->second.source, it->second.length));
+      if (length < it->second.length) it->second = DimensionBinding{length, path};
+      return true;
+    }
     if (!inserted && it->second.length != length) {
       error(fmt::format("'{}' has {} along '{}', but '{}' has {}", path, length, name, it->second.source,
                         it->second.length));
@@ -263,6 +275,7 @@ class Validator {
   const json& schema_;
   ValidationReport& report_;
   std::map<std::string, DimensionBinding> file_dimensions_;
+  bool incomplete_ = false;
 };
 }  // namespace
 

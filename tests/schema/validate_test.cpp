@@ -230,3 +230,24 @@ TEST(SchemaDocument, GeneratedSectionMatchesSchema) {
 }
 }  // namespace
 }  // namespace eti
+
+namespace eti {
+namespace {
+TEST(ValidatorIncompleteLog, LengthMismatchIsAWarningAndShortestWins) {
+  test::TempDir dir;
+  test::MinimalLogOptions options;
+  options.with_outcome = false;
+  const auto path = dir / "killed.h5";
+  test::write_minimal_trial_log(path, options);
+  {
+    h5::Handle file = h5::open_file_write(path);
+    ASSERT_GE(H5Ldelete(file.get(), "probes/gum_force_N", H5P_DEFAULT), 0);
+    h5::write_dataset(file.get(), "probes/gum_force_N", std::vector<double>(119, 1.0), {119}, "N");
+  }
+  const auto report = schema::validate_trial_log(path);
+  EXPECT_TRUE(report.ok());
+  EXPECT_EQ(report.frame_count, 119);
+  EXPECT_EQ(report.issues.size(), 2u);  // the mismatch and the missing outcome
+}
+}  // namespace
+}  // namespace eti

@@ -59,3 +59,12 @@ namespace eti::schema {
 /// the two equal, so the document can never drift from the schema the validator uses.
 std::string trial_log_schema_markdown();
 }  // namespace eti::schema
+
+namespace eti::schema {
+/// The schema's entry for a concrete dataset path such as "probes/gum_force_N" or "inputs/scope/position_m"
+/// (wildcard groups match any name). Throws eti::Error when the schema has no such dataset. Writers use it so
+/// that dtypes, shapes and units come from the one schema file.
+const nlohmann::json& dataset_spec(std::string_view path);
+/// The schema's entry for a concrete group path ("meta", "inputs/scope"), or throws.
+const nlohmann::json& group_spec(std::string_view path);
+}  // namespace eti::schema

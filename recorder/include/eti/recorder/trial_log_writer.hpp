@@ -1,0 +1,102 @@
+#pragma once
+// Streams a trial log to disk while the trial runs (data-schema/trial-log-v1.json).
+//
+// Crash safety: the file is written as `<path>.partial` in HDF5 SWMR mode (single writer, multiple readers)
+// with chunked, extendible datasets. Every object is created before streaming starts (SWMR forbids new objects
+// later), rows are buffered in memory and written by flush(); after a flush the file on disk is consistent, so a
+// `kill -9` loses only what was appended since the last flush. finish() writes the outcome and renames the file to
+// its final name: a file without the `.partial` suffix is always a finished log.
+#include <cstdint>
+#include <filesystem>
+#include <map>
+#include <optional>
+#include <span>
+#include <string>
+#include <variant>
+#include <vector>
+
+#include "eti/common/h5.hpp"
+
+namespace eti::recorder {
+
+using AttributeValue = std::variant<std::string, double, std::int64_t>;
+using Attributes = std::map<std::string, AttributeValue>;
+
+/// Index of a declared dataset in the writer.
+struct ColumnId {
+  size_t index = 0;
+};
+
+struct Outcome {
+  std::string result;  // none | trachea | esophagus | aborted
+  double end_time_s = 0;
+  std::optional<double> placement_time_s;
+};
+
+class TrialLogWriter {
+ public:
+  /// Creates `<final_path>.partial` (refusing to overwrite an existing final log), writes the header, the
+  /// `meta` attributes and the scene text. `final_path` must not exist.
+  TrialLogWriter(std::filesystem::path final_path, const Attributes& meta, std::string_view scene_text);
+  TrialLogWriter(const TrialLogWriter&) = delete;
+  TrialLogWriter& operator=(const TrialLogWriter&) = delete;
+  TrialLogWriter(TrialLogWriter&&) noexcept;
+  TrialLogWriter& operator=(TrialLogWriter&&) noexcept;
+  /// A writer destroyed without finish() flushes and closes, leaving the `.partial` file (an incomplete log).
+  ~TrialLogWriter();
+
+  // ---- before start(): declare the layout. Only what is declared exists in the log.
+  /// Creates a group with attributes, e.g. ("inputs/scope_tracker", {kind, rate_hz}).
+  void add_group(const std::string& path, const Attributes& attributes = {});
+  /// Declares an appendable dataset; dtype, units and the fixed row shape come from the schema. `row_width` is
+  /// needed only where the schema leaves a trailing dimension open (a sensor's activation channels).
+  ColumnId declare(const std::string& path, std::optional<hsize_t> row_width = std::nullopt);
+  /// Writes a complete, fixed dataset now (labels, calibration matrices).
+  void write_strings(const std::string& path, const std::vector<std::string>& values);
+  void write_fixed(const std::string& path, const std::vector<double>& values, const std::vector<hsize_t>& shape);
+  /// Switches the file to SWMR streaming. No new groups or datasets after this.
+  void start();
+
+  // ---- while recording.
+  template <class T>
+  void append(ColumnId column, std::span<const T> row);
+  template <class T>
+  void append(ColumnId column, const T& value) {
+    append(column, std::span<const T>(&value, 1));
+  }
+  /// Writes every buffered row and flushes the file: what is on disk is now a readable log.
+  void flush();
+  /// Rows appended to a column so far (buffered or written).
+  hsize_t row_count(ColumnId column) const;
+
+  /// Flushes, writes the outcome, closes and renames the file to its final path, which it returns.
+  std::filesystem::path finish(const Outcome& outcome);
+
+  const std::filesystem::path& partial_path() const { return partial_path_; }
+
+ private:
+  struct Column {
+    std::string path;
+    std::string dtype;
+    hsize_t row_width = 1;
+    std::vector<hsize_t> row_shape;  // trailing dimensions
+    size_t element_size = 8;
+    std::vector<unsigned char> pending;  // rows not yet written
+    hsize_t written_rows = 0;
+    hsize_t pending_rows = 0;
+    h5::Handle dataset;
+  };
+  void check_open(const char* operation) const;
+  void write_pending(Column& column);
+
+  std::filesystem::path final_path_;
+  std::filesystem::path partial_path_;
+  h5::Handle file_;
+  std::vector<Column> columns_;
+  bool streaming_ = false;
+  bool finished_ = false;
+};
+
+/// The partial-file name a recording of `final_path` streams to.
+std::filesystem::path partial_path_for(const std::filesystem::path& final_path);
+}  // namespace eti::recorder

@@ -1,0 +1,242 @@
+#include "eti/recorder/trial_log_writer.hpp"
+
+#include <fmt/format.h>
+
+#include <cstring>
+
+#include "eti/common/error.hpp"
+#include "eti/schema/trial_log.hpp"
+
+namespace eti::recorder {
+namespace fs = std::filesystem;
+namespace {
+constexpr hsize_t kChunkRows = 256;
+
+void write_attributes(hid_t object, const Attributes& attributes) {
+  for (const auto& [name, value] : attributes)
+    std::visit([&](const auto& v) { h5::write_attribute(object, name, v); }, value);
+}
+
+template <class T>
+const char* dtype_of();
+template <>
+const char* dtype_of<double>() {
+  return "f64";
+}
+template <>
+const char* dtype_of<std::int64_t>() {
+  return "i64";
+}
+template <>
+const char* dtype_of<std::int32_t>() {
+  return "i32";
+}
+template <>
+const char* dtype_of<std::uint64_t>() {
+  return "u64";
+}
+template <>
+const char* dtype_of<std::uint8_t>() {
+  return "u8";
+}
+
+hid_t native_type_of(const std::string& dtype) {
+  if (dtype == "f64") return H5T_NATIVE_DOUBLE;
+  if (dtype == "i64") return H5T_NATIVE_INT64;
+  if (dtype == "i32") return H5T_NATIVE_INT32;
+  if (dtype == "u64") return H5T_NATIVE_UINT64;
+  if (dtype == "u8") return H5T_NATIVE_UINT8;
+  throw Error(fmt::format("trial-log writer: dtype {} cannot be streamed", dtype));
+}
+}  // namespace
+
+fs::path partial_path_for(const fs::path& final_path) { return fs::path(final_path.string() + ".partial"); }
+
+TrialLogWriter::TrialLogWriter(fs::path final_path, const Attributes& meta, std::string_view scene_text)
+    : final_path_(std::move(final_path)), partial_path_(partial_path_for(final_path_)) {
+  if (fs::exists(final_path_))
+    throw Error(fmt::format("{} exists already; a recording never overwrites a log", final_path_.string()));
+  h5::silence_library_errors();
+  // SWMR needs the latest file format.
+  h5::Handle access(H5Pcreate(H5P_FILE_ACCESS), H5Pclose);
+  H5Pset_libver_bounds(access.get(), H5F_LIBVER_LATEST, H5F_LIBVER_LATEST);
+  hid_t file = H5Fcreate(partial_path_.c_str(), H5F_ACC_TRUNC, H5P_DEFAULT, access.get());
+  if (file < 0) throw Error(fmt::format("cannot create {}", partial_path_.string()));
+  file_ = h5::Handle(file, H5Fclose);
+  schema::write_trial_log_header(file_.get());
+  add_group("meta", meta);
+  add_group("scene", {{"format", std::string("json")}});
+  h5::write_string_dataset(file_.get(), "scene/text", scene_text);
+  add_group("inputs");
+}
+
+TrialLogWriter::TrialLogWriter(TrialLogWriter&&) noexcept = default;
+TrialLogWriter& TrialLogWriter::operator=(TrialLogWriter&&) noexcept = default;
+
+TrialLogWriter::~TrialLogWriter() {
+  if (!file_.valid() || finished_) return;
+  try {
+    flush();
+  } catch (...) {
+    // A destructor must not throw; what was flushed before stays readable.
+  }
+}
+
+void TrialLogWriter::check_open(const char* operation) const {
+  if (!file_.valid() || finished_) throw Error(fmt::format("trial-log writer: {} after finish()", operation));
+}
+
+void TrialLogWriter::add_group(const std::string& path, const Attributes& attributes) {
+  check_open("add_group");
+  if (streaming_) throw Error(fmt::format("trial-log writer: group '{}' declared after start()", path));
+  schema::group_spec(path);  // the schema must know it
+  h5::Handle group = h5::require_group(file_.get(), path);
+  write_attributes(group.get(), attributes);
+}
+
+ColumnId TrialLogWriter::declare(const std::string& path, std::optional<hsize_t> row_width) {
+  check_open("declare");
+  if (streaming_) throw Error(fmt::format("trial-log writer: dataset '{}' declared after start()", path));
+  const nlohmann::json& spec = schema::dataset_spec(path);
+  Column column;
+  column.path = path;
+  column.dtype = spec.at("dtype").get<std::string>();
+  const nlohmann::json& shape = spec.at("shape");
+  if (shape.empty() || !shape[0].is_string())
+    throw Error(fmt::format("trial-log writer: '{}' is not an appendable dataset", path));
+  for (size_t axis = 1; axis < shape.size(); ++axis) {
+    if (shape[axis].is_number_integer()) {
+      column.row_shape.push_back(shape[axis].get<hsize_t>());
+    } else if (row_width.has_value()) {
+      column.row_shape.push_back(*row_width);
+    } else {
+      throw Error(
+          fmt::format("trial-log writer: '{}' needs a row width for '{}'", path, shape[axis].get<std::string>()));
+    }
+  }
+  column.row_width = 1;
+  for (hsize_t d : column.row_shape) column.row_width *= d;
+  column.element_size = H5Tget_size(native_type_of(column.dtype));
+
+  std::vector<hsize_t> dims = {0};
+  std::vector<hsize_t> max_dims = {H5S_UNLIMITED};
+  std::vector<hsize_t> chunk = {kChunkRows};
+  for (hsize_t d : column.row_shape) {
+    dims.push_back(d);
+    max_dims.push_back(d);
+    chunk.push_back(d);
+  }
+  h5::Handle space(H5Screate_simple(static_cast<int>(dims.size()), dims.data(), max_dims.data()), H5Sclose);
+  h5::Handle create(H5Pcreate(H5P_DATASET_CREATE), H5Pclose);
+  H5Pset_chunk(create.get(), static_cast<int>(chunk.size()), chunk.data());
+  h5::Handle link(H5Pcreate(H5P_LINK_CREATE), H5Pclose);
+  H5Pset_create_intermediate_group(link.get(), 1);
+  hid_t dataset = H5Dcreate2(file_.get(), path.c_str(), native_type_of(column.dtype), space.get(), link.get(),
+                             create.get(), H5P_DEFAULT);
+  if (dataset < 0) throw Error(fmt::format("trial-log writer: cannot create '{}'", path));
+  column.dataset = h5::Handle(dataset, H5Dclose);
+  h5::write_attribute(column.dataset.get(), "units", spec.at("units").get<std::string>());
+  columns_.push_back(std::move(column));
+  return ColumnId{columns_.size() - 1};
+}
+
+void TrialLogWriter::write_strings(const std::string& path, const std::vector<std::string>& values) {
+  check_open("write_strings");
+  if (streaming_) throw Error(fmt::format("trial-log writer: '{}' written after start()", path));
+  schema::dataset_spec(path);
+  h5::write_string_list(file_.get(), path, values);
+}
+
+void TrialLogWriter::write_fixed(const std::string& path, const std::vector<double>& values,
+                                 const std::vector<hsize_t>& shape) {
+  check_open("write_fixed");
+  if (streaming_) throw Error(fmt::format("trial-log writer: '{}' written after start()", path));
+  const nlohmann::json& spec = schema::dataset_spec(path);
+  h5::write_dataset(file_.get(), path, values, shape, spec.at("units").get<std::string>());
+}
+
+void TrialLogWriter::start() {
+  check_open("start");
+  if (streaming_) return;
+  if (H5Fstart_swmr_write(file_.get()) < 0)
+    throw Error(fmt::format("cannot start SWMR writing on {}", partial_path_.string()));
+  streaming_ = true;
+}
+
+template <class T>
+void TrialLogWriter::append(ColumnId id, std::span<const T> row) {
+  check_open("append");
+  if (id.index >= columns_.size()) throw Error("trial-log writer: unknown column");
+  Column& column = columns_[id.index];
+  if (column.dtype != dtype_of<T>())
+    throw Error(fmt::format("trial-log writer: '{}' holds {}, not {}", column.path, column.dtype, dtype_of<T>()));
+  if (row.size() != column.row_width)
+    throw Error(
+        fmt::format("trial-log writer: '{}' rows have {} values, got {}", column.path, column.row_width, row.size()));
+  const auto* bytes = reinterpret_cast<const unsigned char*>(row.data());
+  column.pending.insert(column.pending.end(), bytes, bytes + row.size_bytes());
+  ++column.pending_rows;
+}
+
+template void TrialLogWriter::append<double>(ColumnId, std::span<const double>);
+template void TrialLogWriter::append<std::int64_t>(ColumnId, std::span<const std::int64_t>);
+template void TrialLogWriter::append<std::int32_t>(ColumnId, std::span<const std::int32_t>);
+template void TrialLogWriter::append<std::uint64_t>(ColumnId, std::span<const std::uint64_t>);
+template void TrialLogWriter::append<std::uint8_t>(ColumnId, std::span<const std::uint8_t>);
+
+void TrialLogWriter::write_pending(Column& column) {
+  if (column.pending_rows == 0) return;
+  std::vector<hsize_t> new_dims = {column.written_rows + column.pending_rows};
+  new_dims.insert(new_dims.end(), column.row_shape.begin(), column.row_shape.end());
+  if (H5Dset_extent(column.dataset.get(), new_dims.data()) < 0)
+    throw Error(fmt::format("trial-log writer: cannot extend '{}'", column.path));
+  h5::Handle file_space(H5Dget_space(column.dataset.get()), H5Sclose);
+  std::vector<hsize_t> start(new_dims.size(), 0);
+  start[0] = column.written_rows;
+  std::vector<hsize_t> count = new_dims;
+  count[0] = column.pending_rows;
+  H5Sselect_hyperslab(file_space.get(), H5S_SELECT_SET, start.data(), nullptr, count.data(), nullptr);
+  h5::Handle memory_space(H5Screate_simple(static_cast<int>(count.size()), count.data(), nullptr), H5Sclose);
+  if (H5Dwrite(column.dataset.get(), native_type_of(column.dtype), memory_space.get(), file_space.get(), H5P_DEFAULT,
+               column.pending.data()) < 0)
+    throw Error(fmt::format("trial-log writer: cannot write '{}'", column.path));
+  column.written_rows += column.pending_rows;
+  column.pending_rows = 0;
+  column.pending.clear();
+}
+
+void TrialLogWriter::flush() {
+  check_open("flush");
+  // If the process dies inside this loop, datasets may differ by the rows of this flush; readers of an
+  // incomplete log use the shortest (see data-schema/trial-log-v1.md).
+  for (Column& column : columns_) write_pending(column);
+  if (H5Fflush(file_.get(), H5F_SCOPE_GLOBAL) < 0) throw Error(fmt::format("cannot flush {}", partial_path_.string()));
+}
+
+hsize_t TrialLogWriter::row_count(ColumnId id) const {
+  const Column& column = columns_.at(id.index);
+  return column.written_rows + column.pending_rows;
+}
+
+fs::path TrialLogWriter::finish(const Outcome& outcome) {
+  check_open("finish");
+  flush();
+  for (Column& column : columns_) column.dataset.reset();
+  file_.reset();
+  finished_ = true;
+  // SWMR forbids new objects, so the outcome is written after the streaming session is closed.
+  {
+    h5::Handle file = h5::open_file_write(partial_path_);
+    h5::Handle group = h5::require_group(file.get(), "outcome");
+    h5::write_attribute(group.get(), "result", outcome.result);
+    h5::write_attribute(group.get(), "end_time_s", outcome.end_time_s);
+    if (outcome.placement_time_s.has_value())
+      h5::write_attribute(group.get(), "placement_time_s", *outcome.placement_time_s);
+  }
+  if (fs::exists(final_path_))
+    throw Error(
+        fmt::format("{} appeared while recording; the log stays at {}", final_path_.string(), partial_path_.string()));
+  fs::rename(partial_path_, final_path_);
+  return final_path_;
+}
+}  // namespace eti::recorder
