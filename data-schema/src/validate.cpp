@@ -276,6 +276,7 @@ class Validator {
   ValidationReport& report_;
   std::map<std::string, DimensionBinding> file_dimensions_;
   bool incomplete_ = false;
+  std::set<std::string> warned_dimensions_;
 };
 }  // namespace
 
