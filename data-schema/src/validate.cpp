@@ -156,11 +156,12 @@ class Validator {
     auto& table = dimensions.at(name).value("scope", "file") == "group" ? group_dimensions : file_dimensions_;
     auto [it, inserted] = table.emplace(name, DimensionBinding{length, path});
     if (!inserted && incomplete_ && length != it->second.length) {
-      // The shortest length is the count of complete rows.
-      warning(
-          fmt::format("'{}' has {} along '{}', '{}' has {} (rows in flight when the recording stopped; "
-                      "readers use the shortest)",
-                      path, length, name, it->second.source, it->second.length));
+      // The shortest length is the count of complete rows. One warning per dimension.
+      if (warned_dimensions_.insert(name).second)
+        warning(
+            fmt::format("'{}' has {} along '{}', '{}' has {} (rows in flight when the recording stopped; "
+                        "readers use the shortest)",
+                        path, length, name, it->second.source, it->second.length));
       if (length < it->second.length) it->second = DimensionBinding{length, path};
       return true;
     }
