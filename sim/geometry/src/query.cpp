@@ -244,7 +244,8 @@ std::optional<LocalHit> ray_grid(const SignedDistanceGrid& grid, const Vector3& 
   if (value_previous == 0.0) {
     Vector3 gradient;
     grid.value_and_gradient(o + t_enter * d, gradient);
-    return LocalHit{t_enter, gradient.normalized()};
+    const double length = gradient.norm();
+    return LocalHit{t_enter, length > 0.0 ? Vector3(gradient / length) : Vector3(-d)};
   }
   const bool start_inside = value_previous < 0.0;
   while (t_previous < t_exit) {
