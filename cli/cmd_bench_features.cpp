@@ -1,11 +1,14 @@
 // eti bench features: trials per second of the feature extraction including the HDF5 read, for one synthetic
 // trial (default 60 s at 60 Hz frames), single-threaded and as a 2-thread batch, with the ratio to real time.
 #include <fmt/format.h>
+#include <time.h>
 
 #include <chrono>
+#include <fstream>
 #include <iostream>
 #include <memory>
 #include <random>
+#include <thread>
 
 #include "eti/common/error.hpp"
 #include "eti/features/batch.hpp"
@@ -70,16 +73,17 @@ void run_bench(const BenchOptions& options) {
   std::cout << fmt::format("eti bench features: {:.0f}-s trial, {} frames at {:.0f} Hz, {} KiB log, {} trials\n",
                            options.duration_s, content.frame_count, options.rate_hz, fs::file_size(copies[0]) / 1024,
                            options.trials);
+  const std::string load = load_average();
   for (int warm = 0; warm < 3; ++warm) (void)extract_features(copies[0]);
 
-  const double serial = seconds_for([&] {
+  const Timing serial = time_of([&] {
     for (unsigned i = 0; i < options.trials; ++i) (void)extract_features(copies[i % 2]);
   });
-  const double read_only = seconds_for([&] {
+  const Timing read_only = time_of([&] {
     for (unsigned i = 0; i < options.trials; ++i) (void)read_trial_streams(copies[i % 2]);
   });
   const TrialStreams streams = read_trial_streams(copies[0]);
-  const double compute_only = seconds_for([&] {
+  const Timing compute_only = time_of([&] {
     for (unsigned i = 0; i < options.trials; ++i) (void)analyze_trial(streams);
   });
   std::vector<fs::path> batch(options.trials);
@@ -90,9 +94,10 @@ void run_bench(const BenchOptions& options) {
   report("read + features, 1 thread", serial, options.trials, options.duration_s);
   report("  of which HDF5 read", read_only, options.trials, options.duration_s);
   report("  of which features (in memory)", compute_only, options.trials, options.duration_s);
-  report(fmt::format("batch, {} threads", options.threads).c_str(), parallel, options.trials, options.duration_s);
-  std::cout << fmt::format("  batch speed-up over 1 thread: {:.2f}x\n", serial / parallel);
-  const double per_trial_ms = 1e3 * serial / options.trials;
+  report(fmt::format("batch, {} threads", options.threads), parallel, options.trials, options.duration_s);
+  std::cout << fmt::format("  batch speed-up over 1 thread: {:.2f}x (load average before: {}, {} cores)\n",
+                           serial.wall_s / parallel.wall_s, load, std::thread::hardware_concurrency());
+  const double per_trial_ms = 1e3 * serial.wall_s / options.trials;
   std::cout << fmt::format("  target: a {:.0f}-s trial in under {:.0f} ms (1000x real time): {} ({:.2f} ms)\n",
                            options.duration_s, options.duration_s,
                            per_trial_ms < options.duration_s ? "met" : "NOT met", per_trial_ms);

@@ -44,7 +44,7 @@ std::string value_text(const std::optional<double>& v, const char* unit) {
 
 void angle_panel(const plot::Canvas& canvas, double y, const TrialStreams& trial, const TrialAnalysis& analysis,
                  const AngleAnalysis& angle, const char* name, const std::optional<double>& peaks,
-                 const std::optional<double>& rocking, const std::string& reason) {
+                 const std::optional<double>& rocking, const std::string& reason, double prominence_deg) {
   const double left = 80, width = 1100 - 80 - 30, height = 250;
   if (angle.angle_deg.empty()) {
     plot::Panel panel(canvas, left, y, width, height, {0, 1}, {0, 1});
@@ -58,14 +58,14 @@ void angle_panel(const plot::Canvas& canvas, double y, const TrialStreams& trial
   hi += 0.12 * (hi - lo + 1.0);  // room for the peak markers
   plot::Panel panel(canvas, left, y, width, height, {t.front(), t.back()}, plot::padded_range(lo, hi));
   panel.axes("time (s)", fmt::format("{} (deg)", name),
-             fmt::format("{}: {} peaks (prominence >= 5 deg), rocking {}", name,
-                         peaks ? fmt::format("{:.0f}", *peaks) : "NA", value_text(rocking, " deg")));
+             fmt::format("{}: {} peaks (prominence >= {:g} deg), rocking {}", name,
+                         peaks ? fmt::format("{:.0f}", *peaks) : "NA", prominence_deg, value_text(rocking, " deg")));
   for (const FrameRun& run : analysis.attempts) panel.shade(trial.time_s[run.first], trial.time_s[run.last], kAttempt);
   panel.curve(t, angle.angle_deg, kRaw, 1.0);
   std::vector<plot::LegendEntry> legend = {{"blade angle", kRaw}};
   if (!angle.denoised_deg.empty()) {
     panel.curve(t, angle.denoised_deg, kDenoised, 1.8);
-    legend.push_back({"wavelet-denoised (db4, soft universal)", kDenoised});
+    legend.push_back({"wavelet-denoised (db4, per-level soft threshold)", kDenoised});
   }
   std::vector<double> px, py;
   for (const Peak& peak : angle.peaks) {
@@ -120,9 +120,9 @@ std::vector<fs::path> write_trial_plots(const fs::path& log, const fs::path& out
     plot::Canvas canvas(1100, 700);
     canvas.title("Blade angles — " + ids);
     angle_panel(canvas, 70, trial, analysis, analysis.pitch, "pitch", row[Feature::pitch_peaks],
-                row[Feature::pitch_rocking_deg], row.reason(Feature::pitch_peaks));
+                row[Feature::pitch_rocking_deg], row.reason(Feature::pitch_peaks), params.peak_prominence_deg);
     angle_panel(canvas, 390, trial, analysis, analysis.yaw, "yaw", row[Feature::yaw_peaks],
-                row[Feature::yaw_rocking_deg], row.reason(Feature::yaw_peaks));
+                row[Feature::yaw_rocking_deg], row.reason(Feature::yaw_peaks), params.peak_prominence_deg);
     written.push_back(out_dir / (stem + "_angles.png"));
     canvas.save_png(written.back());
   }

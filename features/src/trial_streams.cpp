@@ -17,6 +17,34 @@ std::string required_string(hid_t meta, const char* name) {
   return h5::read_string_attribute(meta, name);
 }
 
+// One dataset with a single open (h5::read_dataset opens it three times; this reader runs once per stream of
+// every log in a batch). The caller has checked that `path` is a dataset.
+template <class T>
+std::vector<T> read_existing_dataset(hid_t root, const std::string& path, std::vector<hsize_t>& shape) {
+  h5::Handle dataset(H5Dopen2(root, path.c_str(), H5P_DEFAULT), H5Dclose);
+  if (!dataset.valid()) throw Error(fmt::format("cannot open dataset '{}'", path));
+  h5::Handle space(H5Dget_space(dataset.get()), H5Sclose);
+  const int rank = space.valid() ? H5Sget_simple_extent_ndims(space.get()) : -1;
+  if (rank < 0) throw Error(fmt::format("cannot read the shape of '{}'", path));
+  shape.assign(static_cast<std::size_t>(rank), 0);
+  if (rank > 0) H5Sget_simple_extent_dims(space.get(), shape.data(), nullptr);
+  hsize_t count = 1;
+  for (hsize_t d : shape) count *= d;
+  std::vector<T> data(count);
+  if (count > 0 && H5Dread(dataset.get(), h5::native_type<T>(), H5S_ALL, H5S_ALL, H5P_DEFAULT, data.data()) < 0)
+    throw Error(fmt::format("cannot read dataset '{}'", path));
+  return data;
+}
+
+template <class T>
+std::vector<T> read_required(hid_t root, const std::string& path) {
+  if (!h5::is_dataset(root, path)) throw Error(fmt::format("no {}", path));
+  std::vector<hsize_t> shape;
+  std::vector<T> data = read_existing_dataset<T>(root, path, shape);
+  if (shape.size() != 1) throw Error(fmt::format("{} is not one-dimensional", path));
+  return data;
+}
+
 template <class T>
 Stream<T> read_stream(hid_t root, const std::string& path, std::size_t frames, std::size_t width) {
   Stream<T> stream;
@@ -26,7 +54,7 @@ Stream<T> read_stream(hid_t root, const std::string& path, std::size_t frames, s
   }
   try {
     std::vector<hsize_t> shape;
-    stream.values = h5::read_dataset<T>(root, path, &shape);
+    stream.values = read_existing_dataset<T>(root, path, shape);
     const bool shape_ok = !shape.empty() && shape[0] == frames &&
                           (width == 1 ? shape.size() == 1 : shape.size() == 2 && shape[1] == width);
     if (!shape_ok) {
@@ -76,8 +104,7 @@ TrialStreams read_trial_streams(const std::filesystem::path& path) {
     if (!(trial.dt_s > 0) || !std::isfinite(trial.dt_s))
       throw Error(fmt::format("meta/dt_s {} is not > 0", trial.dt_s));
 
-    if (!h5::is_dataset(root, "frames/time_s")) throw Error("no frames/time_s");
-    trial.time_s = h5::read_dataset<double>(root, "frames/time_s");
+    trial.time_s = read_required<double>(root, "frames/time_s");
     if (trial.time_s.empty()) throw Error("frames/time_s is empty");
     for (std::size_t i = 0; i < trial.time_s.size(); ++i) {
       if (!std::isfinite(trial.time_s[i])) throw Error(fmt::format("frames/time_s is not finite at frame {}", i));
@@ -85,12 +112,10 @@ TrialStreams read_trial_streams(const std::filesystem::path& path) {
         throw Error(fmt::format("frames/time_s does not increase at frame {}", i));
     }
 
-    if (!h5::is_dataset(root, "events/time_s") || !h5::is_dataset(root, "events/kind"))
-      throw Error("no events/time_s or events/kind");
-    const auto event_time = h5::read_dataset<double>(root, "events/time_s");
-    const auto event_kind = h5::read_dataset<std::int32_t>(root, "events/kind");
+    const auto event_time = read_required<double>(root, "events/time_s");
+    const auto event_kind = read_required<std::int32_t>(root, "events/kind");
     std::vector<double> event_value(event_time.size(), 0.0);
-    if (h5::is_dataset(root, "events/value")) event_value = h5::read_dataset<double>(root, "events/value");
+    if (h5::is_dataset(root, "events/value")) event_value = read_required<double>(root, "events/value");
     if (event_kind.size() != event_time.size() || event_value.size() != event_time.size())
       throw Error("events/time_s, events/kind and events/value differ in length");
     for (std::size_t i = 0; i < event_time.size(); ++i) {

@@ -89,11 +89,15 @@ DenoiseResult wavelet_denoise(std::span<const double> x, const WaveletDenoising&
 
   // GSL layout after the full transform: [s, d(coarsest, 1 value), d(2 values), ..., d(finest, m/2 values)];
   // detail level j (1 = finest) occupies [m >> j, m >> (j-1)).
-  const std::span<const double> finest(data.data() + m / 2, m / 2);
-  result.noise_sigma = median_of_abs(finest) / 0.6744897501960817;
-  result.threshold = result.noise_sigma * std::sqrt(2.0 * std::log(static_cast<double>(m)));
-  for (std::size_t j = 1; j <= result.levels; ++j)
-    for (std::size_t i = m >> j; i < (m >> (j - 1)); ++i) data[i] = soft(data[i], result.threshold);
+  const double universal = std::sqrt(2.0 * std::log(static_cast<double>(m)));
+  auto level = [&](std::size_t j) { return std::span<double>(data.data() + (m >> j), m >> j); };
+  const double finest_sigma = median_of_abs(level(1)) / 0.6744897501960817;
+  for (std::size_t j = 1; j <= result.levels; ++j) {
+    const double sigma =
+        params.noise == NoiseEstimate::per_level ? median_of_abs(level(j)) / 0.6744897501960817 : finest_sigma;
+    result.level_thresholds.push_back(sigma * universal);
+    for (double& c : level(j)) c = soft(c, result.level_thresholds.back());
+  }
 
   if (gsl_wavelet_transform_inverse(wavelet.get(), data.data(), 1, m, workspace.get()) != GSL_SUCCESS)
     throw Error("wavelet: GSL inverse transform failed");

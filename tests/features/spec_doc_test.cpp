@@ -37,6 +37,9 @@ TEST(FeaturesSpec, DefaultParametersMatchTheCode) {
   EXPECT_EQ(p["ett_attempt_min_gap_s"]["value"], defaults.ett_attempt_min_gap_s);
   EXPECT_EQ(p["slip_debounce_s"]["value"], defaults.slip_debounce_s);
   EXPECT_EQ(p["duration_tolerance_s"]["value"], kDurationTolerance_s);
+  EXPECT_EQ(p["wavelet"]["value"], "db4");
+  EXPECT_EQ(p["wavelet_noise_estimate"]["value"], "per_level");
+  EXPECT_EQ(defaults.wavelet.noise, NoiseEstimate::per_level);
 }
 }  // namespace
 }  // namespace eti::features

@@ -4,9 +4,11 @@
 //   xp     = numpy.pad(x, (0, M - n), mode='symmetric')          (right pad, mirror including the edge sample)
 //   L      = pywt.dwt_max_level(M, filter_length)                 (floor(log2(M / (filter_length - 1))))
 //   c      = pywt.wavedec(xp, 'db<k/2>', mode='periodization', level=L)
-//   sigma  = median(|c[-1]|) / 0.6744897501960817                 (MAD of the finest details)
-//   lambda = sigma * sqrt(2 ln M)                                 (universal threshold)
-//   c[1:]  = pywt.threshold(c[1:], lambda, 'soft');  the approximation c[0] is kept
+//   for each detail level d = c[j], j = 1..L (per_level noise, the default; MATLAB wden's 'mln'):
+//     sigma_j  = median(|d|) / 0.6744897501960817                 (MAD noise estimate of that level)
+//     lambda_j = sigma_j * sqrt(2 ln M)                           (universal threshold)
+//     d        = pywt.threshold(d, lambda_j, 'soft')
+//   (finest_level noise: every level uses sigma_1 of the finest details); the approximation c[0] is kept
 //   denoised = pywt.waverec(c, ..., mode='periodization')[:n]
 // GSL's gsl_wavelet_daubechies with k coefficients uses the same filters as pywt's 'db<k/2>' but anchors each
 // level's filter (k/2 - 1) samples later, so GSL is applied to xp circularly shifted left by k/2 - 1 samples;
@@ -18,16 +20,21 @@
 
 namespace eti::features {
 
+enum class NoiseEstimate {
+  per_level,     // each level's threshold from that level's MAD: removes every non-sparse band (oscillations)
+  finest_level,  // one threshold from the finest level's MAD: removes only white noise
+};
+
 struct WaveletDenoising {
   std::size_t daubechies_coefficients = 8;  // GSL's k: 8 = pywt 'db4' (4 vanishing moments)
+  NoiseEstimate noise = NoiseEstimate::per_level;
 };
 
 struct DenoiseResult {
   std::vector<double> denoised;  // same length as the input
   std::size_t padded_length = 0;
   std::size_t levels = 0;
-  double noise_sigma = 0.0;
-  double threshold = 0.0;
+  std::vector<double> level_thresholds;  // lambda_j for j = 1 (finest) .. levels
 };
 
 /// Smallest n for which denoising is defined (one level with the chosen filter needs M >= 2 * k).
