@@ -31,6 +31,15 @@ class Validator {
     for (const json& group_spec : schema_.at("groups")) check_group_spec(file, group_spec);
     if (auto it = file_dimensions_.find("frames"); it != file_dimensions_.end())
       report_.frame_count = static_cast<long long>(it->second.length);
+    std::map<std::string, hsize_t> shortest;
+    for (const Extent& extent : extents_) {
+      auto [it, inserted] = shortest.emplace(extent.dimension_key, extent.rows);
+      if (!inserted) it->second = std::min(it->second, extent.rows);
+    }
+    for (const Extent& extent : extents_)
+      if (extent.rows > shortest.at(extent.dimension_key))
+        report_.rows_beyond_complete.emplace_back(extent.path,
+                                                  static_cast<long long>(shortest.at(extent.dimension_key)));
   }
 
  private:
@@ -204,6 +213,10 @@ class Validator {
         }
       } else if (!bind_dimension(dim.get<std::string>(), shape[axis], path, group_dimensions)) {
         return;
+      } else if (axis == 0) {
+        const std::string name = dim.get<std::string>();
+        const bool group_scope = schema_.at("dimensions").at(name).value("scope", "file") == "group";
+        extents_.push_back({path, group_scope ? name + "@" + path.substr(0, path.rfind('/')) : name, shape[0]});
       }
     }
     h5::Handle dataset = h5::open_dataset(file, path);
@@ -276,6 +289,12 @@ class Validator {
   const json& schema_;
   ValidationReport& report_;
   std::map<std::string, DimensionBinding> file_dimensions_;
+  struct Extent {
+    std::string path;
+    std::string dimension_key;  // "frames", or "samples@inputs/scope" for a group-scoped dimension
+    hsize_t rows;
+  };
+  std::vector<Extent> extents_;
   bool incomplete_ = false;
   std::set<std::string> warned_dimensions_;
 };

@@ -42,7 +42,9 @@ struct ValidationIssue {
 struct ValidationReport {
   std::vector<ValidationIssue> issues;
   std::string schema_version;  // as found in the file, empty if unreadable
-  long long frame_count = -1;  // length of the 'frames' dimension, -1 if unknown
+  long long frame_count = -1;  // complete rows along 'frames' (the shortest in an incomplete log), -1 if unknown
+  /// In an incomplete log: datasets longer than their dimension's complete rows, with that row count.
+  std::vector<std::pair<std::string, long long>> rows_beyond_complete;
   bool ok() const;
   size_t error_count() const;
 };

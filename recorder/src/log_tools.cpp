@@ -1,0 +1,203 @@
+#include "eti/recorder/log_tools.hpp"
+
+#include <fmt/format.h>
+
+#include <map>
+
+#include "eti/common/atomic_file.hpp"
+#include "eti/common/error.hpp"
+#include "eti/common/h5.hpp"
+#include "eti/schema/trial_log.hpp"
+
+namespace eti::recorder {
+namespace fs = std::filesystem;
+namespace {
+std::string string_attribute_or(hid_t object, const char* name, const char* fallback) {
+  return h5::has_attribute(object, name) ? h5::read_string_attribute(object, name) : fallback;
+}
+
+std::string first_error(const schema::ValidationReport& report) {
+  for (const auto& issue : report.issues)
+    if (issue.severity == schema::ValidationIssue::Severity::error) return issue.message;
+  return "";
+}
+
+// Copies every attribute of `source` onto `target` (numbers of any native type and text).
+void copy_attributes(hid_t source, hid_t target) {
+  auto copy_one = [](hid_t location, const char* name, const H5A_info_t*, void* destination) -> herr_t {
+    const hid_t target_object = *static_cast<hid_t*>(destination);
+    h5::Handle attribute(H5Aopen(location, name, H5P_DEFAULT), H5Aclose);
+    h5::Handle type(H5Aget_type(attribute.get()), H5Tclose);
+    h5::Handle space(H5Aget_space(attribute.get()), H5Sclose);
+    if (H5Tget_class(type.get()) == H5T_STRING) {
+      h5::write_attribute(target_object, name, h5::read_string_attribute(location, name));
+      return 0;
+    }
+    h5::Handle memory_type(H5Tget_native_type(type.get(), H5T_DIR_ASCEND), H5Tclose);
+    const hssize_t points = std::max<hssize_t>(1, H5Sget_simple_extent_npoints(space.get()));
+    std::vector<unsigned char> buffer(H5Tget_size(memory_type.get()) * static_cast<size_t>(points));
+    if (H5Aread(attribute.get(), memory_type.get(), buffer.data()) < 0) return -1;
+    h5::Handle copy(H5Acreate2(target_object, name, memory_type.get(), space.get(), H5P_DEFAULT, H5P_DEFAULT),
+                    H5Aclose);
+    return H5Awrite(copy.get(), memory_type.get(), buffer.data());
+  };
+  hsize_t index = 0;
+  hid_t destination = target;
+  if (H5Aiterate2(source, H5_INDEX_NAME, H5_ITER_INC, &index, copy_one, &destination) < 0)
+    throw Error(fmt::format("cannot copy the attributes of '{}'", h5::object_name(source)));
+}
+
+template <class T>
+void copy_numeric_dataset(hid_t source, hid_t target, const std::string& path, long long keep_rows) {
+  std::vector<hsize_t> shape;
+  std::vector<T> values = h5::read_dataset<T>(source, path, &shape);
+  if (keep_rows >= 0 && !shape.empty() && static_cast<hsize_t>(keep_rows) < shape[0]) {
+    const size_t row = shape[0] == 0 ? 0 : values.size() / shape[0];
+    shape[0] = static_cast<hsize_t>(keep_rows);
+    values.resize(row * shape[0]);
+  }
+  h5::Handle dataset = h5::open_dataset(source, path);
+  h5::write_dataset(target, path, values, shape, h5::read_string_attribute(dataset.get(), "units"));
+}
+
+// Rewrites every object below `path` into the target file, cutting datasets listed in `complete_rows`.
+// (H5Ocopy would be shorter, but HDF5 1.10 crashes copying from a file opened in SWMR-read mode.)
+void copy_group(hid_t source, hid_t target, const std::string& path,
+                const std::map<std::string, long long>& complete_rows) {
+  h5::Handle group = h5::open_group(source, path.empty() ? "/" : path);
+  for (const std::string& child : h5::list_children(group.get())) {
+    const std::string child_path = path.empty() ? child : path + "/" + child;
+    if (h5::is_group(source, child_path)) {
+      h5::Handle source_group = h5::open_group(source, child_path);
+      h5::Handle target_group = h5::require_group(target, child_path);
+      copy_attributes(source_group.get(), target_group.get());
+      copy_group(source, target, child_path, complete_rows);
+      continue;
+    }
+    const auto cut = complete_rows.find(child_path);
+    const long long keep_rows = cut == complete_rows.end() ? -1 : cut->second;
+    const std::string dtype = h5::dataset_dtype(source, child_path);
+    if (dtype == "f64")
+      copy_numeric_dataset<double>(source, target, child_path, keep_rows);
+    else if (dtype == "i64")
+      copy_numeric_dataset<std::int64_t>(source, target, child_path, keep_rows);
+    else if (dtype == "i32")
+      copy_numeric_dataset<std::int32_t>(source, target, child_path, keep_rows);
+    else if (dtype == "u64")
+      copy_numeric_dataset<std::uint64_t>(source, target, child_path, keep_rows);
+    else if (dtype == "u8")
+      copy_numeric_dataset<std::uint8_t>(source, target, child_path, keep_rows);
+    else if (dtype == "string") {
+      h5::write_string_list(target, child_path, h5::read_string_list(source, child_path));
+    } else {
+      throw Error(fmt::format("cannot recover dataset '{}' of dtype {}", child_path, dtype));
+    }
+  }
+}
+}  // namespace
+
+LogSummary summarize_log(const fs::path& path) {
+  const schema::ValidationReport report = schema::validate_trial_log(path);
+  if (!report.ok()) throw Error(fmt::format("{}: {}", path.string(), first_error(report)));
+  h5::Handle file = schema::open_trial_log(path);
+  const hid_t root = file.get();
+  LogSummary summary;
+  summary.schema_version = report.schema_version;
+  summary.frame_count = report.frame_count;
+  summary.file_bytes = fs::file_size(path);
+  h5::Handle meta = h5::open_group(root, "meta");
+  summary.trial_id = h5::read_string_attribute(meta.get(), "trial_id");
+  summary.subject_id = h5::read_string_attribute(meta.get(), "subject_id");
+  summary.session_id = h5::read_string_attribute(meta.get(), "session_id");
+  summary.condition = h5::read_string_attribute(meta.get(), "condition");
+  summary.scene_name = h5::read_string_attribute(meta.get(), "scene_name");
+  summary.input_source = h5::read_string_attribute(meta.get(), "input_source");
+  summary.tool_version = h5::read_string_attribute(meta.get(), "tool_version");
+  summary.git_hash = h5::read_string_attribute(meta.get(), "git_hash");
+  summary.dt_s = h5::read_double_attribute(meta.get(), "dt_s");
+  summary.seed = h5::read_int_attribute(meta.get(), "seed");
+  summary.duration_s = summary.frame_count * summary.dt_s;
+  if (h5::is_group(root, "outcome")) {
+    h5::Handle outcome = h5::open_group(root, "outcome");
+    summary.outcome = h5::read_string_attribute(outcome.get(), "result");
+    if (h5::has_attribute(outcome.get(), "recovered")) summary.outcome += " (recovered)";
+  } else {
+    summary.outcome = "incomplete";
+  }
+  h5::Handle inputs = h5::open_group(root, "inputs");
+  for (const std::string& sensor : h5::list_children(inputs.get())) {
+    const std::string group_path = "inputs/" + sensor;
+    h5::Handle group = h5::open_group(root, group_path);
+    const auto samples = h5::dataset_shape(root, group_path + "/device_time_s").at(0);
+    summary.streams.push_back(fmt::format("{}: {} samples, {} at {:g} Hz", group_path, samples,
+                                          string_attribute_or(group.get(), "kind", "?"),
+                                          h5::read_double_attribute(group.get(), "rate_hz")));
+  }
+  if (h5::is_group(root, "frames/instruments")) {
+    h5::Handle instruments = h5::open_group(root, "frames/instruments");
+    for (const std::string& name : h5::list_children(instruments.get())) {
+      const bool proxy = h5::exists(root, "frames/instruments/" + name + "/proxy_position_m");
+      summary.streams.push_back(fmt::format("frames/instruments/{}: kinematic{} poses", name, proxy ? " + proxy" : ""));
+    }
+  }
+  if (h5::is_group(root, "frames/controls")) summary.streams.emplace_back("frames/controls: head, jaw, table angles");
+  if (h5::is_group(root, "probes")) {
+    h5::Handle probes = h5::open_group(root, "probes");
+    const auto names = h5::list_children(probes.get());
+    std::string joined;
+    for (const std::string& name : names) joined += (joined.empty() ? "" : ", ") + name;
+    summary.streams.push_back(fmt::format("probes ({}): {}", names.size(), joined));
+  }
+  if (h5::is_group(root, "haptic"))
+    summary.streams.push_back(fmt::format("haptic: {} samples", h5::dataset_shape(root, "haptic/time_s").at(0)));
+  summary.streams.push_back(fmt::format("events: {}", h5::dataset_shape(root, "events/time_s").at(0)));
+  if (h5::is_group(root, "snapshots"))
+    summary.streams.push_back(fmt::format("snapshots: {}", h5::dataset_shape(root, "snapshots/tick").at(0)));
+  return summary;
+}
+
+std::string format_summary(const LogSummary& s) {
+  std::string text;
+  text += fmt::format("trial      {}  subject {}  session {}  condition {}\n", s.trial_id, s.subject_id, s.session_id,
+                      s.condition);
+  text += fmt::format("scene      {}  input {}  seed {}\n", s.scene_name, s.input_source, s.seed);
+  text += fmt::format("duration   {:.2f} s  ({} frames at {:.4g} ms)\n", s.duration_s, s.frame_count, s.dt_s * 1e3);
+  text += fmt::format("outcome    {}\n", s.outcome);
+  text +=
+      fmt::format("written by eti {} (git {}), trial-log schema {}\n", s.tool_version, s.git_hash, s.schema_version);
+  text += fmt::format("size       {:.1f} KiB\n", s.file_bytes / 1024.0);
+  text += "streams\n";
+  for (const std::string& stream : s.streams) text += "  " + stream + "\n";
+  return text;
+}
+
+void recover_log(const fs::path& input, const fs::path& output, bool hdf5_1_8_format) {
+  const schema::ValidationReport report = schema::validate_trial_log(input);
+  if (!report.ok()) throw Error(fmt::format("{}: cannot recover: {}", input.string(), first_error(report)));
+  h5::Handle source = schema::open_trial_log(input);
+  if (h5::exists(source.get(), "outcome"))
+    throw Error(fmt::format("{}: is a finished log (it has an outcome); nothing to recover", input.string()));
+  write_file_atomically(output, [&](const fs::path& temp_path) {
+    h5::Handle access(H5Pcreate(H5P_FILE_ACCESS), H5Pclose);
+    if (hdf5_1_8_format) H5Pset_libver_bounds(access.get(), H5F_LIBVER_EARLIEST, H5F_LIBVER_V18);
+    hid_t created = H5Fcreate(temp_path.c_str(), H5F_ACC_TRUNC, H5P_DEFAULT, access.get());
+    if (created < 0) throw Error(fmt::format("cannot create {}", output.string()));
+    h5::Handle target(created, H5Fclose);
+    copy_attributes(source.get(), target.get());
+    std::map<std::string, long long> complete_rows(report.rows_beyond_complete.begin(),
+                                                   report.rows_beyond_complete.end());
+    copy_group(source.get(), target.get(), "", complete_rows);
+    const hid_t target_root = target.get();
+    double end_time_s = 0;
+    if (report.frame_count > 0)
+      end_time_s = h5::read_dataset<double>(target_root, "frames/time_s").at(report.frame_count - 1);
+    h5::Handle outcome = h5::require_group(target_root, "outcome");
+    h5::write_attribute(outcome.get(), "result", "aborted");
+    h5::write_attribute(outcome.get(), "end_time_s", end_time_s);
+    h5::write_attribute(outcome.get(), "recovered", std::int64_t{1});
+  });
+  const schema::ValidationReport recovered = schema::validate_trial_log(output);
+  if (!recovered.ok())
+    throw Error(fmt::format("{}: recovered log does not validate: {}", output.string(), first_error(recovered)));
+}
+}  // namespace eti::recorder
