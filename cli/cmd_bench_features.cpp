@@ -46,17 +46,36 @@ class ScratchDir {
   fs::path path_;
 };
 
-template <class F>
-double seconds_for(F&& work) {
-  const auto start = Clock::now();
-  work();
-  return std::chrono::duration<double>(Clock::now() - start).count();
+struct Timing {
+  double wall_s = 0.0;
+  double cpu_s = 0.0;  // CPU time of the whole process (all threads): what other load on the machine cannot inflate
+};
+
+double process_cpu_s() {
+  timespec now{};
+  clock_gettime(CLOCK_PROCESS_CPUTIME_ID, &now);
+  return static_cast<double>(now.tv_sec) + 1e-9 * static_cast<double>(now.tv_nsec);
 }
 
-void report(const char* what, double seconds, unsigned trials, double trial_s) {
-  const double per_trial = seconds / trials;
-  std::cout << fmt::format("  {:<34} {:8.3f} ms/trial  {:9.1f} trials/s  {:8.0f}x real time\n", what, 1e3 * per_trial,
-                           trials / seconds, trial_s / per_trial);
+template <class F>
+Timing time_of(F&& work) {
+  const auto start = Clock::now();
+  const double cpu_start = process_cpu_s();
+  work();
+  return {std::chrono::duration<double>(Clock::now() - start).count(), process_cpu_s() - cpu_start};
+}
+
+void report(const std::string& what, const Timing& timing, unsigned trials, double trial_s) {
+  const double per_trial = timing.wall_s / trials;
+  std::cout << fmt::format("  {:<34} {:8.3f} ms/trial  {:9.1f} trials/s  {:8.0f}x real time  (cpu {:.3f} ms/trial)\n",
+                           what, 1e3 * per_trial, trials / timing.wall_s, trial_s / per_trial,
+                           1e3 * timing.cpu_s / trials);
+}
+
+std::string load_average() {
+  std::ifstream in("/proc/loadavg");
+  std::string one_minute;
+  return in >> one_minute ? one_minute : std::string("unknown");
 }
 
 void run_bench(const BenchOptions& options) {
