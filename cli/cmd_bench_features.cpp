@@ -107,8 +107,8 @@ void run_bench(const BenchOptions& options) {
   });
   std::vector<fs::path> batch(options.trials);
   for (unsigned i = 0; i < options.trials; ++i) batch[i] = copies[i % 2];
-  const double parallel =
-      seconds_for([&] { (void)extract_batch(batch, {}, {.threads = options.threads, .progress = {}}); });
+  const Timing parallel =
+      time_of([&] { (void)extract_batch(batch, {}, {.threads = options.threads, .progress = {}}); });
 
   report("read + features, 1 thread", serial, options.trials, options.duration_s);
   report("  of which HDF5 read", read_only, options.trials, options.duration_s);
