@@ -186,6 +186,42 @@ TEST(TriangleMeshDistance, PseudoNormalSignAgreesWithWindingNumberNearVerticesAn
   EXPECT_LT(inside, 3 * checked / 4);
 }
 
+TEST(TriangleMeshDistance, SignIsRightAroundTheTipOfANeedle) {
+  // A thin tetrahedron: around its apex the face normals are nearly opposite, so the sign from the normal of
+  // whichever face holds the closest point is wrong for many points; the angle-weighted pseudo-normal is not.
+  MeshData needle;
+  for (int i = 0; i < 3; ++i) {
+    const double angle = 2 * pi * i / 3;
+    needle.vertices.emplace_back(0.05 * std::cos(angle), 0.05 * std::sin(angle), 0.0);
+  }
+  needle.vertices.emplace_back(0.0, 0.0, 1.0);
+  needle.triangles = {{0, 2, 1}, {0, 1, 3}, {1, 2, 3}, {2, 0, 3}};
+  ASSERT_TRUE(check_mesh(needle).watertight());
+  const TriangleMesh mesh(needle);
+  // Exact inside test of a convex polytope: below every face plane.
+  const auto inside_exactly = [&](const Vector3& p) {
+    for (std::size_t t = 0; t < mesh.triangle_count(); ++t)
+      if (mesh.face_normal(static_cast<std::int32_t>(t))
+              .dot(p - mesh.vertices()[static_cast<std::size_t>(mesh.triangles()[t][0])]) > 0)
+        return false;
+    return true;
+  };
+  testing::Random random(27);
+  int inside = 0, at_apex = 0;
+  for (int q = 0; q < 4000; ++q) {
+    const Vector3 p = Vector3(0, 0, 1) + random.uniform(1e-6, 0.05) * random.unit_vector();
+    const bool expected = inside_exactly(p);
+    EXPECT_EQ(mesh.signed_distance(p) < 0, expected) << p.transpose();
+    EXPECT_EQ(mesh.contains(p), expected);
+    inside += expected;
+    at_apex += mesh.closest_point(p)->feature == TriangleFeature::vertex2 ||
+               mesh.closest_point(p)->feature == TriangleFeature::vertex1 ||
+               mesh.closest_point(p)->feature == TriangleFeature::vertex0;
+  }
+  EXPECT_GT(inside, 0);
+  EXPECT_GT(at_apex, 1000);
+}
+
 TEST(TriangleMeshDistance, WindingNumberIsOneInsideZeroOutsideEvenWithAHole) {
   const TriangleMesh closed(make_icosphere(0.5, 3));
   EXPECT_NEAR(closed.winding_number(Vector3(0.1, 0.2, -0.1)), 1.0, 1e-12);
