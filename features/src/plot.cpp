@@ -65,7 +65,7 @@ void angle_panel(const plot::Canvas& canvas, double y, const TrialStreams& trial
   std::vector<plot::LegendEntry> legend = {{"blade angle", kRaw}};
   if (!angle.denoised_deg.empty()) {
     panel.curve(t, angle.denoised_deg, kDenoised, 1.8);
-    legend.push_back({"wavelet-denoised (db4, per-level soft threshold)", kDenoised});
+    legend.push_back({"wavelet-denoised (db4)", kDenoised});
   }
   std::vector<double> px, py;
   for (const Peak& peak : angle.peaks) {
@@ -80,7 +80,7 @@ void angle_panel(const plot::Canvas& canvas, double y, const TrialStreams& trial
 
 void series_panel(const plot::Canvas& canvas, double y, const TrialStreams& trial, const TrialAnalysis& analysis,
                   const Stream<double>& stream, double scale, const std::string& y_label, const std::string& heading,
-                  plot::Color color) {
+                  const std::string& legend_label, plot::Color color) {
   const double left = 80, width = 1100 - 80 - 30, height = 250;
   const plot::Range time_range{trial.time_s.front(), std::max(trial.time_s.back(), trial.time_s.front() + 1e-3)};
   if (!stream.available()) {
@@ -95,11 +95,19 @@ void series_panel(const plot::Canvas& canvas, double y, const TrialStreams& tria
   plot::Panel panel(canvas, left, y, width, height, time_range, plot::padded_range(lo, hi + 0.25 * (hi - lo)));
   panel.axes("time (s)", y_label, heading);
   for (const FrameRun& run : analysis.attempts) panel.shade(trial.time_s[run.first], trial.time_s[run.last], kAttempt);
+  // Labels of events closer than ~14 px go to the next of three rows so they do not overprint.
+  const double close_s = 14.0 * (time_range.hi - time_range.lo) / width;
   int row = 0;
-  for (const TimedEvent& event : trial.events)
-    if (const char* label = event_label(event.kind)) panel.vertical_line(event.time_s, kEvent, label, (row++) % 3);
+  double previous = -INFINITY;
+  for (const TimedEvent& event : trial.events) {
+    const char* label = event_label(event.kind);
+    if (label == nullptr) continue;
+    row = event.time_s - previous < close_s ? (row + 1) % 3 : 0;
+    previous = event.time_s;
+    panel.vertical_line(event.time_s, kEvent, label, row);
+  }
   panel.curve(trial.time_s, v, color, 1.3);
-  panel.legend({{heading, color}, {"laryngoscope attempt", kAttempt, false, true}, {"event", kEvent}});
+  panel.legend({{legend_label, color}, {"laryngoscope attempt", kAttempt, false, true}, {"event", kEvent}});
 }
 }  // namespace
 
@@ -132,11 +140,11 @@ std::vector<fs::path> write_trial_plots(const fs::path& log, const fs::path& out
     series_panel(canvas, 70, trial, analysis, trial.insertion_depth_m, 100.0, "depth (cm)",
                  fmt::format("insertion depth: max {}, mean {}", value_text(row[Feature::depth_max_cm], " cm"),
                              value_text(row[Feature::depth_mean_cm], " cm")),
-                 kRaw);
+                 "depth", kRaw);
     series_panel(canvas, 390, trial, analysis, trial.gum_force_N, 1.0, "gum force (N)",
                  fmt::format("force on gum: max {}, mean {}", value_text(row[Feature::gum_force_max_N], " N"),
                              value_text(row[Feature::gum_force_mean_N], " N")),
-                 kForce);
+                 "gum force", kForce);
     written.push_back(out_dir / (stem + "_depth_force.png"));
     canvas.save_png(written.back());
   }

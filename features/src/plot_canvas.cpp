@@ -128,7 +128,7 @@ void Panel::axes(const std::string& x_label, const std::string& y_label, const s
   text_at(cr_, y_label, 0, 0, 0.5, 0.5);
   cairo_restore(cr_);
   cairo_select_font_face(cr_, "sans-serif", CAIRO_FONT_SLANT_NORMAL, CAIRO_FONT_WEIGHT_BOLD);
-  text_at(cr_, heading, x_, y_ - 8, 0.0, 1.0);
+  text_at(cr_, heading, x_, y_ - 12, 0.0, 0.5);
   cairo_restore(cr_);
 }
 
@@ -192,45 +192,43 @@ void Panel::shade(double x0, double x1, Color color) {
 }
 
 void Panel::legend(const std::vector<LegendEntry>& entries) {
+  // One row above the panel's top-right corner, so it never hides data.
   cairo_save(cr_);
   cairo_set_font_size(cr_, 11);
-  double width = 0;
+  constexpr double kSample = 22, kGap = 6, kSpacing = 16;
+  std::vector<double> widths;
+  double total = 0;
   for (const auto& entry : entries) {
     cairo_text_extents_t e;
     cairo_text_extents(cr_, entry.label.c_str(), &e);
-    width = std::max(width, e.x_advance);
+    widths.push_back(kSample + kGap + e.x_advance);
+    total += widths.back() + (widths.size() > 1 ? kSpacing : 0);
   }
-  const double box_w = width + 44, box_h = 18.0 * entries.size() + 8;
-  const double bx = x_ + w_ - box_w - 8, by = y_ + 8;
-  cairo_set_source_rgba(cr_, 1, 1, 1, 0.85);
-  cairo_rectangle(cr_, bx, by, box_w, box_h);
-  cairo_fill_preserve(cr_);
-  cairo_set_source_rgb(cr_, 0.5, 0.5, 0.5);
-  cairo_set_line_width(cr_, 0.8);
-  cairo_stroke(cr_);
+  double x = x_ + w_ - total;
+  const double cy = y_ - 12;
   for (std::size_t i = 0; i < entries.size(); ++i) {
     const auto& entry = entries[i];
-    const double cy = by + 13 + 18.0 * i;
     if (entry.shaded) {
       cairo_set_source_rgba(cr_, entry.color.r, entry.color.g, entry.color.b, 0.3);
-      cairo_rectangle(cr_, bx + 8, cy - 6, 24, 12);
+      cairo_rectangle(cr_, x, cy - 6, kSample, 12);
       cairo_fill(cr_);
     } else if (entry.marker) {
       cairo_set_source_rgb(cr_, entry.color.r, entry.color.g, entry.color.b);
-      cairo_move_to(cr_, bx + 15, cy - 5);
-      cairo_line_to(cr_, bx + 25, cy - 5);
-      cairo_line_to(cr_, bx + 20, cy + 4);
+      cairo_move_to(cr_, x + kSample / 2 - 5, cy - 5);
+      cairo_line_to(cr_, x + kSample / 2 + 5, cy - 5);
+      cairo_line_to(cr_, x + kSample / 2, cy + 4);
       cairo_close_path(cr_);
       cairo_fill(cr_);
     } else {
       cairo_set_source_rgb(cr_, entry.color.r, entry.color.g, entry.color.b);
       cairo_set_line_width(cr_, 2.0);
-      cairo_move_to(cr_, bx + 8, cy);
-      cairo_line_to(cr_, bx + 32, cy);
+      cairo_move_to(cr_, x, cy);
+      cairo_line_to(cr_, x + kSample, cy);
       cairo_stroke(cr_);
     }
     cairo_set_source_rgb(cr_, 0, 0, 0);
-    text_at(cr_, entry.label, bx + 38, cy, 0.0, 0.5);
+    text_at(cr_, entry.label, x + kSample + kGap, cy, 0.0, 0.5);
+    x += widths[i] + kSpacing;
   }
   cairo_restore(cr_);
 }
