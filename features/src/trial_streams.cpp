@@ -3,6 +3,7 @@
 #include <fmt/format.h>
 #include <fmt/ranges.h>
 
+#include <algorithm>
 #include <cmath>
 #include <type_traits>
 
@@ -45,33 +46,61 @@ std::vector<T> read_required(hid_t root, const std::string& path) {
   return data;
 }
 
+// A stream as stored, before its length is checked against the frames (`rows` = its first dimension).
 template <class T>
-Stream<T> read_stream(hid_t root, const std::string& path, std::size_t frames, std::size_t width) {
+struct RawStream {
   Stream<T> stream;
+  std::size_t rows = 0;
+  std::size_t width = 1;
+  std::string path;
+};
+
+template <class T>
+RawStream<T> read_raw_stream(hid_t root, const std::string& path, std::size_t width) {
+  RawStream<T> raw{{}, 0, width, path};
+  Stream<T>& stream = raw.stream;
   if (!h5::is_dataset(root, path)) {
     stream.missing_reason = fmt::format("no {} in the log", path);
-    return stream;
+    return raw;
   }
   try {
     std::vector<hsize_t> shape;
     stream.values = read_existing_dataset<T>(root, path, shape);
-    const bool shape_ok = !shape.empty() && shape[0] == frames &&
-                          (width == 1 ? shape.size() == 1 : shape.size() == 2 && shape[1] == width);
-    if (!shape_ok) {
-      stream.missing_reason = fmt::format("{} has shape [{}], expected {} frames{}", path, fmt::join(shape, "x"),
-                                          frames, width == 1 ? "" : fmt::format(" x {}", width));
-    } else if constexpr (std::is_floating_point_v<T>) {
-      for (std::size_t i = 0; i < stream.values.size(); ++i)
-        if (!std::isfinite(stream.values[i])) {
-          stream.missing_reason = fmt::format("{} is not finite at frame {}", path, i / width);
-          break;
-        }
-    }
+    if (shape.empty() || (width == 1 ? shape.size() != 1 : shape.size() != 2 || shape[1] != width))
+      stream.missing_reason = fmt::format("{} has shape [{}], expected frames{}", path, fmt::join(shape, "x"),
+                                          width == 1 ? "" : fmt::format(" x {}", width));
+    else
+      raw.rows = shape[0];
   } catch (const Error& e) {
     stream.missing_reason = fmt::format("{} is unreadable ({})", path, e.what());
   }
   if (!stream.missing_reason.empty()) stream.values.clear();
-  return stream;
+  return raw;
+}
+
+// The stream over exactly `frames` rows: a complete log's streams must have that length; an incomplete log's
+// (no /outcome) may be longer by rows of a flush cut short, which are dropped (data-schema/trial-log-v1.md).
+template <class T>
+Stream<T> fit_to_frames(RawStream<T> raw, std::size_t frames, bool incomplete) {
+  Stream<T>& stream = raw.stream;
+  if (!stream.available()) return std::move(stream);
+  if (raw.rows != frames && !(incomplete && raw.rows > frames)) {
+    stream.missing_reason =
+        fmt::format("{} has shape [{}], expected {} frames{}", raw.path,
+                    raw.width == 1 ? fmt::format("{}", raw.rows) : fmt::format("{}x{}", raw.rows, raw.width), frames,
+                    raw.width == 1 ? "" : fmt::format(" x {}", raw.width));
+  } else {
+    stream.values.resize(frames * raw.width);
+    if constexpr (std::is_floating_point_v<T>) {
+      for (std::size_t i = 0; i < stream.values.size(); ++i)
+        if (!std::isfinite(stream.values[i])) {
+          stream.missing_reason = fmt::format("{} is not finite at frame {}", raw.path, i / raw.width);
+          break;
+        }
+    }
+  }
+  if (!stream.missing_reason.empty()) stream.values.clear();
+  return std::move(stream);
 }
 
 std::string outcome_name(double code) {
@@ -104,28 +133,62 @@ TrialStreams read_trial_streams(const std::filesystem::path& path) {
     if (!(trial.dt_s > 0) || !std::isfinite(trial.dt_s))
       throw Error(fmt::format("meta/dt_s {} is not > 0", trial.dt_s));
 
+    const bool incomplete = !h5::is_group(root, "outcome");
     trial.time_s = read_required<double>(root, "frames/time_s");
+
+    auto blade_in_mouth = read_raw_stream<std::uint8_t>(root, "probes/blade_in_mouth", 1);
+    auto ett_in_mouth = read_raw_stream<std::uint8_t>(root, "probes/ett_in_mouth", 1);
+    auto blade_on_epiglottis = read_raw_stream<std::uint8_t>(root, "probes/blade_on_epiglottis", 1);
+    auto gum_force = read_raw_stream<double>(root, "probes/gum_force_N", 1);
+    auto depth = read_raw_stream<double>(root, "probes/insertion_depth_m", 1);
+    auto pitch = read_raw_stream<double>(root, "probes/blade_pitch_rad", 1);
+    auto yaw = read_raw_stream<double>(root, "probes/blade_yaw_rad", 1);
+    auto glottic = read_raw_stream<double>(root, "probes/glottic_opening_frac", 1);
+    auto ett_velocity = read_raw_stream<double>(root, "probes/ett_tip_velocity_m_per_s", 3);
+    auto head_angle = read_raw_stream<double>(root, "frames/controls/head_angle_rad", 1);
+    std::size_t frames = trial.time_s.size();
+    if (incomplete) {  // the complete rows: the shortest length along 'frames'
+      for (std::size_t rows : {blade_in_mouth.rows, ett_in_mouth.rows, blade_on_epiglottis.rows})
+        if (rows > 0) frames = std::min(frames, rows);
+      for (std::size_t rows :
+           {gum_force.rows, depth.rows, pitch.rows, yaw.rows, glottic.rows, ett_velocity.rows, head_angle.rows})
+        if (rows > 0) frames = std::min(frames, rows);
+      trial.time_s.resize(frames);
+    }
     if (trial.time_s.empty()) throw Error("frames/time_s is empty");
     for (std::size_t i = 0; i < trial.time_s.size(); ++i) {
       if (!std::isfinite(trial.time_s[i])) throw Error(fmt::format("frames/time_s is not finite at frame {}", i));
       if (i > 0 && !(trial.time_s[i] > trial.time_s[i - 1]))
         throw Error(fmt::format("frames/time_s does not increase at frame {}", i));
     }
+    trial.blade_in_mouth = fit_to_frames(std::move(blade_in_mouth), frames, incomplete);
+    trial.ett_in_mouth = fit_to_frames(std::move(ett_in_mouth), frames, incomplete);
+    trial.blade_on_epiglottis = fit_to_frames(std::move(blade_on_epiglottis), frames, incomplete);
+    trial.gum_force_N = fit_to_frames(std::move(gum_force), frames, incomplete);
+    trial.insertion_depth_m = fit_to_frames(std::move(depth), frames, incomplete);
+    trial.blade_pitch_rad = fit_to_frames(std::move(pitch), frames, incomplete);
+    trial.blade_yaw_rad = fit_to_frames(std::move(yaw), frames, incomplete);
+    trial.glottic_opening_frac = fit_to_frames(std::move(glottic), frames, incomplete);
+    trial.ett_tip_velocity_m_per_s = fit_to_frames(std::move(ett_velocity), frames, incomplete);
+    trial.head_angle_rad = fit_to_frames(std::move(head_angle), frames, incomplete);
 
     const auto event_time = read_required<double>(root, "events/time_s");
     const auto event_kind = read_required<std::int32_t>(root, "events/kind");
     std::vector<double> event_value(event_time.size(), 0.0);
     if (h5::is_dataset(root, "events/value")) event_value = read_required<double>(root, "events/value");
-    if (event_kind.size() != event_time.size() || event_value.size() != event_time.size())
-      throw Error("events/time_s, events/kind and events/value differ in length");
-    for (std::size_t i = 0; i < event_time.size(); ++i) {
+    std::size_t event_count = event_time.size();
+    if (incomplete) event_count = std::min({event_time.size(), event_kind.size(), event_value.size()});
+    if (event_kind.size() != event_count || event_value.size() != event_count || event_time.size() != event_count) {
+      if (!incomplete) throw Error("events/time_s, events/kind and events/value differ in length");
+    }
+    for (std::size_t i = 0; i < event_count; ++i) {
       if (!std::isfinite(event_time[i])) throw Error(fmt::format("events/time_s is not finite at event {}", i));
       if (i > 0 && event_time[i] < event_time[i - 1])
         throw Error(fmt::format("events/time_s decreases at event {}", i));
       trial.events.push_back({event_time[i], event_kind[i], event_value[i]});
     }
 
-    if (h5::is_group(root, "outcome")) {
+    if (!incomplete) {
       h5::Handle outcome = h5::open_group(root, "outcome");
       if (h5::has_attribute(outcome.get(), "result"))
         trial.outcome = h5::read_string_attribute(outcome.get(), "result");
@@ -141,17 +204,6 @@ TrialStreams read_trial_streams(const std::filesystem::path& path) {
         trial.outcome != "aborted")
       throw Error(fmt::format("outcome/result '{}' is not none, trachea, esophagus or aborted", trial.outcome));
 
-    const std::size_t frames = trial.time_s.size();
-    trial.blade_in_mouth = read_stream<std::uint8_t>(root, "probes/blade_in_mouth", frames, 1);
-    trial.ett_in_mouth = read_stream<std::uint8_t>(root, "probes/ett_in_mouth", frames, 1);
-    trial.blade_on_epiglottis = read_stream<std::uint8_t>(root, "probes/blade_on_epiglottis", frames, 1);
-    trial.gum_force_N = read_stream<double>(root, "probes/gum_force_N", frames, 1);
-    trial.insertion_depth_m = read_stream<double>(root, "probes/insertion_depth_m", frames, 1);
-    trial.blade_pitch_rad = read_stream<double>(root, "probes/blade_pitch_rad", frames, 1);
-    trial.blade_yaw_rad = read_stream<double>(root, "probes/blade_yaw_rad", frames, 1);
-    trial.glottic_opening_frac = read_stream<double>(root, "probes/glottic_opening_frac", frames, 1);
-    trial.ett_tip_velocity_m_per_s = read_stream<double>(root, "probes/ett_tip_velocity_m_per_s", frames, 3);
-    trial.head_angle_rad = read_stream<double>(root, "frames/controls/head_angle_rad", frames, 1);
     return trial;
   } catch (const Error& e) {
     const std::string message = e.what();

@@ -125,6 +125,48 @@ TEST(LogFeatures, ProbeWithTheWrongLengthIsNaWithTheReason) {
   EXPECT_EQ(row.reason(Feature::depth_max_cm), "probes/insertion_depth_m has shape [10], expected 3600 frames");
 }
 
+TEST(LogFeatures, IncompleteLogUsesTheShortestRows) {
+  // A killed recorder: no /outcome, and a flush cut short left some datasets a few rows longer than others.
+  eti::test::TempDir dir;
+  TrialLogContent content = make_synthetic_trial({});
+  content.outcome_result.reset();
+  const std::size_t n = content.frame_count;
+  const fs::path path = dir / "killed.h5.partial";
+  write_trial_log(path, content);
+  auto replace = [&](const char* name, std::size_t rows) {
+    h5::Handle file = h5::open_file_write(path);
+    std::vector<double> values = content.probes_f64.at(name);
+    values.resize(rows, values.back());
+    ASSERT_GE(H5Ldelete(file.get(), (std::string("probes/") + name).c_str(), H5P_DEFAULT), 0);
+    h5::write_dataset(file.get(), std::string("probes/") + name, values, {rows},
+                      name == std::string("gum_force_N") ? "N" : "rad");
+  };
+  replace("gum_force_N", n + 4);
+  replace("blade_pitch_rad", n - 3);
+  const TrialStreams trial = read_trial_streams(path);
+  EXPECT_EQ(trial.frame_count(), n - 3);
+  EXPECT_EQ(trial.outcome, "trachea");  // from the outcome event (value 1)
+  const FeatureRow row = analyze_trial(trial).row;
+  EXPECT_EQ(row.na_reasons_text(), "");
+  EXPECT_EQ(row[Feature::attempts], 2.0);
+  // The same mismatch in a finished log is an error of those streams.
+  TrialLogContent finished = make_synthetic_trial({});
+  finished.probes_f64.at("gum_force_N").resize(n + 4, 0.0);
+  finished.frame_count = n;
+  EXPECT_THROW(write_trial_log(dir / "bad.h5", finished), Error);  // the writer refuses, so build it by hand:
+  write_trial_log(dir / "finished.h5", make_synthetic_trial({}));
+  {
+    h5::Handle file = h5::open_file_write(dir / "finished.h5");
+    ASSERT_GE(H5Ldelete(file.get(), "probes/gum_force_N", H5P_DEFAULT), 0);
+    h5::write_dataset(file.get(), "probes/gum_force_N", std::vector<double>(n + 4, 1.0), {n + 4}, "N");
+  }
+  const FeatureRow strict = extract_features(dir / "finished.h5");
+  EXPECT_EQ(strict.reason(Feature::gum_force_max_N), "probes/gum_force_N has shape [3604], expected 3600 frames");
+  // A directory batch skips recordings still in progress (*.h5.partial); named explicitly they are read.
+  EXPECT_EQ(collect_trial_logs({dir.path()}).size(), 1u);
+  EXPECT_EQ(collect_trial_logs({path}).size(), 1u);
+}
+
 TEST(LogFeatures, BadFilesGiveARowWithTheReason) {
   eti::test::TempDir dir;
   write_text_atomically(dir / "text.h5", "this is not HDF5\n");
