@@ -318,6 +318,7 @@ Model ModelBuilder::build() const {
         throw Error(fmt::format("fluid particle {} has mass {} kg, others {} kg; one fluid has one particle mass", p,
                                 model.masses_kg[i], mass));
     }
+    model.fluid_gradient_scale = detail::lattice_gradient_scale(*model.fluid, mass);
   } else {
     model.fluid.reset();  // declared but unused: costs nothing
   }

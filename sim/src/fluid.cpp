@@ -1,7 +1,9 @@
 // Position-based fluids (Macklin & Mueller 2013; seed 4.5.5): unilateral density constraints rho_i / rho_0 - 1 <= 0
 // (seed eq. 4.22) with poly6 density and spiky gradients, artificial-pressure tensile correction, XSPH viscosity and
 // optional vorticity confinement. Jacobi: every particle computes from the same positions, then all move.
+#include <algorithm>
 #include <cmath>
+#include <cstdint>
 #include <numbers>
 
 #include "parallel.hpp"
@@ -29,6 +31,23 @@ struct Kernels {
   }
 };
 
+/// Spiky gradient for the pair (i, j), with a fixed direction for (nearly) coincident particles: walls can project
+/// several particles onto the same corner point, where the gradient direction is undefined and they would never part.
+Eigen::Vector3d pair_gradient(const Kernels& kernels, const Eigen::Vector3d& delta, double r, std::size_t i,
+                              std::size_t j) {
+  if (r >= 1e-6 * kernels.h) return kernels.spiky_gradient(delta, r);
+  const std::size_t low = std::min(i, j);
+  const std::size_t high = std::max(i, j);
+  std::uint64_t bits = (static_cast<std::uint64_t>(low) << 32) ^ static_cast<std::uint64_t>(high);
+  bits = (bits ^ (bits >> 30)) * 0xbf58476d1ce4e5b9ULL;
+  bits = (bits ^ (bits >> 27)) * 0x94d049bb133111ebULL;
+  const Eigen::Vector3d direction(static_cast<double>(bits & 0xffff) - 32767.5,
+                                  static_cast<double>((bits >> 16) & 0xffff) - 32767.5,
+                                  static_cast<double>((bits >> 32) & 0xffff) - 32767.5);
+  const double sign = i < j ? 1.0 : -1.0;  // antisymmetric, like the true gradient
+  return (sign * kernels.spiky_scale * kernels.h2 / direction.norm()) * direction;
+}
+
 template <class Visit>
 void for_each_fluid_neighbour(const Workspace& ws, std::size_t row, Visit&& visit) {
   for (auto k = static_cast<std::size_t>(ws.fluid_neighbours.offsets[row]);
@@ -54,7 +73,8 @@ void project_fluid_density(SubstepContext& ctx) {
   const auto rows = static_cast<std::int64_t>(model.fluid_particles.size());
   const double volume = model.masses_kg[static_cast<std::size_t>(model.fluid_particles.front())] /
                         fluid.rest_density_kg_per_m3;  // m / rho_0: the gradient scale of C_i
-  const double epsilon = fluid.relaxation / kernels.h2;
+  const double epsilon = fluid.relaxation * model.fluid_gradient_scale;
+  const double tensile_scale = fluid.tensile_k / model.fluid_gradient_scale;
   parallel_for(rows, ctx.threads, [&](std::int64_t r) {
     const auto row = static_cast<std::size_t>(r);
     const auto i = static_cast<std::size_t>(model.fluid_particles[row]);
@@ -69,7 +89,7 @@ void project_fluid_density(SubstepContext& ctx) {
     double sum_sq = 0.0;
     for_each_fluid_neighbour(ws, row, [&](std::size_t j) {
       const Eigen::Vector3d delta = p[i] - p[j];
-      const Eigen::Vector3d g = volume * kernels.spiky_gradient(delta, delta.norm());
+      const Eigen::Vector3d g = volume * pair_gradient(kernels, delta, delta.norm(), i, j);
       gradient_i += g;
       sum_sq += g.squaredNorm();
     });
@@ -87,9 +107,9 @@ void project_fluid_density(SubstepContext& ctx) {
       const Eigen::Vector3d delta = p[i] - p[j];
       const double distance_sq = delta.squaredNorm();
       const double s_corr =
-          fluid.tensile_k > 0.0 ? -fluid.tensile_k * std::pow(kernels.poly6(distance_sq) / w_dq, fluid.tensile_n) : 0.0;
+          tensile_scale > 0.0 ? -tensile_scale * std::pow(kernels.poly6(distance_sq) / w_dq, fluid.tensile_n) : 0.0;
       const double lambda_j = ws.fluid_lambdas[static_cast<std::size_t>(ws.fluid_row_of_particle[j])];
-      correction += (lambda_i + lambda_j + s_corr) * kernels.spiky_gradient(delta, std::sqrt(distance_sq));
+      correction += (lambda_i + lambda_j + s_corr) * pair_gradient(kernels, delta, std::sqrt(distance_sq), i, j);
     });
     ws.deltas_fluid[row] = volume * correction;
   });
@@ -152,6 +172,21 @@ void apply_fluid_velocity_effects(SubstepContext& ctx) {
     const auto row = static_cast<std::size_t>(r);
     v[static_cast<std::size_t>(model.fluid_particles[row])] = ws.fluid_velocities[row];
   });
+}
+
+double lattice_gradient_scale(const FluidSettings& fluid, double particle_mass_kg) {
+  const Kernels kernels(fluid.kernel_radius_m);
+  const double volume = particle_mass_kg / fluid.rest_density_kg_per_m3;
+  const double spacing = std::cbrt(volume);
+  const int reach = static_cast<int>(std::ceil(kernels.h / spacing));
+  double sum = 0.0;  // the self term |sum_j grad W|^2 vanishes by symmetry
+  for (int k = -reach; k <= reach; ++k)
+    for (int j = -reach; j <= reach; ++j)
+      for (int i = -reach; i <= reach; ++i) {
+        const Eigen::Vector3d delta = spacing * Eigen::Vector3d(i, j, k);
+        sum += (volume * kernels.spiky_gradient(delta, delta.norm())).squaredNorm();
+      }
+  return sum;
 }
 
 void compute_fluid_residuals(const Model& model, State& state, Workspace& ws, int threads) {

@@ -40,6 +40,8 @@ void find_particle_neighbours(SubstepContext& ctx);
 void project_particle_contacts(SubstepContext& ctx);
 void project_fluid_density(SubstepContext& ctx);
 void apply_fluid_velocity_effects(SubstepContext& ctx);
+/// sum_j |grad_j C_i|^2 for a particle inside a cubic lattice at the rest spacing (the PBF gradient scale).
+double lattice_gradient_scale(const FluidSettings& fluid, double particle_mass_kg);
 void compute_fluid_residuals(const Model& model, State& state, Workspace& ws, int threads);
 
 // shape_contacts.cpp: particle-vs-shape contacts.

@@ -113,12 +113,15 @@ struct Shape {
   ShapeMaterial material;
 };
 
-/// Position-based fluids (Macklin & Mueller 2013) for particles flagged phase_flags::fluid.
+/// Position-based fluids (Macklin & Mueller 2013) for particles flagged phase_flags::fluid, with the seed's unilateral
+/// density constraint rho_i / rho_0 - 1 <= 0 (eq. 4.22): only compression is resisted, so free surfaces stay loose.
 struct FluidSettings {
   double rest_density_kg_per_m3 = 1000.0;
   double kernel_radius_m = 0.0;  // smoothing length h of the poly6 / spiky kernels
-  double relaxation = 1e-6;      // CFM epsilon, relative to the constraint gradient scale (1/h^2)
-  double tensile_k = 0.1;        // artificial pressure s_corr = -k (W(r)/W(dq))^n
+  // The two below are relative to the gradient scale G = sum_j |grad_j C_i|^2 of a particle inside a cubic lattice at
+  // the rest spacing (m / rho_0)^(1/3), so they mean the same at any particle size.
+  double relaxation = 0.01;  // CFM epsilon = relaxation * G
+  double tensile_k = 0.1;    // artificial pressure s_corr = -(k / G) (W(r) / W(dq))^n: a density error per pair
   double tensile_n = 4.0;
   double tensile_dq_ratio = 0.2;   // dq = ratio * h
   double xsph_viscosity = 0.01;    // c in v_i += c sum_j (v_j - v_i) W_ij m/rho_j
@@ -182,6 +185,7 @@ struct Model {
   Colouring frame_attachment_colouring;
 
   std::vector<std::int32_t> fluid_particles;  // ascending
+  double fluid_gradient_scale = 0.0;          // G above (1/m^2), computed when built
   bool particle_collisions = false;           // some pair of particles can collide (radius > 0, channels overlap)
 
   std::size_t particle_count() const { return rest_positions_m.size(); }

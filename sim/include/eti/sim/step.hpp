@@ -15,7 +15,7 @@ struct StepInputs {
 
 /// How to run (never what is computed: results are bit-identical for every thread count).
 struct ExecutionOptions {
-  int threads = 0;                // 0: OpenMP's default
+  int threads = 1;                // 0: OpenMP's default (omp_get_max_threads)
   bool compute_residuals = true;  // fill State::residuals after the step
 };
 
