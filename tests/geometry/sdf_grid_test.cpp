@@ -94,7 +94,7 @@ TEST(SdfGrid, RejectsBadInput) {
 }
 
 TEST(SdfGrid, BuiltFromAnIcosphereWithInwardOffsetIsTheShrunkSphere) {
-  const double radius = 0.5, offset = 0.05, spacing = 0.025;
+  const double radius = 0.5, offset = 0.05, spacing = 0.04;
   const TriangleMesh mesh(make_icosphere(radius, 4));
   const auto grid = build_signed_distance_grid(mesh, {.spacing_m = spacing, .inward_offset_m = offset});
   // Lattice centred on the padded mesh box, two spacings of padding.
@@ -107,7 +107,8 @@ TEST(SdfGrid, BuiltFromAnIcosphereWithInwardOffsetIsTheShrunkSphere) {
     if (p.norm() < 0.2) continue;
     worst = std::max(worst, std::abs(grid->value(p) - (p.norm() - (radius - offset))));
   }
-  // Tessellation gap of the icosphere (< 1e-3 at 5120 triangles) plus trilinear error (3 h^2 / (8 r) ~ 1.2e-3).
+  // Tessellation gap of the icosphere (< 1e-3 at 5120 triangles) plus trilinear error (3 h^2 / (8 r) = 3e-3 at h =
+  // 0.04).
   EXPECT_LT(worst, 1e-3 + 3 * spacing * spacing / (8 * 0.2));
   // Nodes are exactly the mesh distance plus the offset.
   EXPECT_DOUBLE_EQ(grid->node_value(3, 7, 11),

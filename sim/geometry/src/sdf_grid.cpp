@@ -3,6 +3,8 @@
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
+#include <optional>
 #include <string>
 #include <thread>
 
@@ -112,16 +114,30 @@ std::shared_ptr<const SignedDistanceGrid> build_signed_distance_grid(const Trian
   std::vector<double> values(static_cast<std::size_t>(counts.x()) * static_cast<std::size_t>(counts.y()) *
                              static_cast<std::size_t>(counts.z()));
   const int slabs = counts.z();
+  // Distance is 1-Lipschitz, so the previous node's distance plus one spacing bounds this node's: the bounded BVH
+  // query prunes most of the tree. Each row starts unbounded, so a value never depends on how rows are split.
+  const double reach_factor = 1.0 + 1e-9;
   const auto fill_slabs = [&](int first_slab, int end_slab) {
     for (int k = first_slab; k < end_slab; ++k)
-      for (int j = 0; j < counts.y(); ++j)
+      for (int j = 0; j < counts.y(); ++j) {
+        double previous_distance = std::numeric_limits<double>::infinity();
         for (int i = 0; i < counts.x(); ++i) {
           const Eigen::Vector3d node = origin + options.spacing_m * Eigen::Vector3d(i, j, k);
-          values[static_cast<std::size_t>(i) + static_cast<std::size_t>(counts.x()) *
-                                                   (static_cast<std::size_t>(j) + static_cast<std::size_t>(counts.y()) *
-                                                                                      static_cast<std::size_t>(k))] =
-              mesh.signed_distance(node) + options.inward_offset_m;
+          MeshClosestPoint closest;
+          if (const auto near = mesh.closest_point(node, (previous_distance + options.spacing_m) * reach_factor))
+            closest = *near;
+          else
+            closest = *mesh.closest_point(node);  // first node of a row, or rounding defeated the bound
+          const double distance = std::sqrt(closest.squared_distance_m2);
+          previous_distance = distance;
+          const bool inside = (node - closest.point).dot(mesh.pseudo_normal(closest)) < 0.0;
+          const std::size_t index =
+              static_cast<std::size_t>(i) +
+              static_cast<std::size_t>(counts.x()) *
+                  (static_cast<std::size_t>(j) + static_cast<std::size_t>(counts.y()) * static_cast<std::size_t>(k));
+          values[index] = (inside ? -distance : distance) + options.inward_offset_m;
         }
+      }
   };
   // Every node is computed independently, so splitting slabs among threads cannot change a value.
   const int thread_count = std::clamp(static_cast<int>(options.threads), 1, slabs);
