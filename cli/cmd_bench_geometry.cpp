@@ -135,6 +135,23 @@ void run_bench(const BenchOptions& options) {
                              sphere5.triangle_count(), built->node_counts().x(), built->node_counts().y(),
                              built->node_counts().z(), threads, 1e3 * seconds);
   }
+  {
+    // A curved airway-like tube (3 mm radius, 12 cm long): the usual case, where most nodes are far from most
+    // triangles (a sphere's centre, equidistant from every triangle, is the BVH's worst case).
+    std::vector<Vector3> path;
+    for (int i = 0; i <= 60; ++i) {
+      const double angle = 0.5 * std::numbers::pi * i / 60;
+      path.emplace_back(0.08 * std::sin(angle), 0.08 * (1 - std::cos(angle)), 0.01 * std::sin(4 * angle));
+    }
+    const TriangleMesh tube(make_tube_mesh(path, 0.003, 48));
+    std::shared_ptr<const SignedDistanceGrid> built;
+    const double seconds = seconds_for([&] { built = build_signed_distance_grid(tube, {.spacing_m = 0.001}); });
+    const std::size_t nodes = built->values().size();
+    std::cout << fmt::format(
+        "  sdf grid from a {}-triangle tube, {}x{}x{} nodes, 1 thread: {:8.1f} ms ({:.2f} us/node)\n",
+        tube.triangle_count(), built->node_counts().x(), built->node_counts().y(), built->node_counts().z(),
+        1e3 * seconds, 1e6 * seconds / nodes);
+  }
   std::vector<Vector3> particles;
   const double spacing = radius / 20;
   const double voxel_seconds = seconds_for([&] { particles = voxelize_interior(sphere5, {.spacing_m = spacing}); });
