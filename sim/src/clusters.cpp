@@ -101,7 +101,7 @@ PhaseFailure project_clusters(SubstepContext& ctx) {
   return {};
 }
 
-void compute_cluster_residuals(const Model& model, State& state, Workspace& ws, int threads) {
+void compute_cluster_residuals(const Model& model, State& state, Workspace& ws, const Parallelism& threads) {
   const ClusterSet& set = model.clusters;
   auto& out = state.residuals.cluster_max_goal_distance_m;
   out.resize(set.size());

@@ -17,7 +17,7 @@ inline double lambda_increment(const Stiffness& stiffness, double c, double grad
 }
 
 template <class Body>
-void for_each_colour(const Model::Colouring& colouring, int threads, Body&& body) {
+void for_each_colour(const Model::Colouring& colouring, const Parallelism& threads, Body&& body) {
   for (std::size_t k = 0; k + 1 < colouring.colour_starts.size(); ++k) {
     const std::int32_t begin = colouring.colour_starts[k];
     const std::int32_t end = colouring.colour_starts[k + 1];
@@ -154,7 +154,7 @@ void project_frame_attachments(SubstepContext& ctx) {
   });
 }
 
-void compute_constraint_residuals(const Model& model, State& state, int threads) {
+void compute_constraint_residuals(const Model& model, State& state, const Parallelism& threads) {
   const auto& x = state.positions_m;
   Residuals& r = state.residuals;
   auto distance_residuals = [&](const std::vector<DistanceConstraint>& list, std::vector<double>& out) {

@@ -189,7 +189,7 @@ double lattice_gradient_scale(const FluidSettings& fluid, double particle_mass_k
   return sum;
 }
 
-void compute_fluid_residuals(const Model& model, State& state, Workspace& ws, int threads) {
+void compute_fluid_residuals(const Model& model, State& state, Workspace& ws, const Parallelism& threads) {
   const Kernels kernels(model.fluid->kernel_radius_m);
   const auto rows = static_cast<std::int64_t>(model.fluid_particles.size());
   parallel_for(rows, threads, [&](std::int64_t r) {

@@ -6,31 +6,34 @@
 #include <cstdint>
 
 namespace eti::sim::detail {
-/// Below this many items a loop runs on the calling thread (waking the team costs more than it saves).
-inline constexpr std::int64_t parallel_threshold = 1024;
+/// How loops may split: `threads` workers, and loops shorter than `min_items` run on the calling thread (waking the
+/// team costs more than it saves). Neither changes any result.
+struct Parallelism {
+  int threads = 1;
+  std::int64_t min_items = 1024;
+  bool serial(std::int64_t count) const { return threads <= 1 || count < min_items; }
+};
 
 template <class Body>
-void parallel_for(std::int64_t count, int threads, Body&& body) {
-  if (threads <= 1 || count < parallel_threshold) {  // no OpenMP call at all: small loops stay cheap
+void parallel_for(std::int64_t count, const Parallelism& threads, Body&& body) {
+  if (threads.serial(count)) {  // no OpenMP call at all: small loops stay cheap
     for (std::int64_t i = 0; i < count; ++i) body(i);
     return;
   }
-#pragma omp parallel for schedule(static) num_threads(threads)
+#pragma omp parallel for schedule(static) num_threads(threads.threads)
   for (std::int64_t i = 0; i < count; ++i) body(i);
 }
 
 /// Smallest index for which `failed(i)` is true, or -1. Integer min is exact, so the answer is schedule-free.
 template <class Predicate>
-std::int64_t parallel_first_failure(std::int64_t count, int threads, Predicate&& failed) {
+std::int64_t parallel_first_failure(std::int64_t count, const Parallelism& threads, Predicate&& failed) {
   std::int64_t first = count;
-  if (threads <= 1 || count < parallel_threshold) {
+  if (threads.serial(count)) {
     for (std::int64_t i = 0; i < count; ++i)
       if (failed(i)) return i;
     return -1;
   }
-#pragma omp parallel for schedule(static) num_threads(threads) \
-    reduction(min                                              \
-              : first) if (threads > 1 && count >= parallel_threshold)
+#pragma omp parallel for schedule(static) num_threads(threads.threads) reduction(min : first)
   for (std::int64_t i = 0; i < count; ++i)
     if (failed(i) && i < first) first = i;
   return first == count ? -1 : first;

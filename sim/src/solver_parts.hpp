@@ -5,6 +5,7 @@
 
 #include "eti/sim/model.hpp"
 #include "eti/sim/state.hpp"
+#include "parallel.hpp"
 #include "workspace.hpp"
 
 namespace eti::sim::detail {
@@ -13,7 +14,7 @@ struct SubstepContext {
   State& state;
   Workspace& ws;
   double h;  // substep length (s)
-  int threads;
+  Parallelism threads;
 };
 
 /// A failure found inside a phase (status ok when none).
@@ -26,14 +27,14 @@ struct PhaseFailure {
 void project_distances(SubstepContext& ctx);
 void project_bendings(SubstepContext& ctx);
 void project_frame_attachments(SubstepContext& ctx);
-void compute_constraint_residuals(const Model& model, State& state, int threads);
+void compute_constraint_residuals(const Model& model, State& state, const Parallelism& threads);
 /// Signed dihedral angle of a bending constraint's four points (rad, in (-pi, pi]); exposed for tests.
 double dihedral_angle(const Eigen::Vector3d& wing_a, const Eigen::Vector3d& wing_b, const Eigen::Vector3d& edge_a,
                       const Eigen::Vector3d& edge_b);
 
 // clusters.cpp: shape matching with blended goals (Jacobi over clusters).
 PhaseFailure project_clusters(SubstepContext& ctx);
-void compute_cluster_residuals(const Model& model, State& state, Workspace& ws, int threads);
+void compute_cluster_residuals(const Model& model, State& state, Workspace& ws, const Parallelism& threads);
 
 // particle_contacts.cpp / fluid.cpp: neighbour search and the constraints that use it.
 void find_particle_neighbours(SubstepContext& ctx);
@@ -42,7 +43,7 @@ void project_fluid_density(SubstepContext& ctx);
 void apply_fluid_velocity_effects(SubstepContext& ctx);
 /// sum_j |grad_j C_i|^2 for a particle inside a cubic lattice at the rest spacing (the PBF gradient scale).
 double lattice_gradient_scale(const FluidSettings& fluid, double particle_mass_kg);
-void compute_fluid_residuals(const Model& model, State& state, Workspace& ws, int threads);
+void compute_fluid_residuals(const Model& model, State& state, Workspace& ws, const Parallelism& threads);
 
 // shape_contacts.cpp: particle-vs-shape contacts.
 void update_shape_poses(SubstepContext& ctx);

@@ -19,7 +19,7 @@ Eigen::Vector3i SpatialHash::cell_of(const Eigen::Vector3d& point) const {
 }
 
 void SpatialHash::build(const std::vector<std::int32_t>& members, const std::vector<Eigen::Vector3d>& positions,
-                        double cell_size_m, int threads) {
+                        double cell_size_m, const Parallelism& threads) {
   inverse_cell_size_ = 1.0 / cell_size_m;
   const std::size_t bucket_count = std::bit_ceil(std::max<std::size_t>(2 * members.size(), 64));
   bucket_mask_ = static_cast<std::uint32_t>(bucket_count - 1);

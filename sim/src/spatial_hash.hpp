@@ -6,12 +6,14 @@
 #include <cstdint>
 #include <vector>
 
+#include "parallel.hpp"
+
 namespace eti::sim::detail {
 class SpatialHash {
  public:
   /// Indexes `members` (ascending particle indices) at `positions` with cubic cells of `cell_size_m`.
   void build(const std::vector<std::int32_t>& members, const std::vector<Eigen::Vector3d>& positions,
-             double cell_size_m, int threads);
+             double cell_size_m, const Parallelism& threads);
 
   /// Calls visit(j) for every member j in the 27 cells around `point` (each once).
   template <class Visit>
@@ -60,8 +62,8 @@ struct NeighbourLists {
 /// the serial result for any thread count.
 template <class Accept>
 void build_neighbour_lists(const SpatialHash& hash, const std::vector<std::int32_t>& rows,
-                           const std::vector<Eigen::Vector3d>& positions, int threads, NeighbourLists& lists,
-                           Accept&& accept);
+                           const std::vector<Eigen::Vector3d>& positions, const Parallelism& threads,
+                           NeighbourLists& lists, Accept&& accept);
 }  // namespace eti::sim::detail
 
 #include "spatial_hash_impl.hpp"

@@ -9,10 +9,10 @@
 namespace eti::sim::detail {
 template <class Accept>
 void build_neighbour_lists(const SpatialHash& hash, const std::vector<std::int32_t>& rows,
-                           const std::vector<Eigen::Vector3d>& positions, int threads, NeighbourLists& lists,
-                           Accept&& accept) {
+                           const std::vector<Eigen::Vector3d>& positions, const Parallelism& threads,
+                           NeighbourLists& lists, Accept&& accept) {
   const auto row_count = static_cast<std::int64_t>(rows.size());
-  const int team = (threads > 1 && row_count >= parallel_threshold) ? threads : 1;
+  const int team = threads.serial(row_count) ? 1 : threads.threads;
   lists.offsets.resize(rows.size() + 1);
   if (lists.thread_buffers.size() < static_cast<std::size_t>(team)) lists.thread_buffers.resize(team);
   lists.thread_totals.assign(static_cast<std::size_t>(team) + 1, 0);

@@ -123,7 +123,8 @@ SolverStatus step(const Model& model, State& state, const StepInputs& inputs, co
 
   Workspace& ws = state.scratch.get();
   prepare(model, ws);
-  const int threads = options.threads > 0 ? options.threads : omp_get_max_threads();
+  const detail::Parallelism threads{options.threads > 0 ? options.threads : omp_get_max_threads(),
+                                    options.min_parallel_items};
   const SolverSettings& settings = model.settings;
   const double h = model.substep_dt_s();
   const double damping = std::exp(-settings.damping_per_s * h);

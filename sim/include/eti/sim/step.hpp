@@ -1,5 +1,6 @@
 #pragma once
 // Advancing time: step() is the only function that changes a State's physical part.
+#include <cstdint>
 #include <vector>
 
 #include "eti/sim/model.hpp"
@@ -15,8 +16,9 @@ struct StepInputs {
 
 /// How to run (never what is computed: results are bit-identical for every thread count).
 struct ExecutionOptions {
-  int threads = 1;                // 0: OpenMP's default (omp_get_max_threads)
-  bool compute_residuals = true;  // fill State::residuals after the step
+  int threads = 1;                         // 0: OpenMP's default (omp_get_max_threads)
+  bool compute_residuals = true;           // fill State::residuals after the step
+  std::int64_t min_parallel_items = 1024;  // shorter loops run on the calling thread
 };
 
 /// Advances `state` by one frame (settings.frame_dt_s, in settings.substeps substeps of settings.iterations

@@ -1,0 +1,160 @@
+// Particle-particle collisions and their filters: groups, the self-collision flag and channels (particles and
+// shapes), plus determinism of the whole engine across thread counts.
+#include <gtest/gtest.h>
+
+#include <cstring>
+
+#include "eti/geometry/clusters.hpp"
+#include "sim_test_util.hpp"
+
+namespace eti::sim {
+namespace {
+namespace geo = eti::geometry;
+constexpr double radius = 0.01;
+
+/// Two particles fired at each other along x; returns their closest approach over 1 s.
+double closest_approach(const Phase& a, const Phase& b) {
+  ModelBuilder builder;
+  builder.settings().gravity_m_per_s2.setZero();
+  builder.settings().substeps = 4;
+  builder.settings().particle_radius_m = radius;
+  builder.settings().particle_collision_margin_m = radius;
+  builder.add_particle({-0.1, 0, 0}, 0.01, a, {0.5, 0, 0});
+  builder.add_particle({0.1, 0, 0}, 0.01, b, {-0.5, 0, 0});
+  const Model model = builder.build();
+  State state = initial_state(model);
+  double closest = 1.0;
+  for (int f = 0; f < 60; ++f) {
+    EXPECT_EQ(step(model, state), SolverStatus::ok);
+    closest = std::min(closest, (state.positions_m[0] - state.positions_m[1]).norm());
+  }
+  return closest;
+}
+
+TEST(SimCollisions, GroupsSelfCollisionAndChannelsFilterParticlePairs) {
+  Phase first{1, 0, 0b01};
+  Phase second{2, 0, 0b01};
+  EXPECT_NEAR(closest_approach(first, second), 2 * radius, 1e-9);  // different groups, shared channel: bounce
+  Phase other_channel{2, 0, 0b10};
+  EXPECT_LT(closest_approach(first, other_channel), 1e-3);  // no shared channel: they pass through each other
+  Phase same_group{1, 0, 0b01};
+  EXPECT_LT(closest_approach(first, same_group), 1e-3);  // one object without self-collision: pass
+  Phase self{1, phase_flags::self_collide, 0b01};
+  EXPECT_NEAR(closest_approach(self, self), 2 * radius, 1e-9);  // self-collision on: bounce
+}
+
+TEST(SimCollisions, ShapeChannelsFilterParticles) {
+  ModelBuilder builder;
+  builder.settings().substeps = 4;
+  builder.settings().particle_radius_m = radius;
+  const auto caught = builder.add_particle({0, 0.1, 0}, 0.01, Phase{0, 0, 0b01});
+  const auto passes = builder.add_particle({0.1, 0.1, 0}, 0.01, Phase{1, 0, 0b10});
+  ShapeMaterial floor;
+  floor.margin_m = 0.005;
+  floor.channels = 0b01;
+  builder.add_shape(geo::Plane{Eigen::Vector3d::UnitY(), 0.0}, Pose::identity(), floor);
+  const Model model = builder.build();
+  EXPECT_FALSE(model.particle_collisions);  // no channel in common between the two groups: no hash at all
+  State state = initial_state(model);
+  ASSERT_EQ(testing::run(model, state, 60), SolverStatus::ok);
+  EXPECT_NEAR(state.positions_m[static_cast<std::size_t>(caught)].y(), radius, 1e-9);
+  EXPECT_LT(state.positions_m[static_cast<std::size_t>(passes)].y(), -4.0);  // fell 1 s: 4.9 m
+}
+
+TEST(SimCollisions, StackedParticlesRestOnEachOther) {
+  ModelBuilder builder;
+  builder.settings().substeps = 4;
+  builder.settings().iterations = 4;
+  builder.settings().particle_radius_m = radius;
+  builder.settings().particle_collision_margin_m = radius;
+  ShapeMaterial floor;
+  floor.margin_m = radius;
+  builder.add_shape(geo::Plane{Eigen::Vector3d::UnitY(), 0.0}, Pose::identity(), floor);
+  for (int k = 0; k < 4; ++k) builder.add_particle({0, radius + 2.5 * radius * k, 0}, 0.01, Phase{k, 0});
+  const Model model = builder.build();
+  EXPECT_TRUE(model.particle_collisions);
+  State state = initial_state(model);
+  ASSERT_EQ(testing::run(model, state, 120), SolverStatus::ok);
+  for (int k = 0; k < 4; ++k)  // a tower of touching spheres, within 1 mm (Jacobi contacts are a little soft)
+    EXPECT_NEAR(state.positions_m[static_cast<std::size_t>(k)].y(), radius + 2 * radius * k, 1e-3) << k;
+}
+
+/// Everything at once: cloth with bending over a soft cluster block, fluid, shapes, collisions, a moving frame.
+Model mixed_scene() {
+  ModelBuilder builder;
+  builder.settings().substeps = 1;  // few parallel regions per frame: the test stays quick on a loaded machine
+  builder.settings().iterations = 2;
+  builder.settings().particle_radius_m = 0.005;
+  builder.settings().particle_collision_margin_m = 0.005;
+  builder.settings().particle_friction = 0.3;
+  builder.settings().damping_per_s = 0.5;
+  builder.settings().inverted_clusters = InvertedClusterPolicy::recover;  // the cloth lands hard on the block
+  ClothSpec cloth;
+  cloth.nx = 16;
+  cloth.ny = 16;
+  cloth.spacing_m = 0.01;
+  cloth.origin_m = {-0.08, 0.25, -0.08};
+  cloth.phase = Phase{0, phase_flags::self_collide};
+  cloth.bending = Stiffness::xpbd(1e-2);
+  const ClothIndices sheet = add_cloth(builder, cloth);
+  builder.pin(sheet.first_particle);
+  const auto block = testing::add_block(builder, {-0.04, 0.02, -0.04}, 8, 4, 8, 0.01, 0.002, Phase{1, 0});
+  std::vector<Eigen::Vector3d> rest;
+  for (const auto i : block) rest.push_back(builder.position(i));
+  geo::ClusterOptions options;
+  options.seed_spacing_m = 0.025;
+  options.member_radius_m = 0.032;
+  for (const auto& c : geo::generate_clusters(rest, options)) {
+    std::vector<std::int32_t> members;
+    for (const auto m : c.members) members.push_back(block[static_cast<std::size_t>(m)]);
+    builder.add_cluster(members, 0.5);
+  }
+  FluidSettings fluid;
+  fluid.kernel_radius_m = 0.02;
+  fluid.vorticity_epsilon = 0.01;
+  builder.set_fluid(fluid);
+  testing::add_block(builder, {0.06, 0.05, 0.06}, 5, 5, 5, 0.01, 1e-3, Phase{2, phase_flags::fluid});
+  const auto frame = builder.add_frame(Pose::identity());
+  ShapeMaterial material;
+  material.margin_m = 0.005;
+  material.static_friction = 0.4;
+  material.dynamic_friction = 0.3;
+  builder.add_shape(geo::Plane{Eigen::Vector3d::UnitY(), 0.0}, Pose::identity(), material);
+  builder.add_shape(geo::Capsule{0.02, 0.1}, Pose{{0, 0.15, 0}, Eigen::Quaterniond::Identity()}, material, frame);
+  return builder.build();
+}
+
+TEST(SimDeterminism, BitIdenticalAfter500StepsAtOneAndTwoThreads) {
+  const Model model = mixed_scene();
+  ASSERT_GT(model.particle_count(), 600u);
+  std::vector<State> finals;
+  for (const int threads : {1, 2}) {
+    State state = initial_state(model);
+    ExecutionOptions options;
+    options.threads = threads;
+    options.min_parallel_items = 8;  // every loop splits, however short
+    for (int f = 0; f < 500; ++f) {
+      StepInputs inputs;
+      Pose pose;
+      pose.position = Eigen::Vector3d(0.1 * std::sin(0.05 * f), 0.0, 0.0);
+      inputs.frame_poses = {pose};
+      ASSERT_EQ(step(model, state, inputs, options), SolverStatus::ok) << state.failure;
+    }
+    finals.push_back(std::move(state));
+  }
+  EXPECT_EQ(state_hash(finals[0]), state_hash(finals[1]));
+  ASSERT_EQ(finals[0].positions_m.size(), finals[1].positions_m.size());
+  EXPECT_EQ(std::memcmp(finals[0].positions_m.data(), finals[1].positions_m.data(),
+                        finals[0].positions_m.size() * sizeof(Eigen::Vector3d)),
+            0);
+  EXPECT_EQ(std::memcmp(finals[0].velocities_m_per_s.data(), finals[1].velocities_m_per_s.data(),
+                        finals[0].velocities_m_per_s.size() * sizeof(Eigen::Vector3d)),
+            0);
+  EXPECT_EQ(finals[0].contacts.size(), finals[1].contacts.size());
+  // The hash does see a change of one bit.
+  State changed = finals[0];
+  changed.positions_m[17].x() = std::nextafter(changed.positions_m[17].x(), 1.0);
+  EXPECT_NE(state_hash(changed), state_hash(finals[0]));
+}
+}  // namespace
+}  // namespace eti::sim
