@@ -1,6 +1,8 @@
 #include "eti/features/plot.hpp"
 
+#include <cairo.h>
 #include <fmt/format.h>
+#include <fontconfig/fontconfig.h>
 
 #include <algorithm>
 #include <cmath>
@@ -149,5 +151,9 @@ std::vector<fs::path> write_trial_plots(const fs::path& log, const fs::path& out
     canvas.save_png(written.back());
   }
   return written;
+}
+void release_plot_caches() {
+  cairo_debug_reset_static_data();
+  FcFini();
 }
 }  // namespace eti::features

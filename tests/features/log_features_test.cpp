@@ -304,5 +304,12 @@ TEST(Plots, WritesTwoPngFilesOfTheStatedSize) {
   }
   EXPECT_THROW(write_trial_plots(dir / "absent.h5", dir / "plots"), Error);
 }
+// Frees the font caches that text rendering in the plot tests leaves behind, so LeakSanitizer reports only ours.
+class PlotCachesEnvironment : public ::testing::Environment {
+ public:
+  void TearDown() override { release_plot_caches(); }
+};
+// GoogleTest takes ownership of the environment.
+const auto* const kPlotCaches = ::testing::AddGlobalTestEnvironment(new PlotCachesEnvironment);
 }  // namespace
 }  // namespace eti::features

@@ -13,4 +13,8 @@ namespace eti::features {
 std::vector<std::filesystem::path> write_trial_plots(const std::filesystem::path& log,
                                                      const std::filesystem::path& out_dir,
                                                      const FeatureParameters& params = {});
+
+/// Frees cairo's and fontconfig's process-wide caches (text rendering allocates them once and never frees them,
+/// which leak checkers report). Call at most once, at exit, when no plot is being drawn.
+void release_plot_caches();
 }  // namespace eti::features
