@@ -19,29 +19,43 @@ double logistic(double z) {
   const double e = std::exp(z);
   return e / (1.0 + e);
 }
-double logistic_density(double z) {
-  const double e = std::exp(-std::fabs(z));
-  return e / ((1.0 + e) * (1.0 + e));
-}
-
-// P(z_lo < Z <= z_hi) for a standard logistic Z, accurate in both tails.
-double interval_probability(double z_lo, double z_hi) {
-  if (z_lo > 0) return logistic(-z_lo) - logistic(-z_hi);
-  return logistic(z_hi) - logistic(z_lo);
-}
-
 constexpr double kInf = std::numeric_limits<double>::infinity();
 
+// Logistic CDF and its complement from one exp, accurate in both tails.
+inline void logistic_pair(double z, double* cdf, double* complement) {
+  if (z == kInf) {
+    *cdf = 1;
+    *complement = 0;
+    return;
+  }
+  if (z == -kInf) {
+    *cdf = 0;
+    *complement = 1;
+    return;
+  }
+  const double e = std::exp(-std::fabs(z));
+  const double big = 1 / (1 + e), small = e / (1 + e);
+  *cdf = z >= 0 ? big : small;
+  *complement = z >= 0 ? small : big;
+}
+
+// The data on the standardized scale, optional 0/1 row weights (for leave-one-cluster-out), and the per-row
+// quantities of the last evaluated point.
 struct Problem {
   MatrixXd z;  // standardized design
   VectorXd mean, scale;
-  const std::vector<int>* category;
-  const std::vector<int>* cluster;
-  int levels;
-  int clusters;
+  const std::vector<int>* category = nullptr;
+  const std::vector<int>* cluster = nullptr;
+  const VectorXd* weights = nullptr;
+  int levels = 0;
+  int clusters = 0;
   Index n() const { return z.rows(); }
   Index p() const { return z.cols(); }
   Index q() const { return levels - 1 + z.cols(); }
+  double weight(Index i) const { return weights ? (*weights)[i] : 1.0; }
+
+  // Workspace of the last evaluate(): CDF and complement at the upper and lower cut of each row's category.
+  mutable VectorXd eta, f_hi, f_lo, c_hi, c_lo, prob;
 };
 
 std::string column_label(const FitOptions& options, Index k) {
@@ -58,90 +72,120 @@ bool thresholds_increasing(const VectorXd& theta, int levels) {
   return true;
 }
 
-// Log-likelihood at theta (standardized); -inf when a probability underflows or the thresholds are not ordered.
-double log_likelihood(const Problem& pr, const VectorXd& theta) {
-  if (!thresholds_increasing(theta, pr.levels)) return -kInf;
+// Weighted log-likelihood at theta (standardized); -inf when a probability underflows or the thresholds are
+// not ordered. Leaves the per-row CDFs in the workspace for derivatives().
+double evaluate(const Problem& pr, const VectorXd& theta) {
+  if (!thresholds_increasing(theta, pr.levels) || !theta.allFinite()) return -kInf;
   const int k1 = pr.levels - 1;
-  const VectorXd eta = pr.p() ? VectorXd(pr.z * theta.tail(pr.p())) : VectorXd::Zero(pr.n());
-  double total = 0;
-  for (Index i = 0; i < pr.n(); ++i) {
+  const Index n = pr.n(), p = pr.p();
+  if (p)
+    pr.eta.noalias() = pr.z * theta.tail(p);
+  else
+    pr.eta.setZero(n);
+  // Cut points of each row's category (+-inf at the ends), then CDFs and complements, vectorized.
+  Eigen::ArrayXd z_hi(n), z_lo(n);
+  for (Index i = 0; i < n; ++i) {
     const int c = (*pr.category)[static_cast<std::size_t>(i)];
-    const double z_hi = c < k1 ? theta[c] + eta[i] : kInf;
-    const double z_lo = c > 0 ? theta[c - 1] + eta[i] : -kInf;
-    const double prob = interval_probability(z_lo, z_hi);
-    if (!(prob > 0)) return -kInf;
-    total += std::log(prob);
+    z_hi[i] = c < k1 ? theta[c] + pr.eta[i] : kInf;
+    z_lo[i] = c > 0 ? theta[c - 1] + pr.eta[i] : -kInf;
   }
+  auto cdf_pair = [](const Eigen::ArrayXd& z, VectorXd& cdf, VectorXd& complement) {
+    const Eigen::ArrayXd e = (-z.abs()).exp();  // exp(-inf) = 0 handles the ends
+    const Eigen::ArrayXd big = 1 / (1 + e), small = e * big;
+    cdf = (z >= 0).select(big, small).matrix();
+    complement = (z >= 0).select(small, big).matrix();
+  };
+  cdf_pair(z_hi, pr.f_hi, pr.c_hi);
+  cdf_pair(z_lo, pr.f_lo, pr.c_lo);
+  // P(lo < Z <= hi), from the complements in the upper tail.
+  pr.prob = (pr.f_lo.array() > 0.5).select(pr.c_lo - pr.c_hi, pr.f_hi - pr.f_lo);
+  if (pr.weights) {
+    const Eigen::ArrayXd& w = pr.weights->array();
+    if (((w > 0) && !(pr.prob.array() > 0)).any()) return -kInf;
+    const double total = (w > 0).select(w * pr.prob.array().max(1e-300).log(), 0.0).sum();
+    return std::isfinite(total) ? total : -kInf;
+  }
+  if (!(pr.prob.array() > 0).all()) return -kInf;
+  const double total = pr.prob.array().log().sum();
   return std::isfinite(total) ? total : -kInf;
 }
 
-// Gradient and observed information (negative Hessian) of the log-likelihood at theta.
-void gradient_and_information(const Problem& pr, const VectorXd& theta, VectorXd* gradient, MatrixXd* information) {
+// Gradient and (optionally) observed information (negative Hessian) at the point of the last evaluate().
+void derivatives(const Problem& pr, const VectorXd& theta, VectorXd* gradient, MatrixXd* information) {
+  (void)theta;
   const int k1 = pr.levels - 1;
   const Index n = pr.n(), p = pr.p(), q = pr.q();
-  const VectorXd eta = p ? VectorXd(pr.z * theta.tail(p)) : VectorXd::Zero(n);
   VectorXd r(n), w(n);
-  MatrixXd u = MatrixXd::Zero(n, k1);  // information between thresholds and coefficients, per observation
+  MatrixXd u;
+  if (information) u = MatrixXd::Zero(n, k1);  // threshold-coefficient information, per row
   MatrixXd info_aa = MatrixXd::Zero(k1, k1);
   VectorXd grad_a = VectorXd::Zero(k1);
   for (Index i = 0; i < n; ++i) {
+    const double weight = pr.weight(i);
+    if (weight == 0) {
+      r[i] = w[i] = 0;
+      continue;
+    }
     const int c = (*pr.category)[static_cast<std::size_t>(i)];
-    double f_hi = 0, f_lo = 0, d_hi = 0, d_lo = 0;
-    const double z_hi = c < k1 ? theta[c] + eta[i] : kInf;
-    const double z_lo = c > 0 ? theta[c - 1] + eta[i] : -kInf;
+    const double prob = pr.prob[i];
+    const double f_hi = pr.f_hi[i] * pr.c_hi[i], f_lo = pr.f_lo[i] * pr.c_lo[i];                    // densities
+    const double d_hi = f_hi * (pr.c_hi[i] - pr.f_hi[i]), d_lo = f_lo * (pr.c_lo[i] - pr.f_lo[i]);  // f'
+    r[i] = weight * (f_hi - f_lo) / prob;
+    const double rr = (f_hi - f_lo) / prob;
+    w[i] = weight * std::max(0.0, rr * rr - (d_hi - d_lo) / prob);  // -d2 log p / d eta2 >= 0 (log-concavity)
+    if (c < k1) grad_a[c] += weight * f_hi / prob;
+    if (c > 0) grad_a[c - 1] -= weight * f_lo / prob;
+    if (!information) continue;
     if (c < k1) {
-      f_hi = logistic_density(z_hi);
-      d_hi = f_hi * (1 - 2 * logistic(z_hi));
+      u(i, c) = -weight * (d_hi - f_hi * rr) / prob;
+      info_aa(c, c) += -weight * (d_hi / prob - f_hi * f_hi / (prob * prob));
     }
     if (c > 0) {
-      f_lo = logistic_density(z_lo);
-      d_lo = f_lo * (1 - 2 * logistic(z_lo));
-    }
-    const double prob = interval_probability(z_lo, z_hi);
-    r[i] = (f_hi - f_lo) / prob;
-    w[i] = r[i] * r[i] - (d_hi - d_lo) / prob;
-    if (c < k1) {
-      grad_a[c] += f_hi / prob;
-      u(i, c) = -(d_hi / prob - f_hi * r[i]);
-      info_aa(c, c) += -(d_hi / prob - f_hi * f_hi / (prob * prob));
-    }
-    if (c > 0) {
-      grad_a[c - 1] -= f_lo / prob;
-      u(i, c - 1) = -(-d_lo / prob + f_lo * r[i]);
-      info_aa(c - 1, c - 1) += -(-d_lo / prob - f_lo * f_lo / (prob * prob));
+      u(i, c - 1) = -weight * (f_lo * rr - d_lo) / prob;
+      info_aa(c - 1, c - 1) += -weight * (-d_lo / prob - f_lo * f_lo / (prob * prob));
     }
     if (c > 0 && c < k1) {
-      info_aa(c, c - 1) += -(f_hi * f_lo / (prob * prob));
-      info_aa(c - 1, c) += -(f_hi * f_lo / (prob * prob));
+      info_aa(c, c - 1) += -weight * (f_hi * f_lo / (prob * prob));
+      info_aa(c - 1, c) += -weight * (f_hi * f_lo / (prob * prob));
     }
   }
   gradient->resize(q);
   gradient->head(k1) = grad_a;
+  if (p) gradient->tail(p).noalias() = pr.z.transpose() * r;
+  if (!information) return;
   information->resize(q, q);
   information->topLeftCorner(k1, k1) = info_aa;
   if (p) {
-    gradient->tail(p).noalias() = pr.z.transpose() * r;
-    const MatrixXd weighted = pr.z.array().colwise() * w.array();
-    information->bottomRightCorner(p, p).noalias() = pr.z.transpose() * weighted;
+    const MatrixXd root_weighted = pr.z.array().colwise() * w.array().sqrt();
+    auto block = information->bottomRightCorner(p, p);
+    block.setZero();
+    block.selfadjointView<Eigen::Lower>().rankUpdate(root_weighted.transpose());
+    block.triangularView<Eigen::StrictlyUpper>() = block.transpose();
     information->bottomLeftCorner(p, k1).noalias() = pr.z.transpose() * u;
     information->topRightCorner(k1, p) = information->bottomLeftCorner(p, k1).transpose();
   }
 }
 
-// Per-observation category probabilities and cumulative densities at theta: row i holds p_0..p_{K-1} and
-// f_0..f_{K-2} (densities at the thresholds).
+// Per-observation category probabilities and densities at the thresholds: row i holds p_0..p_{K-1} and
+// f_0..f_{K-2}.
 void probabilities_and_densities(const Problem& pr, const VectorXd& theta, MatrixXd* probs, MatrixXd* dens) {
   const int k1 = pr.levels - 1;
   const Index n = pr.n(), p = pr.p();
   const VectorXd eta = p ? VectorXd(pr.z * theta.tail(p)) : VectorXd::Zero(n);
   probs->resize(n, pr.levels);
   dens->resize(n, k1);
+  std::vector<double> cdf(static_cast<std::size_t>(k1)), comp(static_cast<std::size_t>(k1));
   for (Index i = 0; i < n; ++i) {
-    for (int j = 0; j < k1; ++j) (*dens)(i, j) = logistic_density(theta[j] + eta[i]);
+    for (int j = 0; j < k1; ++j) {
+      logistic_pair(theta[j] + eta[i], &cdf[static_cast<std::size_t>(j)], &comp[static_cast<std::size_t>(j)]);
+      (*dens)(i, j) = cdf[static_cast<std::size_t>(j)] * comp[static_cast<std::size_t>(j)];
+    }
     for (int c = 0; c < pr.levels; ++c) {
-      const double z_hi = c < k1 ? theta[c] + eta[i] : kInf;
-      const double z_lo = c > 0 ? theta[c - 1] + eta[i] : -kInf;
-      (*probs)(i, c) = interval_probability(z_lo, z_hi);
+      const double f_hi = c < k1 ? cdf[static_cast<std::size_t>(c)] : 1.0,
+                   c_hi = c < k1 ? comp[static_cast<std::size_t>(c)] : 0.0;
+      const double f_lo = c > 0 ? cdf[static_cast<std::size_t>(c - 1)] : 0.0,
+                   c_lo = c > 0 ? comp[static_cast<std::size_t>(c - 1)] : 1.0;
+      (*probs)(i, c) = f_lo > 0.5 ? c_lo - c_hi : f_hi - f_lo;
     }
   }
 }
@@ -173,8 +217,10 @@ MatrixXd expected_information(const Problem& pr, const MatrixXd& probs, const Ma
     }
   }
   if (p) {
-    const MatrixXd weighted = pr.z.array().colwise() * v.array();
-    info.bottomRightCorner(p, p).noalias() = pr.z.transpose() * weighted;
+    const MatrixXd root_weighted = pr.z.array().colwise() * v.array().sqrt();
+    auto block = info.bottomRightCorner(p, p);
+    block.selfadjointView<Eigen::Lower>().rankUpdate(root_weighted.transpose());
+    block.triangularView<Eigen::StrictlyUpper>() = block.transpose();
     info.bottomLeftCorner(p, k1).noalias() = pr.z.transpose() * t;
     info.topRightCorner(k1, p) = info.bottomLeftCorner(p, k1).transpose();
   }
@@ -190,11 +236,11 @@ MatrixXd cluster_scores(const Problem& pr, const VectorXd& theta) {
   for (Index i = 0; i < n; ++i) {
     const int c = (*pr.category)[static_cast<std::size_t>(i)];
     const int g = (*pr.cluster)[static_cast<std::size_t>(i)];
-    const double z_hi = c < k1 ? theta[c] + eta[i] : kInf;
-    const double z_lo = c > 0 ? theta[c - 1] + eta[i] : -kInf;
-    const double f_hi = c < k1 ? logistic_density(z_hi) : 0.0;
-    const double f_lo = c > 0 ? logistic_density(z_lo) : 0.0;
-    const double prob = interval_probability(z_lo, z_hi);
+    double cdf_hi, comp_hi, cdf_lo, comp_lo;
+    logistic_pair(c < k1 ? theta[c] + eta[i] : kInf, &cdf_hi, &comp_hi);
+    logistic_pair(c > 0 ? theta[c - 1] + eta[i] : -kInf, &cdf_lo, &comp_lo);
+    const double f_hi = cdf_hi * comp_hi, f_lo = cdf_lo * comp_lo;
+    const double prob = cdf_lo > 0.5 ? comp_lo - comp_hi : cdf_hi - cdf_lo;
     if (c < k1) scores(g, c) += f_hi / prob;
     if (c > 0) scores(g, c - 1) -= f_lo / prob;
     if (p) scores.row(g).tail(p) += ((f_hi - f_lo) / prob) * pr.z.row(i);
@@ -323,31 +369,12 @@ int most_probable(const double* probabilities, int levels, double tie_tolerance)
   return best;
 }
 
-OrdinalFit fit_ordinal(const Eigen::MatrixXd& x, const std::vector<int>& category, int levels,
-                       const std::vector<int>& cluster, const FitOptions& options) {
+namespace {
+// Standardizes x into pr (throws on constant columns) and returns the starting point: marginal cumulative logits
+// and zero slopes, or the warm start mapped to the standardized scale when it is better.
+VectorXd prepare(Problem& pr, const MatrixXd& x, const std::vector<int>& counts, const FitOptions& options) {
   const Index n = x.rows(), p = x.cols();
-  if (levels < 2) throw FitError("fewer than two score levels");
-  if (static_cast<Index>(category.size()) != n || static_cast<Index>(cluster.size()) != n)
-    throw FitError("design, scores and clusters differ in length");
-  const int k1 = levels - 1;
-  std::vector<int> counts(static_cast<std::size_t>(levels), 0);
-  int clusters = 0;
-  for (Index i = 0; i < n; ++i) {
-    const int c = category[static_cast<std::size_t>(i)];
-    if (c < 0 || c >= levels) throw FitError(fmt::format("category {} outside 0..{}", c, levels - 1));
-    ++counts[static_cast<std::size_t>(c)];
-    clusters = std::max(clusters, cluster[static_cast<std::size_t>(i)] + 1);
-  }
-  for (int c = 0; c < levels; ++c)
-    if (counts[static_cast<std::size_t>(c)] == 0)
-      throw FitError(fmt::format("score level {} has no observations", c + 1));
-  if (!x.allFinite()) throw FitError("non-finite value in the design");
-
-  Problem pr;
-  pr.category = &category;
-  pr.cluster = &cluster;
-  pr.levels = levels;
-  pr.clusters = clusters;
+  const int k1 = pr.levels - 1;
   pr.mean = p ? VectorXd(x.colwise().mean().transpose()) : VectorXd();
   pr.scale.resize(p);
   for (Index k = 0; k < p; ++k) {
@@ -358,13 +385,12 @@ OrdinalFit fit_ordinal(const Eigen::MatrixXd& x, const std::vector<int>& categor
   }
   pr.z = p ? MatrixXd((x.rowwise() - pr.mean.transpose()).array().rowwise() / pr.scale.transpose().array())
            : MatrixXd(n, 0);
-
-  // Start: marginal cumulative logits and zero slopes, or the warm start mapped to the standardized scale.
   VectorXd theta(pr.q());
-  double cumulative = 0;
+  double cumulative = 0, total = 0;
+  for (int c : counts) total += c;
   for (int j = 0; j < k1; ++j) {
     cumulative += counts[static_cast<std::size_t>(j)];
-    const double share = cumulative / static_cast<double>(n);
+    const double share = cumulative / total;
     theta[j] = std::log(share / (1 - share));
   }
   if (p) theta.tail(p).setZero();
@@ -374,59 +400,110 @@ OrdinalFit fit_ordinal(const Eigen::MatrixXd& x, const std::vector<int>& categor
     const double shift = p ? b.dot(pr.mean) : 0.0;
     for (int j = 0; j < k1; ++j) warm[j] = (*options.start)[j] + shift;
     if (p) warm.tail(p) = b.cwiseProduct(pr.scale);
-    if (warm.allFinite() && log_likelihood(pr, warm) > log_likelihood(pr, theta)) theta = warm;
+    if (warm.allFinite() && std::isfinite(evaluate(pr, warm))) theta = warm;
   }
+  return theta;
+}
 
-  double ll = log_likelihood(pr, theta);
+// Newton-Raphson with step halving on the log-likelihood; thresholds stay increasing because an unordered
+// point has log-likelihood -inf and is halved away. Returns the iteration count.
+int newton(const Problem& pr, VectorXd& theta, double* ll_out, const FitOptions& options) {
+  double ll = evaluate(pr, theta);
   if (!std::isfinite(ll)) throw FitError("non-finite log-likelihood at the starting values");
   VectorXd gradient;
   MatrixXd information;
-  bool converged = false;
-  int iteration = 0;
-  for (; iteration < options.max_iterations && !converged; ++iteration) {
-    gradient_and_information(pr, theta, &gradient, &information);
+  for (int iteration = 1; iteration <= options.max_iterations; ++iteration) {
+    // The workspace describes theta: it was the last point evaluated (start, or the accepted candidate).
+    derivatives(pr, theta, &gradient, &information);
     if (!gradient.allFinite() || !information.allFinite()) throw FitError("non-finite gradient or information");
     Eigen::LLT<MatrixXd> llt(information);
     if (llt.info() != Eigen::Success || llt.rcond() < 1e-13)
       throw FitError("singular information matrix (constant, duplicated or collinear terms, or separation)");
-    VectorXd step = llt.solve(gradient);
+    const VectorXd step = llt.solve(gradient);
     double scale = 1;
     VectorXd candidate = theta + step;
-    double ll_new = log_likelihood(pr, candidate);
+    double ll_new = evaluate(pr, candidate);
     int halvings = 0;
     while (!(ll_new >= ll - 1e-12 * (1 + std::fabs(ll)))) {
       if (++halvings > 40) throw FitError("step halving failed to increase the log-likelihood");
       scale /= 2;
       candidate = theta + scale * step;
-      ll_new = log_likelihood(pr, candidate);
+      ll_new = evaluate(pr, candidate);
     }
     theta = candidate;
     ll = ll_new;
-    converged = (scale * step).cwiseAbs().maxCoeff() < options.step_tolerance;
-    if (theta.tail(p).cwiseAbs().maxCoeff() > 1e4 && p) throw FitError("diverging coefficient (separation)");
+    // On the standardized scale a slope of 50 per SD (or a threshold logit of 50) means fitted probabilities
+    // of 0 or 1: (quasi-)separation, whose MLE does not exist.
+    if (theta.cwiseAbs().maxCoeff() > 50)
+      throw FitError("diverging estimate (separation: some scores are predicted with certainty)");
+    if ((scale * step).cwiseAbs().maxCoeff() < options.step_tolerance) {
+      *ll_out = ll;
+      return iteration;
+    }
   }
-  if (!converged)
-    throw FitError(fmt::format("did not converge in {} iterations (separation?)", options.max_iterations));
+  throw FitError(fmt::format("did not converge in {} iterations (separation?)", options.max_iterations));
+}
+
+VectorXd to_original(const Problem& pr, const VectorXd& theta) {
+  const int k1 = pr.levels - 1;
+  const Index p = pr.p();
+  VectorXd out(pr.q());
+  const VectorXd b = p ? VectorXd(theta.tail(p).cwiseQuotient(pr.scale)) : VectorXd();
+  const double shift = p ? b.dot(pr.mean) : 0.0;
+  for (int j = 0; j < k1; ++j) out[j] = theta[j] - shift;
+  if (p) out.tail(p) = b;
+  return out;
+}
+
+std::vector<int> check_inputs(const Eigen::MatrixXd& x, const std::vector<int>& category, int levels,
+                              const std::vector<int>& cluster, int* clusters) {
+  const Index n = x.rows();
+  if (levels < 2) throw FitError("fewer than two score levels");
+  if (static_cast<Index>(category.size()) != n || static_cast<Index>(cluster.size()) != n)
+    throw FitError("design, scores and clusters differ in length");
+  std::vector<int> counts(static_cast<std::size_t>(levels), 0);
+  *clusters = 0;
+  for (Index i = 0; i < n; ++i) {
+    const int c = category[static_cast<std::size_t>(i)];
+    if (c < 0 || c >= levels) throw FitError(fmt::format("category {} outside 0..{}", c, levels - 1));
+    ++counts[static_cast<std::size_t>(c)];
+    *clusters = std::max(*clusters, cluster[static_cast<std::size_t>(i)] + 1);
+  }
+  for (int c = 0; c < levels; ++c)
+    if (counts[static_cast<std::size_t>(c)] == 0)
+      throw FitError(fmt::format("score level {} has no observations", c + 1));
+  if (!x.allFinite()) throw FitError("non-finite value in the design");
+  return counts;
+}
+}  // namespace
+
+OrdinalFit fit_ordinal(const Eigen::MatrixXd& x, const std::vector<int>& category, int levels,
+                       const std::vector<int>& cluster, const FitOptions& options) {
+  const Index n = x.rows(), p = x.cols();
+  const int k1 = levels - 1;
+  int clusters = 0;
+  const std::vector<int> counts = check_inputs(x, category, levels, cluster, &clusters);
+  Problem pr;
+  pr.category = &category;
+  pr.cluster = &cluster;
+  pr.levels = levels;
+  pr.clusters = clusters;
+  VectorXd theta = prepare(pr, x, counts, options);
+  double ll = 0;
+  const int iterations = newton(pr, theta, &ll, options);
 
   OrdinalFit fit;
   fit.levels = levels;
-  fit.iterations = iteration;
+  fit.iterations = iterations;
   fit.log_likelihood = ll;
   fit.covariance = options.covariance;
-  const MatrixXd jac = destandardize_jacobian(pr);
-  const VectorXd original = [&] {
-    VectorXd out(pr.q());
-    const VectorXd b = p ? VectorXd(theta.tail(p).cwiseQuotient(pr.scale)) : VectorXd();
-    const double shift = p ? b.dot(pr.mean) : 0.0;
-    for (int j = 0; j < k1; ++j) out[j] = theta[j] - shift;
-    if (p) out.tail(p) = b;
-    return out;
-  }();
+  const VectorXd original = to_original(pr, theta);
+  if (!original.allFinite()) throw FitError("non-finite estimate");
   fit.thresholds = original.head(k1);
   fit.coefficients = original.tail(p);
-  if (!original.allFinite()) throw FitError("non-finite estimate");
 
   if (options.compute_covariance) {
+    const MatrixXd jac = destandardize_jacobian(pr);
     MatrixXd probs, dens;
     probabilities_and_densities(pr, theta, &probs, &dens);
     const MatrixXd a = expected_information(pr, probs, dens);
@@ -454,5 +531,86 @@ OrdinalFit fit_ordinal(const Eigen::MatrixXd& x, const std::vector<int>& categor
       if (!(fit.robust_covariance(k, k) > 0)) throw FitError("robust variance is not positive");
   }
   return fit;
+}
+
+std::vector<std::optional<Eigen::VectorXd>> leave_one_cluster_out(const Eigen::MatrixXd& x,
+                                                                  const std::vector<int>& category, int levels,
+                                                                  const std::vector<int>& cluster,
+                                                                  const OrdinalFit& full_fit) {
+  int clusters = 0;
+  const std::vector<int> counts = check_inputs(x, category, levels, cluster, &clusters);
+  Problem pr;
+  pr.category = &category;
+  pr.cluster = &cluster;
+  pr.levels = levels;
+  pr.clusters = clusters;
+  FitOptions options;
+  const VectorXd start = full_fit.parameters();
+  options.start = &start;
+  VectorXd theta_full = prepare(pr, x, counts, options);
+  double ll = 0;
+  newton(pr, theta_full, &ll, options);  // polishes the warm start (usually zero or one step)
+  const Index n = pr.n(), q = pr.q();
+  // Full-data observed information and each cluster's share, at the full-data estimate.
+  VectorXd gradient;
+  MatrixXd info_full;
+  evaluate(pr, theta_full);
+  derivatives(pr, theta_full, &gradient, &info_full);
+  std::vector<std::optional<VectorXd>> estimates(static_cast<std::size_t>(clusters));
+  std::vector<std::vector<Index>> members(static_cast<std::size_t>(clusters));
+  for (Index i = 0; i < n; ++i) members[static_cast<std::size_t>(cluster[static_cast<std::size_t>(i)])].push_back(i);
+
+#pragma omp parallel for schedule(dynamic)
+  for (int g = 0; g < clusters; ++g) {
+    Problem fold = pr;  // own workspace; shares nothing mutable with other folds
+    VectorXd weights = VectorXd::Ones(n);
+    std::vector<int> fold_counts = counts;
+    for (Index i : members[static_cast<std::size_t>(g)]) {
+      weights[i] = 0;
+      --fold_counts[static_cast<std::size_t>(category[static_cast<std::size_t>(i)])];
+    }
+    bool all_levels = true;
+    for (int c : fold_counts) all_levels = all_levels && c > 0;
+    if (!all_levels) continue;  // the caller refits such folds on the levels present
+    fold.weights = &weights;
+    VectorXd theta = theta_full;
+    // Chord iterations: the fold's exact gradient with the fold's information at the full estimate (the full
+    // information minus the cluster's share). Same fixed point as Newton; falls back to Newton if it stalls.
+    bool converged = false;
+    try {
+      VectorXd fold_gradient;
+      MatrixXd info_fold;
+      evaluate(fold, theta);
+      derivatives(fold, theta, &fold_gradient, &info_fold);
+      Eigen::LLT<MatrixXd> llt(info_fold);
+      if (llt.info() == Eigen::Success && llt.rcond() > 1e-13) {
+        double fold_ll = evaluate(fold, theta);
+        for (int it = 0; it < 50 && !converged; ++it) {
+          const VectorXd step = llt.solve(fold_gradient);
+          const VectorXd candidate = theta + step;
+          const double ll_new = evaluate(fold, candidate);
+          if (!(ll_new >= fold_ll - 1e-12 * (1 + std::fabs(fold_ll)))) break;
+          theta = candidate;
+          fold_ll = ll_new;
+          converged = step.cwiseAbs().maxCoeff() < options.step_tolerance;
+          if (!converged) derivatives(fold, theta, &fold_gradient, nullptr);
+        }
+      }
+      if (!converged) {
+        double ll_fold = 0;
+        FitOptions plain;
+        newton(fold, theta, &ll_fold, plain);
+        converged = true;
+      }
+    } catch (const FitError&) {
+      converged = false;
+    }
+    if (converged && theta.allFinite())
+      estimates[static_cast<std::size_t>(g)] = to_original(fold, theta);
+    else
+      estimates[static_cast<std::size_t>(g)] = std::nullopt;
+  }
+  (void)q;
+  return estimates;
 }
 }  // namespace eti::scoring

@@ -4,6 +4,7 @@
 // correlation; covariance by the cluster-robust sandwich A^-1 B A^-1 (A the expected information, B the sum over
 // clusters of the outer products of the summed scores).
 #include <Eigen/Dense>
+#include <optional>
 #include <string>
 #include <string_view>
 #include <vector>
@@ -28,8 +29,8 @@ Covariance parse_covariance(std::string_view text);  // "CR0", "CR1", "CR2" (cas
 struct FitOptions {
   Covariance covariance = Covariance::cr0;
   bool compute_covariance = true;  // false for CV refits where only the point estimates matter
-  int max_iterations = 100;
-  double step_tolerance = 1e-9;  // largest Newton step on the standardized scale at convergence
+  int max_iterations = 50;         // Newton converges in well under 15 from these starts
+  double step_tolerance = 1e-9;    // largest Newton step on the standardized scale at convergence
   /// Optional warm start on the original scale: thresholds (K-1) then coefficients (p).
   const Eigen::VectorXd* start = nullptr;
   /// Column names for messages (optional).
@@ -59,6 +60,14 @@ struct OrdinalFit {
 /// Fits the model. x: n x p (p may be 0), category: 0..levels-1 with every level observed, cluster: 0..G-1.
 OrdinalFit fit_ordinal(const Eigen::MatrixXd& x, const std::vector<int>& category, int levels,
                        const std::vector<int>& cluster, const FitOptions& options = {});
+
+/// Leave-one-cluster-out refits: for each cluster g, the maximum-likelihood estimate (original scale,
+/// thresholds then coefficients) on the other clusters, started from `full_fit` (the fit on all rows). nullopt
+/// when the refit fails or when the other clusters lack a level (the caller refits those on the levels present).
+std::vector<std::optional<Eigen::VectorXd>> leave_one_cluster_out(const Eigen::MatrixXd& x,
+                                                                  const std::vector<int>& category, int levels,
+                                                                  const std::vector<int>& cluster,
+                                                                  const OrdinalFit& full_fit);
 
 /// Category probabilities P(Y = c), c = 0..K-1, for one linear predictor b'x.
 void category_probabilities(const Eigen::VectorXd& thresholds, double linear_predictor, double* probabilities);

@@ -1,0 +1,112 @@
+// eti fit: the whole scoring pipeline (screening, collinearity, tree, candidate terms, forward selection,
+// leave-one-subject-out CV) on a features CSV and a ratings CSV; writes the model JSON and, optionally, a report.
+#include <fmt/format.h>
+
+#include <iostream>
+#include <sstream>
+
+#include "eti/common/atomic_file.hpp"
+#include "eti/scoring/dataset.hpp"
+#include "eti/scoring/pipeline.hpp"
+#include "eti/scoring/report.hpp"
+#include "eti/scoring/score.hpp"
+#include "registry.hpp"
+
+namespace {
+struct FitCommandOptions {
+  std::string features, ratings, output, report, rater, covariance = "CR0", missing = "error", only;
+  int scale = 0;
+  bool allow_single = false;
+  eti::scoring::PipelineOptions pipeline;
+};
+
+std::vector<std::string> split_list(const std::string& text) {
+  std::vector<std::string> items;
+  std::stringstream in(text);
+  std::string item;
+  while (std::getline(in, item, ','))
+    if (!item.empty()) items.push_back(item);
+  return items;
+}
+
+void run_fit(FitCommandOptions& o) {
+  using namespace eti::scoring;
+  TrainingOptions training;
+  training.scale = o.scale;
+  if (!o.rater.empty()) training.rater = o.rater;
+  if (o.missing == "error")
+    training.missing = MissingFeaturePolicy::error;
+  else if (o.missing == "drop-trial")
+    training.missing = MissingFeaturePolicy::drop_trial;
+  else if (o.missing == "drop-feature")
+    training.missing = MissingFeaturePolicy::drop_feature;
+  else
+    throw eti::Error(fmt::format("--missing must be error, drop-trial or drop-feature (got '{}')", o.missing));
+  training.allow_single_trial_subjects = o.allow_single;
+  if (!o.only.empty()) training.features = split_list(o.only);
+  o.pipeline.covariance = parse_covariance(o.covariance);
+  if (!(o.pipeline.screening_alpha > 0 && o.pipeline.screening_alpha <= 1) ||
+      !(o.pipeline.entry_alpha > 0 && o.pipeline.entry_alpha <= 1))
+    throw eti::Error("--alpha and --entry-alpha must be in (0, 1]");
+  if (!(o.pipeline.max_correlation > 0 && o.pipeline.max_correlation <= 1))
+    throw eti::Error("--max-corr must be in (0, 1]");
+
+  const TrainingData data = load_training_data(o.features, o.ratings, training);
+  const PipelineResult result = run_pipeline(data, o.pipeline);
+  const ScoringModel model =
+      model_from_pipeline(result, data, o.pipeline, training.rater.value_or(""),
+                          fmt::format("eti fit --features {} --ratings {}", o.features, o.ratings));
+  // Everything is computed before anything is written; each file is written atomically.
+  if (!o.report.empty()) {
+    const std::filesystem::path report_path(o.report);
+    ReportInputs inputs{o.features, o.ratings, o.output, ""};
+    if (!result.kept.empty()) {
+      const std::filesystem::path image = report_path.parent_path() / (report_path.stem().string() + "-tree.png");
+      write_tree_png(result.tree, image);
+      inputs.tree_image = image.filename().string();
+    }
+    eti::write_text_atomically(report_path, render_report(result, data, model, o.pipeline, inputs));
+  }
+  save_model(o.output, model);
+  for (const std::string& w : result.warnings) std::cerr << "eti: warning: " << w << "\n";
+  std::cout << fmt::format("{} trials, {} subjects; kept {} feature(s), {} candidate terms, {} model(s) in S\n",
+                           data.trials(), data.subjects(), result.kept.size(), result.candidates.size(),
+                           result.models.size());
+  std::cout << fmt::format("chosen model: {} term(s), LOSO accuracy {:.1f} %\n", model.terms.size(),
+                           100 * model.training.loocv_accuracy.value_or(0));
+  for (const ModelTerm& t : model.terms)
+    std::cout << fmt::format("  {:+.4g} (SE {:.3g}, p {:.3g})  {}\n", t.coefficient.estimate,
+                             t.coefficient.se.value_or(0), t.coefficient.p.value_or(1), t.term.name());
+  std::cout << "wrote " << o.output << (o.report.empty() ? "" : " and " + o.report) << "\n";
+}
+
+const eti::cli::Registration registration("fit", [](CLI::App& root) {
+  auto o = std::make_shared<FitCommandOptions>();
+  CLI::App* c = root.add_subcommand("fit", "Fit the interpretable ordinal scoring model (seed 3.9.2 / 6.1)");
+  c->add_option("--features", o->features, "features CSV (one row per trial)")->required();
+  c->add_option("--ratings", o->ratings, "ratings CSV (rater_id,trial_id,score,scale,...)")->required();
+  c->add_option("--scale", o->scale, "number of points of the rating scale")->required();
+  c->add_option("-o,--output", o->output, "model JSON to write")->required();
+  c->add_option("--report", o->report, "Markdown report to write (the tree picture goes beside it)");
+  c->add_option("--rater", o->rater, "use this rater's scores (required when the file has several raters)");
+  c->add_option("--tree-depth", o->pipeline.tree.max_depth, "tree: maximum depth")->capture_default_str();
+  c->add_option("--minsplit", o->pipeline.tree.minsplit, "tree: smallest node that is split")->capture_default_str();
+  c->add_option("--minbucket", o->pipeline.tree.minbucket, "tree: smallest child")->capture_default_str();
+  c->add_option("--cp", o->pipeline.tree.cp, "tree: complexity parameter")->capture_default_str();
+  c->add_option("--alpha", o->pipeline.screening_alpha, "marginal screening: keep when p <= alpha")
+      ->capture_default_str();
+  c->add_option("--entry-alpha", o->pipeline.entry_alpha, "forward selection: stop when the best p > this")
+      ->capture_default_str();
+  c->add_option("--max-corr", o->pipeline.max_correlation, "collinearity: drop when |r| > this")->capture_default_str();
+  c->add_option("--covariance", o->covariance, "sandwich: CR0 (default), CR1 or CR2")->capture_default_str();
+  c->add_option("--max-terms", o->pipeline.max_terms, "forward selection: at most this many terms (0: no limit)")
+      ->capture_default_str();
+  c->add_option("--tie-tolerance", o->pipeline.tie_tolerance, "CV prediction ties")->capture_default_str();
+  c->add_option("--only-features", o->only,
+                "comma-separated feature columns to use (default: the 17 contract features)");
+  c->add_option("--missing", o->missing, "NA features: error (default), drop-trial or drop-feature")
+      ->capture_default_str();
+  c->add_flag("--allow-single-trial-subjects", o->allow_single, "accept subjects with a single trial (warned)");
+  c->callback([o] { run_fit(*o); });
+});
+}  // namespace

@@ -1,0 +1,62 @@
+// eti score: applies a scoring model to a features CSV: predicted score, category probabilities, each term's
+// contribution to the linear predictor, an explanation, and warnings for features outside the training range.
+#include <fmt/format.h>
+
+#include <iostream>
+
+#include "eti/common/atomic_file.hpp"
+#include "eti/scoring/score.hpp"
+#include "registry.hpp"
+
+namespace {
+struct ScoreOptions {
+  std::string model, features, output;
+  bool quiet = false;
+};
+
+void run_score(const ScoreOptions& o) {
+  using namespace eti::scoring;
+  const ScoringModel model = load_model(o.model);
+  const FeatureTable table = read_feature_table(read_csv_file(o.features), model_feature_names(model));
+  if (!model.features_version.empty() && !table.features_version.empty() &&
+      model.features_version.substr(0, model.features_version.find('.')) !=
+          table.features_version.substr(0, table.features_version.find('.')))
+    throw eti::Error(fmt::format("{}: features_version {} does not match the model's {}", o.features,
+                                 table.features_version, model.features_version));
+  const std::vector<TrialScore> scores = score_trials(model, table);
+  int unscored = 0, out_of_range = 0;
+  for (const TrialScore& s : scores) {
+    if (!s.scored)
+      ++unscored;
+    else if (!s.warnings.empty())
+      ++out_of_range;
+  }
+  const std::string csv = scores_to_csv(model, scores);
+  if (o.output.empty() || o.output == "-")
+    std::cout << csv;
+  else
+    eti::write_text_atomically(o.output, csv);
+  if (!o.quiet) {
+    int shown = 0;
+    for (const TrialScore& s : scores)
+      for (std::size_t k = 0; k < s.warnings.size() && shown < 10; ++k, ++shown)
+        std::cerr << fmt::format("eti: warning: trial '{}': {}\n", s.trial_id, s.warnings[k]);
+    if (out_of_range + unscored > 0)
+      std::cerr << fmt::format(
+          "eti: warning: {} trial(s) with features outside the training range, {} not scored (NA)\n", out_of_range,
+          unscored);
+    if (!o.output.empty() && o.output != "-")
+      std::cerr << fmt::format("scored {} trial(s) -> {}\n", scores.size(), o.output);
+  }
+}
+
+const eti::cli::Registration registration("score", [](CLI::App& root) {
+  auto o = std::make_shared<ScoreOptions>();
+  CLI::App* c = root.add_subcommand("score", "Score trials with a fitted model (probabilities and explanations)");
+  c->add_option("--model", o->model, "model JSON (eti fit output or models/seed-table-6.2.json)")->required();
+  c->add_option("features", o->features, "features CSV")->required();
+  c->add_option("-o,--output", o->output, "scores CSV (default: stdout)");
+  c->add_flag("-q,--quiet", o->quiet, "no warnings on stderr");
+  c->callback([o] { run_score(*o); });
+});
+}  // namespace
