@@ -222,6 +222,26 @@ TEST(TriangleMeshDistance, SignIsRightAroundTheTipOfANeedle) {
   EXPECT_GT(at_apex, 1000);
 }
 
+TEST(TriangleMeshDistance, RayVoteAgreesWithTheRobustInsideTest) {
+  std::vector<Vector3> path;
+  for (int i = 0; i <= 30; ++i) path.emplace_back(0.03 * i, 0.05 * std::sin(0.2 * i), 0.02 * std::cos(0.3 * i));
+  MeshData meshes[] = {make_icosphere(0.5, 3), make_tube_mesh(path, 0.04, 12),
+                       make_box_mesh(Vector3(0.2, 0.3, 0.1), 3)};
+  testing::Random random(29);
+  for (MeshData& data : meshes) {
+    const TriangleMesh mesh(std::move(data));
+    int inside = 0;
+    const Aabb box = mesh.bounds().inflated(0.05);
+    for (int q = 0; q < 3000; ++q) {
+      const Vector3 p = random.in_box(box.min, box.max);
+      const bool robust = mesh.contains(p);
+      EXPECT_EQ(mesh.contains_by_rays(p), robust) << p.transpose();
+      inside += robust;
+    }
+    EXPECT_GT(inside, 100);
+  }
+}
+
 TEST(TriangleMeshDistance, WindingNumberIsOneInsideZeroOutsideEvenWithAHole) {
   const TriangleMesh closed(make_icosphere(0.5, 3));
   EXPECT_NEAR(closed.winding_number(Vector3(0.1, 0.2, -0.1)), 1.0, 1e-12);

@@ -81,8 +81,9 @@ std::optional<SurfacePoint> closest_mesh(const TriangleMesh& mesh, const Vector3
   if (const std::optional<MeshClosestPoint> near = mesh.closest_point(p, std::max(max_distance, 0.0))) {
     closest = *near;
   } else {
-    // Nothing within reach: only a closed mesh's interior can still answer (deep penetration).
-    if (!mesh.is_closed() || !mesh.bounds().contains(p)) return std::nullopt;
+    // Nothing within reach: only a closed mesh's interior can still answer (deep penetration). Ray casts reject
+    // far-outside points cheaply; the unbounded search and the pseudo-normal sign decide the rest.
+    if (!mesh.is_closed() || !mesh.contains_by_rays(p)) return std::nullopt;
     closest = *mesh.closest_point(p);
   }
   const double distance = std::sqrt(closest.squared_distance_m2);

@@ -367,4 +367,22 @@ std::optional<MeshRayHit> TriangleMesh::ray_cast(const Eigen::Vector3d& origin, 
   }
   return best;
 }
+
+bool TriangleMesh::contains_by_rays(const Eigen::Vector3d& point) const {
+  if (!bounds_.contains(point)) return false;
+  // Generic directions (no relation to the axes or to each other), so a grazing hit on one rarely repeats.
+  static const std::array<Eigen::Vector3d, 3> directions = {Eigen::Vector3d(0.5773, 0.6120, 0.5403).normalized(),
+                                                            Eigen::Vector3d(-0.7071, 0.1234, -0.6963).normalized(),
+                                                            Eigen::Vector3d(0.2111, -0.9437, 0.2547).normalized()};
+  const double reach = 2.0 * bounds_.extent().norm() + 1.0;
+  int inside_votes = 0;
+  for (std::size_t r = 0; r < directions.size(); ++r) {
+    const std::optional<MeshRayHit> hit = ray_cast(point, directions[r], reach);
+    inside_votes += hit && hit->face_normal.dot(directions[r]) > 0.0;  // leaving the solid
+    const int outside_votes = static_cast<int>(r + 1) - inside_votes;
+    if (inside_votes >= 2) return true;
+    if (outside_votes >= 2) return false;
+  }
+  return inside_votes >= 2;
+}
 }  // namespace eti::geometry

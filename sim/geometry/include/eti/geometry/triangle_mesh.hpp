@@ -79,6 +79,11 @@ class TriangleMesh {
   double winding_number(const Eigen::Vector3d& point) const;
   /// Inside test: pseudo-normal sign when closed, winding number >= 0.5 otherwise.
   bool contains(const Eigen::Vector3d& point) const;
+  /// Fast inside test: each of up to three rays (fixed, generic directions) classifies the point by whether the
+  /// first surface it meets is left (facing along the ray) or entered; the majority wins. Cheap (pruned BVH ray
+  /// casts) and right except when rays graze edges; used to skip the unbounded closest-point search for points that
+  /// are far outside. contains() is the robust test.
+  bool contains_by_rays(const Eigen::Vector3d& point) const;
   /// First intersection with t in [0, max_t_m] along the unit `direction` (both faces count).
   std::optional<MeshRayHit> ray_cast(const Eigen::Vector3d& origin, const Eigen::Vector3d& unit_direction,
                                      double max_t_m) const;
