@@ -69,6 +69,7 @@ int run_plots(const FeaturesOptions& options, const std::vector<fs::path>& logs)
       failures.emplace_back(log.string(), e.what());
     }
   }
+  release_plot_caches();  // the process ends soon: lets leak checkers see only real leaks
   print_failures(failures, logs.size(), "could not be plotted");
   return failures.empty() ? 0 : 1;
 }
