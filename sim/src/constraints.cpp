@@ -72,14 +72,11 @@ DihedralGradient dihedral_with_gradient(const Eigen::Vector3d& x1, const Eigen::
     r.valid = false;
     return r;
   }
-  const double inverse_n1 = 1.0 / std::sqrt(n1_sq);
-  const double inverse_n2 = 1.0 / std::sqrt(n2_sq);
-  const double sine = (n1.cross(n2)).dot(e) * inverse_n1 * inverse_n2 / e_length;
-  const double cosine = n1.dot(n2) * inverse_n1 * inverse_n2;
-  r.angle = std::atan2(sine, cosine);
+  // atan2 is invariant to the common positive factor 1 / (|n1| |n2|), so neither normal needs normalising.
+  const double inverse_e = 1.0 / e_length;
+  r.angle = std::atan2(n1.cross(n2).dot(e) * inverse_e, n1.dot(n2));
   const Eigen::Vector3d a = n1 / n1_sq;
   const Eigen::Vector3d b = n2 / n2_sq;
-  const double inverse_e = 1.0 / e_length;
   r.g_wing_a = -e_length * a;
   r.g_wing_b = -e_length * b;
   r.g_edge_a = -((x1 - x4).dot(e) * inverse_e * a + (x2 - x4).dot(e) * inverse_e * b);
