@@ -98,8 +98,8 @@ std::string explain(const ScoringModel& model, const TrialScore& score, const Fe
       Eigen::Index col = 0;
       for (std::size_t i = 0; i < features.feature_names.size(); ++i)
         if (features.feature_names[i] == f.feature) col = static_cast<Eigen::Index>(i);
-      values += fmt::format("{}{} {}", values.empty() ? "" : ", ", f.feature,
-                            format_cut(features.values(static_cast<Eigen::Index>(row), col)));
+      values += fmt::format("{}{} {:.4g}", values.empty() ? "" : ", ", f.feature,
+                            features.values(static_cast<Eigen::Index>(row), col));
     }
     text += fmt::format("{}{} ({}) {} {:.3g} on the logit", text.empty() ? "" : "; ", values,
                         model.terms[t].term.name(), c > 0 ? "cost you" : "gained you", std::fabs(c));
@@ -125,7 +125,7 @@ std::string scores_to_csv(const ScoringModel& model, const std::vector<TrialScor
       fmt::format_to(std::back_inserter(out), ",{}", s.predicted_score);
       for (double p : s.probabilities) fmt::format_to(std::back_inserter(out), ",{:.9g}", p);
       fmt::format_to(std::back_inserter(out), ",{:.9g}", s.linear_predictor);
-      for (double c : s.contributions) fmt::format_to(std::back_inserter(out), ",{:.9g}", c);
+      for (double c : s.contributions) fmt::format_to(std::back_inserter(out), ",{:.9g}", c + 0.0);  // no "-0"
     } else {
       out += ",NA";
       for (std::size_t k = 0; k < model.level_scores.size() + 1 + model.terms.size(); ++k) out += ",NA";
