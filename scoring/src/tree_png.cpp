@@ -70,8 +70,15 @@ void write_tree_png(const ClassificationTree& tree, const std::filesystem::path&
       cairo_set_source_rgb(cr, 0.1, 0.1, 0.5);
       cairo_set_font_size(cr, 11);
       const bool is_below = (side == 0) == n.left_is_below;
-      centered_text(cr, (cx(static_cast<int>(i)) + cx(child)) / 2, (cy(static_cast<int>(i)) + cy(child)) / 2,
-                    is_below ? below : above);
+      // Label beside the edge, on its outer side, so sibling labels never overlap.
+      const std::string& label = is_below ? below : above;
+      cairo_text_extents_t ext;
+      cairo_text_extents(cr, label.c_str(), &ext);
+      const double t = 0.6;
+      const double x_edge = (1 - t) * cx(static_cast<int>(i)) + t * cx(child);
+      const double y_edge = (1 - t) * (cy(static_cast<int>(i)) + box_h / 2) + t * (cy(child) - box_h / 2);
+      cairo_move_to(cr, side == 0 ? x_edge - ext.width - ext.x_bearing - 6 : x_edge + 6, y_edge);
+      cairo_show_text(cr, label.c_str());
     }
   }
   for (std::size_t i = 0; i < tree.nodes.size(); ++i) {
