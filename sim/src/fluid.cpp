@@ -98,6 +98,7 @@ void project_fluid_density(SubstepContext& ctx) {
   });
   const double dq = fluid.tensile_dq_ratio * kernels.h;
   const double w_dq = kernels.poly6(dq * dq);
+  const int integer_n = fluid.tensile_n == 4.0 ? 4 : 0;  // the usual n = 4 without std::pow in the inner loop
   parallel_for(rows, ctx.threads, [&](std::int64_t r) {
     const auto row = static_cast<std::size_t>(r);
     const auto i = static_cast<std::size_t>(model.fluid_particles[row]);
@@ -106,8 +107,12 @@ void project_fluid_density(SubstepContext& ctx) {
     for_each_fluid_neighbour(ws, row, [&](std::size_t j) {
       const Eigen::Vector3d delta = p[i] - p[j];
       const double distance_sq = delta.squaredNorm();
-      const double s_corr =
-          tensile_scale > 0.0 ? -tensile_scale * std::pow(kernels.poly6(distance_sq) / w_dq, fluid.tensile_n) : 0.0;
+      double s_corr = 0.0;
+      if (tensile_scale > 0.0) {
+        const double ratio = kernels.poly6(distance_sq) / w_dq;
+        s_corr =
+            -tensile_scale * (integer_n == 4 ? (ratio * ratio) * (ratio * ratio) : std::pow(ratio, fluid.tensile_n));
+      }
       const double lambda_j = ws.fluid_lambdas[static_cast<std::size_t>(ws.fluid_row_of_particle[j])];
       correction += (lambda_i + lambda_j + s_corr) * pair_gradient(kernels, delta, std::sqrt(distance_sq), i, j);
     });
