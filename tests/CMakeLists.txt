@@ -29,7 +29,13 @@ foreach(folder ${test_folders})
   target_link_libraries(test_${folder} PRIVATE eti_test_support ${extra_deps} GTest::gtest_main eti_build_flags)
   target_compile_definitions(test_${folder} PRIVATE ETI_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
                                                     ETI_BINARY_DIR="${PROJECT_BINARY_DIR}")
-  gtest_discover_tests(test_${folder} DISCOVERY_TIMEOUT 60 PROPERTIES LABELS ${folder})
+  set(test_environment "")
+  if(ETI_SANITIZE AND folder STREQUAL "replay")
+    # Mesa's llvmpipe keeps JIT-allocated memory whose stacks cannot be unwound, so LeakSanitizer cannot tell it
+    # from ours; the GL tests keep every other sanitizer check.
+    set(test_environment "ASAN_OPTIONS=detect_leaks=0:abort_on_error=1")
+  endif()
+  gtest_discover_tests(test_${folder} DISCOVERY_TIMEOUT 60 PROPERTIES LABELS ${folder} ENVIRONMENT "${test_environment}")
 endforeach()
 
 # The CLI tests run the real `eti` binary.

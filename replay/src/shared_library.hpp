@@ -1,5 +1,6 @@
 #pragma once
-// dlopen / dlsym with RAII (private to the renderer).
+// dlopen / dlsym with RAII (private to the renderer). Libraries are opened RTLD_NODELETE: Mesa and its LLVM
+// keep global state that is not safe to unload (and leak checkers then still name the library).
 #include <dlfcn.h>
 
 #include <string>
@@ -7,7 +8,7 @@
 namespace eti::render {
 class SharedLibrary {
  public:
-  explicit SharedLibrary(const char* name) : handle_(dlopen(name, RTLD_NOW | RTLD_LOCAL)) {}
+  explicit SharedLibrary(const char* name) : handle_(dlopen(name, RTLD_NOW | RTLD_LOCAL | RTLD_NODELETE)) {}
   SharedLibrary(const SharedLibrary&) = delete;
   SharedLibrary& operator=(const SharedLibrary&) = delete;
   ~SharedLibrary() {
