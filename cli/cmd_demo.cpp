@@ -1,15 +1,22 @@
 // eti demo: the main job end to end on a built-in scene, printing what it wrote.
-// Today: example trial log -> validation. Each stage that lands (recording, replay verification, rendering,
-// features, scoring) joins this pipeline.
+// Today: example trial log -> validation -> features -> score with the shipped seed model. The stages still to
+// land (recording a simulated trial, verifying its replay, rendering its views) join this pipeline.
 #include <fmt/format.h>
 
 #include <filesystem>
 #include <iostream>
 
+#include "eti/common/atomic_file.hpp"
 #include "eti/common/error.hpp"
+#include "eti/features/features.hpp"
+#include "eti/features/features_csv.hpp"
 #include "eti/recorder/example_log.hpp"
 #include "eti/schema/scene.hpp"
 #include "eti/schema/trial_log.hpp"
+#include "eti/scoring/csv.hpp"
+#include "eti/scoring/dataset.hpp"
+#include "eti/scoring/model.hpp"
+#include "eti/scoring/score.hpp"
 #include "registry.hpp"
 
 namespace {
@@ -46,6 +53,37 @@ void run_demo(const DemoOptions& options) {
   }
   std::cout << fmt::format("  2. validated     schema {}, {} frames, {} issue(s)\n", report.schema_version,
                            report.frame_count, report.issues.size());
+
+  const eti::features::FeatureRow row = eti::features::extract_features(log_path);
+  if (!row.log_error.empty()) throw eti::Error("demo: features: " + row.log_error);
+  const fs::path features_path = fs::path(options.output_dir) / "features.csv";
+  eti::write_text_atomically(features_path, eti::features::features_csv({row}));
+  auto value = [&](eti::features::Feature f) {
+    return row[f].has_value() ? fmt::format("{:.3g}", *row[f]) : std::string("NA");
+  };
+  using eti::features::Feature;
+  std::cout << fmt::format(
+      "  3. features      {}  (v{}: time {} s, attempts {}, gum force max {} N, "
+      "yaw rocking {} deg, glottic max {} %)\n",
+      features_path.string(), row.features_version, value(Feature::trial_time_s), value(Feature::attempts),
+      value(Feature::gum_force_max_N), value(Feature::yaw_rocking_deg), value(Feature::glottic_open_max_pct));
+
+  const auto model = eti::scoring::model_from_json(
+      nlohmann::json::parse(eti::schema::embedded_text("seed-table-6.2.json")), "models/seed-table-6.2.json");
+  const auto table = eti::scoring::read_feature_table(eti::scoring::read_csv_file(features_path),
+                                                      eti::scoring::model_feature_names(model));
+  const auto scores = eti::scoring::score_trials(model, table);
+  const fs::path scores_path = fs::path(options.output_dir) / "scores.csv";
+  eti::write_text_atomically(scores_path, eti::scoring::scores_to_csv(model, scores));
+  const auto& score = scores.at(0);
+  std::string probabilities;
+  for (size_t i = 0; i < score.probabilities.size(); ++i)
+    probabilities += fmt::format("{}P({})={:.3f}", i == 0 ? "" : " ", model.level_scores[i], score.probabilities[i]);
+  std::cout << fmt::format("  4. scored        {}  (seed table 6.2 model: score {} of {}; {})\n", scores_path.string(),
+                           score.scored ? std::to_string(score.predicted_score) : "NA", model.level_scores.back(),
+                           probabilities);
+  if (!score.explanation.empty()) std::cout << "                     " << score.explanation << "\n";
+  for (const std::string& warning : score.warnings) std::cout << "                     warning: " << warning << "\n";
 }
 
 const eti::cli::Registration registration("demo", [](CLI::App& root) {
