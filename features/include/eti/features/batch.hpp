@@ -14,8 +14,8 @@ namespace eti::features {
 std::vector<std::filesystem::path> collect_trial_logs(const std::vector<std::filesystem::path>& inputs);
 
 struct BatchOptions {
-  unsigned threads = 2;
-  /// Called after each finished log with (finished, total), from the worker threads but never concurrently.
+  unsigned threads = 2;  // worker processes (HDF5 1.10 serialises threads within one process)
+  /// Called after each finished log with (finished, total), in the calling thread.
   std::function<void(std::size_t finished, std::size_t total)> progress;
 };
 
