@@ -25,7 +25,9 @@ int main(int argc, char** argv) {
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {
-    return app.exit(e);
+    // --help and --version end here with status 0; every usage error is status 2.
+    const int status = app.exit(e);
+    return status == 0 ? 0 : 2;
   } catch (const eti::cli::ExitStatus& status) {
     return status.code;
   } catch (const eti::Error& e) {

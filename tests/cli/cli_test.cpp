@@ -34,9 +34,10 @@ TEST(Cli, HelpListsValidate) {
   EXPECT_NE(result.stdout_text.find("validate"), std::string::npos);
 }
 
-TEST(Cli, UnknownSubcommandFails) {
-  const auto result = run_command(eti_command("frobnicate"));
-  EXPECT_NE(result.exit_status, 0);
+TEST(Cli, UsageErrorsExitWithStatus2) {
+  EXPECT_EQ(run_command(eti_command("frobnicate")).exit_status, 2);
+  EXPECT_EQ(run_command(eti_command("validate")).exit_status, 2) << "missing required argument";
+  EXPECT_EQ(run_command(eti_command("demo --skill 7")).exit_status, 2) << "value outside its range";
 }
 
 TEST(Cli, ValidateAcceptsGoodLog) {
