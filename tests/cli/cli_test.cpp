@@ -96,3 +96,30 @@ TEST(Cli, ValidateReportsEveryFileAndFailsIfAnyFails) {
 }
 }  // namespace
 }  // namespace eti
+
+namespace eti {
+namespace {
+// The main job through the real binary: every stage writes its file, and a novice scores below an expert with the
+// seed model.
+TEST(Cli, DemoRunsEndToEndAndSkillChangesTheScore) {
+  test::TempDir dir;
+  auto run_demo = [&](const std::string& name, double skill) {
+    const auto out = dir / name;
+    const auto result =
+        run_command(eti_command("demo -o " + shell_quote(out.string()) + " --skill " + std::to_string(skill)));
+    EXPECT_EQ(result.exit_status, 0) << result.stderr_text;
+    for (const char* file : {"trial.h5", "features.csv", "scores.csv"})
+      EXPECT_TRUE(std::filesystem::exists(out / file)) << file;
+    const size_t at = result.stdout_text.find("seed table 6.2 model: score ");
+    EXPECT_NE(at, std::string::npos) << result.stdout_text;
+    return at == std::string::npos ? -1 : result.stdout_text[at + 28] - '0';
+  };
+  const int novice = run_demo("novice", 0.1);
+  const int expert = run_demo("expert", 0.9);
+  EXPECT_EQ(novice, 1);
+  EXPECT_EQ(expert, 3);
+  const auto validate = run_command(eti_command("validate " + shell_quote((dir / "novice" / "trial.h5").string())));
+  EXPECT_EQ(validate.exit_status, 0);
+}
+}  // namespace
+}  // namespace eti
