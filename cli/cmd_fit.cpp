@@ -8,6 +8,7 @@
 #include "eti/common/atomic_file.hpp"
 #include "eti/scoring/dataset.hpp"
 #include "eti/scoring/pipeline.hpp"
+#include "eti/features/plot.hpp"
 #include "eti/scoring/report.hpp"
 #include "eti/scoring/score.hpp"
 #include "registry.hpp"
@@ -63,6 +64,8 @@ void run_fit(FitCommandOptions& o) {
     if (!result.kept.empty()) {
       const std::filesystem::path image = report_path.parent_path() / (report_path.stem().string() + "-tree.png");
       write_tree_png(result.tree, image);
+      // The process ends soon: free cairo's and fontconfig's caches so leak checkers see only real leaks.
+      eti::features::release_plot_caches();
       inputs.tree_image = image.filename().string();
     }
     eti::write_text_atomically(report_path, render_report(result, data, model, o.pipeline, inputs));
