@@ -8,6 +8,7 @@
 #include "eti/common/error.hpp"
 #include "eti/geometry/mesh_builders.hpp"
 #include "eti/geometry/query.hpp"
+#include "analytic_sdf.hpp"
 #include "random_points.hpp"
 
 namespace eti::geometry {
@@ -15,10 +16,7 @@ namespace {
 using Vector3 = Eigen::Vector3d;
 using AnalyticSdf = std::function<double(const Vector3&)>;
 
-double box_sdf(const Vector3& p, const Vector3& half) {
-  const Vector3 q = p.cwiseAbs() - half;
-  return q.cwiseMax(0.0).norm() + std::min(q.maxCoeff(), 0.0);
-}
+using testing::box_sdf;
 
 // First t in [0, max_t] where f changes sign along o + t d, by marching in steps of 1e-3 and bisecting.
 std::optional<double> first_crossing(const AnalyticSdf& f, const Vector3& o, const Vector3& d, double max_t) {

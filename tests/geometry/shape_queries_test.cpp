@@ -8,6 +8,7 @@
 #include "eti/common/error.hpp"
 #include "eti/geometry/mesh_builders.hpp"
 #include "eti/geometry/query.hpp"
+#include "analytic_sdf.hpp"
 #include "random_points.hpp"
 
 namespace eti::geometry {
@@ -15,10 +16,7 @@ namespace {
 using Vector3 = Eigen::Vector3d;
 using AnalyticSdf = std::function<double(const Vector3&)>;
 
-double box_sdf(const Vector3& p, const Vector3& half) {
-  const Vector3 q = p.cwiseAbs() - half;
-  return q.cwiseMax(0.0).norm() + std::min(q.maxCoeff(), 0.0);
-}
+using testing::box_sdf;
 double capsule_sdf(const Vector3& p, double radius, double half_length) {
   return (p - Vector3(std::clamp(p.x(), -half_length, half_length), 0, 0)).norm() - radius;
 }
