@@ -18,6 +18,7 @@
 #include "eti/schema/trial_log.hpp"
 #include "run_command.hpp"
 #include "trial_log_fixture.hpp"
+#include "writer_meta.hpp"
 
 namespace eti {
 namespace {
@@ -26,15 +27,7 @@ std::filesystem::path killed_recording(const std::filesystem::path& final_path) 
   const pid_t child = fork();
   if (child == 0) {
     try {
-      recorder::Attributes meta = {
-          {"trial_id", std::string("K1")},    {"subject_id", std::string("S9")},
-          {"session_id", std::string("A")},   {"condition", std::string("term")},
-          {"tool_version", std::string("t")}, {"git_hash", std::string("t")},
-          {"build_flags", std::string("t")},  {"start_utc", std::string("2026-01-01T00:00:00Z")},
-          {"seed", std::int64_t{1}},          {"dt_s", 0.01},
-          {"substeps", std::int64_t{1}},      {"iterations", std::int64_t{1}},
-          {"threads", std::int64_t{1}},       {"input_source", std::string("synthetic:t")},
-          {"scene_name", std::string("t")}};
+      const recorder::Attributes meta = test::writer_meta("K1", "S9", 0.01);
       recorder::TrialLogWriter writer(final_path, meta, "{}");
       const auto tick = writer.declare("frames/tick");
       const auto time = writer.declare("frames/time_s");

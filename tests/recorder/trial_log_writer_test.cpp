@@ -14,29 +14,14 @@
 #include "eti/common/h5.hpp"
 #include "eti/schema/trial_log.hpp"
 #include "trial_log_fixture.hpp"
+#include "writer_meta.hpp"
 
 namespace eti {
 namespace {
 using recorder::Attributes;
 using recorder::TrialLogWriter;
 
-Attributes test_meta() {
-  return {{"trial_id", std::string("T1")},
-          {"subject_id", std::string("S1")},
-          {"session_id", std::string("A")},
-          {"condition", std::string("term")},
-          {"tool_version", std::string("test")},
-          {"git_hash", std::string("test")},
-          {"build_flags", std::string("test")},
-          {"start_utc", std::string("2026-01-01T00:00:00Z")},
-          {"seed", std::int64_t{3}},
-          {"dt_s", 1.0 / 60.0},
-          {"substeps", std::int64_t{4}},
-          {"iterations", std::int64_t{1}},
-          {"threads", std::int64_t{1}},
-          {"input_source", std::string("synthetic:test")},
-          {"scene_name", std::string("test")}};
-}
+Attributes test_meta() { return test::writer_meta("T1", "S1", 1.0 / 60.0); }
 
 // Declares frames + one probe + events, streams `frame_count` frames (flushing each `flush_every`), and reports
 // each flushed frame count through `on_flush`.
