@@ -22,6 +22,8 @@ add_subdirectory(recorder)
 add_subdirectory(replay)
 add_subdirectory(features)
 add_subdirectory(scoring)
+add_subdirectory(cohort)
+add_subdirectory(bench)
 add_subdirectory(cli)
 
 if(ETI_BUILD_TESTS)

@@ -2,6 +2,7 @@
 # so adding a subcommand never edits a shared file.
 file(GLOB command_sources CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*.cpp)
 add_executable(eti ${command_sources})
-target_link_libraries(eti PRIVATE eti_build_flags eti_recorder eti_replay eti_features eti_scoring eti_schema
+target_link_libraries(eti PRIVATE eti_build_flags eti_recorder eti_replay eti_features eti_scoring eti_cohort eti_bench
+                                  eti_interaction eti_airway eti_schema
                                   eti_sim eti_common CLI11::CLI11 fmt::fmt)
 set_target_properties(eti PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR}/bin)

@@ -9,3 +9,9 @@ target_include_directories(eti_geometry PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/geome
 target_link_libraries(eti_geometry PUBLIC eti_common Eigen3::Eigen PRIVATE eti_build_flags)
 
 eti_module(NAME sim DEPS eti_geometry eti_common Eigen3::Eigen OpenMP::OpenMP_CXX)
+
+# sim/airway: the neonatal ETI scene (procedural anatomy, bodies, instruments, saliva, difficulty) built into a Model.
+add_subdirectory(airway)
+# sim/interaction: sensors and calibration, the Bullet rigid layer (proxy laryngoscope, virtual coupling, ray casts),
+# haptic force and the per-frame probes.
+add_subdirectory(interaction)
