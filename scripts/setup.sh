@@ -19,6 +19,12 @@
 #   python3-numpy python3-h5py python3-scipy python3-pywt   test-time peers (h5py reads our logs;
 #                        SciPy find_peaks and PyWavelets check the feature extractors)
 #   r-base-core r-cran-ordinal r-cran-rpart               test-time peers for the scoring model
+#   libassimp-dev        patient-specific anatomy: OBJ / STL / PLY surface meshes from segmentations
+#   libopenigtlink-dev   live tracker input (OpenIGTLink TRANSFORM / POSITION from a PLUS server)
+#   libglfw3-dev libimgui-dev   the instructor's replay viewer window
+#   xvfb xdotool         test-time: the viewer runs under a virtual X server, driven by synthetic keys
+#   snakemake            the cohort workflow that fans per-trial work out (tested locally)
+#   chromium             test-time: the cohort HTML report is opened headless (DOM + screenshot)
 set -euo pipefail
 here="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 preset=release
@@ -39,6 +45,8 @@ packages=(
   libcli11-dev nlohmann-json3-dev libfmt-dev libcairo2-dev clang-format
   python3 python3-numpy python3-h5py python3-scipy python3-pywt
   r-base-core r-cran-ordinal r-cran-rpart
+  libassimp-dev libopenigtlink-dev libglfw3-dev libimgui-dev
+  xvfb xdotool snakemake chromium
 )
 
 if [ "$install" = 1 ]; then
