@@ -1,0 +1,106 @@
+#pragma once
+// Procedural, parametric neonatal airway anatomy (dimensions and sources: sim/airway/ANATOMY.md).
+//
+// Coordinates (the scene's world at rest, all controls 0): metres, z up (anterior: the patient lies supine on the
+// table, face up), x cranial (from the feet toward the head), y to the patient's left. The origin is the neck joint
+// (the head's pivot, near the atlanto-occipital joint). Gravity in the built-in scenes is -z.
+//
+// Every part is an implicit solid (signed distance, negative inside); its render mesh is extracted from it by
+// marching tetrahedra, so every mesh is closed and outward. Particles are the lattice points inside the implicit.
+#include <Eigen/Core>
+#include <array>
+#include <string>
+#include <vector>
+
+#include "eti/airway/parts.hpp"
+#include "eti/geometry/pose.hpp"
+#include "eti/geometry/triangle_mesh.hpp"
+
+namespace eti::airway {
+using Pose = eti::geometry::Pose;
+
+enum class PatientPreset { term, preterm };
+
+/// The numbers the anatomy is built from (see ANATOMY.md for what each is and where it comes from).
+struct AnatomyParameters {
+  PatientPreset preset = PatientPreset::term;
+  double lips_to_glottis_m = 0.0;       // along the airway centreline
+  double mouth_opening_width_m = 0.0;   // inter-commissural width
+  double oral_depth_m = 0.0;            // lips to posterior pharyngeal wall
+  double oral_cavity_radius_m = 0.0;    // lumen radius of the oral cavity
+  double pharynx_radius_m = 0.0;        // lumen radius of the oro/hypopharynx
+  double glottis_length_m = 0.0;        // anterior commissure to vocal processes
+  double glottis_width_m = 0.0;         // between the vocal processes (open)
+  double trachea_inner_radius_m = 0.0;  // subglottic / tracheal lumen radius
+  double trachea_length_m = 0.0;
+  double esophagus_inner_radius_m = 0.0;
+  double esophagus_length_m = 0.0;
+  double tongue_length_m = 0.0;  // tip to base
+  double tongue_width_m = 0.0;
+  double tongue_thickness_m = 0.0;
+  double epiglottis_length_m = 0.0;
+  double epiglottis_width_m = 0.0;
+  double epiglottis_thickness_m = 0.0;
+  double wall_thickness_m = 0.0;     // soft tissue around the lumen
+  double jaw_hinge_to_lips_m = 0.0;  // mandible length (condyle to symphysis)
+  double tongue_scale = 1.0;         // difficulty: multiplies the tongue's three sizes
+};
+
+/// Preset numbers; throws eti::Error for a tongue_scale outside [0.5, 2].
+AnatomyParameters anatomy_parameters(PatientPreset preset, double tongue_scale = 1.0);
+
+/// A line with a pivot point (seed fig. 5.5: the oral, pharyngeal and laryngeal axes).
+struct Axis {
+  Eigen::Vector3d pivot_m = Eigen::Vector3d::Zero();
+  Eigen::Vector3d direction = Eigen::Vector3d::UnitX();  // unit
+};
+
+/// An oriented box: local box [-half_extents, +half_extents] placed by `pose`.
+struct OrientedBox {
+  Pose pose;
+  Eigen::Vector3d half_extents_m = Eigen::Vector3d::Zero();
+  bool contains(const Eigen::Vector3d& world_point_m) const;
+};
+
+/// Points and frames named by the features, probes and views (rest, world = the anatomy frame above).
+struct Landmarks {
+  Eigen::Vector3d mouth_entry_m = Eigen::Vector3d::Zero();  // centre of the lips' opening
+  Eigen::Vector3d upper_gum_m = Eigen::Vector3d::Zero();    // midline of the maxillary alveolar ridge
+  /// The glottis pivot points (seed fig. 5.14): anterior commissure, left and right vocal processes.
+  std::array<Eigen::Vector3d, 3> glottis_points_m{};
+  Eigen::Vector3d glottis_center_m = Eigen::Vector3d::Zero();
+  Eigen::Vector3d epiglottis_tip_m = Eigen::Vector3d::Zero();
+  Eigen::Vector3d uvula_tip_m = Eigen::Vector3d::Zero();
+  Axis oral_axis, pharyngeal_axis, laryngeal_axis;
+  OrientedBox airway_box;     // trachea below the glottis: an ETT tip inside it is in the airway
+  OrientedBox esophagus_box;  // upper esophagus: an ETT tip inside it is esophageal
+  Eigen::Vector3d neck_joint_m = Eigen::Vector3d::Zero();  // head pivot (origin)
+  Eigen::Vector3d jaw_hinge_m = Eigen::Vector3d::Zero();   // mandible hinge axis point (axis along y)
+  std::vector<Eigen::Vector3d> salivary_glands_m;          // emitter positions (submandibular, sublingual ducts)
+};
+
+/// Which rigid frame a part (or landmark) rides on.
+enum class Carrier { table, head, mandible };
+
+/// One labelled part: a closed, outward mesh with every triangle labelled with `part`.
+struct AnatomyPart {
+  Part part = Part::body_tissue;
+  Carrier carrier = Carrier::table;  // bones: the frame they are rigid on; soft parts: the frame nearest to them
+  eti::geometry::MeshData mesh;
+};
+
+struct Anatomy {
+  AnatomyParameters parameters;
+  std::vector<AnatomyPart> parts;  // one per Part value, in enum order
+  Landmarks landmarks;
+  /// Signed distance (m, negative inside) of a part's solid at a rest point. body_tissue is the tissue around the
+  /// lumen (the lumen itself is outside it); the other parts are their own solids.
+  double signed_distance(Part part, const Eigen::Vector3d& point_m) const;
+  /// Signed distance of the lumen (mouth, pharynx, larynx, trachea, esophagus): negative inside the open airway.
+  double lumen_signed_distance(const Eigen::Vector3d& point_m) const;
+  const AnatomyPart& part(Part part) const { return parts[static_cast<std::size_t>(part)]; }
+};
+
+/// Builds the anatomy. `mesh_cell_m` is the marching-tetrahedra cell (smaller: finer meshes); > 0.
+Anatomy build_anatomy(const AnatomyParameters& parameters, double mesh_cell_m = 0.0015);
+}  // namespace eti::airway
