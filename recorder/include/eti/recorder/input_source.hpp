@@ -1,0 +1,46 @@
+#pragma once
+// Where a recording's inputs come from. Every source (synthetic operator, device stream file, live OpenIGTLink
+// client) yields time-stamped sensor samples; the record loop stamps each with the frame that consumed it.
+#include <array>
+#include <cstdint>
+#include <string>
+#include <vector>
+
+namespace eti::recorder {
+
+/// One sensor as the log declares it (inputs/<id>: kind, nominal rate, activation channel names).
+struct SensorInfo {
+  std::string id;
+  std::string kind;  // haptic_stylus | em_tracker | hand_controller | synthetic
+  double rate_hz = 0.0;
+  std::vector<std::string> activation_names;  // width of every sample's activation row
+};
+
+/// One raw sample with its three time bases (the third, sim_tick, is set by the record loop).
+struct SensorSample {
+  std::size_t sensor = 0;      // index into InputSource::sensors()
+  double device_time_s = 0;    // the device's own clock
+  double receive_time_s = 0;   // host monotonic clock when received, from trial start
+  std::int64_t sim_tick = -1;  // frame that consumed the sample
+  std::array<double, 3> position_m{0, 0, 0};
+  std::array<double, 4> orientation_wxyz{1, 0, 0, 0};  // unit quaternion, device frame
+  std::vector<double> activation;                      // one value per activation name
+};
+
+class InputSource {
+ public:
+  virtual ~InputSource() = default;
+  /// The sensors, known before the first sample (their log groups are declared before streaming starts).
+  virtual const std::vector<SensorInfo>& sensors() const = 0;
+  /// meta/input_source: synthetic:PRESET, file:PATH or igtl://HOST:PORT.
+  virtual std::string description() const = 0;
+  /// Live sources pace to wall time; offline sources run as fast as the simulation.
+  virtual bool live() const { return false; }
+  /// Appends every sample received up to trial time `until_s` (receive time), in receive order. Returns false once
+  /// the source has ended and every sample has been handed out. A live source blocks until `until_s` has passed on
+  /// its clock; a dropped connection ends the source (see ended_by_disconnect()).
+  virtual bool poll(double until_s, std::vector<SensorSample>& out) = 0;
+  /// True when the source ended because its peer went away rather than by reaching its end.
+  virtual bool ended_by_disconnect() const { return false; }
+};
+}  // namespace eti::recorder
