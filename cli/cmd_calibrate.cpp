@@ -1,0 +1,33 @@
+// eti calibrate PAIRS.csv: least-squares rigid transform from device space to world space (seed 5.2, eq. 5.1).
+#include <fmt/format.h>
+
+#include <Eigen/Geometry>
+#include <iostream>
+
+#include "eti/interaction/calibration.hpp"
+#include "registry.hpp"
+
+namespace {
+void run_calibrate(const std::string& path) {
+  const auto pairs = eti::interaction::read_point_pairs_csv(path);
+  const eti::interaction::RigidFit fit = eti::interaction::fit_rigid_transform(pairs);
+  const Eigen::Matrix3d& r = fit.rotation;
+  const Eigen::Quaterniond q = fit.pose().orientation;
+  std::cout << fmt::format("pairs: {}\n", fit.pair_count);
+  std::cout << "rotation:\n";
+  for (int i = 0; i < 3; ++i) std::cout << fmt::format("  {: .12f} {: .12f} {: .12f}\n", r(i, 0), r(i, 1), r(i, 2));
+  std::cout << fmt::format("translation_m: {:.12g} {:.12g} {:.12g}\n", fit.translation_m.x(), fit.translation_m.y(),
+                           fit.translation_m.z());
+  std::cout << fmt::format("quaternion_wxyz: {:.12f} {:.12f} {:.12f} {:.12f}\n", q.w(), q.x(), q.y(), q.z());
+  std::cout << fmt::format("rms_residual_m: {:.6g}\n", fit.rms_residual_m);
+  std::cout << fmt::format("max_residual_m: {:.6g}\n", fit.max_residual_m);
+}
+
+const eti::cli::Registration registration("calibrate", [](CLI::App& root) {
+  auto path = std::make_shared<std::string>();
+  CLI::App* command = root.add_subcommand(
+      "calibrate", "Rigid transform device -> world from point pairs (CSV: dx,dy,dz,wx,wy,wz per line, metres)");
+  command->add_option("pairs", *path, "CSV of corresponding points")->required();
+  command->callback([path] { run_calibrate(*path); });
+});
+}  // namespace
