@@ -19,30 +19,47 @@ layout(location = 1) in vec3 normal;
 uniform mat4 model_view_projection;
 uniform mat4 model_view;
 uniform mat3 normal_matrix;
+uniform vec4 clip_plane;  // view space; used only while GL_CLIP_DISTANCE0 is enabled
 out vec3 view_position;
 out vec3 view_normal;
 void main() {
   view_position = (model_view * vec4(position, 1.0)).xyz;
   view_normal = normal_matrix * normal;
+  gl_ClipDistance[0] = dot(clip_plane, vec4(view_position, 1.0));
   gl_Position = model_view_projection * vec4(position, 1.0);
 }
 )";
 
-// Blinn-Phong with the light at the eye; two-sided so that cut-open anatomy shows its inside.
+// Blinn-Phong with the light at the eye; two-sided so that cut-open anatomy shows its inside. The spot light
+// (video laryngoscope) adds a cone and distance fall-off; unlit draws (caps) show the flat colour.
 constexpr const char* kFragmentShader = R"(#version 330 core
 in vec3 view_position;
 in vec3 view_normal;
 uniform vec3 diffuse;
 uniform float specular;
 uniform float shininess;
+uniform int unlit;
+uniform int spot;
+uniform vec2 spot_cosines;  // cos(outer), cos(inner)
+uniform float light_range;
+uniform float ambient;
 out vec4 color;
 void main() {
+  if (unlit != 0) {
+    color = vec4(pow(clamp(diffuse, 0.0, 1.0), vec3(1.0 / 2.2)), 1.0);
+    return;
+  }
   vec3 n = normalize(view_normal);
   vec3 to_eye = normalize(-view_position);
   if (dot(n, to_eye) < 0.0) n = -n;
   float lambert = max(dot(n, to_eye), 0.0);
   float highlight = pow(max(dot(n, to_eye), 0.0), shininess);
-  vec3 lit = diffuse * (0.25 + 0.75 * lambert) + vec3(specular * highlight);
+  float intensity = 1.0;
+  if (spot != 0) {
+    float distance_ratio = length(view_position) / light_range;
+    intensity = smoothstep(spot_cosines.x, spot_cosines.y, -to_eye.z) / (1.0 + distance_ratio * distance_ratio);
+  }
+  vec3 lit = diffuse * (ambient + (1.0 - ambient) * lambert * intensity) + vec3(specular * highlight * intensity);
   color = vec4(pow(clamp(lit, 0.0, 1.0), vec3(1.0 / 2.2)), 1.0);
 }
 )";
@@ -130,7 +147,18 @@ Renderer::Renderer(const OffscreenContext& context, int width, int height)
   uniform_diffuse_ = gl_.GetUniformLocation(program_, "diffuse");
   uniform_specular_ = gl_.GetUniformLocation(program_, "specular");
   uniform_shininess_ = gl_.GetUniformLocation(program_, "shininess");
+  uniform_clip_plane_ = gl_.GetUniformLocation(program_, "clip_plane");
+  uniform_unlit_ = gl_.GetUniformLocation(program_, "unlit");
+  uniform_spot_ = gl_.GetUniformLocation(program_, "spot");
+  uniform_spot_cosines_ = gl_.GetUniformLocation(program_, "spot_cosines");
+  uniform_light_range_ = gl_.GetUniformLocation(program_, "light_range");
+  uniform_ambient_ = gl_.GetUniformLocation(program_, "ambient");
   check_gl("setup");
+  // The cap: a unit square on z = 0, placed on the clip plane for every cap.
+  geometry::MeshData quad;
+  quad.vertices = {{-1, -1, 0}, {1, -1, 0}, {1, 1, 0}, {-1, 1, 0}};
+  quad.triangles = {{0, 1, 2}, {0, 2, 3}};
+  cap_quad_ = upload(quad);
 }
 
 Renderer::~Renderer() {
@@ -197,21 +225,53 @@ void Renderer::update(MeshHandle handle, const std::vector<Eigen::Vector3d>& ver
                  GL_DYNAMIC_DRAW);
 }
 
-void Renderer::begin_frame(const Camera& camera, const Eigen::Vector3f& background_rgb) {
+void Renderer::begin_frame(const Camera& camera, const Eigen::Vector3f& background_rgb, const Viewport& viewport,
+                           const Lighting& lighting) {
+  Viewport area = viewport;
+  if (area.width == 0) area = Viewport{0, 0, width_, height_};
+  if (area.width < 1 || area.height < 1 || area.x < 0 || area.y < 0 || area.x + area.width > width_ ||
+      area.y + area.height > height_)
+    throw Error(fmt::format("renderer: viewport {}x{}+{}+{} is outside the {}x{} image", area.width, area.height,
+                            area.x, area.y, width_, height_));
+  const GLint gl_y = height_ - area.y - area.height;  // GL rows grow upward
   gl_.BindFramebuffer(GL_FRAMEBUFFER, framebuffer_);
-  gl_.Viewport(0, 0, width_, height_);
+  gl_.Viewport(area.x, gl_y, area.width, area.height);
+  gl_.Enable(GL_SCISSOR_TEST);
+  gl_.Scissor(area.x, gl_y, area.width, area.height);
   gl_.ClearColor(background_rgb.x(), background_rgb.y(), background_rgb.z(), 1.0f);
   gl_.ClearStencil(0);
+  gl_.StencilMask(0xff);
+  gl_.DepthMask(GL_TRUE);
   gl_.Clear(GL_COLOR_BUFFER_BIT | GL_DEPTH_BUFFER_BIT | GL_STENCIL_BUFFER_BIT);
   gl_.Enable(GL_DEPTH_TEST);
   gl_.DepthFunc(GL_LESS);
+  camera_ = camera;
   view_ = camera.view_matrix();
-  projection_ = camera.projection_matrix(static_cast<double>(width_) / height_);
+  projection_ = camera.projection_matrix(static_cast<double>(area.width) / area.height);
+  set_clip_plane(std::nullopt);
+  gl_.UseProgram(program_);
+  gl_.Uniform1i(uniform_spot_, lighting.spot ? 1 : 0);
+  gl_.Uniform2f(uniform_spot_cosines_, static_cast<float>(std::cos(lighting.spot_outer_deg * M_PI / 180.0)),
+                static_cast<float>(std::cos(lighting.spot_inner_deg * M_PI / 180.0)));
+  gl_.Uniform1f(uniform_light_range_, static_cast<float>(lighting.range_m));
+  gl_.Uniform1f(uniform_ambient_, lighting.ambient);
 }
 
-void Renderer::draw(MeshHandle handle, const Eigen::Affine3d& world_from_mesh, const Material& material) {
-  const GpuMesh& gpu = meshes_.at(handle.index);
-  const Eigen::Matrix4f model_view = view_ * world_from_mesh.matrix().cast<float>();
+void Renderer::set_clip_plane(const std::optional<Eigen::Vector4d>& world_plane) {
+  clip_plane_ = world_plane;
+  gl_.UseProgram(program_);
+  if (!world_plane) {
+    gl_.Disable(GL_CLIP_DISTANCE0);
+    return;
+  }
+  if (world_plane->head<3>().norm() == 0.0) throw Error("renderer: clip plane normal is zero");
+  // A plane maps with the inverse transpose: p_view = V^-T p_world.
+  const Eigen::Vector4f view_plane = view_.inverse().transpose() * world_plane->cast<float>();
+  gl_.Uniform4fv(uniform_clip_plane_, 1, view_plane.data());
+  gl_.Enable(GL_CLIP_DISTANCE0);
+}
+
+void Renderer::set_material_uniforms(const Eigen::Matrix4f& model_view, const Material& material, bool unlit) {
   const Eigen::Matrix4f model_view_projection = projection_ * model_view;
   const Eigen::Matrix3f normal_matrix = model_view.block<3, 3>(0, 0).inverse().transpose();
   gl_.UseProgram(program_);
@@ -221,10 +281,78 @@ void Renderer::draw(MeshHandle handle, const Eigen::Affine3d& world_from_mesh, c
   gl_.Uniform3fv(uniform_diffuse_, 1, material.diffuse_rgb.data());
   gl_.Uniform1f(uniform_specular_, material.specular);
   gl_.Uniform1f(uniform_shininess_, material.shininess);
+  gl_.Uniform1i(uniform_unlit_, unlit ? 1 : 0);
+}
+
+void Renderer::draw(MeshHandle handle, const Eigen::Affine3d& world_from_mesh, const Material& material) {
+  const GpuMesh& gpu = meshes_.at(handle.index);
+  set_material_uniforms(view_ * world_from_mesh.matrix().cast<float>(), material, false);
   gl_.BindVertexArray(gpu.vertex_array);
   gl_.DrawElements(GL_TRIANGLES, gpu.index_count, GL_UNSIGNED_INT, nullptr);
   gl_.BindVertexArray(0);
   check_gl("draw");
+}
+
+void Renderer::draw_cap(MeshHandle handle, const Eigen::Affine3d& world_from_mesh, const Eigen::Vector3f& cap_rgb) {
+  if (!clip_plane_) throw Error("renderer: draw_cap needs a clip plane");
+  const GpuMesh& gpu = meshes_.at(handle.index);
+  // 1. Parity of the clipped mesh's surfaces along each pixel's ray: odd where the plane is inside the solid
+  //    (every crossing of the kept surface lies on one side of the plane point, the eye is outside the solid).
+  set_material_uniforms(view_ * world_from_mesh.matrix().cast<float>(), Material{}, true);
+  gl_.Enable(GL_STENCIL_TEST);
+  gl_.ColorMask(GL_FALSE, GL_FALSE, GL_FALSE, GL_FALSE);
+  gl_.DepthMask(GL_FALSE);
+  gl_.Disable(GL_DEPTH_TEST);
+  gl_.StencilMask(1);
+  gl_.StencilFunc(GL_ALWAYS, 0, 1);
+  gl_.StencilOp(GL_KEEP, GL_KEEP, GL_INVERT);
+  gl_.BindVertexArray(gpu.vertex_array);
+  gl_.DrawElements(GL_TRIANGLES, gpu.index_count, GL_UNSIGNED_INT, nullptr);
+  // 2. Fill the plane where the parity is odd, and reset the stencil there (pass or fail) for the next cap.
+  gl_.ColorMask(GL_TRUE, GL_TRUE, GL_TRUE, GL_TRUE);
+  gl_.DepthMask(GL_TRUE);
+  gl_.Enable(GL_DEPTH_TEST);
+  gl_.DepthFunc(GL_LEQUAL);  // caps share one quad, so the later cap wins where two coincide
+  gl_.StencilFunc(GL_EQUAL, 1, 1);
+  gl_.StencilOp(GL_ZERO, GL_ZERO, GL_ZERO);
+  gl_.Disable(GL_CLIP_DISTANCE0);
+  const Eigen::Vector3d normal = clip_plane_->head<3>();
+  const double scale = 1.0 / normal.norm();
+  const Eigen::Vector3d n = normal * scale;
+  const double offset_m = (*clip_plane_)[3] * scale;
+  // The quad is centred on the camera target's foot on the plane and reaches past the far plane.
+  const Eigen::Vector3d centre = camera_.target_m - (n.dot(camera_.target_m) + offset_m) * n;
+  const Eigen::Vector3d u = n.unitOrthogonal();
+  const Eigen::Vector3d v = n.cross(u);
+  const double half_size_m = 2.0 * camera_.far_m;
+  Eigen::Matrix4d quad_to_world = Eigen::Matrix4d::Identity();
+  quad_to_world.block<3, 1>(0, 0) = u * half_size_m;
+  quad_to_world.block<3, 1>(0, 1) = v * half_size_m;
+  quad_to_world.block<3, 1>(0, 2) = n;
+  quad_to_world.block<3, 1>(0, 3) = centre;
+  Material flat;
+  flat.diffuse_rgb = cap_rgb;
+  set_material_uniforms(view_ * quad_to_world.cast<float>(), flat, true);
+  const GpuMesh& quad = meshes_.at(cap_quad_.index);
+  gl_.BindVertexArray(quad.vertex_array);
+  gl_.DrawElements(GL_TRIANGLES, quad.index_count, GL_UNSIGNED_INT, nullptr);
+  gl_.BindVertexArray(0);
+  gl_.Disable(GL_STENCIL_TEST);
+  gl_.DepthFunc(GL_LESS);
+  gl_.Enable(GL_CLIP_DISTANCE0);
+  check_gl("draw cap");
+}
+
+std::optional<Eigen::Vector2d> project_to_pixel(const Camera& camera, const Viewport& viewport,
+                                                const Eigen::Vector3d& point_m) {
+  if (viewport.width < 1 || viewport.height < 1) throw Error("project_to_pixel: the viewport needs its size");
+  const Eigen::Vector4d clip =
+      camera.projection_matrix(static_cast<double>(viewport.width) / viewport.height).cast<double>() *
+      camera.view_matrix().cast<double>() * point_m.homogeneous();
+  if (clip.w() <= 1e-12) return std::nullopt;
+  const Eigen::Vector2d ndc = clip.head<2>() / clip.w();
+  return Eigen::Vector2d(viewport.x + (ndc.x() + 1.0) * 0.5 * viewport.width,
+                         viewport.y + (1.0 - ndc.y()) * 0.5 * viewport.height);
 }
 
 Image Renderer::read_pixels() {

@@ -13,6 +13,7 @@ namespace eti::render {
   X(void, Viewport, (GLint, GLint, GLsizei, GLsizei))                                    \
   X(void, ClearColor, (GLfloat, GLfloat, GLfloat, GLfloat))                              \
   X(void, Clear, (GLbitfield))                                                           \
+  X(void, Scissor, (GLint, GLint, GLsizei, GLsizei))                                     \
   X(void, ClearStencil, (GLint))                                                         \
   X(void, Enable, (GLenum))                                                              \
   X(void, Disable, (GLenum))                                                             \
@@ -53,6 +54,7 @@ namespace eti::render {
   X(GLint, GetUniformLocation, (GLuint, const GLchar*))                                  \
   X(void, Uniform1f, (GLint, GLfloat))                                                   \
   X(void, Uniform1i, (GLint, GLint))                                                     \
+  X(void, Uniform2f, (GLint, GLfloat, GLfloat))                                          \
   X(void, Uniform3fv, (GLint, GLsizei, const GLfloat*))                                  \
   X(void, Uniform4fv, (GLint, GLsizei, const GLfloat*))                                  \
   X(void, UniformMatrix3fv, (GLint, GLsizei, GLboolean, const GLfloat*))                 \

@@ -5,6 +5,7 @@
 #include <Eigen/Geometry>
 #include <cstdint>
 #include <filesystem>
+#include <optional>
 #include <vector>
 
 #include "eti/geometry/triangle_mesh.hpp"
@@ -38,6 +39,29 @@ struct Camera {
   Eigen::Matrix4f projection_matrix(double aspect) const;
 };
 
+/// A rectangle of the image in pixels, top-left origin (image rows grow downward). Width 0: the whole image.
+struct Viewport {
+  int x = 0;
+  int y = 0;
+  int width = 0;
+  int height = 0;
+};
+
+/// The light rides on the camera: a head light (uniform, like a lamp at the viewer's eye) or a spot light along
+/// the view direction with a cone and distance fall-off (the video laryngoscope's LED at the blade tip).
+struct Lighting {
+  bool spot = false;
+  double spot_inner_deg = 25.0;  // full intensity inside this half-angle
+  double spot_outer_deg = 40.0;  // dark beyond this half-angle
+  double range_m = 0.04;         // intensity halves at this distance: 1 / (1 + (d / range)^2)
+  float ambient = 0.25f;         // share of the diffuse colour lit without the light
+};
+
+/// Projects a world point to image pixel coordinates (x right, y down) through `camera` into `viewport` (which
+/// must have its size set); empty when the point is behind the camera.
+std::optional<Eigen::Vector2d> project_to_pixel(const Camera& camera, const Viewport& viewport,
+                                                const Eigen::Vector3d& point_m);
+
 /// Index of an uploaded mesh.
 struct MeshHandle {
   size_t index = 0;
@@ -55,9 +79,18 @@ class Renderer {
   MeshHandle upload(const geometry::MeshData& mesh);
   void update(MeshHandle mesh, const std::vector<Eigen::Vector3d>& vertices_m);
 
-  /// Clears to `background_rgb` and sets the camera and a head light (light at the eye, like a laryngoscope).
-  void begin_frame(const Camera& camera, const Eigen::Vector3f& background_rgb);
+  /// Clears `viewport` (default: the whole image) to `background_rgb`, sets the camera and the light; ends any
+  /// clip plane. Several begin_frame calls with different viewports compose a split layout in one image.
+  void begin_frame(const Camera& camera, const Eigen::Vector3f& background_rgb, const Viewport& viewport = {},
+                   const Lighting& lighting = {});
   void draw(MeshHandle mesh, const Eigen::Affine3d& world_from_mesh, const Material& material);
+  /// Clips everything drawn afterwards to the half space n.x + d >= 0 (world; plane = (n, d), n need not be unit).
+  void set_clip_plane(const std::optional<Eigen::Vector4d>& world_plane);
+  /// Caps the cut of a closed mesh with a flat (unlit) colour, as vtkClipClosedSurface does: a stencil parity pass
+  /// over the clipped mesh marks the pixels where the clip plane lies inside the solid, then the plane is filled
+  /// there (depth-tested against what is drawn, so nearer geometry still hides it). Call after draw(); a cap
+  /// drawn later wins over an earlier one on the same pixel (draw enclosing tissue first). Needs a clip plane.
+  void draw_cap(MeshHandle mesh, const Eigen::Affine3d& world_from_mesh, const Eigen::Vector3f& cap_rgb);
   /// Waits for drawing and returns the pixels.
   Image read_pixels();
 
@@ -74,6 +107,7 @@ class Renderer {
     std::vector<Eigen::Vector3i> triangles;  // for recomputing normals on update()
   };
   void check_gl(const char* what) const;
+  void set_material_uniforms(const Eigen::Matrix4f& model_view, const Material& material, bool unlit);
 
   const GlFunctions& gl_;
   int width_;
@@ -88,8 +122,17 @@ class Renderer {
   GLint uniform_diffuse_ = -1;
   GLint uniform_specular_ = -1;
   GLint uniform_shininess_ = -1;
+  GLint uniform_clip_plane_ = -1;
+  GLint uniform_unlit_ = -1;
+  GLint uniform_spot_ = -1;
+  GLint uniform_spot_cosines_ = -1;
+  GLint uniform_light_range_ = -1;
+  GLint uniform_ambient_ = -1;
   Eigen::Matrix4f view_ = Eigen::Matrix4f::Identity();
   Eigen::Matrix4f projection_ = Eigen::Matrix4f::Identity();
+  Camera camera_;
+  std::optional<Eigen::Vector4d> clip_plane_;
+  MeshHandle cap_quad_;
   std::vector<GpuMesh> meshes_;
 };
 
