@@ -57,7 +57,7 @@ void main() {
   float intensity = 1.0;
   if (spot != 0) {
     float distance_ratio = length(view_position) / light_range;
-    intensity = smoothstep(spot_cosines.x, spot_cosines.y, -to_eye.z) / (1.0 + distance_ratio * distance_ratio);
+    intensity = smoothstep(spot_cosines.x, spot_cosines.y, to_eye.z) / (1.0 + distance_ratio * distance_ratio);
   }
   vec3 lit = diffuse * (ambient + (1.0 - ambient) * lambert * intensity) + vec3(specular * highlight * intensity);
   color = vec4(pow(clamp(lit, 0.0, 1.0), vec3(1.0 / 2.2)), 1.0);
