@@ -1,0 +1,436 @@
+#include "eti/interaction/rigid_layer.hpp"
+
+#include <btBulletDynamicsCommon.h>
+#include <fmt/format.h>
+
+#include <Eigen/Geometry>
+#include <algorithm>
+#include <cmath>
+#include <numbers>
+
+#include "eti/common/error.hpp"
+
+namespace eti::interaction {
+namespace {
+constexpr int proxy_user_index = -2;
+
+btVector3 to_bt(const Eigen::Vector3d& v) {
+  return {static_cast<btScalar>(v.x()), static_cast<btScalar>(v.y()), static_cast<btScalar>(v.z())};
+}
+Eigen::Vector3d to_eigen(const btVector3& v) { return {v.x(), v.y(), v.z()}; }
+btTransform to_bt(const Pose& pose) {
+  const Eigen::Quaterniond& q = pose.orientation;
+  return btTransform(btQuaternion(static_cast<btScalar>(q.x()), static_cast<btScalar>(q.y()),
+                                  static_cast<btScalar>(q.z()), static_cast<btScalar>(q.w())),
+                     to_bt(pose.position));
+}
+Pose to_pose(const btTransform& transform) {
+  const btQuaternion q = transform.getRotation();
+  Pose pose;
+  pose.position = to_eigen(transform.getOrigin());
+  pose.orientation = Eigen::Quaterniond(q.w(), q.x(), q.y(), q.z()).normalized();
+  return pose;
+}
+bool finite_pose(const Pose& pose) {
+  return pose.position.allFinite() && pose.orientation.coeffs().allFinite() &&
+         std::abs(pose.orientation.norm() - 1.0) < 1e-6;
+}
+// Rotation vector (axis * angle, shortest way) that turns `from` into `to`, in world coordinates.
+Eigen::Vector3d rotation_vector(const Eigen::Quaterniond& from, const Eigen::Quaterniond& to) {
+  Eigen::Quaterniond delta = to * from.conjugate();
+  if (delta.w() < 0.0) delta.coeffs() = -delta.coeffs();
+  const Eigen::AngleAxisd angle_axis(delta.normalized());
+  return angle_axis.axis() * angle_axis.angle();
+}
+}  // namespace
+
+struct StaticMesh {
+  std::string name;
+  MeshRole role = MeshRole::blocking;
+  std::vector<btScalar> vertices;  // x y z per vertex (Bullet reads them in place)
+  std::vector<int> indices;
+  std::vector<std::int32_t> labels;
+  // Declared in dependency order so they are destroyed object -> shape -> interface -> arrays.
+  std::unique_ptr<btTriangleIndexVertexArray> mesh_interface;
+  std::unique_ptr<btBvhTriangleMeshShape> shape;
+  std::unique_ptr<btCollisionObject> object;
+};
+
+struct RigidLayer::Impl {
+  RigidLayerSettings settings;
+  std::vector<InstrumentCapsule> capsules;
+  // Bullet objects, declared so that C++ destroys them in the reverse order Bullet needs: bodies and meshes (removed
+  // from the world in ~Impl first), then shapes, then the world, then its solver, broadphase, dispatcher, config.
+  std::unique_ptr<btDefaultCollisionConfiguration> configuration;
+  std::unique_ptr<btCollisionDispatcher> dispatcher;
+  std::unique_ptr<btDbvtBroadphase> broadphase;
+  std::unique_ptr<btSequentialImpulseConstraintSolver> solver;
+  std::unique_ptr<btDiscreteDynamicsWorld> world;
+  std::vector<std::unique_ptr<btCapsuleShapeX>> capsule_shapes;
+  std::unique_ptr<btCompoundShape> compound;
+  std::unique_ptr<btDefaultMotionState> motion_state;
+  std::unique_ptr<btRigidBody> proxy;
+  std::vector<std::unique_ptr<StaticMesh>> meshes;
+
+  Pose kinematic_previous;
+  Pose kinematic_current;
+  Pose kinematic_target;
+  Eigen::Vector3d kinematic_velocity = Eigen::Vector3d::Zero();
+  Pose last_non_colliding;
+  std::vector<RigidContact> contacts;
+  std::function<void(const RigidContact&)> callback;
+  std::uint64_t step_count = 0;
+
+  ~Impl() {
+    if (!world) return;  // construction failed before the world existed
+    for (auto& mesh : meshes) world->removeCollisionObject(mesh->object.get());
+    if (proxy) world->removeRigidBody(proxy.get());
+  }
+
+  void gather_contacts();
+  void apply_coupling(const Pose& target, const Eigen::Vector3d& target_velocity,
+                      const Eigen::Vector3d& target_angular_velocity);
+};
+
+namespace {
+struct ProxyContactCallback : btCollisionWorld::ContactResultCallback {
+  const btCollisionObject* proxy = nullptr;
+  const std::vector<std::unique_ptr<StaticMesh>>* meshes = nullptr;
+  double report_distance_m = 0.0;
+  std::vector<RigidContact>* out = nullptr;
+
+  btScalar addSingleResult(btManifoldPoint& point, const btCollisionObjectWrapper* wrap0, int, int index0,
+                           const btCollisionObjectWrapper* wrap1, int, int index1) override {
+    if (point.getDistance() > report_distance_m) return 0;
+    const bool proxy_first = wrap0->getCollisionObject() == proxy;
+    const btCollisionObject* other = proxy_first ? wrap1->getCollisionObject() : wrap0->getCollisionObject();
+    const int mesh_id = other->getUserIndex();
+    if (mesh_id < 0) return 0;
+    RigidContact contact;
+    contact.mesh = mesh_id;
+    contact.distance_m = point.getDistance();
+    if (proxy_first) {
+      contact.capsule = index0;
+      contact.triangle = index1;
+      contact.point_on_proxy_m = to_eigen(point.getPositionWorldOnA());
+      contact.point_on_mesh_m = to_eigen(point.getPositionWorldOnB());
+      contact.normal = to_eigen(point.m_normalWorldOnB);
+    } else {
+      contact.capsule = index1;
+      contact.triangle = index0;
+      contact.point_on_proxy_m = to_eigen(point.getPositionWorldOnB());
+      contact.point_on_mesh_m = to_eigen(point.getPositionWorldOnA());
+      contact.normal = -to_eigen(point.m_normalWorldOnB);
+    }
+    const StaticMesh& mesh = *(*meshes)[static_cast<std::size_t>(mesh_id)];
+    if (contact.triangle >= 0 && static_cast<std::size_t>(contact.triangle) < mesh.labels.size())
+      contact.label = mesh.labels[static_cast<std::size_t>(contact.triangle)];
+    if (contact.normal.squaredNorm() > 0.0) contact.normal.normalize();
+    out->push_back(contact);
+    return 0;
+  }
+};
+
+struct TriangleRayCallback : btCollisionWorld::ClosestRayResultCallback {
+  TriangleRayCallback(const btVector3& from, const btVector3& to, int filter)
+      : ClosestRayResultCallback(from, to), mesh_filter(filter) {}
+  int mesh_filter;
+  int triangle = -1;
+  bool needsCollision(btBroadphaseProxy* proxy) const override {
+    const auto* object = static_cast<const btCollisionObject*>(proxy->m_clientObject);
+    const int id = object->getUserIndex();
+    return id >= 0 && (mesh_filter < 0 || id == mesh_filter);
+  }
+  btScalar addSingleResult(btCollisionWorld::LocalRayResult& result, bool normal_in_world) override {
+    triangle = result.m_localShapeInfo ? result.m_localShapeInfo->m_triangleIndex : -1;
+    return ClosestRayResultCallback::addSingleResult(result, normal_in_world);
+  }
+};
+}  // namespace
+
+void RigidLayer::Impl::gather_contacts() {
+  contacts.clear();
+  ProxyContactCallback gather;
+  gather.proxy = proxy.get();
+  gather.meshes = &meshes;
+  gather.report_distance_m = settings.contact_report_distance_m;
+  gather.out = &contacts;
+  world->contactTest(proxy.get(), gather);
+  // Bullet's pair order follows its broadphase; sort so the report is a function of the geometry alone.
+  std::sort(contacts.begin(), contacts.end(), [](const RigidContact& a, const RigidContact& b) {
+    if (a.mesh != b.mesh) return a.mesh < b.mesh;
+    if (a.triangle != b.triangle) return a.triangle < b.triangle;
+    if (a.capsule != b.capsule) return a.capsule < b.capsule;
+    return a.distance_m < b.distance_m;
+  });
+  if (callback)
+    for (const RigidContact& contact : contacts) callback(contact);
+}
+
+void RigidLayer::Impl::apply_coupling(const Pose& target, const Eigen::Vector3d& target_velocity,
+                                      const Eigen::Vector3d& target_angular_velocity) {
+  const double omega = 2.0 * std::numbers::pi * settings.coupling.frequency_Hz;
+  const double zeta = settings.coupling.damping_ratio;
+  const Pose current = to_pose(proxy->getWorldTransform());
+  const Eigen::Vector3d velocity = to_eigen(proxy->getLinearVelocity());
+  const Eigen::Vector3d angular_velocity = to_eigen(proxy->getAngularVelocity());
+  const double mass = settings.proxy_mass_kg;
+  const Eigen::Vector3d force = mass * omega * omega * (target.position - current.position) +
+                                2.0 * zeta * mass * omega * (target_velocity - velocity);
+  // Angular spring scaled by the world inertia, so every axis has the same natural frequency.
+  const btMatrix3x3& inverse_inertia = proxy->getInvInertiaTensorWorld();
+  Eigen::Matrix3d inverse_inertia_world;
+  for (int r = 0; r < 3; ++r)
+    for (int c = 0; c < 3; ++c) inverse_inertia_world(r, c) = inverse_inertia[r][c];
+  const Eigen::Vector3d angular_acceleration =
+      omega * omega * rotation_vector(current.orientation, target.orientation) +
+      2.0 * zeta * omega * (target_angular_velocity - angular_velocity);
+  const Eigen::Vector3d torque = inverse_inertia_world.inverse() * angular_acceleration;
+  proxy->applyCentralForce(to_bt(force));
+  proxy->applyTorque(to_bt(torque));
+}
+
+RigidLayer::RigidLayer(std::vector<InstrumentCapsule> capsules, const RigidLayerSettings& settings,
+                       const Pose& initial_pose)
+    : impl_(std::make_unique<Impl>()) {
+  if (capsules.empty()) throw eti::Error("rigid layer: the instrument needs at least one capsule");
+  for (std::size_t i = 0; i < capsules.size(); ++i)
+    if (!(capsules[i].radius_m > 0.0) || !(capsules[i].half_length_m >= 0.0) || !finite_pose(capsules[i].local_pose))
+      throw eti::Error(
+          fmt::format("rigid layer: capsule {} needs a positive radius, a non-negative half length and a "
+                      "finite unit-quaternion pose",
+                      i));
+  if (!(settings.fixed_step_s > 0.0) || !(settings.proxy_mass_kg > 0.0) || !(settings.coupling.frequency_Hz > 0.0) ||
+      !(settings.coupling.damping_ratio >= 0.0))
+    throw eti::Error("rigid layer: fixed step, proxy mass and coupling frequency must be positive");
+  if (!finite_pose(initial_pose)) throw eti::Error("rigid layer: initial pose is not finite");
+  Impl& m = *impl_;
+  m.settings = settings;
+  m.capsules = std::move(capsules);
+  m.configuration = std::make_unique<btDefaultCollisionConfiguration>();
+  m.dispatcher = std::make_unique<btCollisionDispatcher>(m.configuration.get());
+  m.broadphase = std::make_unique<btDbvtBroadphase>();
+  m.solver = std::make_unique<btSequentialImpulseConstraintSolver>();
+  m.world = std::make_unique<btDiscreteDynamicsWorld>(m.dispatcher.get(), m.broadphase.get(), m.solver.get(),
+                                                      m.configuration.get());
+  m.world->setGravity(btVector3(0, 0, 0));  // the proxy is held by the hand; only the spring and contacts act
+  btContactSolverInfo& solver_info = m.world->getSolverInfo();
+  solver_info.m_splitImpulse = 1;
+  solver_info.m_splitImpulsePenetrationThreshold = -1e-4f;  // millimetre-scale contacts: always split impulses
+  solver_info.m_numIterations = 20;
+
+  m.compound = std::make_unique<btCompoundShape>();
+  double smallest_radius = m.capsules.front().radius_m;
+  for (const InstrumentCapsule& capsule : m.capsules) {
+    auto shape = std::make_unique<btCapsuleShapeX>(static_cast<btScalar>(capsule.radius_m),
+                                                   static_cast<btScalar>(2.0 * capsule.half_length_m));
+    m.compound->addChildShape(to_bt(capsule.local_pose), shape.get());
+    m.capsule_shapes.push_back(std::move(shape));
+    smallest_radius = std::min(smallest_radius, capsule.radius_m);
+  }
+  btVector3 inertia(0, 0, 0);
+  m.compound->calculateLocalInertia(static_cast<btScalar>(settings.proxy_mass_kg), inertia);
+  m.motion_state = std::make_unique<btDefaultMotionState>(to_bt(initial_pose));
+  btRigidBody::btRigidBodyConstructionInfo info(static_cast<btScalar>(settings.proxy_mass_kg), m.motion_state.get(),
+                                                m.compound.get(), inertia);
+  info.m_friction = 0.2f;
+  m.proxy = std::make_unique<btRigidBody>(info);
+  m.proxy->setUserIndex(proxy_user_index);
+  m.proxy->setActivationState(DISABLE_DEACTIVATION);
+  m.proxy->setCcdMotionThreshold(static_cast<btScalar>(0.5 * smallest_radius));
+  m.proxy->setCcdSweptSphereRadius(static_cast<btScalar>(0.5 * smallest_radius));
+  m.world->addRigidBody(m.proxy.get());
+
+  m.kinematic_previous = m.kinematic_current = m.kinematic_target = initial_pose;
+  m.last_non_colliding = initial_pose;
+}
+
+RigidLayer::~RigidLayer() = default;
+
+std::int32_t RigidLayer::add_static_mesh(const eti::geometry::MeshData& data, MeshRole role, std::string name) {
+  if (data.vertices.empty() || data.triangles.empty())
+    throw eti::Error(fmt::format("rigid layer: mesh '{}' is empty", name));
+  if (!data.triangle_labels.empty() && data.triangle_labels.size() != data.triangles.size())
+    throw eti::Error(fmt::format("rigid layer: mesh '{}' has {} labels for {} triangles", name,
+                                 data.triangle_labels.size(), data.triangles.size()));
+  auto mesh = std::make_unique<StaticMesh>();
+  mesh->name = std::move(name);
+  mesh->role = role;
+  mesh->labels = data.triangle_labels;
+  const int vertex_count = static_cast<int>(data.vertices.size());
+  for (const Eigen::Vector3d& v : data.vertices) {
+    if (!v.allFinite()) throw eti::Error(fmt::format("rigid layer: mesh '{}' has a non-finite vertex", mesh->name));
+    for (int k = 0; k < 3; ++k) mesh->vertices.push_back(static_cast<btScalar>(v[k]));
+  }
+  for (const Eigen::Vector3i& t : data.triangles)
+    for (int k = 0; k < 3; ++k) {
+      if (t[k] < 0 || t[k] >= vertex_count)
+        throw eti::Error(fmt::format("rigid layer: mesh '{}' has a vertex index out of range", mesh->name));
+      mesh->indices.push_back(t[k]);
+    }
+  mesh->mesh_interface = std::make_unique<btTriangleIndexVertexArray>(
+      static_cast<int>(data.triangles.size()), mesh->indices.data(), static_cast<int>(3 * sizeof(int)), vertex_count,
+      mesh->vertices.data(), static_cast<int>(3 * sizeof(btScalar)));
+  mesh->shape = std::make_unique<btBvhTriangleMeshShape>(mesh->mesh_interface.get(), true);
+  mesh->shape->setMargin(0.0f);
+  mesh->object = std::make_unique<btCollisionObject>();
+  mesh->object->setCollisionShape(mesh->shape.get());
+  const std::int32_t id = static_cast<std::int32_t>(impl_->meshes.size());
+  mesh->object->setUserIndex(id);
+  int flags = btCollisionObject::CF_STATIC_OBJECT;
+  if (role == MeshRole::sensing) flags |= btCollisionObject::CF_NO_CONTACT_RESPONSE;
+  mesh->object->setCollisionFlags(flags);
+  impl_->world->addCollisionObject(mesh->object.get(), btBroadphaseProxy::StaticFilter,
+                                   btBroadphaseProxy::AllFilter ^ btBroadphaseProxy::StaticFilter);
+  impl_->meshes.push_back(std::move(mesh));
+  return id;
+}
+
+namespace {
+StaticMesh& mesh_at(std::vector<std::unique_ptr<StaticMesh>>& meshes, std::int32_t id) {
+  if (id < 0 || static_cast<std::size_t>(id) >= meshes.size())
+    throw eti::Error(fmt::format("rigid layer: no static mesh {}", id));
+  return *meshes[static_cast<std::size_t>(id)];
+}
+}  // namespace
+
+void RigidLayer::update_static_mesh_vertices(std::int32_t id, std::span<const Eigen::Vector3d> vertices_m) {
+  StaticMesh& mesh = mesh_at(impl_->meshes, id);
+  if (vertices_m.size() * 3 != mesh.vertices.size())
+    throw eti::Error(fmt::format("rigid layer: mesh '{}' has {} vertices, update has {}", mesh.name,
+                                 mesh.vertices.size() / 3, vertices_m.size()));
+  btVector3 lower(BT_LARGE_FLOAT, BT_LARGE_FLOAT, BT_LARGE_FLOAT), upper = -lower;
+  for (std::size_t i = 0; i < vertices_m.size(); ++i) {
+    if (!vertices_m[i].allFinite())
+      throw eti::Error(fmt::format("rigid layer: mesh '{}' update has a non-finite vertex {}", mesh.name, i));
+    const btVector3 v = to_bt(vertices_m[i]);
+    for (int k = 0; k < 3; ++k) mesh.vertices[3 * i + static_cast<std::size_t>(k)] = v[k];
+    lower.setMin(v);
+    upper.setMax(v);
+  }
+  // Refit re-quantizes the tree to the new bounds (padded so float rounding never clips a triangle).
+  const btVector3 pad(1e-4f, 1e-4f, 1e-4f);
+  mesh.shape->refitTree(lower - pad, upper + pad);
+  impl_->world->updateSingleAabb(mesh.object.get());
+}
+
+void RigidLayer::set_static_mesh_pose(std::int32_t id, const Pose& pose) {
+  if (!finite_pose(pose)) throw eti::Error("rigid layer: static mesh pose is not finite");
+  StaticMesh& mesh = mesh_at(impl_->meshes, id);
+  mesh.object->setWorldTransform(to_bt(pose));
+  impl_->world->updateSingleAabb(mesh.object.get());
+}
+
+std::size_t RigidLayer::static_mesh_count() const { return impl_->meshes.size(); }
+const std::string& RigidLayer::static_mesh_name(std::int32_t id) const { return mesh_at(impl_->meshes, id).name; }
+
+void RigidLayer::set_kinematic_target(const Pose& pose) {
+  if (!finite_pose(pose)) throw eti::Error("rigid layer: kinematic pose is not finite");
+  impl_->kinematic_target = pose;
+}
+
+void RigidLayer::step(double dt_s) {
+  Impl& m = *impl_;
+  if (!(dt_s > 0.0) || !std::isfinite(dt_s)) throw eti::Error("rigid layer: step needs a positive finite dt");
+  const int substeps = std::max(1, static_cast<int>(std::lround(dt_s / m.settings.fixed_step_s)));
+  const double h = m.settings.fixed_step_s;
+  const double span_s = substeps * h;
+  const Pose from = m.kinematic_current;
+  const Pose to = m.kinematic_target;
+  const Eigen::Vector3d velocity = (to.position - from.position) / span_s;
+  const Eigen::Vector3d angular_velocity = rotation_vector(from.orientation, to.orientation) / span_s;
+  for (int i = 1; i <= substeps; ++i) {
+    const double alpha = static_cast<double>(i) / substeps;
+    Pose target;
+    target.position = from.position + alpha * (to.position - from.position);
+    target.orientation = from.orientation.slerp(alpha, to.orientation).normalized();
+    if (m.settings.mode == Coupling::direct) {
+      m.proxy->setWorldTransform(to_bt(target));
+      m.motion_state->setWorldTransform(to_bt(target));
+      m.proxy->setLinearVelocity(to_bt(velocity));
+      m.proxy->setAngularVelocity(to_bt(angular_velocity));
+    } else {
+      m.apply_coupling(target, velocity, angular_velocity);
+      m.world->stepSimulation(static_cast<btScalar>(h), 0, static_cast<btScalar>(h));
+    }
+  }
+  m.kinematic_previous = from;
+  m.kinematic_current = to;
+  m.kinematic_velocity = velocity;
+  m.step_count += static_cast<std::uint64_t>(substeps);
+  m.gather_contacts();
+  if (max_blocking_penetration_m() <= m.settings.allowed_penetration_m) m.last_non_colliding = proxy_pose();
+}
+
+void RigidLayer::reset_proxy(const Pose& pose) {
+  if (!finite_pose(pose)) throw eti::Error("rigid layer: proxy pose is not finite");
+  Impl& m = *impl_;
+  m.proxy->setWorldTransform(to_bt(pose));
+  m.motion_state->setWorldTransform(to_bt(pose));
+  m.proxy->setLinearVelocity(btVector3(0, 0, 0));
+  m.proxy->setAngularVelocity(btVector3(0, 0, 0));
+  m.proxy->clearForces();
+  m.kinematic_previous = m.kinematic_current = m.kinematic_target = pose;
+  m.kinematic_velocity.setZero();
+  m.last_non_colliding = pose;
+  m.gather_contacts();
+}
+
+const Pose& RigidLayer::kinematic_pose() const { return impl_->kinematic_current; }
+Eigen::Vector3d RigidLayer::kinematic_linear_velocity_m_per_s() const { return impl_->kinematic_velocity; }
+Pose RigidLayer::proxy_pose() const { return to_pose(impl_->proxy->getWorldTransform()); }
+Eigen::Vector3d RigidLayer::proxy_linear_velocity_m_per_s() const {
+  return to_eigen(impl_->proxy->getLinearVelocity());
+}
+Eigen::Vector3d RigidLayer::proxy_angular_velocity_rad_per_s() const {
+  return to_eigen(impl_->proxy->getAngularVelocity());
+}
+const Pose& RigidLayer::last_non_colliding_proxy_pose() const { return impl_->last_non_colliding; }
+
+std::vector<InstrumentCapsule> RigidLayer::capsules_at(const Pose& instrument_pose) const {
+  std::vector<InstrumentCapsule> placed = impl_->capsules;
+  for (InstrumentCapsule& capsule : placed) capsule.local_pose = instrument_pose * capsule.local_pose;
+  return placed;
+}
+const std::vector<InstrumentCapsule>& RigidLayer::capsules() const { return impl_->capsules; }
+const std::vector<RigidContact>& RigidLayer::contacts() const { return impl_->contacts; }
+
+double RigidLayer::max_blocking_penetration_m() const {
+  double deepest = 0.0;
+  for (const RigidContact& contact : impl_->contacts)
+    if (impl_->meshes[static_cast<std::size_t>(contact.mesh)]->role == MeshRole::blocking)
+      deepest = std::max(deepest, -contact.distance_m);
+  return deepest;
+}
+
+void RigidLayer::set_contact_callback(std::function<void(const RigidContact&)> callback) {
+  impl_->callback = std::move(callback);
+}
+
+std::optional<RigidRayHit> RigidLayer::ray_cast(const Eigen::Vector3d& origin_m, const Eigen::Vector3d& unit_direction,
+                                                double max_distance_m, std::int32_t mesh_filter) const {
+  if (!origin_m.allFinite() || !unit_direction.allFinite() || !(max_distance_m > 0.0) ||
+      std::abs(unit_direction.norm() - 1.0) > 1e-6)
+    throw eti::Error("rigid layer: ray cast needs a finite origin, a unit direction and a positive length");
+  const btVector3 from = to_bt(origin_m);
+  const btVector3 to = to_bt(origin_m + max_distance_m * unit_direction);
+  TriangleRayCallback callback(from, to, mesh_filter);
+  impl_->world->rayTest(from, to, callback);
+  if (!callback.hasHit()) return std::nullopt;
+  RigidRayHit hit;
+  hit.mesh = callback.m_collisionObject->getUserIndex();
+  hit.triangle = callback.triangle;
+  const StaticMesh& mesh = *impl_->meshes[static_cast<std::size_t>(hit.mesh)];
+  if (hit.triangle >= 0 && static_cast<std::size_t>(hit.triangle) < mesh.labels.size())
+    hit.label = mesh.labels[static_cast<std::size_t>(hit.triangle)];
+  hit.point_m = to_eigen(callback.m_hitPointWorld);
+  hit.normal = to_eigen(callback.m_hitNormalWorld).normalized();
+  hit.distance_m = callback.m_closestHitFraction * max_distance_m;
+  return hit;
+}
+
+double RigidLayer::simulated_time_s() const {
+  return static_cast<double>(impl_->step_count) * impl_->settings.fixed_step_s;
+}
+const RigidLayerSettings& RigidLayer::settings() const { return impl_->settings; }
+}  // namespace eti::interaction

@@ -1,0 +1,195 @@
+#include "eti/interaction/rigid_layer.hpp"
+
+#include <gtest/gtest.h>
+
+#include <cstring>
+#include <iostream>
+
+#include "eti/common/error.hpp"
+#include "instrument_fixture.hpp"
+
+namespace ei = eti::interaction;
+using ei::Pose;
+using ei::testing::bone_block;
+using ei::testing::depth_below_plane;
+using ei::testing::laryngoscope_capsules;
+using ei::testing::pose_at;
+
+namespace {
+constexpr double frame_s = 1.0 / 60.0;
+// Kinematic blade height whose lowest capsule point is `depth` below the bone surface (blade bottom = y - 4 mm).
+double height_for_depth(double depth_m) { return 0.004 - depth_m; }
+
+struct PressResult {
+  double max_kinematic_depth_m = 0.0;
+  double max_proxy_depth_m = 0.0;
+  double final_proxy_depth_m = 0.0;
+  double final_proxy_height_m = 0.0;
+  double max_reported_penetration_m = 0.0;
+  std::size_t final_contacts = 0;
+};
+
+// Lowers the kinematic laryngoscope from 2 cm above the bone to `depth_m` inside it over 0.3 s, then holds for 0.5 s.
+PressResult press_into_bone(ei::RigidLayer& layer, double depth_m = 0.01) {
+  const auto capsules = laryngoscope_capsules();
+  PressResult result;
+  const double start = 0.02, end = height_for_depth(depth_m);
+  for (int frame = 1; frame <= 48; ++frame) {
+    const double alpha = std::min(1.0, frame / 18.0);
+    layer.set_kinematic_target(pose_at(Eigen::Vector3d(0, start + alpha * (end - start), 0)));
+    layer.step(frame_s);
+    result.max_kinematic_depth_m =
+        std::max(result.max_kinematic_depth_m, depth_below_plane(capsules, layer.kinematic_pose()));
+    result.max_proxy_depth_m = std::max(result.max_proxy_depth_m, depth_below_plane(capsules, layer.proxy_pose()));
+    result.max_reported_penetration_m = std::max(result.max_reported_penetration_m, layer.max_blocking_penetration_m());
+  }
+  result.final_proxy_depth_m = depth_below_plane(capsules, layer.proxy_pose());
+  result.final_proxy_height_m = layer.proxy_pose().position.y();
+  result.final_contacts = layer.contacts().size();
+  return result;
+}
+}  // namespace
+
+TEST(RigidLayer, ProxyStaysOutsideBoneWhileTheKinematicBladeIsOneCentimetreInside) {
+  ei::RigidLayerSettings settings;
+  ei::RigidLayer layer(laryngoscope_capsules(), settings, pose_at(Eigen::Vector3d(0, 0.02, 0)));
+  layer.add_static_mesh(bone_block(), ei::MeshRole::blocking, "bones");
+  const PressResult result = press_into_bone(layer);
+  EXPECT_NEAR(result.max_kinematic_depth_m, 0.01, 1e-9);
+  std::cout << "kinematic depth " << result.max_kinematic_depth_m << " m, proxy max depth " << result.max_proxy_depth_m
+            << " m, final " << result.final_proxy_depth_m << " m\n";
+  EXPECT_LT(result.max_proxy_depth_m, settings.allowed_penetration_m);
+  EXPECT_LT(result.max_reported_penetration_m, settings.allowed_penetration_m);
+  // It rests on the surface (not held off it): the blade bottom within the allowed depth of y = 0.
+  EXPECT_NEAR(result.final_proxy_height_m, 0.004, settings.allowed_penetration_m);
+  EXPECT_GT(result.final_contacts, 0u);
+  for (const ei::RigidContact& contact : layer.contacts()) {
+    EXPECT_EQ(contact.mesh, 0);
+    EXPECT_GT(contact.normal.y(), 0.99);  // from the bone towards the proxy
+    EXPECT_NEAR(contact.point_on_mesh_m.y(), 0.0, 1e-5);
+    EXPECT_GE(contact.capsule, 0);
+    EXPECT_LT(contact.capsule, 3);
+  }
+  // The last non-colliding pose is where the PBD blade goes: outside the bone.
+  EXPECT_LT(depth_below_plane(laryngoscope_capsules(), layer.last_non_colliding_proxy_pose()),
+            settings.allowed_penetration_m);
+}
+
+// Triangle meshes are surfaces: a contact depth means something while a capsule straddles the surface, so these
+// press 3 mm (the blade's 4 mm radius keeps its axis outside).
+TEST(RigidLayer, SensingMeshesReportContactsButDoNotPush) {
+  ei::RigidLayer layer(laryngoscope_capsules(), {}, pose_at(Eigen::Vector3d(0, 0.02, 0)));
+  layer.add_static_mesh(bone_block(), ei::MeshRole::sensing, "gums");
+  const PressResult result = press_into_bone(layer, 0.003);
+  EXPECT_NEAR(result.final_proxy_depth_m, 0.003, 1e-4);  // follows the kinematic one in
+  EXPECT_EQ(layer.max_blocking_penetration_m(), 0.0);
+  ASSERT_GT(layer.contacts().size(), 0u);
+  double deepest = 0.0;
+  for (const auto& contact : layer.contacts()) deepest = std::max(deepest, -contact.distance_m);
+  EXPECT_NEAR(deepest, result.final_proxy_depth_m, 1e-3);
+}
+
+TEST(RigidLayer, DirectCouplingPlacesTheProxyAtTheKinematicPose) {
+  ei::RigidLayerSettings settings;
+  settings.mode = ei::Coupling::direct;
+  ei::RigidLayer layer(laryngoscope_capsules(), settings, pose_at(Eigen::Vector3d(0, 0.02, 0)));
+  layer.add_static_mesh(bone_block(), ei::MeshRole::blocking, "bones");
+  const PressResult result = press_into_bone(layer, 0.003);
+  EXPECT_NEAR(result.final_proxy_depth_m, 0.003, 1e-6);
+  EXPECT_NEAR(layer.max_blocking_penetration_m(), 0.003, 1e-5);
+  // Penetrating all along the hold: the last non-colliding pose is the last one within the allowed depth.
+  const double last_depth = depth_below_plane(laryngoscope_capsules(), layer.last_non_colliding_proxy_pose());
+  EXPECT_LE(last_depth, settings.allowed_penetration_m + 1e-6);
+  EXPECT_GT(last_depth, 0.0);  // frames are 0.29 mm apart near the surface, so the last one is close below
+}
+
+TEST(RigidLayer, RefitMovesTheCollisionSurface) {
+  ei::RigidLayer layer(laryngoscope_capsules(), {}, pose_at(Eigen::Vector3d(0, 0.05, 0)));
+  eti::geometry::MeshData box = bone_block();
+  const std::int32_t id = layer.add_static_mesh(box, ei::MeshRole::blocking, "bones");
+  const Eigen::Vector3d origin(0.011, 0.03, 0.007), down(0, -1, 0);
+  auto hit = layer.ray_cast(origin, down, 1.0);
+  ASSERT_TRUE(hit.has_value());
+  EXPECT_NEAR(hit->point_m.y(), 0.0, 1e-6);
+  EXPECT_NEAR(hit->distance_m, 0.03, 1e-6);
+  // Head raised 12 mm: vertices skinned upwards, BVH refitted (the new bounds exceed the old ones).
+  for (Eigen::Vector3d& v : box.vertices) v.y() += 0.012;
+  layer.update_static_mesh_vertices(id, box.vertices);
+  hit = layer.ray_cast(origin, down, 1.0);
+  ASSERT_TRUE(hit.has_value());
+  EXPECT_NEAR(hit->point_m.y(), 0.012, 1e-6);
+  EXPECT_GT(hit->normal.y(), 0.999);
+  // Rigid placement on top of the vertices.
+  layer.set_static_mesh_pose(id, pose_at(Eigen::Vector3d(0, -0.002, 0)));
+  hit = layer.ray_cast(origin, down, 1.0);
+  ASSERT_TRUE(hit.has_value());
+  EXPECT_NEAR(hit->point_m.y(), 0.010, 1e-6);
+  EXPECT_FALSE(layer.ray_cast(origin, Eigen::Vector3d(0, 1, 0), 1.0).has_value());
+  EXPECT_THROW(layer.update_static_mesh_vertices(id, std::span(box.vertices).first(3)), eti::Error);
+}
+
+TEST(RigidLayer, RayCastNamesTheTriangleAndItsLabel) {
+  ei::RigidLayer layer(laryngoscope_capsules(), {}, pose_at(Eigen::Vector3d(0, 0.5, 0)));
+  eti::geometry::MeshData box = bone_block();
+  box.triangle_labels.assign(box.triangles.size(), 1);
+  // Label the top-face triangles over x > 0 as 7.
+  for (std::size_t t = 0; t < box.triangles.size(); ++t) {
+    const Eigen::Vector3d centroid =
+        (box.vertices[box.triangles[t][0]] + box.vertices[box.triangles[t][1]] + box.vertices[box.triangles[t][2]]) / 3;
+    if (centroid.y() > -1e-9 && centroid.x() > 0) box.triangle_labels[t] = 7;
+  }
+  const std::int32_t bones = layer.add_static_mesh(bone_block(), ei::MeshRole::blocking, "bones");
+  eti::geometry::transform_mesh(box, pose_at(Eigen::Vector3d(0, 0.2, 0)));
+  const std::int32_t anatomy = layer.add_static_mesh(box, ei::MeshRole::sensing, "anatomy");
+  auto hit = layer.ray_cast(Eigen::Vector3d(0.02, 0.3, 0.01), Eigen::Vector3d(0, -1, 0), 1.0);
+  ASSERT_TRUE(hit.has_value());
+  EXPECT_EQ(hit->mesh, anatomy);
+  EXPECT_EQ(hit->label, 7);
+  EXPECT_EQ(box.triangle_labels[static_cast<std::size_t>(hit->triangle)], 7);
+  hit = layer.ray_cast(Eigen::Vector3d(-0.02, 0.3, 0.01), Eigen::Vector3d(0, -1, 0), 1.0);
+  ASSERT_TRUE(hit.has_value());
+  EXPECT_EQ(hit->label, 1);
+  hit = layer.ray_cast(Eigen::Vector3d(-0.02, 0.3, 0.01), Eigen::Vector3d(0, -1, 0), 1.0, bones);
+  ASSERT_TRUE(hit.has_value());
+  EXPECT_EQ(hit->mesh, bones);
+  EXPECT_NEAR(hit->point_m.y(), 0.0, 1e-6);
+  EXPECT_EQ(layer.static_mesh_name(anatomy), "anatomy");
+}
+
+TEST(RigidLayer, SteppingIsDeterministic) {
+  auto run = [] {
+    ei::RigidLayer layer(laryngoscope_capsules(), {}, pose_at(Eigen::Vector3d(0, 0.02, 0)));
+    layer.add_static_mesh(bone_block(), ei::MeshRole::blocking, "bones");
+    std::vector<double> trace;
+    for (int frame = 1; frame <= 30; ++frame) {
+      Pose target = pose_at(Eigen::Vector3d(0.001 * frame, 0.02 - 0.001 * frame, 0));
+      target.orientation = Eigen::Quaterniond(Eigen::AngleAxisd(0.01 * frame, Eigen::Vector3d(0, 0, 1)));
+      layer.set_kinematic_target(target);
+      layer.step(frame_s);
+      const Pose proxy = layer.proxy_pose();
+      for (int k = 0; k < 3; ++k) trace.push_back(proxy.position[k]);
+      for (int k = 0; k < 4; ++k) trace.push_back(proxy.orientation.coeffs()[k]);
+    }
+    return trace;
+  };
+  const auto first = run(), second = run();
+  ASSERT_EQ(first.size(), second.size());
+  EXPECT_EQ(std::memcmp(first.data(), second.data(), first.size() * sizeof(double)), 0);
+}
+
+TEST(RigidLayer, FollowsAFreeTargetAndRejectsBadInput) {
+  ei::RigidLayer layer(laryngoscope_capsules(), {}, Pose::identity());
+  Pose target = pose_at(Eigen::Vector3d(0.01, 0.02, -0.01));
+  target.orientation = Eigen::Quaterniond(Eigen::AngleAxisd(0.3, Eigen::Vector3d(1, 1, 0).normalized()));
+  for (int i = 0; i < 60; ++i) {
+    layer.set_kinematic_target(target);
+    layer.step(frame_s);
+  }
+  EXPECT_LT((layer.proxy_pose().position - target.position).norm(), 1e-5);
+  EXPECT_LT(layer.proxy_pose().orientation.angularDistance(target.orientation), 1e-4);
+  EXPECT_TRUE(layer.contacts().empty());
+  EXPECT_THROW(ei::RigidLayer({}, {}, Pose::identity()), eti::Error);
+  EXPECT_THROW(ei::RigidLayer({{Pose::identity(), -1.0, 0.01}}, {}, Pose::identity()), eti::Error);
+  EXPECT_THROW(layer.set_kinematic_target(pose_at(Eigen::Vector3d(NAN, 0, 0))), eti::Error);
+  EXPECT_THROW(layer.step(0.0), eti::Error);
+}
