@@ -9,6 +9,7 @@
 // marching tetrahedra, so every mesh is closed and outward. Particles are the lattice points inside the implicit.
 #include <Eigen/Core>
 #include <array>
+#include <memory>
 #include <string>
 #include <vector>
 
@@ -44,6 +45,8 @@ struct AnatomyParameters {
   double wall_thickness_m = 0.0;     // soft tissue around the lumen
   double jaw_hinge_to_lips_m = 0.0;  // mandible length (condyle to symphysis)
   double tongue_scale = 1.0;         // difficulty: multiplies the tongue's three sizes
+  double layout_scale = 1.0;         // positions of the term layout are multiplied by this
+  double particle_spacing_m = 0.0;   // lattice spacing of the soft bodies' particles
 };
 
 /// Preset numbers; throws eti::Error for a tongue_scale outside [0.5, 2].
@@ -89,8 +92,13 @@ struct AnatomyPart {
   eti::geometry::MeshData mesh;
 };
 
+namespace detail {
+struct AnatomyLayout;  // the implicit solids (src/anatomy_layout.hpp)
+}
+
 struct Anatomy {
   AnatomyParameters parameters;
+  std::shared_ptr<const detail::AnatomyLayout> layout;
   std::vector<AnatomyPart> parts;  // one per Part value, in enum order
   Landmarks landmarks;
   /// Signed distance (m, negative inside) of a part's solid at a rest point. body_tissue is the tissue around the

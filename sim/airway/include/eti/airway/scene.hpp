@@ -52,7 +52,8 @@ struct ClusterRange {
 /// Particles and clusters of every body (empty ranges for bodies the scene does not build).
 struct BodyRanges {
   ParticleRange skull, mandible, neck, tissue, tongue, epiglottis, ett, saliva;
-  ClusterRange skull_cluster, mandible_cluster, neck_cluster, tissue_clusters, tongue_clusters, epiglottis_cluster;
+  /// Bones are kinematic particles bound to their frames (rigid by construction, so they need no cluster).
+  ClusterRange tissue_clusters, tongue_clusters, epiglottis_cluster;
   std::vector<std::int32_t> pinned_tissue;       // tissue particles pinned to bone (kinematic)
   std::vector<std::int32_t> tongue_attachments;  // sim::Model::particle_attachments indices (tongue to mouth floor)
   std::vector<std::int32_t> ett_connector;       // ETT particles bound to the connector frame

@@ -1,0 +1,401 @@
+// The procedural neonatal anatomy: a term layout (ANATOMY.md) scaled to the preset, made of implicit solids, meshed
+// by marching tetrahedra.
+#include "eti/airway/anatomy.hpp"
+
+#include <Eigen/Geometry>
+#include <cmath>
+
+#include "anatomy_layout.hpp"
+#include "eti/common/error.hpp"
+#include "implicit.hpp"
+
+namespace eti::airway {
+using Eigen::Vector3d;
+
+AnatomyParameters anatomy_parameters(PatientPreset preset, double tongue_scale) {
+  if (!(tongue_scale >= 0.5 && tongue_scale <= 2.0))
+    throw Error("anatomy: tongue scale " + std::to_string(tongue_scale) + " is outside [0.5, 2]");
+  AnatomyParameters p;
+  p.preset = preset;
+  p.tongue_scale = tongue_scale;
+  if (preset == PatientPreset::term) {
+    // Term neonate, about 3.5 kg (ANATOMY.md gives each number's source).
+    p.layout_scale = 1.0;
+    p.mouth_opening_width_m = 0.025;
+    p.oral_cavity_radius_m = 0.0085;
+    p.pharynx_radius_m = 0.0055;
+    p.glottis_length_m = 0.005;
+    p.glottis_width_m = 0.003;
+    p.trachea_inner_radius_m = 0.0028;
+    p.trachea_length_m = 0.040;
+    p.esophagus_inner_radius_m = 0.003;
+    p.esophagus_length_m = 0.045;
+    p.tongue_length_m = 0.034;
+    p.tongue_width_m = 0.024;
+    p.tongue_thickness_m = 0.013;
+    p.epiglottis_length_m = 0.009;
+    p.epiglottis_width_m = 0.007;
+    p.epiglottis_thickness_m = 0.0015;
+    p.wall_thickness_m = 0.0045;
+    p.particle_spacing_m = 0.0014;
+  } else {
+    // Preterm, about 1.5 kg: the term layout scaled by 0.8 (tip-to-lip 7.5 vs 9.5 cm), smaller lumens.
+    p.layout_scale = 0.8;
+    p.mouth_opening_width_m = 0.020;
+    p.oral_cavity_radius_m = 0.0068;
+    p.pharynx_radius_m = 0.0045;
+    p.glottis_length_m = 0.004;
+    p.glottis_width_m = 0.0025;
+    p.trachea_inner_radius_m = 0.0023;
+    p.trachea_length_m = 0.032;
+    p.esophagus_inner_radius_m = 0.0025;
+    p.esophagus_length_m = 0.036;
+    p.tongue_length_m = 0.027;
+    p.tongue_width_m = 0.019;
+    p.tongue_thickness_m = 0.0105;
+    p.epiglottis_length_m = 0.0072;
+    p.epiglottis_width_m = 0.0057;
+    p.epiglottis_thickness_m = 0.0013;
+    p.wall_thickness_m = 0.0038;
+    p.particle_spacing_m = 0.0012;
+  }
+  const detail::AnatomyLayout layout = detail::make_layout(p);
+  const auto path = [](std::initializer_list<Vector3d> points) {
+    double length = 0.0;
+    const Vector3d* previous = nullptr;
+    for (const Vector3d& point : points) {
+      if (previous != nullptr) length += (point - *previous).norm();
+      previous = &point;
+    }
+    return length;
+  };
+  p.oral_depth_m = (layout.oropharynx - layout.lips).norm() + p.pharynx_radius_m;
+  p.lips_to_glottis_m = path({layout.lips, layout.oropharynx, layout.tubes[2].centreline_m.front(), layout.glottis});
+  p.jaw_hinge_to_lips_m = (layout.mandible_arch[layout.mandible_arch.size() / 2] - layout.jaw_hinge).norm();
+  return p;
+}
+
+bool OrientedBox::contains(const Vector3d& world_point_m) const {
+  const Vector3d local = pose.inverse_apply(world_point_m);
+  return (local.cwiseAbs().array() <= half_extents_m.array()).all();
+}
+
+namespace detail {
+double EllipsoidSolid::distance(const Vector3d& p) const { return implicit::ellipsoid(center_m, axes, semi_axes_m, p); }
+
+namespace {
+Eigen::Matrix3d frame_from(const Vector3d& first_axis, const Vector3d& second_hint) {
+  const Vector3d a = first_axis.normalized();
+  const Vector3d c = a.cross(second_hint).normalized();
+  const Vector3d b = c.cross(a);
+  Eigen::Matrix3d axes;
+  axes << a, b, c;
+  return axes;
+}
+}  // namespace
+
+AnatomyLayout make_layout(const AnatomyParameters& p) {
+  AnatomyLayout l;
+  l.parameters = p;
+  const double s = p.layout_scale;
+  const auto at = [s](double x, double y, double z) { return Vector3d(s * x, s * y, s * z); };
+  l.lips = at(0.030, 0.0, 0.050);
+  l.oropharynx = at(0.016, 0.0, 0.014);
+  l.hypopharynx = at(-0.014, 0.0, 0.004);
+  l.glottis = at(-0.016, 0.0, 0.0145);
+  l.jaw_hinge = at(0.022, 0.0, 0.004);
+  l.oral_direction = (l.oropharynx - l.lips).normalized();
+  l.oral_caudal = Vector3d(l.oral_direction.z(), 0.0, -l.oral_direction.x());
+  if (l.oral_caudal.x() > 0) l.oral_caudal = -l.oral_caudal;
+  l.tissue_cut_x = l.glottis.x() - 0.002 * s;
+
+  const Vector3d outside_lips = l.lips - 0.015 * s * l.oral_direction;
+  const Vector3d larynx_inlet = at(0.001, 0.0, 0.0105);
+  l.tubes.push_back({{outside_lips, l.lips, l.oropharynx}, p.oral_cavity_radius_m, p.wall_thickness_m + 0.0005});
+  l.tubes.push_back({{l.oropharynx, at(0.0, 0.0, 0.0095), l.hypopharynx}, p.pharynx_radius_m, p.wall_thickness_m});
+  l.tubes.push_back({{larynx_inlet, l.glottis}, 0.6 * p.pharynx_radius_m, p.wall_thickness_m});
+  const Vector3d trachea_end = l.glottis + Vector3d(-p.trachea_length_m, 0.0, 0.001 * s);
+  l.trachea_tube = l.tubes.size();
+  l.tubes.push_back({{l.glottis, trachea_end}, p.trachea_inner_radius_m, 0.7 * p.wall_thickness_m});
+  l.esophagus_tube = l.tubes.size();
+  l.tubes.push_back({{l.hypopharynx, at(-0.024, 0.0, 0.0008),
+                      at(-0.024, 0.0, 0.0008) + Vector3d(-p.esophagus_length_m + 0.012 * s, 0, 0)},
+                     p.esophagus_inner_radius_m,
+                     0.7 * p.wall_thickness_m});
+  l.tubes.push_back({{at(0.0075, 0.0, 0.0185), at(0.0025, 0.0, 0.0175)}, 0.0022 * s, 0.6 * p.wall_thickness_m});
+
+  // Tongue: an ellipsoid on the caudal side (the mouth floor) of the oral lumen, long axis along the oral axis.
+  const double t = p.tongue_scale;
+  const Vector3d oral_middle = 0.5 * (l.lips + l.oropharynx) + 0.003 * s * l.oral_direction;
+  l.tongue.semi_axes_m = 0.5 * t * Vector3d(p.tongue_length_m, p.tongue_width_m, p.tongue_thickness_m);
+  l.tongue.axes = frame_from(l.oral_direction, Vector3d::UnitY());
+  if (l.tongue.axes.col(2).dot(l.oral_caudal) < 0) l.tongue.axes.col(2) = -l.tongue.axes.col(2);
+  // The dorsum sits 1.5 mm (scaled) past the oral centreline toward the palate.
+  l.tongue.center_m = oral_middle + (l.tongue.semi_axes_m.z() - 0.0015 * s) * l.oral_caudal;
+  l.tongue_gap = p.particle_spacing_m;
+
+  // Epiglottis: a thin leaf from its base (under the tongue base) up into the pharynx.
+  const Vector3d epiglottis_base = at(-0.003, 0.0, 0.0168);
+  const Vector3d epiglottis_tip_direction = Vector3d(0.009, 0.0, -0.004).normalized();
+  l.epiglottis.center_m = epiglottis_base + 0.5 * p.epiglottis_length_m * epiglottis_tip_direction;
+  l.epiglottis.axes = frame_from(epiglottis_tip_direction, Vector3d::UnitY());
+  l.epiglottis.semi_axes_m =
+      Vector3d(0.5 * p.epiglottis_length_m, 0.5 * p.epiglottis_width_m, 0.5 * p.epiglottis_thickness_m);
+
+  l.mouth_floor.center_m = at(0.008, 0.0, 0.035);
+  l.mouth_floor.semi_axes_m = at(0.0065, 0.017, 0.012);
+  l.cranium.center_m = at(0.058, 0.0, -0.002);
+  l.cranium.semi_axes_m = at(0.052, 0.046, 0.043);
+  l.uvula.center_m = l.oropharynx + at(0.0045, 0.0, -0.0015);
+  l.uvula.axes = frame_from(Vector3d(0.3, 0.0, -1.0), Vector3d::UnitY());
+  l.uvula.semi_axes_m = at(0.004, 0.0019, 0.0017);
+  l.vallecula_patch.center_m = at(0.0045, 0.0, 0.0196);
+  l.vallecula_patch.semi_axes_m = at(0.0035, 0.004, 0.0009);
+
+  // Upper gums: a horseshoe on the palate side of the oral lumen just inside the lips.
+  const double arch_radius = 0.011 * s;
+  const Vector3d palate_side = -l.oral_caudal;
+  for (int i = -6; i <= 6; ++i) {
+    const double angle = i * (75.0 / 6.0) * M_PI / 180.0;
+    l.gum_arch.push_back(l.lips + (p.oral_cavity_radius_m - 0.001 * s) * palate_side +
+                         (0.003 * s + arch_radius * (1.0 - std::cos(angle))) * l.oral_direction +
+                         arch_radius * std::sin(angle) * Vector3d::UnitY());
+  }
+  l.gum_radius = 0.0022 * s;
+  l.mandible_arch = {at(0.022, 0.026, 0.004), at(0.004, 0.025, 0.011),   at(0.0005, 0.016, 0.034),
+                     at(0.0055, 0.0, 0.046),  at(0.0005, -0.016, 0.034), at(0.004, -0.025, 0.011),
+                     at(0.022, -0.026, 0.004)};
+  l.mandible_radius = 0.003 * s;
+  l.spine = {at(-0.075, 0.0, -0.0125), at(-0.004, 0.0, -0.0125)};
+  l.spine_radius = 0.0055 * s;
+
+  // Glottis pivot points (seed fig. 5.14): anterior commissure and the two vocal processes.
+  const double half_length = 0.5 * p.glottis_length_m;
+  l.glottis_points = {l.glottis + Vector3d(0.0, 0.0, half_length),
+                      l.glottis + Vector3d(0.0, 0.5 * p.glottis_width_m, -half_length),
+                      l.glottis + Vector3d(0.0, -0.5 * p.glottis_width_m, -half_length)};
+  l.vocal_fold_radius = 0.0007 * s;
+  return l;
+}
+
+double AnatomyLayout::lumen(const Vector3d& p) const {
+  double d = std::numeric_limits<double>::infinity();
+  for (const Tube& tube : tubes)
+    d = implicit::unite(d, implicit::swept_sphere(tube.centreline_m, tube.lumen_radius_m, p));
+  return d;
+}
+
+double AnatomyLayout::tissue(const Vector3d& p) const {
+  double walls = std::numeric_limits<double>::infinity();
+  for (const Tube& tube : tubes)
+    walls = implicit::unite(walls, implicit::swept_sphere(tube.centreline_m, tube.lumen_radius_m + tube.wall_m, p));
+  walls = implicit::unite(walls, mouth_floor.distance(p));
+  // The face ends at the lips: a plane through them, normal pointing out of the mouth.
+  walls = implicit::intersect(walls, implicit::half_space(lips, -oral_direction, p));
+  walls = implicit::subtract(walls, lumen(p));
+  walls = implicit::subtract(walls, tongue_solid(p) - tongue_gap);
+  walls = implicit::subtract(walls, epiglottis_solid(p) - tongue_gap);
+  return walls;
+}
+
+double AnatomyLayout::skull(const Vector3d& p) const {
+  double d = cranium.distance(p);
+  for (const Tube& tube : tubes)
+    d = implicit::subtract(d, implicit::swept_sphere(tube.centreline_m, tube.lumen_radius_m + tube.wall_m + 0.0008, p));
+  d = implicit::subtract(d, mouth_floor.distance(p) - 0.0008);
+  d = implicit::subtract(d, tongue_solid(p) - 0.002);
+  d = implicit::subtract(d, neck(p) - 0.002);
+  return d;
+}
+
+double AnatomyLayout::upper_gums(const Vector3d& p) const { return implicit::swept_sphere(gum_arch, gum_radius, p); }
+double AnatomyLayout::mandible(const Vector3d& p) const {
+  return implicit::swept_sphere(mandible_arch, mandible_radius, p);
+}
+double AnatomyLayout::neck(const Vector3d& p) const { return implicit::swept_sphere(spine, spine_radius, p); }
+
+double AnatomyLayout::part(Part part_id, const Vector3d& p) const {
+  const auto cut = [&](double d, bool above) {
+    return implicit::intersect(d, above ? tissue_cut_x - p.x() : p.x() - tissue_cut_x);
+  };
+  const auto shell = [&](const Tube& tube) {
+    const double outer = implicit::swept_sphere(tube.centreline_m, tube.lumen_radius_m + tube.wall_m, p);
+    return implicit::subtract(outer, implicit::swept_sphere(tube.centreline_m, tube.lumen_radius_m, p));
+  };
+  switch (part_id) {
+    case Part::skull:
+      return skull(p);
+    case Part::upper_gums:
+      return upper_gums(p);
+    case Part::mandible:
+      return mandible(p);
+    case Part::neck:
+      return neck(p);
+    case Part::body_tissue:
+      return cut(tissue(p), true);
+    case Part::tongue:
+      return tongue_solid(p);
+    case Part::epiglottis:
+      return epiglottis_solid(p);
+    case Part::vallecula:
+      return vallecula_patch.distance(p);
+    case Part::uvula:
+      return uvula.distance(p);
+    case Part::glottis:
+      return implicit::unite(implicit::swept_sphere({glottis_points[0], glottis_points[1]}, vocal_fold_radius, p),
+                             implicit::swept_sphere({glottis_points[0], glottis_points[2]}, vocal_fold_radius, p));
+    case Part::trachea:
+      return cut(implicit::subtract(shell(tubes[trachea_tube]), lumen(p)), false);
+    case Part::esophagus:
+      return cut(implicit::subtract(shell(tubes[esophagus_tube]), lumen(p)), false);
+    case Part::count:
+      break;
+  }
+  throw Error("anatomy: unknown part");
+}
+
+Carrier AnatomyLayout::nearest_bone(const Vector3d& p) const {
+  const double to_skull = std::min(skull(p), upper_gums(p));
+  const double to_mandible = mandible(p);
+  const double to_neck = neck(p);
+  if (to_mandible <= to_skull && to_mandible <= to_neck) return Carrier::mandible;
+  return to_skull <= to_neck ? Carrier::head : Carrier::table;
+}
+}  // namespace detail
+
+double Anatomy::signed_distance(Part part_id, const Vector3d& point_m) const {
+  if (part_id == Part::body_tissue) return layout->tissue(point_m);
+  return layout->part(part_id, point_m);
+}
+double Anatomy::lumen_signed_distance(const Vector3d& point_m) const { return layout->lumen(point_m); }
+
+namespace {
+eti::geometry::Aabb points_box(const std::vector<Vector3d>& points, double radius) {
+  eti::geometry::Aabb box;
+  for (const Vector3d& point : points) box.expand(point);
+  return box.inflated(radius);
+}
+eti::geometry::Aabb ellipsoid_box(const detail::EllipsoidSolid& e) {
+  return points_box({e.center_m}, e.semi_axes_m.maxCoeff());
+}
+
+eti::geometry::Aabb part_bounds(const detail::AnatomyLayout& l, Part part) {
+  eti::geometry::Aabb walls;
+  for (const detail::Tube& tube : l.tubes)
+    walls.expand(points_box(tube.centreline_m, tube.lumen_radius_m + tube.wall_m));
+  walls.expand(ellipsoid_box(l.mouth_floor));
+  switch (part) {
+    case Part::skull:
+      return ellipsoid_box(l.cranium);
+    case Part::upper_gums:
+      return points_box(l.gum_arch, l.gum_radius);
+    case Part::mandible:
+      return points_box(l.mandible_arch, l.mandible_radius);
+    case Part::neck:
+      return points_box(l.spine, l.spine_radius);
+    case Part::body_tissue:
+      return walls;
+    case Part::tongue:
+      return ellipsoid_box(l.tongue);
+    case Part::epiglottis:
+      return ellipsoid_box(l.epiglottis);
+    case Part::vallecula:
+      return ellipsoid_box(l.vallecula_patch);
+    case Part::uvula:
+      return ellipsoid_box(l.uvula);
+    case Part::glottis:
+      return points_box({l.glottis_points[0], l.glottis_points[1], l.glottis_points[2]}, l.vocal_fold_radius);
+    case Part::trachea: {
+      const auto& tube = l.tubes[l.trachea_tube];
+      return points_box(tube.centreline_m, tube.lumen_radius_m + tube.wall_m);
+    }
+    case Part::esophagus: {
+      const auto& tube = l.tubes[l.esophagus_tube];
+      return points_box(tube.centreline_m, tube.lumen_radius_m + tube.wall_m);
+    }
+    case Part::count:
+      break;
+  }
+  return walls;
+}
+
+Carrier part_carrier(Part part) {
+  switch (part) {
+    case Part::skull:
+    case Part::upper_gums:
+    case Part::uvula:
+      return Carrier::head;
+    case Part::mandible:
+    case Part::tongue:
+      return Carrier::mandible;
+    default:
+      return Carrier::table;
+  }
+}
+
+Landmarks make_landmarks(const detail::AnatomyLayout& l) {
+  Landmarks m;
+  const AnatomyParameters& p = l.parameters;
+  m.mouth_entry_m = l.lips;
+  m.upper_gum_m = l.gum_arch[l.gum_arch.size() / 2];
+  m.glottis_points_m = l.glottis_points;
+  m.glottis_center_m = l.glottis;
+  m.epiglottis_tip_m = l.epiglottis.center_m + l.epiglottis.semi_axes_m.x() * l.epiglottis.axes.col(0);
+  m.uvula_tip_m = l.uvula.center_m + l.uvula.semi_axes_m.x() * l.uvula.axes.col(0);
+  m.oral_axis = {l.lips, l.oral_direction};
+  m.pharyngeal_axis = {l.oropharynx, (l.hypopharynx - l.oropharynx).normalized()};
+  const Vector3d inlet = l.tubes[2].centreline_m.front();
+  m.laryngeal_axis = {l.glottis, (l.glottis - inlet).normalized()};
+  const auto tube_box = [](const detail::Tube& tube, double from_start_m, double length_m) {
+    const Vector3d a = tube.centreline_m.front();
+    const Vector3d b = tube.centreline_m.back();
+    const Vector3d axis = (b - a).normalized();
+    OrientedBox box;
+    box.pose.position = a + (from_start_m + 0.5 * length_m) * axis;
+    box.pose.orientation = Eigen::Quaterniond::FromTwoVectors(Vector3d::UnitX(), axis);
+    box.half_extents_m = Vector3d(0.5 * length_m, tube.lumen_radius_m + 0.0005, tube.lumen_radius_m + 0.0005);
+    return box;
+  };
+  const detail::Tube& trachea = l.tubes[l.trachea_tube];
+  m.airway_box = tube_box(trachea, 0.003 * p.layout_scale, 0.6 * p.trachea_length_m);
+  // The esophagus box starts where the esophagus leaves the hypopharynx (its second centreline point).
+  detail::Tube esophagus = l.tubes[l.esophagus_tube];
+  esophagus.centreline_m.erase(esophagus.centreline_m.begin());
+  m.esophagus_box = tube_box(esophagus, 0.0, 0.6 * p.esophagus_length_m);
+  m.neck_joint_m = Vector3d::Zero();
+  m.jaw_hinge_m = l.jaw_hinge;
+  // Salivary duct openings: submandibular (either side of the frenulum, under the tongue tip) and parotid (cheeks).
+  const Vector3d under_tongue = l.lips + 0.007 * p.layout_scale * l.oral_direction +
+                                (p.oral_cavity_radius_m - 0.0015 * p.layout_scale) * l.oral_caudal;
+  const Vector3d cheek = 0.5 * (l.lips + l.oropharynx);
+  const double side = p.oral_cavity_radius_m - 0.0015 * p.layout_scale;
+  m.salivary_glands_m = {under_tongue + Vector3d(0, 0.003, 0), under_tongue - Vector3d(0, 0.003, 0),
+                         cheek + Vector3d(0, side, 0), cheek - Vector3d(0, side, 0)};
+  return m;
+}
+}  // namespace
+
+Anatomy build_anatomy(const AnatomyParameters& parameters, double mesh_cell_m) {
+  if (!(mesh_cell_m > 0.0)) throw Error("anatomy: mesh cell size must be > 0");
+  Anatomy anatomy;
+  anatomy.parameters = parameters;
+  auto layout = std::make_shared<detail::AnatomyLayout>(detail::make_layout(parameters));
+  anatomy.layout = layout;
+  for (int i = 0; i < kPartCount; ++i) {
+    const Part part = static_cast<Part>(i);
+    // Small parts get finer cells; the cranium (seen from outside only) coarser ones.
+    const bool small = part == Part::glottis || part == Part::epiglottis || part == Part::vallecula ||
+                       part == Part::uvula || part == Part::upper_gums;
+    const double cell = small ? std::min(mesh_cell_m, 0.0005 * parameters.layout_scale)
+                              : (part == Part::skull ? 2.0 * mesh_cell_m : mesh_cell_m);
+    AnatomyPart piece;
+    piece.part = part;
+    piece.carrier = part_carrier(part);
+    piece.mesh = implicit::marching_tetrahedra([&](const Vector3d& p) { return layout->part(part, p); },
+                                               part_bounds(*layout, part), cell, i);
+    anatomy.parts.push_back(std::move(piece));
+  }
+  anatomy.landmarks = make_landmarks(*layout);
+  return anatomy;
+}
+}  // namespace eti::airway

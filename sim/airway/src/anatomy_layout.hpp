@@ -1,0 +1,55 @@
+#pragma once
+// The implicit solids of the procedural anatomy (rest pose, metres; frame in anatomy.hpp).
+#include <Eigen/Core>
+#include <array>
+#include <vector>
+
+#include "eti/airway/anatomy.hpp"
+
+namespace eti::airway::detail {
+struct Tube {
+  std::vector<Eigen::Vector3d> centreline_m;
+  double lumen_radius_m = 0.0;
+  double wall_m = 0.0;  // soft tissue around the lumen
+};
+
+struct EllipsoidSolid {
+  Eigen::Vector3d center_m = Eigen::Vector3d::Zero();
+  Eigen::Matrix3d axes = Eigen::Matrix3d::Identity();  // columns: local axes
+  Eigen::Vector3d semi_axes_m = Eigen::Vector3d::Ones();
+  double distance(const Eigen::Vector3d& p) const;
+};
+
+struct AnatomyLayout {
+  AnatomyParameters parameters;
+  // Key points.
+  Eigen::Vector3d lips, oropharynx, hypopharynx, glottis, jaw_hinge;
+  Eigen::Vector3d oral_direction;  // lips toward oropharynx (unit)
+  Eigen::Vector3d oral_caudal;     // unit, perpendicular to oral_direction in the sagittal plane, toward the chin
+  double tissue_cut_x = 0.0;       // body_tissue above, trachea/esophagus walls below
+  // Lumen tubes: oral, pharynx, larynx (vestibule), trachea, esophagus, vallecula.
+  std::vector<Tube> tubes;
+  std::size_t trachea_tube = 0, esophagus_tube = 0;
+  EllipsoidSolid tongue, epiglottis, mouth_floor, cranium, uvula, vallecula_patch;
+  std::vector<Eigen::Vector3d> gum_arch, mandible_arch, spine;
+  double gum_radius = 0.0, mandible_radius = 0.0, spine_radius = 0.0;
+  std::array<Eigen::Vector3d, 3> glottis_points;
+  double vocal_fold_radius = 0.0;
+  double tongue_gap = 0.0;  // clearance of the tongue's bed in the tissue
+
+  double lumen(const Eigen::Vector3d& p) const;
+  double tongue_solid(const Eigen::Vector3d& p) const { return tongue.distance(p); }
+  double epiglottis_solid(const Eigen::Vector3d& p) const { return epiglottis.distance(p); }
+  /// All soft tissue walls (what the tissue particles fill and the body SDF is made of), without the tongue bed.
+  double tissue(const Eigen::Vector3d& p) const;
+  double skull(const Eigen::Vector3d& p) const;
+  double upper_gums(const Eigen::Vector3d& p) const;
+  double mandible(const Eigen::Vector3d& p) const;
+  double neck(const Eigen::Vector3d& p) const;
+  double part(Part part, const Eigen::Vector3d& p) const;
+  /// Which rigid frame holds the tissue at p: the nearest bone.
+  Carrier nearest_bone(const Eigen::Vector3d& p) const;
+};
+
+AnatomyLayout make_layout(const AnatomyParameters& parameters);
+}  // namespace eti::airway::detail
