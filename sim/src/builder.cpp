@@ -219,7 +219,83 @@ std::int32_t ModelBuilder::add_shape(const eti::geometry::ShapeGeometry& geometr
   return index;
 }
 
+std::int32_t ModelBuilder::add_fluid_emitter(const FluidEmitterSpec& spec) {
+  const auto index = static_cast<std::int32_t>(model_.emitters.size());
+  const std::string what = fmt::format("fluid emitter {}", index);
+  if (spec.frame < -1 || spec.frame >= static_cast<std::int32_t>(model_.initial_frame_poses.size()))
+    throw Error(fmt::format("{}: frame {} does not exist", what, spec.frame));
+  if (!finite(spec.local_point_m) || !finite(spec.local_direction) || !(spec.local_direction.norm() > 1e-12))
+    throw Error(fmt::format("{}: point and direction must be finite and the direction non-zero", what));
+  if (!(spec.cone_half_angle_rad >= 0.0 && spec.cone_half_angle_rad <= 3.141592653589793))
+    throw Error(fmt::format("{}: cone half-angle {} rad is outside [0, pi]", what, spec.cone_half_angle_rad));
+  if (!(spec.rate_per_s >= 0.0) || !std::isfinite(spec.rate_per_s))
+    throw Error(fmt::format("{}: rate {} per s must be finite and >= 0", what, spec.rate_per_s));
+  if (!(spec.min_speed_m_per_s >= 0.0) || !(spec.max_speed_m_per_s >= spec.min_speed_m_per_s) ||
+      !std::isfinite(spec.max_speed_m_per_s))
+    throw Error(fmt::format("{}: speeds need 0 <= min <= max (finite), got [{}, {}]", what, spec.min_speed_m_per_s,
+                            spec.max_speed_m_per_s));
+  if (spec.pool_size < 1) throw Error(fmt::format("{}: pool_size {} must be >= 1", what, spec.pool_size));
+  if (!(spec.particle_mass_kg > 0.0)) throw Error(fmt::format("{}: particle_mass_kg must be > 0", what));
+  if (!(spec.phase.flags & phase_flags::fluid))
+    throw Error(fmt::format("{}: its phase must carry phase_flags::fluid", what));
+  FluidEmitter emitter;
+  emitter.frame = spec.frame;
+  emitter.local_point_m = spec.local_point_m;
+  emitter.local_direction = spec.local_direction.normalized();
+  emitter.cone_half_angle_rad = spec.cone_half_angle_rad;
+  emitter.rate_per_s = spec.rate_per_s;
+  emitter.min_speed_m_per_s = spec.min_speed_m_per_s;
+  emitter.max_speed_m_per_s = spec.max_speed_m_per_s;
+  emitter.first_particle = static_cast<std::int32_t>(particle_count());
+  emitter.pool_size = spec.pool_size;
+  // Parked at the emitter's initial world point (never seen: inactive particles take part in nothing).
+  const Eigen::Vector3d park =
+      spec.frame < 0 ? spec.local_point_m
+                     : model_.initial_frame_poses[static_cast<std::size_t>(spec.frame)].apply(spec.local_point_m);
+  for (std::int32_t k = 0; k < spec.pool_size; ++k) add_particle(park, spec.particle_mass_kg, spec.phase);
+  model_.emitters.push_back(emitter);
+  return index;
+}
+
+const FluidEmitter& ModelBuilder::emitter(std::int32_t index) const {
+  if (index < 0 || static_cast<std::size_t>(index) >= model_.emitters.size())
+    throw Error(fmt::format("emitter {} does not exist", index));
+  return model_.emitters[static_cast<std::size_t>(index)];
+}
+
 namespace {
+/// Emitter pool particles come and go, so nothing may hold them.
+void check_pools_unused(const Model& model) {
+  if (model.emitters.empty()) return;
+  auto check = [&](std::int32_t particle, const char* what, std::size_t index) {
+    const std::int32_t e = model.emitter_of_particle[static_cast<std::size_t>(particle)];
+    if (e >= 0)
+      throw Error(fmt::format("{} {} uses particle {} of fluid emitter {}'s pool (pool particles come and go)", what,
+                              index, particle, e));
+  };
+  for (std::size_t k = 0; k < model.distances.size(); ++k) {
+    check(model.distances[k].a, "distance constraint", k);
+    check(model.distances[k].b, "distance constraint", k);
+  }
+  for (std::size_t k = 0; k < model.particle_attachments.size(); ++k) {
+    check(model.particle_attachments[k].a, "particle attachment", k);
+    check(model.particle_attachments[k].b, "particle attachment", k);
+  }
+  for (std::size_t k = 0; k < model.bendings.size(); ++k)
+    for (const std::int32_t p :
+         {model.bendings[k].wing_a, model.bendings[k].wing_b, model.bendings[k].edge_a, model.bendings[k].edge_b})
+      check(p, "bending constraint", k);
+  for (std::size_t k = 0; k < model.frame_attachments.size(); ++k)
+    check(model.frame_attachments[k].particle, "frame attachment", k);
+  for (std::size_t k = 0; k < model.kinematic_bindings.size(); ++k)
+    check(model.kinematic_bindings[k].particle, "kinematic binding", k);
+  for (std::size_t slot = 0; slot < model.clusters.members.size(); ++slot)
+    check(model.clusters.members[slot], "cluster", static_cast<std::size_t>(model.clusters.member_clusters[slot]));
+  for (std::size_t i = 0; i < model.particle_count(); ++i)
+    if (model.emitter_of_particle[i] >= 0 && model.inverse_masses_per_kg[i] == 0.0)
+      throw Error(fmt::format("particle {} of fluid emitter {}'s pool is pinned", i, model.emitter_of_particle[i]));
+}
+
 void compile_clusters(Model& model, const std::vector<std::vector<std::int32_t>>& members,
                       const std::vector<double>& stiffness) {
   ClusterSet& set = model.clusters;
@@ -327,6 +403,14 @@ Model ModelBuilder::build() const {
     if (d.rest_length_m < 0.0) throw Error("distance constraint with negative rest length");
 
   compile_clusters(model, cluster_members_, cluster_stiffness_);
+  if (!model.emitters.empty()) {
+    model.emitter_of_particle.assign(n, -1);
+    for (std::size_t e = 0; e < model.emitters.size(); ++e)
+      for (std::int32_t k = 0; k < model.emitters[e].pool_size; ++k)
+        model.emitter_of_particle[static_cast<std::size_t>(model.emitters[e].first_particle + k)] =
+            static_cast<std::int32_t>(e);
+    check_pools_unused(model);
+  }
   model.particle_collisions = any_collision_pair(model);
 
   const auto& w = model.inverse_masses_per_kg;

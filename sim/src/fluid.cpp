@@ -57,7 +57,7 @@ void for_each_fluid_neighbour(const Workspace& ws, std::size_t row, Visit&& visi
 
 double density_at(const Model& model, const Workspace& ws, const Kernels& kernels,
                   const std::vector<Eigen::Vector3d>& p, std::size_t row) {
-  const auto i = static_cast<std::size_t>(model.fluid_particles[row]);
+  const auto i = static_cast<std::size_t>(ws.fluid_rows[row]);
   double sum = kernels.poly6(0.0);
   for_each_fluid_neighbour(ws, row, [&](std::size_t j) { sum += kernels.poly6((p[i] - p[j]).squaredNorm()); });
   return model.masses_kg[i] * sum;
@@ -70,14 +70,15 @@ void project_fluid_density(SubstepContext& ctx) {
   Workspace& ws = ctx.ws;
   auto& p = ws.predicted;
   const Kernels kernels(fluid.kernel_radius_m);
-  const auto rows = static_cast<std::int64_t>(model.fluid_particles.size());
+  const auto rows = static_cast<std::int64_t>(ws.fluid_rows.size());
+  if (rows == 0) return;
   const double volume = model.masses_kg[static_cast<std::size_t>(model.fluid_particles.front())] /
                         fluid.rest_density_kg_per_m3;  // m / rho_0: the gradient scale of C_i
   const double epsilon = fluid.relaxation * model.fluid_gradient_scale;
   const double tensile_scale = fluid.tensile_k / model.fluid_gradient_scale;
   parallel_for(rows, ctx.threads, [&](std::int64_t r) {
     const auto row = static_cast<std::size_t>(r);
-    const auto i = static_cast<std::size_t>(model.fluid_particles[row]);
+    const auto i = static_cast<std::size_t>(ws.fluid_rows[row]);
     const double density = density_at(model, ws, kernels, p, row);
     ws.fluid_densities[row] = density;
     const double c = density / fluid.rest_density_kg_per_m3 - 1.0;
@@ -101,7 +102,7 @@ void project_fluid_density(SubstepContext& ctx) {
   const int integer_n = fluid.tensile_n == 4.0 ? 4 : 0;  // the usual n = 4 without std::pow in the inner loop
   parallel_for(rows, ctx.threads, [&](std::int64_t r) {
     const auto row = static_cast<std::size_t>(r);
-    const auto i = static_cast<std::size_t>(model.fluid_particles[row]);
+    const auto i = static_cast<std::size_t>(ws.fluid_rows[row]);
     const double lambda_i = ws.fluid_lambdas[row];
     Eigen::Vector3d correction = Eigen::Vector3d::Zero();
     for_each_fluid_neighbour(ws, row, [&](std::size_t j) {
@@ -120,7 +121,7 @@ void project_fluid_density(SubstepContext& ctx) {
   });
   parallel_for(rows, ctx.threads, [&](std::int64_t r) {
     const auto row = static_cast<std::size_t>(r);
-    p[static_cast<std::size_t>(model.fluid_particles[row])] += ws.deltas_fluid[row];
+    p[static_cast<std::size_t>(ws.fluid_rows[row])] += ws.deltas_fluid[row];
   });
 }
 
@@ -132,7 +133,7 @@ void apply_fluid_velocity_effects(SubstepContext& ctx) {
   const auto& x = ctx.state.positions_m;
   auto& v = ctx.state.velocities_m_per_s;
   const Kernels kernels(fluid.kernel_radius_m);
-  const auto rows = static_cast<std::int64_t>(model.fluid_particles.size());
+  const auto rows = static_cast<std::int64_t>(ws.fluid_rows.size());
   const double mass = model.masses_kg[static_cast<std::size_t>(model.fluid_particles.front())];
   // Densities at the committed positions weight each neighbour by its volume m / rho_j.
   parallel_for(rows, ctx.threads, [&](std::int64_t r) {
@@ -144,7 +145,7 @@ void apply_fluid_velocity_effects(SubstepContext& ctx) {
   if (fluid.vorticity_epsilon > 0.0) {
     parallel_for(rows, ctx.threads, [&](std::int64_t r) {
       const auto row = static_cast<std::size_t>(r);
-      const auto i = static_cast<std::size_t>(model.fluid_particles[row]);
+      const auto i = static_cast<std::size_t>(ws.fluid_rows[row]);
       Eigen::Vector3d omega = Eigen::Vector3d::Zero();
       for_each_fluid_neighbour(ws, row, [&](std::size_t j) {
         const Eigen::Vector3d delta = x[i] - x[j];
@@ -156,7 +157,7 @@ void apply_fluid_velocity_effects(SubstepContext& ctx) {
   }
   parallel_for(rows, ctx.threads, [&](std::int64_t r) {
     const auto row = static_cast<std::size_t>(r);
-    const auto i = static_cast<std::size_t>(model.fluid_particles[row]);
+    const auto i = static_cast<std::size_t>(ws.fluid_rows[row]);
     Eigen::Vector3d viscous = Eigen::Vector3d::Zero();
     Eigen::Vector3d eta = Eigen::Vector3d::Zero();
     for_each_fluid_neighbour(ws, row, [&](std::size_t j) {
@@ -175,7 +176,7 @@ void apply_fluid_velocity_effects(SubstepContext& ctx) {
   });
   parallel_for(rows, ctx.threads, [&](std::int64_t r) {
     const auto row = static_cast<std::size_t>(r);
-    v[static_cast<std::size_t>(model.fluid_particles[row])] = ws.fluid_velocities[row];
+    v[static_cast<std::size_t>(ws.fluid_rows[row])] = ws.fluid_velocities[row];
   });
 }
 
@@ -196,19 +197,19 @@ double lattice_gradient_scale(const FluidSettings& fluid, double particle_mass_k
 
 void compute_fluid_residuals(const Model& model, State& state, Workspace& ws, const Parallelism& threads) {
   const Kernels kernels(model.fluid->kernel_radius_m);
-  const auto rows = static_cast<std::int64_t>(model.fluid_particles.size());
+  const auto rows = static_cast<std::int64_t>(ws.fluid_rows.size());
   parallel_for(rows, threads, [&](std::int64_t r) {
     ws.fluid_densities[static_cast<std::size_t>(r)] =
         density_at(model, ws, kernels, state.positions_m, static_cast<std::size_t>(r));
   });
   double sum = 0.0;
   double worst = 0.0;
-  for (const double density : ws.fluid_densities) {  // serial, in particle order: the same sum every time
-    const double ratio = density / model.fluid->rest_density_kg_per_m3;
+  for (std::int64_t r = 0; r < rows; ++r) {  // serial, in particle order: the same sum every time
+    const double ratio = ws.fluid_densities[static_cast<std::size_t>(r)] / model.fluid->rest_density_kg_per_m3;
     sum += ratio;
     worst = std::max(worst, ratio - 1.0);
   }
-  state.residuals.fluid_mean_density_ratio = sum / static_cast<double>(ws.fluid_densities.size());
+  state.residuals.fluid_mean_density_ratio = rows > 0 ? sum / static_cast<double>(rows) : 0.0;
   state.residuals.fluid_max_compression = worst;
 }
 }  // namespace eti::sim::detail

@@ -44,7 +44,7 @@ void find_particle_neighbours(SubstepContext& ctx) {
     const double reach_sq = fluid_reach * fluid_reach;
     const auto& phases = model.phases;
     build_neighbour_lists(
-        ws.hash, model.fluid_particles, p, ctx.threads, ws.fluid_neighbours, [&](std::int32_t i, std::int32_t j) {
+        ws.hash, ws.fluid_rows, p, ctx.threads, ws.fluid_neighbours, [&](std::int32_t i, std::int32_t j) {
           return (phases[static_cast<std::size_t>(j)].flags & phase_flags::fluid) &&
                  (p[static_cast<std::size_t>(i)] - p[static_cast<std::size_t>(j)]).squaredNorm() < reach_sq;
         });

@@ -39,7 +39,7 @@ void detect_shape_contacts(SubstepContext& ctx) {
     std::size_t count = 0;
     ShapeContactSlot* slots = &ws.contact_slots[i * capacity];
     const std::uint32_t channels = model.phases[i].channels;
-    if (w[i] > 0.0 && channels != 0) {
+    if (w[i] > 0.0 && channels != 0 && ctx.state.particle_active[i]) {
       for (std::size_t s = 0; s < model.shapes.size(); ++s) {
         const Shape& shape = model.shapes[s];
         if ((shape.material.channels & channels) == 0 || !ws.shape_boxes[s].contains(p[i])) continue;

@@ -5,6 +5,7 @@
 
 #include "eti/sim/model.hpp"
 #include "eti/sim/state.hpp"
+#include "eti/sim/step.hpp"
 #include "parallel.hpp"
 #include "workspace.hpp"
 
@@ -44,6 +45,14 @@ void apply_fluid_velocity_effects(SubstepContext& ctx);
 /// sum_j |grad_j C_i|^2 for a particle inside a cubic lattice at the rest spacing (the PBF gradient scale).
 double lattice_gradient_scale(const FluidSettings& fluid, double particle_mass_kg);
 void compute_fluid_residuals(const Model& model, State& state, Workspace& ws, const Parallelism& threads);
+
+// emitters.cpp: fluid emission and removal, and the per-activity particle lists.
+/// Rebuilds the lists of active hashed, colliding and fluid particles from State::particle_active.
+void refresh_particle_lists(const Model& model, const State& state, Workspace& ws);
+/// Deactivates active fluid particles inside the spheres; true when any was removed.
+bool remove_fluid(const Model& model, State& state, const std::vector<StepInputs::RemovalSphere>& spheres);
+/// Emits what the emitters' rates ask for by the end of `substep`; true when any particle was activated.
+bool emit_fluid(SubstepContext& ctx, int substep);
 
 // shape_contacts.cpp: particle-vs-shape contacts.
 void update_shape_poses(SubstepContext& ctx);

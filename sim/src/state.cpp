@@ -1,6 +1,7 @@
 // Initial state, state hash and the scratch handle.
 #include "eti/sim/state.hpp"
 
+#include <algorithm>
 #include <bit>
 
 #include "workspace.hpp"
@@ -54,6 +55,10 @@ State initial_state(const Model& model) {
   state.bending_lambdas.assign(model.bendings.size(), 0.0);
   state.frame_attachment_lambdas.assign(model.frame_attachments.size(), 0.0);
   state.rng_state = 0x853c49e6748fea9bULL;
+  state.particle_active.assign(model.particle_count(), 1);
+  for (const FluidEmitter& emitter : model.emitters)
+    std::fill_n(state.particle_active.begin() + emitter.first_particle, emitter.pool_size, std::uint8_t{0});
+  state.emitter_counters.assign(model.emitters.size(), EmitterCounters{});
   return state;
 }
 
@@ -108,6 +113,17 @@ std::uint64_t state_hash(const State& state) {
   h.numbers(state.bending_lambdas);
   h.numbers(state.frame_attachment_lambdas);
   h.word(state.rng_state);
+  h.word(state.particle_active.size());
+  for (const std::uint8_t a : state.particle_active) h.word(a);
+  h.word(state.emitter_counters.size());
+  for (const EmitterCounters& c : state.emitter_counters) {
+    h.word(c.requested);
+    h.word(c.emitted);
+    h.word(c.dropped);
+    h.word(c.removed);
+    h.word(static_cast<std::uint64_t>(c.active));
+  }
+  h.word(state.removed_fluid_particles);
   h.word(static_cast<std::uint64_t>(state.status));
   return h.finish();
 }

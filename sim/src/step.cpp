@@ -29,7 +29,8 @@ void check_state_fits(const Model& model, const State& state) {
       state.distance_lambdas.size() != model.distances.size() ||
       state.attachment_lambdas.size() != model.particle_attachments.size() ||
       state.bending_lambdas.size() != model.bendings.size() ||
-      state.frame_attachment_lambdas.size() != model.frame_attachments.size())
+      state.frame_attachment_lambdas.size() != model.frame_attachments.size() || state.particle_active.size() != n ||
+      state.emitter_counters.size() != model.emitters.size())
     throw Error(
         fmt::format("step: the state does not belong to this model ({} particles in the state, {} in the model)",
                     state.positions_m.size(), n));
@@ -70,16 +71,6 @@ void prepare(const Model& model, Workspace& ws) {
     ws.contact_slots.resize(n * static_cast<std::size_t>(model.settings.max_shape_contacts_per_particle));
     ws.contact_counts.assign(n, 0);
   }
-  if (model.particle_collisions || model.fluid) {
-    for (std::size_t i = 0; i < n; ++i) {
-      const Phase& phase = model.phases[i];
-      const bool collides = model.particle_collisions && phase.channels != 0;
-      if (collides) ws.colliding_particles.push_back(static_cast<std::int32_t>(i));
-      if (collides || (model.fluid && (phase.flags & phase_flags::fluid)))
-        ws.hashed_particles.push_back(static_cast<std::int32_t>(i));
-    }
-    ws.deltas.resize(ws.colliding_particles.size());
-  }
   if (!model.clusters.empty()) {
     ws.member_goals.resize(model.clusters.members.size());
     ws.cluster_status.resize(model.clusters.size());
@@ -94,10 +85,8 @@ void prepare(const Model& model, Workspace& ws) {
     ws.fluid_velocities.resize(rows);
     ws.deltas_fluid.resize(rows);
     if (model.fluid->vorticity_epsilon > 0.0) ws.fluid_vorticities.resize(rows);
-    ws.fluid_row_of_particle.assign(n, -1);
-    for (std::size_t r = 0; r < rows; ++r)
-      ws.fluid_row_of_particle[static_cast<std::size_t>(model.fluid_particles[r])] = static_cast<std::int32_t>(r);
   }
+  ws.lists_stale = true;
 }
 
 SolverStatus fail(State& state, SolverStatus status, std::string message) {
@@ -125,6 +114,7 @@ SolverStatus step(const Model& model, State& state, const StepInputs& inputs, co
   prepare(model, ws);
   const detail::Parallelism threads{options.threads > 0 ? options.threads : omp_get_max_threads(),
                                     options.min_parallel_items};
+  if (detail::remove_fluid(model, state, inputs.fluid_removals)) ws.lists_stale = true;
   const SolverSettings& settings = model.settings;
   const double h = model.substep_dt_s();
   const double damping = std::exp(-settings.damping_per_s * h);
@@ -146,11 +136,19 @@ SolverStatus step(const Model& model, State& state, const StepInputs& inputs, co
       ws.substep_end_frames[f] = interpolate(ws.frame_start[f], targets[f], t1);
     }
 
-    // Prediction (semi-implicit Euler): v += h g, p = x + h v; pinned particles stay, kinematic ones follow frames.
+    if (!model.emitters.empty() && detail::emit_fluid(ctx, s)) ws.lists_stale = true;
+    if (ws.lists_stale) {
+      detail::refresh_particle_lists(model, state, ws);
+      ws.lists_stale = false;
+    }
+
+    // Prediction (semi-implicit Euler): v += h g, p = x + h v; pinned and inactive particles stay, kinematic ones
+    // follow frames.
     auto phase_started = Clock::now();
+    const auto& active = state.particle_active;
     detail::parallel_for(n, threads, [&](std::int64_t k) {
       const auto i = static_cast<std::size_t>(k);
-      if (w[i] > 0.0) {
+      if (w[i] > 0.0 && active[i]) {
         v[i] += h * settings.gravity_m_per_s2;
         p[i] = x[i] + h * v[i];
       } else {

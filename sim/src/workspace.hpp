@@ -21,6 +21,7 @@ struct ShapeContactSlot {
 
 struct Workspace {
   const Model* prepared_for = nullptr;
+  bool lists_stale = true;  // particle activity changed since the active lists were built
 
   std::vector<Eigen::Vector3d> predicted;       // p: the positions being projected
   std::vector<Pose> frame_start;                // kinematic frames at the start of the frame
@@ -54,6 +55,7 @@ struct Workspace {
   std::vector<Eigen::Vector3d> fluid_velocities;
   std::vector<Eigen::Vector3d> fluid_vorticities;
   std::vector<Eigen::Vector3d> deltas_fluid;
-  std::vector<std::int32_t> fluid_row_of_particle;  // -1 for non-fluid particles
+  std::vector<std::int32_t> fluid_rows;             // the active fluid particles (ascending): one row each
+  std::vector<std::int32_t> fluid_row_of_particle;  // -1 for non-fluid or inactive particles
 };
 }  // namespace eti::sim::detail

@@ -46,6 +46,25 @@ class ModelBuilder {
 
   void set_fluid(const FluidSettings& fluid) { model_.fluid = fluid; }
 
+  /// Adds a fluid emitter with a pool of `pool_size` particles of `particle_mass_kg` and `phase` (which must carry
+  /// phase_flags::fluid; set_fluid is required). The pool's particles are appended now (indices
+  /// [pool_first_particle, + pool_size)); they may not be used by any constraint, cluster, attachment or binding.
+  struct FluidEmitterSpec {
+    std::int32_t frame = -1;
+    Eigen::Vector3d local_point_m = Eigen::Vector3d::Zero();
+    Eigen::Vector3d local_direction = Eigen::Vector3d::UnitY();
+    double cone_half_angle_rad = 0.0;
+    double rate_per_s = 0.0;
+    double min_speed_m_per_s = 0.0;
+    double max_speed_m_per_s = 0.0;
+    std::int32_t pool_size = 0;
+    double particle_mass_kg = 0.0;
+    Phase phase{0, phase_flags::fluid, all_channels};
+  };
+  /// Returns the emitter's index in Model::emitters (its pool: Model::emitters[e].first_particle, pool_size).
+  std::int32_t add_fluid_emitter(const FluidEmitterSpec& spec);
+  const FluidEmitter& emitter(std::int32_t index) const;
+
   std::size_t particle_count() const { return model_.rest_positions_m.size(); }
   const Eigen::Vector3d& position(std::int32_t particle) const;
 

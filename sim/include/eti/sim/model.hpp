@@ -128,6 +128,31 @@ struct FluidSettings {
   double vorticity_epsilon = 0.0;  // vorticity confinement strength (m/s^2 scale); 0 disables it
 };
 
+/// A fluid emitter (e.g. saliva from a gland duct). It owns a fixed pool of `pool_size` fluid particles
+/// [first_particle, first_particle + pool_size) reserved when the model is built; they start inactive (parked at their
+/// rest position, velocity 0) and cost nothing in collision, fluid or projection until emitted.
+///
+/// Rounding rule: by the end of substep s of frame n the emitter has requested floor(rate_per_s * t) particles,
+/// t = frame_dt_s * (n + (s + 1) / substeps) (so floor(rate_per_s * frame_dt_s * N) after N frames, exactly). Each
+/// request takes the lowest-index inactive slot of the pool; with none free it is counted as dropped
+/// (EmitterCounters::dropped: pool exhaustion is reported, never silent). An emitted particle starts at the emitter's
+/// point (the frame's pose at the start of the substep), moved along its velocity by the fraction of the substep it
+/// has already flown (k / count for the k-th of count in one substep, so two never coincide), with a direction drawn
+/// uniformly from the cone of half-angle cone_half_angle_rad about `local_direction` and a speed uniform in
+/// [min_speed, max_speed]; the draws come from State::rng_state (serial, so bit-identical at any thread count).
+/// StepInputs::fluid_removals return particles to their pool (see step.hpp).
+struct FluidEmitter {
+  std::int32_t frame = -1;  // kinematic frame carrying the emitter; -1: the world
+  Eigen::Vector3d local_point_m = Eigen::Vector3d::Zero();
+  Eigen::Vector3d local_direction = Eigen::Vector3d::UnitY();  // unit (normalised by the builder)
+  double cone_half_angle_rad = 0.0;                            // in [0, pi]
+  double rate_per_s = 0.0;
+  double min_speed_m_per_s = 0.0;
+  double max_speed_m_per_s = 0.0;
+  std::int32_t first_particle = -1;
+  std::int32_t pool_size = 0;
+};
+
 enum class InvertedClusterPolicy : std::uint8_t { fail, recover };
 
 struct SolverSettings {
@@ -172,6 +197,9 @@ struct Model {
   std::vector<Shape> shapes;
 
   std::optional<FluidSettings> fluid;
+  std::vector<FluidEmitter> emitters;
+  /// Per particle, the emitter whose pool holds it, or -1 (empty when the model has no emitters).
+  std::vector<std::int32_t> emitter_of_particle;
 
   /// Solver order for Gauss-Seidel groups: indices into the lists above, grouped by colour so that no two constraints
   /// of one colour move the same particle; colour k is [colour_starts[k], colour_starts[k+1]).

@@ -44,6 +44,15 @@ struct StepTiming {
   double velocity_update_ms = 0.0;
 };
 
+/// What an emitter has done since time 0 (hashed).
+struct EmitterCounters {
+  std::uint64_t requested = 0;  // floor(rate * t): what the rate asked for
+  std::uint64_t emitted = 0;    // requests that found a free slot
+  std::uint64_t dropped = 0;    // requests refused because the pool was full (requested = emitted + dropped)
+  std::uint64_t removed = 0;    // particles returned to the pool by StepInputs::fluid_removals
+  std::int32_t active = 0;      // pool particles currently active (emitted - removed)
+};
+
 namespace detail {
 struct Workspace;
 /// Owns the solver's scratch buffers. Copying a State gives the copy fresh (empty) scratch, so copies never share
@@ -78,6 +87,11 @@ struct State {
   std::vector<double> bending_lambdas;
   std::vector<double> frame_attachment_lambdas;
   std::uint64_t rng_state = 0;
+  /// 1 for a particle taking part in the simulation, 0 for an emitter pool slot that is free (or a fluid particle
+  /// removed for good). Inactive particles keep their parked position and zero velocity.
+  std::vector<std::uint8_t> particle_active;
+  std::vector<EmitterCounters> emitter_counters;  // per Model::emitters
+  std::uint64_t removed_fluid_particles = 0;      // all removals, pool or not
   SolverStatus status = SolverStatus::ok;
   std::string failure;  // one line naming what failed (empty while ok)
 
@@ -91,6 +105,7 @@ struct State {
   detail::ScratchHandle scratch;
 
   bool ok() const { return status == SolverStatus::ok; }
+  bool active(std::int32_t particle) const { return particle_active[static_cast<std::size_t>(particle)] != 0; }
 };
 
 /// The state at time 0: rest positions, initial velocities, initial frame poses, zero multipliers.

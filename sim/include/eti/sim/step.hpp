@@ -1,5 +1,6 @@
 #pragma once
 // Advancing time: step() is the only function that changes a State's physical part.
+#include <Eigen/Core>
 #include <cstdint>
 #include <vector>
 
@@ -12,6 +13,13 @@ struct StepInputs {
   /// Target pose of every kinematic frame at the end of this frame (empty: frames keep their poses). Frames move
   /// by linear/spherical interpolation across the substeps, and shapes on them move with them.
   std::vector<Pose> frame_poses;
+  /// Fluid removal (suction): at the start of the frame every active fluid particle within radius_m of centre_m
+  /// (|x - c| <= r) becomes inactive; emitter particles go back to their pool, others are gone for good.
+  struct RemovalSphere {
+    Eigen::Vector3d centre_m = Eigen::Vector3d::Zero();
+    double radius_m = 0.0;
+  };
+  std::vector<RemovalSphere> fluid_removals;
 };
 
 /// How to run (never what is computed: results are bit-identical for every thread count).
