@@ -1,4 +1,4 @@
 # Deterministic re-run, verification and offscreen rendering of trial logs.
 # The GL back-ends (OSMesa, EGL) are loaded with dlopen at run time: only their headers are needed to build.
-eti_module(NAME replay DEPS eti_airway eti_sim eti_schema ${CMAKE_DL_LIBS} ${OpenCV_LIBS})
+eti_module(NAME replay DEPS eti_airway eti_sim eti_schema ${CMAKE_DL_LIBS} ${OpenCV_LIBS} PkgConfig::CAIRO)
 target_include_directories(eti_replay SYSTEM PRIVATE ${OpenCV_INCLUDE_DIRS})
