@@ -7,6 +7,7 @@
 #include <cctype>
 #include <cmath>
 #include <limits>
+#include <memory>
 
 namespace eti::scoring {
 namespace {
@@ -42,16 +43,17 @@ inline void logistic_pair(double z, double* cdf, double* complement) {
 // The data on the standardized scale, optional 0/1 row weights (for leave-one-cluster-out), and the per-row
 // quantities of the last evaluated point.
 struct Problem {
-  MatrixXd z;  // standardized design
+  std::shared_ptr<const MatrixXd> z_data;  // standardized design, shared (not copied) by the CV folds
+  const MatrixXd& z() const { return *z_data; }
   VectorXd mean, scale;
   const std::vector<int>* category = nullptr;
   const std::vector<int>* cluster = nullptr;
   const VectorXd* weights = nullptr;
   int levels = 0;
   int clusters = 0;
-  Index n() const { return z.rows(); }
-  Index p() const { return z.cols(); }
-  Index q() const { return levels - 1 + z.cols(); }
+  Index n() const { return z_data->rows(); }
+  Index p() const { return z_data->cols(); }
+  Index q() const { return levels - 1 + z_data->cols(); }
   double weight(Index i) const { return weights ? (*weights)[i] : 1.0; }
 
   // Workspace of the last evaluate(): CDF and complement at the upper and lower cut of each row's category.
@@ -79,34 +81,51 @@ double evaluate(const Problem& pr, const VectorXd& theta) {
   const int k1 = pr.levels - 1;
   const Index n = pr.n(), p = pr.p();
   if (p)
-    pr.eta.noalias() = pr.z * theta.tail(p);
+    pr.eta.noalias() = pr.z() * theta.tail(p);
   else
     pr.eta.setZero(n);
-  // Cut points of each row's category (+-inf at the ends), then CDFs and complements, vectorized.
-  Eigen::ArrayXd z_hi(n), z_lo(n);
+  // One fused pass: the CDF and complement at the upper and lower cut of each row's category (+-inf at the
+  // ends), the category probability and the log-likelihood.
+  pr.f_hi.resize(n);
+  pr.f_lo.resize(n);
+  pr.c_hi.resize(n);
+  pr.c_lo.resize(n);
+  pr.prob.resize(n);
+  const double* weights = pr.weights ? pr.weights->data() : nullptr;
+  const int* category = pr.category->data();
+  double total = 0, product = 1;
+  bool positive = true;
   for (Index i = 0; i < n; ++i) {
-    const int c = (*pr.category)[static_cast<std::size_t>(i)];
-    z_hi[i] = c < k1 ? theta[c] + pr.eta[i] : kInf;
-    z_lo[i] = c > 0 ? theta[c - 1] + pr.eta[i] : -kInf;
+    const int c = category[i];
+    double f_hi = 1, c_hi = 0, f_lo = 0, c_lo = 1;
+    if (c < k1) logistic_pair(theta[c] + pr.eta[i], &f_hi, &c_hi);
+    if (c > 0) logistic_pair(theta[c - 1] + pr.eta[i], &f_lo, &c_lo);
+    pr.f_hi[i] = f_hi;
+    pr.c_hi[i] = c_hi;
+    pr.f_lo[i] = f_lo;
+    pr.c_lo[i] = c_lo;
+    // P(lo < Z <= hi), from the complements in the upper tail.
+    const double prob = f_lo > 0.5 ? c_lo - c_hi : f_hi - f_lo;
+    pr.prob[i] = prob;
+    if (weights && weights[i] == 0) continue;
+    if (!(prob > 0)) {
+      positive = false;
+      continue;
+    }
+    if (weights && weights[i] != 1) {
+      total += weights[i] * std::log(prob);
+      continue;
+    }
+    // Products of probabilities, with one log per ~tens of rows: log is the costliest operation here. The
+    // product is flushed before it could underflow, so this equals the sum of logs up to rounding.
+    product *= prob;
+    if (product < 1e-200) {
+      total += std::log(product);
+      product = 1;
+    }
   }
-  auto cdf_pair = [](const Eigen::ArrayXd& z, VectorXd& cdf, VectorXd& complement) {
-    const Eigen::ArrayXd e = (-z.abs()).exp();  // exp(-inf) = 0 handles the ends
-    const Eigen::ArrayXd big = 1 / (1 + e), small = e * big;
-    cdf = (z >= 0).select(big, small).matrix();
-    complement = (z >= 0).select(small, big).matrix();
-  };
-  cdf_pair(z_hi, pr.f_hi, pr.c_hi);
-  cdf_pair(z_lo, pr.f_lo, pr.c_lo);
-  // P(lo < Z <= hi), from the complements in the upper tail.
-  pr.prob = (pr.f_lo.array() > 0.5).select(pr.c_lo - pr.c_hi, pr.f_hi - pr.f_lo);
-  if (pr.weights) {
-    const Eigen::ArrayXd& w = pr.weights->array();
-    if (((w > 0) && !(pr.prob.array() > 0)).any()) return -kInf;
-    const double total = (w > 0).select(w * pr.prob.array().max(1e-300).log(), 0.0).sum();
-    return std::isfinite(total) ? total : -kInf;
-  }
-  if (!(pr.prob.array() > 0).all()) return -kInf;
-  const double total = pr.prob.array().log().sum();
+  total += std::log(product);
+  if (!positive) return -kInf;
   return std::isfinite(total) ? total : -kInf;
 }
 
@@ -151,17 +170,17 @@ void derivatives(const Problem& pr, const VectorXd& theta, VectorXd* gradient, M
   }
   gradient->resize(q);
   gradient->head(k1) = grad_a;
-  if (p) gradient->tail(p).noalias() = pr.z.transpose() * r;
+  if (p) gradient->tail(p).noalias() = pr.z().transpose() * r;
   if (!information) return;
   information->resize(q, q);
   information->topLeftCorner(k1, k1) = info_aa;
   if (p) {
-    const MatrixXd root_weighted = pr.z.array().colwise() * w.array().sqrt();
+    const MatrixXd root_weighted = pr.z().array().colwise() * w.array().sqrt();
     auto block = information->bottomRightCorner(p, p);
     block.setZero();
     block.selfadjointView<Eigen::Lower>().rankUpdate(root_weighted.transpose());
     block.triangularView<Eigen::StrictlyUpper>() = block.transpose();
-    information->bottomLeftCorner(p, k1).noalias() = pr.z.transpose() * u;
+    information->bottomLeftCorner(p, k1).noalias() = pr.z().transpose() * u;
     information->topRightCorner(k1, p) = information->bottomLeftCorner(p, k1).transpose();
   }
 }
@@ -171,7 +190,7 @@ void derivatives(const Problem& pr, const VectorXd& theta, VectorXd* gradient, M
 void probabilities_and_densities(const Problem& pr, const VectorXd& theta, MatrixXd* probs, MatrixXd* dens) {
   const int k1 = pr.levels - 1;
   const Index n = pr.n(), p = pr.p();
-  const VectorXd eta = p ? VectorXd(pr.z * theta.tail(p)) : VectorXd::Zero(n);
+  const VectorXd eta = p ? VectorXd(pr.z() * theta.tail(p)) : VectorXd::Zero(n);
   probs->resize(n, pr.levels);
   dens->resize(n, k1);
   std::vector<double> cdf(static_cast<std::size_t>(k1)), comp(static_cast<std::size_t>(k1));
@@ -217,11 +236,11 @@ MatrixXd expected_information(const Problem& pr, const MatrixXd& probs, const Ma
     }
   }
   if (p) {
-    const MatrixXd root_weighted = pr.z.array().colwise() * v.array().sqrt();
+    const MatrixXd root_weighted = pr.z().array().colwise() * v.array().sqrt();
     auto block = info.bottomRightCorner(p, p);
     block.selfadjointView<Eigen::Lower>().rankUpdate(root_weighted.transpose());
     block.triangularView<Eigen::StrictlyUpper>() = block.transpose();
-    info.bottomLeftCorner(p, k1).noalias() = pr.z.transpose() * t;
+    info.bottomLeftCorner(p, k1).noalias() = pr.z().transpose() * t;
     info.topRightCorner(k1, p) = info.bottomLeftCorner(p, k1).transpose();
   }
   return info;
@@ -231,7 +250,7 @@ MatrixXd expected_information(const Problem& pr, const MatrixXd& probs, const Ma
 MatrixXd cluster_scores(const Problem& pr, const VectorXd& theta) {
   const int k1 = pr.levels - 1;
   const Index n = pr.n(), p = pr.p();
-  const VectorXd eta = p ? VectorXd(pr.z * theta.tail(p)) : VectorXd::Zero(n);
+  const VectorXd eta = p ? VectorXd(pr.z() * theta.tail(p)) : VectorXd::Zero(n);
   MatrixXd scores = MatrixXd::Zero(pr.clusters, pr.q());
   for (Index i = 0; i < n; ++i) {
     const int c = (*pr.category)[static_cast<std::size_t>(i)];
@@ -243,7 +262,7 @@ MatrixXd cluster_scores(const Problem& pr, const VectorXd& theta) {
     const double prob = cdf_lo > 0.5 ? comp_lo - comp_hi : cdf_hi - cdf_lo;
     if (c < k1) scores(g, c) += f_hi / prob;
     if (c > 0) scores(g, c - 1) -= f_lo / prob;
-    if (p) scores.row(g).tail(p) += ((f_hi - f_lo) / prob) * pr.z.row(i);
+    if (p) scores.row(g).tail(p) += ((f_hi - f_lo) / prob) * pr.z().row(i);
   }
   return scores;
 }
@@ -274,7 +293,7 @@ MatrixXd cr2_meat(const Problem& pr, const MatrixXd& probs, const MatrixXd& dens
         resid[c] = (y == c ? 1.0 : 0.0) - mu[c];
         d(c, c) += f(i, c);
         if (c > 0) d(c, c - 1) -= f(i, c - 1);
-        if (p) d.row(c).tail(p) = (f(i, c) - f(i, c - 1)) * pr.z.row(i);
+        if (p) d.row(c).tail(p) = (f(i, c) - f(i, c - 1)) * pr.z().row(i);
       }
       const MatrixXd v = MatrixXd(mu.asDiagonal()) - mu * mu.transpose();
       Eigen::SelfAdjointEigenSolver<MatrixXd> eig(v);
@@ -383,8 +402,9 @@ VectorXd prepare(Problem& pr, const MatrixXd& x, const std::vector<int>& counts,
       throw FitError(fmt::format("column {} is constant", column_label(options, k)));
     pr.scale[k] = sd;
   }
-  pr.z = p ? MatrixXd((x.rowwise() - pr.mean.transpose()).array().rowwise() / pr.scale.transpose().array())
-           : MatrixXd(n, 0);
+  pr.z_data = std::make_shared<const MatrixXd>(
+      p ? MatrixXd((x.rowwise() - pr.mean.transpose()).array().rowwise() / pr.scale.transpose().array())
+        : MatrixXd(n, 0));
   VectorXd theta(pr.q());
   double cumulative = 0, total = 0;
   for (int c : counts) total += c;
@@ -551,49 +571,69 @@ std::vector<std::optional<Eigen::VectorXd>> leave_one_cluster_out(const Eigen::M
   double ll = 0;
   newton(pr, theta_full, &ll, options);  // polishes the warm start (usually zero or one step)
   const Index n = pr.n(), q = pr.q();
-  // Full-data observed information and each cluster's share, at the full-data estimate.
-  VectorXd gradient;
+  // Full-data gradient (~0), observed information and log-likelihood at the full-data estimate.
+  VectorXd gradient_full;
   MatrixXd info_full;
-  evaluate(pr, theta_full);
-  derivatives(pr, theta_full, &gradient, &info_full);
+  const double ll_full = evaluate(pr, theta_full);
+  derivatives(pr, theta_full, &gradient_full, &info_full);
   std::vector<std::optional<VectorXd>> estimates(static_cast<std::size_t>(clusters));
   std::vector<std::vector<Index>> members(static_cast<std::size_t>(clusters));
   for (Index i = 0; i < n; ++i) members[static_cast<std::size_t>(cluster[static_cast<std::size_t>(i)])].push_back(i);
 
+    // Folds are independent; each writes only its own slot, so the result does not depend on the schedule.
 #pragma omp parallel for schedule(dynamic)
   for (int g = 0; g < clusters; ++g) {
-    Problem fold = pr;  // own workspace; shares nothing mutable with other folds
-    VectorXd weights = VectorXd::Ones(n);
+    const auto& held_out = members[static_cast<std::size_t>(g)];
     std::vector<int> fold_counts = counts;
-    for (Index i : members[static_cast<std::size_t>(g)]) {
-      weights[i] = 0;
-      --fold_counts[static_cast<std::size_t>(category[static_cast<std::size_t>(i)])];
-    }
+    for (Index i : held_out) --fold_counts[static_cast<std::size_t>(category[static_cast<std::size_t>(i)])];
     bool all_levels = true;
     for (int c : fold_counts) all_levels = all_levels && c > 0;
     if (!all_levels) continue;  // the caller refits such folds on the levels present
-    fold.weights = &weights;
-    VectorXd theta = theta_full;
-    // Chord iterations: the fold's exact gradient with the fold's information at the full estimate (the full
-    // information minus the cluster's share). Same fixed point as Newton; falls back to Newton if it stalls.
     bool converged = false;
+    VectorXd theta = theta_full;
+    Problem fold = pr;  // shares the standardized design; own workspace
+    VectorXd weights = VectorXd::Ones(n);
+    for (Index i : held_out) weights[i] = 0;
+    fold.weights = &weights;
     try {
-      VectorXd fold_gradient;
-      MatrixXd info_fold;
-      evaluate(fold, theta);
-      derivatives(fold, theta, &fold_gradient, &info_fold);
-      Eigen::LLT<MatrixXd> llt(info_fold);
-      if (llt.info() == Eigen::Success && llt.rcond() > 1e-13) {
-        double fold_ll = evaluate(fold, theta);
-        for (int it = 0; it < 50 && !converged; ++it) {
+      // The held-out cluster's share of the gradient, information and log-likelihood, from its own rows only:
+      // the fold's quantities at the full estimate are the full ones minus this share, so the first chord step
+      // costs no pass over the data.
+      Problem held;
+      held.levels = levels;
+      held.clusters = 1;
+      std::vector<int> held_category, held_cluster(held_out.size(), 0);
+      MatrixXd held_z(static_cast<Index>(held_out.size()), pr.p());
+      for (std::size_t r = 0; r < held_out.size(); ++r) {
+        held_category.push_back(category[static_cast<std::size_t>(held_out[r])]);
+        held_z.row(static_cast<Index>(r)) = pr.z().row(held_out[r]);
+      }
+      held.z_data = std::make_shared<const MatrixXd>(std::move(held_z));
+      held.category = &held_category;
+      held.cluster = &held_cluster;
+      VectorXd gradient_held;
+      MatrixXd info_held;
+      const double ll_held = evaluate(held, theta_full);
+      derivatives(held, theta_full, &gradient_held, &info_held);
+      VectorXd fold_gradient = gradient_full - gradient_held;
+      double fold_ll = ll_full - ll_held;
+      // Chord iterations with the fold's information at the full estimate: the same fixed point as Newton,
+      // contracting by about the cluster's share of the information per step; Newton takes over if it stalls.
+      Eigen::LLT<MatrixXd> llt(info_full - info_held);
+      if (std::isfinite(fold_ll) && llt.info() == Eigen::Success && llt.rcond() > 1e-13) {
+        for (int it = 0; it < 50; ++it) {
           const VectorXd step = llt.solve(fold_gradient);
+          if (step.cwiseAbs().maxCoeff() < options.step_tolerance) {
+            theta += step;
+            converged = true;
+            break;
+          }
           const VectorXd candidate = theta + step;
           const double ll_new = evaluate(fold, candidate);
           if (!(ll_new >= fold_ll - 1e-12 * (1 + std::fabs(fold_ll)))) break;
           theta = candidate;
           fold_ll = ll_new;
-          converged = step.cwiseAbs().maxCoeff() < options.step_tolerance;
-          if (!converged) derivatives(fold, theta, &fold_gradient, nullptr);
+          derivatives(fold, theta, &fold_gradient, nullptr);
         }
       }
       if (!converged) {
