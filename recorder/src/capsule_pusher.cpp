@@ -57,7 +57,7 @@ class CapsulePusher final : public Simulation {
   const sim::Model& model() const override { return model_; }
   const sim::State& state() const override { return state_; }
   void set_state(sim::State state) override { state_ = std::move(state); }
-  std::vector<std::string> instrument_names() const override { return {"laryngoscope"}; }
+  std::vector<InstrumentSpec> instruments() const override { return {{"laryngoscope", false}}; }
   bool has_controls() const override { return false; }
   std::vector<ProbeSpec> probe_specs() const override {
     return {{"blade_tip_position_m", 3}, {"gum_force_N", 1}, {"blade_in_mouth", 1}};

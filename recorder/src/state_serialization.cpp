@@ -92,6 +92,17 @@ std::vector<std::uint8_t> serialize_state(const sim::State& state) {
   w.put_list(state.attachment_lambdas);
   w.put_list(state.bending_lambdas);
   w.put_list(state.frame_attachment_lambdas);
+  w.put<std::uint64_t>(state.particle_active.size());
+  w.out.insert(w.out.end(), state.particle_active.begin(), state.particle_active.end());
+  w.put<std::uint64_t>(state.emitter_counters.size());
+  for (const auto& c : state.emitter_counters) {
+    w.put<std::uint64_t>(c.requested);
+    w.put<std::uint64_t>(c.emitted);
+    w.put<std::uint64_t>(c.dropped);
+    w.put<std::uint64_t>(c.removed);
+    w.put<std::int32_t>(c.active);
+  }
+  w.put<std::uint64_t>(state.removed_fluid_particles);
   w.put<std::uint64_t>(state.failure.size());
   w.out.insert(w.out.end(), state.failure.begin(), state.failure.end());
   return std::move(w.out);
@@ -125,6 +136,17 @@ sim::State deserialize_state(const sim::Model& model, std::span<const std::uint8
   r.list(state.attachment_lambdas, model.particle_attachments.size(), "attachment multipliers");
   r.list(state.bending_lambdas, model.bendings.size(), "bending multipliers");
   r.list(state.frame_attachment_lambdas, model.frame_attachments.size(), "frame-attachment multipliers");
+  state.particle_active.resize(r.count(particles, "activity flags"));
+  for (auto& flag : state.particle_active) flag = r.get<std::uint8_t>();
+  state.emitter_counters.resize(r.count(model.emitters.size(), "emitters"));
+  for (auto& c : state.emitter_counters) {
+    c.requested = r.get<std::uint64_t>();
+    c.emitted = r.get<std::uint64_t>();
+    c.dropped = r.get<std::uint64_t>();
+    c.removed = r.get<std::uint64_t>();
+    c.active = r.get<std::int32_t>();
+  }
+  state.removed_fluid_particles = r.get<std::uint64_t>();
   const auto failure_size = r.get<std::uint64_t>();
   if (failure_size > bytes.size()) throw Error("eti-state-1 snapshot is truncated in its failure text");
   state.failure.resize(failure_size);

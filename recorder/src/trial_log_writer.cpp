@@ -178,6 +178,23 @@ void TrialLogWriter::append(ColumnId id, std::span<const T> row) {
   ++column.pending_rows;
 }
 
+template <class T>
+void TrialLogWriter::append_rows(ColumnId id, std::span<const T> rows) {
+  check_open("append_rows");
+  if (id.index >= columns_.size()) throw Error("trial-log writer: unknown column");
+  Column& column = columns_[id.index];
+  if (column.dtype != dtype_of<T>())
+    throw Error(fmt::format("trial-log writer: '{}' holds {}, not {}", column.path, column.dtype, dtype_of<T>()));
+  if (rows.size() % column.row_width != 0)
+    throw Error(fmt::format("trial-log writer: '{}' rows have {} values, got {} in all", column.path, column.row_width,
+                            rows.size()));
+  const auto* bytes = reinterpret_cast<const unsigned char*>(rows.data());
+  column.pending.insert(column.pending.end(), bytes, bytes + rows.size_bytes());
+  column.pending_rows += rows.size() / column.row_width;
+}
+
+template void TrialLogWriter::append_rows<std::uint8_t>(ColumnId, std::span<const std::uint8_t>);
+template void TrialLogWriter::append_rows<double>(ColumnId, std::span<const double>);
 template void TrialLogWriter::append<double>(ColumnId, std::span<const double>);
 template void TrialLogWriter::append<std::int64_t>(ColumnId, std::span<const std::int64_t>);
 template void TrialLogWriter::append<std::int32_t>(ColumnId, std::span<const std::int32_t>);

@@ -27,6 +27,11 @@ struct ProbeSpec {
   int width = 1;     // 1, or 3 for vectors
 };
 
+struct InstrumentSpec {
+  std::string name;  // frames/instruments/<name>: laryngoscope | ett | suction
+  bool has_proxy = false;
+};
+
 struct InstrumentPose {
   sim::Pose kinematic;
   std::optional<sim::Pose> proxy;
@@ -43,7 +48,7 @@ struct FrameRecord {
   double time_s = 0.0;  // (tick + 1) * dt: the time at the end of the frame
   std::uint64_t state_hash = 0;
   std::optional<std::array<double, 3>> controls_rad;  // head, jaw, table
-  std::vector<InstrumentPose> instruments;            // in instrument_names() order
+  std::vector<InstrumentPose> instruments;            // in instruments() order
   std::vector<std::vector<double>> probes;            // in probe_specs() order
   std::vector<FrameEvent> events;
 };
@@ -59,8 +64,8 @@ class Simulation {
   virtual const sim::State& state() const = 0;
   virtual void set_state(sim::State state) = 0;
 
-  virtual std::vector<std::string> instrument_names() const = 0;  // frames/instruments/<name>
-  virtual bool has_controls() const = 0;                          // frames/controls
+  virtual std::vector<InstrumentSpec> instruments() const = 0;
+  virtual bool has_controls() const = 0;  // frames/controls
   virtual std::vector<ProbeSpec> probe_specs() const = 0;
   virtual std::vector<std::string> probe_labels() const { return {}; }  // probes/labels
 

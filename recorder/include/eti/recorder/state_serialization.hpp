@@ -5,7 +5,8 @@
 // Layout: the 12 bytes "eti-state-1\0", then time_s (f64), frame (u64), rng_state (u64), status (u8), then
 // length-prefixed (u64 count) arrays: positions (3 f64 each), velocities (3 f64), frame poses (position 3 f64 +
 // quaternion w,x,y,z 4 f64), cluster rotations (w,x,y,z), distance / attachment / bending / frame-attachment
-// multipliers (f64), and the failure text (u64 length + bytes).
+// multipliers (f64), particle activity flags (u8), emitter counters (requested, emitted, dropped, removed as u64,
+// active as i32), removed fluid particles (u64), and the failure text (u64 length + bytes).
 #include <cstdint>
 #include <span>
 #include <string_view>

@@ -64,6 +64,9 @@ class TrialLogWriter {
   void append(ColumnId column, const T& value) {
     append(column, std::span<const T>(&value, 1));
   }
+  /// Appends several whole rows at once (`rows.size()` a multiple of the row width), e.g. a snapshot's bytes.
+  template <class T>
+  void append_rows(ColumnId column, std::span<const T> rows);
   /// Writes every buffered row and flushes the file: what is on disk is now a readable log.
   void flush();
   /// Rows appended to a column so far (buffered or written).

@@ -1,0 +1,46 @@
+#pragma once
+// The record loop: reads an input source, steps a Simulation frame by frame and streams the complete trial log
+// (data-schema/trial-log-v1.json) as it goes: meta, scene text, every raw sample with its three time bases, per-frame
+// hashes, instrument poses, controls and probes, events, periodic eti-state-1 snapshots, and the outcome.
+#include <cstdint>
+#include <filesystem>
+#include <functional>
+#include <string>
+
+#include "eti/recorder/input_source.hpp"
+#include "eti/recorder/simulation.hpp"
+#include "eti/recorder/trial_log_writer.hpp"
+
+namespace eti::recorder {
+
+struct RecordOptions {
+  std::string trial_id = "trial";
+  std::string subject_id = "subject";
+  std::string session_id = "session";
+  std::string condition = "default";
+  std::int64_t seed = 1;
+  int threads = 1;
+  int snapshot_every_frames = 60;
+  int flush_every_frames = 30;
+  double max_duration_s = 600.0;  // a trial ends when its source ends or after this long
+  std::string scene_text;         // stored in /scene/text; the Simulation must have been built from it
+  /// Called after every flush (frames so far, trial time); for progress lines.
+  std::function<void(std::int64_t frames, double time_s)> on_flush;
+};
+
+struct RecordResult {
+  std::filesystem::path path;
+  std::int64_t frames = 0;
+  std::int64_t samples = 0;
+  std::int64_t snapshots = 0;
+  Outcome outcome;
+  double wall_s = 0;        // wall time of the whole recording
+  double flush_wall_s = 0;  // of which in flush()
+};
+
+/// Records one trial to `path` (streamed to `path.partial`, renamed when finished). A source that ends by
+/// disconnecting closes the log with outcome "aborted". Throws eti::Error; a failure mid-trial leaves the .partial
+/// file (readable up to the last flush), never a file under the final name.
+RecordResult record_trial(const std::filesystem::path& path, Simulation& simulation, InputSource& source,
+                          const RecordOptions& options);
+}  // namespace eti::recorder

@@ -1,0 +1,262 @@
+#include "eti/recorder/record.hpp"
+
+#include <fmt/chrono.h>
+#include <fmt/format.h>
+
+#include <chrono>
+#include <optional>
+
+#include "eti/common/error.hpp"
+#include "eti/common/version.hpp"
+#include "eti/recorder/state_serialization.hpp"
+#include "eti/schema/trial_log.hpp"
+
+namespace eti::recorder {
+namespace {
+using Clock = std::chrono::steady_clock;
+
+double seconds_since(Clock::time_point start) { return std::chrono::duration<double>(Clock::now() - start).count(); }
+
+std::string join(const std::vector<std::string>& names) {
+  std::string text;
+  for (const std::string& name : names) text += (text.empty() ? "" : ",") + name;
+  return text;
+}
+
+struct SensorColumns {
+  ColumnId device_time, receive_time, sim_tick, position, orientation;
+  std::optional<ColumnId> activation;
+};
+
+struct InstrumentColumns {
+  ColumnId position, orientation;
+  std::optional<ColumnId> proxy_position, proxy_orientation;
+};
+
+struct ProbeColumn {
+  ColumnId id;
+  std::string dtype;
+};
+
+// The log's layout, declared before streaming starts.
+class LogLayout {
+ public:
+  LogLayout(TrialLogWriter& writer, const Simulation& simulation, const std::vector<SensorInfo>& sensors)
+      : writer_(writer) {
+    for (const SensorInfo& sensor : sensors) {
+      const std::string group = "inputs/" + sensor.id;
+      Attributes attributes = {{"kind", sensor.kind}, {"rate_hz", sensor.rate_hz}};
+      if (!sensor.activation_names.empty()) attributes["activation_names"] = join(sensor.activation_names);
+      writer.add_group(group, attributes);
+      SensorColumns columns{writer.declare(group + "/device_time_s"),    writer.declare(group + "/receive_time_s"),
+                            writer.declare(group + "/sim_tick"),         writer.declare(group + "/position_m"),
+                            writer.declare(group + "/orientation_wxyz"), std::nullopt};
+      if (!sensor.activation_names.empty())
+        columns.activation = writer.declare(group + "/activation", sensor.activation_names.size());
+      sensors_.push_back(columns);
+    }
+    tick_ = writer.declare("frames/tick");
+    time_ = writer.declare("frames/time_s");
+    hash_ = writer.declare("frames/state_hash");
+    if (simulation.has_controls())
+      controls_ = {writer.declare("frames/controls/head_angle_rad"), writer.declare("frames/controls/jaw_angle_rad"),
+                   writer.declare("frames/controls/table_angle_rad")};
+    for (const InstrumentSpec& instrument : simulation.instruments()) {
+      const std::string group = "frames/instruments/" + instrument.name;
+      InstrumentColumns columns{writer.declare(group + "/kinematic_position_m"),
+                                writer.declare(group + "/kinematic_orientation_wxyz"), std::nullopt, std::nullopt};
+      if (instrument.has_proxy) {
+        columns.proxy_position = writer.declare(group + "/proxy_position_m");
+        columns.proxy_orientation = writer.declare(group + "/proxy_orientation_wxyz");
+      }
+      instruments_.push_back(columns);
+    }
+    for (const ProbeSpec& probe : simulation.probe_specs()) {
+      const std::string path = "probes/" + probe.name;
+      probes_.push_back({writer.declare(path), schema::dataset_spec(path).at("dtype").get<std::string>()});
+    }
+    if (const auto labels = simulation.probe_labels(); !labels.empty()) writer.write_strings("probes/labels", labels);
+    event_time_ = writer.declare("events/time_s");
+    event_tick_ = writer.declare("events/tick");
+    event_kind_ = writer.declare("events/kind");
+    event_value_ = writer.declare("events/value");
+    writer.add_group("snapshots", {{"format", std::string(kStateFormat)}});
+    snapshot_tick_ = writer.declare("snapshots/tick");
+    snapshot_offset_ = writer.declare("snapshots/offset_bytes");
+    snapshot_size_ = writer.declare("snapshots/size_bytes");
+    snapshot_hash_ = writer.declare("snapshots/state_hash");
+    snapshot_blob_ = writer.declare("snapshots/blob");
+  }
+
+  void sample(const SensorSample& s) {
+    const SensorColumns& c = sensors_.at(s.sensor);
+    writer_.append(c.device_time, s.device_time_s);
+    writer_.append(c.receive_time, s.receive_time_s);
+    writer_.append(c.sim_tick, s.sim_tick);
+    writer_.append(c.position, std::span<const double>(s.position_m));
+    writer_.append(c.orientation, std::span<const double>(s.orientation_wxyz));
+    if (c.activation) writer_.append(*c.activation, std::span<const double>(s.activation));
+  }
+
+  void frame(const FrameRecord& r) {
+    writer_.append(tick_, r.tick);
+    writer_.append(time_, r.time_s);
+    writer_.append(hash_, r.state_hash);
+    if (controls_) {
+      if (!r.controls_rad) throw Error(fmt::format("frame {}: the scene has controls but reported none", r.tick));
+      for (int i = 0; i < 3; ++i) writer_.append((*controls_)[i], (*r.controls_rad)[i]);
+    }
+    if (r.instruments.size() != instruments_.size() || r.probes.size() != probes_.size())
+      throw Error(fmt::format("frame {}: the scene reported {} instruments and {} probes, it declared {} and {}",
+                              r.tick, r.instruments.size(), r.probes.size(), instruments_.size(), probes_.size()));
+    for (size_t i = 0; i < instruments_.size(); ++i) {
+      pose(instruments_[i].position, instruments_[i].orientation, r.instruments[i].kinematic);
+      if (instruments_[i].proxy_position) {
+        if (!r.instruments[i].proxy) throw Error(fmt::format("frame {}: instrument {} has no proxy pose", r.tick, i));
+        pose(*instruments_[i].proxy_position, *instruments_[i].proxy_orientation, *r.instruments[i].proxy);
+      }
+    }
+    for (size_t i = 0; i < probes_.size(); ++i) {
+      const std::vector<double>& values = r.probes[i];
+      if (probes_[i].dtype == "f64") {
+        writer_.append(probes_[i].id, std::span<const double>(values));
+      } else if (probes_[i].dtype == "u8") {
+        const std::uint8_t v = values.at(0) != 0.0 ? 1 : 0;
+        writer_.append(probes_[i].id, v);
+      } else {
+        writer_.append(probes_[i].id, static_cast<std::int32_t>(values.at(0)));
+      }
+    }
+    for (const FrameEvent& event : r.events) {
+      writer_.append(event_time_, r.time_s);
+      writer_.append(event_tick_, r.tick);
+      writer_.append(event_kind_, event.kind);
+      writer_.append(event_value_, event.value);
+    }
+  }
+
+  void event(std::int64_t tick, double time_s, std::int32_t kind, double value) {
+    writer_.append(event_time_, time_s);
+    writer_.append(event_tick_, tick);
+    writer_.append(event_kind_, kind);
+    writer_.append(event_value_, value);
+  }
+
+  void snapshot(std::int64_t tick, std::uint64_t hash, const std::vector<std::uint8_t>& bytes) {
+    writer_.append(snapshot_tick_, tick);
+    writer_.append(snapshot_offset_, static_cast<std::uint64_t>(writer_.row_count(snapshot_blob_)));
+    writer_.append(snapshot_size_, static_cast<std::uint64_t>(bytes.size()));
+    writer_.append(snapshot_hash_, hash);
+    writer_.append_rows(snapshot_blob_, std::span<const std::uint8_t>(bytes));
+  }
+
+ private:
+  void pose(ColumnId position, ColumnId orientation, const sim::Pose& pose) {
+    const std::array<double, 3> p = {pose.position.x(), pose.position.y(), pose.position.z()};
+    const std::array<double, 4> q = {pose.orientation.w(), pose.orientation.x(), pose.orientation.y(),
+                                     pose.orientation.z()};
+    writer_.append(position, std::span<const double>(p));
+    writer_.append(orientation, std::span<const double>(q));
+  }
+
+  TrialLogWriter& writer_;
+  std::vector<SensorColumns> sensors_;
+  ColumnId tick_, time_, hash_;
+  std::optional<std::array<ColumnId, 3>> controls_;
+  std::vector<InstrumentColumns> instruments_;
+  std::vector<ProbeColumn> probes_;
+  ColumnId event_time_, event_tick_, event_kind_, event_value_;
+  ColumnId snapshot_tick_, snapshot_offset_, snapshot_size_, snapshot_hash_, snapshot_blob_;
+};
+
+Attributes meta_attributes(const Simulation& simulation, const InputSource& source, const RecordOptions& options) {
+  const sim::SolverSettings& settings = simulation.model().settings;
+  const auto now = std::chrono::floor<std::chrono::seconds>(std::chrono::system_clock::now());
+  return {{"trial_id", options.trial_id},
+          {"subject_id", options.subject_id},
+          {"session_id", options.session_id},
+          {"condition", options.condition},
+          {"tool_version", std::string(tool_version())},
+          {"git_hash", std::string(git_hash())},
+          {"build_flags", std::string(build_flags())},
+          {"start_utc", fmt::format("{:%Y-%m-%dT%H:%M:%SZ}", now)},
+          {"seed", options.seed},
+          {"dt_s", settings.frame_dt_s},
+          {"substeps", std::int64_t{settings.substeps}},
+          {"iterations", std::int64_t{settings.iterations}},
+          {"threads", std::int64_t{options.threads}},
+          {"input_source", source.description()},
+          {"scene_name", simulation.scene_name()},
+          {"model_fingerprint", fmt::format("{:016x}", simulation.model_fingerprint())}};
+}
+}  // namespace
+
+RecordResult record_trial(const std::filesystem::path& path, Simulation& simulation, InputSource& source,
+                          const RecordOptions& options) {
+  if (options.snapshot_every_frames < 1 || options.flush_every_frames < 1)
+    throw Error("snapshot and flush intervals must be at least one frame");
+  if (simulation.state().frame != 0) throw Error("record_trial needs a simulation at its initial state");
+  const std::vector<SensorInfo>& sensors = source.sensors();
+  simulation.bind_sensors(sensors);
+  const auto wall_start = Clock::now();
+  TrialLogWriter writer(path, meta_attributes(simulation, source, options), options.scene_text);
+  LogLayout layout(writer, simulation, sensors);
+  writer.start();
+
+  sim::ExecutionOptions execution;
+  execution.threads = options.threads;
+  const double dt_s = simulation.model().settings.frame_dt_s;
+  const auto max_frames = static_cast<std::int64_t>(options.max_duration_s / dt_s + 0.5);
+  std::vector<std::optional<SensorSample>> latest_values(sensors.size());
+  std::vector<const SensorSample*> latest(sensors.size(), nullptr);
+  std::vector<SensorSample> batch;
+  std::optional<FrameRecord> previous;
+  RecordResult result;
+  std::optional<double> placement_time_s;
+  bool source_open = true;
+  for (std::int64_t tick = 0; source_open && tick < max_frames; ++tick) {
+    batch.clear();
+    source_open = source.poll(static_cast<double>(tick + 1) * dt_s, batch);
+    for (SensorSample& sample : batch) {
+      if (sample.sensor >= sensors.size()) throw Error(fmt::format("input sample of unknown sensor {}", sample.sensor));
+      sample.sim_tick = tick;
+      layout.sample(sample);
+      latest_values[sample.sensor] = std::move(sample);
+      latest[sample.sensor] = &*latest_values[sample.sensor];
+    }
+    result.samples += static_cast<std::int64_t>(batch.size());
+    FrameRecord record = simulation.advance(latest, previous ? &*previous : nullptr, execution);
+    if (record.tick != tick) throw Error(fmt::format("the scene stepped frame {} when {} was due", record.tick, tick));
+    for (const FrameEvent& event : record.events)
+      if (event.kind == 13 && !placement_time_s) placement_time_s = record.time_s;  // ett_placed
+    layout.frame(record);
+    ++result.frames;
+    if ((tick + 1) % options.snapshot_every_frames == 0) {
+      layout.snapshot(tick, record.state_hash, serialize_state(simulation.state()));
+      ++result.snapshots;
+    }
+    if ((tick + 1) % options.flush_every_frames == 0) {
+      const auto flush_start = Clock::now();
+      writer.flush();
+      result.flush_wall_s += seconds_since(flush_start);
+      if (options.on_flush) options.on_flush(result.frames, record.time_s);
+    }
+    previous = std::move(record);
+  }
+  if (!previous) throw Error("the input source ended before the first frame");
+  result.outcome.result = source.ended_by_disconnect() ? "aborted" : simulation.outcome();
+  result.outcome.end_time_s = previous->time_s;
+  result.outcome.placement_time_s = placement_time_s;
+  const std::int32_t outcome_code = result.outcome.result == "trachea"     ? 1
+                                    : result.outcome.result == "esophagus" ? 2
+                                    : result.outcome.result == "aborted"   ? 3
+                                                                           : 0;
+  layout.event(previous->tick, previous->time_s, 14, outcome_code);  // outcome
+  layout.event(previous->tick, previous->time_s, 1, 0.0);            // trial_end
+  const auto flush_start = Clock::now();
+  result.path = writer.finish(result.outcome);
+  result.flush_wall_s += seconds_since(flush_start);
+  result.wall_s = seconds_since(wall_start);
+  return result;
+}
+}  // namespace eti::recorder

@@ -1,0 +1,340 @@
+#include "eti/recorder/verify.hpp"
+
+#include <fmt/format.h>
+
+#include <algorithm>
+#include <bit>
+#include <chrono>
+#include <cstring>
+#include <map>
+
+#include "eti/common/error.hpp"
+#include "eti/common/h5.hpp"
+#include "eti/recorder/state_serialization.hpp"
+#include "eti/schema/trial_log.hpp"
+
+namespace eti::recorder {
+namespace {
+using Clock = std::chrono::steady_clock;
+
+bool same_bits(double a, double b) { return std::bit_cast<std::uint64_t>(a) == std::bit_cast<std::uint64_t>(b); }
+
+std::vector<double> read_as_double(hid_t root, const std::string& path) {
+  const std::string dtype = h5::dataset_dtype(root, path);
+  if (dtype == "f64") return h5::read_dataset<double>(root, path);
+  std::vector<double> out;
+  if (dtype == "u8") {
+    for (auto v : h5::read_dataset<std::uint8_t>(root, path)) out.push_back(v);
+  } else if (dtype == "i32") {
+    for (auto v : h5::read_dataset<std::int32_t>(root, path)) out.push_back(v);
+  } else {
+    throw Error(fmt::format("cannot compare '{}' of dtype {}", path, dtype));
+  }
+  return out;
+}
+
+// The parts of a log a replay needs, in memory.
+struct LoggedTrial {
+  std::string scene_text;
+  std::string fingerprint;  // empty when the log has none
+  std::vector<SensorInfo> sensors;
+  // Per frame, the last sample of each sensor consumed by that frame.
+  std::vector<std::vector<std::pair<std::size_t, SensorSample>>> consumed;
+  std::vector<FrameRecord> frames;
+  std::vector<std::int64_t> snapshot_ticks;
+  std::vector<std::uint64_t> snapshot_offsets, snapshot_sizes, snapshot_hashes;
+  std::vector<std::uint8_t> blob;
+  std::string outcome;  // empty when the log has none
+};
+
+LoggedTrial read_logged_trial(const std::filesystem::path& path, const Simulation& simulation) {
+  h5::Handle file = schema::open_trial_log(path);
+  const hid_t root = file.get();
+  LoggedTrial log;
+  log.scene_text = h5::read_string_dataset(root, "scene/text");
+  h5::Handle meta = h5::open_group(root, "meta");
+  if (h5::has_attribute(meta.get(), "model_fingerprint"))
+    log.fingerprint = h5::read_string_attribute(meta.get(), "model_fingerprint");
+
+  const auto ticks = h5::read_dataset<std::int64_t>(root, "frames/tick");
+  const auto times = h5::read_dataset<double>(root, "frames/time_s");
+  const auto hashes = h5::read_dataset<std::uint64_t>(root, "frames/state_hash");
+  const size_t frame_count = std::min({ticks.size(), times.size(), hashes.size()});
+  log.frames.resize(frame_count);
+  log.consumed.resize(frame_count);
+  for (size_t i = 0; i < frame_count; ++i) {
+    if (ticks[i] != static_cast<std::int64_t>(i))
+      throw Error(fmt::format("{}: frames/tick[{}] is {}, not {}", path.string(), i, ticks[i], i));
+    log.frames[i].tick = ticks[i];
+    log.frames[i].time_s = times[i];
+    log.frames[i].state_hash = hashes[i];
+  }
+
+  h5::Handle inputs = h5::open_group(root, "inputs");
+  for (const std::string& id : h5::list_children(inputs.get())) {
+    const std::string group_path = "inputs/" + id;
+    h5::Handle group = h5::open_group(root, group_path);
+    SensorInfo info{
+        id, h5::read_string_attribute(group.get(), "kind"), h5::read_double_attribute(group.get(), "rate_hz"), {}};
+    const auto device = h5::read_dataset<double>(root, group_path + "/device_time_s");
+    const auto receive = h5::read_dataset<double>(root, group_path + "/receive_time_s");
+    const auto sim_tick = h5::read_dataset<std::int64_t>(root, group_path + "/sim_tick");
+    const auto position = h5::read_dataset<double>(root, group_path + "/position_m");
+    const auto orientation = h5::read_dataset<double>(root, group_path + "/orientation_wxyz");
+    std::vector<double> activation;
+    size_t width = 0;
+    if (h5::exists(root, group_path + "/activation")) {
+      std::vector<hsize_t> shape;
+      activation = h5::read_dataset<double>(root, group_path + "/activation", &shape);
+      width = shape.size() == 2 ? shape[1] : 0;
+      std::string names = h5::has_attribute(group.get(), "activation_names")
+                              ? h5::read_string_attribute(group.get(), "activation_names")
+                              : "";
+      for (size_t start = 0; start <= names.size() && !names.empty();) {
+        const size_t comma = std::min(names.find(',', start), names.size());
+        info.activation_names.push_back(names.substr(start, comma - start));
+        start = comma + 1;
+      }
+      info.activation_names.resize(width, "activation");
+    }
+    const size_t sensor = log.sensors.size();
+    const size_t samples = std::min({device.size(), receive.size(), sim_tick.size(), position.size() / 3,
+                                     orientation.size() / 4, width ? activation.size() / width : device.size()});
+    for (size_t i = 0; i < samples; ++i) {
+      if (sim_tick[i] < 0 || static_cast<size_t>(sim_tick[i]) >= frame_count) continue;  // the frame in flight
+      SensorSample s;
+      s.sensor = sensor;
+      s.device_time_s = device[i];
+      s.receive_time_s = receive[i];
+      s.sim_tick = sim_tick[i];
+      std::copy_n(position.begin() + 3 * i, 3, s.position_m.begin());
+      std::copy_n(orientation.begin() + 4 * i, 4, s.orientation_wxyz.begin());
+      s.activation.assign(activation.begin() + width * i, activation.begin() + width * (i + 1));
+      auto& slot = log.consumed[s.sim_tick];
+      if (!slot.empty() && slot.back().first == sensor)
+        slot.back().second = std::move(s);
+      else
+        slot.emplace_back(sensor, std::move(s));
+    }
+    log.sensors.push_back(std::move(info));
+  }
+
+  if (simulation.has_controls()) {
+    const auto head = h5::read_dataset<double>(root, "frames/controls/head_angle_rad");
+    const auto jaw = h5::read_dataset<double>(root, "frames/controls/jaw_angle_rad");
+    const auto table = h5::read_dataset<double>(root, "frames/controls/table_angle_rad");
+    for (size_t i = 0; i < frame_count; ++i)
+      log.frames[i].controls_rad = std::array<double, 3>{head.at(i), jaw.at(i), table.at(i)};
+  }
+  for (const InstrumentSpec& instrument : simulation.instruments()) {
+    const std::string group = "frames/instruments/" + instrument.name;
+    auto read_poses = [&](const std::string& position_path, const std::string& orientation_path) {
+      const auto p = h5::read_dataset<double>(root, position_path);
+      const auto q = h5::read_dataset<double>(root, orientation_path);
+      std::vector<sim::Pose> poses(frame_count);
+      for (size_t i = 0; i < frame_count; ++i) {
+        poses[i].position = {p.at(3 * i), p.at(3 * i + 1), p.at(3 * i + 2)};
+        poses[i].orientation = Eigen::Quaterniond(q.at(4 * i), q.at(4 * i + 1), q.at(4 * i + 2), q.at(4 * i + 3));
+      }
+      return poses;
+    };
+    const auto kinematic = read_poses(group + "/kinematic_position_m", group + "/kinematic_orientation_wxyz");
+    std::vector<sim::Pose> proxy;
+    if (instrument.has_proxy) proxy = read_poses(group + "/proxy_position_m", group + "/proxy_orientation_wxyz");
+    for (size_t i = 0; i < frame_count; ++i)
+      log.frames[i].instruments.push_back(
+          {kinematic[i], instrument.has_proxy ? std::optional<sim::Pose>(proxy[i]) : std::nullopt});
+  }
+  for (const ProbeSpec& probe : simulation.probe_specs()) {
+    const auto values = read_as_double(root, "probes/" + probe.name);
+    const auto width = static_cast<size_t>(probe.width);
+    if (values.size() < frame_count * width)
+      throw Error(fmt::format("{}: probes/{} has fewer rows than frames", path.string(), probe.name));
+    for (size_t i = 0; i < frame_count; ++i)
+      log.frames[i].probes.emplace_back(values.begin() + width * i, values.begin() + width * (i + 1));
+  }
+  const auto event_tick = h5::read_dataset<std::int64_t>(root, "events/tick");
+  const auto event_kind = h5::read_dataset<std::int32_t>(root, "events/kind");
+  const auto event_value = h5::read_dataset<double>(root, "events/value");
+  for (size_t i = 0; i < std::min({event_tick.size(), event_kind.size(), event_value.size()}); ++i) {
+    // trial_end and outcome are written by the record loop after the last frame, not by the scene
+    if (event_kind[i] == 1 || event_kind[i] == 14) continue;
+    if (event_tick[i] >= 0 && static_cast<size_t>(event_tick[i]) < frame_count)
+      log.frames[event_tick[i]].events.push_back({event_kind[i], event_value[i]});
+  }
+  if (h5::is_group(root, "snapshots")) {
+    log.snapshot_ticks = h5::read_dataset<std::int64_t>(root, "snapshots/tick");
+    log.snapshot_offsets = h5::read_dataset<std::uint64_t>(root, "snapshots/offset_bytes");
+    log.snapshot_sizes = h5::read_dataset<std::uint64_t>(root, "snapshots/size_bytes");
+    log.snapshot_hashes = h5::read_dataset<std::uint64_t>(root, "snapshots/state_hash");
+    log.blob = h5::read_dataset<std::uint8_t>(root, "snapshots/blob");
+  }
+  if (h5::is_group(root, "outcome")) {
+    h5::Handle outcome = h5::open_group(root, "outcome");
+    log.outcome = h5::read_string_attribute(outcome.get(), "result");
+  }
+  return log;
+}
+
+std::string pose_text(const sim::Pose& pose) {
+  return fmt::format("({:.17g}, {:.17g}, {:.17g} | {:.17g}, {:.17g}, {:.17g}, {:.17g})", pose.position.x(),
+                     pose.position.y(), pose.position.z(), pose.orientation.w(), pose.orientation.x(),
+                     pose.orientation.y(), pose.orientation.z());
+}
+bool same_pose(const sim::Pose& a, const sim::Pose& b) {
+  return same_bits(a.position.x(), b.position.x()) && same_bits(a.position.y(), b.position.y()) &&
+         same_bits(a.position.z(), b.position.z()) && same_bits(a.orientation.w(), b.orientation.w()) &&
+         same_bits(a.orientation.x(), b.orientation.x()) && same_bits(a.orientation.y(), b.orientation.y()) &&
+         same_bits(a.orientation.z(), b.orientation.z());
+}
+std::string values_text(const std::vector<double>& values) {
+  std::string text;
+  for (double v : values) text += fmt::format("{}{:.17g}", text.empty() ? "" : ", ", v);
+  return values.size() == 1 ? text : "(" + text + ")";
+}
+
+// The first stream in which `replayed` differs from `logged`, with both values; nullopt when identical.
+std::optional<std::pair<std::string, std::string>> first_difference(const Simulation& simulation,
+                                                                    const FrameRecord& logged,
+                                                                    const FrameRecord& replayed) {
+  const auto instruments = simulation.instruments();
+  for (size_t i = 0; i < instruments.size(); ++i) {
+    const std::string group = "frames/instruments/" + instruments[i].name;
+    if (!same_pose(logged.instruments[i].kinematic, replayed.instruments.at(i).kinematic))
+      return std::pair{group + "/kinematic_pose",
+                       fmt::format("logged {}, replayed {}", pose_text(logged.instruments[i].kinematic),
+                                   pose_text(replayed.instruments[i].kinematic))};
+    if (instruments[i].has_proxy && !same_pose(*logged.instruments[i].proxy, *replayed.instruments[i].proxy))
+      return std::pair{group + "/proxy_pose",
+                       fmt::format("logged {}, replayed {}", pose_text(*logged.instruments[i].proxy),
+                                   pose_text(*replayed.instruments[i].proxy))};
+  }
+  if (logged.state_hash != replayed.state_hash)
+    return std::pair{std::string("frames/state_hash"),
+                     fmt::format("logged {:016x}, replayed {:016x}", logged.state_hash, replayed.state_hash)};
+  if (logged.controls_rad) {
+    static const char* kNames[3] = {"head_angle_rad", "jaw_angle_rad", "table_angle_rad"};
+    for (int c = 0; c < 3; ++c)
+      if (!same_bits((*logged.controls_rad)[c], replayed.controls_rad.value()[c]))
+        return std::pair{
+            fmt::format("frames/controls/{}", kNames[c]),
+            fmt::format("logged {:.17g}, replayed {:.17g}", (*logged.controls_rad)[c], (*replayed.controls_rad)[c])};
+  }
+  const auto probes = simulation.probe_specs();
+  for (size_t p = 0; p < probes.size(); ++p) {
+    const auto& a = logged.probes[p];
+    const auto& b = replayed.probes.at(p);
+    bool same = a.size() == b.size();
+    for (size_t k = 0; same && k < a.size(); ++k) same = same_bits(a[k], b[k]);
+    if (!same)
+      return std::pair{"probes/" + probes[p].name,
+                       fmt::format("logged {}, replayed {}", values_text(a), values_text(b))};
+  }
+  bool same_events = logged.events.size() == replayed.events.size();
+  for (size_t e = 0; same_events && e < logged.events.size(); ++e)
+    same_events =
+        logged.events[e].kind == replayed.events[e].kind && same_bits(logged.events[e].value, replayed.events[e].value);
+  if (!same_events)
+    return std::pair{std::string("events"),
+                     fmt::format("logged {} events, replayed {}", logged.events.size(), replayed.events.size())};
+  return std::nullopt;
+}
+}  // namespace
+
+VerifyResult verify_log(const std::filesystem::path& path, const SimulationFactory& factory,
+                        const VerifyOptions& options) {
+  const auto wall_start = Clock::now();
+  std::string scene_text;
+  {
+    h5::Handle file = schema::open_trial_log(path);
+    scene_text = h5::read_string_dataset(file.get(), "scene/text");
+  }
+  std::unique_ptr<Simulation> simulation;
+  try {
+    simulation = factory(scene_text);
+  } catch (const Error& e) {
+    throw Error(fmt::format("refusing to verify {}: its scene cannot be rebuilt here: {}", path.string(), e.what()));
+  }
+  LoggedTrial log = read_logged_trial(path, *simulation);
+  const std::string rebuilt = fmt::format("{:016x}", simulation->model_fingerprint());
+  if (!log.fingerprint.empty() && log.fingerprint != rebuilt)
+    throw Error(fmt::format(
+        "refusing to verify {}: it was recorded with scene model {}, this tool builds {} from its scene text (a "
+        "different scene version or engine)",
+        path.string(), log.fingerprint, rebuilt));
+  simulation->bind_sensors(log.sensors);
+
+  VerifyResult result;
+  result.frame_count = static_cast<std::int64_t>(log.frames.size());
+  std::vector<std::optional<SensorSample>> latest_values(log.sensors.size());
+  std::vector<const SensorSample*> latest(log.sensors.size(), nullptr);
+  auto consume = [&](std::int64_t tick) {
+    for (auto& [sensor, sample] : log.consumed[tick]) {
+      latest_values[sensor] = sample;
+      latest[sensor] = &*latest_values[sensor];
+    }
+  };
+
+  std::int64_t start = 0;
+  if (options.from_s) {
+    const auto target = std::lower_bound(log.frames.begin(), log.frames.end(), *options.from_s,
+                                         [](const FrameRecord& f, double t) { return f.time_s < t; });
+    const auto target_frame = static_cast<std::int64_t>(target - log.frames.begin());
+    for (size_t s = 0; s < log.snapshot_ticks.size(); ++s) {
+      const std::int64_t tick = log.snapshot_ticks[s];
+      if (tick >= target_frame || tick >= result.frame_count) break;
+      if (log.snapshot_offsets[s] + log.snapshot_sizes[s] > log.blob.size()) break;  // written after the last flush
+      result.snapshot_tick = tick;
+      start = tick + 1;
+    }
+    if (result.snapshot_tick >= 0) {
+      const size_t s =
+          static_cast<size_t>(std::find(log.snapshot_ticks.begin(), log.snapshot_ticks.end(), result.snapshot_tick) -
+                              log.snapshot_ticks.begin());
+      const std::span<const std::uint8_t> bytes(log.blob.data() + log.snapshot_offsets[s], log.snapshot_sizes[s]);
+      sim::State state = deserialize_state(simulation->model(), bytes);
+      const std::uint64_t hash = sim::state_hash(state);
+      if (hash != log.snapshot_hashes[s] || hash != log.frames[result.snapshot_tick].state_hash)
+        throw Error(fmt::format("{}: snapshot at frame {} hashes to {:016x}, the log says {:016x}", path.string(),
+                                result.snapshot_tick, hash, log.frames[result.snapshot_tick].state_hash));
+      simulation->set_state(std::move(state));
+      for (std::int64_t tick = 0; tick <= result.snapshot_tick; ++tick) consume(tick);
+    }
+  }
+  result.first_frame = start;
+
+  sim::ExecutionOptions execution;
+  execution.threads = options.threads;
+  const FrameRecord* previous = start > 0 ? &log.frames[start - 1] : nullptr;
+  std::optional<FrameRecord> replayed_previous;
+  for (std::int64_t tick = start; tick < result.frame_count; ++tick) {
+    consume(tick);
+    FrameRecord replayed = simulation->advance(latest, previous, execution);
+    ++result.frames_checked;
+    const FrameRecord& logged = log.frames[tick];
+    if (const auto difference = first_difference(*simulation, logged, replayed)) {
+      result.mismatch_frame = tick;
+      result.mismatch_stream = difference->first;
+      result.message = fmt::format("frame {} (t = {:.4f} s): {} differs: {}", tick, logged.time_s, difference->first,
+                                   difference->second);
+      result.wall_s = std::chrono::duration<double>(Clock::now() - wall_start).count();
+      return result;
+    }
+    replayed_previous = std::move(replayed);
+    previous = &*replayed_previous;
+  }
+  if (!log.outcome.empty() && log.outcome != "aborted" && simulation->outcome() != log.outcome) {
+    result.mismatch_frame = result.frame_count - 1;
+    result.mismatch_stream = "outcome";
+    result.message = fmt::format("outcome differs: logged {}, replayed {}", log.outcome, simulation->outcome());
+  } else {
+    result.identical = true;
+    result.message = fmt::format(
+        "{} frames identical (frames {}..{}{}, {} threads)", result.frames_checked, start, result.frame_count - 1,
+        result.snapshot_tick >= 0 ? fmt::format(", from the snapshot at frame {}", result.snapshot_tick) : "",
+        options.threads);
+  }
+  result.wall_s = std::chrono::duration<double>(Clock::now() - wall_start).count();
+  return result;
+}
+}  // namespace eti::recorder
