@@ -20,12 +20,12 @@ std::vector<SyntheticTrialPlan> plan_synthetic_cohort(const SyntheticCohortOptio
       p.trial_id = fmt::format("S{:02d}-T{:02d}", s + 1, t + 1);
       p.condition = t % 2 == 0 ? "term" : "preterm";
       p.skill = std::min(1.0, base + 0.04 * t);
-      p.duration_s = (95 - 70 * p.skill) * (p.condition == "preterm" ? 1.15 : 1.0);
+      p.duration_s = (55 - 42 * p.skill) * (p.condition == "preterm" ? 1.15 : 1.0);
       p.rocking_amplitude_deg = 10 - 7 * p.skill;
       p.gum_force_factor = 1 + 2 * (1 - p.skill);
       p.esophageal = t == 0 && base < 0.2;
       for (int r = 0; r < options.raters; ++r) {
-        int score = p.duration_s < 40 + 3 * r ? 3 : p.duration_s > 70 - 3 * r ? 1 : 2;
+        int score = p.duration_s < 25 + 3 * r ? 3 : p.duration_s > 42 - 3 * r ? 1 : 2;
         if (r >= 2 && serial % 7 == 0) score = std::min(3, score + 1);
         p.rater_scores.push_back(score);
       }

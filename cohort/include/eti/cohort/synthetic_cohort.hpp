@@ -24,10 +24,10 @@ struct SyntheticTrialPlan {
   std::vector<int> rater_scores;  // per rater, 1..3
 };
 
-/// The known rule. skill = base (spread over the trainees, 0.05..0.85) + 0.04 per trial; duration 95 - 70 skill
+/// The known rule. skill = base (spread over the trainees, 0.05..0.85) + 0.04 per trial; duration 55 - 42 skill
 /// seconds (x1.15 for condition "preterm", every second trial); blade rocking 10 - 7 skill degrees; gum force x
 /// (1 + 2 (1 - skill)); the first trial of a trainee with base skill < 0.2 ends in the esophagus.
-/// Rater r's score: 3 if duration < 40 + 3(r-1) s, 1 if duration > 70 - 3(r-1) s, else 2; rater 3 and above move
+/// Rater r's score: 3 if duration < 25 + 3(r-1) s, 1 if duration > 42 - 3(r-1) s, else 2; rater 3 and above move
 /// every seventh trial up one level (capped at 3).
 std::vector<SyntheticTrialPlan> plan_synthetic_cohort(const SyntheticCohortOptions& options);
 
