@@ -279,7 +279,10 @@ eti::geometry::Aabb ellipsoid_box(const detail::EllipsoidSolid& e) {
   return points_box({e.center_m}, e.semi_axes_m.maxCoeff());
 }
 
-eti::geometry::Aabb part_bounds(const detail::AnatomyLayout& l, Part part) {
+}  // namespace
+
+namespace detail {
+eti::geometry::Aabb part_box(const AnatomyLayout& l, Part part) {
   eti::geometry::Aabb walls;
   for (const detail::Tube& tube : l.tubes)
     walls.expand(points_box(tube.centreline_m, tube.lumen_radius_m + tube.wall_m));
@@ -319,6 +322,33 @@ eti::geometry::Aabb part_bounds(const detail::AnatomyLayout& l, Part part) {
   return walls;
 }
 
+double local_wall(const AnatomyLayout& layout, const Vector3d& p) {
+  double best = std::numeric_limits<double>::infinity();
+  double wall = layout.parameters.wall_thickness_m;
+  for (const Tube& tube : layout.tubes) {
+    const double d = implicit::swept_sphere(tube.centreline_m, tube.lumen_radius_m, p);
+    if (d < best) {
+      best = d;
+      wall = tube.wall_m;
+    }
+  }
+  return wall;
+}
+
+double carrier_tissue(const AnatomyLayout& layout, Carrier carrier, const Vector3d& p) {
+  const double to_head = std::min(layout.skull(p), layout.upper_gums(p));
+  const double to_mandible = layout.mandible(p);
+  const double to_table = layout.neck(p);
+  const double own = carrier == Carrier::head ? to_head : (carrier == Carrier::mandible ? to_mandible : to_table);
+  const double others = carrier == Carrier::head       ? std::min(to_mandible, to_table)
+                        : carrier == Carrier::mandible ? std::min(to_head, to_table)
+                                                       : std::min(to_head, to_mandible);
+  // Half the difference of distances: negative where this carrier's bone is the nearest.
+  return implicit::intersect(layout.tissue(p), 0.5 * (own - others));
+}
+}  // namespace detail
+
+namespace {
 Carrier part_carrier(Part part) {
   switch (part) {
     case Part::skull:
@@ -365,11 +395,14 @@ Landmarks make_landmarks(const detail::AnatomyLayout& l) {
   m.neck_joint_m = Vector3d::Zero();
   m.jaw_hinge_m = l.jaw_hinge;
   // Salivary duct openings: submandibular (either side of the frenulum, under the tongue tip) and parotid (cheeks).
-  const Vector3d under_tongue = l.lips + 0.007 * p.layout_scale * l.oral_direction +
-                                (p.oral_cavity_radius_m - 0.0015 * p.layout_scale) * l.oral_caudal;
-  const Vector3d cheek = 0.5 * (l.lips + l.oropharynx);
-  const double side = p.oral_cavity_radius_m - 0.0015 * p.layout_scale;
-  m.salivary_glands_m = {under_tongue + Vector3d(0, 0.003, 0), under_tongue - Vector3d(0, 0.003, 0),
+  // Between the lower lip and the tongue tip (submandibular ducts), and high on the cheeks (parotid ducts), where
+  // the tongue leaves the lumen open.
+  const double s = p.layout_scale;
+  const Vector3d under_tongue =
+      l.lips + 0.0025 * s * l.oral_direction + (p.oral_cavity_radius_m - 0.002 * s) * l.oral_caudal;
+  const Vector3d cheek = 0.5 * (l.lips + l.oropharynx) - 0.003 * s * l.oral_caudal;
+  const double side = p.oral_cavity_radius_m - 0.0025 * s;
+  m.salivary_glands_m = {under_tongue + Vector3d(0, 0.003 * s, 0), under_tongue - Vector3d(0, 0.003 * s, 0),
                          cheek + Vector3d(0, side, 0), cheek - Vector3d(0, side, 0)};
   return m;
 }
@@ -392,7 +425,7 @@ Anatomy build_anatomy(const AnatomyParameters& parameters, double mesh_cell_m) {
     piece.part = part;
     piece.carrier = part_carrier(part);
     piece.mesh = implicit::marching_tetrahedra([&](const Vector3d& p) { return layout->part(part, p); },
-                                               part_bounds(*layout, part), cell, i);
+                                               detail::part_box(*layout, part), cell, i);
     anatomy.parts.push_back(std::move(piece));
   }
   anatomy.landmarks = make_landmarks(*layout);

@@ -52,4 +52,12 @@ struct AnatomyLayout {
 };
 
 AnatomyLayout make_layout(const AnatomyParameters& parameters);
+/// Bounds of a part's solid (conservative).
+eti::geometry::Aabb part_box(const AnatomyLayout& layout, Part part);
+/// Bounds of all tissue walls.
+inline eti::geometry::Aabb tissue_bounds(const AnatomyLayout& layout) { return part_box(layout, Part::body_tissue); }
+/// Wall thickness of the tube nearest to p.
+double local_wall(const AnatomyLayout& layout, const Eigen::Vector3d& p);
+/// The tissue whose nearest bone is `carrier` (outside it elsewhere).
+double carrier_tissue(const AnatomyLayout& layout, Carrier carrier, const Eigen::Vector3d& p);
 }  // namespace eti::airway::detail

@@ -76,6 +76,7 @@ struct ShapeIndices {
   std::int32_t blade_ett_sdf = -1;           // thickened blade, ETT only
   std::int32_t body_sdf_head = -1;           // inward-offset tissue SDF on the head frame (oral part)
   std::int32_t body_sdf_neck = -1;           // same on the table frame (pharynx, larynx, trachea, esophagus)
+  std::int32_t body_sdf_mandible = -1;       // same on the mandible frame (mouth floor, lower lip)
   std::int32_t suction_capsule = -1;
 };
 
@@ -116,8 +117,16 @@ struct RenderMesh {
   eti::geometry::SkinningWeights skinning;
 };
 
+/// Saliva emission (only when the scene declares difficulty.saliva): the total rate over the glands and the pool
+/// budget (emission beyond it is counted as dropped by the engine, never silent).
+struct SalivaSettings {
+  double rate_per_s = 0.0;
+  std::int32_t pool_per_gland = 0;
+};
+
 struct AirwayScene {
   eti::schema::SceneDescription description;
+  SalivaSettings saliva;
   Anatomy anatomy;
   eti::sim::Model model;
   FrameIndices frames;
@@ -133,9 +142,15 @@ struct AirwayScene {
   std::vector<Pose> rest_frame_poses;
 };
 
+/// How finely to build (never what: the same bodies, constraints and shapes at any setting).
+struct SceneBuildOptions {
+  /// Lattice spacing of the soft bodies; 0 takes the preset's (ANATOMY.md). Coarser is faster (tests use it).
+  double particle_spacing_m = 0.0;
+};
+
 /// Builds the scene the description declares (no ETT: no tube particles; no saliva: no fluid). Throws eti::Error
 /// for values the scene cannot be built with.
-AirwayScene build_airway_scene(const eti::schema::SceneDescription& description);
+AirwayScene build_airway_scene(const eti::schema::SceneDescription& description, const SceneBuildOptions& options = {});
 
 /// Poses of table, head and mandible for `controls` (clamped to the limits), indexed like Model frames (instrument
 /// frames keep `current` when given, else their initial poses).
@@ -160,7 +175,8 @@ void pose_render_mesh(const AirwayScene& scene, const eti::sim::State& state, st
 /// boxes, laryngeal and pharyngeal axes on the table frame).
 Landmarks current_landmarks(const AirwayScene& scene, const eti::sim::State& state);
 
-/// ETT tip position (the last tube particle) in the state; throws eti::Error when the scene has no ETT.
+/// ETT tip position (centre of the tube's last ring of particles) in the state; throws eti::Error when the scene has no
+/// ETT.
 Eigen::Vector3d ett_tip(const AirwayScene& scene, const eti::sim::State& state);
 enum class TubeOutcome { outside, mouth_or_pharynx, airway, esophagus };
 /// Where the ETT tip is: inside the airway box, the esophagus box, the lumen elsewhere, or outside the patient.
