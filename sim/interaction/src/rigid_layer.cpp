@@ -93,44 +93,6 @@ struct RigidLayer::Impl {
 };
 
 namespace {
-struct ProxyContactCallback : btCollisionWorld::ContactResultCallback {
-  const btCollisionObject* proxy = nullptr;
-  const std::vector<std::unique_ptr<StaticMesh>>* meshes = nullptr;
-  double report_distance_m = 0.0;
-  std::vector<RigidContact>* out = nullptr;
-
-  btScalar addSingleResult(btManifoldPoint& point, const btCollisionObjectWrapper* wrap0, int, int index0,
-                           const btCollisionObjectWrapper* wrap1, int, int index1) override {
-    if (point.getDistance() > report_distance_m) return 0;
-    const bool proxy_first = wrap0->getCollisionObject() == proxy;
-    const btCollisionObject* other = proxy_first ? wrap1->getCollisionObject() : wrap0->getCollisionObject();
-    const int mesh_id = other->getUserIndex();
-    if (mesh_id < 0) return 0;
-    RigidContact contact;
-    contact.mesh = mesh_id;
-    contact.distance_m = point.getDistance();
-    if (proxy_first) {
-      contact.capsule = index0;
-      contact.triangle = index1;
-      contact.point_on_proxy_m = to_eigen(point.getPositionWorldOnA());
-      contact.point_on_mesh_m = to_eigen(point.getPositionWorldOnB());
-      contact.normal = to_eigen(point.m_normalWorldOnB);
-    } else {
-      contact.capsule = index1;
-      contact.triangle = index0;
-      contact.point_on_proxy_m = to_eigen(point.getPositionWorldOnB());
-      contact.point_on_mesh_m = to_eigen(point.getPositionWorldOnA());
-      contact.normal = -to_eigen(point.m_normalWorldOnB);
-    }
-    const StaticMesh& mesh = *(*meshes)[static_cast<std::size_t>(mesh_id)];
-    if (contact.triangle >= 0 && static_cast<std::size_t>(contact.triangle) < mesh.labels.size())
-      contact.label = mesh.labels[static_cast<std::size_t>(contact.triangle)];
-    if (contact.normal.squaredNorm() > 0.0) contact.normal.normalize();
-    out->push_back(contact);
-    return 0;
-  }
-};
-
 struct TriangleRayCallback : btCollisionWorld::ClosestRayResultCallback {
   TriangleRayCallback(const btVector3& from, const btVector3& to, int filter)
       : ClosestRayResultCallback(from, to), mesh_filter(filter) {}
@@ -150,13 +112,45 @@ struct TriangleRayCallback : btCollisionWorld::ClosestRayResultCallback {
 
 void RigidLayer::Impl::gather_contacts() {
   contacts.clear();
-  ProxyContactCallback gather;
-  gather.proxy = proxy.get();
-  gather.meshes = &meshes;
-  gather.report_distance_m = settings.contact_report_distance_m;
-  gather.out = &contacts;
-  world->contactTest(proxy.get(), gather);
-  // Bullet's pair order follows its broadphase; sort so the report is a function of the geometry alone.
+  // Refresh the persistent manifolds at the current poses (after the last substep's integration), then read the
+  // proxy's points. Manifolds keep resting contacts (separation ~0), which an AABB-gated contactTest can miss.
+  world->performDiscreteCollisionDetection();
+  btDispatcher& pairs = *world->getDispatcher();
+  for (int m = 0; m < pairs.getNumManifolds(); ++m) {
+    const btPersistentManifold& manifold = *pairs.getManifoldByIndexInternal(m);
+    const bool proxy_first = manifold.getBody0() == proxy.get();
+    if (!proxy_first && manifold.getBody1() != proxy.get()) continue;
+    const btCollisionObject* other = proxy_first ? manifold.getBody1() : manifold.getBody0();
+    const int mesh_id = other->getUserIndex();
+    if (mesh_id < 0) continue;
+    const StaticMesh& mesh = *meshes[static_cast<std::size_t>(mesh_id)];
+    for (int p = 0; p < manifold.getNumContacts(); ++p) {
+      const btManifoldPoint& point = manifold.getContactPoint(p);
+      if (point.getDistance() > settings.contact_report_distance_m) continue;
+      RigidContact contact;
+      contact.mesh = mesh_id;
+      contact.distance_m = point.getDistance();
+      // normalWorldOnB points from B towards A.
+      if (proxy_first) {
+        contact.capsule = point.m_index0;
+        contact.triangle = point.m_index1;
+        contact.point_on_proxy_m = to_eigen(point.getPositionWorldOnA());
+        contact.point_on_mesh_m = to_eigen(point.getPositionWorldOnB());
+        contact.normal = to_eigen(point.m_normalWorldOnB);
+      } else {
+        contact.capsule = point.m_index1;
+        contact.triangle = point.m_index0;
+        contact.point_on_proxy_m = to_eigen(point.getPositionWorldOnB());
+        contact.point_on_mesh_m = to_eigen(point.getPositionWorldOnA());
+        contact.normal = -to_eigen(point.m_normalWorldOnB);
+      }
+      if (contact.triangle >= 0 && static_cast<std::size_t>(contact.triangle) < mesh.labels.size())
+        contact.label = mesh.labels[static_cast<std::size_t>(contact.triangle)];
+      if (contact.normal.squaredNorm() > 0.0) contact.normal.normalize();
+      contacts.push_back(contact);
+    }
+  }
+  // Manifold order follows Bullet's pair cache; sort so the report is a function of the geometry alone.
   std::sort(contacts.begin(), contacts.end(), [](const RigidContact& a, const RigidContact& b) {
     if (a.mesh != b.mesh) return a.mesh < b.mesh;
     if (a.triangle != b.triangle) return a.triangle < b.triangle;
