@@ -6,6 +6,7 @@
 #include <nlohmann/json.hpp>
 
 #include "eti/common/error.hpp"
+#include "eti/recorder/device_stream_csv.hpp"
 #include "eti/sim/builder.hpp"
 
 namespace eti::recorder {
@@ -140,6 +141,22 @@ std::unique_ptr<Simulation> make_capsule_pusher(std::string_view scene_text) {
   } catch (const nlohmann::json::exception& e) {
     throw Error(fmt::format("capsule-pusher scene: {}", e.what()));
   }
+}
+
+std::unique_ptr<InputSource> capsule_pusher_source(double duration_s, double rate_hz) {
+  DeviceStream stream;
+  stream.sensors.push_back({std::string(kCapsulePusherSensor), "em_tracker", rate_hz, {}});
+  for (int i = 0; i / rate_hz <= duration_s; ++i) {
+    const double t = i / rate_hz;
+    const sim::Pose pose = capsule_pusher_script(t);
+    SensorSample sample;
+    sample.device_time_s = 100.0 + t;
+    sample.receive_time_s = t;
+    sample.position_m = {pose.position.x(), pose.position.y(), pose.position.z()};
+    sample.orientation_wxyz = {pose.orientation.w(), pose.orientation.x(), pose.orientation.y(), pose.orientation.z()};
+    stream.samples.push_back(std::move(sample));
+  }
+  return make_stream_source(std::move(stream), "synthetic:push");
 }
 
 sim::Pose capsule_pusher_script(double t_s) {

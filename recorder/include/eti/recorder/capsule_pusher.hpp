@@ -23,6 +23,10 @@ bool is_capsule_pusher_scene(std::string_view scene_text);
 /// Builds it; throws eti::Error for a malformed scene text.
 std::unique_ptr<Simulation> make_capsule_pusher(std::string_view scene_text);
 
+/// An offline source of the scripted push: one "pusher" em_tracker at `rate_hz` for `duration_s`, device time
+/// starting at 100 s (description "synthetic:push").
+std::unique_ptr<InputSource> capsule_pusher_source(double duration_s, double rate_hz = 120.0);
+
 /// The capsule's pose at time t of a scripted push (a sweep through the block and back out), for tests and benches.
 sim::Pose capsule_pusher_script(double t_s);
 }  // namespace eti::recorder
