@@ -6,6 +6,7 @@
 #include <iostream>
 
 #include "eti/cohort/cohort.hpp"
+#include "eti/common/error.hpp"
 #include "registry.hpp"
 
 namespace {
@@ -52,7 +53,7 @@ void print_summary(const eti::cohort::CohortSummary& s, const std::string& out) 
 void add_common(CLI::App* c, Options& o) {
   c->add_option("--model", o.model, "scoring model JSON");
   c->add_option("--ratings", o.ratings, "ratings CSV(s) (any number of raters)");
-  c->add_option("-o,--out", o.out, "output folder")->required();
+  c->add_option("-o,--out", o.out, "output folder (required)");
   c->add_option("--gum-force-limit", o.gum_force_limit_N, "flag trials with gum_force_max_N above this [N]")
       ->capture_default_str();
   c->add_option("--compare-by", o.compare_by, "id column for a condition comparison in the report");
@@ -78,7 +79,7 @@ const eti::cli::Registration registration("cohort", [](CLI::App& root) {
   add_common(merge, *m);
   merge->callback([m] {
     const auto options = to_options(*m);
-    if (options.model.empty()) throw eti::Error("cohort merge: --model is required");
+    if (options.model.empty() || m->out.empty()) throw eti::Error("cohort merge: --model and -o are required");
     std::vector<std::filesystem::path> dirs(m->shard_dirs.begin(), m->shard_dirs.end());
     print_summary(eti::cohort::merge_cohort(dirs, options), m->out);
   });
@@ -86,6 +87,7 @@ const eti::cli::Registration registration("cohort", [](CLI::App& root) {
     if (merge->parsed()) return;
     if (o->inputs.empty()) throw eti::Error("cohort: give a folder of trial logs (or `eti cohort merge`)");
     const auto options = to_options(*o);
+    if (o->out.empty()) throw eti::Error("cohort: -o OUT is required");
     if (!options.shard && options.model.empty()) throw eti::Error("cohort: --model is required");
     print_summary(eti::cohort::run_cohort(options), o->out);
   });

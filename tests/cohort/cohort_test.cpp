@@ -3,8 +3,8 @@
 // ratings of two raters generated from a known rule of the trial duration (cohort/synthetic_cohort.hpp).
 #include "eti/cohort/cohort.hpp"
 
-#include <gmock/gmock.h>
 #include <fmt/format.h>
+#include <gmock/gmock.h>
 #include <gtest/gtest.h>
 
 #include <filesystem>
