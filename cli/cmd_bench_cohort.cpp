@@ -9,6 +9,7 @@
 #include "eti/cohort/cohort.hpp"
 #include "eti/cohort/synthetic_cohort.hpp"
 #include "eti/common/atomic_file.hpp"
+#include "eti/features/plot.hpp"
 #include "eti/schema/trial_log.hpp"
 #include "registry.hpp"
 
@@ -43,7 +44,7 @@ void run(const BenchOptions& o) {
   const int trials = o.trainees * o.trials_per_trainee;
   std::cout << fmt::format(
       "synthetic cohort: {} trainees x {} trials = {} logs (analytic generator, 30 Hz, "
-      "25-90 s); model {}\n",
+      "12-63 s); model {}\n",
       o.trainees, o.trials_per_trainee, trials, o.model.empty() ? "seed table 6.2 (embedded)" : o.model);
   std::cout << fmt::format("{:>8} {:>10} {:>12} {:>14}\n", "workers", "run [s]", "trials/s", "cached run [s]");
   for (unsigned workers : {1u, 2u}) {
@@ -76,6 +77,9 @@ const eti::cli::Registration registration("bench cohort", [](CLI::App& root) {
   c->add_option("--trials-per-trainee", o->trials_per_trainee)->capture_default_str();
   c->add_option("--repeats", o->repeats)->capture_default_str();
   c->add_option("--model", o->model, "scoring model")->capture_default_str();
-  c->callback([o] { run(*o); });
+  c->callback([o] {
+    run(*o);
+    eti::features::release_plot_caches();  // the process ends: leak checkers see only real leaks
+  });
 });
 }  // namespace

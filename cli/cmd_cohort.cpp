@@ -7,6 +7,7 @@
 
 #include "eti/cohort/cohort.hpp"
 #include "eti/common/error.hpp"
+#include "eti/features/plot.hpp"
 #include "registry.hpp"
 
 namespace {
@@ -82,6 +83,7 @@ const eti::cli::Registration registration("cohort", [](CLI::App& root) {
     if (options.model.empty() || m->out.empty()) throw eti::Error("cohort merge: --model and -o are required");
     std::vector<std::filesystem::path> dirs(m->shard_dirs.begin(), m->shard_dirs.end());
     print_summary(eti::cohort::merge_cohort(dirs, options), m->out);
+    eti::features::release_plot_caches();  // the process ends: leak checkers see only real leaks
   });
   c->callback([o, merge] {
     if (merge->parsed()) return;
@@ -90,6 +92,7 @@ const eti::cli::Registration registration("cohort", [](CLI::App& root) {
     if (o->out.empty()) throw eti::Error("cohort: -o OUT is required");
     if (!options.shard && options.model.empty()) throw eti::Error("cohort: --model is required");
     print_summary(eti::cohort::run_cohort(options), o->out);
+    eti::features::release_plot_caches();  // the process ends: leak checkers see only real leaks
   });
 });
 }  // namespace
