@@ -1,0 +1,40 @@
+// eti replay --verify trial.h5 [--threads N] [--from T]: deterministic re-run checked bit for bit against the log.
+#include <fmt/format.h>
+
+#include <iostream>
+
+#include "eti/common/error.hpp"
+#include "eti/recorder/simulation_factory.hpp"
+#include "eti/recorder/verify.hpp"
+#include "registry.hpp"
+
+namespace {
+struct Options {
+  std::string log;
+  bool verify = false;
+  int threads = 1;
+  double from_s = -1;
+};
+
+const eti::cli::Registration registration("replay", [](CLI::App& root) {
+  auto options = std::make_shared<Options>();
+  CLI::App* command = root.add_subcommand("replay", "Re-run a recorded trial from its log");
+  command->add_option("log", options->log, "trial log")->required();
+  command->add_flag("--verify", options->verify, "check every frame's hash, poses and probes bit for bit")->required();
+  command->add_option("--threads", options->threads, "simulation threads")->check(CLI::Range(1, 256));
+  command->add_option("--from", options->from_s, "start at this trial time (s) through the nearest snapshot");
+  command->callback([options] {
+    eti::recorder::VerifyOptions verify;
+    verify.threads = options->threads;
+    if (options->from_s >= 0) verify.from_s = options->from_s;
+    const auto result = eti::recorder::verify_log(options->log, eti::recorder::make_simulation, verify);
+    if (!result.identical) {
+      std::cerr << fmt::format("eti: replay differs: {}: {}\n", options->log, result.message);
+      throw eti::cli::ExitStatus{1};
+    }
+    std::cout << fmt::format("{}: replay identical: {}; {:.2f} s wall ({:.1f} frames/s)\n", options->log,
+                             result.message, result.wall_s,
+                             result.wall_s > 0 ? result.frames_checked / result.wall_s : 0.0);
+  });
+});
+}  // namespace
