@@ -1,0 +1,64 @@
+#pragma once
+// The interaction layer wired to the ETI scene (eti_airway): the rigid layer holds the scene's render meshes (bones
+// and upper gums blocking the proxy laryngoscope, every other part sensing, for contacts and the sight line) and
+// follows the skeleton and the soft tissue every frame; the probes read the scene's landmarks.
+//
+// Per frame, in this fixed order (seed fig. 5.10):
+//   1. update(state, sensor_scope_pose, dt): the rigid layer fetches the current meshes (rigid parts by their
+//      frames, skinned parts by skinning from the PBD clusters) and steps the proxy toward the kinematic pose;
+//   2. the caller steps the PBD scene with the laryngoscope at blade_pose_for_pbd() (the proxy's last non-colliding
+//      pose);
+//   3. measure(state_after_step): the probes of this frame.
+#include <string>
+#include <vector>
+
+#include "eti/airway/scene.hpp"
+#include "eti/interaction/probes.hpp"
+#include "eti/interaction/rigid_layer.hpp"
+
+namespace eti::interaction {
+struct SceneInteractionSettings {
+  RigidLayerSettings rigid;
+  GumStiffness gum;
+  double sight_line_max_m = 0.25;
+  /// Refit the skinned (soft) meshes every frame; off: only rigid parts follow (cheaper, sight line on rest tissue).
+  bool follow_soft_tissue = true;
+};
+
+Structure structure_of_part(eti::airway::Part part);
+
+class SceneInteraction {
+ public:
+  /// Needs a scene with a laryngoscope; throws eti::Error otherwise. `state` places the meshes initially.
+  SceneInteraction(const eti::airway::AirwayScene& scene, const eti::sim::State& state,
+                   const SceneInteractionSettings& settings = {});
+
+  /// Step 1 above. `scope_pose` is the kinematic laryngoscope (the calibrated sensor pose).
+  void update(const eti::sim::State& state, const Pose& scope_pose, double dt_s);
+  /// Where the PBD layer places the blade capsules (seed fig. 5.10).
+  Pose blade_pose_for_pbd() const { return layer_.last_non_colliding_proxy_pose(); }
+  /// Step 3 above: the probes of the frame (ETT velocity by finite difference between calls).
+  ProbeFrame measure(const eti::sim::State& state);
+  const ProbeExtras& extras() const { return extras_; }
+  /// probes/labels: the anatomy label names, indexed by ProbeFrame::sightline_label.
+  static std::vector<std::string> label_names();
+
+  RigidLayer& rigid_layer() { return layer_; }
+  const RigidLayer& rigid_layer() const { return layer_; }
+  std::int32_t mesh_of_part(eti::airway::Part part) const { return part_mesh_[static_cast<std::size_t>(part)]; }
+
+ private:
+  void follow_meshes(const eti::sim::State& state);
+
+  const eti::airway::AirwayScene& scene_;
+  SceneInteractionSettings settings_;
+  RigidLayer layer_;
+  std::vector<std::int32_t> part_mesh_;  // rigid-layer mesh id per Part (-1 absent)
+  std::vector<std::int32_t> scene_mesh_of_layer_mesh_;
+  std::vector<Eigen::Vector3d> vertex_scratch_;
+  ProbeExtras extras_;
+  bool have_previous_tip_ = false;
+  Eigen::Vector3d previous_tip_m_ = Eigen::Vector3d::Zero();
+  double previous_time_s_ = 0.0;
+};
+}  // namespace eti::interaction

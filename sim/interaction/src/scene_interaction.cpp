@@ -1,0 +1,178 @@
+#include "eti/interaction/scene_interaction.hpp"
+
+#include "eti/common/error.hpp"
+
+namespace eti::interaction {
+namespace airway = eti::airway;
+
+namespace {
+bool blocks_proxy(airway::Part part) {
+  return part == airway::Part::skull || part == airway::Part::upper_gums || part == airway::Part::mandible ||
+         part == airway::Part::neck;
+}
+
+std::vector<InstrumentCapsule> scope_capsules(const airway::AirwayScene& scene) {
+  if (!scene.laryngoscope) throw eti::Error("scene interaction: the scene has no laryngoscope");
+  std::vector<InstrumentCapsule> capsules;
+  for (const airway::PlacedCapsule& placed : scene.laryngoscope->capsules)
+    capsules.push_back({placed.local_pose, placed.capsule.radius_m, placed.capsule.half_length_m});
+  return capsules;
+}
+
+Pose frame_pose(const eti::sim::State& state, const airway::AirwayScene& scene, std::int32_t frame) {
+  if (frame >= 0 && static_cast<std::size_t>(frame) < state.frame_poses.size())
+    return state.frame_poses[static_cast<std::size_t>(frame)];
+  if (frame >= 0 && static_cast<std::size_t>(frame) < scene.rest_frame_poses.size())
+    return scene.rest_frame_poses[static_cast<std::size_t>(frame)];
+  return Pose::identity();
+}
+
+OrientedRegion region_of(const airway::OrientedBox& box) { return {box.pose, box.half_extents_m}; }
+
+Pose scope_start(const airway::AirwayScene& scene) {
+  const std::int32_t frame = scene.frames.laryngoscope;
+  if (frame >= 0 && static_cast<std::size_t>(frame) < scene.model.initial_frame_poses.size())
+    return scene.model.initial_frame_poses[static_cast<std::size_t>(frame)];
+  return Pose::identity();
+}
+}  // namespace
+
+Structure structure_of_part(airway::Part part) {
+  switch (part) {
+    case airway::Part::glottis:
+      return Structure::glottis;
+    case airway::Part::uvula:
+      return Structure::uvula;
+    case airway::Part::epiglottis:
+      return Structure::epiglottis;
+    case airway::Part::esophagus:
+      return Structure::esophagus;
+    default:
+      return Structure::other;
+  }
+}
+
+SceneInteraction::SceneInteraction(const airway::AirwayScene& scene, const eti::sim::State& state,
+                                   const SceneInteractionSettings& settings)
+    : scene_(scene),
+      settings_(settings),
+      layer_(scope_capsules(scene), settings.rigid, scope_start(scene)),
+      part_mesh_(static_cast<std::size_t>(airway::kPartCount), -1) {
+  for (std::size_t m = 0; m < scene.meshes.size(); ++m) {
+    const airway::RenderMesh& mesh = scene.meshes[m];
+    const std::int32_t id =
+        layer_.add_static_mesh(mesh.rest_mesh, blocks_proxy(mesh.part) ? MeshRole::blocking : MeshRole::sensing,
+                               std::string(airway::part_label(mesh.part)));
+    part_mesh_[static_cast<std::size_t>(mesh.part)] = id;
+    scene_mesh_of_layer_mesh_.push_back(static_cast<std::int32_t>(m));
+  }
+  follow_meshes(state);
+}
+
+void SceneInteraction::follow_meshes(const eti::sim::State& state) {
+  std::vector<Pose> clusters;
+  if (settings_.follow_soft_tissue) clusters = airway::cluster_frames(scene_.model, state);
+  for (std::size_t id = 0; id < scene_mesh_of_layer_mesh_.size(); ++id) {
+    const auto m = static_cast<std::size_t>(scene_mesh_of_layer_mesh_[id]);
+    const airway::RenderMesh& mesh = scene_.meshes[m];
+    if (mesh.rigid_frame >= 0) {
+      const auto f = static_cast<std::size_t>(mesh.rigid_frame);
+      const Pose rest = f < scene_.rest_frame_poses.size() ? scene_.rest_frame_poses[f] : Pose::identity();
+      layer_.set_static_mesh_pose(static_cast<std::int32_t>(id),
+                                  frame_pose(state, scene_, mesh.rigid_frame) * rest.inverse());
+    } else if (settings_.follow_soft_tissue) {
+      airway::pose_render_mesh(scene_, state, clusters, m, vertex_scratch_);
+      layer_.update_static_mesh_vertices(static_cast<std::int32_t>(id), vertex_scratch_);
+    }
+  }
+}
+
+void SceneInteraction::update(const eti::sim::State& state, const Pose& scope_pose, double dt_s) {
+  follow_meshes(state);
+  layer_.set_kinematic_target(scope_pose);
+  layer_.step(dt_s);
+}
+
+std::vector<std::string> SceneInteraction::label_names() {
+  std::vector<std::string> names;
+  for (int i = 0; i < airway::kPartCount; ++i) names.emplace_back(airway::part_label(static_cast<airway::Part>(i)));
+  return names;
+}
+
+ProbeFrame SceneInteraction::measure(const eti::sim::State& state) {
+  ProbeFrame frame;
+  const airway::LaryngoscopeGeometry& scope = *scene_.laryngoscope;
+  const airway::Landmarks landmarks = airway::current_landmarks(scene_, state);
+  const Pose kinematic = layer_.kinematic_pose();
+  const Pose proxy = layer_.proxy_pose();
+  const Pose head = frame_pose(state, scene_, scene_.frames.head);
+  const Pose initial_head = scene_.frames.head >= 0
+                                ? scene_.model.initial_frame_poses[static_cast<std::size_t>(scene_.frames.head)]
+                                : Pose::identity();
+
+  // Gums: the kinematic blade's penetration where the proxy touches the upper-gum mesh.
+  const GumProbe gum = gum_probe(layer_.contacts(), mesh_of_part(airway::Part::upper_gums), kinematic, proxy,
+                                 scope.tip_m, settings_.gum);
+  frame.gum_penetration_m = gum.penetration_m;
+  frame.gum_force_N = gum.force_N;
+  extras_.gum_colour = gum.colour;
+
+  // The blade the user sees is where the PBD layer puts it: the proxy's last non-colliding pose.
+  const Pose blade = layer_.last_non_colliding_proxy_pose();
+  frame.blade_tip_position_m = blade.apply(scope.tip_m);
+  Eigen::Vector3d into_mouth = landmarks.oral_axis.direction.normalized();
+  if (into_mouth.dot(landmarks.glottis_center_m - landmarks.mouth_entry_m) < 0.0) into_mouth = -into_mouth;
+  frame.insertion_depth_m = insertion_depth_m(frame.blade_tip_position_m, landmarks.mouth_entry_m, into_mouth);
+  frame.blade_in_mouth = frame.insertion_depth_m > 0.0 ? 1 : 0;
+  const BladeAngles angles = blade_angles_in_head(head, blade);
+  frame.blade_yaw_rad = angles.yaw_rad;
+  frame.blade_pitch_rad = angles.pitch_rad;
+  frame.blade_roll_rad = angles.roll_rad;
+
+  // Sight line from the blade light, and the glottic opening it gives.
+  const Pose light = blade * scope.tip_camera;
+  const SightLine line = sight_line(layer_, light, settings_.sight_line_max_m);
+  frame.sightline_hit_m = line.point_m;
+  frame.sightline_label = line.hit ? line.label : -1;
+  // Long axis: anterior commissure (top: seen last, when the view is complete) to the midpoint of the vocal
+  // processes (bottom: the posterior end, seen first); a vocal process fixes the plane.
+  GlottisPivots pivots;
+  pivots.top_m = landmarks.glottis_points_m[0];
+  pivots.side_m = landmarks.glottis_points_m[1];
+  pivots.bottom_m = 0.5 * (landmarks.glottis_points_m[1] + landmarks.glottis_points_m[2]);
+  frame.glottic_opening_frac =
+      glottic_opening_fraction(pivots, light.position, light.rotate(Eigen::Vector3d::UnitX()).normalized());
+
+  if (scene_.shapes.blade_capsules.size() >= 3 && scene_.bodies.epiglottis.count > 0) {
+    const std::int32_t distal = scene_.shapes.blade_capsules[2];
+    frame.blade_on_epiglottis = shapes_touch_particles(state.contacts, std::span(&distal, 1),
+                                                       scene_.bodies.epiglottis.first, scene_.bodies.epiglottis.count)
+                                    ? 1
+                                    : 0;
+  }
+
+  if (scene_.ett && scene_.bodies.ett.count > 0) {
+    const Eigen::Vector3d tip = airway::ett_tip(scene_, state);
+    frame.ett_tip_position_m = tip;
+    if (have_previous_tip_ && state.time_s > previous_time_s_)
+      frame.ett_tip_velocity_m_per_s = (tip - previous_tip_m_) / (state.time_s - previous_time_s_);
+    have_previous_tip_ = true;
+    previous_tip_m_ = tip;
+    previous_time_s_ = state.time_s;
+    const EttRegions regions{region_of(landmarks.airway_box), region_of(landmarks.esophagus_box)};
+    const std::vector<Eigen::Vector3d> tip_point{tip};
+    const std::vector<std::int32_t> tip_index{0};
+    const EttPlacement placement = ett_placement(regions, tip_point, tip_index);
+    frame.ett_in_airway = placement == EttPlacement::airway ? 1 : 0;
+    frame.ett_in_esophagus = placement == EttPlacement::esophagus ? 1 : 0;
+    frame.ett_in_mouth = insertion_depth_m(tip, landmarks.mouth_entry_m, into_mouth) > 0.0 ? 1 : 0;
+  }
+
+  extras_.head_angle_rad = head_angle_rad(initial_head, head, Eigen::Vector3d::UnitY());
+  extras_.oral_pharyngeal_angle_rad =
+      axis_angle_rad(landmarks.oral_axis.direction, landmarks.pharyngeal_axis.direction);
+  extras_.pharyngeal_laryngeal_angle_rad =
+      axis_angle_rad(landmarks.pharyngeal_axis.direction, landmarks.laryngeal_axis.direction);
+  return frame;
+}
+}  // namespace eti::interaction

@@ -1,0 +1,85 @@
+// The adapter on the built-in term scene: labels reach the sight line, landmarks reach the glottic opening, and the
+// proxy laryngoscope stays out of the upper gums while the kinematic one is pushed into them.
+#include "eti/interaction/scene_interaction.hpp"
+
+#include <gtest/gtest.h>
+
+#include <Eigen/Geometry>
+
+#include "eti/geometry/mesh_builders.hpp"
+#include "eti/schema/scene.hpp"
+
+namespace ei = eti::interaction;
+namespace airway = eti::airway;
+
+namespace {
+const airway::AirwayScene& term_scene() {
+  static const airway::AirwayScene scene = airway::build_airway_scene(
+      eti::schema::parse_scene(eti::schema::builtin_scene_text("term-default"), "term-default"));
+  return scene;
+}
+
+// A ray that starts 2 mm outside a vertex of `part` on its outward normal, in the open airway and outside every
+// part (so nothing else is in between), and looks back at it.
+std::pair<Eigen::Vector3d, Eigen::Vector3d> ray_onto(const airway::AirwayScene& scene, airway::Part part) {
+  const auto& mesh = scene.meshes[static_cast<std::size_t>(part)].rest_mesh;
+  const auto normals = eti::geometry::vertex_normals(mesh);
+  for (std::size_t v = 0; v < mesh.vertices.size(); v += 7) {
+    const Eigen::Vector3d origin = mesh.vertices[v] + 0.002 * normals[v];
+    bool clear = scene.anatomy.lumen_signed_distance(origin) < -0.0005;
+    for (int other = 0; clear && other < airway::kPartCount; ++other)
+      clear = scene.anatomy.signed_distance(static_cast<airway::Part>(other), origin) > 0.0005;
+    if (clear) return {origin, -normals[v]};
+  }
+  ADD_FAILURE() << "no clear vertex on " << airway::part_label(part);
+  return {Eigen::Vector3d::Zero(), Eigen::Vector3d::UnitX()};
+}
+}  // namespace
+
+TEST(SceneInteraction, SightLineNamesTheScenesStructures) {
+  const airway::AirwayScene& scene = term_scene();
+  const eti::sim::State state = eti::sim::initial_state(scene.model);
+  ei::SceneInteraction interaction(scene, state);
+  EXPECT_EQ(ei::SceneInteraction::label_names().size(), static_cast<std::size_t>(airway::kPartCount));
+  for (airway::Part part : {airway::Part::glottis, airway::Part::uvula, airway::Part::epiglottis,
+                            airway::Part::esophagus, airway::Part::tongue}) {
+    const auto [origin, direction] = ray_onto(scene, part);
+    const auto hit = interaction.rigid_layer().ray_cast(origin, direction, 0.01);
+    ASSERT_TRUE(hit.has_value()) << airway::part_label(part);
+    EXPECT_EQ(hit->label, static_cast<std::int32_t>(part)) << airway::part_label(part);
+    EXPECT_STREQ(ei::structure_name(ei::structure_of_part(static_cast<airway::Part>(hit->label))),
+                 ei::structure_name(ei::structure_of_part(part)));
+    EXPECT_NEAR(hit->distance_m, 0.002, 5e-4);
+  }
+}
+
+TEST(SceneInteraction, GlotticOpeningFromTheScenesPivots) {
+  const airway::AirwayScene& scene = term_scene();
+  const auto& g = scene.anatomy.landmarks.glottis_points_m;
+  ei::GlottisPivots pivots{g[0], g[1], 0.5 * (g[1] + g[2])};
+  const Eigen::Vector3d eye = scene.anatomy.landmarks.mouth_entry_m;
+  auto opening = [&](const Eigen::Vector3d& target) {
+    return ei::glottic_opening_fraction(pivots, eye, (target - eye).normalized());
+  };
+  EXPECT_NEAR(opening(pivots.top_m), 1.0, 1e-9);
+  EXPECT_NEAR(opening(0.5 * (pivots.top_m + pivots.bottom_m)), 0.5, 1e-9);
+  EXPECT_NEAR(opening(pivots.bottom_m), 0.0, 1e-9);
+}
+
+TEST(SceneInteraction, ProbesOfAFrameAreFiniteAndTheProxyFollows) {
+  const airway::AirwayScene& scene = term_scene();
+  eti::sim::State state = eti::sim::initial_state(scene.model);
+  ei::SceneInteraction interaction(scene, state);
+  const ei::Pose start = interaction.rigid_layer().kinematic_pose();
+  ei::Pose target = start;
+  target.position += Eigen::Vector3d(0.0, 0.0, 0.002);
+  for (int i = 0; i < 10; ++i) interaction.update(state, target, 1.0 / 60.0);
+  const ei::ProbeFrame frame = interaction.measure(state);
+  EXPECT_TRUE(frame.blade_tip_position_m.allFinite());
+  EXPECT_TRUE(std::isfinite(frame.blade_pitch_rad) && std::isfinite(frame.glottic_opening_frac));
+  EXPECT_GE(frame.glottic_opening_frac, 0.0);
+  EXPECT_LE(frame.glottic_opening_frac, 1.0);
+  EXPECT_GE(frame.gum_force_N, 0.0);
+  EXPECT_NEAR(interaction.extras().head_angle_rad, 0.0, 1e-12);  // initial pose
+  EXPECT_LT(interaction.rigid_layer().max_blocking_penetration_m(), 1e-3);
+}
