@@ -8,6 +8,7 @@
 #include <gtest/gtest.h>
 
 #include <filesystem>
+#include <nlohmann/json.hpp>
 
 #include "eti/cohort/agreement.hpp"
 #include "eti/cohort/synthetic_cohort.hpp"
@@ -91,6 +92,38 @@ TEST_F(CohortRun, FlagsEsophagealPlacementExcessiveForceAndTheUnreadableLog) {
   // Peak gum force 4 N x (1 + 2 (1 - skill)) > 10 N only for the least skilled (skill < 0.25).
   EXPECT_THAT(flags, HasSubstr("S01-T01,S01,excessive_gum_force"));
   EXPECT_THAT(flags, ::testing::Not(HasSubstr("S10-T05,S10,excessive_gum_force")));
+}
+
+TEST_F(CohortRun, FlagsFeaturesOutsideTheModelsTrainingRange) {
+  // The seed model with a training range of trial_time_s of [0, 30] s: longer trials are extrapolations.
+  nlohmann::json model =
+      nlohmann::json::parse(eti::read_text_file(fs::path(ETI_SOURCE_DIR) / "models" / "seed-table-6.2.json"));
+  bool set = false;
+  for (auto& feature : model.at("features"))
+    if (feature.at("name") == "trial_time_s") {
+      feature["training_min"] = 0.0;
+      feature["training_max"] = 30.0;
+      set = true;
+    }
+  ASSERT_TRUE(set);
+  eti::write_text_atomically(dir() / "ranged-model.json", model.dump());
+  auto o = options_for(dir() / "logs", dir() / "ranged");
+  o.model = dir() / "ranged-model.json";
+  o.cache = dir() / "out" / "cache";
+  const auto summary = eti::cohort::run_cohort(o);
+  EXPECT_EQ(summary.cached, 50u);
+  const auto rows = eti::features::parse_features_csv(eti::read_text_file(dir() / "ranged" / "features.csv"));
+  const std::string flags = eti::read_text_file(dir() / "ranged" / "flags.csv");
+  int outside = 0;
+  for (const auto& row : rows) {
+    if (!row.log_error.empty()) continue;
+    const bool beyond = *row[eti::features::Feature::trial_time_s] > 30.0;
+    outside += beyond;
+    EXPECT_EQ(flags.find(row.trial_id + "," + row.subject_id + ",extrapolated") != std::string::npos, beyond)
+        << row.trial_id;
+  }
+  EXPECT_GT(outside, 5);
+  EXPECT_LT(outside, 45);
 }
 
 TEST_F(CohortRun, RaterAgreementMatchesTheKnownRule) {
