@@ -35,8 +35,9 @@ TEST(BootstrapPairedP, KnownLimits) {
 }
 
 TEST(CompareConditions, MeanSdOverTrialsAndPairsOverSubjects) {
-  // A: 10, 20 (S1), 30 (S2) -> mean 20, SD 10. B: 12 (S1), 40 (S2), 50 (S3, unpaired) -> mean 34, SD sqrt((22² + 6² + 16²)/2) = sqrt(388).
-  // Paired subject means: S1 15 - 12 = 3, S2 30 - 40 = -10 -> mean difference -3.5 over 2 subjects.
+  // A: 10, 20 (S1), 30 (S2) -> mean 20, SD 10. B: 12 (S1), 40 (S2), 50 (S3, unpaired) -> mean 34, SD sqrt((22² + 6² +
+  // 16²)/2) = sqrt(388). Paired subject means: S1 15 - 12 = 3, S2 30 - 40 = -10 -> mean difference -3.5 over 2
+  // subjects.
   const std::vector<FeatureRow> rows = {row("S1", "A", 10), row("S1", "A", 20), row("S2", "A", 30),
                                         row("S1", "B", 12), row("S2", "B", 40), row("S3", "B", 50)};
   const auto result = eti::cohort::compare_conditions(rows, {"condition", "A", "B", 500, 1});
