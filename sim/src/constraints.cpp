@@ -51,14 +51,10 @@ void project_distance_list(const std::vector<DistanceConstraint>& list, const Mo
   });
 }
 
+}  // namespace
+
 /// Gradients of the signed dihedral angle (Bridson et al. 2003 bending modes; sign checked against finite
 /// differences in the tests).
-struct DihedralGradient {
-  double angle;
-  Eigen::Vector3d g_wing_a, g_wing_b, g_edge_a, g_edge_b;
-  bool valid;
-};
-
 DihedralGradient dihedral_with_gradient(const Eigen::Vector3d& x1, const Eigen::Vector3d& x2, const Eigen::Vector3d& x3,
                                         const Eigen::Vector3d& x4) {
   DihedralGradient r{};
@@ -74,7 +70,7 @@ DihedralGradient dihedral_with_gradient(const Eigen::Vector3d& x1, const Eigen::
   }
   // atan2 is invariant to the common positive factor 1 / (|n1| |n2|), so neither normal needs normalising.
   const double inverse_e = 1.0 / e_length;
-  r.angle = std::atan2(n1.cross(n2).dot(e) * inverse_e, n1.dot(n2));
+  r.angle = fast_atan2(n1.cross(n2).dot(e) * inverse_e, n1.dot(n2));
   const Eigen::Vector3d a = n1 / n1_sq;
   const Eigen::Vector3d b = n2 / n2_sq;
   r.g_wing_a = -e_length * a;
@@ -91,7 +87,6 @@ double wrap_angle(double angle) {
   if (angle <= -pi) return angle + 2.0 * pi;
   return angle;
 }
-}  // namespace
 
 double dihedral_angle(const Eigen::Vector3d& wing_a, const Eigen::Vector3d& wing_b, const Eigen::Vector3d& edge_a,
                       const Eigen::Vector3d& edge_b) {

@@ -76,47 +76,57 @@ void project_fluid_density(SubstepContext& ctx) {
                         fluid.rest_density_kg_per_m3;  // m / rho_0: the gradient scale of C_i
   const double epsilon = fluid.relaxation * model.fluid_gradient_scale;
   const double tensile_scale = fluid.tensile_k / model.fluid_gradient_scale;
+  const double dq = fluid.tensile_dq_ratio * kernels.h;
+  const double w_dq = kernels.poly6(dq * dq);
+  const int integer_n = fluid.tensile_n == 4.0 ? 4 : 0;  // the usual n = 4 without std::pow in the inner loop
+  const auto& offsets = ws.fluid_neighbours.offsets;
+  const auto& neighbours = ws.fluid_neighbours.indices;
+  // Pass 1 (one sweep over each row's neighbours): density, lambda, and per pair the spiky gradient and the tensile
+  // term, kept for pass 2 (the positions do not change between the passes: Jacobi).
   parallel_for(rows, ctx.threads, [&](std::int64_t r) {
     const auto row = static_cast<std::size_t>(r);
     const auto i = static_cast<std::size_t>(ws.fluid_rows[row]);
-    const double density = density_at(model, ws, kernels, p, row);
+    double sum = kernels.poly6(0.0);
+    Eigen::Vector3d gradient_i = Eigen::Vector3d::Zero();
+    double sum_sq = 0.0;
+    for (auto k = static_cast<std::size_t>(offsets[row]); k < static_cast<std::size_t>(offsets[row + 1]); ++k) {
+      const auto j = static_cast<std::size_t>(neighbours[k]);
+      const Eigen::Vector3d delta = p[i] - p[j];
+      const double distance_sq = delta.squaredNorm();
+      const double w_ij = kernels.poly6(distance_sq);
+      sum += w_ij;
+      const Eigen::Vector3d g = pair_gradient(kernels, delta, std::sqrt(distance_sq), i, j);
+      ws.fluid_pair_gradients[k] = g;
+      double s_corr = 0.0;
+      if (tensile_scale > 0.0) {
+        const double ratio = w_ij / w_dq;
+        s_corr =
+            -tensile_scale * (integer_n == 4 ? (ratio * ratio) * (ratio * ratio) : std::pow(ratio, fluid.tensile_n));
+      }
+      ws.fluid_pair_tensile[k] = s_corr;
+      const Eigen::Vector3d scaled = volume * g;
+      gradient_i += scaled;
+      sum_sq += scaled.squaredNorm();
+    }
+    const double density = model.masses_kg[i] * sum;
     ws.fluid_densities[row] = density;
     const double c = density / fluid.rest_density_kg_per_m3 - 1.0;
     if (c <= 0.0) {
       ws.fluid_lambdas[row] = 0.0;
       return;
     }
-    Eigen::Vector3d gradient_i = Eigen::Vector3d::Zero();
-    double sum_sq = 0.0;
-    for_each_fluid_neighbour(ws, row, [&](std::size_t j) {
-      const Eigen::Vector3d delta = p[i] - p[j];
-      const Eigen::Vector3d g = volume * pair_gradient(kernels, delta, delta.norm(), i, j);
-      gradient_i += g;
-      sum_sq += g.squaredNorm();
-    });
     sum_sq += gradient_i.squaredNorm();
     ws.fluid_lambdas[row] = -c / (sum_sq + epsilon);
   });
-  const double dq = fluid.tensile_dq_ratio * kernels.h;
-  const double w_dq = kernels.poly6(dq * dq);
-  const int integer_n = fluid.tensile_n == 4.0 ? 4 : 0;  // the usual n = 4 without std::pow in the inner loop
+  // Pass 2: corrections from the cached pair terms (no square roots, no kernels).
   parallel_for(rows, ctx.threads, [&](std::int64_t r) {
     const auto row = static_cast<std::size_t>(r);
-    const auto i = static_cast<std::size_t>(ws.fluid_rows[row]);
     const double lambda_i = ws.fluid_lambdas[row];
     Eigen::Vector3d correction = Eigen::Vector3d::Zero();
-    for_each_fluid_neighbour(ws, row, [&](std::size_t j) {
-      const Eigen::Vector3d delta = p[i] - p[j];
-      const double distance_sq = delta.squaredNorm();
-      double s_corr = 0.0;
-      if (tensile_scale > 0.0) {
-        const double ratio = kernels.poly6(distance_sq) / w_dq;
-        s_corr =
-            -tensile_scale * (integer_n == 4 ? (ratio * ratio) * (ratio * ratio) : std::pow(ratio, fluid.tensile_n));
-      }
-      const double lambda_j = ws.fluid_lambdas[static_cast<std::size_t>(ws.fluid_row_of_particle[j])];
-      correction += (lambda_i + lambda_j + s_corr) * pair_gradient(kernels, delta, std::sqrt(distance_sq), i, j);
-    });
+    for (auto k = static_cast<std::size_t>(offsets[row]); k < static_cast<std::size_t>(offsets[row + 1]); ++k) {
+      const double lambda_j = ws.fluid_lambdas[static_cast<std::size_t>(ws.fluid_neighbour_rows[k])];
+      correction += (lambda_i + lambda_j + ws.fluid_pair_tensile[k]) * ws.fluid_pair_gradients[k];
+    }
     ws.deltas_fluid[row] = volume * correction;
   });
   parallel_for(rows, ctx.threads, [&](std::int64_t r) {

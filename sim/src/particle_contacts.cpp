@@ -48,6 +48,14 @@ void find_particle_neighbours(SubstepContext& ctx) {
           return (phases[static_cast<std::size_t>(j)].flags & phase_flags::fluid) &&
                  (p[static_cast<std::size_t>(i)] - p[static_cast<std::size_t>(j)]).squaredNorm() < reach_sq;
         });
+    const std::size_t pairs = ws.fluid_neighbours.indices.size();
+    ws.fluid_neighbour_rows.resize(pairs);
+    ws.fluid_pair_gradients.resize(pairs);
+    ws.fluid_pair_tensile.resize(pairs);
+    parallel_for(static_cast<std::int64_t>(pairs), ctx.threads, [&](std::int64_t k) {
+      ws.fluid_neighbour_rows[static_cast<std::size_t>(k)] =
+          ws.fluid_row_of_particle[static_cast<std::size_t>(ws.fluid_neighbours.indices[static_cast<std::size_t>(k)])];
+    });
   }
 }
 

@@ -25,8 +25,25 @@ struct PhaseFailure {
 };
 
 // constraints.cpp: distance, particle attachment, bending and frame attachment projections (coloured Gauss-Seidel).
-void project_distances(SubstepContext& ctx);
+void project_distances(SubstepContext& ctx);  // coloured (kept for reference; the solver uses the plan below)
 void project_bendings(SubstepContext& ctx);
+/// gauss_seidel.cpp: builds Workspace::gauss_seidel from the model; one iteration over distances, attachments and
+/// bendings; zeroing and storing their multipliers (State's lists) around a substep.
+void plan_gauss_seidel(const Model& model, Workspace& ws);
+void project_gauss_seidel(SubstepContext& ctx);
+void reset_gauss_seidel_lambdas(Workspace& ws);
+void store_gauss_seidel_lambdas(SubstepContext& ctx);
+/// Dihedral angle and its gradient (shared by the coloured and the planned solver).
+struct DihedralGradient {
+  double angle;
+  Eigen::Vector3d g_wing_a, g_wing_b, g_edge_a, g_edge_b;
+  bool valid;
+};
+DihedralGradient dihedral_with_gradient(const Eigen::Vector3d& x1, const Eigen::Vector3d& x2, const Eigen::Vector3d& x3,
+                                        const Eigen::Vector3d& x4);
+double wrap_angle(double angle);
+/// atan2 within 2 ulp of libm (0 for (0, 0)), the same bits on every machine.
+double fast_atan2(double y, double x);
 void project_frame_attachments(SubstepContext& ctx);
 void compute_constraint_residuals(const Model& model, State& state, const Parallelism& threads);
 /// Signed dihedral angle of a bending constraint's four points (rad, in (-pi, pi]); exposed for tests.

@@ -71,6 +71,8 @@ void prepare(const Model& model, Workspace& ws) {
     ws.contact_slots.resize(n * static_cast<std::size_t>(model.settings.max_shape_contacts_per_particle));
     ws.contact_counts.assign(n, 0);
   }
+  if (!model.distances.empty() || !model.particle_attachments.empty() || !model.bendings.empty())
+    detail::plan_gauss_seidel(model, ws);
   if (!model.clusters.empty()) {
     ws.member_goals.resize(model.clusters.members.size());
     ws.cluster_status.resize(model.clusters.size());
@@ -95,10 +97,9 @@ SolverStatus fail(State& state, SolverStatus status, std::string message) {
   return status;
 }
 
+/// Distance, attachment and bending multipliers live in the Gauss-Seidel plan during the substeps and are stored in
+/// the State after the last one (rows that can never move keep 0).
 void reset_lambdas(State& state) {
-  std::fill(state.distance_lambdas.begin(), state.distance_lambdas.end(), 0.0);
-  std::fill(state.attachment_lambdas.begin(), state.attachment_lambdas.end(), 0.0);
-  std::fill(state.bending_lambdas.begin(), state.bending_lambdas.end(), 0.0);
   std::fill(state.frame_attachment_lambdas.begin(), state.frame_attachment_lambdas.end(), 0.0);
 }
 }  // namespace
@@ -114,6 +115,8 @@ SolverStatus step(const Model& model, State& state, const StepInputs& inputs, co
   prepare(model, ws);
   const detail::Parallelism threads{options.threads > 0 ? options.threads : omp_get_max_threads(),
                                     options.min_parallel_items};
+  // Loops of a few flops per particle (prediction, checks, velocity update) only pay for a team when very long.
+  const detail::Parallelism light{threads.threads, 32 * options.min_parallel_items};
   if (detail::remove_fluid(model, state, inputs.fluid_removals)) ws.lists_stale = true;
   const SolverSettings& settings = model.settings;
   const double h = model.substep_dt_s();
@@ -146,7 +149,7 @@ SolverStatus step(const Model& model, State& state, const StepInputs& inputs, co
     // follow frames.
     auto phase_started = Clock::now();
     const auto& active = state.particle_active;
-    detail::parallel_for(n, threads, [&](std::int64_t k) {
+    detail::parallel_for(n, light, [&](std::int64_t k) {
       const auto i = static_cast<std::size_t>(k);
       if (w[i] > 0.0 && active[i]) {
         v[i] += h * settings.gravity_m_per_s2;
@@ -159,12 +162,13 @@ SolverStatus step(const Model& model, State& state, const StepInputs& inputs, co
       p[static_cast<std::size_t>(binding.particle)] =
           ws.substep_end_frames[static_cast<std::size_t>(binding.frame)].apply(binding.local_offset_m);
     const std::int64_t wild = detail::parallel_first_failure(
-        n, threads, [&](std::int64_t k) { return !p[static_cast<std::size_t>(k)].allFinite(); });
+        n, light, [&](std::int64_t k) { return !p[static_cast<std::size_t>(k)].allFinite(); });
     if (wild >= 0)
       return fail(
           state, SolverStatus::non_finite,
           fmt::format("particle {} predicted a non-finite position in frame {} substep {}", wild, state.frame, s));
     reset_lambdas(state);
+    detail::reset_gauss_seidel_lambdas(ws);
 
     if (!model.shapes.empty()) {
       detail::update_shape_poses(ctx);
@@ -175,8 +179,7 @@ SolverStatus step(const Model& model, State& state, const StepInputs& inputs, co
 
     phase_started = Clock::now();
     for (int iteration = 0; iteration < settings.iterations; ++iteration) {
-      if (!model.distances.empty() || !model.particle_attachments.empty()) detail::project_distances(ctx);
-      if (!model.bendings.empty()) detail::project_bendings(ctx);
+      if (!ws.gauss_seidel.distances.empty() || !ws.gauss_seidel.bendings.empty()) detail::project_gauss_seidel(ctx);
       if (!model.frame_attachments.empty()) detail::project_frame_attachments(ctx);
       if (!model.clusters.empty()) {
         const detail::PhaseFailure failure = detail::project_clusters(ctx);
@@ -187,12 +190,13 @@ SolverStatus step(const Model& model, State& state, const StepInputs& inputs, co
       if (model.particle_collisions) detail::project_particle_contacts(ctx);
       if (!model.shapes.empty()) detail::project_shape_contacts(ctx);
     }
+    if (s + 1 == settings.substeps) detail::store_gauss_seidel_lambdas(ctx);  // State keeps the last substep's
     timing.constraints_ms += elapsed_ms(phase_started);
 
     // Velocity update; nothing is committed if any particle went non-finite or too fast.
     phase_started = Clock::now();
     const double max_speed_sq = settings.max_speed_m_per_s * settings.max_speed_m_per_s;
-    const std::int64_t bad = detail::parallel_first_failure(n, threads, [&](std::int64_t k) {
+    const std::int64_t bad = detail::parallel_first_failure(n, light, [&](std::int64_t k) {
       const auto i = static_cast<std::size_t>(k);
       const Eigen::Vector3d velocity = (p[i] - x[i]) / h;
       return !p[i].allFinite() || !velocity.allFinite() || velocity.squaredNorm() > max_speed_sq;
@@ -208,7 +212,7 @@ SolverStatus step(const Model& model, State& state, const StepInputs& inputs, co
                   fmt::format("particle {} reached {:.3g} m/s (limit {:.3g} m/s) in frame {} substep {}", bad,
                               velocity.norm(), settings.max_speed_m_per_s, state.frame, s));
     }
-    detail::parallel_for(n, threads, [&](std::int64_t k) {
+    detail::parallel_for(n, light, [&](std::int64_t k) {
       const auto i = static_cast<std::size_t>(k);
       v[i] = w[i] > 0.0 ? Eigen::Vector3d(damping * (p[i] - x[i]) / h) : Eigen::Vector3d((p[i] - x[i]) / h);
       x[i] = p[i];

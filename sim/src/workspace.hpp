@@ -6,6 +6,7 @@
 
 #include "eti/geometry/aabb.hpp"
 #include "eti/sim/model.hpp"
+#include "gauss_seidel.hpp"
 #include "spatial_hash.hpp"
 
 namespace eti::sim::detail {
@@ -28,6 +29,7 @@ struct Workspace {
   std::vector<Pose> substep_begin_frames;       // ... at the start of the current substep
   std::vector<Pose> substep_end_frames;         // ... at its end
   std::vector<std::int32_t> frame_of_particle;  // per kinematic binding, resolved
+  GaussSeidelPlan gauss_seidel;                 // distances, particle attachments, bendings
 
   // Shapes (only when the model has shapes).
   std::vector<Pose> shape_begin_poses;
@@ -57,5 +59,10 @@ struct Workspace {
   std::vector<Eigen::Vector3d> deltas_fluid;
   std::vector<std::int32_t> fluid_rows;             // the active fluid particles (ascending): one row each
   std::vector<std::int32_t> fluid_row_of_particle;  // -1 for non-fluid or inactive particles
+  // Per fluid neighbour pair (like fluid_neighbours.indices): the neighbour's row, and the spiky gradient and tensile
+  // term of the last density pass.
+  std::vector<std::int32_t> fluid_neighbour_rows;
+  std::vector<Eigen::Vector3d> fluid_pair_gradients;
+  std::vector<double> fluid_pair_tensile;
 };
 }  // namespace eti::sim::detail

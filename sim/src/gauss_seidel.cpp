@@ -1,0 +1,236 @@
+// Block Gauss-Seidel over distance, particle-attachment and bending constraints (see gauss_seidel.hpp): packed rows,
+// no per-constraint indirection, one parallel region and two barriers per iteration.
+#include <omp.h>
+
+#include <algorithm>
+#include <cmath>
+#include <numbers>
+
+#include "solver_parts.hpp"
+
+namespace eti::sim::detail {
+namespace {
+/// Blocks depend on the particle count only (never on threads): about 1,024 particles each, at most 8.
+int block_count_for(std::size_t particles) { return static_cast<int>(std::clamp<std::size_t>(particles / 1024, 1, 8)); }
+
+/// atan(x) for x >= 0 (Cephes atan: reduction to |x| <= 0.66 and a 4/5 rational approximation; within 2 ulp of
+/// libm, checked in the tests). Written out because libm's atan2 was a quarter of the cloth's time, and this one
+/// gives the same bits on every machine.
+inline double atan_nonnegative(double x) {
+  constexpr double pi = std::numbers::pi;
+  double base = 0.0;
+  if (x > 2.414213562373095) {  // tan(3 pi / 8)
+    base = 0.5 * pi;
+    x = -1.0 / x;
+  } else if (x > 0.66) {
+    base = 0.25 * pi;
+    x = (x - 1.0) / (x + 1.0);
+  }
+  const double z = x * x;
+  const double p =
+      (((-8.750608600031904122785e-1 * z - 1.615753718733365076637e1) * z - 7.500855792314704667340e1) * z -
+       1.228866684490136173410e2) *
+          z -
+      6.485021904942025371773e1;
+  const double q =
+      ((((z + 2.485846490142306297962e1) * z + 1.650270098316988542046e2) * z + 4.328810604912902668951e2) * z +
+       4.853903996359136964868e2) *
+          z +
+      1.945506571482613964425e2;
+  return base + (x + x * z * p / q);
+}
+}  // namespace
+
+double fast_atan2(double y, double x) {
+  constexpr double pi = std::numbers::pi;
+  const double ay = std::abs(y);
+  const double ax = std::abs(x);
+  if (!(ax > 0.0) && !(ay > 0.0)) return 0.0;
+  double angle = ax >= ay ? atan_nonnegative(ay / ax) : 0.5 * pi - atan_nonnegative(ax / ay);
+  if (x < 0.0) angle = pi - angle;
+  return y < 0.0 ? -angle : angle;
+}
+
+namespace {
+inline double increment(bool pbd, double value, double c, double gradient_weight, double lambda, double inverse_h2) {
+  if (pbd) return -value * c / gradient_weight;
+  const double alpha_tilde = value * inverse_h2;
+  return (-c - alpha_tilde * lambda) / (gradient_weight + alpha_tilde);
+}
+
+inline void project_distance(const PackedDistance& d, double& lambda, Eigen::Vector3d* p, double inverse_h2) {
+  const double weight = d.w_a + d.w_b;
+  const Eigen::Vector3d delta = p[d.a] - p[d.b];
+  const double length = delta.norm();
+  if (length < 1e-12) return;  // direction undefined; neighbours will separate them
+  const double c = length - d.rest_m;
+  const bool stretched = c > 0.0;
+  const double dl = increment(stretched ? d.stretch_pbd : d.compress_pbd,
+                              stretched ? d.stretch_value : d.compress_value, c, weight, lambda, inverse_h2);
+  lambda += dl;
+  const Eigen::Vector3d correction = (dl / length) * delta;
+  if (d.w_a > 0.0) p[d.a] += d.w_a * correction;
+  if (d.w_b > 0.0) p[d.b] -= d.w_b * correction;
+}
+
+/// The dihedral angle's gradient (Bridson et al. 2003, as dihedral_with_gradient) as coefficients on the two
+/// unnormalised triangle normals: g1 = c1 n1, g2 = c2 n2 (|g1|^2 = c1^2 |n1|^2 without forming g1), g3 and g4 as
+/// combinations of n1 and n2.
+inline void project_bending(const PackedBending& bc, double& lambda, Eigen::Vector3d* p, double inverse_h2) {
+  const Eigen::Vector3d& x1 = p[bc.i1];
+  const Eigen::Vector3d& x2 = p[bc.i2];
+  const Eigen::Vector3d& x3 = p[bc.i3];
+  const Eigen::Vector3d& x4 = p[bc.i4];
+  const Eigen::Vector3d e = x4 - x3;
+  const Eigen::Vector3d d13 = x1 - x3;
+  const Eigen::Vector3d d14 = x1 - x4;
+  const Eigen::Vector3d d23 = x2 - x3;
+  const Eigen::Vector3d d24 = x2 - x4;
+  const Eigen::Vector3d n1 = d13.cross(d14);
+  const Eigen::Vector3d n2 = d24.cross(d23);
+  const double e_sq = e.squaredNorm();
+  const double n1_sq = n1.squaredNorm();
+  const double n2_sq = n2.squaredNorm();
+  if (e_sq < 1e-24 || n1_sq < 1e-24 || n2_sq < 1e-24) return;
+  const double e_length = std::sqrt(e_sq);
+  // atan2 is invariant to a common positive factor: (n1 x n2).e / |e| against n1.n2, times |e|.
+  const double angle = fast_atan2(n1.cross(n2).dot(e), n1.dot(n2) * e_length);
+  // One division for the three reciprocals.
+  const double inverse_all = 1.0 / (e_length * n1_sq * n2_sq);
+  const double inverse_e = inverse_all * n1_sq * n2_sq;
+  const double inverse_n1 = inverse_all * e_length * n2_sq;
+  const double inverse_n2 = inverse_all * e_length * n1_sq;
+  const double c1 = -e_length * inverse_n1;
+  const double c2 = -e_length * inverse_n2;
+  const double s31 = -d14.dot(e) * inverse_e * inverse_n1;
+  const double s32 = -d24.dot(e) * inverse_e * inverse_n2;
+  const double s41 = d13.dot(e) * inverse_e * inverse_n1;
+  const double s42 = d23.dot(e) * inverse_e * inverse_n2;
+  const Eigen::Vector3d g3 = s31 * n1 + s32 * n2;
+  const Eigen::Vector3d g4 = s41 * n1 + s42 * n2;
+  const double weight =
+      bc.w1 * c1 * c1 * n1_sq + bc.w2 * c2 * c2 * n2_sq + bc.w3 * g3.squaredNorm() + bc.w4 * g4.squaredNorm();
+  if (weight < 1e-30) return;
+  const double c = wrap_angle(angle - bc.rest_rad);
+  const double dl = increment(bc.pbd, bc.value, c, weight, lambda, inverse_h2);
+  lambda += dl;
+  if (bc.w1 > 0.0) p[bc.i1] += (bc.w1 * dl * c1) * n1;
+  if (bc.w2 > 0.0) p[bc.i2] += (bc.w2 * dl * c2) * n2;
+  if (bc.w3 > 0.0) p[bc.i3] += (bc.w3 * dl) * g3;
+  if (bc.w4 > 0.0) p[bc.i4] += (bc.w4 * dl) * g4;
+}
+
+/// Distances then bendings of one range pair (a block, or the boundary).
+void run_rows(GaussSeidelPlan& plan, int range, Eigen::Vector3d* p, double inverse_h2) {
+  const auto r = static_cast<std::size_t>(range);
+  for (auto k = static_cast<std::size_t>(plan.distance_starts[r]);
+       k < static_cast<std::size_t>(plan.distance_starts[r + 1]); ++k)
+    project_distance(plan.distances[k], plan.distance_lambdas[k], p, inverse_h2);
+  for (auto k = static_cast<std::size_t>(plan.bending_starts[r]);
+       k < static_cast<std::size_t>(plan.bending_starts[r + 1]); ++k)
+    project_bending(plan.bendings[k], plan.bending_lambdas[k], p, inverse_h2);
+}
+}  // namespace
+
+void plan_gauss_seidel(const Model& model, Workspace& ws) {
+  GaussSeidelPlan& plan = ws.gauss_seidel;
+  plan = GaussSeidelPlan{};
+  const std::size_t n = model.particle_count();
+  const int blocks = block_count_for(n);
+  plan.block_count = blocks;
+  const auto& w = model.inverse_masses_per_kg;
+  auto block_of = [&](std::int32_t particle) {
+    return static_cast<int>(static_cast<std::int64_t>(particle) * blocks / static_cast<std::int64_t>(n));
+  };
+  // The block holding every movable particle of a row, or `blocks` (boundary); -1 when nothing can move.
+  auto range_of = [&](std::initializer_list<std::int32_t> particles) {
+    int range = -1;
+    for (const std::int32_t particle : particles) {
+      if (w[static_cast<std::size_t>(particle)] == 0.0) continue;
+      const int b = block_of(particle);
+      if (range == -1) {
+        range = b;
+      } else if (range != b) {
+        return blocks;
+      }
+    }
+    return range;
+  };
+  std::vector<std::vector<PackedDistance>> distance_ranges(static_cast<std::size_t>(blocks) + 1);
+  std::vector<std::vector<PackedBending>> bending_ranges(static_cast<std::size_t>(blocks) + 1);
+  auto add_distances = [&](const std::vector<DistanceConstraint>& list, std::uint8_t which) {
+    const auto& order = which == 0 ? model.distance_colouring.order : model.attachment_colouring.order;
+    for (std::size_t kk = 0; kk < list.size(); ++kk) {
+      const auto k = static_cast<std::size_t>(order[kk]);
+      const DistanceConstraint& d = list[k];
+      const int range = range_of({d.a, d.b});
+      if (range < 0) continue;
+      distance_ranges[static_cast<std::size_t>(range)].push_back(
+          {d.a, d.b, w[static_cast<std::size_t>(d.a)], w[static_cast<std::size_t>(d.b)], d.rest_length_m,
+           d.stretch.value, d.compress.value, static_cast<std::uint8_t>(d.stretch.kind == Stiffness::Kind::pbd),
+           static_cast<std::uint8_t>(d.compress.kind == Stiffness::Kind::pbd), which, static_cast<std::int32_t>(k)});
+    }
+  };
+  add_distances(model.distances, 0);
+  add_distances(model.particle_attachments, 1);
+  for (std::size_t kk = 0; kk < model.bendings.size(); ++kk) {
+    const auto k = static_cast<std::size_t>(model.bending_colouring.order[kk]);
+    const BendingConstraint& b = model.bendings[k];
+    const int range = range_of({b.wing_a, b.wing_b, b.edge_a, b.edge_b});
+    if (range < 0) continue;
+    bending_ranges[static_cast<std::size_t>(range)].push_back(
+        {b.wing_a, b.wing_b, b.edge_a, b.edge_b, w[static_cast<std::size_t>(b.wing_a)],
+         w[static_cast<std::size_t>(b.wing_b)], w[static_cast<std::size_t>(b.edge_a)],
+         w[static_cast<std::size_t>(b.edge_b)], b.rest_angle_rad, b.stiffness.value,
+         static_cast<std::uint8_t>(b.stiffness.kind == Stiffness::Kind::pbd), static_cast<std::int32_t>(k)});
+  }
+  plan.distance_starts.push_back(0);
+  plan.bending_starts.push_back(0);
+  for (int r = 0; r <= blocks; ++r) {
+    const auto& ds = distance_ranges[static_cast<std::size_t>(r)];
+    const auto& bs = bending_ranges[static_cast<std::size_t>(r)];
+    plan.distances.insert(plan.distances.end(), ds.begin(), ds.end());
+    plan.bendings.insert(plan.bendings.end(), bs.begin(), bs.end());
+    plan.distance_starts.push_back(static_cast<std::int32_t>(plan.distances.size()));
+    plan.bending_starts.push_back(static_cast<std::int32_t>(plan.bendings.size()));
+  }
+  plan.distance_lambdas.assign(plan.distances.size(), 0.0);
+  plan.bending_lambdas.assign(plan.bendings.size(), 0.0);
+}
+
+void reset_gauss_seidel_lambdas(Workspace& ws) {
+  std::fill(ws.gauss_seidel.distance_lambdas.begin(), ws.gauss_seidel.distance_lambdas.end(), 0.0);
+  std::fill(ws.gauss_seidel.bending_lambdas.begin(), ws.gauss_seidel.bending_lambdas.end(), 0.0);
+}
+
+void project_gauss_seidel(SubstepContext& ctx) {
+  GaussSeidelPlan& plan = ctx.ws.gauss_seidel;
+  Eigen::Vector3d* p = ctx.ws.predicted.data();
+  const double inverse_h2 = 1.0 / (ctx.h * ctx.h);
+  const int blocks = plan.block_count;
+  const auto rows = static_cast<std::int64_t>(plan.distances.size() + plan.bendings.size());
+  if (blocks == 1 || ctx.threads.serial(rows)) {
+    for (int r = 0; r <= blocks; ++r) run_rows(plan, r, p, inverse_h2);
+    return;
+  }
+#pragma omp parallel num_threads(std::min(ctx.threads.threads, blocks))
+  {
+#pragma omp for schedule(static)
+    for (int b = 0; b < blocks; ++b) run_rows(plan, b, p, inverse_h2);
+#pragma omp single
+    run_rows(plan, blocks, p, inverse_h2);
+  }
+}
+
+void store_gauss_seidel_lambdas(SubstepContext& ctx) {
+  const GaussSeidelPlan& plan = ctx.ws.gauss_seidel;
+  State& state = ctx.state;
+  for (std::size_t k = 0; k < plan.distances.size(); ++k) {
+    const PackedDistance& d = plan.distances[k];
+    (d.list == 0 ? state.distance_lambdas : state.attachment_lambdas)[static_cast<std::size_t>(d.index)] =
+        plan.distance_lambdas[k];
+  }
+  for (std::size_t k = 0; k < plan.bendings.size(); ++k)
+    state.bending_lambdas[static_cast<std::size_t>(plan.bendings[k].index)] = plan.bending_lambdas[k];
+}
+}  // namespace eti::sim::detail

@@ -1,0 +1,78 @@
+// The solver's own atan2 (used for dihedral angles) against libm, and the block Gauss-Seidel plan on a cloth large
+// enough to be cut into blocks: same bits at 1 and 2 threads, and the multipliers stored for every constraint.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <cstring>
+#include <random>
+
+#include "../../sim/src/solver_parts.hpp"
+#include "sim_test_util.hpp"
+
+namespace eti::sim {
+namespace {
+TEST(SimGaussSeidel, FastAtan2IsWithinTwoUlpOfLibm) {
+  std::mt19937_64 generator(7);
+  std::normal_distribution<double> normal(0.0, 1.0);
+  double worst_relative = 0.0;
+  for (int k = 0; k < 200000; ++k) {
+    const double y = normal(generator) * std::pow(10.0, 3.0 * normal(generator));
+    const double x = normal(generator) * std::pow(10.0, 3.0 * normal(generator));
+    const double expected = std::atan2(y, x);
+    worst_relative = std::max(worst_relative, std::abs(detail::fast_atan2(y, x) - expected) / std::abs(expected));
+  }
+  EXPECT_LT(worst_relative, 4.5e-16);
+  EXPECT_EQ(detail::fast_atan2(0.0, 0.0), 0.0);
+  EXPECT_EQ(detail::fast_atan2(0.0, 1.0), 0.0);
+  EXPECT_DOUBLE_EQ(detail::fast_atan2(1.0, 0.0), 0.5 * std::numbers::pi);
+  EXPECT_DOUBLE_EQ(detail::fast_atan2(0.0, -1.0), std::numbers::pi);
+  EXPECT_DOUBLE_EQ(detail::fast_atan2(-1.0, -1.0), -0.75 * std::numbers::pi);
+}
+
+TEST(SimGaussSeidel, BlockedClothIsBitIdenticalAtOneAndTwoThreads) {
+  ModelBuilder builder;
+  builder.settings().frame_dt_s = 0.005;
+  builder.settings().substeps = 2;
+  builder.settings().iterations = 2;
+  ClothSpec spec;
+  spec.nx = 48;
+  spec.ny = 48;  // 2,304 particles: two blocks and a boundary
+  spec.spacing_m = 0.01;
+  spec.particle_mass_kg = 1e-4;
+  spec.bending = Stiffness::xpbd(1.0);
+  const ClothIndices cloth = add_cloth(builder, spec);
+  builder.pin(cloth.first_particle);
+  builder.pin(cloth.first_particle + spec.nx - 1);
+  const Model model = builder.build();
+  std::vector<State> finals;
+  for (const int threads : {1, 2}) {
+    State state = initial_state(model);
+    ExecutionOptions options;
+    options.threads = threads;
+    options.min_parallel_items = 8;
+    ASSERT_EQ(testing::run(model, state, 40, options), SolverStatus::ok) << state.failure;
+    finals.push_back(std::move(state));
+  }
+  EXPECT_EQ(state_hash(finals[0]), state_hash(finals[1]));
+  EXPECT_EQ(std::memcmp(finals[0].positions_m.data(), finals[1].positions_m.data(),
+                        finals[0].positions_m.size() * sizeof(Eigen::Vector3d)),
+            0);
+  // The multipliers were stored for the constraints (lambda / h^2 is the tension): the edges left stretched after
+  // the last substep are the ones that pulled (negative lambda), all but a few near the sign change.
+  std::size_t stretched = 0;
+  std::size_t pulling = 0;
+  for (std::size_t c = 0; c < model.distances.size(); ++c) {
+    if (finals[0].residuals.distance_m[c] > 1e-4) {
+      ++stretched;
+      if (finals[0].distance_lambdas[c] < 0.0) ++pulling;
+    }
+  }
+  EXPECT_GT(stretched, 100u);
+  EXPECT_GT(static_cast<double>(pulling), 0.9 * static_cast<double>(stretched));
+  std::size_t zero = 0;  // a rigid constraint's multiplier is never exactly 0 after a projection
+  for (const double lambda : finals[0].distance_lambdas) zero += lambda == 0.0 ? 1 : 0;
+  for (const double lambda : finals[0].bending_lambdas) zero += lambda == 0.0 ? 1 : 0;
+  EXPECT_EQ(zero, 0u);
+}
+}  // namespace
+}  // namespace eti::sim
