@@ -1,0 +1,99 @@
+#pragma once
+// The synthetic operator: a deterministic, seeded performer of the whole ETI procedure that produces the sensor
+// streams a trainee would (laryngoscope and ETT electromagnetic trackers, the hand controller) at device rates with
+// device time stamps. It plans every motion from the scene's landmarks (after its own head positioning) and its skill
+// parameters; the same scene, skill and seed give the same streams bit for bit.
+//
+// The procedure: head positioning to the chosen angle and jaw opening (hand-controller sticks, rate control), blade
+// insertion along the tongue toward the vallecula, epiglottis lift, glottis search with rocking and repositions,
+// gum pivoting (levering the handle back about the upper gums), suction (trigger pulses) when the scene has saliva,
+// ETT insertion at the operator's speed toward the glottis (or the esophagus, with the skill's miss chance), blade
+// withdrawal. Failed attempts withdraw the blade and start again after a pause.
+#include <Eigen/Core>
+#include <cstdint>
+#include <filesystem>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "eti/airway/anatomy.hpp"
+#include "eti/airway/scene.hpp"
+#include "eti/recorder/input_source.hpp"
+
+namespace eti::recorder {
+
+struct OperatorSkill {
+  std::string preset = "intermediate";
+  double speed = 1.0;                    // > 0; phase durations scale with 1 / speed
+  double tremor_m = 0.0005;              // RMS positional hand tremor
+  double tremor_rad = 0.004;             // RMS angular tremor
+  double rocking_amplitude_rad = 0.08;   // blade pitch rocking during the glottis search
+  int rocking_count = 3;                 // rocking cycles per attempt
+  int repositions = 2;                   // tip repositions per attempt during the search
+  double gum_pivot = 0.4;                // 0..1: how far the handle is levered back about the upper gums
+  double head_angle_deg = 12.0;          // chosen head elevation
+  double esophageal_miss_chance = 0.15;  // probability that the ETT goes into the esophagus
+  int attempts = 2;                      // laryngoscopy attempts (the last one intubates)
+  double ett_speed_m_per_s = 0.015;
+  double scope_rate_hz = 120.0;  // EM tracker rate, 75..120 Hz
+};
+
+/// novice | intermediate | expert; throws eti::Error for another name.
+OperatorSkill operator_preset(const std::string& name);
+/// A JSON parameter file: {"preset": NAME, ...any OperatorSkill field...}; unknown keys and bad values are errors.
+OperatorSkill read_operator_parameters(const std::filesystem::path& path);
+/// Checks ranges; throws eti::Error naming the first bad field.
+void check_skill(const OperatorSkill& skill);
+
+/// What the operator needs from the scene: landmarks with the head positioned, instrument geometry, sensor ids.
+struct OperatorScene {
+  eti::airway::Landmarks landmarks;   // with the operator's head and jaw angles applied
+  Eigen::Vector3d blade_tip_local_m;  // blade tip in the laryngoscope frame
+  double ett_length_m = 0.0;          // connector to tip
+  double head_angle_rad = 0.0;        // the head angle the landmarks were computed at
+  double jaw_angle_rad = 0.0;
+  double initial_head_rad = 0.0, initial_jaw_rad = 0.0;
+  double head_rate_rad_per_s = 0.35, jaw_rate_rad_per_s = 0.35;  // hand-controller rate control (interaction)
+  bool saliva = false;
+  std::string scope_sensor = "scope_tracker", ett_sensor = "ett_tracker", hand_sensor = "hand_controller";
+};
+/// Reads the landmarks of `scene` with the skill's head angle and a full jaw opening applied.
+OperatorScene make_operator_scene(const eti::airway::AirwayScene& scene, const OperatorSkill& skill);
+
+/// The operator's plan, for tests and summaries.
+struct OperatorPlan {
+  struct Attempt {
+    double insert_s, lift_s, search_s, withdraw_s, out_s;  // phase start times; out_s: tip back outside the mouth
+    bool intubates = false;
+  };
+  double positioning_end_s = 0;
+  std::vector<Attempt> attempts;
+  double ett_start_s = 0, ett_placed_s = 0;
+  bool esophageal = false;
+  double end_s = 0;
+};
+
+class SyntheticOperator final : public InputSource {
+ public:
+  SyntheticOperator(const OperatorScene& scene, const OperatorSkill& skill, std::uint64_t seed);
+  const std::vector<SensorInfo>& sensors() const override { return sensors_; }
+  std::string description() const override { return "synthetic:" + skill_.preset; }
+  bool poll(double until_s, std::vector<SensorSample>& out) override;
+
+  const OperatorPlan& plan() const { return plan_; }
+  /// The planned poses (no tremor) at time t: laryngoscope heel frame and ETT connector frame, world.
+  eti::geometry::Pose scope_pose(double t_s) const;
+  eti::geometry::Pose ett_pose(double t_s) const;
+
+ private:
+  SensorSample make_sample(std::size_t sensor, std::int64_t index);
+  OperatorScene scene_;
+  OperatorSkill skill_;
+  std::uint64_t seed_;
+  OperatorPlan plan_;
+  std::vector<SensorInfo> sensors_;
+  std::vector<double> rates_hz_, clock_offsets_s_;
+  std::vector<std::int64_t> next_index_;
+  std::vector<double> search_offsets_m_;  // per attempt and reposition, lateral/vertical tip offsets
+};
+}  // namespace eti::recorder

@@ -1,0 +1,340 @@
+#include "eti/recorder/synthetic_operator.hpp"
+
+#include <fmt/format.h>
+
+#include <Eigen/Geometry>
+#include <cmath>
+#include <fstream>
+#include <nlohmann/json.hpp>
+#include <numbers>
+#include <random>
+
+#include "eti/common/error.hpp"
+
+namespace eti::recorder {
+namespace {
+using eti::geometry::Pose;
+constexpr double kPi = std::numbers::pi;
+constexpr double kHandRate_hz = 90.0;  // hand controller
+constexpr double kLatency_s = 0.003;   // device to host
+constexpr double kClockDrift = 20e-6;  // device clocks run 20 ppm fast
+
+double smoothstep(double x) {
+  x = std::clamp(x, 0.0, 1.0);
+  return x * x * (3 - 2 * x);
+}
+Eigen::Vector3d lerp(const Eigen::Vector3d& a, const Eigen::Vector3d& b, double u) {
+  return a + (b - a) * smoothstep(u);
+}
+double phase(double t, double start, double end) { return end > start ? (t - start) / (end - start) : 1.0; }
+
+// Rotation whose +x is `forward` and whose +z is as close to `up_hint` as possible.
+Eigen::Quaterniond frame_from(const Eigen::Vector3d& forward, const Eigen::Vector3d& up_hint) {
+  const Eigen::Vector3d x = forward.normalized();
+  const Eigen::Vector3d y = up_hint.cross(x).normalized();
+  const Eigen::Vector3d z = x.cross(y);
+  Eigen::Matrix3d r;
+  r.col(0) = x;
+  r.col(1) = y;
+  r.col(2) = z;
+  return Eigen::Quaterniond(r).normalized();
+}
+
+void require(bool ok, const std::string& what) {
+  if (!ok) throw Error("operator parameters: " + what);
+}
+}  // namespace
+
+void check_skill(const OperatorSkill& s) {
+  require(s.speed > 0 && s.speed <= 5, "speed must be in (0, 5]");
+  require(s.tremor_m >= 0 && s.tremor_m <= 0.01, "tremor_m must be in [0, 0.01]");
+  require(s.tremor_rad >= 0 && s.tremor_rad <= 0.1, "tremor_rad must be in [0, 0.1]");
+  require(s.rocking_amplitude_rad >= 0 && s.rocking_amplitude_rad <= 0.5, "rocking_amplitude_rad must be in [0, 0.5]");
+  require(s.rocking_count >= 0 && s.rocking_count <= 20, "rocking_count must be in [0, 20]");
+  require(s.repositions >= 0 && s.repositions <= 20, "repositions must be in [0, 20]");
+  require(s.gum_pivot >= 0 && s.gum_pivot <= 1, "gum_pivot must be in [0, 1]");
+  require(s.head_angle_deg >= 0 && s.head_angle_deg <= 30, "head_angle_deg must be in [0, 30]");
+  require(s.esophageal_miss_chance >= 0 && s.esophageal_miss_chance <= 1, "esophageal_miss_chance must be in [0, 1]");
+  require(s.attempts >= 1 && s.attempts <= 10, "attempts must be in [1, 10]");
+  require(s.ett_speed_m_per_s > 0.001 && s.ett_speed_m_per_s <= 0.2, "ett_speed_m_per_s must be in (0.001, 0.2]");
+  require(s.scope_rate_hz >= 75 && s.scope_rate_hz <= 120, "scope_rate_hz must be in [75, 120] (EM tracker rates)");
+}
+
+OperatorSkill operator_preset(const std::string& name) {
+  OperatorSkill s;
+  s.preset = name;
+  if (name == "novice") {
+    s.speed = 0.6, s.tremor_m = 0.0012, s.tremor_rad = 0.008, s.rocking_amplitude_rad = 0.15, s.rocking_count = 5;
+    s.repositions = 4, s.gum_pivot = 0.8, s.head_angle_deg = 6, s.esophageal_miss_chance = 0.3, s.attempts = 3;
+    s.ett_speed_m_per_s = 0.008, s.scope_rate_hz = 120;
+  } else if (name == "intermediate") {
+    // the defaults
+  } else if (name == "expert") {
+    s.speed = 1.4, s.tremor_m = 0.0003, s.tremor_rad = 0.002, s.rocking_amplitude_rad = 0.04, s.rocking_count = 1;
+    s.repositions = 1, s.gum_pivot = 0.1, s.head_angle_deg = 18, s.esophageal_miss_chance = 0.03, s.attempts = 1;
+    s.ett_speed_m_per_s = 0.025, s.scope_rate_hz = 120;
+  } else {
+    throw Error(fmt::format("unknown operator preset '{}' (novice, intermediate, expert)", name));
+  }
+  return s;
+}
+
+OperatorSkill read_operator_parameters(const std::filesystem::path& path) {
+  std::ifstream in(path);
+  if (!in) throw Error(fmt::format("cannot read operator parameters {}", path.string()));
+  nlohmann::json json;
+  try {
+    json = nlohmann::json::parse(in);
+  } catch (const nlohmann::json::exception& e) {
+    throw Error(fmt::format("{}: not JSON: {}", path.string(), e.what()));
+  }
+  if (!json.is_object()) throw Error(fmt::format("{}: expected a JSON object", path.string()));
+  OperatorSkill s = operator_preset(json.value("preset", std::string("intermediate")));
+  try {
+    for (const auto& [key, value] : json.items()) {
+      if (key == "preset") continue;
+      if (key == "speed")
+        s.speed = value.get<double>();
+      else if (key == "tremor_m")
+        s.tremor_m = value.get<double>();
+      else if (key == "tremor_rad")
+        s.tremor_rad = value.get<double>();
+      else if (key == "rocking_amplitude_rad")
+        s.rocking_amplitude_rad = value.get<double>();
+      else if (key == "rocking_count")
+        s.rocking_count = value.get<int>();
+      else if (key == "repositions")
+        s.repositions = value.get<int>();
+      else if (key == "gum_pivot")
+        s.gum_pivot = value.get<double>();
+      else if (key == "head_angle_deg")
+        s.head_angle_deg = value.get<double>();
+      else if (key == "esophageal_miss_chance")
+        s.esophageal_miss_chance = value.get<double>();
+      else if (key == "attempts")
+        s.attempts = value.get<int>();
+      else if (key == "ett_speed_m_per_s")
+        s.ett_speed_m_per_s = value.get<double>();
+      else if (key == "scope_rate_hz")
+        s.scope_rate_hz = value.get<double>();
+      else
+        throw Error(fmt::format("{}: unknown operator parameter '{}'", path.string(), key));
+    }
+  } catch (const nlohmann::json::exception& e) {
+    throw Error(fmt::format("{}: {}", path.string(), e.what()));
+  }
+  s.preset = "file:" + path.filename().string();
+  check_skill(s);
+  return s;
+}
+
+OperatorScene make_operator_scene(const eti::airway::AirwayScene& scene, const OperatorSkill& skill) {
+  if (!scene.laryngoscope || !scene.ett)
+    throw Error("the synthetic operator needs a scene with a laryngoscope and an ETT");
+  OperatorScene out;
+  eti::airway::Controls controls = scene.initial_controls;
+  controls.head_elevation_rad = skill.head_angle_deg * kPi / 180.0;
+  controls.jaw_opening_rad = scene.limits.jaw_opening.max_rad;
+  controls = eti::airway::clamp_controls(scene, controls);
+  eti::sim::State state = eti::sim::initial_state(scene.model);
+  state.frame_poses = eti::airway::skeleton_frame_poses(scene, controls);
+  out.landmarks = eti::airway::current_landmarks(scene, state);
+  out.blade_tip_local_m = scene.laryngoscope->tip_m;
+  out.ett_length_m = scene.ett->length_m;
+  out.head_angle_rad = controls.head_elevation_rad;
+  out.jaw_angle_rad = controls.jaw_opening_rad;
+  out.initial_head_rad = scene.initial_controls.head_elevation_rad;
+  out.initial_jaw_rad = scene.initial_controls.jaw_opening_rad;
+  out.saliva = scene.description.difficulty.saliva;
+  if (scene.description.laryngoscope) out.scope_sensor = scene.description.laryngoscope->sensor;
+  if (scene.description.ett) out.ett_sensor = scene.description.ett->sensor;
+  return out;
+}
+
+SyntheticOperator::SyntheticOperator(const OperatorScene& scene, const OperatorSkill& skill, std::uint64_t seed)
+    : scene_(scene), skill_(skill), seed_(seed) {
+  check_skill(skill_);
+  std::mt19937_64 rng(seed);
+  std::uniform_real_distribution<double> uniform(0.0, 1.0);
+  const double slow = 1.0 / skill_.speed;
+  // Positioning: the sticks move head and jaw at the controller's rates.
+  const double head_s = std::abs(scene_.head_angle_rad - scene_.initial_head_rad) / scene_.head_rate_rad_per_s;
+  const double jaw_s = std::abs(scene_.jaw_angle_rad - scene_.initial_jaw_rad) / scene_.jaw_rate_rad_per_s;
+  plan_.positioning_end_s = 0.5 + head_s + jaw_s + 0.5;
+  double t = plan_.positioning_end_s;
+  for (int a = 0; a < skill_.attempts; ++a) {
+    OperatorPlan::Attempt attempt;
+    attempt.intubates = a + 1 == skill_.attempts;
+    attempt.insert_s = t;
+    attempt.lift_s = t + 3.0 * slow * (0.9 + 0.2 * uniform(rng));
+    attempt.search_s = attempt.lift_s + 1.5 * slow;
+    const double search_s = (1.0 + 1.0 * skill_.rocking_count + 0.7 * skill_.repositions) * slow;
+    attempt.withdraw_s = attempt.search_s + search_s;
+    if (attempt.intubates) {
+      plan_.ett_start_s = attempt.withdraw_s;
+      plan_.esophageal = uniform(rng) < skill_.esophageal_miss_chance;
+      const auto& target_box = plan_.esophageal ? scene_.landmarks.esophagus_box : scene_.landmarks.airway_box;
+      const Eigen::Vector3d start =
+          scene_.landmarks.mouth_entry_m +
+          0.04 * (scene_.landmarks.mouth_entry_m - scene_.landmarks.glottis_center_m).normalized();
+      plan_.ett_placed_s = plan_.ett_start_s + (target_box.pose.position - start).norm() / skill_.ett_speed_m_per_s;
+      attempt.withdraw_s = plan_.ett_placed_s + 1.0;
+    }
+    attempt.out_s = attempt.withdraw_s + 1.5 * slow;
+    plan_.attempts.push_back(attempt);
+    t = attempt.out_s + 2.0 * slow;  // pause before the next attempt
+    for (int r = 0; r < 2 * std::max(1, skill_.repositions); ++r)
+      search_offsets_m_.push_back((uniform(rng) - 0.5) * 0.006 * slow);
+  }
+  plan_.end_s = plan_.attempts.back().out_s + 1.0;
+
+  sensors_ = {{scene_.scope_sensor, "em_tracker", skill_.scope_rate_hz, {}},
+              {scene_.ett_sensor, "em_tracker", skill_.scope_rate_hz, {}},
+              {scene_.hand_sensor,
+               "hand_controller",
+               kHandRate_hz,
+               {"head_stick", "jaw_stick", "table_stick", "suction_trigger"}}};
+  for (size_t i = 0; i < sensors_.size(); ++i) {
+    rates_hz_.push_back(sensors_[i].rate_hz);
+    clock_offsets_s_.push_back(10.0 + 1000.0 * uniform(rng));
+    next_index_.push_back(0);
+  }
+}
+
+Pose SyntheticOperator::scope_pose(double t) const {
+  const auto& L = scene_.landmarks;
+  const Eigen::Vector3d into = (L.epiglottis_tip_m - L.mouth_entry_m).normalized();
+  const Eigen::Vector3d lateral = Eigen::Vector3d::UnitY();
+  Eigen::Vector3d up = into.cross(lateral).normalized();
+  if (up.z() < 0) up = -up;  // the handle rises toward the ceiling (+z: the supine patient's anterior)
+  const Eigen::Vector3d outside = L.mouth_entry_m - 0.03 * into + 0.01 * up;
+  const Eigen::Vector3d vallecula = L.epiglottis_tip_m - 0.005 * into;
+  const Eigen::Vector3d lifted = L.epiglottis_tip_m + 0.004 * into + 0.003 * up;
+  Eigen::Vector3d tip = outside;
+  double pitch = 0.0, pivot = 0.0;
+  for (size_t a = 0; a < plan_.attempts.size(); ++a) {
+    const auto& at = plan_.attempts[a];
+    if (t < at.insert_s) break;
+    const int moves = std::max(1, skill_.repositions);
+    const Eigen::Vector3d search = lifted;
+    auto searched = [&](double u) {
+      // repositions: piecewise-smooth moves between offset targets (lateral and vertical)
+      const double k = std::clamp(u, 0.0, 1.0) * moves;
+      const int i = std::min(static_cast<int>(k), moves - 1);
+      const auto offset = [&](int j) {
+        if (j < 0 || skill_.repositions == 0) return Eigen::Vector3d(Eigen::Vector3d::Zero());
+        const size_t base = a * 2 * moves + 2 * j;
+        return Eigen::Vector3d(search_offsets_m_[base] * lateral + search_offsets_m_[base + 1] * up);
+      };
+      return Eigen::Vector3d(search + offset(i - 1) + (offset(i) - offset(i - 1)) * smoothstep(k - i));
+    };
+    if (t < at.lift_s) {
+      tip = lerp(outside, vallecula, phase(t, at.insert_s, at.lift_s));
+    } else if (t < at.search_s) {
+      tip = lerp(vallecula, lifted, phase(t, at.lift_s, at.search_s));
+    } else if (t < at.withdraw_s) {
+      const double search_end = at.intubates ? plan_.ett_start_s : at.withdraw_s;
+      const double u = phase(t, at.search_s, search_end);
+      tip = searched(u);
+      pitch = skill_.rocking_amplitude_rad * std::sin(2 * kPi * skill_.rocking_count * std::min(u, 1.0));
+      pivot = skill_.gum_pivot * 0.2 * smoothstep(u / 0.5);  // up to 0.2 rad levered back about the gums
+    } else {
+      const double search_end = at.intubates ? plan_.ett_start_s : at.withdraw_s;
+      const double u = phase(t, at.withdraw_s, at.out_s);
+      tip = lerp(searched(1.0), outside, u);
+      pivot = skill_.gum_pivot * 0.2 * (1.0 - smoothstep(u));
+      (void)search_end;
+    }
+  }
+  const Eigen::Quaterniond base = frame_from(into, up);
+  const Eigen::Quaterniond rocked = base * Eigen::Quaterniond(Eigen::AngleAxisd(pitch, Eigen::Vector3d::UnitY()));
+  Pose pose;
+  pose.orientation = rocked;
+  pose.position = tip - rocked * scene_.blade_tip_local_m;
+  if (pivot != 0.0) {
+    // levering: rotate the whole instrument about the upper gums, handle back (tip up)
+    const Eigen::Quaterniond lever(Eigen::AngleAxisd(-pivot, lateral));
+    pose.orientation = (lever * pose.orientation).normalized();
+    pose.position = L.upper_gum_m + lever * (pose.position - L.upper_gum_m);
+  }
+  return pose;
+}
+
+Pose SyntheticOperator::ett_pose(double t) const {
+  const auto& L = scene_.landmarks;
+  const Eigen::Vector3d back = (L.mouth_entry_m - L.glottis_center_m).normalized();
+  const Eigen::Vector3d start = L.mouth_entry_m + 0.04 * back;
+  const Eigen::Vector3d target = plan_.esophageal ? L.esophagus_box.pose.position : L.airway_box.pose.position;
+  const Eigen::Vector3d direction = (target - start).normalized();
+  Eigen::Vector3d up = direction.cross(Eigen::Vector3d::UnitY()).normalized();
+  if (up.z() < 0) up = -up;
+  const double u = t <= plan_.ett_start_s ? 0.0 : std::min(1.0, phase(t, plan_.ett_start_s, plan_.ett_placed_s));
+  // Outside the mouth (held 5 cm back) until the insertion starts, then at constant speed to the target.
+  const Eigen::Vector3d tip =
+      t <= plan_.ett_start_s ? Eigen::Vector3d(start + 0.05 * back) : Eigen::Vector3d(start + (target - start) * u);
+  Pose pose;
+  pose.orientation = frame_from(direction, up);
+  pose.position = tip - direction * scene_.ett_length_m;
+  return pose;
+}
+
+SensorSample SyntheticOperator::make_sample(std::size_t sensor, std::int64_t index) {
+  const double t = index / rates_hz_[sensor];
+  SensorSample sample;
+  sample.sensor = sensor;
+  sample.device_time_s = clock_offsets_s_[sensor] + t * (1.0 + kClockDrift);
+  sample.receive_time_s = t + kLatency_s;
+  if (sensor == 2) {
+    const double head_s = std::abs(scene_.head_angle_rad - scene_.initial_head_rad) / scene_.head_rate_rad_per_s;
+    const double jaw_s = std::abs(scene_.jaw_angle_rad - scene_.initial_jaw_rad) / scene_.jaw_rate_rad_per_s;
+    const double head = t >= 0.5 && t < 0.5 + head_s ? 1.0 : 0.0;
+    const double jaw = t >= 0.5 + head_s && t < 0.5 + head_s + jaw_s ? 1.0 : 0.0;
+    double suction = 0.0;
+    if (scene_.saliva)
+      for (const auto& at : plan_.attempts)
+        if (t >= at.search_s && t < at.search_s + 1.0) suction = 1.0;
+    sample.activation = {head, jaw, 0.0, suction};
+    return sample;
+  }
+  Pose pose = sensor == 0 ? scope_pose(t) : ett_pose(t);
+  // Tremor: three seeded sinusoids at 4-11 Hz per axis (deterministic in time), scaled to the skill's RMS.
+  std::mt19937_64 rng(seed_ * 1000003u + sensor);
+  std::uniform_real_distribution<double> frequency(4.0, 11.0), phase_rad(0.0, 2 * kPi);
+  Eigen::Vector3d shake = Eigen::Vector3d::Zero(), turn = Eigen::Vector3d::Zero();
+  for (int axis = 0; axis < 3; ++axis)
+    for (int k = 0; k < 3; ++k) {
+      shake[axis] += std::sin(2 * kPi * frequency(rng) * t + phase_rad(rng));
+      turn[axis] += std::sin(2 * kPi * frequency(rng) * t + phase_rad(rng));
+    }
+  const double to_rms = 1.0 / std::sqrt(1.5);  // three unit sinusoids have RMS sqrt(3/2)
+  pose.position += skill_.tremor_m * to_rms * shake;
+  const Eigen::Vector3d angle = skill_.tremor_rad * to_rms * turn;
+  if (angle.norm() > 0)
+    pose.orientation =
+        (Eigen::Quaterniond(Eigen::AngleAxisd(angle.norm(), angle.normalized())) * pose.orientation).normalized();
+  sample.position_m = {pose.position.x(), pose.position.y(), pose.position.z()};
+  sample.orientation_wxyz = {pose.orientation.w(), pose.orientation.x(), pose.orientation.y(), pose.orientation.z()};
+  return sample;
+}
+
+bool SyntheticOperator::poll(double until_s, std::vector<SensorSample>& out) {
+  const size_t first = out.size();
+  bool more = false;
+  for (size_t sensor = 0; sensor < sensors_.size(); ++sensor) {
+    while (true) {
+      const double t = next_index_[sensor] / rates_hz_[sensor];
+      if (t > plan_.end_s) break;
+      more = true;
+      if (t + kLatency_s > until_s) break;
+      out.push_back(make_sample(sensor, next_index_[sensor]++));
+    }
+  }
+  std::stable_sort(out.begin() + static_cast<std::ptrdiff_t>(first), out.end(),
+                   [](const SensorSample& a, const SensorSample& b) { return a.receive_time_s < b.receive_time_s; });
+  bool remaining = false;
+  for (size_t sensor = 0; sensor < sensors_.size(); ++sensor)
+    if (next_index_[sensor] / rates_hz_[sensor] <= plan_.end_s) remaining = true;
+  (void)more;
+  return remaining;
+}
+}  // namespace eti::recorder

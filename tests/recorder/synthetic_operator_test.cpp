@@ -1,0 +1,147 @@
+// The synthetic operator on the term-default ETI scene's landmarks: presets and parameter files, seeded determinism,
+// device rates and time stamps, steering by the landmarks (blade tip at the epiglottis, ETT tip in the airway box),
+// and novice vs expert differing in the expected direction (longer trial, more blade insertions).
+#include "eti/recorder/synthetic_operator.hpp"
+
+#include <gtest/gtest.h>
+
+#include <fstream>
+
+#include "eti/common/error.hpp"
+#include "eti/interaction/probes.hpp"
+#include "eti/schema/scene.hpp"
+#include "trial_log_fixture.hpp"
+
+namespace eti {
+namespace {
+using recorder::SensorSample;
+using recorder::SyntheticOperator;
+
+const airway::AirwayScene& term_scene() {
+  static const airway::AirwayScene scene =
+      airway::build_airway_scene(schema::parse_scene(schema::load_scene_text("term-default"), "term-default"));
+  return scene;
+}
+
+std::vector<SensorSample> all_samples(SyntheticOperator& op) {
+  std::vector<SensorSample> out;
+  double t = 0;
+  while (op.poll(t, out)) t += 1.0 / 60.0;
+  return out;
+}
+
+bool inside(const airway::OrientedBox& box, const Eigen::Vector3d& p) {
+  const Eigen::Vector3d local = box.pose.inverse_apply(p);
+  return (local.cwiseAbs() - box.half_extents_m).maxCoeff() <= 0.0;
+}
+
+// Debounced runs of the blade tip inside the mouth (depth > 0), as features counts attempts (gaps < 1 s join).
+int insertions(const recorder::OperatorScene& scene, SyntheticOperator& op, double* total_s) {
+  const Eigen::Vector3d into = scene.landmarks.oral_axis.direction;
+  int runs = 0;
+  bool in = false;
+  double last_in = -10;
+  for (double t = 0; t <= op.plan().end_s; t += 1.0 / 60.0) {
+    const auto pose = op.scope_pose(t);
+    const bool now =
+        interaction::insertion_depth_m(pose.apply(scene.blade_tip_local_m), scene.landmarks.mouth_entry_m, into) > 0.0;
+    if (now && !in && t - last_in > 1.0) ++runs;
+    if (now) last_in = t;
+    in = now;
+  }
+  *total_s = op.plan().end_s;
+  return runs;
+}
+
+TEST(SyntheticOperator, PresetsAndParameterFiles) {
+  for (const char* name : {"novice", "intermediate", "expert"})
+    EXPECT_NO_THROW(recorder::check_skill(recorder::operator_preset(name)));
+  EXPECT_THROW(recorder::operator_preset("wizard"), Error);
+  test::TempDir dir;
+  const auto path = dir / "op.json";
+  std::ofstream(path) << R"({"preset": "expert", "attempts": 2, "speed": 0.9})";
+  const auto skill = recorder::read_operator_parameters(path);
+  EXPECT_EQ(skill.attempts, 2);
+  EXPECT_EQ(skill.speed, 0.9);
+  EXPECT_EQ(skill.rocking_count, recorder::operator_preset("expert").rocking_count);
+  std::ofstream(path) << R"({"preset": "expert", "wobble": 2})";
+  EXPECT_THROW(recorder::read_operator_parameters(path), Error);
+  std::ofstream(path) << R"({"scope_rate_hz": 500})";
+  try {
+    recorder::read_operator_parameters(path);
+    FAIL();
+  } catch (const Error& e) {
+    EXPECT_STREQ(e.what(), "operator parameters: scope_rate_hz must be in [75, 120] (EM tracker rates)");
+  }
+}
+
+TEST(SyntheticOperator, DeterministicStreamsAtDeviceRates) {
+  const auto skill = recorder::operator_preset("intermediate");
+  const auto scene = recorder::make_operator_scene(term_scene(), skill);
+  SyntheticOperator a(scene, skill, 7), b(scene, skill, 7), c(scene, skill, 8);
+  const auto sa = all_samples(a), sb = all_samples(b), sc = all_samples(c);
+  ASSERT_EQ(sa.size(), sb.size());
+  for (size_t i = 0; i < sa.size(); ++i) {
+    ASSERT_EQ(sa[i].position_m, sb[i].position_m) << i;
+    ASSERT_EQ(sa[i].device_time_s, sb[i].device_time_s) << i;
+  }
+  size_t scope = 600;
+  while (sa[scope].sensor != 0) ++scope;
+  ASSERT_EQ(sc[scope].sensor, 0u);
+  EXPECT_NE(sa[scope].position_m, sc[scope].position_m) << "another seed, another performance (tremor)";
+  ASSERT_EQ(a.sensors().size(), 3u);
+  EXPECT_EQ(a.sensors()[0].id, "scope_tracker");
+  EXPECT_EQ(a.sensors()[2].activation_names.size(), 4u);
+  std::vector<int> counts(3, 0);
+  std::vector<double> last_device(3, -1);
+  double last_receive = -1;
+  for (const auto& s : sa) {
+    ++counts[s.sensor];
+    EXPECT_GT(s.device_time_s, last_device[s.sensor]);
+    EXPECT_GE(s.receive_time_s, last_receive);
+    last_device[s.sensor] = s.device_time_s;
+    last_receive = s.receive_time_s;
+  }
+  const double end = a.plan().end_s;
+  EXPECT_EQ(counts[0], static_cast<int>(std::floor(end * 120.0)) + 1);
+  EXPECT_EQ(counts[2], static_cast<int>(std::floor(end * 90.0)) + 1);
+}
+
+TEST(SyntheticOperator, SteersByTheLandmarks) {
+  auto skill = recorder::operator_preset("expert");
+  skill.esophageal_miss_chance = 0.0;
+  const auto scene = recorder::make_operator_scene(term_scene(), skill);
+  SyntheticOperator op(scene, skill, 3);
+  const auto& at = op.plan().attempts.back();
+  const Eigen::Vector3d lifted_tip = op.scope_pose(at.search_s).apply(scene.blade_tip_local_m);
+  EXPECT_LT((lifted_tip - scene.landmarks.epiglottis_tip_m).norm(), 0.006) << "the blade tip lifts the epiglottis";
+  const Eigen::Vector3d outside_tip = op.scope_pose(0.0).apply(scene.blade_tip_local_m);
+  EXPECT_EQ(
+      interaction::insertion_depth_m(outside_tip, scene.landmarks.mouth_entry_m, scene.landmarks.oral_axis.direction),
+      0.0);
+  const Eigen::Vector3d ett_tip = op.ett_pose(op.plan().ett_placed_s).apply({scene.ett_length_m, 0, 0});
+  EXPECT_TRUE(inside(scene.landmarks.airway_box, ett_tip)) << ett_tip.transpose();
+  EXPECT_FALSE(op.plan().esophageal);
+
+  skill.esophageal_miss_chance = 1.0;
+  SyntheticOperator miss(scene, skill, 3);
+  EXPECT_TRUE(miss.plan().esophageal);
+  EXPECT_TRUE(
+      inside(scene.landmarks.esophagus_box, miss.ett_pose(miss.plan().ett_placed_s).apply({scene.ett_length_m, 0, 0})));
+}
+
+TEST(SyntheticOperator, NoviceTakesLongerWithMoreAttemptsThanExpert) {
+  const auto novice_skill = recorder::operator_preset("novice");
+  const auto expert_skill = recorder::operator_preset("expert");
+  const auto novice_scene = recorder::make_operator_scene(term_scene(), novice_skill);
+  const auto expert_scene = recorder::make_operator_scene(term_scene(), expert_skill);
+  for (std::uint64_t seed : {1, 2, 3}) {
+    SyntheticOperator novice(novice_scene, novice_skill, seed), expert(expert_scene, expert_skill, seed);
+    double novice_s = 0, expert_s = 0;
+    EXPECT_EQ(insertions(novice_scene, novice, &novice_s), 3) << seed;
+    EXPECT_EQ(insertions(expert_scene, expert, &expert_s), 1) << seed;
+    EXPECT_GT(novice_s, 2.0 * expert_s) << seed;
+  }
+}
+}  // namespace
+}  // namespace eti
