@@ -261,6 +261,9 @@ void Renderer::set_clip_plane(const std::optional<Eigen::Vector4d>& world_plane)
   clip_plane_ = world_plane;
   gl_.UseProgram(program_);
   if (!world_plane) {
+    // Also a plane that keeps everything: Mesa's llvmpipe was seen to keep clipping with the distance disabled.
+    const Eigen::Vector4f keep_all(0, 0, 0, 1);
+    gl_.Uniform4fv(uniform_clip_plane_, 1, keep_all.data());
     gl_.Disable(GL_CLIP_DISTANCE0);
     return;
   }

@@ -137,6 +137,23 @@ TEST(Views, GoldenImagesOfEveryView) {
   }
 }
 
+// Each pane of the split layout is the view drawn alone at the pane's size (no state leaks between panes, e.g. the
+// cross-section's clip plane into the scope pane).
+TEST(Views, SplitPanesEqualTheViewsDrawnAlone) {
+  std::vector<ViewPane> panes;
+  const Image split = render(GlBackend::osmesa, ViewKind::split, 192, 144, &panes);
+  ASSERT_EQ(panes.size(), 3u);
+  for (const ViewPane& pane : panes) {
+    const Image alone = render(GlBackend::osmesa, pane.kind, pane.viewport.width, pane.viewport.height);
+    size_t different = 0;
+    for (int y = 0; y < alone.height; ++y)
+      for (int x = 0; x < alone.width; ++x)
+        for (int c = 0; c < 3; ++c)
+          different += std::abs(alone.pixel(x, y)[c] - split.pixel(pane.viewport.x + x, pane.viewport.y + y)[c]) > 1;
+    EXPECT_EQ(different, 0u) << view_kind_name(pane.kind);
+  }
+}
+
 TEST(Views, OsmesaAndEglAgreeOnTheSplitView) {
   const Image a = render(GlBackend::osmesa, ViewKind::split, 192, 144);
   const Image b = render(GlBackend::egl, ViewKind::split, 192, 144);

@@ -1,0 +1,55 @@
+// eti render TRIAL.h5 --view free|xsec|scope|split -o out.mp4|frames/: the views of a logged trial, from the log.
+#include <fmt/format.h>
+
+#include <iostream>
+
+#include "eti/common/error.hpp"
+#include "eti/replay/render_trial.hpp"
+#include "registry.hpp"
+
+namespace {
+struct RenderCommand {
+  std::string log;
+  std::string view = "split";
+  std::string size = "640x480";
+  std::string overlays = "all";
+  std::string backend = "auto";
+  std::string output;
+  std::optional<double> from_s, to_s;
+  eti::render::RenderOptions options;
+};
+
+const eti::cli::Registration registration("render", [](CLI::App& root) {
+  auto command = std::make_shared<RenderCommand>();
+  CLI::App* app = root.add_subcommand("render", "Render a trial log's views to a video or PNG frames");
+  app->add_option("log", command->log, "trial log (.h5)")->required();
+  app->add_option("--view", command->view, "free | xsec | scope | split (fig. 5.1)")->capture_default_str();
+  app->add_option("--from", command->from_s, "start time, s (default: the first frame)");
+  app->add_option("--to", command->to_s, "end time, s (default: the last frame)");
+  app->add_option("--fps", command->options.fps, "output frames per second")->capture_default_str();
+  app->add_option("--size", command->size, "WxH pixels")->capture_default_str();
+  app->add_option("--camera", command->options.camera, "free view orbit AZ,EL,DIST[,TX,TY,TZ] (deg, m)");
+  app->add_option("--overlays", command->overlays,
+                  "all | none | comma list of axes,gum,laser,glottis,timer,outcome,trajectory,captions")
+      ->capture_default_str();
+  app->add_option("--gl", command->backend, "auto | osmesa | egl")->capture_default_str();
+  app->add_option("--fourcc", command->options.fourcc, "video codec (falls back to mp4v when missing)")
+      ->capture_default_str();
+  app->add_flag("--contact-sheet", command->options.contact_sheet, "also write a PNG grid of 12 frames");
+  app->add_option("-o,--output", command->output, "out.mp4 | out.avi | frames directory")->required();
+  app->callback([command] {
+    eti::render::RenderOptions options = command->options;
+    options.view = eti::render::parse_view_kind(command->view);
+    std::tie(options.width, options.height) = eti::render::parse_image_size(command->size);
+    options.overlays = eti::render::parse_overlay_toggles(command->overlays);
+    options.backend = eti::render::parse_gl_backend(command->backend);
+    options.from_s = command->from_s;
+    options.to_s = command->to_s;
+    options.output = command->output;
+    const eti::render::RenderReport report = eti::render::render_trial(command->log, options);
+    if (!report.note.empty()) std::cerr << fmt::format("eti render: note: {}\n", report.note);
+    std::cout << fmt::format("{}: {} frames ({}) -> {}\n", command->log, report.frames, report.codec, command->output);
+    if (report.contact_sheet) std::cout << fmt::format("contact sheet: {}\n", report.contact_sheet->string());
+  });
+});
+}  // namespace
