@@ -154,12 +154,13 @@ Problem hydrostatic_problem() {
   Problem problem;
   problem.id = "pbf_hydrostatic";
   problem.title = "PBF hydrostatic column 6x12x6, 2 s";
-  problem.error_name = "max(rho/rho0 - 1, 0) after 2 s";
+  problem.error_name = "abs(interior mean rho/rho0 - 1) after 2 s";
   problem.has_pbd_variant = false;  // the density constraint has one formulation
   problem.run = [](const SolverPoint& point) {
     const Hydrostatic h = hydrostatic_column(point, 120);
     PointResult result;
-    result.error = h.max_compression;
+    result.error = std::abs(h.interior_density_error);
+    result.figures["max_compression"] = h.max_compression;
     result.ms_per_frame = h.ms_per_frame;
     result.figures["mean_density_error"] = h.mean_density_error;
     result.figures["interior_density_error"] = h.interior_density_error;

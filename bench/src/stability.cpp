@@ -415,8 +415,8 @@ std::string stability_markdown(const std::vector<StabilityCase>& cases, const st
       "# eti bench stability\n\nCommand: `{}`\n\n| case | verdict | deciding figure |\n|---|---|---|\n", command);
   int passed = 0, counted = 0;
   for (const auto& c : cases) {
-    const std::string verdict =
-        c.demonstration ? (c.passed ? "pass (demo)" : "FAIL (demo, expected)") : (c.passed ? "pass" : "**FAIL**");
+    const std::string verdict = c.demonstration ? (c.passed ? "pass (demo)" : "FAIL, not counted: " + c.why_expected)
+                                                : (c.passed ? "pass" : "**FAIL**");
     out += fmt::format("| {} | {} | {} |\n", c.name, verdict, c.figure);
     if (!c.demonstration) {
       ++counted;

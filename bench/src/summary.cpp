@@ -138,8 +138,13 @@ std::string summary_markdown(const std::vector<SweepResult>& results, const Swee
     for (const Method method : {Method::xpbd, Method::pbd}) {
       if (method == Method::pbd && !r.problem.has_pbd_variant) continue;
       const double ratio = substeps_advantage(r, method);
-      out += fmt::format("| {} | {} | {} |\n", r.problem.id, method_name(method),
-                         std::isfinite(ratio) ? fmt::format("{:.3g}", ratio) : "n/a (no overlap in time)");
+      double top_ms = 0.0;
+      int sweeps = 0;
+      const double top = substeps_advantage_at_top(r, method, &top_ms);
+      const double equal = substeps_advantage_equal_sweeps(r, method, &sweeps);
+      auto shown = [](double v) { return std::isfinite(v) ? fmt::format("{:.3g}", v) : std::string("n/a"); };
+      out += fmt::format("| {} | {} | {} | {} ({:.4f}) | {} ({}) |\n", r.problem.id, method_name(method), shown(ratio),
+                         shown(top), top_ms, shown(equal), sweeps);
     }
   out += "\n## Sweeps\n\n";
   for (const auto& r : results) out += sweep_markdown(r);

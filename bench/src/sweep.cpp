@@ -94,6 +94,37 @@ double substeps_advantage(const SweepResult& result, Method method) {
   return ratios[ratios.size() / 2];
 }
 
+double substeps_advantage_at_top(const SweepResult& result, Method method, double* at_ms) {
+  std::vector<const SweepPoint*> substeps;
+  for (const auto& p : result.points)
+    if (p.point.method == method && p.point.iterations == 1) substeps.push_back(&p);
+  double best_ms = -1.0, ratio = std::nan("");
+  for (const auto& p : result.points) {
+    if (p.point.method != method || p.point.iterations == 1 || p.median_ms_per_frame <= best_ms) continue;
+    const double e = substep_error_at(substeps, p.median_ms_per_frame);
+    if (std::isfinite(e) && e > 0.0) {
+      best_ms = p.median_ms_per_frame;
+      ratio = p.error / e;
+    }
+  }
+  if (at_ms) *at_ms = best_ms;
+  return ratio;
+}
+
+double substeps_advantage_equal_sweeps(const SweepResult& result, Method method, int* at_sweeps) {
+  int best = 0;
+  double ratio = std::nan("");
+  for (const auto& a : result.points)
+    for (const auto& b : result.points)
+      if (a.point.method == method && b.point.method == method && a.point.substeps == 1 && a.point.iterations > 1 &&
+          b.point.iterations == 1 && b.point.substeps == a.point.iterations && a.sweeps > best && b.error > 0.0) {
+        best = a.sweeps;
+        ratio = a.error / b.error;
+      }
+  if (at_sweeps) *at_sweeps = best;
+  return ratio;
+}
+
 void write_csv(const SweepResult& result, const std::filesystem::path& path) {
   std::set<std::string> names;
   for (const auto& p : result.points)

@@ -41,6 +41,13 @@ void mark_pareto(std::vector<SweepPoint>& points);
 /// interpolated (log-log) at the same ms/frame; returns the median ratio error(iterations) / error(substeps).
 double substeps_advantage(const SweepResult& result, Method method);
 
+/// The same ratio at the most expensive iteration point that the substep curve's time range still covers (the
+/// regime where the choice matters); NaN without overlap. `at_ms` receives that point's ms/frame.
+double substeps_advantage_at_top(const SweepResult& result, Method method, double* at_ms = nullptr);
+
+/// error(1, k) / error(k, 1) at the largest k both sweeps reached: the ratio at equal solver sweeps n*k.
+double substeps_advantage_equal_sweeps(const SweepResult& result, Method method, int* at_sweeps = nullptr);
+
 void write_csv(const SweepResult& result, const std::filesystem::path& path);
 void write_plot(const SweepResult& result, const std::filesystem::path& path);
 }  // namespace eti::bench
