@@ -34,20 +34,16 @@ void find_particle_neighbours(SubstepContext& ctx) {
   ws.hash.build(ws.hashed_particles, p, std::max(contact_reach, fluid_reach), ctx.threads);
   if (model.particle_collisions) {
     const double reach_sq = contact_reach * contact_reach;
-    build_neighbour_lists(
-        ws.hash, ws.colliding_particles, p, ctx.threads, ws.contact_neighbours, [&](std::int32_t i, std::int32_t j) {
-          return (p[static_cast<std::size_t>(i)] - p[static_cast<std::size_t>(j)]).squaredNorm() < reach_sq &&
-                 may_collide(model, i, j);
-        });
+    build_neighbour_lists(ws.hash, ws.colliding_particles, p, reach_sq, ctx.threads, ws.contact_neighbours,
+                          [&](std::int32_t i, std::int32_t j) { return may_collide(model, i, j); });
   }
   if (model.fluid) {
     const double reach_sq = fluid_reach * fluid_reach;
     const auto& phases = model.phases;
-    build_neighbour_lists(
-        ws.hash, ws.fluid_rows, p, ctx.threads, ws.fluid_neighbours, [&](std::int32_t i, std::int32_t j) {
-          return (phases[static_cast<std::size_t>(j)].flags & phase_flags::fluid) &&
-                 (p[static_cast<std::size_t>(i)] - p[static_cast<std::size_t>(j)]).squaredNorm() < reach_sq;
-        });
+    build_neighbour_lists(ws.hash, ws.fluid_rows, p, reach_sq, ctx.threads, ws.fluid_neighbours,
+                          [&](std::int32_t, std::int32_t j) {
+                            return (phases[static_cast<std::size_t>(j)].flags & phase_flags::fluid) != 0;
+                          });
     const std::size_t pairs = ws.fluid_neighbours.indices.size();
     ws.fluid_neighbour_rows.resize(pairs);
     ws.fluid_pair_gradients.resize(pairs);

@@ -21,15 +21,54 @@ Eigen::Vector3i SpatialHash::cell_of(const Eigen::Vector3d& point) const {
 void SpatialHash::build(const std::vector<std::int32_t>& members, const std::vector<Eigen::Vector3d>& positions,
                         double cell_size_m, const Parallelism& threads) {
   inverse_cell_size_ = 1.0 / cell_size_m;
+  member_cells_.resize(members.size());
+  parallel_for(static_cast<std::int64_t>(members.size()), threads, [&](std::int64_t k) {
+    member_cells_[static_cast<std::size_t>(k)] = cell_of(positions[static_cast<std::size_t>(members[k])]);
+  });
+  // A dense grid over the members' box when it is small enough (counting sort by cell, stable in member order).
+  if (!members.empty()) {
+    Eigen::Vector3i low = member_cells_.front();
+    Eigen::Vector3i high = low;
+    for (const Eigen::Vector3i& cell : member_cells_) {
+      low = low.cwiseMin(cell);
+      high = high.cwiseMax(cell);
+    }
+    // (in double: a wild particle's cell can be 1e9 away)
+    const double cells = (static_cast<double>(high.x()) - low.x() + 1.0) *
+                         (static_cast<double>(high.y()) - low.y() + 1.0) *
+                         (static_cast<double>(high.z()) - low.z() + 1.0);
+    dense_ = cells <= std::max(8.0 * static_cast<double>(members.size()), 4096.0);
+    if (dense_) {
+      const Eigen::Vector3i size = high - low + Eigen::Vector3i::Ones();
+      grid_min_ = low;
+      grid_size_ = size;
+      const auto cell_count = static_cast<std::size_t>(cells);
+      cell_starts_.assign(cell_count + 1, 0);
+      member_buckets_.resize(members.size());
+      for (std::size_t k = 0; k < members.size(); ++k) {
+        const Eigen::Vector3i local = member_cells_[k] - low;
+        member_buckets_[k] = static_cast<std::uint32_t>(
+            (static_cast<std::size_t>(local.z()) * size.y() + static_cast<std::size_t>(local.y())) * size.x() +
+            static_cast<std::size_t>(local.x()));
+        ++cell_starts_[member_buckets_[k] + 1];
+      }
+      for (std::size_t c = 0; c < cell_count; ++c) cell_starts_[c + 1] += cell_starts_[c];
+      fill_.assign(cell_starts_.begin(), cell_starts_.end() - 1);
+      entries_.resize(members.size());
+      entry_positions_.resize(members.size());
+      for (std::size_t k = 0; k < members.size(); ++k) {
+        const auto slot = static_cast<std::size_t>(fill_[member_buckets_[k]]++);
+        entries_[slot] = members[k];
+        entry_positions_[slot] = positions[static_cast<std::size_t>(members[k])];
+      }
+      return;
+    }
+  }
+  dense_ = false;
   const std::size_t bucket_count = std::bit_ceil(std::max<std::size_t>(2 * members.size(), 64));
   bucket_mask_ = static_cast<std::uint32_t>(bucket_count - 1);
-  member_cells_.resize(members.size());
   member_buckets_.resize(members.size());
-  parallel_for(static_cast<std::int64_t>(members.size()), threads, [&](std::int64_t k) {
-    const auto index = static_cast<std::size_t>(k);
-    member_cells_[index] = cell_of(positions[static_cast<std::size_t>(members[index])]);
-    member_buckets_[index] = bucket_of(member_cells_[index]);
-  });
+  for (std::size_t k = 0; k < members.size(); ++k) member_buckets_[k] = bucket_of(member_cells_[k]);
   // Counting sort by bucket, stable in member order.
   bucket_starts_.assign(bucket_count + 1, 0);
   for (const std::uint32_t bucket : member_buckets_) ++bucket_starts_[bucket + 1];
@@ -37,10 +76,12 @@ void SpatialHash::build(const std::vector<std::int32_t>& members, const std::vec
   fill_.assign(bucket_starts_.begin(), bucket_starts_.end() - 1);
   entries_.resize(members.size());
   entry_cells_.resize(members.size());
+  entry_positions_.resize(members.size());
   for (std::size_t k = 0; k < members.size(); ++k) {
     const auto slot = static_cast<std::size_t>(fill_[member_buckets_[k]]++);
     entries_[slot] = members[k];
     entry_cells_[slot] = member_cells_[k];
+    entry_positions_[slot] = positions[static_cast<std::size_t>(members[k])];
   }
 }
 }  // namespace eti::sim::detail

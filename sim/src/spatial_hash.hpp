@@ -3,6 +3,7 @@
 // Bucket contents are ordered by particle index and every query scans cells in a fixed order, so neighbour lists
 // are the same for any thread count.
 #include <Eigen/Core>
+#include <algorithm>
 #include <cstdint>
 #include <vector>
 
@@ -15,17 +16,34 @@ class SpatialHash {
   void build(const std::vector<std::int32_t>& members, const std::vector<Eigen::Vector3d>& positions,
              double cell_size_m, const Parallelism& threads);
 
-  /// Calls visit(j) for every member j in the 27 cells around `point` (each once).
+  /// Calls visit(j, position_j) for every member j in the 27 cells around `point` (each once). With a dense grid
+  /// (the usual case: members within a box of at most 8 cells per member) the 27 cells are 9 contiguous runs of the
+  /// cell-sorted members, whose positions are stored beside them.
   template <class Visit>
   void for_each_near(const Eigen::Vector3d& point, Visit&& visit) const {
     const Eigen::Vector3i centre = cell_of(point);
+    if (dense_) {
+      const Eigen::Vector3i local = centre - grid_min_;
+      const int x0 = std::max(local.x() - 1, 0);
+      const int x1 = std::min(local.x() + 1, grid_size_.x() - 1);
+      if (x0 > x1) return;
+      for (int z = std::max(local.z() - 1, 0); z <= std::min(local.z() + 1, grid_size_.z() - 1); ++z)
+        for (int y = std::max(local.y() - 1, 0); y <= std::min(local.y() + 1, grid_size_.y() - 1); ++y) {
+          const std::size_t row = (static_cast<std::size_t>(z) * grid_size_.y() + y) * grid_size_.x();
+          const std::int32_t end = cell_starts_[row + static_cast<std::size_t>(x1) + 1];
+          for (std::int32_t k = cell_starts_[row + static_cast<std::size_t>(x0)]; k < end; ++k)
+            visit(entries_[static_cast<std::size_t>(k)], entry_positions_[static_cast<std::size_t>(k)]);
+        }
+      return;
+    }
     for (int dz = -1; dz <= 1; ++dz)
       for (int dy = -1; dy <= 1; ++dy)
         for (int dx = -1; dx <= 1; ++dx) {
           const Eigen::Vector3i cell = centre + Eigen::Vector3i(dx, dy, dz);
           const std::uint32_t bucket = bucket_of(cell);
           for (std::int32_t k = bucket_starts_[bucket]; k < bucket_starts_[bucket + 1]; ++k)
-            if (entry_cells_[static_cast<std::size_t>(k)] == cell) visit(entries_[static_cast<std::size_t>(k)]);
+            if (entry_cells_[static_cast<std::size_t>(k)] == cell)
+              visit(entries_[static_cast<std::size_t>(k)], entry_positions_[static_cast<std::size_t>(k)]);
         }
   }
 
@@ -40,6 +58,11 @@ class SpatialHash {
   }
 
   double inverse_cell_size_ = 1.0;
+  bool dense_ = false;
+  Eigen::Vector3i grid_min_ = Eigen::Vector3i::Zero();
+  Eigen::Vector3i grid_size_ = Eigen::Vector3i::Zero();
+  std::vector<std::int32_t> cell_starts_;  // dense grid: members of cell c are entries [starts[c], starts[c+1])
+  std::vector<Eigen::Vector3d> entry_positions_;
   std::uint32_t bucket_mask_ = 0;
   std::vector<std::int32_t> bucket_starts_;
   std::vector<std::int32_t> entries_;
@@ -57,12 +80,13 @@ struct NeighbourLists {
   std::vector<std::int32_t> thread_totals;
 };
 
-/// Fills `lists` with one row per entry of `rows` (particle indices): the members j != rows[r] that `accept(i, j)`.
+/// Fills `lists` with one row per entry of `rows` (particle indices): the members j != rows[r] closer than
+/// sqrt(reach_sq) that `accept(i, j)`.
 /// Each thread fills a contiguous range of rows into its own buffer; buffers are joined in thread order, which gives
 /// the serial result for any thread count.
 template <class Accept>
 void build_neighbour_lists(const SpatialHash& hash, const std::vector<std::int32_t>& rows,
-                           const std::vector<Eigen::Vector3d>& positions, const Parallelism& threads,
+                           const std::vector<Eigen::Vector3d>& positions, double reach_sq, const Parallelism& threads,
                            NeighbourLists& lists, Accept&& accept);
 }  // namespace eti::sim::detail
 

@@ -9,7 +9,7 @@
 namespace eti::sim::detail {
 template <class Accept>
 void build_neighbour_lists(const SpatialHash& hash, const std::vector<std::int32_t>& rows,
-                           const std::vector<Eigen::Vector3d>& positions, const Parallelism& threads,
+                           const std::vector<Eigen::Vector3d>& positions, double reach_sq, const Parallelism& threads,
                            NeighbourLists& lists, Accept&& accept) {
   const auto row_count = static_cast<std::int64_t>(rows.size());
   const int team = threads.serial(row_count) ? 1 : threads.threads;
@@ -27,8 +27,9 @@ void build_neighbour_lists(const SpatialHash& hash, const std::vector<std::int32
     for (std::int64_t r = begin; r < end; ++r) {
       const std::int32_t i = rows[static_cast<std::size_t>(r)];
       lists.offsets[static_cast<std::size_t>(r)] = static_cast<std::int32_t>(buffer.size());  // local for now
-      hash.for_each_near(positions[static_cast<std::size_t>(i)], [&](std::int32_t j) {
-        if (j != i && accept(i, j)) buffer.push_back(j);
+      const Eigen::Vector3d& x_i = positions[static_cast<std::size_t>(i)];
+      hash.for_each_near(x_i, [&](std::int32_t j, const Eigen::Vector3d& x_j) {
+        if (j != i && (x_i - x_j).squaredNorm() < reach_sq && accept(i, j)) buffer.push_back(j);
       });
     }
     lists.thread_totals[static_cast<std::size_t>(thread) + 1] = static_cast<std::int32_t>(buffer.size());
