@@ -1,7 +1,11 @@
 #pragma once
 // Scenes shared by the airway tests (built once per test process).
+#include <algorithm>
+#include <functional>
+
 #include "eti/airway/scene.hpp"
 #include "eti/schema/scene.hpp"
+#include "eti/sim/step.hpp"
 
 namespace eti::airway::testing {
 inline schema::SceneDescription builtin(const char* name) {
@@ -10,5 +14,37 @@ inline schema::SceneDescription builtin(const char* name) {
 inline const AirwayScene& term_scene() {
   static const AirwayScene scene = build_airway_scene(builtin("term-default"));
   return scene;
+}
+/// The term scene on a 2 mm lattice (about a third of the particles): the same bodies, for the dynamic tests.
+inline const AirwayScene& coarse_term_scene() {
+  static const AirwayScene scene = [] {
+    SceneBuildOptions options;
+    options.particle_spacing_m = 0.002;
+    return build_airway_scene(builtin("term-default"), options);
+  }();
+  return scene;
+}
+
+/// Largest distance of the particles in [first, first + count) from where they were in `reference`.
+inline double max_displacement(const sim::State& state, const std::vector<Eigen::Vector3d>& reference,
+                               std::int32_t first, std::int32_t count) {
+  double worst = 0.0;
+  for (std::int32_t i = first; i < first + count; ++i)
+    worst = std::max(worst,
+                     (state.positions_m[static_cast<std::size_t>(i)] - reference[static_cast<std::size_t>(i)]).norm());
+  return worst;
+}
+
+/// Steps `frames` frames with the tools and controls `drive(frame)` returns; fails the test on a solver failure.
+inline bool run(const AirwayScene& scene, sim::State& state, int frames,
+                const std::function<std::pair<Controls, InstrumentPoses>(int)>& drive,
+                const std::function<void(const sim::State&)>& after_each = {}) {
+  for (int f = 0; f < frames; ++f) {
+    const auto [controls, tools] = drive(f);
+    if (sim::step(scene.model, state, make_step_inputs(scene, state, controls, tools)) != sim::SolverStatus::ok)
+      return false;
+    if (after_each) after_each(state);
+  }
+  return true;
 }
 }  // namespace eti::airway::testing

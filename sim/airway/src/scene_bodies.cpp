@@ -109,15 +109,15 @@ void add_tongue_and_epiglottis_springs(AirwayScene& scene, sim::ModelBuilder& bu
   const AnatomyLayout& layout = *scene.anatomy.layout;
   const double h = scene.anatomy.parameters.particle_spacing_m;
   BodyRanges& bodies = scene.bodies;
-  const sim::Stiffness spring = sim::Stiffness::xpbd(1e-3);  // 1000 N/m per spring
+  const sim::Stiffness spring = sim::Stiffness::xpbd(1e-4);  // 10 kN/m per spring
   // Tongue underside (the half toward the mouth floor, within two spacings of the surface) to the closest tissue
   // particle within the threshold (seed 5.4.2, fig. 5.8).
-  const double threshold = 3.0 * h;
+  const double threshold = 4.0 * h;
   const EllipsoidSolid& tongue = layout.tongue;
   for (std::int32_t i = bodies.tongue.first; i < bodies.tongue.end(); ++i) {
     const Vector3d& p = builder.position(i);
     const Vector3d local = tongue.axes.transpose() * (p - tongue.center_m);
-    if (local.z() < 0.0 || layout.tongue_solid(p) < -2.0 * h) continue;
+    if (local.z() < -0.3 * tongue.semi_axes_m.z() || layout.tongue_solid(p) < -2.0 * h) continue;
     const std::int32_t mouth = closest(builder, bodies.tissue.first, bodies.tissue.count, p, threshold);
     if (mouth >= 0) bodies.tongue_attachments.push_back(builder.add_particle_attachment(i, mouth, spring));
   }

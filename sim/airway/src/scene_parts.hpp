@@ -42,6 +42,6 @@ struct ClusterTuning {
   double stiffness = 0.0;
 };
 inline constexpr ClusterTuning kTissueClusters{2.5, 3.5, 0.6};
-inline constexpr ClusterTuning kTongueClusters{2.0, 3.0, 0.35};
+inline constexpr ClusterTuning kTongueClusters{2.0, 3.0, 1.0};
 inline constexpr double kEpiglottisClusterStiffness = 0.5;
 }  // namespace eti::airway::detail
