@@ -1,0 +1,100 @@
+#pragma once
+// The instructor's replay viewer and the rating loop, independent of any window system: a front end shows composed
+// frames and returns keys. Keys (ASCII, the same in every front end):
+//   space play/pause   . , step a frame   ] [ seek +-1 s   + - speed   v layout   o overlays on/off
+//   a d orbit azimuth   w s elevation   z x zoom   c comment (type, Enter ends)   1..scale rate   q / Esc quit
+// The timeline at the bottom marks the events (insertions, suction, outcome).
+#include <functional>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "eti/replay/logged_trial.hpp"
+#include "eti/replay/offscreen_context.hpp"
+#include "eti/replay/overlays.hpp"
+#include "eti/replay/rating_session.hpp"
+#include "eti/replay/renderer.hpp"
+#include "eti/replay/trial_scene.hpp"
+
+namespace eti::render {
+
+/// A shown frame: the pixels and every text drawn on them (what a test reads from the screen).
+struct ShownFrame {
+  Image image;
+  std::vector<std::string> texts;
+  double time_s = 0;
+  bool playing = false;
+};
+
+class FrontEnd {
+ public:
+  virtual ~FrontEnd() = default;
+  virtual void show(const ShownFrame& frame) = 0;
+  /// The next key (ASCII), or -1 when none came within `wait_ms`; a front end that closes returns 'q'.
+  virtual int next_key(int wait_ms) = 0;
+};
+
+/// A scripted front end for tests and batch use: returns `keys` in order (then 'q'), records every shown frame's
+/// texts, and keeps the last image.
+class ScriptedFrontEnd : public FrontEnd {
+ public:
+  explicit ScriptedFrontEnd(std::vector<int> keys) : keys_(std::move(keys)) {}
+  void show(const ShownFrame& frame) override;
+  int next_key(int wait_ms) override;
+  const std::vector<std::vector<std::string>>& shown_texts() const { return shown_texts_; }
+  const std::vector<double>& shown_times() const { return shown_times_; }
+  const Image& last_image() const { return last_image_; }
+
+ private:
+  std::vector<int> keys_;
+  size_t next_ = 0;
+  std::vector<std::vector<std::string>> shown_texts_;
+  std::vector<double> shown_times_;
+  Image last_image_;
+};
+
+/// An OpenCV HighGUI window (Debian's OpenCV 4.6 is built with Qt 5); needs a display. Records the texts it shows
+/// (the same list the test reads) and quits after `max_wall_s` seconds as a safety net.
+std::unique_ptr<FrontEnd> make_window_front_end(const std::string& title, double max_wall_s,
+                                                std::vector<std::vector<std::string>>* shown_texts = nullptr);
+
+/// One trial in the viewer: play state, camera, layout, overlays; composes frames.
+class ReplayViewer {
+ public:
+  ReplayViewer(const OffscreenContext& context, const LoggedTrial& trial, int width, int height,
+               std::vector<std::string> captions);
+  /// Applies a key; returns the score when the key rates (1..scale), 0 otherwise.
+  int handle_key(int key, int scale);
+  /// Moves the playhead by `wall_dt_s` times the speed while playing (stops at the end).
+  void advance(double wall_dt_s);
+  ShownFrame compose();
+  double time_s() const { return time_s_; }
+  bool playing() const { return playing_; }
+  bool editing_comment() const { return editing_comment_; }
+  const std::string& comment() const { return comment_; }
+
+ private:
+  const LoggedTrial& trial_;
+  std::unique_ptr<Renderer> renderer_;
+  std::unique_ptr<TrialScene> scene_;
+  ViewSettings settings_;
+  std::vector<std::string> captions_;
+  double time_s_ = 0;
+  bool playing_ = false;
+  double speed_ = 1.0;
+  ViewKind layout_ = ViewKind::split;
+  bool overlays_on_ = true;
+  bool editing_comment_ = false;
+  std::string comment_;
+};
+
+struct RatingRunResult {
+  size_t rated_now = 0;
+  bool completed = false;  // every trial rated
+};
+
+/// Walks the rater through the session's unrated trials with `front_end`: one viewer per trial, rating keys
+/// append the rating (durably) and move on. `frame_ms` is the wait per frame while playing.
+RatingRunResult run_rating_session(RatingSession& session, FrontEnd& front_end, const OffscreenContext& context,
+                                   int width, int height, int frame_ms = 33);
+}  // namespace eti::render
