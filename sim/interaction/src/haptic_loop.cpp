@@ -93,8 +93,9 @@ void LiveHapticLoop::run() {
     previous = now;
     const double time_s = std::chrono::duration<double>(now - start).count();
     device_.send_force(haptic_tick(time_s, snapshots_.read(), device_.read_state(time_s), gains_));
-    // After a stall (the machine was busy), resume the grid from now rather than firing a burst of late ticks.
-    if (now - next > 10 * period) next = now;
+    // A late tick does not make the next ones early: missed deadlines are dropped (a burst of catch-up ticks would
+    // render stale forces at several kHz), and the grid restarts from this tick.
+    if (now > next) next = now;
   }
 }
 
