@@ -199,6 +199,15 @@ std::int32_t ModelBuilder::add_cluster(std::span<const std::int32_t> members, do
     throw Error(fmt::format("{}: stiffness {} is outside [0, 1]", what, stiffness));
   cluster_members_.push_back(std::move(sorted));
   cluster_stiffness_.push_back(stiffness);
+  cluster_compliance_.push_back(-1.0);
+  return index;
+}
+
+std::int32_t ModelBuilder::add_cluster(std::span<const std::int32_t> members, Stiffness stiffness) {
+  if (stiffness.kind == Stiffness::Kind::pbd) return add_cluster(members, stiffness.value);
+  check_stiffness(stiffness, fmt::format("cluster {}", cluster_members_.size()));
+  const std::int32_t index = add_cluster(members, 1.0);
+  cluster_compliance_.back() = stiffness.value;
   return index;
 }
 
@@ -403,6 +412,8 @@ Model ModelBuilder::build() const {
     if (d.rest_length_m < 0.0) throw Error("distance constraint with negative rest length");
 
   compile_clusters(model, cluster_members_, cluster_stiffness_);
+  if (std::any_of(cluster_compliance_.begin(), cluster_compliance_.end(), [](double c) { return c >= 0.0; }))
+    model.clusters.compliance = cluster_compliance_;
   if (!model.emitters.empty()) {
     model.emitter_of_particle.assign(n, -1);
     for (std::size_t e = 0; e < model.emitters.size(); ++e)

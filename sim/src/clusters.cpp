@@ -86,17 +86,32 @@ PhaseFailure project_clusters(SubstepContext& ctx) {
                         : fmt::format("cluster {} inverted: its particles were pushed through each other", bad)};
   }
   const auto& w = ctx.model.inverse_masses_per_kg;
+  const bool compliant = !set.compliance.empty();
+  const double inverse_h2 = 1.0 / (ctx.h * ctx.h);
   parallel_for(static_cast<std::int64_t>(ws.clustered_particles.size()), ctx.threads, [&](std::int64_t r) {
     const auto i = static_cast<std::size_t>(ws.clustered_particles[static_cast<std::size_t>(r)]);
     if (w[i] == 0.0) return;
     const auto begin = static_cast<std::size_t>(set.particle_offsets[i]);
     const auto end = static_cast<std::size_t>(set.particle_offsets[i + 1]);
     Eigen::Vector3d correction = Eigen::Vector3d::Zero();
+    const auto shares = static_cast<double>(end - begin);
     for (std::size_t s = begin; s < end; ++s) {
       const auto slot = static_cast<std::size_t>(set.particle_slots[s]);
-      correction += set.stiffness[static_cast<std::size_t>(set.member_clusters[slot])] * (ws.member_goals[slot] - p[i]);
+      const auto c = static_cast<std::size_t>(set.member_clusters[slot]);
+      if (compliant && set.compliance[c] >= 0.0) {
+        // Zero-length XPBD spring to the goal; the particle's mass is split over its `shares` clusters (so with
+        // compliance 0 this is the PBD alpha = 1 blend).
+        const double alpha_tilde = set.compliance[c] * inverse_h2;
+        Eigen::Vector3d& lambda = ws.cluster_lambdas[slot];
+        const Eigen::Vector3d d_lambda =
+            ((ws.member_goals[slot] - p[i]) - alpha_tilde * lambda) / (shares * w[i] + alpha_tilde);
+        lambda += d_lambda;
+        correction += (shares * w[i]) * d_lambda;
+      } else {
+        correction += set.stiffness[c] * (ws.member_goals[slot] - p[i]);
+      }
     }
-    p[i] += correction / static_cast<double>(end - begin);
+    p[i] += correction / shares;
   });
   return {};
 }

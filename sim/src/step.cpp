@@ -169,6 +169,8 @@ SolverStatus step(const Model& model, State& state, const StepInputs& inputs, co
           fmt::format("particle {} predicted a non-finite position in frame {} substep {}", wild, state.frame, s));
     reset_lambdas(state);
     detail::reset_gauss_seidel_lambdas(ws);
+    if (!model.clusters.compliance.empty())
+      ws.cluster_lambdas.assign(model.clusters.members.size(), Eigen::Vector3d::Zero());
 
     if (!model.shapes.empty()) {
       detail::update_shape_poses(ctx);

@@ -50,6 +50,7 @@ struct Workspace {
   std::vector<Eigen::Vector3d> member_goals;
   std::vector<std::uint8_t> cluster_status;  // SolverStatus per cluster for the last projection
   std::vector<std::int32_t> clustered_particles;
+  std::vector<Eigen::Vector3d> cluster_lambdas;  // XPBD clusters: per membership slot, reset each substep
 
   // Fluid (only with fluid).
   std::vector<double> fluid_densities;

@@ -137,3 +137,39 @@ TEST(SimClusters, ExplodingStateFailsExplicitly) {
 }
 }  // namespace
 }  // namespace eti::sim
+
+namespace eti::sim {
+namespace {
+/// A 3 x 3 x 3 block hanging from its pinned top layer in one shape-matching cluster: how far its bottom centre
+/// sags once settled, for a cluster stiffness and an iteration count.
+double settled_sag(Stiffness stiffness, int iterations) {
+  ModelBuilder builder;
+  builder.settings().frame_dt_s = 1.0 / 60.0;
+  builder.settings().substeps = 4;
+  builder.settings().iterations = iterations;
+  builder.settings().damping_per_s = 20.0;
+  const auto block = testing::add_block(builder, {0, 0, 0}, 3, 3, 3, 0.02, 1e-3);
+  for (const auto i : block)
+    if (builder.position(i).y() > 0.03) builder.pin(i);
+  builder.add_cluster(block, stiffness);
+  const Model model = builder.build();
+  State state = initial_state(model);
+  EXPECT_EQ(testing::run(model, state, 240), SolverStatus::ok) << state.failure;
+  const std::size_t bottom_centre = 4;  // (1, 0, 1)
+  return model.rest_positions_m[bottom_centre].y() - state.positions_m[bottom_centre].y();
+}
+
+TEST(SimClusters, XpbdClusterStiffnessDoesNotDependOnIterations) {
+  const double xpbd_1 = settled_sag(Stiffness::xpbd(0.5), 1);
+  const double xpbd_8 = settled_sag(Stiffness::xpbd(0.5), 8);
+  EXPECT_GT(xpbd_1, 1e-3);  // it does sag (millimetres)
+  EXPECT_NEAR(xpbd_1 / xpbd_8, 1.0, 0.05);
+  // The PBD alpha of the same cluster stiffens with the iteration count.
+  const double pbd_1 = settled_sag(Stiffness::pbd(0.05), 1);
+  const double pbd_8 = settled_sag(Stiffness::pbd(0.05), 8);
+  EXPECT_GT(pbd_1 / pbd_8, 2.0);
+  // Compliance 0 is rigid: the same as alpha = 1.
+  EXPECT_NEAR(settled_sag(Stiffness::xpbd(0.0), 2), settled_sag(Stiffness::pbd(1.0), 2), 1e-12);
+}
+}  // namespace
+}  // namespace eti::sim

@@ -39,6 +39,10 @@ class ModelBuilder {
 
   /// A shape-matching cluster over `members` with stiffness alpha in [0, 1] (1 with one cluster: a rigid body).
   std::int32_t add_cluster(std::span<const std::int32_t> members, double stiffness);
+  /// The same with a Stiffness: pbd(alpha) as above, or xpbd(compliance) in m/N: every member is held to its goal
+  /// by a zero-length XPBD spring of that compliance (mass-split over the clusters holding it), so the cluster's
+  /// stiffness does not depend on the iteration count or the time step.
+  std::int32_t add_cluster(std::span<const std::int32_t> members, Stiffness stiffness);
 
   /// A collision shape; `frame` -1 places it in the world (static), otherwise it moves with that frame.
   std::int32_t add_shape(const eti::geometry::ShapeGeometry& geometry, const Pose& local_pose,
@@ -76,6 +80,7 @@ class ModelBuilder {
   Model model_;
   std::vector<std::vector<std::int32_t>> cluster_members_;
   std::vector<double> cluster_stiffness_;
+  std::vector<double> cluster_compliance_;  // -1: PBD alpha
 };
 
 /// Generates a rectangular cloth of nx x ny particles in the x-z plane at height y0 (helpers for tests, benches and

@@ -85,7 +85,10 @@ struct ClusterSet {
   std::vector<std::int32_t> member_clusters;           // the cluster of each membership slot
   std::vector<double> member_weights;                  // m_i / (number of clusters holding particle i)
   std::vector<Eigen::Vector3d> member_rest_offsets_m;  // rest position minus the cluster's weighted rest centre
-  std::vector<double> stiffness;                       // alpha in [0, 1] per cluster
+  std::vector<double> stiffness;                       // alpha in [0, 1] per cluster (PBD clusters)
+  /// Per cluster: XPBD compliance (m/N) of its members' goal springs, or -1 for a PBD cluster (alpha above). Empty
+  /// when no cluster uses compliance.
+  std::vector<double> compliance;
   std::vector<Eigen::Vector3d> rest_centers_m;
   std::vector<double> total_weights;
   std::vector<std::uint8_t> volumetric;  // rest shape spans 3D (inversion is detectable)
