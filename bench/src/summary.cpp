@@ -123,6 +123,13 @@ std::string side_studies_markdown(int threads, bool quick) {
   return out;
 }
 
+namespace {
+const std::string ratio_legend =
+    "error(iterations) / error(substeps), above 1: substeps win. median: over the iteration points inside the "
+    "substep curve's time range (log-log interpolation); top: at the most expensive such point; equal n*k: (1,k) "
+    "against (k,1) at the largest k.\n\n";
+}  // namespace
+
 std::string summary_markdown(const std::vector<SweepResult>& results, const SweepOptions& options,
                              const std::string& command, const std::string& side_studies) {
   std::string out = "# eti bench accuracy: error against run time\n\n";
@@ -131,9 +138,8 @@ std::string summary_markdown(const std::vector<SweepResult>& results, const Swee
       "median of {} runs; {} thread(s); {} hardware threads on this machine.\n\n",
       command, options.max_substeps, options.max_iterations, options.runs, options.threads,
       std::thread::hardware_concurrency());
-  out +=
-      "## Substeps against iterations at equal run time\n\n| problem | method | error(iterations) / error(substeps) |\n"
-      "|---|---|---|\n";
+  out += "## Substeps against iterations at equal run time\n\n" + ratio_legend +
+         "| problem | method | median | top (at ms/frame) | equal n*k (at n*k) |\n|---|---|---|---|---|\n";
   for (const auto& r : results)
     for (const Method method : {Method::xpbd, Method::pbd}) {
       if (method == Method::pbd && !r.problem.has_pbd_variant) continue;
