@@ -2,6 +2,7 @@
 #include <fmt/format.h>
 
 #include <Eigen/Geometry>
+#include <cmath>
 #include <iostream>
 
 #include "eti/interaction/calibration.hpp"
@@ -11,14 +12,16 @@ namespace {
 void run_calibrate(const std::string& path) {
   const auto pairs = eti::interaction::read_point_pairs_csv(path);
   const eti::interaction::RigidFit fit = eti::interaction::fit_rigid_transform(pairs);
-  const Eigen::Matrix3d& r = fit.rotation;
-  const Eigen::Quaterniond q = fit.pose().orientation;
+  // Round-off below the printed precision is shown as 0 (not -0.000000000000).
+  const auto clean = [](double v) { return std::abs(v) < 5e-13 ? 0.0 : v; };
+  const Eigen::Matrix3d r = fit.rotation.unaryExpr(clean);
+  const Eigen::Vector4d q = fit.pose().orientation.coeffs().unaryExpr(clean);  // x y z w
   std::cout << fmt::format("pairs: {}\n", fit.pair_count);
   std::cout << "rotation:\n";
   for (int i = 0; i < 3; ++i) std::cout << fmt::format("  {: .12f} {: .12f} {: .12f}\n", r(i, 0), r(i, 1), r(i, 2));
   std::cout << fmt::format("translation_m: {:.12g} {:.12g} {:.12g}\n", fit.translation_m.x(), fit.translation_m.y(),
                            fit.translation_m.z());
-  std::cout << fmt::format("quaternion_wxyz: {:.12f} {:.12f} {:.12f} {:.12f}\n", q.w(), q.x(), q.y(), q.z());
+  std::cout << fmt::format("quaternion_wxyz: {:.12f} {:.12f} {:.12f} {:.12f}\n", q[3], q[0], q[1], q[2]);
   std::cout << fmt::format("rms_residual_m: {:.6g}\n", fit.rms_residual_m);
   std::cout << fmt::format("max_residual_m: {:.6g}\n", fit.max_residual_m);
 }
