@@ -1,0 +1,60 @@
+// eti rate --cohort DIR --rater ID [--blind] [--shuffle --seed N] [--calibration DIR] [-o ratings.csv]: the
+// instructor's rating session in the replay viewer window (keys: eti/replay/replay_viewer.hpp and the README).
+#include <fmt/format.h>
+
+#include <iostream>
+
+#include "eti/common/error.hpp"
+#include "eti/replay/offscreen_context.hpp"
+#include "eti/replay/rating_session.hpp"
+#include "eti/replay/render_trial.hpp"
+#include "eti/replay/replay_viewer.hpp"
+#include "registry.hpp"
+
+namespace {
+struct RateCommand {
+  eti::render::RatingSessionOptions options;
+  std::string cohort, calibration, output = "ratings.csv", size = "960x560", backend = "auto";
+  std::string script;  // keys instead of a window (batch use and tests)
+  double max_minutes = 600;
+};
+
+const eti::cli::Registration registration("rate", [](CLI::App& root) {
+  auto command = std::make_shared<RateCommand>();
+  CLI::App* app = root.add_subcommand("rate", "Rate trials in the replay viewer (blind, shuffled, resumable)");
+  app->add_option("--cohort", command->cohort, "folder of trial logs (*.h5)")->required();
+  app->add_option("--rater", command->options.rater_id, "rater id written with every rating")->required();
+  app->add_flag("--blind", command->options.blind, "hide subject and session identity");
+  app->add_flag("--shuffle", command->options.shuffle, "randomize the order (reproducibly, see --seed)");
+  app->add_option("--seed", command->options.seed, "shuffle seed")->capture_default_str();
+  app->add_option("--calibration", command->calibration, "folder of calibration trials rated first");
+  app->add_option("--scale", command->options.scale, "points of the rating scale")->capture_default_str();
+  app->add_option("-o,--output", command->output, "ratings CSV (appended; data-schema/ratings-v1.md)")
+      ->capture_default_str();
+  app->add_option("--size", command->size, "window WxH")->capture_default_str();
+  app->add_option("--gl", command->backend, "auto | osmesa | egl")->capture_default_str();
+  app->add_option("--keys", command->script, "run without a window, pressing these keys in order");
+  app->add_option("--max-minutes", command->max_minutes, "close the window after this long")->capture_default_str();
+  app->callback([command] {
+    eti::render::RatingSessionOptions options = command->options;
+    options.cohort_dir = command->cohort;
+    if (!command->calibration.empty()) options.calibration_dir = command->calibration;
+    options.ratings_csv = command->output;
+    eti::render::RatingSession session(options);
+    const auto [width, height] = eti::render::parse_image_size(command->size);
+    auto context = eti::render::create_offscreen_context(eti::render::parse_gl_backend(command->backend));
+    std::unique_ptr<eti::render::FrontEnd> front_end;
+    if (!command->script.empty())
+      front_end = std::make_unique<eti::render::ScriptedFrontEnd>(
+          std::vector<int>(command->script.begin(), command->script.end()));
+    else
+      front_end = eti::render::make_window_front_end("eti rate", command->max_minutes * 60);
+    std::cout << fmt::format("{} trials, {} already rated by {}\n", session.trials().size(), session.rated_count(),
+                             options.rater_id);
+    const auto result = eti::render::run_rating_session(session, *front_end, *context, width, height);
+    std::cout << fmt::format("rated {} now; {} of {} done{} -> {}\n", result.rated_now, session.rated_count(),
+                             session.trials().size(), result.completed ? "" : " (resume later)",
+                             options.ratings_csv.string());
+  });
+});
+}  // namespace

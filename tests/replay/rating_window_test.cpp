@@ -1,0 +1,118 @@
+// The rating viewer in a real window under Xvfb: xdotool keys play, seek and give a rating that lands in the
+// ratings file; in blind mode no subject id is among the texts drawn on screen. Skipped when Xvfb cannot start.
+#include <fcntl.h>
+#include <fmt/format.h>
+#include <gtest/gtest.h>
+#include <signal.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <chrono>
+#include <cstdlib>
+#include <thread>
+
+#include "eti/replay/offscreen_context.hpp"
+#include "eti/replay/rating_session.hpp"
+#include "eti/replay/replay_viewer.hpp"
+#include "trial_log_fixture.hpp"
+
+namespace eti::render {
+namespace {
+namespace fs = std::filesystem;
+
+pid_t spawn(const std::vector<std::string>& argv) {
+  const pid_t pid = fork();
+  if (pid == 0) {
+    std::vector<char*> args;
+    for (const std::string& a : argv) args.push_back(const_cast<char*>(a.c_str()));
+    args.push_back(nullptr);
+    const int null = open("/dev/null", O_WRONLY);
+    dup2(null, 1);
+    dup2(null, 2);
+    execvp(args[0], args.data());
+    _exit(127);
+  }
+  return pid;
+}
+
+class Xvfb {
+ public:
+  Xvfb() {
+    if (access("/usr/bin/Xvfb", X_OK) != 0 || access("/usr/bin/xdotool", X_OK) != 0) return;
+    number_ = 90 + getpid() % 400;
+    display_ = fmt::format(":{}", number_);
+    pid_ = spawn({"/usr/bin/Xvfb", display_, "-screen", "0", "1280x800x24", "-nolisten", "tcp"});
+    for (int i = 0; i < 50 && !ready(); ++i) std::this_thread::sleep_for(std::chrono::milliseconds(100));
+  }
+  ~Xvfb() {
+    if (pid_ > 0) {
+      kill(pid_, SIGTERM);
+      waitpid(pid_, nullptr, 0);
+    }
+  }
+  bool ready() const {
+    if (pid_ <= 0) return false;
+    const std::string socket = fmt::format("/tmp/.X11-unix/X{}", number_);
+    return access(socket.c_str(), F_OK) == 0;
+  }
+  const std::string& display() const { return display_; }
+
+ private:
+  pid_t pid_ = -1;
+  int number_ = 0;
+  std::string display_;
+};
+
+TEST(RatingWindow, XdotoolKeysPlaySeekAndRateUnderXvfb) {
+  Xvfb xvfb;
+  if (!xvfb.ready()) GTEST_SKIP() << "Xvfb or xdotool is not available here";
+  setenv("DISPLAY", xvfb.display().c_str(), 1);
+  setenv("QT_QPA_PLATFORM", "xcb", 1);
+  test::TempDir dir;
+  fs::create_directories(dir / "cohort");
+  test::MinimalLogOptions log;
+  log.subject_id = "SECRET-SUBJECT";
+  log.trial_id = "T-SECRET";
+  test::write_minimal_trial_log(dir / "cohort" / "t1.h5", log);
+  RatingSessionOptions options;
+  options.cohort_dir = dir / "cohort";
+  options.rater_id = "xvfb-rater";
+  options.blind = true;
+  options.ratings_csv = dir / "ratings.csv";
+  RatingSession session(options);
+  // xdotool types into the window once it is mapped: play, seek, then rate 4.
+  const pid_t keys = spawn({"/bin/sh", "-c",
+                            "for i in $(seq 50); do w=$(xdotool search --name 'eti rate' | head -n1); "
+                            "[ -n \"$w\" ] && break; sleep 0.2; done; sleep 0.5; "
+                            "xdotool mousemove --window $w 20 20; "
+                            "xdotool key --window $w space; sleep 0.5; xdotool key --window $w bracketright; "
+                            "sleep 0.5; xdotool key --window $w 4"});
+  auto context = create_offscreen_context(GlBackend::automatic);
+  std::vector<std::vector<std::string>> shown;
+  {
+    auto window = make_window_front_end("eti rate", 30.0, &shown);
+    const RatingRunResult result = run_rating_session(session, *window, *context, 320, 240);
+    EXPECT_TRUE(result.completed) << "the rating key did not arrive";
+  }
+  waitpid(keys, nullptr, 0);
+  const auto ratings = read_ratings_csv(options.ratings_csv);
+  ASSERT_EQ(ratings.size(), 1u);
+  EXPECT_EQ(ratings[0].score, 4);
+  EXPECT_EQ(ratings[0].trial_id, "T-SECRET");
+  bool played = false, seeked = false;
+  double last_time = -1;
+  for (const auto& texts : shown)
+    for (const std::string& text : texts) {
+      EXPECT_EQ(text.find("SECRET"), std::string::npos) << text;
+      if (text.find("playing") != std::string::npos) played = true;
+      if (text.rfind("t = ", 0) == 0) {
+        const double t = std::stod(text.substr(4));
+        if (last_time >= 0 && t - last_time > 0.9) seeked = true;
+        last_time = t;
+      }
+    }
+  EXPECT_TRUE(played);
+  EXPECT_TRUE(seeked);
+}
+}  // namespace
+}  // namespace eti::render
