@@ -116,6 +116,9 @@ std::string content_hash(const fs::path& file) {
 
 std::vector<features::FeatureRow> extract_cohort(const CohortOptions& options, std::vector<LogEntry>* entries_out,
                                                  CohortSummary* summary) {
+  if (options.inputs.empty()) throw Error("cohort: no input folders or logs");
+  for (const fs::path& input : options.inputs)
+    if (!fs::exists(input)) throw Error(fmt::format("{}: no such folder or trial log", input.string()));
   const std::vector<fs::path> all = features::collect_trial_logs(options.inputs);
   std::vector<LogEntry> entries;
   for (std::size_t i = 0; i < all.size(); ++i) {

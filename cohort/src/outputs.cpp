@@ -117,7 +117,7 @@ CohortAnalysis analyse_cohort(const std::vector<features::FeatureRow>& rows, con
       out.flags.push_back({i, row.trial_id, row.subject_id, std::move(kind), std::move(detail)});
     };
     if (!row.log_error.empty()) {
-      flag("unreadable_log", fmt::format("{}: {}", row.source, row.log_error));
+      flag("unreadable_log", row.log_error);
       continue;
     }
     if (row.outcome == "esophagus") flag("esophageal_placement", "outcome: tube placed in the esophagus");

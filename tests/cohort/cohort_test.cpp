@@ -200,5 +200,15 @@ TEST(CohortOptions, ShardParsingAndMissingModel) {
   o.model = dir / "missing.json";
   o.out = dir / "out";
   EXPECT_THROW(eti::cohort::run_cohort(o), eti::Error);
+  // A folder that does not exist is an error, not a cohort of one unreadable log.
+  o.model = fs::path(ETI_SOURCE_DIR) / "models" / "seed-table-6.2.json";
+  o.inputs = {dir / "no-such-folder"};
+  try {
+    eti::cohort::run_cohort(o);
+    ADD_FAILURE() << "no error for a missing input folder";
+  } catch (const eti::Error& error) {
+    EXPECT_THAT(error.what(), HasSubstr("no-such-folder: no such folder or trial log"));
+  }
+  EXPECT_FALSE(fs::exists(dir / "out" / "run.json"));
 }
 }  // namespace
