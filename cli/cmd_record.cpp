@@ -6,12 +6,14 @@
 #include <cstdio>
 #include <iostream>
 
+#include "eti/airway/scene.hpp"
 #include "eti/common/error.hpp"
 #include "eti/recorder/capsule_pusher.hpp"
 #include "eti/recorder/device_stream_csv.hpp"
 #include "eti/recorder/igtl_source.hpp"
 #include "eti/recorder/record.hpp"
 #include "eti/recorder/simulation_factory.hpp"
+#include "eti/recorder/synthetic_operator.hpp"
 #include "eti/schema/scene.hpp"
 #include "registry.hpp"
 
@@ -37,7 +39,8 @@ std::string scene_text_for(const std::string& scene) {
   return eti::schema::load_scene_text(scene);
 }
 
-std::unique_ptr<eti::recorder::InputSource> open_source(const Options& options, bool test_scene) {
+std::unique_ptr<eti::recorder::InputSource> open_source(const Options& options, const std::string& scene_text,
+                                                        bool test_scene) {
   const std::string& input = options.input;
   if (input.starts_with("igtl://")) {
     eti::recorder::IgtlOptions igtl;
@@ -47,12 +50,19 @@ std::unique_ptr<eti::recorder::InputSource> open_source(const Options& options, 
   }
   if (input.starts_with("synthetic:")) {
     const std::string preset = input.substr(std::string("synthetic:").size());
-    if (test_scene && preset == "push")
+    if (test_scene) {
+      if (preset != "push")
+        throw eti::Error(fmt::format("--input {}: the capsule-pusher scene has the synthetic input 'push'", input));
       return eti::recorder::capsule_pusher_source(options.duration_s > 0 ? options.duration_s : 5.0);
-    throw eti::Error(
-        fmt::format("--input {}: the synthetic operator for this scene is not available in this build "
-                    "(the capsule-pusher scene has synthetic:push)",
-                    input));
+    }
+    // The synthetic operator: a preset name or a JSON parameter file.
+    const eti::recorder::OperatorSkill skill = preset.ends_with(".json")
+                                                   ? eti::recorder::read_operator_parameters(preset)
+                                                   : eti::recorder::operator_preset(preset);
+    const eti::airway::AirwayScene scene =
+        eti::airway::build_airway_scene(eti::schema::parse_scene(scene_text, options.scene));
+    return std::make_unique<eti::recorder::SyntheticOperator>(eti::recorder::make_operator_scene(scene, skill), skill,
+                                                              static_cast<std::uint64_t>(options.seed));
   }
   if (input.ends_with(".csv")) return eti::recorder::make_file_source(input);
   throw eti::Error(fmt::format("--input {}: expected synthetic:PRESET, FILE.csv or igtl://HOST:PORT", input));
@@ -62,7 +72,7 @@ void run(const Options& options) {
   const std::string scene_text = scene_text_for(options.scene);
   auto simulation = eti::recorder::make_simulation(scene_text);
   const bool test_scene = eti::recorder::is_capsule_pusher_scene(scene_text);
-  auto source = open_source(options, test_scene);
+  auto source = open_source(options, scene_text, test_scene);
   eti::recorder::RecordOptions record;
   record.scene_text = scene_text;
   record.subject_id = options.subject;
