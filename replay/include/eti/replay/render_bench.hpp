@@ -1,0 +1,23 @@
+#pragma once
+// `eti bench render`: frames per second of each view on the default (term) scene, per GL back-end, with and
+// without video encoding.
+#include <string>
+#include <vector>
+
+#include "eti/replay/offscreen_context.hpp"
+#include "eti/replay/views.hpp"
+
+namespace eti::render {
+
+struct RenderBenchRow {
+  std::string backend;
+  std::string view;
+  double fps = 0;         // draw + read back + overlays
+  double encode_fps = 0;  // the same plus the video encoder (0 when not measured)
+  std::string codec;
+};
+
+/// Renders `frames` frames per view at `width` x `height` with a laryngoscope moving in the airway.
+std::vector<RenderBenchRow> run_render_bench(const std::vector<GlBackend>& backends, int width, int height, int frames,
+                                             bool with_encoding);
+}  // namespace eti::render
