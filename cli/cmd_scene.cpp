@@ -1,0 +1,81 @@
+// eti scene list | show NAME | check FILE: the built-in scenes, what a scene builds, and checking a scene file.
+#include <fmt/format.h>
+
+#include <iostream>
+
+#include "eti/airway/scene.hpp"
+#include "eti/common/error.hpp"
+#include "eti/schema/scene.hpp"
+#include "registry.hpp"
+
+namespace {
+void print_summary(const eti::airway::AirwayScene& scene) {
+  const auto& d = scene.description;
+  const auto& b = scene.bodies;
+  const auto& p = scene.anatomy.parameters;
+  std::cout << fmt::format("scene '{}' (version {}): {}\n", d.name, d.version, d.description);
+  std::cout << fmt::format("patient: {} ({} kg), lips to glottis {:.1f} cm, trachea lumen {:.1f} mm, tongue x{:.2f}\n",
+                           d.patient_preset, d.patient_mass_kg, 100.0 * p.lips_to_glottis_m,
+                           2000.0 * p.trachea_inner_radius_m, p.tongue_scale);
+  std::cout << fmt::format("solver: dt {:.4f} s, {} substeps x {} iterations, particle spacing {:.2f} mm\n",
+                           scene.model.settings.frame_dt_s, scene.model.settings.substeps,
+                           scene.model.settings.iterations, 1000.0 * p.particle_spacing_m);
+  std::cout << fmt::format(
+      "particles {}: skull {}, mandible {}, neck {}, tissue {} ({} pinned), epiglottis {}, "
+      "tongue {}, ETT {}, saliva pool {}\n",
+      scene.model.particle_count(), b.skull.count, b.mandible.count, b.neck.count, b.tissue.count,
+      b.pinned_tissue.size(), b.epiglottis.count, b.tongue.count, b.ett.count, b.saliva.count);
+  std::cout << fmt::format("clusters {} (tissue {}, tongue {}, epiglottis 1), distances {}, springs {}, shapes {}\n",
+                           scene.model.clusters.size(), b.tissue_clusters.count, b.tongue_clusters.count,
+                           scene.model.distances.size(), scene.model.particle_attachments.size(),
+                           scene.model.shapes.size());
+  std::cout << fmt::format("instruments: laryngoscope {}, ETT {}, suction {}\n",
+                           scene.laryngoscope ? scene.laryngoscope->blade_name : "none",
+                           scene.ett ? fmt::format("{:.1f} mm", 1000.0 * scene.ett->inner_diameter_m) : "none",
+                           scene.suction ? "yes" : "none");
+  const double deg = 180.0 / 3.14159265358979323846;
+  std::cout << fmt::format(
+      "controls (deg): head elevation [{:.0f}, {:.0f}], jaw opening [{:.0f}, {:.1f}], table "
+      "[{:.0f}, {:.0f}]\n",
+      scene.limits.head_elevation.min_rad * deg, scene.limits.head_elevation.max_rad * deg,
+      scene.limits.jaw_opening.min_rad * deg, scene.limits.jaw_opening.max_rad * deg,
+      scene.limits.table_angle.min_rad * deg, scene.limits.table_angle.max_rad * deg);
+  std::size_t triangles = 0;
+  for (const auto& mesh : scene.meshes) triangles += mesh.rest_mesh.triangles.size();
+  std::cout << fmt::format("render meshes: {} labelled parts, {} triangles\n", scene.meshes.size(), triangles);
+}
+
+const eti::cli::Registration registration("scene", [](CLI::App& root) {
+  CLI::App& group = eti::cli::subcommand_group(root, "scene", "The built-in ETI scenes; check a scene file");
+  CLI::App* list = group.add_subcommand("list", "List the built-in scenes");
+  list->callback([] {
+    for (const std::string& name : eti::schema::builtin_scene_names()) {
+      const auto scene = eti::schema::parse_scene(eti::schema::builtin_scene_text(name), name);
+      std::cout << fmt::format("{:<20} {}\n", name, scene.description);
+    }
+  });
+  auto show_name = std::make_shared<std::string>();
+  CLI::App* show = group.add_subcommand("show", "Build a scene (built-in name or .json file) and print what it holds");
+  show->add_option("name", *show_name, "built-in scene name or path")->required();
+  show->callback([show_name] {
+    const auto description = eti::schema::parse_scene(eti::schema::load_scene_text(*show_name), *show_name);
+    print_summary(eti::airway::build_airway_scene(description));
+  });
+  auto check_file = std::make_shared<std::string>();
+  CLI::App* check = group.add_subcommand("check", "Check a scene file: strict reading, then building it");
+  check->add_option("file", *check_file, "scene file (.json) or built-in name")->required();
+  check->callback([check_file] {
+    try {
+      const auto description = eti::schema::parse_scene(eti::schema::load_scene_text(*check_file), *check_file);
+      const auto scene = eti::airway::build_airway_scene(description);
+      std::cout << fmt::format("{}: ok (scene '{}', {} particles)\n", *check_file, description.name,
+                               scene.model.particle_count());
+    } catch (const eti::Error& e) {
+      std::string message = e.what();
+      if (message.rfind(*check_file + ": ", 0) == 0) message.erase(0, check_file->size() + 2);
+      std::cerr << fmt::format("{}: error: {}\n", *check_file, message);
+      throw eti::cli::ExitStatus{1};
+    }
+  });
+});
+}  // namespace
