@@ -30,7 +30,7 @@ void run(const Options& options) {
   fs::create_directories(dir);
   std::cout << fmt::format(
       "scene capsule-pusher, {}x{}x{} = {} particles, {:.0f} s trial at 60 frames/s, pusher at "
-      "120 Hz (the ETI scene is not driven by the recorder yet)\n",
+      "120 Hz (the record / verify machinery on a small scene; the ETI scene costs what its step costs)\n",
       options.block[0], options.block[1], options.block[2], options.block[0] * options.block[1] * options.block[2],
       options.duration_s);
   std::cout << "threads  record frames/s  x real time  flush ms/flush  flush share  log MiB/min  verify frames/s  x "
