@@ -99,14 +99,14 @@ TEST(Cli, ValidateReportsEveryFileAndFailsIfAnyFails) {
 
 namespace eti {
 namespace {
-// The main job through the real binary: every stage writes its file, and a novice scores below an expert with the
-// seed model.
-TEST(Cli, DemoRunsEndToEndAndSkillChangesTheScore) {
+// The main job's fast path (--example: analytic log, no simulator) through the real binary: every stage writes its
+// file, and a novice scores below an expert with the seed model.
+TEST(Cli, DemoExampleRunsEndToEndAndSkillChangesTheScore) {
   test::TempDir dir;
   auto run_demo = [&](const std::string& name, double skill) {
     const auto out = dir / name;
-    const auto result =
-        run_command(eti_command("demo -o " + shell_quote(out.string()) + " --skill " + std::to_string(skill)));
+    const auto result = run_command(
+        eti_command("demo --example -o " + shell_quote(out.string()) + " --skill " + std::to_string(skill)));
     EXPECT_EQ(result.exit_status, 0) << result.stderr_text;
     for (const char* file : {"trial.h5", "features.csv", "scores.csv"})
       EXPECT_TRUE(std::filesystem::exists(out / file)) << file;
@@ -120,6 +120,24 @@ TEST(Cli, DemoRunsEndToEndAndSkillChangesTheScore) {
   EXPECT_EQ(expert, 3);
   const auto validate = run_command(eti_command("validate " + shell_quote((dir / "novice" / "trial.h5").string())));
   EXPECT_EQ(validate.exit_status, 0);
+}
+
+// The main job itself: the synthetic operator records a trial on the simulated term airway (cut to 1 s here to keep
+// the suite fast), its replay is verified bit for bit, and the log goes on through validation and features.
+TEST(Cli, DemoRecordsVerifiesAndExtractsFeatures) {
+  test::TempDir dir;
+  const auto out = dir / "recorded";
+  const auto result = run_command(eti_command("demo --duration 1 --threads 2 -o " + shell_quote(out.string())));
+  ASSERT_EQ(result.exit_status, 0) << result.stderr_text;
+  EXPECT_NE(result.stdout_text.find("synthetic:expert operator, 60 frames"), std::string::npos) << result.stdout_text;
+  EXPECT_NE(result.stdout_text.find("bit-identical: 60 frames re-simulated and checked"), std::string::npos)
+      << result.stdout_text;
+  for (const char* file : {"trial.h5", "features.csv", "scores.csv"})
+    EXPECT_TRUE(std::filesystem::exists(out / file)) << file;
+  const auto validate = run_command(eti_command("validate " + shell_quote((out / "trial.h5").string())));
+  EXPECT_EQ(validate.exit_status, 0) << validate.stdout_text << validate.stderr_text;
+  // A second run into the same folder replaces the demo's own trial instead of refusing.
+  EXPECT_EQ(run_command(eti_command("demo --duration 0.2 -o " + shell_quote(out.string()))).exit_status, 0);
 }
 }  // namespace
 }  // namespace eti
