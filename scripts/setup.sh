@@ -8,7 +8,7 @@
 #   libhdf5-dev          trial logs (C API wrapped in RAII)
 #   libgsl-dev           wavelets (rocking), chi-square / normal distributions (scoring)
 #   libnlopt-dev libnlopt-cxx-dev  constrained fallback optimizer for the ordinal fit
-#   libopencv-dev        video writing and image I/O for rendered views
+#   libopencv-dev        video writing and image I/O for rendered views; HighGUI window of the replay viewer
 #   libosmesa6-dev libegl-dev     offscreen OpenGL contexts
 #   libgtest-dev libgmock-dev libbenchmark-dev    tests and benchmarks
 #   libcli11-dev         the `eti` command line
@@ -19,9 +19,7 @@
 #   python3-numpy python3-h5py python3-scipy python3-pywt   test-time peers (h5py reads our logs;
 #                        SciPy find_peaks and PyWavelets check the feature extractors)
 #   r-base-core r-cran-ordinal r-cran-rpart               test-time peers for the scoring model
-#   libassimp-dev        patient-specific anatomy: OBJ / STL / PLY surface meshes from segmentations
 #   libopenigtlink-dev   live tracker input (OpenIGTLink TRANSFORM / POSITION from a PLUS server)
-#   libglfw3-dev libimgui-dev   the instructor's replay viewer window
 #   xvfb xdotool         test-time: the viewer runs under a virtual X server, driven by synthetic keys
 #   snakemake            the cohort workflow that fans per-trial work out (tested locally)
 #   chromium             test-time: the cohort HTML report is opened headless (DOM + screenshot)
@@ -45,7 +43,7 @@ packages=(
   libcli11-dev nlohmann-json3-dev libfmt-dev libcairo2-dev clang-format
   python3 python3-numpy python3-h5py python3-scipy python3-pywt
   r-base-core r-cran-ordinal r-cran-rpart
-  libassimp-dev libopenigtlink-dev libglfw3-dev libimgui-dev
+  libopenigtlink-dev
   xvfb xdotool snakemake chromium
 )
 
