@@ -131,7 +131,8 @@ class AirwaySimulation final : public Simulation {
     const Eigen::Vector3d into = landmarks.oral_axis.direction;
     const Eigen::Vector3d tip = scope.apply(scene_.laryngoscope->tip_m);
     const double depth = interaction::insertion_depth_m(tip, landmarks.mouth_entry_m, into);
-    const auto angles = interaction::blade_angles_in_head(state_.frame_poses[scene_.frames.head], scope);
+    const auto angles = interaction::blade_angles_in_head(
+        interaction::operator_view_of_head(state_.frame_poses[scene_.frames.head]), scope);
     const bool in_mouth = depth > 0.0;
     double opening = 0.0;
     if (in_mouth) {

@@ -4,6 +4,7 @@
 
 #include <Eigen/Geometry>
 #include <cmath>
+#include <numbers>
 
 #include "eti/common/error.hpp"
 #include "instrument_fixture.hpp"
@@ -172,6 +173,23 @@ TEST(Probes, InsertionDepthAndBladeAnglesInTheHeadFrame) {
   EXPECT_NEAR(angles.yaw_rad, yaw, 1e-12);
   EXPECT_NEAR(angles.pitch_rad, pitch, 1e-12);
   EXPECT_NEAR(angles.roll_rad, roll, 1e-12);
+}
+
+// A blade inserted straight into the mouth points along the head frame's -x: seen from the operator's side of the
+// head its yaw is 0 and tremor either way stays small, instead of wrapping between +pi and -pi.
+TEST(Probes, StraightBladeHasZeroYawInTheOperatorsView) {
+  Pose head = pose_at(Eigen::Vector3d(0.01, 0.02, 0.03));
+  head.orientation = Eigen::Quaterniond(Eigen::AngleAxisd(0.2, Eigen::Vector3d::UnitY()));
+  for (const double tremor : {-0.01, 0.0, 0.01}) {
+    Pose blade = head;
+    blade.orientation = head.orientation * Eigen::AngleAxisd(std::numbers::pi + tremor, Eigen::Vector3d::UnitZ()) *
+                        Eigen::AngleAxisd(0.5, Eigen::Vector3d::UnitY());
+    const ei::BladeAngles raw = ei::blade_angles_in_head(head, blade);
+    EXPECT_GT(std::abs(raw.yaw_rad), 3.0) << "in the anatomy's head frame the yaw sits near +-pi";
+    const ei::BladeAngles seen = ei::blade_angles_in_head(ei::operator_view_of_head(head), blade);
+    EXPECT_NEAR(seen.yaw_rad, tremor, 1e-12);
+    EXPECT_NEAR(seen.pitch_rad, 0.5, 1e-12) << "pitch is unchanged";
+  }
 }
 
 TEST(Probes, EttPlacementInTracheaVersusEsophagus) {

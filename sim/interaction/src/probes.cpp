@@ -5,6 +5,7 @@
 #include <Eigen/Geometry>
 #include <algorithm>
 #include <cmath>
+#include <numbers>
 
 #include "eti/common/error.hpp"
 
@@ -107,6 +108,13 @@ BladeAngles blade_angles_in_head(const Pose& head_pose, const Pose& blade_pose) 
   angles.pitch_rad = std::asin(std::clamp(-r(2, 0), -1.0, 1.0));
   angles.roll_rad = std::atan2(r(2, 1), r(2, 2));
   return angles;
+}
+
+Pose operator_view_of_head(const Pose& head_pose) {
+  Pose facing = head_pose;
+  facing.orientation =
+      head_pose.orientation * Eigen::Quaterniond(Eigen::AngleAxisd(std::numbers::pi, Eigen::Vector3d::UnitZ()));
+  return facing;
 }
 
 bool shapes_touch_particles(std::span<const eti::sim::Contact> contacts, std::span<const std::int32_t> tip_shapes,

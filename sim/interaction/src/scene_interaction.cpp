@@ -124,7 +124,7 @@ ProbeFrame SceneInteraction::measure(const eti::sim::State& state) {
   if (into_mouth.dot(landmarks.glottis_center_m - landmarks.mouth_entry_m) < 0.0) into_mouth = -into_mouth;
   frame.insertion_depth_m = insertion_depth_m(frame.blade_tip_position_m, landmarks.mouth_entry_m, into_mouth);
   frame.blade_in_mouth = frame.insertion_depth_m > 0.0 ? 1 : 0;
-  const BladeAngles angles = blade_angles_in_head(head, blade);
+  const BladeAngles angles = blade_angles_in_head(operator_view_of_head(head), blade);
   frame.blade_yaw_rad = angles.yaw_rad;
   frame.blade_pitch_rad = angles.pitch_rad;
   frame.blade_roll_rad = angles.roll_rad;

@@ -110,6 +110,11 @@ struct BladeAngles {
 };
 /// The blade's orientation in the head frame, intrinsic Z-Y-X (yaw about z, then pitch about y, then roll about x).
 BladeAngles blade_angles_in_head(const Pose& head_pose, const Pose& blade_pose);
+/// The head frame as the operator faces it: the anatomy's head frame has x toward the top of the head, so a blade
+/// inserted straight into the mouth points along -x and its yaw sits at +-pi, where tremor wraps it between +pi and
+/// -pi (fake peaks and rocking in the features). Turned half a turn about the head's z axis, a straight blade has
+/// yaw 0; pitch and roll are unchanged. Pass this as `head_pose` to blade_angles_in_head.
+Pose operator_view_of_head(const Pose& head_pose);
 /// True when a PBD contact pairs one of `tip_shapes` with a particle in [first, first + count).
 bool shapes_touch_particles(std::span<const eti::sim::Contact> contacts, std::span<const std::int32_t> tip_shapes,
                             std::int32_t first_particle, std::int32_t particle_count);
