@@ -135,7 +135,7 @@ std::vector<features::FeatureRow> extract_cohort(const CohortOptions& options, s
   summary->logs = entries.size();
   fs::create_directories(cache_dir(options));
   std::vector<features::FeatureRow> rows(entries.size());
-  std::vector<std::size_t> todo;
+  std::vector<std::size_t> uncached_logs;
   for (std::size_t k = 0; k < entries.size(); ++k) {
     const fs::path entry = cache_entry(options, entries[k].hash);
     if (entries[k].hash != "unreadable" && fs::exists(entry)) {
@@ -151,7 +151,7 @@ std::vector<features::FeatureRow> extract_cohort(const CohortOptions& options, s
         // A damaged cache entry is recomputed.
       }
     }
-    todo.push_back(k);
+    uncached_logs.push_back(k);
   }
   const std::size_t total = entries.size();
   std::size_t done = summary->cached;
@@ -161,10 +161,10 @@ std::vector<features::FeatureRow> extract_cohort(const CohortOptions& options, s
   const std::size_t chunk = std::max<std::size_t>(4, 4 * std::max(1u, options.workers));
   const std::size_t kill_limit = kill_after();
   std::size_t extracted_here = 0;
-  for (std::size_t start = 0; start < todo.size(); start += chunk) {
-    const std::size_t end = std::min(todo.size(), start + chunk);
+  for (std::size_t start = 0; start < uncached_logs.size(); start += chunk) {
+    const std::size_t end = std::min(uncached_logs.size(), start + chunk);
     std::vector<fs::path> paths;
-    for (std::size_t t = start; t < end; ++t) paths.emplace_back(entries[todo[t]].path);
+    for (std::size_t t = start; t < end; ++t) paths.emplace_back(entries[uncached_logs[t]].path);
     features::BatchOptions batch;
     batch.threads = std::max(1u, options.workers);
     batch.progress = [&](std::size_t finished, std::size_t) {
@@ -172,7 +172,7 @@ std::vector<features::FeatureRow> extract_cohort(const CohortOptions& options, s
     };
     std::vector<features::FeatureRow> got = features::extract_batch(paths, {}, batch);
     for (std::size_t t = start; t < end; ++t) {
-      const std::size_t k = todo[t];
+      const std::size_t k = uncached_logs[t];
       rows[k] = std::move(got[t - start]);
       rows[k].source = entries[k].path;
       ++summary->extracted;

@@ -59,7 +59,8 @@ TEST(RenderTrial, SameLogAndOptionsGiveTheSameFrames) {
   const RenderReport first = render_trial(dir / "trial.h5", options);
   EXPECT_EQ(first.frames, 6);
   EXPECT_EQ(first.codec, "png");
-  EXPECT_NE(first.note.find("anatomy not drawn"), std::string::npos) << first.note;  // the stub scene text
+  EXPECT_NE(first.note.find("anatomy not drawn"), std::string::npos)
+      << first.note;  // the minimal scene text of test logs
   options.output = dir / "b";
   render_trial(dir / "trial.h5", options);
   for (int k = 0; k < 6; ++k) {

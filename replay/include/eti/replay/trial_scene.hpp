@@ -5,7 +5,8 @@
 //
 // What the log does not hold is not invented: soft tissue is drawn at rest on its carrier (the log keeps no
 // per-frame soft-body state outside snapshots); the ETT is drawn straight along its connector frame. A scene text
-// the airway cannot build (e.g. a test log's stub scene) leaves the anatomy out: instruments and overlays only.
+// the airway cannot build (e.g. the minimal scene text of test logs) leaves the anatomy out: instruments and overlays
+// only.
 #include <memory>
 #include <string>
 #include <vector>
