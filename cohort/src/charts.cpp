@@ -57,6 +57,16 @@ void title(cairo_t* cr, int width, const std::string& text) {
 }
 
 std::string number_label(double v) { return fmt::format("{:.3g}", v); }
+
+// The y axis and the x axis of a plot area, in the charts' grey.
+void draw_axes(cairo_t* cr, double left, double right, double top, double bottom) {
+  cairo_set_source_rgb(cr, 0.3, 0.3, 0.3);
+  cairo_set_line_width(cr, 1);
+  cairo_move_to(cr, left, top);
+  cairo_line_to(cr, left, bottom);
+  cairo_line_to(cr, right, bottom);
+  cairo_stroke(cr);
+}
 }  // namespace
 
 std::string bar_chart_png(const std::string& heading, const std::vector<std::string>& labels,
@@ -67,12 +77,7 @@ std::string bar_chart_png(const std::string& heading, const std::vector<std::str
   title(cr, width, heading);
   const double left = 56, right = width - 16.0, top = 34, bottom = height - 40.0;
   const double top_value = std::max(1.0, *std::max_element(values.begin(), values.end())) * 1.1;
-  cairo_set_source_rgb(cr, 0.3, 0.3, 0.3);
-  cairo_set_line_width(cr, 1);
-  cairo_move_to(cr, left, top);
-  cairo_line_to(cr, left, bottom);
-  cairo_line_to(cr, right, bottom);
-  cairo_stroke(cr);
+  draw_axes(cr, left, right, top, bottom);
   for (int t = 0; t <= 4; ++t) {
     const double v = top_value * t / 4, y = bottom - (bottom - top) * t / 4;
     text_at(cr, left - 6, y + 4, number_label(v), 1.0);
@@ -108,12 +113,7 @@ std::string line_chart_png(const std::string& heading, const std::vector<Series>
   const double left = 50, right = width - 110.0, top = 34, bottom = height - 38.0;
   auto px = [&](double x) { return left + (right - left) * (x - x_lo) / (x_hi - x_lo); };
   auto py = [&](double y) { return bottom - (bottom - top) * (std::clamp(y, y_min, y_max) - y_min) / (y_max - y_min); };
-  cairo_set_source_rgb(cr, 0.3, 0.3, 0.3);
-  cairo_set_line_width(cr, 1);
-  cairo_move_to(cr, left, top);
-  cairo_line_to(cr, left, bottom);
-  cairo_line_to(cr, right, bottom);
-  cairo_stroke(cr);
+  draw_axes(cr, left, right, top, bottom);
   for (int t = 0; t <= 4; ++t) {
     const double v = y_min + (y_max - y_min) * t / 4;
     text_at(cr, left - 6, py(v) + 4, number_label(v), 1.0);
