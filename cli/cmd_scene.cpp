@@ -1,6 +1,7 @@
 // eti scene list | show NAME | check FILE: the built-in scenes, what a scene builds, and checking a scene file.
 #include <fmt/format.h>
 
+#include <chrono>
 #include <iostream>
 
 #include "eti/airway/scene.hpp"
@@ -45,6 +46,52 @@ void print_summary(const eti::airway::AirwayScene& scene) {
   std::cout << fmt::format("render meshes: {} labelled parts, {} triangles\n", scene.meshes.size(), triangles);
 }
 
+// Options of `eti scene time`: any scene (built-in or file, so also term-coarse and solver variants), unlike
+// `eti bench scene` which times the two built-in scenes with saliva forced on.
+struct TimeOptions {
+  std::string scene;
+  int frames = 60;
+  std::vector<int> threads{1, 2};
+  int substeps = 0;    // 0: the scene's
+  int iterations = 0;  // 0: the scene's
+};
+
+void time_scene(const TimeOptions& options) {
+  auto description = eti::schema::parse_scene(eti::schema::load_scene_text(options.scene), options.scene);
+  if (options.substeps > 0) description.solver.substeps = options.substeps;
+  if (options.iterations > 0) description.solver.iterations = options.iterations;
+  const eti::airway::AirwayScene scene = eti::airway::build_airway_scene(description);
+  std::cout << fmt::format(
+      "{}: {} particles (tissue {}, {} pinned; tongue {}; saliva pool {}), spacing {:.2f} mm, "
+      "{} substeps x {} iterations, {} frames\n",
+      description.name, scene.model.particle_count(), scene.bodies.tissue.count, scene.bodies.pinned_tissue.size(),
+      scene.bodies.tongue.count, scene.bodies.saliva.count, 1e3 * scene.anatomy.parameters.particle_spacing_m,
+      scene.model.settings.substeps, scene.model.settings.iterations, options.frames);
+  std::cout << fmt::format("{:>7} {:>10} {:>10} {:>12} {:>11} {:>8} {:>16}\n", "threads", "ms/frame", "collide",
+                           "constraints", "velocities", "status", "state hash");
+  for (const int threads : options.threads) {
+    eti::sim::State state = eti::sim::initial_state(scene.model);
+    eti::sim::ExecutionOptions execution;
+    execution.threads = threads;
+    execution.compute_residuals = false;
+    double total = 0, collide = 0, constraints = 0, velocities = 0;
+    int stepped = 0;
+    for (int f = 0; f < options.frames && state.ok(); ++f, ++stepped) {
+      eti::airway::Controls controls;  // jaw opened over the first second, as a trial starts
+      controls.jaw_opening_rad = std::min(1.0, f / 60.0) * scene.limits.jaw_opening.max_rad;
+      eti::sim::step(scene.model, state, eti::airway::make_step_inputs(scene, state, controls, {}), execution);
+      total += state.timing.total_ms;
+      collide += state.timing.collision_detection_ms;
+      constraints += state.timing.constraints_ms;
+      velocities += state.timing.velocity_update_ms;
+    }
+    const double n = std::max(1, stepped);
+    std::cout << fmt::format("{:>7} {:>10.2f} {:>10.2f} {:>12.2f} {:>11.2f} {:>8} {:>16x}\n", threads, total / n,
+                             collide / n, constraints / n, velocities / n, eti::sim::status_name(state.status),
+                             eti::sim::state_hash(state));
+  }
+}
+
 const eti::cli::Registration registration("scene", [](CLI::App& root) {
   CLI::App& group = eti::cli::subcommand_group(root, "scene", "The built-in ETI scenes; check a scene file");
   CLI::App* list = group.add_subcommand("list", "List the built-in scenes");
@@ -61,6 +108,15 @@ const eti::cli::Registration registration("scene", [](CLI::App& root) {
     const auto description = eti::schema::parse_scene(eti::schema::load_scene_text(*show_name), *show_name);
     print_summary(eti::airway::build_airway_scene(description));
   });
+  auto time_options = std::make_shared<TimeOptions>();
+  CLI::App* time = group.add_subcommand("time", "Step a scene (name or file) and print ms per frame per phase");
+  time->add_option("name", time_options->scene, "built-in scene name or path")->required();
+  time->add_option("--frames", time_options->frames, "frames per run")->check(CLI::PositiveNumber);
+  time->add_option("--threads", time_options->threads, "thread counts to run");
+  time->add_option("--substeps", time_options->substeps, "override the scene's substeps")->check(CLI::PositiveNumber);
+  time->add_option("--iterations", time_options->iterations, "override the scene's iterations")
+      ->check(CLI::PositiveNumber);
+  time->callback([time_options] { time_scene(*time_options); });
   auto check_file = std::make_shared<std::string>();
   CLI::App* check = group.add_subcommand("check", "Check a scene file: strict reading, then building it");
   check->add_option("file", *check_file, "scene file (.json) or built-in name")->required();

@@ -157,6 +157,15 @@ SceneDescription parse_scene(std::string_view json_text, std::string_view origin
     difficulty.finish();
   }
 
+  if (root.has("resolution")) {
+    ObjectReader resolution = root.child("resolution");
+    const bool absolute = resolution.has("particle_spacing_mm"), scaled = resolution.has("spacing_scale");
+    if (absolute && scaled) resolution.fail("resolution", "should give particle_spacing_mm or spacing_scale, not both");
+    scene.resolution.particle_spacing_m = 1e-3 * resolution.number("particle_spacing_mm", 0.0, 0.5, 4.0);
+    scene.resolution.spacing_scale = resolution.number("spacing_scale", 0.0, 0.5, 3.0);
+    resolution.finish();
+  }
+
   ObjectReader controls = root.child("controls");
   scene.head_elevation = read_control(controls, "head_elevation_deg", -10.0, 45.0);
   scene.jaw_opening = read_control(controls, "jaw_opening_deg", 0.0, 45.0);

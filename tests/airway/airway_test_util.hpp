@@ -2,6 +2,7 @@
 // Scenes shared by the airway tests (built once per test process).
 #include <algorithm>
 #include <functional>
+#include <string>
 
 #include "eti/airway/scene.hpp"
 #include "eti/schema/scene.hpp"
@@ -15,13 +16,14 @@ inline const AirwayScene& term_scene() {
   static const AirwayScene scene = build_airway_scene(builtin("term-default"));
   return scene;
 }
-/// The term scene on a 2 mm lattice (about a third of the particles): the same bodies, for the dynamic tests.
+/// A scene file shipped in scenes/ (not built in), read strictly.
+inline schema::SceneDescription shipped_scene(const std::string& name) {
+  const std::string path = std::string(ETI_SOURCE_DIR) + "/scenes/" + name + ".json";
+  return schema::parse_scene(schema::load_scene_text(path), path);
+}
+/// scenes/term-coarse.json: the term scene on a 2 mm lattice (about a third of the particles), for the dynamic tests.
 inline const AirwayScene& coarse_term_scene() {
-  static const AirwayScene scene = [] {
-    SceneBuildOptions options;
-    options.particle_spacing_m = 0.002;
-    return build_airway_scene(builtin("term-default"), options);
-  }();
+  static const AirwayScene scene = build_airway_scene(shipped_scene("term-coarse"));
   return scene;
 }
 

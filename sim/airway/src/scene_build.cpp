@@ -1,8 +1,11 @@
 // build_airway_scene: the anatomy, bodies, instruments and collision set-up compiled into one particle Model.
+#include <fmt/format.h>
+
 #include <Eigen/Geometry>
 #include <algorithm>
 #include <cmath>
 #include <numbers>
+#include <string>
 
 #include "anatomy_layout.hpp"
 #include "eti/airway/scene.hpp"
@@ -20,6 +23,10 @@ using sim::Stiffness;
 namespace {
 constexpr double kTissueDensity_kg_per_m3 = 1050.0;
 constexpr double kDegree = std::numbers::pi / 180.0;
+// Finer than 0.5 mm is millions of particles; coarser than 3 mm leaves the 2.3-2.8 mm tracheal wall and the
+// epiglottis leaf without particles.
+constexpr double kMinParticleSpacing_m = 0.0005;
+constexpr double kMaxParticleSpacing_m = 0.003;
 
 // Lattice points of a region (regular grid of `spacing` over `box`) where `inside` holds.
 template <typename Inside>
@@ -52,6 +59,27 @@ std::shared_ptr<const geometry::SignedDistanceGrid> sample_grid(const geometry::
     for (int j = 0; j < n.y(); ++j)
       for (int i = 0; i < n.x(); ++i) values[index++] = field(box.min + spacing * Vector3d(i, j, k));
   return std::make_shared<const geometry::SignedDistanceGrid>(box.min, spacing, n, std::move(values));
+}
+
+// The lattice spacing: the build option, else the scene's resolution, else the preset's (ANATOMY.md).
+double resolved_particle_spacing_m(const schema::SceneDescription& description, const SceneBuildOptions& options,
+                                   double preset_spacing_m) {
+  double spacing_m = preset_spacing_m;
+  std::string source = "the preset's";
+  if (options.particle_spacing_m != 0.0) {
+    spacing_m = options.particle_spacing_m;
+    source = "the build option's";
+  } else if (description.resolution.particle_spacing_m != 0.0) {
+    spacing_m = description.resolution.particle_spacing_m;
+    source = "resolution.particle_spacing_mm";
+  } else if (description.resolution.spacing_scale != 0.0) {
+    spacing_m = preset_spacing_m * description.resolution.spacing_scale;
+    source = "resolution.spacing_scale x the preset's";
+  }
+  if (!(spacing_m >= kMinParticleSpacing_m && spacing_m <= kMaxParticleSpacing_m))
+    throw Error(fmt::format("scene: particle spacing {:.3g} mm ({}) is outside [{}, {}] mm", 1e3 * spacing_m, source,
+                            1e3 * kMinParticleSpacing_m, 1e3 * kMaxParticleSpacing_m));
+  return spacing_m;
 }
 
 ControlRange limit(const schema::ControlRange& scene_range, double physical_min_deg, double physical_max_deg) {
@@ -99,12 +127,7 @@ AirwayScene build_airway_scene(const schema::SceneDescription& description, cons
   if (description.patient_preset != "term" && description.patient_preset != "preterm")
     throw Error("scene: patient preset '" + description.patient_preset + "' is not term or preterm");
   AnatomyParameters parameters = anatomy_parameters(preset, description.difficulty.tongue_scale);
-  if (options.particle_spacing_m != 0.0) {
-    if (!(options.particle_spacing_m >= 0.0005 && options.particle_spacing_m <= 0.004))
-      throw Error("scene: particle spacing " + std::to_string(options.particle_spacing_m) +
-                  " m is outside [0.0005, 0.004] m");
-    parameters.particle_spacing_m = options.particle_spacing_m;
-  }
+  parameters.particle_spacing_m = resolved_particle_spacing_m(description, options, parameters.particle_spacing_m);
   scene.anatomy = build_anatomy(parameters, 0.0015 * parameters.layout_scale);
   const detail::AnatomyLayout& layout = *scene.anatomy.layout;
   const double h = parameters.particle_spacing_m;

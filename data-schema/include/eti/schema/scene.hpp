@@ -55,6 +55,13 @@ struct Haptics {
   double rate_hz = 1000.0;
 };
 
+/// How finely the soft bodies are sampled (never what is built: the same bodies, constraints and shapes at any
+/// setting). At most one of the two keys; neither: the preset's lattice (term 1.4 mm, preterm 1.2 mm).
+struct Resolution {
+  double particle_spacing_m = 0.0;  // absolute lattice spacing; 0 = not given
+  double spacing_scale = 0.0;       // multiplies the preset's spacing; 0 = not given
+};
+
 struct Recording {
   int snapshot_every_frames = 60;
   int flush_every_frames = 30;
@@ -69,6 +76,7 @@ struct SceneDescription {
   std::string patient_preset;  // term | preterm
   double patient_mass_kg = 3.5;
   Difficulty difficulty;
+  Resolution resolution;
   ControlRange head_elevation, jaw_opening, table_angle;
   std::optional<Laryngoscope> laryngoscope;
   std::optional<EndotrachealTube> ett;
