@@ -2,12 +2,16 @@
 
 #include <fmt/format.h>
 
+#include <algorithm>
 #include <optional>
 
 #include "eti/airway/scene.hpp"
 #include "eti/common/error.hpp"
 #include "eti/interaction/controls.hpp"
+#include "eti/interaction/haptic_force.hpp"
+#include "eti/interaction/haptic_loop.hpp"
 #include "eti/interaction/probes.hpp"
+#include "eti/interaction/scene_interaction.hpp"
 #include "eti/schema/scene.hpp"
 
 namespace eti::recorder {
@@ -29,7 +33,77 @@ enum Probe {
   ett_in_mouth,
   ett_in_airway,
   ett_in_esophagus,
-  probe_count
+  direct_probe_count,
+  // The rigid layer's probes (scenes with a virtual-coupling laryngoscope).
+  gum_penetration = direct_probe_count,
+  gum_force,
+  sightline_hit,
+  sightline_label,
+  rigid_probe_count
+};
+
+// Soft-tissue stiffness mu of eq. 3.2 per tissue type (N/m). The scene description has no per-tissue stiffness
+// yet, so these are ours: the tongue and body tissue soft, the epiglottis (cartilage) stiffer.
+constexpr double kTissueStiffness_N_per_m[] = {150.0, 100.0, 300.0};  // body tissue, tongue, epiglottis
+
+std::array<double, 3> array_of(const Eigen::Vector3d& v) { return {v.x(), v.y(), v.z()}; }
+
+// The haptic stylus as the lock-step loop reads it: the HIP moves linearly from the previous frame's scope pose to
+// this frame's over the frame (offline inputs have no 1 kHz samples), and every force sent is kept for the log.
+class FrameHapticDevice final : public interaction::HapticDevice {
+ public:
+  void set_segment(double from_time_s, const Eigen::Vector3d& from_m, double to_time_s, const Eigen::Vector3d& to_m) {
+    from_time_s_ = from_time_s;
+    to_time_s_ = to_time_s;
+    from_m_ = from_m;
+    to_m_ = to_m;
+  }
+  interaction::DeviceState read_state(double time_s) override {
+    interaction::DeviceState state;
+    const double span_s = to_time_s_ - from_time_s_;
+    const double alpha = span_s > 0.0 ? std::clamp((time_s - from_time_s_) / span_s, 0.0, 1.0) : 1.0;
+    state.position_m = from_m_ + alpha * (to_m_ - from_m_);
+    state.velocity_m_per_s = span_s > 0.0 ? Eigen::Vector3d((to_m_ - from_m_) / span_s) : Eigen::Vector3d::Zero();
+    return state;
+  }
+  void send_force(const interaction::HapticTick& tick) override {
+    rows.push_back({tick.time_s, array_of(tick.force_N), array_of(tick.force_rigid_N), array_of(tick.force_soft_N)});
+  }
+  std::vector<HapticRow> rows;
+
+ private:
+  double from_time_s_ = 0.0, to_time_s_ = 0.0;
+  Eigen::Vector3d from_m_ = Eigen::Vector3d::Zero(), to_m_ = Eigen::Vector3d::Zero();
+};
+
+// The interaction layer of a virtual-coupling scene: Bullet proxy, probes, soft force and the lock-step haptics.
+struct RigidPath {
+  RigidPath(const airway::AirwayScene& scene, const sim::State& state)
+      : interaction(scene, state),
+        soft(particle_tissues(scene, state),
+             std::vector<double>(std::begin(kTissueStiffness_N_per_m), std::end(kTissueStiffness_N_per_m)),
+             sorted(scene.shapes.blade_capsules)),
+        haptics(device, {}, 1.0 / (scene.description.haptics ? scene.description.haptics->rate_hz : 1000.0)) {
+    soft.reset_rest_positions(state.positions_m);
+  }
+  static std::vector<std::int32_t> particle_tissues(const airway::AirwayScene& scene, const sim::State& state) {
+    std::vector<std::int32_t> tissue(state.positions_m.size(), -1);
+    const airway::ParticleRange* ranges[] = {&scene.bodies.tissue, &scene.bodies.tongue, &scene.bodies.epiglottis};
+    for (std::int32_t t = 0; t < 3; ++t)
+      for (std::int32_t i = 0; i < ranges[t]->count; ++i) tissue[static_cast<size_t>(ranges[t]->first + i)] = t;
+    return tissue;
+  }
+  static std::vector<std::int32_t> sorted(std::vector<std::int32_t> v) {
+    std::sort(v.begin(), v.end());
+    return v;
+  }
+  interaction::SceneInteraction interaction;
+  interaction::SoftTissueForce soft;
+  FrameHapticDevice device;
+  interaction::LockstepHaptics haptics;
+  interaction::PhysicsSnapshot snapshot;  // published at the end of the previous frame
+  bool proxy_placed = false;
+  Eigen::Vector3d previous_hip_m = Eigen::Vector3d::Zero();
 };
 
 // Trial-log event kinds.
@@ -61,6 +135,7 @@ class AirwaySimulation final : public Simulation {
     state_ = sim::initial_state(scene_.model);
     fingerprint_ = fingerprint_model(scene_.model);
     controls_.emplace(scene_.limits, scene_.initial_controls);
+    if (scene_.description.laryngoscope->coupling == "virtual") rigid_ = std::make_unique<RigidPath>(scene_, state_);
   }
 
   std::string scene_name() const override { return scene_.description.name; }
@@ -71,16 +146,29 @@ class AirwaySimulation final : public Simulation {
     state_ = std::move(state);
     controls_.reset();  // rebuilt from the previous frame's controls at the next advance
   }
-  std::vector<InstrumentSpec> instruments() const override { return {{"laryngoscope", false}, {"ett", false}}; }
+  std::vector<InstrumentSpec> instruments() const override {
+    return {{"laryngoscope", rigid_ != nullptr}, {"ett", false}};
+  }
+  bool has_haptics() const override { return rigid_ != nullptr && scene_.description.haptics.has_value(); }
+  bool snapshots_restore_everything() const override { return rigid_ == nullptr; }
+  std::vector<std::string> probe_labels() const override {
+    return rigid_ ? interaction::SceneInteraction::label_names() : std::vector<std::string>{};
+  }
   bool has_controls() const override { return true; }
   std::vector<ProbeSpec> probe_specs() const override {
-    return {{"blade_in_mouth", 1},       {"insertion_depth_m", 1},
-            {"blade_pitch_rad", 1},      {"blade_yaw_rad", 1},
-            {"blade_roll_rad", 1},       {"blade_tip_position_m", 3},
-            {"glottic_opening_frac", 1}, {"blade_on_epiglottis", 1},
-            {"ett_tip_position_m", 3},   {"ett_tip_velocity_m_per_s", 3},
-            {"ett_in_mouth", 1},         {"ett_in_airway", 1},
-            {"ett_in_esophagus", 1}};
+    std::vector<ProbeSpec> specs{{"blade_in_mouth", 1},       {"insertion_depth_m", 1},
+                                 {"blade_pitch_rad", 1},      {"blade_yaw_rad", 1},
+                                 {"blade_roll_rad", 1},       {"blade_tip_position_m", 3},
+                                 {"glottic_opening_frac", 1}, {"blade_on_epiglottis", 1},
+                                 {"ett_tip_position_m", 3},   {"ett_tip_velocity_m_per_s", 3},
+                                 {"ett_in_mouth", 1},         {"ett_in_airway", 1},
+                                 {"ett_in_esophagus", 1}};
+    if (rigid_) {
+      for (ProbeSpec spec : std::vector<ProbeSpec>{
+               {"gum_penetration_m", 1}, {"gum_force_N", 1}, {"sightline_hit_m", 3}, {"sightline_label", 1}})
+        specs.push_back(spec);
+    }
+    return specs;
   }
 
   void bind_sensors(const std::vector<SensorInfo>& sensors) override {
@@ -115,9 +203,36 @@ class AirwaySimulation final : public Simulation {
     if (latest[scope_] != nullptr) tools.laryngoscope = pose_of(*latest[scope_]);
     if (latest[ett_] != nullptr) tools.ett_connector = pose_of(*latest[ett_]);
     tools.suction_on = controls_->suction_on();
+    const double frame_end_s = static_cast<double>(record.tick + 1) * dt;
+    if (rigid_) {
+      // Fixed order per frame (seed fig. 5.10): haptic ticks of this frame on the previous frame's snapshot, then the
+      // rigid layer follows the meshes and steps the proxy toward the sensor, then the PBD step with the blade at the
+      // proxy's last non-colliding pose.
+      RigidPath& r = *rigid_;
+      interaction::RigidLayer& layer = r.interaction.rigid_layer();
+      if (tools.laryngoscope && !r.proxy_placed) {
+        // The first sensor pose places the instruments: no spring-loaded jump from the scene's initial pose.
+        layer.reset_proxy(*tools.laryngoscope);
+        r.previous_hip_m = tools.laryngoscope->position;
+        r.proxy_placed = true;
+      }
+      const Pose scope_target = tools.laryngoscope ? *tools.laryngoscope : layer.kinematic_pose();
+      r.device.rows.clear();
+      if (has_haptics()) {
+        r.device.set_segment(frame_end_s - dt, r.previous_hip_m, frame_end_s, scope_target.position);
+        r.haptics.run_until(frame_end_s, r.snapshot);
+      }
+      r.previous_hip_m = scope_target.position;
+      r.interaction.update(state_, scope_target, dt);
+      tools.laryngoscope = r.interaction.blade_pose_for_pbd();
+    }
     const sim::StepInputs inputs = airway::make_step_inputs(scene_, state_, controls_->controls(), tools);
     sim::step(scene_.model, state_, inputs, options);
     if (!state_.ok()) throw Error(fmt::format("simulation failed at frame {}: {}", record.tick, state_.failure));
+    if (rigid_) {
+      advance_rigid(record, control_events, controls_->adjustment_ended(), previous);
+      return record;
+    }
 
     record.time_s = static_cast<double>(record.tick + 1) * dt;
     record.state_hash = sim::state_hash(state_);
@@ -155,7 +270,7 @@ class AirwaySimulation final : public Simulation {
     }
     const airway::TubeOutcome where = airway::ett_outcome(scene_, state_);
     const bool ett_mouth = interaction::insertion_depth_m(ett, landmarks.mouth_entry_m, into) > 0.0;
-    record.probes.resize(probe_count);
+    record.probes.resize(direct_probe_count);
     record.probes[blade_in_mouth] = {in_mouth ? 1.0 : 0.0};
     record.probes[insertion_depth] = {depth};
     record.probes[pitch] = {angles.pitch_rad};
@@ -170,6 +285,12 @@ class AirwaySimulation final : public Simulation {
     record.probes[ett_in_airway] = {where == airway::TubeOutcome::airway ? 1.0 : 0.0};
     record.probes[ett_in_esophagus] = {where == airway::TubeOutcome::esophagus ? 1.0 : 0.0};
 
+    add_events(record, control_events, previous);
+    return record;
+  }
+
+  static void add_events(FrameRecord& record, const std::vector<interaction::ControlEvent>& control_events,
+                         const FrameRecord* previous) {
     if (previous == nullptr) record.events.push_back({trial_start, 0.0});
     for (const auto& event : control_events)
       record.events.push_back({static_cast<std::int32_t>(event.kind), event.value});
@@ -183,7 +304,55 @@ class AirwaySimulation final : public Simulation {
     edge(ett_in_mouth, ett_insertion, ett_withdrawal);
     edge(on_epiglottis, epiglottis_start, epiglottis_end);
     edge(ett_in_airway, ett_placed, -1);
-    return record;
+  }
+
+  // After the PBD step of a virtual-coupling scene: the probes from the interaction layer, the logged poses, and the
+  // snapshot the next frame's haptic ticks read.
+  void advance_rigid(FrameRecord& record, const std::vector<interaction::ControlEvent>& control_events,
+                     bool adjustment_ended, const FrameRecord* previous) {
+    RigidPath& r = *rigid_;
+    const double dt = scene_.model.settings.frame_dt_s;
+    record.time_s = static_cast<double>(record.tick + 1) * dt;
+    record.state_hash = sim::state_hash(state_);
+    const airway::Controls& c = controls_->controls();
+    record.controls_rad = std::array<double, 3>{c.head_elevation_rad, c.jaw_opening_rad, c.table_angle_rad};
+    const interaction::RigidLayer& layer = r.interaction.rigid_layer();
+    record.instruments = {{layer.kinematic_pose(), layer.proxy_pose()},
+                          {state_.frame_poses[scene_.frames.ett_connector], std::nullopt}};
+    const interaction::ProbeFrame p = r.interaction.measure(state_);
+    record.probes.resize(rigid_probe_count);
+    record.probes[blade_in_mouth] = {static_cast<double>(p.blade_in_mouth)};
+    record.probes[insertion_depth] = {p.insertion_depth_m};
+    record.probes[pitch] = {p.blade_pitch_rad};
+    record.probes[yaw] = {p.blade_yaw_rad};
+    record.probes[roll] = {p.blade_roll_rad};
+    record.probes[blade_tip] = {p.blade_tip_position_m.x(), p.blade_tip_position_m.y(), p.blade_tip_position_m.z()};
+    record.probes[glottic_opening] = {p.glottic_opening_frac};
+    record.probes[on_epiglottis] = {static_cast<double>(p.blade_on_epiglottis)};
+    record.probes[ett_tip] = {p.ett_tip_position_m.x(), p.ett_tip_position_m.y(), p.ett_tip_position_m.z()};
+    // Velocity from the previous frame's logged tip (the same rule as without the rigid layer), so it does not depend
+    // on state kept between calls.
+    Eigen::Vector3d velocity = Eigen::Vector3d::Zero();
+    if (previous != nullptr) {
+      const auto& q = previous->probes[ett_tip];
+      velocity = (p.ett_tip_position_m - Eigen::Vector3d(q[0], q[1], q[2])) / dt;
+    }
+    record.probes[ett_velocity] = {velocity.x(), velocity.y(), velocity.z()};
+    record.probes[ett_in_mouth] = {static_cast<double>(p.ett_in_mouth)};
+    record.probes[ett_in_airway] = {static_cast<double>(p.ett_in_airway)};
+    record.probes[ett_in_esophagus] = {static_cast<double>(p.ett_in_esophagus)};
+    record.probes[gum_penetration] = {p.gum_penetration_m};
+    record.probes[gum_force] = {p.gum_force_N};
+    record.probes[sightline_hit] = {p.sightline_hit_m.x(), p.sightline_hit_m.y(), p.sightline_hit_m.z()};
+    record.probes[sightline_label] = {static_cast<double>(p.sightline_label)};
+    add_events(record, control_events, previous);
+
+    if (adjustment_ended) r.soft.reset_rest_positions(state_.positions_m);
+    const Eigen::Vector3d soft_force = r.soft.force_N(state_.contacts, state_.positions_m);
+    r.snapshot = interaction::make_snapshot(static_cast<std::uint64_t>(record.tick), record.time_s, layer, soft_force,
+                                            Pose::identity());
+    record.haptic = std::move(r.device.rows);
+    r.device.rows.clear();
   }
 
   std::string outcome() const override {
@@ -202,6 +371,7 @@ class AirwaySimulation final : public Simulation {
   sim::State state_;
   std::uint64_t fingerprint_ = 0;
   std::optional<interaction::HandControls> controls_;
+  std::unique_ptr<RigidPath> rigid_;  // scenes with a virtual-coupling laryngoscope
   int scope_ = -1, ett_ = -1, hand_ = -1;
 };
 }  // namespace

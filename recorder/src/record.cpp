@@ -76,6 +76,11 @@ class LogLayout {
       probes_.push_back({writer.declare(path), schema::dataset_spec(path).at("dtype").get<std::string>()});
     }
     if (const auto labels = simulation.probe_labels(); !labels.empty()) writer.write_strings("probes/labels", labels);
+    if (simulation.has_haptics()) {
+      writer.add_group("haptic");
+      haptic_ = HapticColumns{writer.declare("haptic/time_s"), writer.declare("haptic/force_N"),
+                              writer.declare("haptic/force_rigid_N"), writer.declare("haptic/force_soft_N")};
+    }
     event_time_ = writer.declare("events/time_s");
     event_tick_ = writer.declare("events/tick");
     event_kind_ = writer.declare("events/kind");
@@ -127,6 +132,14 @@ class LogLayout {
         writer_.append(probes_[i].id, static_cast<std::int32_t>(values.at(0)));
       }
     }
+    if (!r.haptic.empty() && !haptic_)
+      throw Error(fmt::format("frame {}: haptic ticks without a haptic group", r.tick));
+    for (const HapticRow& row : r.haptic) {
+      writer_.append(haptic_->time, row.time_s);
+      writer_.append(haptic_->force, std::span<const double>(row.force_N));
+      writer_.append(haptic_->force_rigid, std::span<const double>(row.force_rigid_N));
+      writer_.append(haptic_->force_soft, std::span<const double>(row.force_soft_N));
+    }
     for (const FrameEvent& event : r.events) {
       writer_.append(event_time_, r.time_s);
       writer_.append(event_tick_, r.tick);
@@ -165,6 +178,10 @@ class LogLayout {
   std::optional<std::array<ColumnId, 3>> controls_;
   std::vector<InstrumentColumns> instruments_;
   std::vector<ProbeColumn> probes_;
+  struct HapticColumns {
+    ColumnId time, force, force_rigid, force_soft;
+  };
+  std::optional<HapticColumns> haptic_;
   ColumnId event_time_, event_tick_, event_kind_, event_value_;
   ColumnId snapshot_tick_, snapshot_offset_, snapshot_size_, snapshot_hash_, snapshot_blob_;
 };

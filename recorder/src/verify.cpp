@@ -44,7 +44,8 @@ struct LoggedTrial {
   std::vector<std::int64_t> snapshot_ticks;
   std::vector<std::uint64_t> snapshot_offsets, snapshot_sizes, snapshot_hashes;
   std::vector<std::uint8_t> blob;
-  std::string outcome;  // empty when the log has none
+  std::string outcome;            // empty when the log has none
+  std::vector<HapticRow> haptic;  // the whole haptic stream (empty without one)
 };
 
 LoggedTrial read_logged_trial(const std::filesystem::path& path, const Simulation& simulation) {
@@ -162,6 +163,20 @@ LoggedTrial read_logged_trial(const std::filesystem::path& path, const Simulatio
     if (event_tick[i] >= 0 && static_cast<size_t>(event_tick[i]) < frame_count)
       log.frames[event_tick[i]].events.push_back({event_kind[i], event_value[i]});
   }
+  if (simulation.has_haptics() && h5::is_group(root, "haptic")) {
+    const auto time = h5::read_dataset<double>(root, "haptic/time_s");
+    const auto force = h5::read_dataset<double>(root, "haptic/force_N");
+    const auto rigid = h5::read_dataset<double>(root, "haptic/force_rigid_N");
+    const auto soft = h5::read_dataset<double>(root, "haptic/force_soft_N");
+    const size_t rows = std::min({time.size(), force.size() / 3, rigid.size() / 3, soft.size() / 3});
+    log.haptic.resize(rows);
+    for (size_t i = 0; i < rows; ++i) {
+      log.haptic[i].time_s = time[i];
+      std::copy_n(force.begin() + 3 * i, 3, log.haptic[i].force_N.begin());
+      std::copy_n(rigid.begin() + 3 * i, 3, log.haptic[i].force_rigid_N.begin());
+      std::copy_n(soft.begin() + 3 * i, 3, log.haptic[i].force_soft_N.begin());
+    }
+  }
   if (h5::is_group(root, "snapshots")) {
     log.snapshot_ticks = h5::read_dataset<std::int64_t>(root, "snapshots/tick");
     log.snapshot_offsets = h5::read_dataset<std::uint64_t>(root, "snapshots/offset_bytes");
@@ -239,6 +254,31 @@ std::optional<std::pair<std::string, std::string>> first_difference(const Simula
                      fmt::format("logged {} events, replayed {}", logged.events.size(), replayed.events.size())};
   return std::nullopt;
 }
+bool same_row(const HapticRow& a, const HapticRow& b) {
+  if (!same_bits(a.time_s, b.time_s)) return false;
+  for (int k = 0; k < 3; ++k)
+    if (!same_bits(a.force_N[k], b.force_N[k]) || !same_bits(a.force_rigid_N[k], b.force_rigid_N[k]) ||
+        !same_bits(a.force_soft_N[k], b.force_soft_N[k]))
+      return false;
+  return true;
+}
+
+// Compares a replayed frame's haptic ticks with the logged stream from row `cursor` on (advanced past them). A log
+// cut by a crash may end inside the frame: rows past its end are not compared.
+std::optional<std::string> haptic_difference(const std::vector<HapticRow>& logged, size_t& cursor,
+                                             const std::vector<HapticRow>& replayed) {
+  for (const HapticRow& row : replayed) {
+    if (cursor >= logged.size()) return std::nullopt;
+    if (!same_row(logged[cursor], row))
+      return fmt::format(
+          "haptic row {} (t = {:.17g} s): logged force ({:.17g}, {:.17g}, {:.17g}), replayed t = {:.17g} s "
+          "({:.17g}, {:.17g}, {:.17g})",
+          cursor, logged[cursor].time_s, logged[cursor].force_N[0], logged[cursor].force_N[1],
+          logged[cursor].force_N[2], row.time_s, row.force_N[0], row.force_N[1], row.force_N[2]);
+    ++cursor;
+  }
+  return std::nullopt;
+}
 }  // namespace
 
 VerifyResult verify_log(const std::filesystem::path& path, const SimulationFactory& factory,
@@ -276,7 +316,9 @@ VerifyResult verify_log(const std::filesystem::path& path, const SimulationFacto
   };
 
   std::int64_t start = 0;
-  if (options.from_s) {
+  // A simulation whose state is not all in sim::State (the rigid layer) replays from the first frame.
+  const bool from_snapshot = options.from_s.has_value() && simulation->snapshots_restore_everything();
+  if (from_snapshot) {
     const auto target = std::lower_bound(log.frames.begin(), log.frames.end(), *options.from_s,
                                          [](const FrameRecord& f, double t) { return f.time_s < t; });
     const auto target_frame = static_cast<std::int64_t>(target - log.frames.begin());
@@ -307,12 +349,21 @@ VerifyResult verify_log(const std::filesystem::path& path, const SimulationFacto
   execution.threads = options.threads;
   const FrameRecord* previous = start > 0 ? &log.frames[start - 1] : nullptr;
   std::optional<FrameRecord> replayed_previous;
+  const double start_time_s = start > 0 ? log.frames[start - 1].time_s : 0.0;
+  size_t haptic_cursor =
+      static_cast<size_t>(std::upper_bound(log.haptic.begin(), log.haptic.end(), start_time_s,
+                                           [](double t, const HapticRow& row) { return t < row.time_s; }) -
+                          log.haptic.begin());
   for (std::int64_t tick = start; tick < result.frame_count; ++tick) {
     consume(tick);
     FrameRecord replayed = simulation->advance(latest, previous, execution);
     ++result.frames_checked;
     const FrameRecord& logged = log.frames[tick];
-    if (const auto difference = first_difference(*simulation, logged, replayed)) {
+    auto difference = first_difference(*simulation, logged, replayed);
+    if (!difference && simulation->has_haptics())
+      if (auto haptic = haptic_difference(log.haptic, haptic_cursor, replayed.haptic))
+        difference = std::pair{std::string("haptic"), *haptic};
+    if (difference) {
       result.mismatch_frame = tick;
       result.mismatch_stream = difference->first;
       result.message = fmt::format("frame {} (t = {:.4f} s): {} differs: {}", tick, logged.time_s, difference->first,
@@ -323,16 +374,23 @@ VerifyResult verify_log(const std::filesystem::path& path, const SimulationFacto
     replayed_previous = std::move(replayed);
     previous = &*replayed_previous;
   }
-  if (!log.outcome.empty() && log.outcome != "aborted" && simulation->outcome() != log.outcome) {
+  if (!log.outcome.empty() && simulation->has_haptics() && haptic_cursor != log.haptic.size()) {
+    result.mismatch_frame = result.frame_count - 1;
+    result.mismatch_stream = "haptic";
+    result.message =
+        fmt::format("haptic stream differs: logged {} ticks, replayed {}", log.haptic.size(), haptic_cursor);
+  } else if (!log.outcome.empty() && log.outcome != "aborted" && simulation->outcome() != log.outcome) {
     result.mismatch_frame = result.frame_count - 1;
     result.mismatch_stream = "outcome";
     result.message = fmt::format("outcome differs: logged {}, replayed {}", log.outcome, simulation->outcome());
   } else {
     result.identical = true;
     result.message = fmt::format(
-        "{} frames identical (frames {}..{}{}, {} threads)", result.frames_checked, start, result.frame_count - 1,
+        "{} frames identical (frames {}..{}{}{}, {} threads)", result.frames_checked, start, result.frame_count - 1,
         result.snapshot_tick >= 0 ? fmt::format(", from the snapshot at frame {}", result.snapshot_tick) : "",
+        options.from_s && !from_snapshot ? ", from the start: the rigid layer is not in the snapshots" : "",
         options.threads);
+    if (simulation->has_haptics()) result.message += fmt::format(", {} haptic ticks", haptic_cursor);
   }
   result.wall_s = std::chrono::duration<double>(Clock::now() - wall_start).count();
   return result;

@@ -1,6 +1,10 @@
-// The ETI scene recorded with the synthetic operator: a short trial (24 frames; the scene steps at about 0.1 s per
-// frame) replays bit for bit at 1 thread from the start and at 2 threads from a snapshot.
+// The ETI scene recorded with the synthetic operator on the coarse term airway (scenes/term-coarse.json): short
+// trials replay bit for bit. With the virtual-coupling laryngoscope (the shipped scenes) the log carries the proxy
+// pose, the rigid layer's probes and the 1 kHz lock-step haptic stream, and a replay runs from the first frame; with
+// a direct-coupling blade a replay can start from a snapshot.
 #include <gtest/gtest.h>
+
+#include <cmath>
 
 #include "eti/airway/scene.hpp"
 #include "eti/common/h5.hpp"
@@ -14,30 +18,77 @@
 
 namespace eti {
 namespace {
-TEST(AirwayRecord, ExpertTrialReplaysBitForBit) {
-  test::TempDir dir;
-  const std::string scene_text = std::string(schema::builtin_scene_text("term-default"));
+std::string coarse_scene_text() {
+  return schema::load_scene_text(std::string(ETI_SOURCE_DIR) + "/scenes/term-coarse.json");
+}
+
+recorder::RecordResult record_expert(const std::filesystem::path& path, const std::string& scene_text, int frames) {
   auto simulation = recorder::make_simulation(scene_text);
   const auto skill = recorder::operator_preset("expert");
-  const airway::AirwayScene scene = airway::build_airway_scene(schema::parse_scene(scene_text, "term-default"));
+  const airway::AirwayScene scene = airway::build_airway_scene(schema::parse_scene(scene_text, "scene"));
   recorder::SyntheticOperator source(recorder::make_operator_scene(scene, skill), skill, 5);
   recorder::RecordOptions options;
   options.scene_text = scene_text;
-  options.max_duration_s = 24.0 / 60.0;
+  options.max_duration_s = frames / 60.0;
   options.snapshot_every_frames = 8;
-  const auto result = recorder::record_trial(dir / "expert.h5", *simulation, source, options);
+  return recorder::record_trial(path, *simulation, source, options);
+}
+
+TEST(AirwayRecord, VirtualCouplingTrialLogsEveryProbeAndReplaysBitForBit) {
+  test::TempDir dir;
+  const auto result = record_expert(dir / "expert.h5", coarse_scene_text(), 24);
   EXPECT_EQ(result.frames, 24);
   const auto report = schema::validate_trial_log(result.path);
   ASSERT_TRUE(report.ok()) << report.issues.at(0).message;
   {
     h5::Handle file = schema::open_trial_log(result.path);
-    EXPECT_EQ(h5::dataset_shape(file.get(), "frames/controls/head_angle_rad").at(0), 24u);
-    EXPECT_EQ(h5::dataset_shape(file.get(), "inputs/scope_tracker/device_time_s").at(0), 48u) << "120 Hz over 0.4 s";
-    EXPECT_EQ(h5::dataset_shape(file.get(), "inputs/hand_controller/activation").at(1), 4u);
+    const hid_t root = file.get();
+    EXPECT_EQ(h5::dataset_shape(root, "frames/controls/head_angle_rad").at(0), 24u);
+    EXPECT_EQ(h5::dataset_shape(root, "inputs/scope_tracker/device_time_s").at(0), 48u) << "120 Hz over 0.4 s";
+    EXPECT_EQ(h5::dataset_shape(root, "inputs/hand_controller/activation").at(1), 4u);
+    for (const char* probe : {"probes/gum_force_N", "probes/gum_penetration_m", "probes/sightline_label"})
+      EXPECT_EQ(h5::dataset_shape(root, probe).at(0), 24u) << probe;
+    EXPECT_EQ(h5::dataset_shape(root, "probes/sightline_hit_m").at(1), 3u);
+    EXPECT_EQ(h5::read_string_list(root, "probes/labels").at(9), "glottis");
+    // The lock-step loop: one tick per millisecond of trial, at k * 1 ms exactly.
+    const auto haptic_time = h5::read_dataset<double>(root, "haptic/time_s");
+    ASSERT_EQ(haptic_time.size(), 400u) << "24 frames of 1/60 s at 1 kHz";
+    EXPECT_EQ(haptic_time.front(), 1e-3);
+    EXPECT_EQ(haptic_time.back(), 400 * 1e-3);
+    // The proxy is placed at the first sensor pose (no spring-loaded jump) and then trails it by well under a
+    // millimetre while the blade is still outside the mouth.
+    const auto kinematic = h5::read_dataset<double>(root, "frames/instruments/laryngoscope/kinematic_position_m");
+    const auto proxy = h5::read_dataset<double>(root, "frames/instruments/laryngoscope/proxy_position_m");
+    double max_gap_m = 0.0;
+    for (size_t i = 0; i < kinematic.size(); i += 3)
+      max_gap_m = std::max(max_gap_m, std::hypot(kinematic[i] - proxy[i], kinematic[i + 1] - proxy[i + 1],
+                                                 kinematic[i + 2] - proxy[i + 2]));
+    EXPECT_GT(max_gap_m, 0.0) << "the proxy is a dynamic body, not a copy of the sensor";
+    EXPECT_LT(max_gap_m, 1e-3);
   }
   const auto from_start = recorder::verify_log(result.path, recorder::make_simulation, {1, std::nullopt});
   EXPECT_TRUE(from_start.identical) << from_start.message;
   EXPECT_EQ(from_start.frames_checked, 24);
+  EXPECT_NE(from_start.message.find("400 haptic ticks"), std::string::npos) << from_start.message;
+  // The Bullet state is not in the snapshots: --from replays from the first frame, at 2 threads here.
+  const auto from_time = recorder::verify_log(result.path, recorder::make_simulation, {2, 20.0 / 60.0});
+  EXPECT_TRUE(from_time.identical) << from_time.message;
+  EXPECT_EQ(from_time.snapshot_tick, -1);
+  EXPECT_EQ(from_time.frames_checked, 24);
+}
+
+TEST(AirwayRecord, DirectCouplingTrialReplaysFromASnapshot) {
+  test::TempDir dir;
+  std::string scene_text = coarse_scene_text();
+  const auto at = scene_text.find("\"virtual\"");
+  ASSERT_NE(at, std::string::npos);
+  scene_text.replace(at, 9, "\"direct\"");
+  const auto result = record_expert(dir / "direct.h5", scene_text, 24);
+  {
+    h5::Handle file = schema::open_trial_log(result.path);
+    EXPECT_FALSE(h5::exists(file.get(), "probes/gum_force_N"));
+    EXPECT_FALSE(h5::exists(file.get(), "haptic"));
+  }
   const auto from_snapshot = recorder::verify_log(result.path, recorder::make_simulation, {2, 20.0 / 60.0});
   EXPECT_TRUE(from_snapshot.identical) << from_snapshot.message;
   EXPECT_EQ(from_snapshot.snapshot_tick, 15);

@@ -42,6 +42,14 @@ struct FrameEvent {
   double value = 0.0;
 };
 
+/// One tick of the lock-step haptic loop (the rows of the log's haptic group), device workspace.
+struct HapticRow {
+  double time_s = 0.0;
+  std::array<double, 3> force_N{};
+  std::array<double, 3> force_rigid_N{};
+  std::array<double, 3> force_soft_N{};
+};
+
 /// Everything logged for one frame.
 struct FrameRecord {
   std::int64_t tick = 0;
@@ -51,6 +59,7 @@ struct FrameRecord {
   std::vector<InstrumentPose> instruments;            // in instruments() order
   std::vector<std::vector<double>> probes;            // in probe_specs() order
   std::vector<FrameEvent> events;
+  std::vector<HapticRow> haptic;  // the haptic ticks that ran during this frame (empty without haptics)
 };
 
 class Simulation {
@@ -68,6 +77,10 @@ class Simulation {
   virtual bool has_controls() const = 0;  // frames/controls
   virtual std::vector<ProbeSpec> probe_specs() const = 0;
   virtual std::vector<std::string> probe_labels() const { return {}; }  // probes/labels
+  virtual bool has_haptics() const { return false; }                    // the haptic group
+  /// False when part of the simulation's state lives outside sim::State (the Bullet rigid layer's proxy velocity and
+  /// contact caches), so a replay cannot start from a snapshot and must run from the first frame.
+  virtual bool snapshots_restore_everything() const { return true; }
 
   /// Checks the input's sensors against what the scene needs; throws eti::Error naming a missing sensor.
   virtual void bind_sensors(const std::vector<SensorInfo>& sensors) = 0;
