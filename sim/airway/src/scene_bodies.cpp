@@ -163,7 +163,12 @@ void add_ett(AirwayScene& scene, sim::ModelBuilder& builder) {
     for (int k = 0; k < 3; ++k) {
       const double angle = 2.0 * M_PI * k / 3.0;
       const Vector3d local(r * l, ring_radius * std::cos(angle), ring_radius * std::sin(angle));
-      builder.add_particle(pose.apply(local), particle_mass, phase);
+      // The hand-held connector rings weigh as the hand in the clusters' rigid fits (the fit weights members by
+      // mass and ignores that kinematic particles cannot move; with the tube's own mass the fitted tube pivoted
+      // about its connector like a pendulum).
+      const bool connector = 3 * r < ett.connector_particles;
+      builder.add_particle(pose.apply(local), connector ? kEttConnectorFitMassFactor * particle_mass : particle_mass,
+                           phase);
     }
   const auto id = [&](int r, int k) { return static_cast<std::int32_t>(first) + 3 * r + (k % 3); };
   for (int r = 0; r < rings; ++r)
@@ -175,6 +180,15 @@ void add_ett(AirwayScene& scene, sim::ModelBuilder& builder) {
         builder.add_distance(id(r, k), id(r + 1, k + 1), sim::Stiffness::xpbd(5.0 * axial_compliance));
       }
     }
+  // Bending: one shape-matching cluster over the whole tube, its members held to the tube's best rigid fit by
+  // zero-length XPBD springs (compliance per member). Shape matching moves the whole tube to its fit in one pass, so
+  // its stiffness no longer hangs on Gauss-Seidel converging along 60 segments (at 8 substeps x 2 iterations the
+  // springs' tube hung like a rope: 117 mm tip sag held horizontally, real tube 8.7 mm). Overlapping windows of a few
+  // rings were tried and were as soft: the engine blends overlapping clusters' goals Jacobi-style.
+  std::vector<std::int32_t> members(static_cast<std::size_t>(3 * rings));
+  for (int i = 0; i < 3 * rings; ++i) members[static_cast<std::size_t>(i)] = static_cast<std::int32_t>(first) + i;
+  const double bending_compliance = kEttBendingComplianceTimesEI_m2 / (ett.youngs_modulus_Pa * ett.second_moment_m4);
+  scene.bodies.ett_clusters = {builder.add_cluster(members, sim::Stiffness::xpbd(bending_compliance)), 1};
   for (int r = 0; r < ett.connector_particles / 3; ++r)
     for (int k = 0; k < 3; ++k) {
       builder.bind_to_frame(id(r, k), frame);

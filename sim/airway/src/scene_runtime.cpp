@@ -129,6 +129,20 @@ Vector3d ett_tip(const AirwayScene& scene, const sim::State& state) {
   return tip / 3.0;
 }
 
+void place_ett(const AirwayScene& scene, sim::State& state, const Pose& connector) {
+  if (!scene.ett || scene.bodies.ett.count < 3) throw Error("airway scene: the scene has no ETT");
+  const auto frame = static_cast<std::size_t>(scene.frames.ett_connector);
+  if (state.positions_m.size() != scene.model.particle_count() || state.frame_poses.size() <= frame)
+    throw Error("airway scene: the state does not belong to this scene");
+  const Pose rest = scene.rest_frame_poses.at(frame);
+  for (std::int32_t i = scene.bodies.ett.first; i < scene.bodies.ett.end(); ++i) {
+    const auto k = static_cast<std::size_t>(i);
+    state.positions_m[k] = connector.apply(rest.inverse_apply(scene.model.rest_positions_m[k]));
+    state.velocities_m_per_s[k].setZero();
+  }
+  state.frame_poses[frame] = connector;
+}
+
 TubeOutcome ett_outcome(const AirwayScene& scene, const sim::State& state) {
   const Vector3d tip = ett_tip(scene, state);
   const Landmarks m = current_landmarks(scene, state);

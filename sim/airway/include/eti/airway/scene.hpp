@@ -57,6 +57,8 @@ struct BodyRanges {
   std::vector<std::int32_t> pinned_tissue;       // tissue particles pinned to bone (kinematic)
   std::vector<std::int32_t> tongue_attachments;  // sim::Model::particle_attachments indices (tongue to mouth floor)
   std::vector<std::int32_t> ett_connector;       // ETT particles bound to the connector frame
+  /// Overlapping shape-matching clusters along the ETT (its bending stiffness; the springs alone converge too slowly).
+  ClusterRange ett_clusters;
 };
 
 /// Kinematic frame indices in the Model (-1: the scene has no such instrument).
@@ -178,6 +180,11 @@ Landmarks current_landmarks(const AirwayScene& scene, const eti::sim::State& sta
 /// ETT tip position (centre of the tube's last ring of particles) in the state; throws eti::Error when the scene has no
 /// ETT.
 Eigen::Vector3d ett_tip(const AirwayScene& scene, const eti::sim::State& state);
+/// Moves the whole ETT rigidly to `connector` (the connector frame's pose in `state` too), at rest: tube particles
+/// at their rest shape carried by the pose, velocities zero. For putting the tube in the hand before a trial or a
+/// scripted insertion, so the first pose is not a jump the tube's springs would have to absorb. Throws eti::Error when
+/// the scene has no ETT or the state is not the scene's.
+void place_ett(const AirwayScene& scene, eti::sim::State& state, const Pose& connector);
 enum class TubeOutcome { outside, mouth_or_pharynx, airway, esophagus };
 /// Where the ETT tip is: inside the airway box, the esophagus box, the lumen elsewhere, or outside the patient.
 TubeOutcome ett_outcome(const AirwayScene& scene, const eti::sim::State& state);
