@@ -4,6 +4,7 @@
 // blended correction conserve linear and angular momentum.
 #include <fmt/format.h>
 
+#include <Eigen/Cholesky>
 #include <Eigen/Geometry>
 #include <cmath>
 #include <limits>
@@ -13,15 +14,36 @@
 
 namespace eti::sim::detail {
 namespace {
-/// Rotation part of A by the iterative method of Mueller et al. 2016 ("A robust method to extract the rotational
-/// part of deformations"), warm-started from the cluster's previous rotation. Always returns a proper rotation.
+/// Rotation part of A (the R maximising tr(R^T A), warm-started from the cluster's previous rotation), by the
+/// rotation-increment iteration of Mueller et al. 2016 ("A robust method to extract the rotational part of
+/// deformations") with Newton's step where it is safe. Mueller's step omega = g / tr(A R^T), g = sum_i r_i x a_i, takes
+/// the curvature as tr(M) I (M = A R^T); it converges linearly at a rate set by the ratio of A's singular values, and
+/// the scene's flat tissue clusters (rest spread very unequal along the axes) hit the iteration cap almost every time.
+/// The exact curvature is K = tr(M) I - (M + M^T) / 2 (second-order term of tr((exp([omega]) R)^T A)); when K is
+/// positive definite the Newton step K^-1 g goes uphill and converges quadratically to the same rotation, otherwise
+/// (far from the solution, e.g. an inverted cluster) Mueller's step is taken. Always returns a proper rotation.
 void extract_rotation(const Eigen::Matrix3d& a, Eigen::Quaterniond& q) {
+  constexpr double max_newton_angle_rad = 0.5;  // trust region: larger steps are scaled down to this
   for (int iteration = 0; iteration < 20; ++iteration) {
     const Eigen::Matrix3d r = q.toRotationMatrix();
-    const Eigen::Vector3d omega_numerator =
-        r.col(0).cross(a.col(0)) + r.col(1).cross(a.col(1)) + r.col(2).cross(a.col(2));
-    const double denominator = std::abs(r.col(0).dot(a.col(0)) + r.col(1).dot(a.col(1)) + r.col(2).dot(a.col(2)));
-    const Eigen::Vector3d omega = omega_numerator / (denominator + 1e-300);
+    const Eigen::Vector3d gradient = r.col(0).cross(a.col(0)) + r.col(1).cross(a.col(1)) + r.col(2).cross(a.col(2));
+    const Eigen::Matrix3d m = a * r.transpose();
+    const double trace = m.trace();
+    Eigen::Matrix3d curvature = -0.5 * (m + m.transpose());
+    curvature.diagonal().array() += trace;
+    Eigen::Vector3d omega;
+    const Eigen::LLT<Eigen::Matrix3d> cholesky(curvature);
+    if (cholesky.info() == Eigen::Success) {
+      omega = cholesky.solve(gradient);
+      const double length = omega.norm();
+      if (!std::isfinite(length)) {
+        omega = gradient / (std::abs(trace) + 1e-300);
+      } else if (length > max_newton_angle_rad) {
+        omega *= max_newton_angle_rad / length;
+      }
+    } else {
+      omega = gradient / (std::abs(trace) + 1e-300);
+    }
     const double angle = omega.norm();
     if (angle < 1e-12) break;
     q = Eigen::Quaterniond(Eigen::AngleAxisd(angle, omega / angle)) * q;
@@ -43,10 +65,29 @@ ClusterFrame fit_cluster(const ClusterSet& set, std::size_t c, const std::vector
   for (std::size_t k = begin; k < end; ++k)
     centre += set.member_weights[k] * p[static_cast<std::size_t>(set.members[k])];
   centre /= set.total_weights[c];
-  Eigen::Matrix3d a = Eigen::Matrix3d::Zero();
-  for (std::size_t k = begin; k < end; ++k)
-    a += (set.member_weights[k] * (p[static_cast<std::size_t>(set.members[k])] - centre)) *
-         set.member_rest_offsets_m[k].transpose();
+  // A = sum_k (w_k (p_k - c)) r_k^T, accumulated in nine scalars: Eigen's expression for the same sum went through
+  // stack temporaries whose mixed-width stores stalled every load (a third of the scene's cluster time). Same
+  // operations in the same order per element, so the sums are bit-identical to the matrix expression.
+  double a00 = 0.0, a01 = 0.0, a02 = 0.0, a10 = 0.0, a11 = 0.0, a12 = 0.0, a20 = 0.0, a21 = 0.0, a22 = 0.0;
+  for (std::size_t k = begin; k < end; ++k) {
+    const Eigen::Vector3d& x = p[static_cast<std::size_t>(set.members[k])];
+    const double weight = set.member_weights[k];
+    const double d0 = weight * (x.x() - centre.x());
+    const double d1 = weight * (x.y() - centre.y());
+    const double d2 = weight * (x.z() - centre.z());
+    const Eigen::Vector3d& r = set.member_rest_offsets_m[k];
+    a00 += d0 * r.x();
+    a01 += d0 * r.y();
+    a02 += d0 * r.z();
+    a10 += d1 * r.x();
+    a11 += d1 * r.y();
+    a12 += d1 * r.z();
+    a20 += d2 * r.x();
+    a21 += d2 * r.y();
+    a22 += d2 * r.z();
+  }
+  Eigen::Matrix3d a;
+  a << a00, a01, a02, a10, a11, a12, a20, a21, a22;
   // Degenerate: the particles collapsed onto a line or a point (A has rank <= 1), so no rotation is defined.
   const Eigen::Matrix3d ata = a.transpose() * a;
   const double i1 = ata.trace();

@@ -44,6 +44,47 @@ TEST(SimClusters, RigidClusterKeepsItsShapeWhileTumbling) {
   EXPECT_LT(state.residuals.cluster_max_goal_distance_m[0], 1e-12);
 }
 
+// A long thin bar, sheared, stretched and turned by 1 rad: its spread differs by 20x between axes, where the plain
+// Mueller et al. 2016 iteration converges slowly (it stopped at its 20-iteration cap with the rotation far from the
+// fit). One PBD step at stiffness 0.5 must move each particle half way to R r + c with R the exact polar rotation of
+// A = sum_i m_i (x_i - c) r_i^T (computed here by SVD).
+TEST(SimClusters, ThinClusterGoalsUseTheExactPolarRotation) {
+  ModelBuilder builder;
+  builder.settings().gravity_m_per_s2.setZero();
+  const auto bar = add_block(builder, {0.0, 0.0, 0.0}, 40, 2, 2, 0.005, 0.001);
+  builder.add_cluster(bar, 0.5);
+  const Model model = builder.build();
+  State state = initial_state(model);
+  Eigen::Matrix3d deformation;
+  deformation << 1.1, 0.2, 0.0, -0.1, 0.9, 0.3, 0.05, 0.0, 1.2;
+  const Eigen::Matrix3d turn = Eigen::AngleAxisd(1.0, Eigen::Vector3d(1, 2, 3).normalized()).toRotationMatrix();
+  Eigen::Vector3d rest_centre = Eigen::Vector3d::Zero();
+  for (const auto i : bar) rest_centre += model.rest_positions_m[static_cast<std::size_t>(i)] / 160.0;
+  Eigen::Vector3d centre = Eigen::Vector3d::Zero();
+  Eigen::Matrix3d a = Eigen::Matrix3d::Zero();
+  for (const auto i : bar) {
+    const auto k = static_cast<std::size_t>(i);
+    state.positions_m[k] = turn * deformation * (model.rest_positions_m[k] - rest_centre);
+    centre += state.positions_m[k] / 160.0;
+  }
+  for (const auto i : bar) {
+    const auto k = static_cast<std::size_t>(i);
+    a += (state.positions_m[k] - centre) * (model.rest_positions_m[k] - rest_centre).transpose();
+  }
+  Eigen::JacobiSVD<Eigen::Matrix3d> svd(a, Eigen::ComputeFullU | Eigen::ComputeFullV);
+  const Eigen::Matrix3d polar = svd.matrixU() * svd.matrixV().transpose();
+  ASSERT_GT(polar.determinant(), 0.0);
+  const std::vector<Eigen::Vector3d> start = state.positions_m;
+  ASSERT_EQ(step(model, state), SolverStatus::ok) << state.failure;
+  double worst = 0.0;
+  for (const auto i : bar) {
+    const auto k = static_cast<std::size_t>(i);
+    const Eigen::Vector3d goal = polar * (model.rest_positions_m[k] - rest_centre) + centre;
+    worst = std::max(worst, (state.positions_m[k] - (start[k] + 0.5 * (goal - start[k]))).norm());
+  }
+  EXPECT_LT(worst, 1e-12);  // m
+}
+
 TEST(SimClusters, SoftBlockReturnsToRestAfterASqueeze) {
   ModelBuilder builder;
   builder.settings().gravity_m_per_s2.setZero();
