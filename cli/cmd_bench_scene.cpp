@@ -28,8 +28,8 @@ void bench(const std::string& name, eti::schema::SceneDescription description, c
       b.skull.count + b.mandible.count + b.neck.count, b.ett.count, b.saliva.count, scene.model.clusters.size(),
       scene.model.distances.size(), scene.model.particle_attachments.size(), scene.model.shapes.size(),
       scene.model.settings.substeps, scene.model.settings.iterations);
-  std::cout << fmt::format("{:<20} {:>7} {:>10} {:>10} {:>12} {:>11} {:>10} {:>8}\n", "scene", "threads", "ms/frame",
-                           "collide", "constraints", "velocities", "saliva", "status");
+  std::cout << fmt::format("{:<20} {:>7} {:>10} {:>10} {:>12} {:>11} {:>10} {:>8} {:>16}\n", "scene", "threads",
+                           "ms/frame", "collide", "constraints", "velocities", "saliva", "status", "state hash");
   for (const int threads : options.threads) {
     eti::sim::State state = eti::sim::initial_state(scene.model);
     eti::sim::ExecutionOptions execution;
@@ -51,9 +51,10 @@ void bench(const std::string& name, eti::schema::SceneDescription description, c
     std::int64_t saliva = 0;
     for (const auto& counters : state.emitter_counters) saliva += counters.active;
     const double n = options.frames;
-    std::cout << fmt::format("{:<20} {:>7} {:>10.2f} {:>10.2f} {:>12.2f} {:>11.2f} {:>10} {:>8}\n", name, threads,
-                             total / n, collide / n, constraints / n, velocities / n, saliva,
-                             eti::sim::status_name(state.status));
+    // The hash shows that thread counts (and engine speed-ups meant to be exact) give the same state.
+    std::cout << fmt::format("{:<20} {:>7} {:>10.2f} {:>10.2f} {:>12.2f} {:>11.2f} {:>10} {:>8} {:>16x}\n", name,
+                             threads, total / n, collide / n, constraints / n, velocities / n, saliva,
+                             eti::sim::status_name(state.status), eti::sim::state_hash(state));
   }
 }
 

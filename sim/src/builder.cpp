@@ -355,6 +355,49 @@ void compile_clusters(Model& model, const std::vector<std::vector<std::int32_t>>
         static_cast<std::int32_t>(slot);
 }
 
+/// The collision classes (one per group with colliding particles) and which pairs of them can touch; see
+/// Model::CollisionClasses. Conservative per group: the solver still filters each particle pair.
+Model::CollisionClasses collision_classes(const Model& model) {
+  Model::CollisionClasses classes;
+  if (!model.particle_collisions) return classes;
+  struct GroupInfo {
+    std::int32_t index = -1;
+    std::size_t count = 0;
+    bool any_solid = false;    // a particle without the fluid flag
+    bool any_dynamic = false;  // a particle with nonzero inverse mass
+    bool self_collide = false;
+    std::uint32_t channels = 0;
+  };
+  std::map<std::int32_t, GroupInfo> groups;
+  for (std::size_t i = 0; i < model.particle_count(); ++i) {
+    const Phase& phase = model.phases[i];
+    if (phase.channels == 0) continue;
+    GroupInfo& info = groups[phase.group];
+    ++info.count;
+    info.any_solid = info.any_solid || !(phase.flags & phase_flags::fluid);
+    info.any_dynamic = info.any_dynamic || model.inverse_masses_per_kg[i] > 0.0;
+    info.self_collide = info.self_collide || (phase.flags & phase_flags::self_collide);
+    info.channels |= phase.channels;
+  }
+  for (auto& [group, info] : groups) {
+    info.index = classes.count++;
+    classes.group_of_class.push_back(group);
+  }
+  for (const auto& [group_a, a] : groups) {
+    for (const auto& [group_b, b] : groups) {
+      bool possible = (a.channels & b.channels) != 0 && (a.any_solid || b.any_solid) &&
+                      (a.any_dynamic || b.any_dynamic);  // fluid-fluid pairs go through the density constraint
+      if (group_a == group_b) possible = possible && a.self_collide && a.count >= 2;
+      if (possible) classes.partners.push_back(b.index);
+    }
+    classes.partner_offsets.push_back(static_cast<std::int32_t>(classes.partners.size()));
+  }
+  classes.class_of_particle.assign(model.particle_count(), -1);
+  for (std::size_t i = 0; i < model.particle_count(); ++i)
+    if (model.phases[i].channels != 0) classes.class_of_particle[i] = groups.at(model.phases[i].group).index;
+  return classes;
+}
+
 /// Whether any two particles could ever collide (so that a scene without collisions builds no hash).
 bool any_collision_pair(const Model& model) {
   if (!(model.settings.particle_radius_m > 0.0)) return false;
@@ -423,6 +466,7 @@ Model ModelBuilder::build() const {
     check_pools_unused(model);
   }
   model.particle_collisions = any_collision_pair(model);
+  model.collision_classes = collision_classes(model);
 
   const auto& w = model.inverse_masses_per_kg;
   model.distance_colouring = detail::colour_constraints(model.distances.size(), n, w, [&](std::size_t c) {

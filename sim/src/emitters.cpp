@@ -41,14 +41,24 @@ void refresh_particle_lists(const Model& model, const State& state, Workspace& w
   const std::size_t n = model.particle_count();
   const auto& active = state.particle_active;
   if (model.particle_collisions || model.fluid) {
+    // Contact rows only for dynamic particles of a class that can touch some class; pinned and kinematic particles
+    // have none of their own but stay in their class's hash, where dynamic neighbours find them.
+    const Model::CollisionClasses& classes = model.collision_classes;
     ws.colliding_particles.clear();
     ws.hashed_particles.clear();
+    ws.class_members.resize(static_cast<std::size_t>(classes.count));
+    ws.class_hashes.resize(static_cast<std::size_t>(classes.count));
+    for (auto& members : ws.class_members) members.clear();
     for (std::size_t i = 0; i < n; ++i) {
       if (!active[i]) continue;
-      const Phase& phase = model.phases[i];
-      const bool collides = model.particle_collisions && phase.channels != 0;
-      if (collides) ws.colliding_particles.push_back(static_cast<std::int32_t>(i));
-      if (collides || (model.fluid && (phase.flags & phase_flags::fluid)))
+      const std::int32_t c = classes.class_of_particle.empty() ? -1 : classes.class_of_particle[i];
+      const bool collides =
+          c >= 0 && classes.partner_offsets[static_cast<std::size_t>(c) + 1] > classes.partner_offsets[c];
+      if (collides) {
+        ws.class_members[static_cast<std::size_t>(c)].push_back(static_cast<std::int32_t>(i));
+        if (model.inverse_masses_per_kg[i] > 0.0) ws.colliding_particles.push_back(static_cast<std::int32_t>(i));
+      }
+      if (collides || (model.fluid && (model.phases[i].flags & phase_flags::fluid)))
         ws.hashed_particles.push_back(static_cast<std::int32_t>(i));
     }
     ws.deltas.resize(ws.colliding_particles.size());

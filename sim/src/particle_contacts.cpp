@@ -31,19 +31,32 @@ void find_particle_neighbours(SubstepContext& ctx) {
   const auto& p = ws.predicted;
   const double contact_reach = 2.0 * model.settings.particle_radius_m + model.settings.particle_collision_margin_m;
   const double fluid_reach = model.fluid ? model.fluid->kernel_radius_m : 0.0;
-  ws.hash.build(ws.hashed_particles, p, std::max(contact_reach, fluid_reach), ctx.threads);
   if (model.particle_collisions) {
+    // One hash per collision class; a row searches only the classes its own can touch (in ascending class order,
+    // each in its fixed cell order, so rows are the same at any thread count).
+    const Model::CollisionClasses& classes = model.collision_classes;
+    for (std::size_t c = 0; c < ws.class_hashes.size(); ++c)
+      if (!ws.class_members[c].empty()) ws.class_hashes[c].build(ws.class_members[c], p, contact_reach, ctx.threads);
     const double reach_sq = contact_reach * contact_reach;
-    build_neighbour_lists(ws.hash, ws.colliding_particles, p, reach_sq, ctx.threads, ws.contact_neighbours,
-                          [&](std::int32_t i, std::int32_t j) { return may_collide(model, i, j); });
+    build_neighbour_rows(ws.colliding_particles, ctx.threads, ws.contact_neighbours, [&](std::int32_t i, auto&& keep) {
+      const Eigen::Vector3d& x_i = p[static_cast<std::size_t>(i)];
+      const auto own = static_cast<std::size_t>(classes.class_of_particle[static_cast<std::size_t>(i)]);
+      for (auto k = static_cast<std::size_t>(classes.partner_offsets[own]);
+           k < static_cast<std::size_t>(classes.partner_offsets[own + 1]); ++k) {
+        const auto partner = static_cast<std::size_t>(classes.partners[k]);
+        if (ws.class_members[partner].empty()) continue;
+        ws.class_hashes[partner].for_each_near(x_i, [&](std::int32_t j, const Eigen::Vector3d& x_j) {
+          if (j != i && (x_i - x_j).squaredNorm() < reach_sq && may_collide(model, i, j)) keep(j);
+        });
+      }
+    });
   }
   if (model.fluid) {
+    // The fluid's own hash over the active fluid particles, with the cell size (and so the row order) it always had.
+    ws.hash.build(ws.fluid_rows, p, std::max(contact_reach, fluid_reach), ctx.threads);
     const double reach_sq = fluid_reach * fluid_reach;
-    const auto& phases = model.phases;
     build_neighbour_lists(ws.hash, ws.fluid_rows, p, reach_sq, ctx.threads, ws.fluid_neighbours,
-                          [&](std::int32_t, std::int32_t j) {
-                            return (phases[static_cast<std::size_t>(j)].flags & phase_flags::fluid) != 0;
-                          });
+                          [&](std::int32_t, std::int32_t) { return true; });
     const std::size_t pairs = ws.fluid_neighbours.indices.size();
     ws.fluid_neighbour_rows.resize(pairs);
     ws.fluid_pair_gradients.resize(pairs);

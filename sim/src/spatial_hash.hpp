@@ -84,6 +84,11 @@ struct NeighbourLists {
 /// sqrt(reach_sq) that `accept(i, j)`.
 /// Each thread fills a contiguous range of rows into its own buffer; buffers are joined in thread order, which gives
 /// the serial result for any thread count.
+/// The general form: row r holds the j that query(rows[r], keep) passes to keep(j), in that order.
+template <class Query>
+void build_neighbour_rows(const std::vector<std::int32_t>& rows, const Parallelism& threads, NeighbourLists& lists,
+                          Query&& query);
+
 template <class Accept>
 void build_neighbour_lists(const SpatialHash& hash, const std::vector<std::int32_t>& rows,
                            const std::vector<Eigen::Vector3d>& positions, double reach_sq, const Parallelism& threads,

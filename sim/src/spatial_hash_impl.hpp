@@ -7,10 +7,9 @@
 #include "parallel.hpp"
 
 namespace eti::sim::detail {
-template <class Accept>
-void build_neighbour_lists(const SpatialHash& hash, const std::vector<std::int32_t>& rows,
-                           const std::vector<Eigen::Vector3d>& positions, double reach_sq, const Parallelism& threads,
-                           NeighbourLists& lists, Accept&& accept) {
+template <class Query>
+void build_neighbour_rows(const std::vector<std::int32_t>& rows, const Parallelism& threads, NeighbourLists& lists,
+                          Query&& query) {
   const auto row_count = static_cast<std::int64_t>(rows.size());
   const int team = threads.serial(row_count) ? 1 : threads.threads;
   lists.offsets.resize(rows.size() + 1);
@@ -24,13 +23,10 @@ void build_neighbour_lists(const SpatialHash& hash, const std::vector<std::int32
     const std::int64_t end = row_count * (thread + 1) / thread_count;
     std::vector<std::int32_t>& buffer = lists.thread_buffers[static_cast<std::size_t>(thread)];
     buffer.clear();
+    const auto keep = [&buffer](std::int32_t j) { buffer.push_back(j); };
     for (std::int64_t r = begin; r < end; ++r) {
-      const std::int32_t i = rows[static_cast<std::size_t>(r)];
       lists.offsets[static_cast<std::size_t>(r)] = static_cast<std::int32_t>(buffer.size());  // local for now
-      const Eigen::Vector3d& x_i = positions[static_cast<std::size_t>(i)];
-      hash.for_each_near(x_i, [&](std::int32_t j, const Eigen::Vector3d& x_j) {
-        if (j != i && (x_i - x_j).squaredNorm() < reach_sq && accept(i, j)) buffer.push_back(j);
-      });
+      query(rows[static_cast<std::size_t>(r)], keep);
     }
     lists.thread_totals[static_cast<std::size_t>(thread) + 1] = static_cast<std::int32_t>(buffer.size());
 #pragma omp barrier
@@ -45,4 +41,17 @@ void build_neighbour_lists(const SpatialHash& hash, const std::vector<std::int32
     std::copy(buffer.begin(), buffer.end(), lists.indices.begin() + base);
   }
 }
+
+template <class Accept>
+void build_neighbour_lists(const SpatialHash& hash, const std::vector<std::int32_t>& rows,
+                           const std::vector<Eigen::Vector3d>& positions, double reach_sq, const Parallelism& threads,
+                           NeighbourLists& lists, Accept&& accept) {
+  build_neighbour_rows(rows, threads, lists, [&](std::int32_t i, auto&& keep) {
+    const Eigen::Vector3d& x_i = positions[static_cast<std::size_t>(i)];
+    hash.for_each_near(x_i, [&](std::int32_t j, const Eigen::Vector3d& x_j) {
+      if (j != i && (x_i - x_j).squaredNorm() < reach_sq && accept(i, j)) keep(j);
+    });
+  });
+}
+
 }  // namespace eti::sim::detail

@@ -39,11 +39,13 @@ struct Workspace {
   std::vector<std::uint8_t> contact_counts;
 
   // Particle neighbours (only with particle collisions or fluid).
-  std::vector<std::int32_t> hashed_particles;
-  std::vector<std::int32_t> colliding_particles;
-  SpatialHash hash;
-  NeighbourLists contact_neighbours;  // one row per colliding particle
-  NeighbourLists fluid_neighbours;    // one row per fluid particle
+  std::vector<std::int32_t> hashed_particles;     // active particles in some hash below (the union)
+  std::vector<std::int32_t> colliding_particles;  // contact rows: active, dynamic, with a partner class (ascending)
+  std::vector<std::vector<std::int32_t>> class_members;  // per collision class: its active particles (ascending)
+  std::vector<SpatialHash> class_hashes;                 // per collision class, cells of the contact reach
+  SpatialHash hash;                                      // the active fluid particles, cells of the fluid reach
+  NeighbourLists contact_neighbours;                     // one row per colliding particle
+  NeighbourLists fluid_neighbours;                       // one row per fluid particle
   std::vector<Eigen::Vector3d> deltas;
 
   // Clusters (only with clusters).

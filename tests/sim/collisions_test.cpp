@@ -43,6 +43,48 @@ TEST(SimCollisions, GroupsSelfCollisionAndChannelsFilterParticlePairs) {
   EXPECT_NEAR(closest_approach(self, self), 2 * radius, 1e-9);  // self-collision on: bounce
 }
 
+// The group-level table the neighbour search uses: a soft body that does not self-collide never searches its own
+// group, a self-colliding one does, fluid never meets fluid through contacts, disjoint channels never meet, and a
+// group whose particles are all pinned still meets dynamic groups (which find it) but not other pinned groups.
+TEST(SimCollisions, CollisionClassesListOnlyGroupPairsThatCanTouch) {
+  ModelBuilder builder;
+  builder.settings().particle_radius_m = radius;
+  FluidSettings fluid;
+  fluid.kernel_radius_m = 0.04;
+  builder.set_fluid(fluid);
+  const auto add = [&](const Phase& phase, bool pinned) {
+    for (int k = 0; k < 2; ++k) {
+      const auto id = builder.add_particle({0.1 * builder.particle_count(), 0, 0}, 0.01, phase);
+      if (pinned) builder.pin(id);
+    }
+  };
+  add(Phase{10, 0, 0b01}, false);                          // class 0: tissue-like, no self-collision
+  add(Phase{20, phase_flags::self_collide, 0b01}, false);  // class 1: self-colliding
+  add(Phase{30, phase_flags::fluid, 0b01}, false);         // class 2: fluid
+  add(Phase{35, phase_flags::fluid, 0b01}, false);         // class 3: another fluid
+  add(Phase{40, 0, 0b10}, false);                          // class 4: other channel only
+  add(Phase{50, 0, 0b11}, true);                           // class 5: pinned, both channels
+  add(Phase{60, 0, 0b10}, true);                           // class 6: pinned, channel 2
+  add(Phase{70, 0, 0}, false);                             // channels 0: no class
+  const Model model = builder.build();
+  const Model::CollisionClasses& classes = model.collision_classes;
+  ASSERT_EQ(classes.count, 7);
+  EXPECT_EQ(classes.group_of_class, (std::vector<std::int32_t>{10, 20, 30, 35, 40, 50, 60}));
+  const auto partners = [&](int c) {
+    return std::vector<std::int32_t>(classes.partners.begin() + classes.partner_offsets[c],
+                                     classes.partners.begin() + classes.partner_offsets[c + 1]);
+  };
+  EXPECT_EQ(partners(0), (std::vector<std::int32_t>{1, 2, 3, 5}));
+  EXPECT_EQ(partners(1), (std::vector<std::int32_t>{0, 1, 2, 3, 5}));
+  EXPECT_EQ(partners(2), (std::vector<std::int32_t>{0, 1, 5}));
+  EXPECT_EQ(partners(3), (std::vector<std::int32_t>{0, 1, 5}));
+  EXPECT_EQ(partners(4), (std::vector<std::int32_t>{5, 6}));
+  EXPECT_EQ(partners(5), (std::vector<std::int32_t>{0, 1, 2, 3, 4}));
+  EXPECT_EQ(partners(6), (std::vector<std::int32_t>{4}));
+  EXPECT_EQ(classes.class_of_particle.back(), -1);
+  EXPECT_EQ(classes.class_of_particle.front(), 0);
+}
+
 TEST(SimCollisions, ShapeChannelsFilterParticles) {
   ModelBuilder builder;
   builder.settings().substeps = 4;

@@ -219,6 +219,20 @@ struct Model {
   double fluid_gradient_scale = 0.0;          // G above (1/m^2), computed when built
   bool particle_collisions = false;           // some pair of particles can collide (radius > 0, channels overlap)
 
+  /// Which objects can touch which, decided once per group from the phases (channels, self-collision flag, fluid and
+  /// pinned particles), so that the neighbour search only looks where a contact is possible (e.g. soft tissue, which
+  /// does not self-collide, never searches among its own particles). Groups with particles of nonzero channels are
+  /// numbered 0..count-1 in ascending group id; a pair is listed when some particle of one and some of the other can
+  /// collide (the per-pair filter still applies within it).
+  struct CollisionClasses {
+    std::int32_t count = 0;
+    std::vector<std::int32_t> group_of_class;      // the phase group of each class
+    std::vector<std::int32_t> class_of_particle;   // -1: channels 0 (touches no particle); empty without collisions
+    std::vector<std::int32_t> partner_offsets{0};  // classes class a can touch: partners[offsets[a] .. offsets[a+1])
+    std::vector<std::int32_t> partners;            // ascending within a row; symmetric relation
+  };
+  CollisionClasses collision_classes;
+
   std::size_t particle_count() const { return rest_positions_m.size(); }
   double substep_dt_s() const { return settings.frame_dt_s / settings.substeps; }
 };
