@@ -14,6 +14,8 @@ namespace {
 struct BenchRenderOptions {
   std::string size = "640x480";
   std::string backends = "osmesa,egl";
+  std::string views = "free,xsec,scope,split";
+  int warmup = 10;
   int frames = 120;
   bool no_encoding = false;
 };
@@ -25,15 +27,24 @@ const eti::cli::Registration registration("bench render", [](CLI::App& root) {
   app->add_option("--size", options->size, "WxH")->capture_default_str();
   app->add_option("--gl", options->backends, "comma list of osmesa, egl")->capture_default_str();
   app->add_option("--frames", options->frames, "frames per view")->capture_default_str()->check(CLI::Range(1, 100000));
+  app->add_option("--views", options->views, "comma list of free, xsec, scope, split")->capture_default_str();
+  app->add_option("--warmup", options->warmup, "untimed frames before each timed pass")
+      ->capture_default_str()
+      ->check(CLI::Range(0, 100000));
   app->add_flag("--no-encoding", options->no_encoding, "skip the video-encoding pass");
   app->callback([options] {
     const auto [width, height] = eti::render::parse_image_size(options->size);
     std::vector<eti::render::GlBackend> backends;
     std::stringstream list(options->backends);
     for (std::string name; std::getline(list, name, ',');) backends.push_back(eti::render::parse_gl_backend(name));
-    const auto rows = eti::render::run_render_bench(backends, width, height, options->frames, !options->no_encoding);
-    std::cout << fmt::format("render benchmark: {}x{}, {} frames per view, term scene, overlays on\n", width, height,
-                             options->frames);
+    std::vector<eti::render::ViewKind> views;
+    std::stringstream view_list(options->views);
+    for (std::string name; std::getline(view_list, name, ',');) views.push_back(eti::render::parse_view_kind(name));
+    const auto rows = eti::render::run_render_bench(backends, views, width, height, options->frames,
+                                                    !options->no_encoding, options->warmup);
+    std::cout << fmt::format(
+        "render benchmark: {}x{}, {} frames per view after {} warm-up frames, term scene, overlays on\n", width, height,
+        options->frames, options->warmup);
     std::cout << fmt::format("{:<8} {:<6} {:>10} {:>16}\n", "backend", "view", "fps", "fps+encoding");
     for (const auto& row : rows)
       std::cout << fmt::format("{:<8} {:<6} {:>10.1f} {:>16}\n", row.backend, row.view, row.fps,

@@ -40,8 +40,8 @@ LoggedTrial bench_trial() {
 }
 }  // namespace
 
-std::vector<RenderBenchRow> run_render_bench(const std::vector<GlBackend>& backends, int width, int height, int frames,
-                                             bool with_encoding) {
+std::vector<RenderBenchRow> run_render_bench(const std::vector<GlBackend>& backends, const std::vector<ViewKind>& views,
+                                             int width, int height, int frames, bool with_encoding, int warmup_frames) {
   const LoggedTrial trial = bench_trial();
   std::vector<RenderBenchRow> rows;
   for (GlBackend backend : backends) {
@@ -49,7 +49,7 @@ std::vector<RenderBenchRow> run_render_bench(const std::vector<GlBackend>& backe
     Renderer renderer(*context, width, height);
     const TrialScene scene(trial, renderer);
     const ViewSettings settings = scene.default_settings();
-    for (ViewKind kind : {ViewKind::free, ViewKind::xsec, ViewKind::scope, ViewKind::split}) {
+    for (ViewKind kind : views) {
       RenderBenchRow row;
       row.backend = context->backend_name();
       row.view = view_kind_name(kind);
@@ -68,8 +68,7 @@ std::vector<RenderBenchRow> run_render_bench(const std::vector<GlBackend>& backe
             }
           }
         }
-        const auto start = std::chrono::steady_clock::now();
-        for (int i = 0; i < frames; ++i) {
+        auto render_frame = [&](int i) {
           const size_t frame = static_cast<size_t>(i) % trial.frame_count();
           const auto panes = draw_view(renderer, scene.frame_scene(frame), kind, settings);
           Image image = renderer.read_pixels();
@@ -80,7 +79,10 @@ std::vector<RenderBenchRow> run_render_bench(const std::vector<GlBackend>& backe
             cv::cvtColor(rgba, bgr, cv::COLOR_RGBA2BGR);
             writer.write(bgr);
           }
-        }
+        };
+        for (int i = 0; i < warmup_frames; ++i) render_frame(i);
+        const auto start = std::chrono::steady_clock::now();
+        for (int i = 0; i < frames; ++i) render_frame(i);
         writer.release();
         const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
         (pass == 0 ? row.fps : row.encode_fps) = frames / seconds;

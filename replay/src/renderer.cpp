@@ -79,6 +79,60 @@ GLuint compile(const GlFunctions& gl, GLenum type, const char* source) {
   return shader;
 }
 
+// About this many triangles per chunk: enough to keep draw calls few, small enough to cull a head-sized mesh well.
+constexpr size_t kTrianglesPerChunk = 512;
+// Triangles handed to the rasteriser threads at a time (see draw_runs).
+constexpr size_t kTrianglesPerFlush = 20000;
+
+// Sorts triangles into the cells of a grid over the mesh's bounding box (by centroid) and returns them in cell
+// order with the first triangle of every non-empty cell.
+std::vector<Eigen::Vector3i> sort_into_cells(const geometry::MeshData& mesh, std::vector<size_t>& cell_starts) {
+  Eigen::AlignedBox3d box;
+  for (const Eigen::Vector3d& v : mesh.vertices) box.extend(v);
+  const size_t wanted_cells = std::max<size_t>(1, mesh.triangles.size() / kTrianglesPerChunk);
+  const int per_axis = std::max(1, static_cast<int>(std::ceil(std::cbrt(static_cast<double>(wanted_cells)))));
+  const Eigen::Vector3d extent = box.sizes().cwiseMax(1e-12);
+  std::vector<std::pair<int, size_t>> keyed(mesh.triangles.size());
+  for (size_t t = 0; t < mesh.triangles.size(); ++t) {
+    const Eigen::Vector3i& tri = mesh.triangles[t];
+    const Eigen::Vector3d centroid =
+        (mesh.vertices.at(tri[0]) + mesh.vertices.at(tri[1]) + mesh.vertices.at(tri[2])) / 3;
+    const Eigen::Vector3d unit = (centroid - box.min()).cwiseQuotient(extent);
+    int cell = 0;
+    for (int axis = 0; axis < 3; ++axis)
+      cell = cell * per_axis + std::clamp(static_cast<int>(unit[axis] * per_axis), 0, per_axis - 1);
+    keyed[t] = {cell, t};
+  }
+  std::stable_sort(keyed.begin(), keyed.end(), [](const auto& a, const auto& b) { return a.first < b.first; });
+  std::vector<Eigen::Vector3i> sorted;
+  sorted.reserve(keyed.size());
+  cell_starts.clear();
+  for (size_t i = 0; i < keyed.size(); ++i) {
+    if (i == 0 || keyed[i].first != keyed[i - 1].first) cell_starts.push_back(i);
+    sorted.push_back(mesh.triangles[keyed[i].second]);
+  }
+  return sorted;
+}
+
+// True when the box lies wholly outside one of the six clip-space half spaces (-w <= x, y, z <= w). The tests are
+// linear in homogeneous coordinates, so all eight corners outside one of them means the whole box is.
+bool box_outside_frustum(const Eigen::Matrix4f& model_view_projection, const Eigen::Vector3f& lower,
+                         const Eigen::Vector3f& upper) {
+  int outside[6] = {0, 0, 0, 0, 0, 0};
+  for (int corner = 0; corner < 8; ++corner) {
+    const Eigen::Vector4f p((corner & 1) ? upper.x() : lower.x(), (corner & 2) ? upper.y() : lower.y(),
+                            (corner & 4) ? upper.z() : lower.z(), 1.0f);
+    const Eigen::Vector4f clip = model_view_projection * p;
+    for (int axis = 0; axis < 3; ++axis) {
+      outside[2 * axis] += clip[axis] > clip.w();
+      outside[2 * axis + 1] += clip[axis] < -clip.w();
+    }
+  }
+  for (int count : outside)
+    if (count == 8) return true;
+  return false;
+}
+
 std::vector<float> flatten(const std::vector<Eigen::Vector3d>& points) {
   std::vector<float> out;
   out.reserve(3 * points.size());
@@ -182,7 +236,15 @@ void Renderer::check_gl(const char* what) const {
 MeshHandle Renderer::upload(const geometry::MeshData& mesh) {
   if (mesh.vertices.empty() || mesh.triangles.empty()) throw Error("renderer: cannot upload an empty mesh");
   GpuMesh gpu;
-  gpu.triangles = mesh.triangles;
+  std::vector<size_t> cell_starts;
+  gpu.triangles = sort_into_cells(mesh, cell_starts);
+  for (size_t c = 0; c < cell_starts.size(); ++c) {
+    const size_t end = c + 1 < cell_starts.size() ? cell_starts[c + 1] : gpu.triangles.size();
+    Chunk chunk;
+    chunk.first_index = static_cast<GLsizei>(3 * cell_starts[c]);
+    chunk.index_count = static_cast<GLsizei>(3 * (end - cell_starts[c]));
+    gpu.chunks.push_back(chunk);
+  }
   gl_.GenVertexArrays(1, &gpu.vertex_array);
   gl_.BindVertexArray(gpu.vertex_array);
   gl_.GenBuffers(1, &gpu.position_buffer);
@@ -190,7 +252,7 @@ MeshHandle Renderer::upload(const geometry::MeshData& mesh) {
   gl_.GenBuffers(1, &gpu.index_buffer);
   std::vector<std::uint32_t> indices;
   indices.reserve(3 * mesh.triangles.size());
-  for (const Eigen::Vector3i& t : mesh.triangles)
+  for (const Eigen::Vector3i& t : gpu.triangles)
     for (int i = 0; i < 3; ++i) indices.push_back(static_cast<std::uint32_t>(t[i]));
   gl_.BindBuffer(GL_ELEMENT_ARRAY_BUFFER, gpu.index_buffer);
   gl_.BufferData(GL_ELEMENT_ARRAY_BUFFER, static_cast<GLsizeiptr>(indices.size() * sizeof(std::uint32_t)),
@@ -212,6 +274,13 @@ MeshHandle Renderer::upload(const geometry::MeshData& mesh) {
 
 void Renderer::update(MeshHandle handle, const std::vector<Eigen::Vector3d>& vertices_m) {
   GpuMesh& gpu = meshes_.at(handle.index);
+  for (Chunk& chunk : gpu.chunks) {
+    Eigen::AlignedBox3f box;
+    for (GLsizei t = chunk.first_index / 3; t < (chunk.first_index + chunk.index_count) / 3; ++t)
+      for (int i = 0; i < 3; ++i) box.extend(vertices_m.at(gpu.triangles[t][i]).cast<float>());
+    chunk.lower = box.min();
+    chunk.upper = box.max();
+  }
   geometry::MeshData data;
   data.vertices = vertices_m;
   data.triangles = gpu.triangles;
@@ -238,6 +307,10 @@ void Renderer::begin_frame(const Camera& camera, const Eigen::Vector3f& backgrou
   gl_.Viewport(area.x, gl_y, area.width, area.height);
   gl_.Enable(GL_SCISSOR_TEST);
   gl_.Scissor(area.x, gl_y, area.width, area.height);
+  pane_[0] = area.x;
+  pane_[1] = gl_y;
+  pane_[2] = area.width;
+  pane_[3] = area.height;
   gl_.ClearColor(background_rgb.x(), background_rgb.y(), background_rgb.z(), 1.0f);
   gl_.ClearStencil(0);
   gl_.StencilMask(0xff);
@@ -289,16 +362,69 @@ void Renderer::set_material_uniforms(const Eigen::Matrix4f& model_view, const Ma
 
 void Renderer::draw(MeshHandle handle, const Eigen::Affine3d& world_from_mesh, const Material& material) {
   const GpuMesh& gpu = meshes_.at(handle.index);
-  set_material_uniforms(view_ * world_from_mesh.matrix().cast<float>(), material, false);
-  gl_.BindVertexArray(gpu.vertex_array);
-  gl_.DrawElements(GL_TRIANGLES, gpu.index_count, GL_UNSIGNED_INT, nullptr);
-  gl_.BindVertexArray(0);
+  const Eigen::Matrix4f model_view = view_ * world_from_mesh.matrix().cast<float>();
+  set_material_uniforms(model_view, material, false);
+  draw_runs(gpu, visible_runs(gpu, projection_ * model_view, world_from_mesh));
   check_gl("draw");
+}
+
+Renderer::VisibleRuns Renderer::visible_runs(const GpuMesh& gpu, const Eigen::Matrix4f& model_view_projection,
+                                             const Eigen::Affine3d& world_from_mesh) const {
+  // The clip plane in mesh coordinates: p_mesh = M^T p_world.
+  std::optional<Eigen::Vector4f> mesh_plane;
+  if (clip_plane_) mesh_plane = (world_from_mesh.matrix().transpose() * *clip_plane_).cast<float>();
+  auto visible = [&](const Chunk& chunk) {
+    if (box_outside_frustum(model_view_projection, chunk.lower, chunk.upper)) return false;
+    if (!mesh_plane) return true;
+    // Kept where n.x + d >= 0: the box is wholly cut away when its corner furthest along n is below the plane.
+    const Eigen::Vector3f n = mesh_plane->head<3>();
+    const Eigen::Vector3f furthest = (n.array() >= 0).select(chunk.upper, chunk.lower);
+    return n.dot(furthest) + (*mesh_plane)[3] >= 0;
+  };
+  VisibleRuns visible_chunks;
+  for (const Chunk& chunk : gpu.chunks) {
+    if (!visible(chunk)) continue;
+    visible_chunks.box.extend(chunk.lower);
+    visible_chunks.box.extend(chunk.upper);
+    auto& runs = visible_chunks.runs;
+    if (!runs.empty() && runs.back().first + runs.back().second == chunk.first_index)
+      runs.back().second += chunk.index_count;  // consecutive chunks are one draw call
+    else
+      runs.emplace_back(chunk.first_index, chunk.index_count);
+  }
+  return visible_chunks;
+}
+
+void Renderer::draw_runs(const GpuMesh& gpu, const VisibleRuns& visible) {
+  gl_.BindVertexArray(gpu.vertex_array);
+  for (const auto& [first, count] : visible.runs) {
+    gl_.DrawElements(GL_TRIANGLES, count, GL_UNSIGNED_INT,
+                     reinterpret_cast<const void*>(static_cast<std::uintptr_t>(first) * sizeof(std::uint32_t)));
+    triangles_submitted_ += static_cast<size_t>(count / 3);
+    unflushed_triangles_ += static_cast<size_t>(count / 3);
+  }
+  gl_.BindVertexArray(0);
+  // llvmpipe rasterises a scene only once it is flushed, in its own threads: handing over the work in slices lets
+  // them rasterise while this thread transforms and bins the next slice, instead of all of it waiting for Finish.
+  if (unflushed_triangles_ >= kTrianglesPerFlush) {
+    gl_.Flush();
+    unflushed_triangles_ = 0;
+  }
 }
 
 void Renderer::draw_cap(MeshHandle handle, const Eigen::Affine3d& world_from_mesh, const Eigen::Vector3f& cap_rgb) {
   if (!clip_plane_) throw Error("renderer: draw_cap needs a clip plane");
   const GpuMesh& gpu = meshes_.at(handle.index);
+  const Eigen::Matrix4f model_view_projection = projection_ * view_ * world_from_mesh.matrix().cast<float>();
+  const VisibleRuns visible = visible_runs(gpu, model_view_projection, world_from_mesh);
+  if (visible.runs.empty()) return;
+  {
+    // A mesh the plane does not cut has even parity everywhere: no cap.
+    const Eigen::Vector4f plane = (world_from_mesh.matrix().transpose() * *clip_plane_).cast<float>();
+    const Eigen::Vector3f n = plane.head<3>();
+    const Eigen::Vector3f nearest = (n.array() >= 0).select(visible.box.min(), visible.box.max());
+    if (n.dot(nearest) + plane[3] > 0) return;
+  }
   // 1. Parity of the clipped mesh's surfaces along each pixel's ray: odd where the plane is inside the solid
   //    (every crossing of the kept surface lies on one side of the plane point, the eye is outside the solid).
   set_material_uniforms(view_ * world_from_mesh.matrix().cast<float>(), Material{}, true);
@@ -309,8 +435,7 @@ void Renderer::draw_cap(MeshHandle handle, const Eigen::Affine3d& world_from_mes
   gl_.StencilMask(1);
   gl_.StencilFunc(GL_ALWAYS, 0, 1);
   gl_.StencilOp(GL_KEEP, GL_KEEP, GL_INVERT);
-  gl_.BindVertexArray(gpu.vertex_array);
-  gl_.DrawElements(GL_TRIANGLES, gpu.index_count, GL_UNSIGNED_INT, nullptr);
+  draw_runs(gpu, visible);
   // 2. Fill the plane where the parity is odd, and reset the stencil there (pass or fail) for the next cap.
   gl_.ColorMask(GL_TRUE, GL_TRUE, GL_TRUE, GL_TRUE);
   gl_.DepthMask(GL_TRUE);
@@ -336,10 +461,39 @@ void Renderer::draw_cap(MeshHandle handle, const Eigen::Affine3d& world_from_mes
   Material flat;
   flat.diffuse_rgb = cap_rgb;
   set_material_uniforms(view_ * quad_to_world.cast<float>(), flat, true);
+  // Odd parity can only be inside the visible chunks' screen bounds: fill the quad there only (small tissues then
+  // cost a few pixels instead of the whole pane).
+  GLint footprint[4] = {pane_[0], pane_[1], pane_[2], pane_[3]};
+  {
+    Eigen::Vector2f lower(1, 1), upper(-1, -1);
+    bool in_front = true;
+    for (int corner = 0; corner < 8 && in_front; ++corner) {
+      const Eigen::Vector3f p = visible.box.corner(static_cast<Eigen::AlignedBox3f::CornerType>(corner));
+      const Eigen::Vector4f clip = model_view_projection * p.homogeneous();
+      in_front = clip.w() > 1e-6f;
+      const Eigen::Vector2f ndc = clip.head<2>() / clip.w();
+      lower = lower.cwiseMin(ndc);
+      upper = upper.cwiseMax(ndc);
+    }
+    if (in_front) {
+      lower = lower.cwiseMax(-1.0f);
+      upper = upper.cwiseMin(1.0f);
+      const GLint x0 = pane_[0] + static_cast<GLint>(std::floor((lower.x() + 1) * 0.5f * pane_[2])) - 1;
+      const GLint y0 = pane_[1] + static_cast<GLint>(std::floor((lower.y() + 1) * 0.5f * pane_[3])) - 1;
+      const GLint x1 = pane_[0] + static_cast<GLint>(std::ceil((upper.x() + 1) * 0.5f * pane_[2])) + 1;
+      const GLint y1 = pane_[1] + static_cast<GLint>(std::ceil((upper.y() + 1) * 0.5f * pane_[3])) + 1;
+      footprint[0] = std::max(x0, pane_[0]);
+      footprint[1] = std::max(y0, pane_[1]);
+      footprint[2] = std::max(0, std::min(x1, pane_[0] + pane_[2]) - footprint[0]);
+      footprint[3] = std::max(0, std::min(y1, pane_[1] + pane_[3]) - footprint[1]);
+    }
+  }
+  gl_.Scissor(footprint[0], footprint[1], footprint[2], footprint[3]);
   const GpuMesh& quad = meshes_.at(cap_quad_.index);
   gl_.BindVertexArray(quad.vertex_array);
   gl_.DrawElements(GL_TRIANGLES, quad.index_count, GL_UNSIGNED_INT, nullptr);
   gl_.BindVertexArray(0);
+  gl_.Scissor(pane_[0], pane_[1], pane_[2], pane_[3]);
   gl_.Disable(GL_STENCIL_TEST);
   gl_.DepthFunc(GL_LESS);
   gl_.Enable(GL_CLIP_DISTANCE0);

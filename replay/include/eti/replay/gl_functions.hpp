@@ -27,6 +27,7 @@ namespace eti::render {
   X(void, StencilMask, (GLuint))                                                         \
   X(void, PolygonOffset, (GLfloat, GLfloat))                                             \
   X(void, Finish, ())                                                                    \
+  X(void, Flush, ())                                                                     \
   X(void, PixelStorei, (GLenum, GLint))                                                  \
   X(void, ReadPixels, (GLint, GLint, GLsizei, GLsizei, GLenum, GLenum, void*))           \
   X(void, GenFramebuffers, (GLsizei, GLuint*))                                           \

@@ -17,7 +17,10 @@ struct RenderBenchRow {
   std::string codec;
 };
 
-/// Renders `frames` frames per view at `width` x `height` with a laryngoscope moving in the airway.
-std::vector<RenderBenchRow> run_render_bench(const std::vector<GlBackend>& backends, int width, int height, int frames,
-                                             bool with_encoding);
+/// Renders `frames` frames per view at `width` x `height` with a laryngoscope moving in the airway. Each timed pass
+/// follows an untimed warm-up of `warmup_frames` frames of the same view (llvmpipe compiles shader variants on first
+/// use of a state; without it the first pass measured would pay for them).
+std::vector<RenderBenchRow> run_render_bench(const std::vector<GlBackend>& backends, const std::vector<ViewKind>& views,
+                                             int width, int height, int frames, bool with_encoding,
+                                             int warmup_frames = 10);
 }  // namespace eti::render

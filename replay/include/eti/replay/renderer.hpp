@@ -94,18 +94,37 @@ class Renderer {
   /// Waits for drawing and returns the pixels.
   Image read_pixels();
 
+  /// Triangles sent to GL since construction (after culling); tests and benchmarks read it.
+  size_t triangles_submitted() const { return triangles_submitted_; }
   int width() const { return width_; }
   int height() const { return height_; }
 
  private:
+  // A run of the index buffer whose triangles lie in one cell of a coarse grid over the mesh, with their bounds:
+  // a draw skips the runs outside the pane's frustum or behind the clip plane.
+  struct Chunk {
+    GLsizei first_index = 0;
+    GLsizei index_count = 0;
+    Eigen::Vector3f lower{0, 0, 0}, upper{0, 0, 0};
+  };
   struct GpuMesh {
     GLuint vertex_array = 0;
     GLuint position_buffer = 0;
     GLuint normal_buffer = 0;
     GLuint index_buffer = 0;
     GLsizei index_count = 0;
-    std::vector<Eigen::Vector3i> triangles;  // for recomputing normals on update()
+    std::vector<Eigen::Vector3i> triangles;  // in index-buffer order; for normals and chunk bounds on update()
+    std::vector<Chunk> chunks;
   };
+  /// Index-buffer runs (first index, count) of the chunks that may be visible through `model_view_projection` and
+  /// are not wholly behind the clip plane, with the bounds of those chunks in mesh coordinates.
+  struct VisibleRuns {
+    std::vector<std::pair<GLsizei, GLsizei>> runs;
+    Eigen::AlignedBox3f box;
+  };
+  VisibleRuns visible_runs(const GpuMesh& gpu, const Eigen::Matrix4f& model_view_projection,
+                           const Eigen::Affine3d& world_from_mesh) const;
+  void draw_runs(const GpuMesh& gpu, const VisibleRuns& visible);
   void check_gl(const char* what) const;
   void set_material_uniforms(const Eigen::Matrix4f& model_view, const Material& material, bool unlit);
 
@@ -131,9 +150,12 @@ class Renderer {
   Eigen::Matrix4f view_ = Eigen::Matrix4f::Identity();
   Eigen::Matrix4f projection_ = Eigen::Matrix4f::Identity();
   Camera camera_;
+  GLint pane_[4] = {0, 0, 0, 0};  // the current viewport in GL coordinates (x, y from the bottom, width, height)
   std::optional<Eigen::Vector4d> clip_plane_;
   MeshHandle cap_quad_;
   std::vector<GpuMesh> meshes_;
+  size_t triangles_submitted_ = 0;
+  size_t unflushed_triangles_ = 0;
 };
 
 /// Writes a PNG atomically (OpenCV's encoder).
