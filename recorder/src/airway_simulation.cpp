@@ -144,7 +144,8 @@ class AirwaySimulation final : public Simulation {
   const sim::State& state() const override { return state_; }
   void set_state(sim::State state) override {
     state_ = std::move(state);
-    controls_.reset();  // rebuilt from the previous frame's controls at the next advance
+    controls_.reset();               // rebuilt from the previous frame's controls at the next advance
+    ett_placed_ = state_.frame > 0;  // a snapshot of a trial under way holds the tube where the hand put it
   }
   std::vector<InstrumentSpec> instruments() const override {
     return {{"laryngoscope", rigid_ != nullptr}, {"ett", false}};
@@ -203,6 +204,11 @@ class AirwaySimulation final : public Simulation {
     if (latest[scope_] != nullptr) tools.laryngoscope = pose_of(*latest[scope_]);
     if (latest[ett_] != nullptr) tools.ett_connector = pose_of(*latest[ett_]);
     tools.suction_on = controls_->suction_on();
+    if (tools.ett_connector && !ett_placed_) {
+      // The first ETT pose puts the tube in the hand at rest: no jump for its springs to absorb (a speed spike).
+      airway::place_ett(scene_, state_, *tools.ett_connector);
+      ett_placed_ = true;
+    }
     const double frame_end_s = static_cast<double>(record.tick + 1) * dt;
     if (rigid_) {
       // Fixed order per frame (seed fig. 5.10): haptic ticks of this frame on the previous frame's snapshot, then the
@@ -371,6 +377,7 @@ class AirwaySimulation final : public Simulation {
   sim::State state_;
   std::uint64_t fingerprint_ = 0;
   std::optional<interaction::HandControls> controls_;
+  bool ett_placed_ = false;
   std::unique_ptr<RigidPath> rigid_;  // scenes with a virtual-coupling laryngoscope
   int scope_ = -1, ett_ = -1, hand_ = -1;
 };

@@ -57,6 +57,7 @@ void check_skill(const OperatorSkill& s) {
   require(s.esophageal_miss_chance >= 0 && s.esophageal_miss_chance <= 1, "esophageal_miss_chance must be in [0, 1]");
   require(s.attempts >= 1 && s.attempts <= 10, "attempts must be in [1, 10]");
   require(s.ett_speed_m_per_s > 0.001 && s.ett_speed_m_per_s <= 0.2, "ett_speed_m_per_s must be in (0.001, 0.2]");
+  require(s.glottic_view >= 0 && s.glottic_view <= 1, "glottic_view must be in [0, 1]");
   require(s.scope_rate_hz >= 75 && s.scope_rate_hz <= 120, "scope_rate_hz must be in [75, 120] (EM tracker rates)");
 }
 
@@ -66,13 +67,13 @@ OperatorSkill operator_preset(const std::string& name) {
   if (name == "novice") {
     s.speed = 0.6, s.tremor_m = 0.0012, s.tremor_rad = 0.008, s.rocking_amplitude_rad = 0.15, s.rocking_count = 5;
     s.repositions = 4, s.gum_pivot = 0.8, s.head_angle_deg = 6, s.esophageal_miss_chance = 0.3, s.attempts = 3;
-    s.ett_speed_m_per_s = 0.008, s.scope_rate_hz = 120;
+    s.ett_speed_m_per_s = 0.008, s.scope_rate_hz = 120, s.glottic_view = 0.3;
   } else if (name == "intermediate") {
     // the defaults
   } else if (name == "expert") {
     s.speed = 1.4, s.tremor_m = 0.0003, s.tremor_rad = 0.002, s.rocking_amplitude_rad = 0.04, s.rocking_count = 1;
     s.repositions = 1, s.gum_pivot = 0.1, s.head_angle_deg = 18, s.esophageal_miss_chance = 0.03, s.attempts = 1;
-    s.ett_speed_m_per_s = 0.025, s.scope_rate_hz = 120;
+    s.ett_speed_m_per_s = 0.025, s.scope_rate_hz = 120, s.glottic_view = 0.85;
   } else {
     throw Error(fmt::format("unknown operator preset '{}' (novice, intermediate, expert)", name));
   }
@@ -113,6 +114,8 @@ OperatorSkill read_operator_parameters(const std::filesystem::path& path) {
         s.esophageal_miss_chance = value.get<double>();
       else if (key == "attempts")
         s.attempts = value.get<int>();
+      else if (key == "glottic_view")
+        s.glottic_view = value.get<double>();
       else if (key == "ett_speed_m_per_s")
         s.ett_speed_m_per_s = value.get<double>();
       else if (key == "scope_rate_hz")
@@ -140,6 +143,7 @@ OperatorScene make_operator_scene(const eti::airway::AirwayScene& scene, const O
   state.frame_poses = eti::airway::skeleton_frame_poses(scene, controls);
   out.landmarks = eti::airway::current_landmarks(scene, state);
   out.blade_tip_local_m = scene.laryngoscope->tip_m;
+  out.tip_camera = scene.laryngoscope->tip_camera;
   out.ett_length_m = scene.ett->length_m;
   out.head_angle_rad = controls.head_elevation_rad;
   out.jaw_angle_rad = controls.jaw_opening_rad;
@@ -201,6 +205,20 @@ SyntheticOperator::SyntheticOperator(const OperatorScene& scene, const OperatorS
   }
 }
 
+// The blade with the epiglottis lifted: its light looks from the mouth entry through `target` (a point on the
+// glottis' long axis), so the blade passes the lips on the line of sight, and its tip reaches 3 mm past the
+// epiglottis tip (under it, lifting it).
+Pose aimed_scope(const OperatorScene& scene, const Eigen::Vector3d& target_m) {
+  const Eigen::Vector3d sight = (target_m - scene.landmarks.mouth_entry_m).normalized();
+  Eigen::Vector3d up = sight.cross(Eigen::Vector3d::UnitY()).normalized();
+  if (up.z() < 0) up = -up;
+  Pose light;
+  light.orientation = frame_from(sight, up);
+  const double tip_ahead_m = (scene.blade_tip_local_m - scene.tip_camera.position).x();  // along the blade
+  light.position = target_m - ((target_m - scene.landmarks.epiglottis_tip_m).dot(sight) - 0.003 + tip_ahead_m) * sight;
+  return light * scene.tip_camera.inverse();
+}
+
 Pose SyntheticOperator::scope_pose(double t) const {
   const auto& L = scene_.landmarks;
   const Eigen::Vector3d into = (L.epiglottis_tip_m - L.mouth_entry_m).normalized();
@@ -209,45 +227,58 @@ Pose SyntheticOperator::scope_pose(double t) const {
   if (up.z() < 0) up = -up;  // the handle rises toward the ceiling (+z: the supine patient's anterior)
   const Eigen::Vector3d outside = L.mouth_entry_m - 0.03 * into + 0.01 * up;
   const Eigen::Vector3d vallecula = L.epiglottis_tip_m - 0.005 * into;
-  const Eigen::Vector3d lifted = L.epiglottis_tip_m + 0.004 * into + 0.003 * up;
+  // Lifting the epiglottis turns the blade onto the line of sight to the glottis (the skill's glottic view: a failed
+  // attempt sees half as much).
+  const auto& g = L.glottis_points_m;
+  const Eigen::Vector3d posterior = 0.5 * (g[1] + g[2]);
+  auto aimed = [&](bool intubates) {
+    const double view = intubates ? skill_.glottic_view : 0.5 * skill_.glottic_view;
+    return aimed_scope(scene_, posterior + view * (g[0] - posterior));
+  };
+  const Eigen::Quaterniond base = frame_from(into, up);
   Eigen::Vector3d tip = outside;
+  Eigen::Quaterniond orientation = base;
   double pitch = 0.0, pivot = 0.0;
   for (size_t a = 0; a < plan_.attempts.size(); ++a) {
     const auto& at = plan_.attempts[a];
     if (t < at.insert_s) break;
     const int moves = std::max(1, skill_.repositions);
-    const Eigen::Vector3d search = lifted;
+    const Pose lifted = aimed(at.intubates);
+    const Eigen::Vector3d search = lifted.apply(scene_.blade_tip_local_m);
     auto searched = [&](double u) {
       // repositions: piecewise-smooth moves between offset targets (lateral and vertical)
       const double k = std::clamp(u, 0.0, 1.0) * moves;
       const int i = std::min(static_cast<int>(k), moves - 1);
       const auto offset = [&](int j) {
         if (j < 0 || skill_.repositions == 0) return Eigen::Vector3d(Eigen::Vector3d::Zero());
-        const size_t base = a * 2 * moves + 2 * j;
-        return Eigen::Vector3d(search_offsets_m_[base] * lateral + search_offsets_m_[base + 1] * up);
+        const size_t base_index = a * 2 * moves + 2 * j;
+        return Eigen::Vector3d(search_offsets_m_[base_index] * lateral + search_offsets_m_[base_index + 1] * up);
       };
       return Eigen::Vector3d(search + offset(i - 1) + (offset(i) - offset(i - 1)) * smoothstep(k - i));
     };
     if (t < at.lift_s) {
       tip = lerp(outside, vallecula, phase(t, at.insert_s, at.lift_s));
+      orientation = base;
     } else if (t < at.search_s) {
-      tip = lerp(vallecula, lifted, phase(t, at.lift_s, at.search_s));
+      const double u = phase(t, at.lift_s, at.search_s);
+      tip = lerp(vallecula, search, u);
+      orientation = base.slerp(smoothstep(u), lifted.orientation);
     } else if (t < at.withdraw_s) {
       const double search_end = at.intubates ? plan_.ett_start_s : at.withdraw_s;
       const double u = phase(t, at.search_s, search_end);
       tip = searched(u);
+      orientation = lifted.orientation;
       pitch = skill_.rocking_amplitude_rad * std::sin(2 * kPi * skill_.rocking_count * std::min(u, 1.0));
       pivot = skill_.gum_pivot * 0.2 * smoothstep(u / 0.5);  // up to 0.2 rad levered back about the gums
     } else {
-      const double search_end = at.intubates ? plan_.ett_start_s : at.withdraw_s;
       const double u = phase(t, at.withdraw_s, at.out_s);
       tip = lerp(searched(1.0), outside, u);
+      orientation = lifted.orientation.slerp(smoothstep(u), base);
       pivot = skill_.gum_pivot * 0.2 * (1.0 - smoothstep(u));
-      (void)search_end;
     }
   }
-  const Eigen::Quaterniond base = frame_from(into, up);
-  const Eigen::Quaterniond rocked = base * Eigen::Quaterniond(Eigen::AngleAxisd(pitch, Eigen::Vector3d::UnitY()));
+  const Eigen::Quaterniond rocked =
+      orientation * Eigen::Quaterniond(Eigen::AngleAxisd(pitch, Eigen::Vector3d::UnitY()));
   Pose pose;
   pose.orientation = rocked;
   pose.position = tip - rocked * scene_.blade_tip_local_m;

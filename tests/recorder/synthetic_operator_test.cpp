@@ -114,7 +114,9 @@ TEST(SyntheticOperator, SteersByTheLandmarks) {
   SyntheticOperator op(scene, skill, 3);
   const auto& at = op.plan().attempts.back();
   const Eigen::Vector3d lifted_tip = op.scope_pose(at.search_s).apply(scene.blade_tip_local_m);
-  EXPECT_LT((lifted_tip - scene.landmarks.epiglottis_tip_m).norm(), 0.006) << "the blade tip lifts the epiglottis";
+  // On the line of sight from the lips to the glottis the tip sits anterior to the epiglottis tip (lifting it).
+  EXPECT_LT((lifted_tip - scene.landmarks.epiglottis_tip_m).norm(), 0.02) << "the blade tip lifts the epiglottis";
+  EXPECT_GT(lifted_tip.z() - scene.landmarks.epiglottis_tip_m.z(), 0.005) << "anterior (up) of the epiglottis tip";
   const Eigen::Vector3d outside_tip = op.scope_pose(0.0).apply(scene.blade_tip_local_m);
   EXPECT_EQ(
       interaction::insertion_depth_m(outside_tip, scene.landmarks.mouth_entry_m, scene.landmarks.oral_axis.direction),

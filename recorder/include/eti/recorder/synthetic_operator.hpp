@@ -36,6 +36,9 @@ struct OperatorSkill {
   int attempts = 2;                      // laryngoscopy attempts (the last one intubates)
   double ett_speed_m_per_s = 0.015;
   double scope_rate_hz = 120.0;  // EM tracker rate, 75..120 Hz
+  /// 0..1: where along the glottis' long axis (posterior end 0, anterior commissure 1) the operator aims the blade
+  /// light once the epiglottis is lifted, i.e. how much of the glottis its best view exposes.
+  double glottic_view = 0.6;
 };
 
 /// novice | intermediate | expert; throws eti::Error for another name.
@@ -49,6 +52,7 @@ void check_skill(const OperatorSkill& skill);
 struct OperatorScene {
   eti::airway::Landmarks landmarks;   // with the operator's head and jaw angles applied
   Eigen::Vector3d blade_tip_local_m;  // blade tip in the laryngoscope frame
+  eti::geometry::Pose tip_camera;     // blade light in the laryngoscope frame (looks along its +x)
   double ett_length_m = 0.0;          // connector to tip
   double head_angle_rad = 0.0;        // the head angle the landmarks were computed at
   double jaw_angle_rad = 0.0;
