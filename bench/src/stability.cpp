@@ -319,7 +319,8 @@ StabilityCase dropped_column() {
 }
 
 /// `count` particles at one point, each its own group (all pairs collide): runs in a child process with a time
-/// limit, since a pair search without a cap is quadratic.
+/// limit (a pair search without a cap is quadratic; the engine caps neighbours per particle and reports the rows it
+/// capped).
 StabilityCase many_on_one_cell(int count, double timeout_s) {
   StabilityCase c;
   c.name = fmt::format("{} particles on one grid cell (all pairs collide), one frame", count);
@@ -343,8 +344,11 @@ StabilityCase many_on_one_cell(int count, double timeout_s) {
       const SolverStatus status = step(model, state);
       bool finite = true;
       for (const auto& p : state.positions_m) finite = finite && p.allFinite();
-      message = status == SolverStatus::ok ? (finite ? "ok finite" : "ok NON-FINITE")
-                                           : std::string("error ") + status_name(status) + ": " + state.failure;
+      message = status == SolverStatus::ok
+                    ? (finite ? fmt::format("ok finite, {} neighbour rows capped at {}", state.neighbour_capped_rows,
+                                            model.settings.max_particle_neighbours)
+                              : "ok NON-FINITE")
+                    : std::string("error ") + status_name(status) + ": " + state.failure;
     } catch (const std::exception& e) {
       message = std::string("error thrown: ") + e.what();
     }
@@ -375,7 +379,7 @@ StabilityCase many_on_one_cell(int count, double timeout_s) {
   const auto got = read(pipe_fd[0], message.data(), message.size());
   close(pipe_fd[0]);
   message.resize(got > 0 ? static_cast<std::size_t>(got) : 0);
-  c.passed = message == "ok finite" || message.rfind("error", 0) == 0;
+  c.passed = message.rfind("ok finite", 0) == 0 || message.rfind("error", 0) == 0;
   c.figure = fmt::format("{} in {:.1f} s", message.empty() ? "child died without a result" : message, seconds);
   return c;
 }

@@ -9,6 +9,7 @@
 #include <cmath>
 #include <map>
 #include <string>
+#include <tuple>
 
 #include "colouring.hpp"
 #include "eti/common/error.hpp"
@@ -45,6 +46,8 @@ void check_settings(const SolverSettings& s) {
     throw Error(fmt::format("solver settings: collision_relaxation {} is outside (0, 2]", s.collision_relaxation));
   if (s.max_shape_contacts_per_particle < 1 || s.max_shape_contacts_per_particle > 255)
     throw Error("solver settings: max_shape_contacts_per_particle must be in [1, 255]");
+  if (s.max_particle_neighbours < 1 || s.max_fluid_neighbours < 1)
+    throw Error("solver settings: max_particle_neighbours and max_fluid_neighbours must be at least 1");
   if (!(s.max_speed_m_per_s > 0.0)) throw Error("solver settings: max_speed_m_per_s must be > 0");
 }
 
@@ -355,18 +358,18 @@ void compile_clusters(Model& model, const std::vector<std::vector<std::int32_t>>
         static_cast<std::int32_t>(slot);
 }
 
-/// The collision classes (one per group with colliding particles) and which pairs of them can touch; see
-/// Model::CollisionClasses. Conservative per group: the solver still filters each particle pair.
+/// The collision classes and which pairs of them can touch; see Model::CollisionClasses. Conservative: the solver
+/// still filters each particle pair. O(particles + groups log groups): a million one-particle groups make one class.
 Model::CollisionClasses collision_classes(const Model& model) {
   Model::CollisionClasses classes;
   if (!model.particle_collisions) return classes;
   struct GroupInfo {
-    std::int32_t index = -1;
     std::size_t count = 0;
     bool any_solid = false;    // a particle without the fluid flag
     bool any_dynamic = false;  // a particle with nonzero inverse mass
     bool self_collide = false;
     std::uint32_t channels = 0;
+    std::int32_t class_index = -1;
   };
   std::map<std::int32_t, GroupInfo> groups;
   for (std::size_t i = 0; i < model.particle_count(); ++i) {
@@ -379,22 +382,38 @@ Model::CollisionClasses collision_classes(const Model& model) {
     info.self_collide = info.self_collide || (phase.flags & phase_flags::self_collide);
     info.channels |= phase.channels;
   }
+  struct ClassInfo {
+    GroupInfo behaviour;
+    bool touches_itself = false;
+  };
+  std::vector<ClassInfo> infos;
+  std::map<std::tuple<std::uint32_t, bool, bool, bool>, std::int32_t> class_of_behaviour;
   for (auto& [group, info] : groups) {
-    info.index = classes.count++;
-    classes.group_of_class.push_back(group);
+    const auto key = std::make_tuple(info.channels, info.any_solid, info.any_dynamic, info.self_collide);
+    const auto [found, added] = class_of_behaviour.emplace(key, classes.count);
+    info.class_index = found->second;
+    if (added) {
+      ++classes.count;
+      classes.group_of_class.push_back(group);
+      infos.push_back({info, info.self_collide && info.count >= 2});
+    } else {
+      infos[static_cast<std::size_t>(info.class_index)].touches_itself = true;  // two groups: they collide
+    }
   }
-  for (const auto& [group_a, a] : groups) {
-    for (const auto& [group_b, b] : groups) {
-      bool possible = (a.channels & b.channels) != 0 && (a.any_solid || b.any_solid) &&
-                      (a.any_dynamic || b.any_dynamic);  // fluid-fluid pairs go through the density constraint
-      if (group_a == group_b) possible = possible && a.self_collide && a.count >= 2;
-      if (possible) classes.partners.push_back(b.index);
+  for (std::size_t a = 0; a < infos.size(); ++a) {
+    for (std::size_t b = 0; b < infos.size(); ++b) {
+      const GroupInfo& x = infos[a].behaviour;
+      const GroupInfo& y = infos[b].behaviour;
+      bool possible = (x.channels & y.channels) != 0 && (x.any_solid || y.any_solid) &&
+                      (x.any_dynamic || y.any_dynamic);  // fluid-fluid pairs go through the density constraint
+      if (a == b) possible = possible && infos[a].touches_itself;
+      if (possible) classes.partners.push_back(static_cast<std::int32_t>(b));
     }
     classes.partner_offsets.push_back(static_cast<std::int32_t>(classes.partners.size()));
   }
   classes.class_of_particle.assign(model.particle_count(), -1);
   for (std::size_t i = 0; i < model.particle_count(); ++i)
-    if (model.phases[i].channels != 0) classes.class_of_particle[i] = groups.at(model.phases[i].group).index;
+    if (model.phases[i].channels != 0) classes.class_of_particle[i] = groups.at(model.phases[i].group).class_index;
   return classes;
 }
 

@@ -38,24 +38,33 @@ void find_particle_neighbours(SubstepContext& ctx) {
     for (std::size_t c = 0; c < ws.class_hashes.size(); ++c)
       if (!ws.class_members[c].empty()) ws.class_hashes[c].build(ws.class_members[c], p, contact_reach, ctx.threads);
     const double reach_sq = contact_reach * contact_reach;
-    build_neighbour_rows(ws.colliding_particles, ctx.threads, ws.contact_neighbours, [&](std::int32_t i, auto&& keep) {
-      const Eigen::Vector3d& x_i = p[static_cast<std::size_t>(i)];
-      const auto own = static_cast<std::size_t>(classes.class_of_particle[static_cast<std::size_t>(i)]);
-      for (auto k = static_cast<std::size_t>(classes.partner_offsets[own]);
-           k < static_cast<std::size_t>(classes.partner_offsets[own + 1]); ++k) {
-        const auto partner = static_cast<std::size_t>(classes.partners[k]);
-        if (ws.class_members[partner].empty()) continue;
-        ws.class_hashes[partner].for_each_near(x_i, [&](std::int32_t j, const Eigen::Vector3d& x_j) {
-          if (j != i && (x_i - x_j).squaredNorm() < reach_sq && may_collide(model, i, j)) keep(j);
+    const double inverse_cell = 1.0 / contact_reach;
+    const auto max_kept = static_cast<std::size_t>(model.settings.max_particle_neighbours);
+    build_neighbour_rows(
+        ws.colliding_particles, ctx.threads, max_kept, ws.contact_neighbours, [&](std::int32_t i, RowFill& row) {
+          const Eigen::Vector3d& x_i = p[static_cast<std::size_t>(i)];
+          const Eigen::Vector3i cell = SpatialHash::cell_at(x_i, inverse_cell);  // once per row
+          const auto own = static_cast<std::size_t>(classes.class_of_particle[static_cast<std::size_t>(i)]);
+          for (auto k = static_cast<std::size_t>(classes.partner_offsets[own]);
+               k < static_cast<std::size_t>(classes.partner_offsets[own + 1]); ++k) {
+            const auto partner = static_cast<std::size_t>(classes.partners[k]);
+            if (ws.class_members[partner].empty()) continue;
+            const bool finished =
+                ws.class_hashes[partner].for_each_near_cell(cell, [&](std::int32_t j, const Eigen::Vector3d& x_j) {
+                  if (!row.examine()) return false;
+                  if (j != i && (x_i - x_j).squaredNorm() < reach_sq && may_collide(model, i, j)) return row.keep(j);
+                  return true;
+                });
+            if (!finished) break;
+          }
         });
-      }
-    });
   }
   if (model.fluid) {
     // The fluid's own hash over the active fluid particles, with the cell size (and so the row order) it always had.
     ws.hash.build(ws.fluid_rows, p, std::max(contact_reach, fluid_reach), ctx.threads);
     const double reach_sq = fluid_reach * fluid_reach;
-    build_neighbour_lists(ws.hash, ws.fluid_rows, p, reach_sq, ctx.threads, ws.fluid_neighbours,
+    build_neighbour_lists(ws.hash, ws.fluid_rows, p, reach_sq, ctx.threads,
+                          static_cast<std::size_t>(model.settings.max_fluid_neighbours), ws.fluid_neighbours,
                           [&](std::int32_t, std::int32_t) { return true; });
     const std::size_t pairs = ws.fluid_neighbours.indices.size();
     ws.fluid_neighbour_rows.resize(pairs);

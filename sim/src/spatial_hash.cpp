@@ -7,12 +7,12 @@
 #include "parallel.hpp"
 
 namespace eti::sim::detail {
-Eigen::Vector3i SpatialHash::cell_of(const Eigen::Vector3d& point) const {
+Eigen::Vector3i SpatialHash::cell_at(const Eigen::Vector3d& point, double inverse_cell_size) {
   // Clamped so that a wild (about to fail) position cannot overflow the integer conversion.
   constexpr double limit = 1e9;
   Eigen::Vector3i cell;
   for (int axis = 0; axis < 3; ++axis) {
-    const double scaled = std::clamp(std::floor(point[axis] * inverse_cell_size_), -limit, limit);
+    const double scaled = std::clamp(std::floor(point[axis] * inverse_cell_size), -limit, limit);
     cell[axis] = std::isfinite(scaled) ? static_cast<int>(scaled) : 0;
   }
   return cell;

@@ -16,25 +16,32 @@ class SpatialHash {
   void build(const std::vector<std::int32_t>& members, const std::vector<Eigen::Vector3d>& positions,
              double cell_size_m, const Parallelism& threads);
 
-  /// Calls visit(j, position_j) for every member j in the 27 cells around `point` (each once). With a dense grid
-  /// (the usual case: members within a box of at most 8 cells per member) the 27 cells are 9 contiguous runs of the
-  /// cell-sorted members, whose positions are stored beside them.
+  /// Calls visit(j, position_j) for every member j in the 27 cells around `point` (each once) until visit returns
+  /// false; returns false when stopped that way. With a dense grid (the usual case: members within a box of at most 8
+  /// cells per member) the 27 cells are 9 contiguous runs of the cell-sorted members, whose positions are stored
+  /// beside them.
   template <class Visit>
-  void for_each_near(const Eigen::Vector3d& point, Visit&& visit) const {
-    const Eigen::Vector3i centre = cell_of(point);
+  bool for_each_near(const Eigen::Vector3d& point, Visit&& visit) const {
+    return for_each_near_cell(cell_of(point), visit);
+  }
+
+  /// The same around a cell computed by cell_of (of any hash with the same cell size).
+  template <class Visit>
+  bool for_each_near_cell(const Eigen::Vector3i& centre, Visit&& visit) const {
     if (dense_) {
       const Eigen::Vector3i local = centre - grid_min_;
       const int x0 = std::max(local.x() - 1, 0);
       const int x1 = std::min(local.x() + 1, grid_size_.x() - 1);
-      if (x0 > x1) return;
+      if (x0 > x1) return true;
       for (int z = std::max(local.z() - 1, 0); z <= std::min(local.z() + 1, grid_size_.z() - 1); ++z)
         for (int y = std::max(local.y() - 1, 0); y <= std::min(local.y() + 1, grid_size_.y() - 1); ++y) {
           const std::size_t row = (static_cast<std::size_t>(z) * grid_size_.y() + y) * grid_size_.x();
           const std::int32_t end = cell_starts_[row + static_cast<std::size_t>(x1) + 1];
           for (std::int32_t k = cell_starts_[row + static_cast<std::size_t>(x0)]; k < end; ++k)
-            visit(entries_[static_cast<std::size_t>(k)], entry_positions_[static_cast<std::size_t>(k)]);
+            if (!visit(entries_[static_cast<std::size_t>(k)], entry_positions_[static_cast<std::size_t>(k)]))
+              return false;
         }
-      return;
+      return true;
     }
     for (int dz = -1; dz <= 1; ++dz)
       for (int dy = -1; dy <= 1; ++dy)
@@ -42,12 +49,16 @@ class SpatialHash {
           const Eigen::Vector3i cell = centre + Eigen::Vector3i(dx, dy, dz);
           const std::uint32_t bucket = bucket_of(cell);
           for (std::int32_t k = bucket_starts_[bucket]; k < bucket_starts_[bucket + 1]; ++k)
-            if (entry_cells_[static_cast<std::size_t>(k)] == cell)
-              visit(entries_[static_cast<std::size_t>(k)], entry_positions_[static_cast<std::size_t>(k)]);
+            if (entry_cells_[static_cast<std::size_t>(k)] == cell &&
+                !visit(entries_[static_cast<std::size_t>(k)], entry_positions_[static_cast<std::size_t>(k)]))
+              return false;
         }
+    return true;
   }
 
-  Eigen::Vector3i cell_of(const Eigen::Vector3d& point) const;
+  Eigen::Vector3i cell_of(const Eigen::Vector3d& point) const { return cell_at(point, inverse_cell_size_); }
+  /// The cell of `point` in a grid of cells 1 / inverse_cell_size wide.
+  static Eigen::Vector3i cell_at(const Eigen::Vector3d& point, double inverse_cell_size);
 
  private:
   std::uint32_t bucket_of(const Eigen::Vector3i& cell) const {
@@ -78,21 +89,44 @@ struct NeighbourLists {
   std::vector<std::int32_t> indices;
   std::vector<std::vector<std::int32_t>> thread_buffers;
   std::vector<std::int32_t> thread_totals;
+  std::vector<std::int64_t> thread_capped;
+  std::int64_t capped_rows = 0;  // rows of the last build that hit the cap
 };
 
-/// Fills `lists` with one row per entry of `rows` (particle indices): the members j != rows[r] closer than
-/// sqrt(reach_sq) that `accept(i, j)`.
+/// One row being filled, with its cap: keep(j) adds j and returns false once the row is full; examine() counts a
+/// candidate and returns false once 8 x max_kept have been looked at. Either way the row is marked capped.
+struct RowFill {
+  std::vector<std::int32_t>& buffer;
+  std::size_t start = 0;
+  std::size_t max_kept = 0;
+  std::size_t examined = 0;
+  bool capped = false;
+  bool examine() {
+    if (++examined <= 8 * max_kept) return true;
+    capped = true;
+    return false;
+  }
+  bool keep(std::int32_t j) {
+    buffer.push_back(j);
+    if (buffer.size() - start < max_kept) return true;
+    capped = true;
+    return false;
+  }
+};
+
+/// The general form: row r holds the j that query(rows[r], RowFill&) keeps, in that order, at most `max_kept`.
 /// Each thread fills a contiguous range of rows into its own buffer; buffers are joined in thread order, which gives
 /// the serial result for any thread count.
-/// The general form: row r holds the j that query(rows[r], keep) passes to keep(j), in that order.
 template <class Query>
-void build_neighbour_rows(const std::vector<std::int32_t>& rows, const Parallelism& threads, NeighbourLists& lists,
-                          Query&& query);
+void build_neighbour_rows(const std::vector<std::int32_t>& rows, const Parallelism& threads, std::size_t max_kept,
+                          NeighbourLists& lists, Query&& query);
 
+/// Fills `lists` with one row per entry of `rows` (particle indices): the members j != rows[r] closer than
+/// sqrt(reach_sq) that `accept(i, j)`, at most `max_kept` per row.
 template <class Accept>
 void build_neighbour_lists(const SpatialHash& hash, const std::vector<std::int32_t>& rows,
                            const std::vector<Eigen::Vector3d>& positions, double reach_sq, const Parallelism& threads,
-                           NeighbourLists& lists, Accept&& accept);
+                           std::size_t max_kept, NeighbourLists& lists, Accept&& accept);
 }  // namespace eti::sim::detail
 
 #include "spatial_hash_impl.hpp"

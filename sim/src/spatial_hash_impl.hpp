@@ -8,13 +8,14 @@
 
 namespace eti::sim::detail {
 template <class Query>
-void build_neighbour_rows(const std::vector<std::int32_t>& rows, const Parallelism& threads, NeighbourLists& lists,
-                          Query&& query) {
+void build_neighbour_rows(const std::vector<std::int32_t>& rows, const Parallelism& threads, std::size_t max_kept,
+                          NeighbourLists& lists, Query&& query) {
   const auto row_count = static_cast<std::int64_t>(rows.size());
   const int team = threads.serial(row_count) ? 1 : threads.threads;
   lists.offsets.resize(rows.size() + 1);
   if (lists.thread_buffers.size() < static_cast<std::size_t>(team)) lists.thread_buffers.resize(team);
   lists.thread_totals.assign(static_cast<std::size_t>(team) + 1, 0);
+  lists.thread_capped.assign(static_cast<std::size_t>(team), 0);
 #pragma omp parallel num_threads(team) if (team > 1)
   {
     const int thread = omp_get_thread_num();
@@ -23,11 +24,14 @@ void build_neighbour_rows(const std::vector<std::int32_t>& rows, const Paralleli
     const std::int64_t end = row_count * (thread + 1) / thread_count;
     std::vector<std::int32_t>& buffer = lists.thread_buffers[static_cast<std::size_t>(thread)];
     buffer.clear();
-    const auto keep = [&buffer](std::int32_t j) { buffer.push_back(j); };
+    std::int64_t capped = 0;
     for (std::int64_t r = begin; r < end; ++r) {
       lists.offsets[static_cast<std::size_t>(r)] = static_cast<std::int32_t>(buffer.size());  // local for now
-      query(rows[static_cast<std::size_t>(r)], keep);
+      RowFill row{buffer, buffer.size(), max_kept};
+      query(rows[static_cast<std::size_t>(r)], row);
+      if (row.capped) ++capped;
     }
+    lists.thread_capped[static_cast<std::size_t>(thread)] = capped;
     lists.thread_totals[static_cast<std::size_t>(thread) + 1] = static_cast<std::int32_t>(buffer.size());
 #pragma omp barrier
 #pragma omp single
@@ -40,16 +44,20 @@ void build_neighbour_rows(const std::vector<std::int32_t>& rows, const Paralleli
     for (std::int64_t r = begin; r < end; ++r) lists.offsets[static_cast<std::size_t>(r)] += base;
     std::copy(buffer.begin(), buffer.end(), lists.indices.begin() + base);
   }
+  lists.capped_rows = 0;
+  for (const std::int64_t count : lists.thread_capped) lists.capped_rows += count;
 }
 
 template <class Accept>
 void build_neighbour_lists(const SpatialHash& hash, const std::vector<std::int32_t>& rows,
                            const std::vector<Eigen::Vector3d>& positions, double reach_sq, const Parallelism& threads,
-                           NeighbourLists& lists, Accept&& accept) {
-  build_neighbour_rows(rows, threads, lists, [&](std::int32_t i, auto&& keep) {
+                           std::size_t max_kept, NeighbourLists& lists, Accept&& accept) {
+  build_neighbour_rows(rows, threads, max_kept, lists, [&](std::int32_t i, RowFill& row) {
     const Eigen::Vector3d& x_i = positions[static_cast<std::size_t>(i)];
     hash.for_each_near(x_i, [&](std::int32_t j, const Eigen::Vector3d& x_j) {
-      if (j != i && (x_i - x_j).squaredNorm() < reach_sq && accept(i, j)) keep(j);
+      if (!row.examine()) return false;
+      if (j != i && (x_i - x_j).squaredNorm() < reach_sq && accept(i, j)) return row.keep(j);
+      return true;
     });
   });
 }

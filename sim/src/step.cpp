@@ -128,6 +128,7 @@ SolverStatus step(const Model& model, State& state, const StepInputs& inputs, co
   auto& p = ws.predicted;
   detail::SubstepContext ctx{model, state, ws, h, threads};
 
+  std::uint64_t capped_rows = 0;
   ws.frame_start = state.frame_poses;
   ws.substep_begin_frames.resize(targets.size());
   ws.substep_end_frames.resize(targets.size());
@@ -176,7 +177,10 @@ SolverStatus step(const Model& model, State& state, const StepInputs& inputs, co
       detail::update_shape_poses(ctx);
       detail::detect_shape_contacts(ctx);
     }
-    if (!ws.hashed_particles.empty()) detail::find_particle_neighbours(ctx);
+    if (!ws.hashed_particles.empty()) {
+      detail::find_particle_neighbours(ctx);
+      capped_rows += static_cast<std::uint64_t>(ws.contact_neighbours.capped_rows + ws.fluid_neighbours.capped_rows);
+    }
     timing.collision_detection_ms += elapsed_ms(phase_started);
 
     phase_started = Clock::now();
@@ -228,6 +232,7 @@ SolverStatus step(const Model& model, State& state, const StepInputs& inputs, co
   } else {
     state.contacts.clear();
   }
+  state.neighbour_capped_rows = capped_rows;
   ++state.frame;
   state.time_s = static_cast<double>(state.frame) * settings.frame_dt_s;
   state.last_substep_dt_s = h;

@@ -11,7 +11,7 @@ namespace {
 
 TEST(BenchStability, EveryCasePassesOrFailsWithAClearEngineError) {
   StabilityOptions options;
-  options.many_particles = 2000;  // the bench runs 1e6; the same code path, quadratic pairs kept small here
+  options.many_particles = 2000;  // the bench runs 1e6 (13 s at load 9); the same code path
   options.hang_timeout_s = 60.0;
   const auto cases = run_stability(options);
   ASSERT_GE(cases.size(), 20u);
@@ -19,6 +19,10 @@ TEST(BenchStability, EveryCasePassesOrFailsWithAClearEngineError) {
     EXPECT_FALSE(c.figure.empty()) << c.name;
     if (!c.demonstration) {
       EXPECT_TRUE(c.passed) << c.name << ": " << c.figure;
+    }
+    // The pile-up runs to the end: every one of the 2,000 rows stops at the neighbour cap, and says so.
+    if (c.name.find("one grid cell") != std::string::npos) {
+      EXPECT_EQ(c.figure.rfind("ok finite, 2000 neighbour rows capped at 96 in", 0), 0u) << c.figure;
     }
   }
 }

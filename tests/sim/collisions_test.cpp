@@ -61,28 +61,50 @@ TEST(SimCollisions, CollisionClassesListOnlyGroupPairsThatCanTouch) {
   add(Phase{10, 0, 0b01}, false);                          // class 0: tissue-like, no self-collision
   add(Phase{20, phase_flags::self_collide, 0b01}, false);  // class 1: self-colliding
   add(Phase{30, phase_flags::fluid, 0b01}, false);         // class 2: fluid
-  add(Phase{35, phase_flags::fluid, 0b01}, false);         // class 3: another fluid
-  add(Phase{40, 0, 0b10}, false);                          // class 4: other channel only
-  add(Phase{50, 0, 0b11}, true);                           // class 5: pinned, both channels
-  add(Phase{60, 0, 0b10}, true);                           // class 6: pinned, channel 2
-  add(Phase{70, 0, 0}, false);                             // channels 0: no class
+  add(Phase{35, phase_flags::fluid, 0b01}, false);         // class 2 too: a second fluid behaves alike
+  add(Phase{40, 0, 0b10}, false);                          // class 3: other channel only
+  add(Phase{50, 0, 0b11}, true);                           // class 4: pinned, both channels
+  add(Phase{60, 0, 0b10}, true);                           // class 5: pinned, channel 2
+  add(Phase{80, 0, 0b100}, false);                         // class 6: two groups alike, so they touch each other
+  add(Phase{90, 0, 0b100}, false);
+  add(Phase{70, 0, 0}, false);  // channels 0: no class
   const Model model = builder.build();
   const Model::CollisionClasses& classes = model.collision_classes;
   ASSERT_EQ(classes.count, 7);
-  EXPECT_EQ(classes.group_of_class, (std::vector<std::int32_t>{10, 20, 30, 35, 40, 50, 60}));
+  EXPECT_EQ(classes.group_of_class, (std::vector<std::int32_t>{10, 20, 30, 40, 50, 60, 80}));
   const auto partners = [&](int c) {
     return std::vector<std::int32_t>(classes.partners.begin() + classes.partner_offsets[c],
                                      classes.partners.begin() + classes.partner_offsets[c + 1]);
   };
-  EXPECT_EQ(partners(0), (std::vector<std::int32_t>{1, 2, 3, 5}));
-  EXPECT_EQ(partners(1), (std::vector<std::int32_t>{0, 1, 2, 3, 5}));
-  EXPECT_EQ(partners(2), (std::vector<std::int32_t>{0, 1, 5}));
-  EXPECT_EQ(partners(3), (std::vector<std::int32_t>{0, 1, 5}));
-  EXPECT_EQ(partners(4), (std::vector<std::int32_t>{5, 6}));
-  EXPECT_EQ(partners(5), (std::vector<std::int32_t>{0, 1, 2, 3, 4}));
-  EXPECT_EQ(partners(6), (std::vector<std::int32_t>{4}));
+  EXPECT_EQ(partners(0), (std::vector<std::int32_t>{1, 2, 4}));
+  EXPECT_EQ(partners(1), (std::vector<std::int32_t>{0, 1, 2, 4}));
+  EXPECT_EQ(partners(2), (std::vector<std::int32_t>{0, 1, 4}));
+  EXPECT_EQ(partners(3), (std::vector<std::int32_t>{4, 5}));
+  EXPECT_EQ(partners(4), (std::vector<std::int32_t>{0, 1, 2, 3}));
+  EXPECT_EQ(partners(5), (std::vector<std::int32_t>{3}));
+  EXPECT_EQ(partners(6), (std::vector<std::int32_t>{6}));
   EXPECT_EQ(classes.class_of_particle.back(), -1);
   EXPECT_EQ(classes.class_of_particle.front(), 0);
+}
+
+// A pile-up far beyond any packing: 3,000 particles within 0.6 mm, each its own object (all pairs collide). Rows stop
+// at the neighbour cap (linear time, not quadratic), every row is reported as capped, and the state stays finite.
+TEST(SimCollisions, NeighbourCapBoundsAPileUpAndReportsIt) {
+  ModelBuilder builder;
+  builder.settings().particle_radius_m = 0.005;
+  builder.settings().max_particle_neighbours = 16;
+  builder.settings().substeps = 2;
+  constexpr int count = 3000;
+  for (int i = 0; i < count; ++i)
+    builder.add_particle(Eigen::Vector3d(1e-4 * (i % 7), 1e-4 * (i % 5), 1e-4 * (i % 3)), 1e-3, Phase{i, 0});
+  const Model model = builder.build();
+  EXPECT_EQ(model.collision_classes.count, 1);  // a thousand alike groups share one class
+  State state = initial_state(model);
+  ASSERT_EQ(step(model, state), SolverStatus::ok) << state.failure;
+  EXPECT_EQ(state.neighbour_capped_rows, 2u * count);  // every row, both substeps
+  for (const auto& x : state.positions_m) ASSERT_TRUE(x.allFinite());
+  // An ordinary contact (two particles) is far below the cap.
+  EXPECT_NEAR(closest_approach(Phase{1, 0}, Phase{2, 0}), 2 * radius, 1e-9);
 }
 
 TEST(SimCollisions, ShapeChannelsFilterParticles) {
@@ -193,6 +215,7 @@ TEST(SimDeterminism, BitIdenticalAfter500StepsAtOneAndTwoThreads) {
                         finals[0].velocities_m_per_s.size() * sizeof(Eigen::Vector3d)),
             0);
   EXPECT_EQ(finals[0].contacts.size(), finals[1].contacts.size());
+  EXPECT_EQ(finals[0].neighbour_capped_rows, 0u);  // the cap never touches an ordinary scene
   // The hash does see a change of one bit.
   State changed = finals[0];
   changed.positions_m[17].x() = std::nextafter(changed.positions_m[17].x(), 1.0);

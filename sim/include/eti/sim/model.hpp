@@ -170,6 +170,13 @@ struct SolverSettings {
   double particle_friction = 0.0;            // particle-particle friction coefficient
   double collision_relaxation = 1.0;         // Jacobi averaging factor (omega) for particle contacts
   int max_shape_contacts_per_particle = 4;
+  /// Neighbour cap per particle (contact rows, and fluid rows separately): a row keeps the first this many neighbours
+  /// it finds (in the search's fixed order) and stops after examining 8x this many candidates, so a pathological
+  /// pile-up (e.g. a million particles in one cell) costs linear time instead of quadratic. Rows that hit the cap are
+  /// counted in State::neighbour_capped_rows (never silent). Contacts at two radii in a packing touch at most 12, so
+  /// the default leaves real scenes untouched.
+  int max_particle_neighbours = 96;
+  int max_fluid_neighbours = 512;
   /// Speed that declares the state exploding (explicit failure rather than garbage).
   double max_speed_m_per_s = 1000.0;
   InvertedClusterPolicy inverted_clusters = InvertedClusterPolicy::fail;
@@ -219,14 +226,16 @@ struct Model {
   double fluid_gradient_scale = 0.0;          // G above (1/m^2), computed when built
   bool particle_collisions = false;           // some pair of particles can collide (radius > 0, channels overlap)
 
-  /// Which objects can touch which, decided once per group from the phases (channels, self-collision flag, fluid and
-  /// pinned particles), so that the neighbour search only looks where a contact is possible (e.g. soft tissue, which
-  /// does not self-collide, never searches among its own particles). Groups with particles of nonzero channels are
-  /// numbered 0..count-1 in ascending group id; a pair is listed when some particle of one and some of the other can
-  /// collide (the per-pair filter still applies within it).
+  /// Which objects can touch which, decided once from the phases (channels, self-collision flag, fluid and pinned
+  /// particles), so that the neighbour search only looks where a contact is possible (e.g. soft tissue, which does not
+  /// self-collide, never searches among its own particles). Groups with particles of nonzero channels are put in
+  /// classes by their collision behaviour (channel mask, any solid / any dynamic particle, self-collision flag): a
+  /// group with its own behaviour is its own class; groups that behave alike share one (and then the class touches
+  /// itself, since different groups collide). Classes are numbered by their lowest group id; a pair is listed when
+  /// some particle of one and some of the other can collide (the per-pair filter still applies within it).
   struct CollisionClasses {
     std::int32_t count = 0;
-    std::vector<std::int32_t> group_of_class;      // the phase group of each class
+    std::vector<std::int32_t> group_of_class;      // the lowest phase group in each class
     std::vector<std::int32_t> class_of_particle;   // -1: channels 0 (touches no particle); empty without collisions
     std::vector<std::int32_t> partner_offsets{0};  // classes class a can touch: partners[offsets[a] .. offsets[a+1])
     std::vector<std::int32_t> partners;            // ascending within a row; symmetric relation

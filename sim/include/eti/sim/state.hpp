@@ -100,6 +100,9 @@ struct State {
   Residuals residuals;
   StepTiming timing;
   double last_substep_dt_s = 0.0;
+  /// Neighbour rows that hit SolverSettings::max_particle_neighbours or max_fluid_neighbours in the last step, summed
+  /// over its substeps: 0 in ordinary scenes; nonzero means some contacts or fluid neighbours were left out.
+  std::uint64_t neighbour_capped_rows = 0;
 
   // --- solver scratch (not hashed, not copied) ---
   detail::ScratchHandle scratch;
