@@ -136,6 +136,14 @@ TEST(Cli, DemoRecordsVerifiesAndExtractsFeatures) {
     EXPECT_TRUE(std::filesystem::exists(out / file)) << file;
   const auto validate = run_command(eti_command("validate " + shell_quote((out / "trial.h5").string())));
   EXPECT_EQ(validate.exit_status, 0) << validate.stdout_text << validate.stderr_text;
+  {
+    // The virtual-coupling laryngoscope: proxy pose, the rigid layer's probes and the 1 kHz lock-step haptic stream.
+    h5::Handle file = h5::open_file_read(out / "trial.h5");
+    EXPECT_EQ(h5::dataset_shape(file.get(), "haptic/force_N").at(0), 1000u) << "1 s at 1 kHz";
+    EXPECT_EQ(h5::dataset_shape(file.get(), "probes/gum_force_N").at(0), 60u);
+    EXPECT_EQ(h5::dataset_shape(file.get(), "probes/sightline_label").at(0), 60u);
+    EXPECT_EQ(h5::dataset_shape(file.get(), "frames/instruments/laryngoscope/proxy_position_m").at(0), 60u);
+  }
   // A second run into the same folder replaces the demo's own trial instead of refusing.
   EXPECT_EQ(run_command(eti_command("demo --duration 0.2 -o " + shell_quote(out.string()))).exit_status, 0);
 }
