@@ -27,6 +27,8 @@ constexpr double kDegree = std::numbers::pi / 180.0;
 // epiglottis leaf without particles.
 constexpr double kMinParticleSpacing_m = 0.0005;
 constexpr double kMaxParticleSpacing_m = 0.003;
+// Sampling grid of the saliva's lumen shell (fine enough for the 2.3-3 mm lumens at any lattice).
+constexpr double kLumenShellGridSpacing_m = 0.0011;
 
 // Lattice points of a region (regular grid of `spacing` over `box`) where `inside` holds.
 template <typename Inside>
@@ -172,8 +174,10 @@ AirwayScene build_airway_scene(const schema::SceneDescription& description, cons
   }
   if (description.ett) {
     scene.ett = ett_geometry(description.ett->inner_diameter_mm);
-    frames.ett_connector =
-        add_frame(pointing(above_mouth - scene.ett->length_m * layout.oral_direction, layout.oral_direction));
+    // Parked 3 cm to the side of the laryngoscope's axis (on it, the thickened blade SDF shoved the tube at 5 m/s on
+    // the first frame), the suction catheter is on the other side.
+    frames.ett_connector = add_frame(pointing(
+        above_mouth - scene.ett->length_m * layout.oral_direction - Vector3d(0.0, 0.03, 0.0), layout.oral_direction));
   }
   if (description.suction) {
     scene.suction = suction_geometry();
@@ -345,6 +349,21 @@ AirwayScene build_airway_scene(const schema::SceneDescription& description, cons
     scene.saliva.rate_per_s = 40.0;
     scene.saliva.pool_per_gland = 400;
     detail::add_saliva(scene, builder);
+    // The shell: negative between the lumen's surface and 10 mm outside it, so saliva pressed into a thin wall is
+    // pushed back into the lumen (the nearer boundary until 5 mm deep), never out of the body.
+    geometry::Aabb shell_box = tissue_box;
+    shell_box.max.x() = std::min(shell_box.max.x(), layout.oropharynx.x());
+    const double shell_m = 0.010;
+    const auto shell = sample_grid(shell_box, kLumenShellGridSpacing_m, [&](const Vector3d& p) {
+      const double d = layout.lumen(p);
+      return std::max(-d, d - shell_m);
+    });
+    sim::ShapeMaterial shell_material;
+    shell_material.margin_m = 0.25 * h;
+    shell_material.static_friction = 0.2;
+    shell_material.dynamic_friction = 0.1;
+    shell_material.channels = channel::lumen_shell;
+    shapes.lumen_shell_sdf = builder.add_shape(shell, Pose::identity(), shell_material, frames.table);
   }
 
   scene.model = builder.build();

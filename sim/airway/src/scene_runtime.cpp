@@ -1,12 +1,17 @@
 // Driving a built scene: controls to frame poses, step inputs, skinned render meshes, landmarks and the ETT outcome.
 #include <Eigen/Geometry>
 
+#include "anatomy_layout.hpp"
 #include "eti/airway/scene.hpp"
 #include "eti/common/error.hpp"
 #include "eti/geometry/skinning.hpp"
 
 namespace eti::airway {
 using Eigen::Vector3d;
+namespace {
+// Saliva sinks at the distal ends of the esophagus and trachea: this many times (lumen radius + wall) around the end.
+constexpr double kLumenEndSinkRadiusFactor = 1.5;
+}  // namespace
 
 Controls clamp_controls(const AirwayScene& scene, const Controls& controls) {
   Controls out;
@@ -50,6 +55,17 @@ sim::StepInputs make_step_inputs(const AirwayScene& scene, const sim::State& sta
   set(scene.frames.laryngoscope, tools.laryngoscope);
   set(scene.frames.ett_connector, tools.ett_connector);
   set(scene.frames.suction, tools.suction);
+  if (scene.bodies.saliva.count > 0) {
+    // The esophagus and the trachea end in the scene but not in the body: saliva reaching their ends is swallowed
+    // (or aspirated) and returns to the pool, instead of running out of the lumen and falling forever.
+    const detail::AnatomyLayout& layout = *scene.anatomy.layout;
+    const Pose& table = inputs.frame_poses[static_cast<std::size_t>(scene.frames.table)];
+    for (const std::size_t tube : {layout.esophagus_tube, layout.trachea_tube}) {
+      const detail::Tube& lumen = layout.tubes[tube];
+      inputs.fluid_removals.push_back(
+          {table.apply(lumen.centreline_m.back()), kLumenEndSinkRadiusFactor * (lumen.lumen_radius_m + lumen.wall_m)});
+    }
+  }
   if (tools.suction_on && scene.suction && scene.bodies.saliva.count > 0) {
     const Pose& suction = inputs.frame_poses[static_cast<std::size_t>(scene.frames.suction)];
     inputs.fluid_removals.push_back({suction.apply(scene.suction->tip_m), scene.suction->removal_radius_m});
@@ -141,6 +157,10 @@ void place_ett(const AirwayScene& scene, sim::State& state, const Pose& connecto
     state.velocities_m_per_s[k].setZero();
   }
   state.frame_poses[frame] = connector;
+  // The bending cluster's rotation turns with the tube (it seeds the next fit).
+  const auto cluster = static_cast<std::size_t>(scene.bodies.ett_clusters.first);
+  if (scene.bodies.ett_clusters.count > 0 && cluster < state.cluster_rotations.size())
+    state.cluster_rotations[cluster] = (connector.orientation * rest.orientation.conjugate()).normalized();
 }
 
 TubeOutcome ett_outcome(const AirwayScene& scene, const sim::State& state) {

@@ -33,7 +33,7 @@ void add_saliva(AirwayScene& scene, sim::ModelBuilder& builder) {
     spec.particle_mass_kg = particle_mass;
     spec.phase.group = static_cast<std::int32_t>(Body::saliva);
     spec.phase.flags = sim::phase_flags::fluid;
-    spec.phase.channels = channel::body_sdf | channel::particles | channel::suction;
+    spec.phase.channels = channel::body_sdf | channel::particles | channel::suction | channel::lumen_shell;
     builder.add_fluid_emitter(spec);
   }
   scene.bodies.saliva = {static_cast<std::int32_t>(first), static_cast<std::int32_t>(builder.particle_count() - first)};

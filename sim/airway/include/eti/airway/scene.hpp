@@ -28,11 +28,12 @@ namespace eti::airway {
 
 /// Collision channel bits (particles and shapes collide when their masks share a bit; seed 5.5).
 namespace channel {
-inline constexpr std::uint32_t soft = 1u << 0;       // tissue, tongue, epiglottis: hit by the blade capsules
-inline constexpr std::uint32_t ett = 1u << 1;        // ETT: hit by the thickened blade SDF
-inline constexpr std::uint32_t body_sdf = 1u << 2;   // ETT, tongue, saliva: kept inside the lumen by the body SDF
-inline constexpr std::uint32_t particles = 1u << 3;  // particle-particle contacts between bodies
-inline constexpr std::uint32_t suction = 1u << 4;    // suction catheter capsule: tissue, tongue, saliva
+inline constexpr std::uint32_t soft = 1u << 0;         // tissue, tongue, epiglottis: hit by the blade capsules
+inline constexpr std::uint32_t ett = 1u << 1;          // ETT: hit by the thickened blade SDF
+inline constexpr std::uint32_t body_sdf = 1u << 2;     // ETT, tongue, saliva: kept inside the lumen by the body SDF
+inline constexpr std::uint32_t particles = 1u << 3;    // particle-particle contacts between bodies
+inline constexpr std::uint32_t suction = 1u << 4;      // suction catheter capsule: tissue, tongue, saliva
+inline constexpr std::uint32_t lumen_shell = 1u << 5;  // saliva: the shell around the pharynx' lumen (no leaks)
 }  // namespace channel
 
 /// Particle groups (sim::Phase::group) of the bodies.
@@ -80,6 +81,9 @@ struct ShapeIndices {
   std::int32_t body_sdf_neck = -1;           // same on the table frame (pharynx, larynx, trachea, esophagus)
   std::int32_t body_sdf_mandible = -1;       // same on the mandible frame (mouth floor, lower lip)
   std::int32_t suction_capsule = -1;
+  /// Saliva only: a 10 mm shell around the lumen below the oropharynx (table frame), so pooled saliva cannot seep
+  /// through the thin coarse-lattice walls of the pharynx and esophagus. -1 without saliva.
+  std::int32_t lumen_shell_sdf = -1;
 };
 
 /// Skeleton and table controls (radians). Head elevation rotates the head about the neck joint (y axis, positive
