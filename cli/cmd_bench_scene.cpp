@@ -28,14 +28,16 @@ void bench(const std::string& name, eti::schema::SceneDescription description, c
       b.skull.count + b.mandible.count + b.neck.count, b.ett.count, b.saliva.count, scene.model.clusters.size(),
       scene.model.distances.size(), scene.model.particle_attachments.size(), scene.model.shapes.size(),
       scene.model.settings.substeps, scene.model.settings.iterations);
-  std::cout << fmt::format("{:<20} {:>7} {:>10} {:>10} {:>12} {:>11} {:>10} {:>8} {:>16}\n", "scene", "threads",
-                           "ms/frame", "collide", "constraints", "velocities", "saliva", "status", "state hash");
+  std::cout << fmt::format("{:<20} {:>7} {:>10} {:>10} {:>12} {:>11} {:>10} {:>8} {:>16} {:>11}\n", "scene", "threads",
+                           "ms/frame", "collide", "constraints", "velocities", "saliva", "status", "state hash",
+                           "capped rows");
   for (const int threads : options.threads) {
     eti::sim::State state = eti::sim::initial_state(scene.model);
     eti::sim::ExecutionOptions execution;
     execution.threads = threads;
     execution.compute_residuals = false;
     double total = 0, collide = 0, constraints = 0, velocities = 0;
+    std::uint64_t capped = 0;  // neighbour rows that hit the engine's cap, all frames
     for (int f = 0; f < options.frames; ++f) {
       // Jaw opened over the first second, as a trial starts.
       eti::airway::Controls controls;
@@ -47,14 +49,15 @@ void bench(const std::string& name, eti::schema::SceneDescription description, c
       collide += state.timing.collision_detection_ms;
       constraints += state.timing.constraints_ms;
       velocities += state.timing.velocity_update_ms;
+      capped += state.neighbour_capped_rows;
     }
     std::int64_t saliva = 0;
     for (const auto& counters : state.emitter_counters) saliva += counters.active;
     const double n = options.frames;
     // The hash shows that thread counts (and engine speed-ups meant to be exact) give the same state.
-    std::cout << fmt::format("{:<20} {:>7} {:>10.2f} {:>10.2f} {:>12.2f} {:>11.2f} {:>10} {:>8} {:>16x}\n", name,
+    std::cout << fmt::format("{:<20} {:>7} {:>10.2f} {:>10.2f} {:>12.2f} {:>11.2f} {:>10} {:>8} {:>16x} {:>11}\n", name,
                              threads, total / n, collide / n, constraints / n, velocities / n, saliva,
-                             eti::sim::status_name(state.status), eti::sim::state_hash(state));
+                             eti::sim::status_name(state.status), eti::sim::state_hash(state), capped);
   }
 }
 

@@ -16,33 +16,32 @@ namespace eti::sim::detail {
 namespace {
 /// Rotation part of A (the R maximising tr(R^T A), warm-started from the cluster's previous rotation), by the
 /// rotation-increment iteration of Mueller et al. 2016 ("A robust method to extract the rotational part of
-/// deformations") with Newton's step where it is safe. Mueller's step omega = g / tr(A R^T), g = sum_i r_i x a_i, takes
-/// the curvature as tr(M) I (M = A R^T); it converges linearly at a rate set by the ratio of A's singular values, and
-/// the scene's flat tissue clusters (rest spread very unequal along the axes) hit the iteration cap almost every time.
-/// The exact curvature is K = tr(M) I - (M + M^T) / 2 (second-order term of tr((exp([omega]) R)^T A)); when K is
-/// positive definite the Newton step K^-1 g goes uphill and converges quadratically to the same rotation, otherwise
-/// (far from the solution, e.g. an inverted cluster) Mueller's step is taken. Always returns a proper rotation.
-void extract_rotation(const Eigen::Matrix3d& a, Eigen::Quaterniond& q) {
+/// deformations") with Newton's step where it is safe when SolverSettings::exact_cluster_rotation is set. Mueller's
+/// step omega = g / tr(A R^T), g = sum_i r_i x a_i, takes the curvature as tr(M) I (M = A R^T); it converges linearly
+/// at a rate set by the ratio of A's singular values, and the scene's flat tissue clusters (rest spread very unequal
+/// along the axes) hit the iteration cap almost every time. The exact curvature is K = tr(M) I - (M + M^T) / 2
+/// (second-order term of tr((exp([omega]) R)^T A)); when K is positive definite the Newton step K^-1 g goes uphill and
+/// converges quadratically to the same rotation, otherwise (far from the solution, e.g. an inverted cluster) Mueller's
+/// step is taken. Always returns a proper rotation.
+void extract_rotation(const Eigen::Matrix3d& a, Eigen::Quaterniond& q, bool newton) {
   constexpr double max_newton_angle_rad = 0.5;  // trust region: larger steps are scaled down to this
   for (int iteration = 0; iteration < 20; ++iteration) {
     const Eigen::Matrix3d r = q.toRotationMatrix();
     const Eigen::Vector3d gradient = r.col(0).cross(a.col(0)) + r.col(1).cross(a.col(1)) + r.col(2).cross(a.col(2));
-    const Eigen::Matrix3d m = a * r.transpose();
-    const double trace = m.trace();
-    Eigen::Matrix3d curvature = -0.5 * (m + m.transpose());
-    curvature.diagonal().array() += trace;
-    Eigen::Vector3d omega;
-    const Eigen::LLT<Eigen::Matrix3d> cholesky(curvature);
-    if (cholesky.info() == Eigen::Success) {
-      omega = cholesky.solve(gradient);
-      const double length = omega.norm();
-      if (!std::isfinite(length)) {
-        omega = gradient / (std::abs(trace) + 1e-300);
-      } else if (length > max_newton_angle_rad) {
-        omega *= max_newton_angle_rad / length;
+    // Mueller's step (its expression kept as it was, so the plain iteration gives the same bits as before).
+    const double denominator = std::abs(r.col(0).dot(a.col(0)) + r.col(1).dot(a.col(1)) + r.col(2).dot(a.col(2)));
+    Eigen::Vector3d omega = gradient / (denominator + 1e-300);
+    if (newton) {
+      const Eigen::Matrix3d m = a * r.transpose();
+      Eigen::Matrix3d curvature = -0.5 * (m + m.transpose());
+      curvature.diagonal().array() += m.trace();
+      const Eigen::LLT<Eigen::Matrix3d> cholesky(curvature);
+      if (cholesky.info() == Eigen::Success) {
+        const Eigen::Vector3d step = cholesky.solve(gradient);
+        const double length = step.norm();
+        if (std::isfinite(length))
+          omega = length > max_newton_angle_rad ? Eigen::Vector3d(step * (max_newton_angle_rad / length)) : step;
       }
-    } else {
-      omega = gradient / (std::abs(trace) + 1e-300);
     }
     const double angle = omega.norm();
     if (angle < 1e-12) break;
@@ -57,7 +56,7 @@ struct ClusterFrame {
 };
 
 /// Fits cluster c to positions p, writes its goals into `goals` (one per membership slot) and updates its rotation.
-ClusterFrame fit_cluster(const ClusterSet& set, std::size_t c, const std::vector<Eigen::Vector3d>& p,
+ClusterFrame fit_cluster(const ClusterSet& set, std::size_t c, const std::vector<Eigen::Vector3d>& p, bool newton,
                          Eigen::Quaterniond& rotation, std::vector<Eigen::Vector3d>& goals) {
   const auto begin = static_cast<std::size_t>(set.offsets[c]);
   const auto end = static_cast<std::size_t>(set.offsets[c + 1]);
@@ -98,7 +97,7 @@ ClusterFrame fit_cluster(const ClusterSet& set, std::size_t c, const std::vector
     return frame;
   }
   if (set.volumetric[c] && a.determinant() < -1e-9 * i1 * std::sqrt(i1)) frame.status = SolverStatus::inverted_cluster;
-  extract_rotation(a, rotation);
+  extract_rotation(a, rotation, newton);
   const Eigen::Matrix3d r = rotation.toRotationMatrix();
   for (std::size_t k = begin; k < end; ++k) goals[k] = r * set.member_rest_offsets_m[k] + centre;
   return frame;
@@ -112,8 +111,10 @@ PhaseFailure project_clusters(SubstepContext& ctx) {
   const auto cluster_count = static_cast<std::int64_t>(set.size());
   parallel_for(cluster_count, ctx.threads, [&](std::int64_t c) {
     const auto index = static_cast<std::size_t>(c);
-    ws.cluster_status[index] = static_cast<std::uint8_t>(
-        fit_cluster(set, index, p, ctx.state.cluster_rotations[index], ws.member_goals).status);
+    ws.cluster_status[index] =
+        static_cast<std::uint8_t>(fit_cluster(set, index, p, ctx.model.settings.exact_cluster_rotation,
+                                              ctx.state.cluster_rotations[index], ws.member_goals)
+                                      .status);
   });
   const bool recover = ctx.model.settings.inverted_clusters == InvertedClusterPolicy::recover;
   const std::int64_t bad = parallel_first_failure(cluster_count, ctx.threads, [&](std::int64_t c) {
@@ -164,7 +165,8 @@ void compute_cluster_residuals(const Model& model, State& state, Workspace& ws, 
   parallel_for(static_cast<std::int64_t>(set.size()), threads, [&](std::int64_t c) {
     const auto index = static_cast<std::size_t>(c);
     Eigen::Quaterniond rotation = state.cluster_rotations[index];  // a copy: residuals never change the state
-    const ClusterFrame frame = fit_cluster(set, index, state.positions_m, rotation, ws.member_goals);
+    const ClusterFrame frame =
+        fit_cluster(set, index, state.positions_m, model.settings.exact_cluster_rotation, rotation, ws.member_goals);
     double worst = std::numeric_limits<double>::infinity();  // no fit: unbounded error
     if (frame.status != SolverStatus::degenerate_cluster) {
       worst = 0.0;

@@ -51,6 +51,7 @@ TEST(SimClusters, RigidClusterKeepsItsShapeWhileTumbling) {
 TEST(SimClusters, ThinClusterGoalsUseTheExactPolarRotation) {
   ModelBuilder builder;
   builder.settings().gravity_m_per_s2.setZero();
+  builder.settings().exact_cluster_rotation = true;  // (the plain iteration is 0.2 mm off here)
   const auto bar = add_block(builder, {0.0, 0.0, 0.0}, 40, 2, 2, 0.005, 0.001);
   builder.add_cluster(bar, 0.5);
   const Model model = builder.build();
