@@ -1,6 +1,7 @@
 #include "eti/schema/scene.hpp"
 
 #include <fmt/format.h>
+#include <fmt/ranges.h>
 
 #include <cmath>
 #include <filesystem>
@@ -222,12 +223,12 @@ SceneDescription parse_scene(std::string_view json_text, std::string_view origin
   return scene;
 }
 
-std::vector<std::string> builtin_scene_names() { return {"term-default", "preterm-difficult"}; }
+std::vector<std::string> builtin_scene_names() { return {"term-default", "preterm-difficult", "term-coarse"}; }
 
 std::string_view builtin_scene_text(std::string_view name) {
   for (const std::string& known : builtin_scene_names())
     if (known == name) return embedded_text(known + ".json");
-  throw Error(fmt::format("no built-in scene '{}' (built-in: term-default, preterm-difficult)", name));
+  throw Error(fmt::format("no built-in scene '{}' (built-in: {})", name, fmt::join(builtin_scene_names(), ", ")));
 }
 
 std::string load_scene_text(std::string_view name_or_path) {
