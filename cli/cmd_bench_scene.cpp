@@ -8,6 +8,7 @@
 #include "eti/airway/scene.hpp"
 #include "eti/schema/scene.hpp"
 #include "registry.hpp"
+#include "scene_timing.hpp"
 
 namespace {
 struct BenchOptions {
@@ -32,32 +33,10 @@ void bench(const std::string& name, eti::schema::SceneDescription description, c
                            "ms/frame", "collide", "constraints", "velocities", "saliva", "status", "state hash",
                            "capped rows");
   for (const int threads : options.threads) {
-    eti::sim::State state = eti::sim::initial_state(scene.model);
-    eti::sim::ExecutionOptions execution;
-    execution.threads = threads;
-    execution.compute_residuals = false;
-    double total = 0, collide = 0, constraints = 0, velocities = 0;
-    std::uint64_t capped = 0;  // neighbour rows that hit the engine's cap, all frames
-    for (int f = 0; f < options.frames; ++f) {
-      // Jaw opened over the first second, as a trial starts.
-      eti::airway::Controls controls;
-      controls.jaw_opening_rad = std::min(1.0, f / 60.0) * scene.limits.jaw_opening.max_rad;
-      const auto inputs = eti::airway::make_step_inputs(scene, state, controls, {});
-      eti::sim::step(scene.model, state, inputs, execution);
-      if (!state.ok()) break;
-      total += state.timing.total_ms;
-      collide += state.timing.collision_detection_ms;
-      constraints += state.timing.constraints_ms;
-      velocities += state.timing.velocity_update_ms;
-      capped += state.neighbour_capped_rows;
-    }
-    std::int64_t saliva = 0;
-    for (const auto& counters : state.emitter_counters) saliva += counters.active;
-    const double n = options.frames;
-    // The hash shows that thread counts (and engine speed-ups meant to be exact) give the same state.
+    const eti::cli::SceneTiming t = eti::cli::time_scene_frames(scene, options.frames, threads);
     std::cout << fmt::format("{:<20} {:>7} {:>10.2f} {:>10.2f} {:>12.2f} {:>11.2f} {:>10} {:>8} {:>16x} {:>11}\n", name,
-                             threads, total / n, collide / n, constraints / n, velocities / n, saliva,
-                             eti::sim::status_name(state.status), eti::sim::state_hash(state), capped);
+                             threads, t.total_ms, t.collide_ms, t.constraints_ms, t.velocities_ms, t.active_saliva,
+                             t.status, t.state_hash, t.capped_rows);
   }
 }
 

@@ -8,6 +8,7 @@
 #include "eti/common/error.hpp"
 #include "eti/schema/scene.hpp"
 #include "registry.hpp"
+#include "scene_timing.hpp"
 
 namespace {
 void print_summary(const eti::airway::AirwayScene& scene) {
@@ -70,25 +71,9 @@ void time_scene(const TimeOptions& options) {
   std::cout << fmt::format("{:>7} {:>10} {:>10} {:>12} {:>11} {:>8} {:>16}\n", "threads", "ms/frame", "collide",
                            "constraints", "velocities", "status", "state hash");
   for (const int threads : options.threads) {
-    eti::sim::State state = eti::sim::initial_state(scene.model);
-    eti::sim::ExecutionOptions execution;
-    execution.threads = threads;
-    execution.compute_residuals = false;
-    double total = 0, collide = 0, constraints = 0, velocities = 0;
-    int stepped = 0;
-    for (int f = 0; f < options.frames && state.ok(); ++f, ++stepped) {
-      eti::airway::Controls controls;  // jaw opened over the first second, as a trial starts
-      controls.jaw_opening_rad = std::min(1.0, f / 60.0) * scene.limits.jaw_opening.max_rad;
-      eti::sim::step(scene.model, state, eti::airway::make_step_inputs(scene, state, controls, {}), execution);
-      total += state.timing.total_ms;
-      collide += state.timing.collision_detection_ms;
-      constraints += state.timing.constraints_ms;
-      velocities += state.timing.velocity_update_ms;
-    }
-    const double n = std::max(1, stepped);
-    std::cout << fmt::format("{:>7} {:>10.2f} {:>10.2f} {:>12.2f} {:>11.2f} {:>8} {:>16x}\n", threads, total / n,
-                             collide / n, constraints / n, velocities / n, eti::sim::status_name(state.status),
-                             eti::sim::state_hash(state));
+    const eti::cli::SceneTiming t = eti::cli::time_scene_frames(scene, options.frames, threads);
+    std::cout << fmt::format("{:>7} {:>10.2f} {:>10.2f} {:>12.2f} {:>11.2f} {:>8} {:>16x}\n", threads, t.total_ms,
+                             t.collide_ms, t.constraints_ms, t.velocities_ms, t.status, t.state_hash);
   }
 }
 

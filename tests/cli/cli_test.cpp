@@ -2,6 +2,9 @@
 #include <gtest/gtest.h>
 
 #include <fstream>
+#include <iterator>
+#include <sstream>
+#include <vector>
 
 #include "eti/common/h5.hpp"
 #include "run_command.hpp"
@@ -146,6 +149,27 @@ TEST(Cli, DemoRecordsVerifiesAndExtractsFeatures) {
   }
   // A second run into the same folder replaces the demo's own trial instead of refusing.
   EXPECT_EQ(run_command(eti_command("demo --duration 0.2 -o " + shell_quote(out.string()))).exit_status, 0);
+}
+
+// `eti scene time` steps the scene at each thread count from the same start: the rows' state hashes must agree
+// (the engine is bit-identical at any thread count) and every frame must step.
+TEST(Cli, SceneTimeGivesTheSameStateAtOneAndTwoThreads) {
+  const auto result = run_command(eti_command("scene time term-coarse --frames 3 --threads 1 2"));
+  ASSERT_EQ(result.exit_status, 0) << result.stderr_text;
+  std::istringstream lines(result.stdout_text);
+  std::string line;
+  std::vector<std::string> hashes;
+  while (std::getline(lines, line)) {
+    std::istringstream fields(line);
+    std::vector<std::string> row{std::istream_iterator<std::string>(fields), std::istream_iterator<std::string>()};
+    if (row.size() == 7 && (row[0] == "1" || row[0] == "2")) {
+      EXPECT_EQ(row[5], "ok") << line;
+      hashes.push_back(row[6]);
+    }
+  }
+  ASSERT_EQ(hashes.size(), 2u) << result.stdout_text;
+  EXPECT_EQ(hashes[0], hashes[1]);
+  EXPECT_FALSE(hashes[0].empty());
 }
 }  // namespace
 }  // namespace eti
