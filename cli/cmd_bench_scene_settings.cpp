@@ -1,0 +1,187 @@
+// eti bench scene-settings: the ETI scene's error against run time over solver settings (substeps x iterations), for
+// choosing its defaults from data (issue #4, deliverable 3). Every setting runs the same scripted start of a trial
+// (jaw opening and head elevation over the first second, then held; the ETT hanging from its connector under
+// gravity) and is compared with a reference run at many substeps, where the XPBD parts (the tube's stretch and
+// bending) have converged. The PBD parts (tissue and tongue clusters, seed semantics) stiffen with substeps x
+// iterations by design, so their difference from the reference is a measure of how the setting changes the tissue,
+// not an error to drive to zero.
+#include <fmt/format.h>
+
+#include <algorithm>
+#include <charconv>
+#include <cmath>
+#include <iostream>
+#include <memory>
+
+#include "eti/airway/scene.hpp"
+#include "eti/common/error.hpp"
+#include "eti/schema/scene.hpp"
+#include "registry.hpp"
+
+namespace {
+struct SolverSetting {
+  int substeps = 0;
+  int iterations = 0;
+};
+
+SolverSetting parse_setting(const std::string& text) {
+  const std::size_t x = text.find('x');
+  SolverSetting s;
+  const auto parse = [&](std::string_view part, int& out) {
+    const auto [end, ec] = std::from_chars(part.data(), part.data() + part.size(), out);
+    if (ec != std::errc() || end != part.data() + part.size() || out < 1)
+      throw eti::Error(fmt::format("solver setting '{}' is not SUBSTEPSxITERATIONS with positive integers", text));
+  };
+  if (x == std::string::npos)
+    throw eti::Error(fmt::format("solver setting '{}' is not SUBSTEPSxITERATIONS (e.g. 20x1)", text));
+  parse(std::string_view(text).substr(0, x), s.substeps);
+  parse(std::string_view(text).substr(x + 1), s.iterations);
+  return s;
+}
+
+struct Options {
+  std::string scene = "term-coarse";
+  std::vector<std::string> settings{"4x4", "8x2", "16x1", "20x1", "32x1"};
+  std::string reference = "128x1";
+  int frames = 120;
+  int threads = 1;
+};
+
+/// What one run leaves behind for comparison: positions of the compared particles at every checkpoint frame.
+struct Run {
+  std::vector<std::vector<Eigen::Vector3d>> soft_positions;  // tissue (free), tongue, epiglottis
+  std::vector<Eigen::Vector3d> ett_tips;
+  double ms_per_frame = 0.0;
+  double max_ett_strain = 0.0;  // max |L / L0 - 1| of the tube's centre line, all frames
+  const char* status = "ok";
+};
+
+constexpr int kCheckpointEvery = 10;
+
+Run run_setting(const eti::schema::SceneDescription& base, SolverSetting setting, const Options& options) {
+  eti::schema::SceneDescription description = base;
+  description.solver.substeps = setting.substeps;
+  description.solver.iterations = setting.iterations;
+  const eti::airway::AirwayScene scene = eti::airway::build_airway_scene(description);
+  if (!scene.ett) throw eti::Error(fmt::format("scene '{}' has no ETT: nothing to compare the tube on", options.scene));
+  const auto& bodies = scene.bodies;
+  std::vector<std::uint8_t> pinned(static_cast<std::size_t>(scene.model.particle_count()), 0);
+  for (const std::int32_t p : bodies.pinned_tissue) pinned[static_cast<std::size_t>(p)] = 1;
+  std::vector<std::int32_t> soft;
+  for (const auto* range : {&bodies.tissue, &bodies.tongue, &bodies.epiglottis})
+    for (std::int32_t p = range->first; p < range->end(); ++p)
+      if (!pinned[static_cast<std::size_t>(p)]) soft.push_back(p);
+  // The tube's centre line: the centres of its rings of three particles, connector first.
+  const auto ett_length_m = [&](const std::vector<Eigen::Vector3d>& positions) {
+    double length = 0.0;
+    const auto centre = [&](std::int32_t ring) {
+      const std::size_t p = static_cast<std::size_t>(bodies.ett.first + 3 * ring);
+      return Eigen::Vector3d((positions[p] + positions[p + 1] + positions[p + 2]) / 3.0);
+    };
+    for (std::int32_t r = 0; r + 1 < bodies.ett.count / 3; ++r) length += (centre(r + 1) - centre(r)).norm();
+    return length;
+  };
+  const double ett_rest_length_m = ett_length_m(scene.model.rest_positions_m);
+
+  eti::sim::State state = eti::sim::initial_state(scene.model);
+  eti::sim::ExecutionOptions execution;
+  execution.threads = options.threads;
+  Run run;
+  double total_ms = 0.0;
+  int stepped = 0;
+  for (int f = 1; f <= options.frames; ++f) {
+    const double ramp = std::min(1.0, f / 60.0);
+    eti::airway::Controls controls;
+    controls.jaw_opening_rad = ramp * scene.limits.jaw_opening.max_rad;
+    controls.head_elevation_rad = ramp * 0.5 * scene.limits.head_elevation.max_rad;
+    eti::sim::step(scene.model, state, eti::airway::make_step_inputs(scene, state, controls, {}), execution);
+    if (!state.ok()) {
+      run.status = eti::sim::status_name(state.status);
+      break;
+    }
+    total_ms += state.timing.total_ms;
+    ++stepped;
+    run.max_ett_strain =
+        std::max(run.max_ett_strain, std::abs(ett_length_m(state.positions_m) / ett_rest_length_m - 1));
+    if (f % kCheckpointEvery == 0) {
+      std::vector<Eigen::Vector3d> positions;
+      positions.reserve(soft.size());
+      for (const std::int32_t p : soft) positions.push_back(state.positions_m[static_cast<std::size_t>(p)]);
+      run.soft_positions.push_back(std::move(positions));
+      run.ett_tips.push_back(eti::airway::ett_tip(scene, state));
+    }
+  }
+  run.ms_per_frame = total_ms / std::max(1, stepped);
+  return run;
+}
+
+struct Comparison {
+  double ett_tip_max_mm = 0.0, ett_tip_final_mm = 0.0, soft_rms_max_mm = 0.0, soft_rms_final_mm = 0.0;
+};
+
+Comparison compare(const Run& run, const Run& reference) {
+  Comparison c;
+  const std::size_t n = std::min(run.ett_tips.size(), reference.ett_tips.size());
+  for (std::size_t i = 0; i < n; ++i) {
+    const double tip_mm = 1000.0 * (run.ett_tips[i] - reference.ett_tips[i]).norm();
+    double sum_sq = 0.0;
+    const auto& a = run.soft_positions[i];
+    const auto& b = reference.soft_positions[i];
+    for (std::size_t p = 0; p < a.size(); ++p) sum_sq += (a[p] - b[p]).squaredNorm();
+    const double rms_mm = 1000.0 * std::sqrt(sum_sq / std::max<std::size_t>(1, a.size()));
+    c.ett_tip_max_mm = std::max(c.ett_tip_max_mm, tip_mm);
+    c.soft_rms_max_mm = std::max(c.soft_rms_max_mm, rms_mm);
+    c.ett_tip_final_mm = tip_mm;
+    c.soft_rms_final_mm = rms_mm;
+  }
+  if (n < reference.ett_tips.size()) c.ett_tip_max_mm = c.soft_rms_max_mm = NAN;  // the run failed early
+  return c;
+}
+
+void bench(const Options& options) {
+  const eti::schema::SceneDescription description =
+      eti::schema::parse_scene(eti::schema::load_scene_text(options.scene), options.scene);
+  const SolverSetting reference_setting = parse_setting(options.reference);
+  std::vector<SolverSetting> settings;
+  for (const std::string& text : options.settings) settings.push_back(parse_setting(text));
+  std::cout << fmt::format(
+      "{}: {} frames (jaw opens, head rises to half its range over 1 s, then held; ETT hangs from its connector), "
+      "{} thread(s); reference {} (XPBD tube converged; PBD clusters stiffen with substeps x iterations)\n",
+      options.scene, options.frames, options.threads, options.reference);
+  const Run reference = run_setting(description, reference_setting, options);
+  if (std::string_view(reference.status) != "ok")
+    throw eti::Error(
+        fmt::format("the reference run {} failed ({}): nothing to compare with", options.reference, reference.status));
+  std::cout << fmt::format("{:>8} {:>6} {:>9} {:>10} {:>11} {:>11} {:>12} {:>12} {:>11} {:>6}\n", "setting", "sweeps",
+                           "ms/frame", "x first", "ETT tip mm", "(final)", "soft RMS mm", "(final)", "ETT strain",
+                           "status");
+  std::vector<Run> runs;
+  for (const SolverSetting& s : settings) runs.push_back(run_setting(description, s, options));
+  const double baseline_ms = runs.empty() ? reference.ms_per_frame : runs.front().ms_per_frame;
+  const auto row = [&](const std::string& label, SolverSetting s, const Run& run, const Comparison& c) {
+    std::cout << fmt::format("{:>8} {:>6} {:>9.2f} {:>10.2f} {:>11.3f} {:>11.3f} {:>12.3f} {:>12.3f} {:>11.2e} {:>6}\n",
+                             label, s.substeps * s.iterations, run.ms_per_frame, run.ms_per_frame / baseline_ms,
+                             c.ett_tip_max_mm, c.ett_tip_final_mm, c.soft_rms_max_mm, c.soft_rms_final_mm,
+                             run.max_ett_strain, run.status);
+  };
+  for (std::size_t i = 0; i < settings.size(); ++i)
+    row(options.settings[i], settings[i], runs[i], compare(runs[i], reference));
+  row(options.reference + "*", reference_setting, reference, Comparison{});
+  std::cout << "ETT tip mm / soft RMS mm: max over checkpoints every " << kCheckpointEvery
+            << " frames of the distance to the reference (* row); ETT strain: the worst |L/L0 - 1| "
+               "of the tube's centre line, all frames\n";
+}
+
+const eti::cli::Registration registration("bench scene-settings", [](CLI::App& root) {
+  CLI::App& group = eti::cli::subcommand_group(root, "bench", "Benchmarks");
+  auto options = std::make_shared<Options>();
+  CLI::App* command = group.add_subcommand(
+      "scene-settings", "The ETI scene's error against run time over substeps x iterations (choose its defaults)");
+  command->add_option("--scene", options->scene, "built-in scene name or path");
+  command->add_option("--settings", options->settings, "settings to compare, SUBSTEPSxITERATIONS");
+  command->add_option("--reference", options->reference, "the converged reference setting");
+  command->add_option("--frames", options->frames, "frames per run")->check(CLI::Range(kCheckpointEvery, 100000));
+  command->add_option("--threads", options->threads, "threads")->check(CLI::PositiveNumber);
+  command->callback([options] { bench(*options); });
+});
+}  // namespace
