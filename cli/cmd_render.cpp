@@ -1,4 +1,5 @@
-// eti render TRIAL.h5 --view free|xsec|scope|split -o out.mp4|frames/: the views of a logged trial, from the log.
+// eti render TRIAL.h5 --view free|xsec|scope|split -o out.mp4|frames/: the views of a logged trial. The frames draw
+// the trial re-simulated from its log (skinned tissue, the bent ETT, saliva); --from-log draws from the log alone.
 #include <fmt/format.h>
 
 #include <iostream>
@@ -6,6 +7,7 @@
 #include "eti/common/error.hpp"
 #include "eti/replay/render_trial.hpp"
 #include "registry.hpp"
+#include "replay_states.hpp"
 
 namespace {
 struct RenderCommand {
@@ -16,6 +18,8 @@ struct RenderCommand {
   std::string backend = "auto";
   std::string output;
   std::optional<double> from_s, to_s;
+  bool from_log = false;
+  int threads = 1;
   eti::render::RenderOptions options;
 };
 
@@ -36,6 +40,9 @@ const eti::cli::Registration registration("render", [](CLI::App& root) {
   app->add_option("--fourcc", command->options.fourcc, "video codec (falls back to mp4v when missing)")
       ->capture_default_str();
   app->add_flag("--contact-sheet", command->options.contact_sheet, "also write a PNG grid of 12 frames");
+  app->add_flag("--from-log", command->from_log,
+                "draw from the log alone (rest tissue, straight ETT, no saliva): no re-simulation");
+  app->add_option("--threads", command->threads, "threads of the re-simulation")->capture_default_str();
   app->add_option("-o,--output", command->output, "out.mp4 | out.avi | frames directory")->required();
   app->callback([command] {
     eti::render::RenderOptions options = command->options;
@@ -46,6 +53,12 @@ const eti::cli::Registration registration("render", [](CLI::App& root) {
     options.from_s = command->from_s;
     options.to_s = command->to_s;
     options.output = command->output;
+    if (!command->from_log) {
+      const int threads = command->threads;
+      options.states = [threads](const std::filesystem::path& log) {
+        return eti::cli::open_replayed_states(log, threads);
+      };
+    }
     const eti::render::RenderReport report = eti::render::render_trial(command->log, options);
     if (!report.note.empty()) std::cerr << fmt::format("eti render: note: {}\n", report.note);
     std::cout << fmt::format("{}: {} frames ({}) -> {}\n", command->log, report.frames, report.codec, command->output);

@@ -109,6 +109,24 @@ std::pair<int, int> parse_image_size(const std::string& text) {
   return {width, height};
 }
 
+namespace {
+// Opens the factory's source at the first frame asked for: a log whose anatomy cannot be drawn (a test scene) is
+// never re-simulated.
+class LazyStateSource : public StateSource {
+ public:
+  LazyStateSource(StateSourceFactory factory, fs::path log) : factory_(std::move(factory)), log_(std::move(log)) {}
+  const sim::State& state_at(size_t frame) override {
+    if (!source_) source_ = factory_(log_);
+    return source_->state_at(frame);
+  }
+
+ private:
+  StateSourceFactory factory_;
+  fs::path log_;
+  std::unique_ptr<StateSource> source_;
+};
+}  // namespace
+
 RenderReport render_trial(const fs::path& log, const RenderOptions& options) {
   if (options.output.empty()) throw Error("render: no output (-o out.mp4 or -o frames/)");
   const LoggedTrial trial = read_logged_trial(log);
@@ -121,7 +139,9 @@ RenderReport render_trial(const fs::path& log, const RenderOptions& options) {
 
   auto context = create_offscreen_context(options.backend);
   Renderer renderer(*context, options.width, options.height);
-  const TrialScene scene(trial, renderer, options.mesh_cell_m);
+  std::optional<LazyStateSource> states;
+  if (options.states) states.emplace(options.states, log);
+  const TrialScene scene(trial, renderer, options.mesh_cell_m, states ? &*states : nullptr);
   ViewSettings settings = scene.default_settings();
   if (!options.camera.empty()) settings.orbit = parse_orbit_camera(options.camera, settings.orbit);
 

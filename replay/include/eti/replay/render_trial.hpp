@@ -1,12 +1,15 @@
 #pragma once
-// `eti render`: a trial log to a video or PNG frames, from the log alone (no simulation). Same log and options give
-// the same frames, byte for byte (single-threaded llvmpipe rasterisation, no clocks in the picture).
+// `eti render`: a trial log to a video or PNG frames. With a StateSourceFactory the frames draw the re-simulated
+// State (skinned tissue, bent ETT, saliva); without one, the log alone (rest anatomy on the logged controls). Same
+// log and options give the same frames, byte for byte (single-threaded llvmpipe rasterisation, deterministic
+// replay, no clocks in the picture).
 #include <filesystem>
 #include <optional>
 #include <string>
 
 #include "eti/replay/offscreen_context.hpp"
 #include "eti/replay/overlays.hpp"
+#include "eti/replay/state_source.hpp"
 #include "eti/replay/views.hpp"
 
 namespace eti::render {
@@ -25,6 +28,8 @@ struct RenderOptions {
   bool contact_sheet = false;   // also a PNG grid of up to 12 evenly spaced frames
   std::string fourcc = "avc1";  // H.264; falls back to mp4v (MPEG-4 part 2) when the encoder is missing
   double mesh_cell_m = 0.002;
+  /// Re-simulates the log for the frames' states; empty: draw from the log alone.
+  StateSourceFactory states;
 };
 
 struct RenderReport {
