@@ -43,8 +43,9 @@ struct Options {
   std::string scene = "term-coarse";
   std::vector<std::string> settings{"4x4", "8x2", "16x1", "20x1", "32x1"};
   std::string reference = "128x1";
-  int frames = 120;
+  int frames = 300;
   int threads = 1;
+  bool saliva = true;
 };
 
 /// What one run leaves behind for comparison: positions of the compared particles at every checkpoint frame.
@@ -52,7 +53,10 @@ struct Run {
   std::vector<std::vector<Eigen::Vector3d>> soft_positions;  // tissue (free), tongue, epiglottis
   std::vector<Eigen::Vector3d> ett_tips;
   double ms_per_frame = 0.0;
-  double max_ett_strain = 0.0;  // max |L / L0 - 1| of the tube's centre line, all frames
+  double max_ett_strain = 0.0;         // max |L / L0 - 1| of the tube's centre line, all frames
+  int max_saliva_outside = 0;          // active saliva more than a lattice spacing outside the lumen, worst frame
+  double max_fluid_compression = 0.0;  // max rho / rho0 - 1 over fluid particles, worst frame
+  std::int64_t saliva_active = 0;      // at the end
   const char* status = "ok";
 };
 
@@ -60,6 +64,8 @@ constexpr int kCheckpointEvery = 10;
 
 Run run_setting(const eti::schema::SceneDescription& base, SolverSetting setting, const Options& options) {
   eti::schema::SceneDescription description = base;
+  // Saliva on, as `eti bench scene` runs it: the fluid is the part of the scene that prefers iterations.
+  description.difficulty.saliva = options.saliva;
   description.solver.substeps = setting.substeps;
   description.solver.iterations = setting.iterations;
   const eti::airway::AirwayScene scene = eti::airway::build_airway_scene(description);
@@ -103,6 +109,19 @@ Run run_setting(const eti::schema::SceneDescription& base, SolverSetting setting
     ++stepped;
     run.max_ett_strain =
         std::max(run.max_ett_strain, std::abs(ett_length_m(state.positions_m) / ett_rest_length_m - 1));
+    run.max_fluid_compression = std::max(run.max_fluid_compression, state.residuals.fluid_max_compression);
+    const eti::sim::Pose& head = state.frame_poses[static_cast<std::size_t>(scene.frames.head)];
+    int outside = 0;
+    for (std::int32_t i = bodies.saliva.first; i < bodies.saliva.end(); ++i) {
+      const auto k = static_cast<std::size_t>(i);
+      if (!state.particle_active[k]) continue;
+      // The lumen is built in the head's rest frame for the mouth and the table's for the rest (as the scene's
+      // saliva test judges it).
+      const double d = std::min(scene.anatomy.lumen_signed_distance(head.inverse_apply(state.positions_m[k])),
+                                scene.anatomy.lumen_signed_distance(state.positions_m[k]));
+      if (d > scene.anatomy.parameters.particle_spacing_m) ++outside;
+    }
+    run.max_saliva_outside = std::max(run.max_saliva_outside, outside);
     if (f % kCheckpointEvery == 0) {
       std::vector<Eigen::Vector3d> positions;
       positions.reserve(soft.size());
@@ -112,6 +131,7 @@ Run run_setting(const eti::schema::SceneDescription& base, SolverSetting setting
     }
   }
   run.ms_per_frame = total_ms / std::max(1, stepped);
+  for (const auto& counters : state.emitter_counters) run.saliva_active += counters.active;
   return run;
 }
 
@@ -152,24 +172,26 @@ void bench(const Options& options) {
   if (std::string_view(reference.status) != "ok")
     throw eti::Error(
         fmt::format("the reference run {} failed ({}): nothing to compare with", options.reference, reference.status));
-  std::cout << fmt::format("{:>8} {:>6} {:>9} {:>10} {:>11} {:>11} {:>12} {:>12} {:>11} {:>6}\n", "setting", "sweeps",
-                           "ms/frame", "x first", "ETT tip mm", "(final)", "soft RMS mm", "(final)", "ETT strain",
-                           "status");
+  std::cout << fmt::format("{:>8} {:>6} {:>9} {:>10} {:>11} {:>11} {:>12} {:>12} {:>11} {:>7} {:>5} {:>9} {:>6}\n",
+                           "setting", "sweeps", "ms/frame", "x first", "ETT tip mm", "(final)", "soft RMS mm",
+                           "(final)", "ETT strain", "saliva", "out", "PBF rho %", "status");
   std::vector<Run> runs;
   for (const SolverSetting& s : settings) runs.push_back(run_setting(description, s, options));
   const double baseline_ms = runs.empty() ? reference.ms_per_frame : runs.front().ms_per_frame;
   const auto row = [&](const std::string& label, SolverSetting s, const Run& run, const Comparison& c) {
-    std::cout << fmt::format("{:>8} {:>6} {:>9.2f} {:>10.2f} {:>11.3f} {:>11.3f} {:>12.3f} {:>12.3f} {:>11.2e} {:>6}\n",
-                             label, s.substeps * s.iterations, run.ms_per_frame, run.ms_per_frame / baseline_ms,
-                             c.ett_tip_max_mm, c.ett_tip_final_mm, c.soft_rms_max_mm, c.soft_rms_final_mm,
-                             run.max_ett_strain, run.status);
+    std::cout << fmt::format(
+        "{:>8} {:>6} {:>9.2f} {:>10.2f} {:>11.3f} {:>11.3f} {:>12.3f} {:>12.3f} {:>11.2e} {:>7} {:>5} {:>9.2f} {:>6}\n",
+        label, s.substeps * s.iterations, run.ms_per_frame, run.ms_per_frame / baseline_ms, c.ett_tip_max_mm,
+        c.ett_tip_final_mm, c.soft_rms_max_mm, c.soft_rms_final_mm, run.max_ett_strain, run.saliva_active,
+        run.max_saliva_outside, 100.0 * run.max_fluid_compression, run.status);
   };
   for (std::size_t i = 0; i < settings.size(); ++i)
     row(options.settings[i], settings[i], runs[i], compare(runs[i], reference));
   row(options.reference + "*", reference_setting, reference, Comparison{});
   std::cout << "ETT tip mm / soft RMS mm: max over checkpoints every " << kCheckpointEvery
             << " frames of the distance to the reference (* row); ETT strain: the worst |L/L0 - 1| "
-               "of the tube's centre line, all frames\n";
+               "of the tube's centre line, all frames; saliva: active at the end; out: most saliva particles more "
+               "than a lattice spacing outside the lumen in any frame; PBF rho %: the worst fluid compression\n";
 }
 
 const eti::cli::Registration registration("bench scene-settings", [](CLI::App& root) {
@@ -182,6 +204,7 @@ const eti::cli::Registration registration("bench scene-settings", [](CLI::App& r
   command->add_option("--reference", options->reference, "the converged reference setting");
   command->add_option("--frames", options->frames, "frames per run")->check(CLI::Range(kCheckpointEvery, 100000));
   command->add_option("--threads", options->threads, "threads")->check(CLI::PositiveNumber);
+  command->add_flag("!--no-saliva", options->saliva, "run without saliva");
   command->callback([options] { bench(*options); });
 });
 }  // namespace

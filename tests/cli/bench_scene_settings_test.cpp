@@ -18,7 +18,7 @@ using test::shell_quote;
 std::string eti_command(const std::string& arguments) { return shell_quote(ETI_EXECUTABLE) + " " + arguments; }
 
 // Rows by setting label: sweeps, ms/frame, time against the first row, ETT tip max, final, soft RMS max, final, ETT
-// strain, status.
+// strain, saliva active, saliva outside, PBF compression, status.
 std::map<std::string, std::vector<std::string>> table_rows(const std::string& text) {
   std::map<std::string, std::vector<std::string>> rows;
   std::istringstream lines(text);
@@ -26,7 +26,7 @@ std::map<std::string, std::vector<std::string>> table_rows(const std::string& te
   while (std::getline(lines, line)) {
     std::istringstream fields(line);
     std::vector<std::string> row{std::istream_iterator<std::string>(fields), std::istream_iterator<std::string>()};
-    if (row.size() == 10 && row[0].find('x') != std::string::npos && row[0] != "setting") rows[row[0]] = row;
+    if (row.size() == 13 && row[0].find('x') != std::string::npos && row[0] != "setting") rows[row[0]] = row;
   }
   return rows;
 }
@@ -42,7 +42,7 @@ TEST(BenchSceneSettings, SubstepsBeatIterationsAtEqualSweepsOnTheScene) {
   const auto& reference = rows.at("32x1*");
   EXPECT_EQ(iterations[1], "16");
   EXPECT_EQ(substeps[1], "16");
-  for (const auto* row : {&iterations, &substeps, &reference}) EXPECT_EQ(row->at(9), "ok") << result.stdout_text;
+  for (const auto* row : {&iterations, &substeps, &reference}) EXPECT_EQ(row->at(12), "ok") << result.stdout_text;
   // The reference against itself.
   EXPECT_EQ(reference[4], "0.000");
   EXPECT_EQ(reference[6], "0.000");
