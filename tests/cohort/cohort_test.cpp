@@ -8,6 +8,7 @@
 #include <gtest/gtest.h>
 
 #include <filesystem>
+#include <memory>
 #include <nlohmann/json.hpp>
 
 #include "eti/cohort/agreement.hpp"
@@ -39,25 +40,24 @@ eti::cohort::CohortOptions options_for(const fs::path& logs, const fs::path& out
 class CohortRun : public ::testing::Test {
  protected:
   static void SetUpTestSuite() {
-    dir_ = new eti::test::TempDir();
-    plans_ = new std::vector<eti::cohort::SyntheticTrialPlan>(
-        eti::cohort::write_synthetic_cohort(dir() / "logs", eti::cohort::SyntheticCohortOptions{}));
+    dir_ = std::make_unique<eti::test::TempDir>();
+    plans_ = eti::cohort::write_synthetic_cohort(dir() / "logs", eti::cohort::SyntheticCohortOptions{});
     // One bad log among the good ones: it must not stop the others.
     fs::create_directories(dir() / "logs" / "S99");
     eti::write_text_atomically(dir() / "logs" / "S99" / "broken.h5", "not an HDF5 file");
     summary_ = eti::cohort::run_cohort(options_for(dir() / "logs", dir() / "out"));
   }
   static void TearDownTestSuite() {
-    delete plans_;
-    delete dir_;
+    plans_.clear();
+    dir_.reset();  // removes the logs and outputs
   }
   static const fs::path& dir() { return dir_->path(); }
-  static eti::test::TempDir* dir_;
-  static std::vector<eti::cohort::SyntheticTrialPlan>* plans_;
+  static std::unique_ptr<eti::test::TempDir> dir_;
+  static std::vector<eti::cohort::SyntheticTrialPlan> plans_;
   static eti::cohort::CohortSummary summary_;
 };
-eti::test::TempDir* CohortRun::dir_ = nullptr;
-std::vector<eti::cohort::SyntheticTrialPlan>* CohortRun::plans_ = nullptr;
+std::unique_ptr<eti::test::TempDir> CohortRun::dir_;
+std::vector<eti::cohort::SyntheticTrialPlan> CohortRun::plans_;
 eti::cohort::CohortSummary CohortRun::summary_;
 
 TEST_F(CohortRun, ExtractsScoresAndSummarisesEveryTrainee) {
@@ -70,8 +70,8 @@ TEST_F(CohortRun, ExtractsScoresAndSummarisesEveryTrainee) {
   for (const auto& row : rows) {
     if (!row.log_error.empty()) continue;
     const auto plan =
-        std::find_if(plans_->begin(), plans_->end(), [&](const auto& p) { return p.trial_id == row.trial_id; });
-    ASSERT_NE(plan, plans_->end());
+        std::find_if(plans_.begin(), plans_.end(), [&](const auto& p) { return p.trial_id == row.trial_id; });
+    ASSERT_NE(plan, plans_.end());
     ASSERT_TRUE(row[eti::features::Feature::trial_time_s]);
     EXPECT_NEAR(*row[eti::features::Feature::trial_time_s], 0.78 * plan->duration_s, 0.1) << row.trial_id;
   }
@@ -128,7 +128,7 @@ TEST_F(CohortRun, FlagsFeaturesOutsideTheModelsTrainingRange) {
 
 TEST_F(CohortRun, RaterAgreementMatchesTheKnownRule) {
   std::vector<int> r1, r2;
-  for (const auto& p : *plans_) r1.push_back(p.rater_scores[0]), r2.push_back(p.rater_scores[1]);
+  for (const auto& p : plans_) r1.push_back(p.rater_scores[0]), r2.push_back(p.rater_scores[1]);
   const double kappa = eti::cohort::weighted_kappa(r1, r2, 3);
   const auto agreement = eti::scoring::parse_csv(eti::read_text_file(dir() / "out" / "agreement.csv"), "agreement");
   bool found = false;

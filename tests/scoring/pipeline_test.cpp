@@ -5,6 +5,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <memory>
 
 #include "eti/scoring/score.hpp"
 #include "eti/scoring/simulate.hpp"
@@ -44,19 +45,19 @@ class PipelineOnSimulatedCohort : public ::testing::Test {
     const SimulatedCohort cohort = simulate_cohort(400, 40, 3, 4242);
     TrainingOptions training;
     training.scale = 3;
-    data_ = new TrainingData(
+    data_ = std::make_unique<TrainingData>(
         make_training_data(parse_csv(cohort.features_csv, "f.csv"), parse_csv(cohort.ratings_csv, "r.csv"), training));
-    result_ = new PipelineResult(run_pipeline(*data_, PipelineOptions{}));
+    result_ = std::make_unique<PipelineResult>(run_pipeline(*data_, PipelineOptions{}));
   }
   static void TearDownTestSuite() {
-    delete result_;
-    delete data_;
+    result_.reset();
+    data_.reset();
   }
-  static TrainingData* data_;
-  static PipelineResult* result_;
+  static std::unique_ptr<TrainingData> data_;
+  static std::unique_ptr<PipelineResult> result_;
 };
-TrainingData* PipelineOnSimulatedCohort::data_ = nullptr;
-PipelineResult* PipelineOnSimulatedCohort::result_ = nullptr;
+std::unique_ptr<TrainingData> PipelineOnSimulatedCohort::data_;
+std::unique_ptr<PipelineResult> PipelineOnSimulatedCohort::result_;
 
 TEST_F(PipelineOnSimulatedCohort, FindsTheTrueDriversAndObeysEveryRule) {
   const PipelineResult& r = *result_;
