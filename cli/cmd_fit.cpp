@@ -6,9 +6,9 @@
 #include <sstream>
 
 #include "eti/common/atomic_file.hpp"
+#include "eti/features/plot.hpp"
 #include "eti/scoring/dataset.hpp"
 #include "eti/scoring/pipeline.hpp"
-#include "eti/features/plot.hpp"
 #include "eti/scoring/report.hpp"
 #include "eti/scoring/score.hpp"
 #include "registry.hpp"
