@@ -5,10 +5,10 @@
 #include <cmath>
 #include <functional>
 
+#include "analytic_sdf.hpp"
 #include "eti/common/error.hpp"
 #include "eti/geometry/mesh_builders.hpp"
 #include "eti/geometry/query.hpp"
-#include "analytic_sdf.hpp"
 #include "random_points.hpp"
 
 namespace eti::geometry {
