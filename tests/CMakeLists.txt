@@ -43,3 +43,10 @@ if(TARGET test_cli)
   add_dependencies(test_cli eti)
   target_compile_definitions(test_cli PRIVATE ETI_EXECUTABLE="$<TARGET_FILE:eti>")
 endif()
+
+# Code style: every tracked C++ file matches .clang-format (scripts/check-format.sh names the ones that do not).
+find_program(ETI_CLANG_FORMAT clang-format)
+if(ETI_CLANG_FORMAT)
+  add_test(NAME style.clang_format COMMAND ${PROJECT_SOURCE_DIR}/scripts/check-format.sh)
+  set_tests_properties(style.clang_format PROPERTIES LABELS style)
+endif()
