@@ -6,14 +6,17 @@
 // iterations by design, so their difference from the reference is a measure of how the setting changes the tissue,
 // not an error to drive to zero.
 #include <fmt/format.h>
+#include <fmt/ranges.h>
 
 #include <algorithm>
 #include <charconv>
 #include <cmath>
+#include <fstream>
 #include <iostream>
 #include <memory>
 
 #include "eti/airway/scene.hpp"
+#include "eti/common/atomic_file.hpp"
 #include "eti/common/error.hpp"
 #include "eti/schema/scene.hpp"
 #include "registry.hpp"
@@ -46,7 +49,15 @@ struct Options {
   int frames = 300;
   int threads = 1;
   bool saliva = true;
+  std::string out;  // markdown table (empty: none)
 };
+
+std::string load_average() {
+  std::ifstream file("/proc/loadavg");
+  std::string one_minute;
+  file >> one_minute;
+  return one_minute.empty() ? "unknown" : one_minute;
+}
 
 /// What one run leaves behind for comparison: positions of the compared particles at every checkpoint frame.
 struct Run {
@@ -166,7 +177,7 @@ void bench(const Options& options) {
   for (const std::string& text : options.settings) settings.push_back(parse_setting(text));
   std::cout << fmt::format(
       "{}: {} frames (jaw opens, head rises to half its range over 1 s, then held; ETT hangs from its connector), "
-      "{} thread(s); reference {} (XPBD tube converged; PBD clusters stiffen with substeps x iterations)\n",
+      "{} thread(s); reference {} (PBD clusters stiffen with substeps x iterations)\n",
       options.scene, options.frames, options.threads, options.reference);
   const Run reference = run_setting(description, reference_setting, options);
   if (std::string_view(reference.status) != "ok")
@@ -178,10 +189,27 @@ void bench(const Options& options) {
   std::vector<Run> runs;
   for (const SolverSetting& s : settings) runs.push_back(run_setting(description, s, options));
   const double baseline_ms = runs.empty() ? reference.ms_per_frame : runs.front().ms_per_frame;
+  std::string markdown = fmt::format(
+      "# The ETI scene's error against run time over solver settings\n\n"
+      "`eti bench scene-settings --scene {} --frames {} --threads {} --reference {} --settings {}` (load {}).\n"
+      "The jaw opens and the head rises to half its range over 1 s, then both hold; the ETT hangs from its "
+      "connector; saliva {}. Distances are to the reference run (*) at many substeps; the PBD "
+      "tissue and tongue clusters stiffen with substeps x iterations by design, so their distance measures how much "
+      "a setting changes the tissue.\n\n"
+      "| setting | sweeps | ms/frame | time x first | ETT tip max mm | ETT tip final mm | soft RMS max mm | "
+      "soft RMS final mm | ETT strain | saliva | saliva out | PBF compression % | status |\n"
+      "|---|---|---|---|---|---|---|---|---|---|---|---|---|\n",
+      options.scene, options.frames, options.threads, options.reference, fmt::join(options.settings, " "),
+      load_average(), options.saliva ? "on" : "off");
   const auto row = [&](const std::string& label, SolverSetting s, const Run& run, const Comparison& c) {
     std::cout << fmt::format(
         "{:>8} {:>6} {:>9.2f} {:>10.2f} {:>11.3f} {:>11.3f} {:>12.3f} {:>12.3f} {:>11.2e} {:>7} {:>5} {:>9.2f} {:>6}\n",
         label, s.substeps * s.iterations, run.ms_per_frame, run.ms_per_frame / baseline_ms, c.ett_tip_max_mm,
+        c.ett_tip_final_mm, c.soft_rms_max_mm, c.soft_rms_final_mm, run.max_ett_strain, run.saliva_active,
+        run.max_saliva_outside, 100.0 * run.max_fluid_compression, run.status);
+    markdown += fmt::format(
+        "| {} | {} | {:.2f} | {:.2f} | {:.3f} | {:.3f} | {:.3f} | {:.3f} | {:.2e} | {} | {} | {:.2f} | {} |\n", label,
+        s.substeps * s.iterations, run.ms_per_frame, run.ms_per_frame / baseline_ms, c.ett_tip_max_mm,
         c.ett_tip_final_mm, c.soft_rms_max_mm, c.soft_rms_final_mm, run.max_ett_strain, run.saliva_active,
         run.max_saliva_outside, 100.0 * run.max_fluid_compression, run.status);
   };
@@ -192,6 +220,15 @@ void bench(const Options& options) {
             << " frames of the distance to the reference (* row); ETT strain: the worst |L/L0 - 1| "
                "of the tube's centre line, all frames; saliva: active at the end; out: most saliva particles more "
                "than a lattice spacing outside the lumen in any frame; PBF rho %: the worst fluid compression\n";
+  if (!options.out.empty()) {
+    markdown +=
+        "\nETT tip / soft RMS: the largest distance to the reference over checkpoints every 10 frames (and at the "
+        "end); ETT strain: the worst |L/L0 - 1| of the tube's centre line; saliva: active particles at the end; "
+        "saliva out: the most saliva particles more than a lattice spacing outside the lumen in any frame; PBF "
+        "compression: the worst rho/rho0 - 1 of any fluid particle in any frame.\n";
+    eti::write_text_atomically(options.out, markdown);
+    std::cout << "wrote " << options.out << "\n";
+  }
 }
 
 const eti::cli::Registration registration("bench scene-settings", [](CLI::App& root) {
@@ -205,6 +242,7 @@ const eti::cli::Registration registration("bench scene-settings", [](CLI::App& r
   command->add_option("--frames", options->frames, "frames per run")->check(CLI::Range(kCheckpointEvery, 100000));
   command->add_option("--threads", options->threads, "threads")->check(CLI::PositiveNumber);
   command->add_flag("!--no-saliva", options->saliva, "run without saliva");
+  command->add_option("--out", options->out, "also write the table as markdown (atomically)");
   command->callback([options] { bench(*options); });
 });
 }  // namespace
