@@ -3,6 +3,7 @@
 #include <fmt/format.h>
 
 #include <algorithm>
+#include <chrono>
 #include <optional>
 
 #include "eti/airway/scene.hpp"
@@ -45,6 +46,9 @@ enum Probe {
 // Soft-tissue stiffness mu of eq. 3.2 per tissue type (N/m). The scene description has no per-tissue stiffness
 // yet, so these are ours: the tongue and body tissue soft, the epiglottis (cartilage) stiffer.
 constexpr double kTissueStiffness_N_per_m[] = {150.0, 100.0, 300.0};  // body tissue, tongue, epiglottis
+
+using Clock = std::chrono::steady_clock;
+double seconds_since(Clock::time_point start) { return std::chrono::duration<double>(Clock::now() - start).count(); }
 
 std::array<double, 3> array_of(const Eigen::Vector3d& v) { return {v.x(), v.y(), v.z()}; }
 
@@ -224,6 +228,7 @@ class AirwaySimulation final : public Simulation {
       }
       const Pose scope_target = tools.laryngoscope ? *tools.laryngoscope : layer.kinematic_pose();
       r.device.rows.clear();
+      const auto rigid_start = Clock::now();
       if (has_haptics()) {
         r.device.set_segment(frame_end_s - dt, r.previous_hip_m, frame_end_s, scope_target.position);
         r.haptics.run_until(frame_end_s, r.snapshot);
@@ -231,12 +236,18 @@ class AirwaySimulation final : public Simulation {
       r.previous_hip_m = scope_target.position;
       r.interaction.update(state_, scope_target, dt);
       tools.laryngoscope = r.interaction.blade_pose_for_pbd();
+      cost_.rigid_s += seconds_since(rigid_start);
     }
+    const auto step_start = Clock::now();
     const sim::StepInputs inputs = airway::make_step_inputs(scene_, state_, controls_->controls(), tools);
     sim::step(scene_.model, state_, inputs, options);
+    cost_.step_s += seconds_since(step_start);
+    ++cost_.frames;
     if (!state_.ok()) throw Error(fmt::format("simulation failed at frame {}: {}", record.tick, state_.failure));
     if (rigid_) {
+      const auto probe_start = Clock::now();
       advance_rigid(record, control_events, controls_->adjustment_ended(), previous);
+      cost_.probes_s += seconds_since(probe_start);
       return record;
     }
 
@@ -361,6 +372,18 @@ class AirwaySimulation final : public Simulation {
     r.device.rows.clear();
   }
 
+  std::string cost_summary() const override {
+    if (cost_.frames == 0) return {};
+    const double n = static_cast<double>(cost_.frames);
+    std::string line = fmt::format("PBD step {:.2f} ms/frame, rigid layer + haptics {:.2f}, probes + snapshot {:.2f}",
+                                   1e3 * cost_.step_s / n, 1e3 * cost_.rigid_s / n, 1e3 * cost_.probes_s / n);
+    if (rigid_) {
+      const auto& i = rigid_->interaction;
+      line += fmt::format("; soft-mesh refits {} of {}", i.soft_mesh_refits(), i.soft_mesh_updates());
+    }
+    return line;
+  }
+
   std::string outcome() const override {
     switch (airway::ett_outcome(scene_, state_)) {
       case airway::TubeOutcome::airway:
@@ -380,6 +403,10 @@ class AirwaySimulation final : public Simulation {
   bool ett_placed_ = false;
   std::unique_ptr<RigidPath> rigid_;  // scenes with a virtual-coupling laryngoscope
   int scope_ = -1, ett_ = -1, hand_ = -1;
+  struct Cost {
+    double step_s = 0.0, rigid_s = 0.0, probes_s = 0.0;  // wall time (never feeds back into the simulation)
+    std::int64_t frames = 0;
+  } cost_;
 };
 }  // namespace
 

@@ -6,6 +6,7 @@
 
 #include <Eigen/Geometry>
 
+#include "eti/common/error.hpp"
 #include "eti/geometry/mesh_builders.hpp"
 #include "eti/schema/scene.hpp"
 
@@ -82,4 +83,48 @@ TEST(SceneInteraction, ProbesOfAFrameAreFiniteAndTheProxyFollows) {
   EXPECT_GE(frame.gum_force_N, 0.0);
   EXPECT_NEAR(interaction.extras().head_angle_rad, 0.0, 1e-12);  // initial pose
   EXPECT_LT(interaction.rigid_layer().max_blocking_penetration_m(), 1e-3);
+}
+
+// The skinned meshes' collision copies are refitted only when the tissue moved more than the tolerance since their
+// last refit (seed 5.5: the static mesh follows head, jaw or table moves), and a refit moves what the ray sees.
+TEST(SceneInteraction, SoftMeshesRefitOnlyWhenTheTissueMovedBeyondTheTolerance) {
+  const airway::AirwayScene& scene = term_scene();
+  eti::sim::State state = eti::sim::initial_state(scene.model);
+  std::uint64_t skinned = 0;
+  for (const airway::RenderMesh& mesh : scene.meshes) skinned += mesh.rigid_frame < 0 ? 1 : 0;
+  ASSERT_GT(skinned, 0u);
+  ei::SceneInteractionSettings settings;
+  settings.soft_refit_tolerance_m = 1e-3;
+  ei::SceneInteraction interaction(scene, state, settings);
+  EXPECT_EQ(interaction.soft_mesh_refits(), skinned) << "the constructor places every mesh once";
+  const ei::Pose scope = interaction.rigid_layer().kinematic_pose();
+  for (int i = 0; i < 3; ++i) interaction.update(state, scope, 1.0 / 60.0);
+  EXPECT_EQ(interaction.soft_mesh_updates(), 4 * skinned);
+  EXPECT_EQ(interaction.soft_mesh_refits(), skinned) << "nothing moved: no refit";
+
+  // Shift every particle 3 mm away from a ray looking at the tongue: the skinned meshes translate rigidly by 3 mm.
+  const auto [origin, direction] = ray_onto(scene, airway::Part::tongue);
+  const auto before = interaction.rigid_layer().ray_cast(origin, direction, 0.02);
+  ASSERT_TRUE(before.has_value());
+  EXPECT_NEAR(before->distance_m, 0.002, 5e-4);
+  auto shift = [&](double distance_m) {
+    for (Eigen::Vector3d& p : state.positions_m) p += distance_m * direction;
+    interaction.update(state, scope, 1.0 / 60.0);
+  };
+  shift(0.003);
+  EXPECT_EQ(interaction.soft_mesh_refits(), 2 * skinned) << "3 mm > 1 mm: every skinned mesh refits";
+  const auto after = interaction.rigid_layer().ray_cast(origin, direction, 0.02);
+  ASSERT_TRUE(after.has_value());
+  EXPECT_NEAR(after->distance_m, before->distance_m + 0.003, 1e-5);
+  shift(0.0005);
+  EXPECT_EQ(interaction.soft_mesh_refits(), 2 * skinned) << "0.5 mm since the last refit: within the tolerance";
+  shift(0.0006);
+  EXPECT_EQ(interaction.soft_mesh_refits(), 3 * skinned) << "1.1 mm since the last refit";
+
+  settings.soft_refit_tolerance_m = 0.0;
+  ei::SceneInteraction every_frame(scene, state, settings);
+  every_frame.update(state, scope, 1.0 / 60.0);
+  EXPECT_EQ(every_frame.soft_mesh_refits(), 2 * skinned) << "tolerance 0 refits at every update";
+  settings.soft_refit_tolerance_m = -1.0;
+  EXPECT_THROW(ei::SceneInteraction rejected(scene, state, settings), eti::Error);
 }

@@ -44,6 +44,18 @@ Eigen::Vector3d rotation_vector(const Eigen::Quaterniond& from, const Eigen::Qua
 }
 }  // namespace
 
+// A BVH triangle mesh whose refit takes the bounds the caller already has: Bullet's own refitTree recomputes the
+// local AABB with six passes over every triangle (recalcLocalAabb), which cost as much as the refit itself.
+class RefittableMeshShape final : public btBvhTriangleMeshShape {
+ public:
+  using btBvhTriangleMeshShape::btBvhTriangleMeshShape;
+  void refit_within(const btVector3& lower, const btVector3& upper) {
+    getOptimizedBvh()->refit(m_meshInterface, lower, upper);
+    m_localAabbMin = lower;
+    m_localAabbMax = upper;
+  }
+};
+
 struct StaticMesh {
   std::string name;
   MeshRole role = MeshRole::blocking;
@@ -52,7 +64,7 @@ struct StaticMesh {
   std::vector<std::int32_t> labels;
   // Declared in dependency order so they are destroyed object -> shape -> interface -> arrays.
   std::unique_ptr<btTriangleIndexVertexArray> mesh_interface;
-  std::unique_ptr<btBvhTriangleMeshShape> shape;
+  std::unique_ptr<RefittableMeshShape> shape;
   std::unique_ptr<btCollisionObject> object;
 };
 
@@ -265,7 +277,7 @@ std::int32_t RigidLayer::add_static_mesh(const eti::geometry::MeshData& data, Me
   mesh->mesh_interface = std::make_unique<btTriangleIndexVertexArray>(
       static_cast<int>(data.triangles.size()), mesh->indices.data(), static_cast<int>(3 * sizeof(int)), vertex_count,
       mesh->vertices.data(), static_cast<int>(3 * sizeof(btScalar)));
-  mesh->shape = std::make_unique<btBvhTriangleMeshShape>(mesh->mesh_interface.get(), true);
+  mesh->shape = std::make_unique<RefittableMeshShape>(mesh->mesh_interface.get(), true);
   mesh->shape->setMargin(0.0f);
   mesh->object = std::make_unique<btCollisionObject>();
   mesh->object->setCollisionShape(mesh->shape.get());
@@ -302,9 +314,10 @@ void RigidLayer::update_static_mesh_vertices(std::int32_t id, std::span<const Ei
     lower.setMin(v);
     upper.setMax(v);
   }
-  // Refit re-quantizes the tree to the new bounds (padded so float rounding never clips a triangle).
+  // Refit re-quantizes the tree to the new bounds (padded so float rounding never clips a triangle); the padded
+  // bounds are also the shape's local AABB (a superset of the exact one: the broadphase only gates pairs with it).
   const btVector3 pad(1e-4f, 1e-4f, 1e-4f);
-  mesh.shape->refitTree(lower - pad, upper + pad);
+  mesh.shape->refit_within(lower - pad, upper + pad);
   impl_->world->updateSingleAabb(mesh.object.get());
 }
 

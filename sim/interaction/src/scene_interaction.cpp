@@ -27,6 +27,16 @@ Pose frame_pose(const eti::sim::State& state, const airway::AirwayScene& scene, 
   return Pose::identity();
 }
 
+// True when the mesh has never been refitted or a vertex moved more than the tolerance since (squared compare).
+bool needs_refit(const std::vector<Eigen::Vector3d>& refitted, const std::vector<Eigen::Vector3d>& current,
+                 double tolerance_m) {
+  if (refitted.size() != current.size()) return true;
+  const double tolerance_sq = tolerance_m * tolerance_m;
+  for (std::size_t v = 0; v < current.size(); ++v)
+    if ((current[v] - refitted[v]).squaredNorm() > tolerance_sq) return true;
+  return tolerance_m == 0.0;
+}
+
 OrientedRegion region_of(const airway::OrientedBox& box) { return {box.pose, box.half_extents_m}; }
 
 Pose scope_start(const airway::AirwayScene& scene) {
@@ -66,6 +76,9 @@ SceneInteraction::SceneInteraction(const airway::AirwayScene& scene, const eti::
     part_mesh_[static_cast<std::size_t>(mesh.part)] = id;
     scene_mesh_of_layer_mesh_.push_back(static_cast<std::int32_t>(m));
   }
+  refitted_vertices_.resize(scene_mesh_of_layer_mesh_.size());
+  if (!(settings_.soft_refit_tolerance_m >= 0.0))
+    throw eti::Error("scene interaction: the soft-mesh refit tolerance must be >= 0");
   follow_meshes(state);
 }
 
@@ -82,7 +95,12 @@ void SceneInteraction::follow_meshes(const eti::sim::State& state) {
                                   frame_pose(state, scene_, mesh.rigid_frame) * rest.inverse());
     } else if (settings_.follow_soft_tissue) {
       airway::pose_render_mesh(scene_, state, clusters, m, vertex_scratch_);
+      ++soft_updates_;
+      std::vector<Eigen::Vector3d>& refitted = refitted_vertices_[id];
+      if (!needs_refit(refitted, vertex_scratch_, settings_.soft_refit_tolerance_m)) continue;
       layer_.update_static_mesh_vertices(static_cast<std::int32_t>(id), vertex_scratch_);
+      refitted = vertex_scratch_;
+      ++soft_refits_;
     }
   }
 }

@@ -90,6 +90,8 @@ class Simulation {
                               const sim::ExecutionOptions& options) = 0;
   /// The trial's outcome after the last frame: none | trachea | esophagus.
   virtual std::string outcome() const { return "none"; }
+  /// One line of where the frames' wall time went and work counters, for benchmarks (empty: nothing to say).
+  virtual std::string cost_summary() const { return {}; }
 };
 
 /// Builds the simulation a log's scene text describes (the record and verify commands share one factory).

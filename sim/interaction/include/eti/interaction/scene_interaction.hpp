@@ -21,8 +21,12 @@ struct SceneInteractionSettings {
   RigidLayerSettings rigid;
   GumStiffness gum;
   double sight_line_max_m = 0.25;
-  /// Refit the skinned (soft) meshes every frame; off: only rigid parts follow (cheaper, sight line on rest tissue).
+  /// Let the skinned (soft) meshes follow the PBD clusters; off: only rigid parts follow (sight line on rest tissue).
   bool follow_soft_tissue = true;
+  /// A skinned mesh's collision copy is refitted only when one of its vertices has moved more than this since its
+  /// last refit (a head, jaw or table move always does; the seed refits only then). Refitting a mesh's BVH costs
+  /// ~100x skinning it, and between refits the sensing meshes lag the tissue by at most this distance. 0: every frame.
+  double soft_refit_tolerance_m = 1e-3;
 };
 
 Structure structure_of_part(eti::airway::Part part);
@@ -46,6 +50,9 @@ class SceneInteraction {
   RigidLayer& rigid_layer() { return layer_; }
   const RigidLayer& rigid_layer() const { return layer_; }
   std::int32_t mesh_of_part(eti::airway::Part part) const { return part_mesh_[static_cast<std::size_t>(part)]; }
+  /// Skinned-mesh refits done so far and the number of chances (skinned meshes x updates), for benchmarks.
+  std::uint64_t soft_mesh_refits() const { return soft_refits_; }
+  std::uint64_t soft_mesh_updates() const { return soft_updates_; }
 
  private:
   void follow_meshes(const eti::sim::State& state);
@@ -56,6 +63,8 @@ class SceneInteraction {
   std::vector<std::int32_t> part_mesh_;  // rigid-layer mesh id per Part (-1 absent)
   std::vector<std::int32_t> scene_mesh_of_layer_mesh_;
   std::vector<Eigen::Vector3d> vertex_scratch_;
+  std::vector<std::vector<Eigen::Vector3d>> refitted_vertices_;  // per layer mesh: vertices at its last refit
+  std::uint64_t soft_refits_ = 0, soft_updates_ = 0;
   ProbeExtras extras_;
   bool have_previous_tip_ = false;
   Eigen::Vector3d previous_tip_m_ = Eigen::Vector3d::Zero();
