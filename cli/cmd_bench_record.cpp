@@ -13,8 +13,8 @@
 #include "eti/recorder/record.hpp"
 #include "eti/recorder/simulation_factory.hpp"
 #include "eti/recorder/synthetic_operator.hpp"
-#include "eti/schema/scene.hpp"
 #include "eti/recorder/verify.hpp"
+#include "eti/schema/scene.hpp"
 #include "registry.hpp"
 
 namespace {
@@ -35,15 +35,14 @@ std::unique_ptr<eti::recorder::InputSource> make_source(const Options& options, 
   const eti::recorder::OperatorSkill skill = eti::recorder::operator_preset(options.preset);
   const eti::airway::AirwayScene scene =
       eti::airway::build_airway_scene(eti::schema::parse_scene(scene_text, options.scene));
-  return std::make_unique<eti::recorder::SyntheticOperator>(eti::recorder::make_operator_scene(scene, skill), skill,
-                                                            1);
+  return std::make_unique<eti::recorder::SyntheticOperator>(eti::recorder::make_operator_scene(scene, skill), skill, 1);
 }
 
 void run(const Options& options) {
   if (options.block.size() != 3) throw eti::Error("--block takes three counts");
-  const std::string scene =
-      is_pusher(options) ? eti::recorder::capsule_pusher_scene_text(options.block[0], options.block[1], options.block[2])
-                         : eti::schema::load_scene_text(options.scene);
+  const std::string scene = is_pusher(options) ? eti::recorder::capsule_pusher_scene_text(
+                                                     options.block[0], options.block[1], options.block[2])
+                                               : eti::schema::load_scene_text(options.scene);
   const fs::path dir = fs::temp_directory_path() / fmt::format("eti-bench-record-{}", getpid());
   fs::create_directories(dir);
   if (is_pusher(options))
