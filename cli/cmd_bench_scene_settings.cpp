@@ -11,6 +11,7 @@
 #include <algorithm>
 #include <charconv>
 #include <cmath>
+#include <ctime>
 #include <fstream>
 #include <iostream>
 #include <memory>
@@ -63,7 +64,8 @@ std::string load_average() {
 struct Run {
   std::vector<std::vector<Eigen::Vector3d>> soft_positions;  // tissue (free), tongue, epiglottis
   std::vector<Eigen::Vector3d> ett_tips;
-  double ms_per_frame = 0.0;
+  double ms_per_frame = 0.0;           // wall, from the engine's step timing
+  double cpu_ms_per_frame = 0.0;       // process CPU time (all threads): steadier than wall time on a shared machine
   double max_ett_strain = 0.0;         // max |L / L0 - 1| of the tube's centre line, all frames
   int max_saliva_outside = 0;          // active saliva more than a lattice spacing outside the lumen, worst frame
   double max_fluid_compression = 0.0;  // max rho / rho0 - 1 over fluid particles, worst frame
@@ -72,6 +74,12 @@ struct Run {
 };
 
 constexpr int kCheckpointEvery = 10;
+
+double process_cpu_ms() {
+  timespec t{};
+  clock_gettime(CLOCK_PROCESS_CPUTIME_ID, &t);
+  return 1e3 * static_cast<double>(t.tv_sec) + 1e-6 * static_cast<double>(t.tv_nsec);
+}
 
 Run run_setting(const eti::schema::SceneDescription& base, SolverSetting setting, const Options& options) {
   eti::schema::SceneDescription description = base;
@@ -104,14 +112,17 @@ Run run_setting(const eti::schema::SceneDescription& base, SolverSetting setting
   eti::sim::ExecutionOptions execution;
   execution.threads = options.threads;
   Run run;
-  double total_ms = 0.0;
+  double total_ms = 0.0, total_cpu_ms = 0.0;
   int stepped = 0;
   for (int f = 1; f <= options.frames; ++f) {
     const double ramp = std::min(1.0, f / 60.0);
     eti::airway::Controls controls;
     controls.jaw_opening_rad = ramp * scene.limits.jaw_opening.max_rad;
     controls.head_elevation_rad = ramp * 0.5 * scene.limits.head_elevation.max_rad;
-    eti::sim::step(scene.model, state, eti::airway::make_step_inputs(scene, state, controls, {}), execution);
+    const eti::sim::StepInputs inputs = eti::airway::make_step_inputs(scene, state, controls, {});
+    const double cpu_before_ms = process_cpu_ms();
+    eti::sim::step(scene.model, state, inputs, execution);
+    total_cpu_ms += process_cpu_ms() - cpu_before_ms;
     if (!state.ok()) {
       run.status = eti::sim::status_name(state.status);
       break;
@@ -142,6 +153,7 @@ Run run_setting(const eti::schema::SceneDescription& base, SolverSetting setting
     }
   }
   run.ms_per_frame = total_ms / std::max(1, stepped);
+  run.cpu_ms_per_frame = total_cpu_ms / std::max(1, stepped);
   for (const auto& counters : state.emitter_counters) run.saliva_active += counters.active;
   return run;
 }
@@ -183,12 +195,12 @@ void bench(const Options& options) {
   if (std::string_view(reference.status) != "ok")
     throw eti::Error(
         fmt::format("the reference run {} failed ({}): nothing to compare with", options.reference, reference.status));
-  std::cout << fmt::format("{:>8} {:>6} {:>9} {:>10} {:>11} {:>11} {:>12} {:>12} {:>11} {:>7} {:>5} {:>9} {:>6}\n",
-                           "setting", "sweeps", "ms/frame", "x first", "ETT tip mm", "(final)", "soft RMS mm",
+  std::cout << fmt::format("{:>8} {:>6} {:>9} {:>9} {:>8} {:>11} {:>11} {:>12} {:>12} {:>11} {:>7} {:>5} {:>9} {:>6}\n",
+                           "setting", "sweeps", "ms/frame", "cpu ms", "x first", "ETT tip mm", "(final)", "soft RMS mm",
                            "(final)", "ETT strain", "saliva", "out", "PBF rho %", "status");
   std::vector<Run> runs;
   for (const SolverSetting& s : settings) runs.push_back(run_setting(description, s, options));
-  const double baseline_ms = runs.empty() ? reference.ms_per_frame : runs.front().ms_per_frame;
+  const double baseline_ms = runs.empty() ? reference.cpu_ms_per_frame : runs.front().cpu_ms_per_frame;
   std::string markdown = fmt::format(
       "# The ETI scene's error against run time over solver settings\n\n"
       "`eti bench scene-settings --scene {} --frames {} --threads {} --reference {} --settings {}` (load {}).\n"
@@ -196,22 +208,24 @@ void bench(const Options& options) {
       "connector; saliva {}. Distances are to the reference run (*) at many substeps; the PBD "
       "tissue and tongue clusters stiffen with substeps x iterations by design, so their distance measures how much "
       "a setting changes the tissue.\n\n"
-      "| setting | sweeps | ms/frame | time x first | ETT tip max mm | ETT tip final mm | soft RMS max mm | "
+      "| setting | sweeps | wall ms/frame | CPU ms/frame | CPU x first | ETT tip max mm | ETT tip final mm | soft RMS "
+      "max mm | "
       "soft RMS final mm | ETT strain | saliva | saliva out | PBF compression % | status |\n"
-      "|---|---|---|---|---|---|---|---|---|---|---|---|---|\n",
+      "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|\n",
       options.scene, options.frames, options.threads, options.reference, fmt::join(options.settings, " "),
       load_average(), options.saliva ? "on" : "off");
   const auto row = [&](const std::string& label, SolverSetting s, const Run& run, const Comparison& c) {
     std::cout << fmt::format(
-        "{:>8} {:>6} {:>9.2f} {:>10.2f} {:>11.3f} {:>11.3f} {:>12.3f} {:>12.3f} {:>11.2e} {:>7} {:>5} {:>9.2f} {:>6}\n",
-        label, s.substeps * s.iterations, run.ms_per_frame, run.ms_per_frame / baseline_ms, c.ett_tip_max_mm,
-        c.ett_tip_final_mm, c.soft_rms_max_mm, c.soft_rms_final_mm, run.max_ett_strain, run.saliva_active,
-        run.max_saliva_outside, 100.0 * run.max_fluid_compression, run.status);
+        "{:>8} {:>6} {:>9.2f} {:>9.2f} {:>8.2f} {:>11.3f} {:>11.3f} {:>12.3f} {:>12.3f} {:>11.2e} {:>7} {:>5} {:>9.2f} "
+        "{:>6}\n",
+        label, s.substeps * s.iterations, run.ms_per_frame, run.cpu_ms_per_frame, run.cpu_ms_per_frame / baseline_ms,
+        c.ett_tip_max_mm, c.ett_tip_final_mm, c.soft_rms_max_mm, c.soft_rms_final_mm, run.max_ett_strain,
+        run.saliva_active, run.max_saliva_outside, 100.0 * run.max_fluid_compression, run.status);
     markdown += fmt::format(
-        "| {} | {} | {:.2f} | {:.2f} | {:.3f} | {:.3f} | {:.3f} | {:.3f} | {:.2e} | {} | {} | {:.2f} | {} |\n", label,
-        s.substeps * s.iterations, run.ms_per_frame, run.ms_per_frame / baseline_ms, c.ett_tip_max_mm,
-        c.ett_tip_final_mm, c.soft_rms_max_mm, c.soft_rms_final_mm, run.max_ett_strain, run.saliva_active,
-        run.max_saliva_outside, 100.0 * run.max_fluid_compression, run.status);
+        "| {} | {} | {:.2f} | {:.2f} | {:.2f} | {:.3f} | {:.3f} | {:.3f} | {:.3f} | {:.2e} | {} | {} | {:.2f} | {} |\n",
+        label, s.substeps * s.iterations, run.ms_per_frame, run.cpu_ms_per_frame, run.cpu_ms_per_frame / baseline_ms,
+        c.ett_tip_max_mm, c.ett_tip_final_mm, c.soft_rms_max_mm, c.soft_rms_final_mm, run.max_ett_strain,
+        run.saliva_active, run.max_saliva_outside, 100.0 * run.max_fluid_compression, run.status);
   };
   for (std::size_t i = 0; i < settings.size(); ++i)
     row(options.settings[i], settings[i], runs[i], compare(runs[i], reference));

@@ -17,8 +17,8 @@ using test::shell_quote;
 
 std::string eti_command(const std::string& arguments) { return shell_quote(ETI_EXECUTABLE) + " " + arguments; }
 
-// Rows by setting label: sweeps, ms/frame, time against the first row, ETT tip max, final, soft RMS max, final, ETT
-// strain, saliva active, saliva outside, PBF compression, status.
+// Rows by setting label: sweeps, wall ms/frame, CPU ms/frame, CPU time against the first row, ETT tip max, final, soft
+// RMS max, final, ETT strain, saliva active, saliva outside, PBF compression, status.
 std::map<std::string, std::vector<std::string>> table_rows(const std::string& text) {
   std::map<std::string, std::vector<std::string>> rows;
   std::istringstream lines(text);
@@ -26,7 +26,7 @@ std::map<std::string, std::vector<std::string>> table_rows(const std::string& te
   while (std::getline(lines, line)) {
     std::istringstream fields(line);
     std::vector<std::string> row{std::istream_iterator<std::string>(fields), std::istream_iterator<std::string>()};
-    if (row.size() == 13 && row[0].find('x') != std::string::npos && row[0] != "setting") rows[row[0]] = row;
+    if (row.size() == 14 && row[0].find('x') != std::string::npos && row[0] != "setting") rows[row[0]] = row;
   }
   return rows;
 }
@@ -42,15 +42,15 @@ TEST(BenchSceneSettings, SubstepsBeatIterationsAtEqualSweepsOnTheScene) {
   const auto& reference = rows.at("32x1*");
   EXPECT_EQ(iterations[1], "16");
   EXPECT_EQ(substeps[1], "16");
-  for (const auto* row : {&iterations, &substeps, &reference}) EXPECT_EQ(row->at(12), "ok") << result.stdout_text;
+  for (const auto* row : {&iterations, &substeps, &reference}) EXPECT_EQ(row->at(13), "ok") << result.stdout_text;
   // The reference against itself.
-  EXPECT_EQ(reference[4], "0.000");
-  EXPECT_EQ(reference[6], "0.000");
-  EXPECT_EQ(iterations[3], "1.00");
+  EXPECT_EQ(reference[5], "0.000");
+  EXPECT_EQ(reference[7], "0.000");
+  EXPECT_EQ(iterations[4], "1.00");
   // Soft tissue RMS distance to the reference: 4 x 4 is about 4x further than 16 x 1 (0.40 vs 0.10 mm at 120
   // frames); demand at least 2x.
-  const double soft_iterations_mm = std::stod(iterations[6]);
-  const double soft_substeps_mm = std::stod(substeps[6]);
+  const double soft_iterations_mm = std::stod(iterations[7]);
+  const double soft_substeps_mm = std::stod(substeps[7]);
   EXPECT_GT(soft_substeps_mm, 0.0);
   EXPECT_GT(soft_iterations_mm, 2.0 * soft_substeps_mm) << result.stdout_text;
 }
