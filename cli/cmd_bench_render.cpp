@@ -18,6 +18,7 @@ struct BenchRenderOptions {
   int warmup = 10;
   int frames = 120;
   bool no_encoding = false;
+  bool from_log = false;
 };
 
 const eti::cli::Registration registration("bench render", [](CLI::App& root) {
@@ -32,6 +33,8 @@ const eti::cli::Registration registration("bench render", [](CLI::App& root) {
       ->capture_default_str()
       ->check(CLI::Range(0, 100000));
   app->add_flag("--no-encoding", options->no_encoding, "skip the video-encoding pass");
+  app->add_flag("--from-log", options->from_log,
+                "draw from the log alone (rest tissue) instead of a simulator state each frame");
   app->callback([options] {
     const auto [width, height] = eti::render::parse_image_size(options->size);
     std::vector<eti::render::GlBackend> backends;
@@ -41,10 +44,11 @@ const eti::cli::Registration registration("bench render", [](CLI::App& root) {
     std::stringstream view_list(options->views);
     for (std::string name; std::getline(view_list, name, ',');) views.push_back(eti::render::parse_view_kind(name));
     const auto rows = eti::render::run_render_bench(backends, views, width, height, options->frames,
-                                                    !options->no_encoding, options->warmup);
+                                                    !options->no_encoding, options->warmup, !options->from_log);
     std::cout << fmt::format(
-        "render benchmark: {}x{}, {} frames per view after {} warm-up frames, term scene, overlays on\n", width, height,
-        options->frames, options->warmup);
+        "render benchmark: {}x{}, {} frames per view after {} warm-up frames, term scene, overlays on, {}\n", width,
+        height, options->frames, options->warmup,
+        options->from_log ? "drawn from the log (rest tissue)" : "drawn from a simulator state (skinned)");
     std::cout << fmt::format("{:<8} {:<6} {:>10} {:>16}\n", "backend", "view", "fps", "fps+encoding");
     for (const auto& row : rows)
       std::cout << fmt::format("{:<8} {:<6} {:>10.1f} {:>16}\n", row.backend, row.view, row.fps,

@@ -4,10 +4,12 @@
 #include <filesystem>
 #include <opencv2/imgproc.hpp>
 #include <opencv2/videoio.hpp>
+#include <optional>
 #include <random>
 
 #include "eti/airway/anatomy.hpp"
 #include "eti/airway/instruments.hpp"
+#include "eti/airway/scene.hpp"
 #include "eti/replay/logged_trial.hpp"
 #include "eti/replay/overlays.hpp"
 #include "eti/replay/trial_scene.hpp"
@@ -38,16 +40,32 @@ LoggedTrial bench_trial() {
   }
   return trial;
 }
+
+// The scene's initial state for every frame: the per-frame work (skinning, uploads, the tube) is the same as for a
+// replayed state; the simulation itself is not what this measures.
+class InitialStates : public StateSource {
+ public:
+  explicit InitialStates(const std::string& scene_text)
+      : state_(
+            sim::initial_state(airway::build_airway_scene(schema::parse_scene(scene_text, "the bench scene")).model)) {}
+  const sim::State& state_at(size_t) override { return state_; }
+
+ private:
+  sim::State state_;
+};
 }  // namespace
 
 std::vector<RenderBenchRow> run_render_bench(const std::vector<GlBackend>& backends, const std::vector<ViewKind>& views,
-                                             int width, int height, int frames, bool with_encoding, int warmup_frames) {
+                                             int width, int height, int frames, bool with_encoding, int warmup_frames,
+                                             bool from_state) {
   const LoggedTrial trial = bench_trial();
+  std::optional<InitialStates> states;
+  if (from_state) states.emplace(trial.scene_text);
   std::vector<RenderBenchRow> rows;
   for (GlBackend backend : backends) {
     auto context = create_offscreen_context(backend);
     Renderer renderer(*context, width, height);
-    const TrialScene scene(trial, renderer);
+    const TrialScene scene(trial, renderer, 0.002, states ? &*states : nullptr);
     const ViewSettings settings = scene.default_settings();
     for (ViewKind kind : views) {
       RenderBenchRow row;

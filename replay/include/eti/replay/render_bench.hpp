@@ -19,8 +19,10 @@ struct RenderBenchRow {
 
 /// Renders `frames` frames per view at `width` x `height` with a laryngoscope moving in the airway. Each timed pass
 /// follows an untimed warm-up of `warmup_frames` frames of the same view (llvmpipe compiles shader variants on first
-/// use of a state; without it the first pass measured would pay for them).
+/// use of a state; without it the first pass measured would pay for them). `from_state`: every frame draws a
+/// simulator State (the soft tissue skinned to its clusters and uploaded, the ETT tube rebuilt from its particles),
+/// as `eti render` does; false: the log-only drawing (rest tissue on its carriers).
 std::vector<RenderBenchRow> run_render_bench(const std::vector<GlBackend>& backends, const std::vector<ViewKind>& views,
                                              int width, int height, int frames, bool with_encoding,
-                                             int warmup_frames = 10);
+                                             int warmup_frames = 10, bool from_state = true);
 }  // namespace eti::render
