@@ -235,14 +235,23 @@ size_t RatingSession::rated_count() const {
       std::count_if(trials_.begin(), trials_.end(), [&](const SessionTrial& t) { return is_rated(t); }));
 }
 
+void append_rating(const fs::path& ratings_csv, GivenRating rating) {
+  if (rating.score < 1 || rating.score > rating.scale)
+    throw Error(fmt::format("rating: score {} is outside 1..{}", rating.score, rating.scale));
+  if (rating.rater_id.empty() || rating.trial_id.empty()) throw Error("rating: the rater id and trial id are required");
+  if (rating.time_utc.empty()) rating.time_utc = now_utc();
+  const std::string row = fmt::format("{},{},{},{},{},{}", csv_field(rating.rater_id), csv_field(rating.trial_id),
+                                      rating.score, rating.scale, rating.time_utc, csv_field(rating.comment));
+  append_csv_row_durably(ratings_csv, kHeader, row);
+}
+
 void RatingSession::rate(int score, const std::string& comment) {
   const std::optional<SessionTrial> trial = current();
   if (!trial) throw Error("rate: every trial is rated");
   if (score < 1 || score > options_.scale)
     throw Error(fmt::format("rate: score {} is outside 1..{}", score, options_.scale));
-  const std::string row = fmt::format("{},{},{},{},{},{}", csv_field(options_.rater_id), csv_field(trial->trial_id),
-                                      score, options_.scale, now_utc(), csv_field(comment));
-  append_csv_row_durably(trial->calibration ? calibration_csv() : options_.ratings_csv, kHeader, row);
+  append_rating(trial->calibration ? calibration_csv() : options_.ratings_csv,
+                {options_.rater_id, trial->trial_id, score, options_.scale, "", comment});
   rated_.push_back(rated_key(trial->calibration, trial->trial_id));
 }
 }  // namespace eti::render

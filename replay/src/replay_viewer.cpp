@@ -43,10 +43,10 @@ void ScriptedFrontEnd::show(const ShownFrame& frame) {
 int ScriptedFrontEnd::next_key(int /*wait_ms*/) { return next_ < keys_.size() ? keys_[next_++] : 'q'; }
 
 ReplayViewer::ReplayViewer(const OffscreenContext& context, const LoggedTrial& trial, int width, int height,
-                           std::vector<std::string> captions)
+                           std::vector<std::string> captions, StateSource* states)
     : trial_(trial),
       renderer_(std::make_unique<Renderer>(context, width, height - kTimelineHeight)),
-      scene_(std::make_unique<TrialScene>(trial, *renderer_)),
+      scene_(std::make_unique<TrialScene>(trial, *renderer_, 0.002, states)),
       settings_(scene_->default_settings()),
       captions_(std::move(captions)),
       time_s_(trial.time_s.front()) {}
@@ -141,6 +141,7 @@ ShownFrame ReplayViewer::compose() {
   overlay.captions = captions_;
   overlay.captions.push_back(
       fmt::format("{} x{:g}  [{}]", playing_ ? "playing" : "paused", speed_, view_kind_name(layout_)));
+  if (!status_.empty()) overlay.captions.push_back(status_);
   if (editing_comment_ || !comment_.empty())
     overlay.captions.push_back(fmt::format("comment: {}{}", comment_, editing_comment_ ? "_" : ""));
   OverlayToggles toggles;
@@ -169,6 +170,30 @@ ShownFrame ReplayViewer::compose() {
   shown.time_s = time_s_;
   shown.playing = playing_;
   return shown;
+}
+
+ViewRunResult run_viewer(ReplayViewer& viewer, FrontEnd& front_end, const std::optional<ViewRating>& rating,
+                         int frame_ms) {
+  ViewRunResult result;
+  const int scale = rating ? rating->scale : 0;  // no rating target: number keys do nothing
+  for (;;) {
+    front_end.show(viewer.compose());
+    const int key = front_end.next_key(viewer.playing() ? frame_ms : 100);
+    if (!viewer.editing_comment() && (key == 'q' || key == 27)) break;
+    if (key >= 0) {
+      if (const int score = viewer.handle_key(key, scale); score > 0) {
+        append_rating(rating->ratings_csv, {rating->rater_id, rating->trial_id, score, scale, "", viewer.comment()});
+        ++result.ratings_given;
+        result.last_score = score;
+        viewer.set_status(fmt::format("rated {} of {} -> {}", score, scale, rating->ratings_csv.filename().string()));
+      }
+    }
+    viewer.advance(frame_ms / 1000.0);
+  }
+  result.frame = viewer.frame();
+  result.time_s = viewer.time_s();
+  result.layout = viewer.layout();
+  return result;
 }
 
 RatingRunResult run_rating_session(RatingSession& session, FrontEnd& front_end, const OffscreenContext& context,

@@ -4,8 +4,10 @@
 //   space play/pause   . , step a frame   ] [ seek +-1 s   + - speed   v layout   o overlays on/off
 //   a d orbit azimuth   w s elevation   z x zoom   c comment (type, Enter ends)   1..scale rate   q / Esc quit
 // The timeline at the bottom marks the events (insertions, suction, outcome).
+#include <filesystem>
 #include <functional>
 #include <memory>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -14,6 +16,7 @@
 #include "eti/replay/overlays.hpp"
 #include "eti/replay/rating_session.hpp"
 #include "eti/replay/renderer.hpp"
+#include "eti/replay/state_source.hpp"
 #include "eti/replay/trial_scene.hpp"
 
 namespace eti::render {
@@ -61,14 +64,21 @@ std::unique_ptr<FrontEnd> make_window_front_end(const std::string& title, double
 /// One trial in the viewer: play state, camera, layout, overlays; composes frames.
 class ReplayViewer {
  public:
+  /// `states` (may be null; must outlive the viewer): frames draw the re-simulated State (see TrialScene).
   ReplayViewer(const OffscreenContext& context, const LoggedTrial& trial, int width, int height,
-               std::vector<std::string> captions);
+               std::vector<std::string> captions, StateSource* states = nullptr);
   /// Applies a key; returns the score when the key rates (1..scale), 0 otherwise.
   int handle_key(int key, int scale);
   /// Moves the playhead by `wall_dt_s` times the speed while playing (stops at the end).
   void advance(double wall_dt_s);
   ShownFrame compose();
   double time_s() const { return time_s_; }
+  /// The log frame shown at the playhead.
+  size_t frame() const { return trial_.frame_at(time_s_); }
+  ViewKind layout() const { return layout_; }
+  double speed() const { return speed_; }
+  /// A line shown under the captions (e.g. "rated 4"); empty hides it.
+  void set_status(std::string status) { status_ = std::move(status); }
   bool playing() const { return playing_; }
   bool editing_comment() const { return editing_comment_; }
   const std::string& comment() const { return comment_; }
@@ -86,7 +96,27 @@ class ReplayViewer {
   bool overlays_on_ = true;
   bool editing_comment_ = false;
   std::string comment_;
+  std::string status_;
 };
+
+/// Where `eti view` writes a rating given in the viewer.
+struct ViewRating {
+  std::filesystem::path ratings_csv;
+  std::string rater_id, trial_id;
+  int scale = 5;
+};
+struct ViewRunResult {
+  size_t frame = 0;  // the frame shown when the viewer closed
+  double time_s = 0;
+  ViewKind layout = ViewKind::split;
+  int ratings_given = 0;
+  int last_score = 0;
+};
+/// One trial in the viewer until 'q' / Esc (or the front end closes). With `rating`, each number key 1..scale
+/// appends a rating (with the comment typed so far) to the ratings CSV durably the moment it is given, and the
+/// viewer stays open (the last rating given is the rater's final word). `frame_ms` is the wait per frame.
+ViewRunResult run_viewer(ReplayViewer& viewer, FrontEnd& front_end, const std::optional<ViewRating>& rating,
+                         int frame_ms = 33);
 
 struct RatingRunResult {
   size_t rated_now = 0;
