@@ -1,5 +1,6 @@
 // The rating viewer in a real window under Xvfb: xdotool keys play, seek and give a rating that lands in the
-// ratings file; in blind mode no subject id is among the texts drawn on screen. Skipped when Xvfb cannot start.
+// ratings file; in blind mode no subject id is among the texts drawn on screen; eti view's loop seeks, switches the
+// layout and rates through the same window system. Skipped when Xvfb cannot start.
 #include <fcntl.h>
 #include <fmt/format.h>
 #include <gtest/gtest.h>
@@ -113,41 +114,39 @@ TEST(RatingWindow, XdotoolKeysPlaySeekAndRateUnderXvfb) {
     }
   EXPECT_TRUE(played);
   EXPECT_TRUE(seeked);
+
+  // eti view's loop in the same X server (Qt keeps one X connection per process, so one Xvfb serves both windows):
+  // xdotool seeks +1 s twice, switches the layout and rates 2 on a 1-3 scale, then quits; the rating is in the CSV
+  // and the viewer closed past the 2 s seek.
+  {
+    test::TempDir dir;
+    test::MinimalLogOptions log;
+    log.frame_count = 300;
+    test::write_minimal_trial_log(dir / "t.h5", log);
+    const LoggedTrial trial = read_logged_trial(dir / "t.h5");
+    const pid_t keys = spawn({"/bin/sh", "-c",
+                              "for i in $(seq 50); do w=$(xdotool search --name 'eti view' | head -n1); "
+                              "[ -n \"$w\" ] && break; sleep 0.2; done; sleep 0.5; "
+                              "xdotool mousemove --window $w 20 20; "
+                              "xdotool key --window $w bracketright; sleep 0.3; xdotool key --window $w bracketright; "
+                              "sleep 0.3; xdotool key --window $w v; sleep 0.3; xdotool key --window $w 2; "
+                              "sleep 0.3; xdotool key --window $w q"});
+    auto context = create_offscreen_context(GlBackend::automatic);
+    ViewRunResult result;
+    {
+      ReplayViewer viewer(*context, trial, 320, 240, {"t"});
+      auto window = make_window_front_end("eti view", 30.0);
+      result = run_viewer(viewer, *window, ViewRating{dir / "ratings.csv", "xvfb", trial.trial_id, 3});
+    }
+    waitpid(keys, nullptr, 0);
+    const auto ratings = read_ratings_csv(dir / "ratings.csv");
+    ASSERT_EQ(ratings.size(), 1u) << "the rating key did not arrive";
+    EXPECT_EQ(ratings[0].score, 2);
+    EXPECT_EQ(ratings[0].scale, 3);
+    EXPECT_EQ(result.layout, ViewKind::free);
+    EXPECT_GE(result.frame, trial.frame_at(trial.time_s.front() + 2.0));
+  }
 }
 
-// eti view's loop in a real window: xdotool plays, seeks +1 s twice, switches the layout and rates 2 on a 1-3 scale,
-// then quits; the rating is in the CSV and the viewer closed past the 2 s seek.
-TEST(ViewWindow, XdotoolKeysSeekSwitchAndRateUnderXvfb) {
-  Xvfb xvfb;
-  if (!xvfb.ready()) GTEST_SKIP() << "Xvfb or xdotool is not available here";
-  setenv("DISPLAY", xvfb.display().c_str(), 1);
-  setenv("QT_QPA_PLATFORM", "xcb", 1);
-  test::TempDir dir;
-  test::MinimalLogOptions log;
-  log.frame_count = 300;
-  test::write_minimal_trial_log(dir / "t.h5", log);
-  const LoggedTrial trial = read_logged_trial(dir / "t.h5");
-  const pid_t keys = spawn({"/bin/sh", "-c",
-                            "for i in $(seq 50); do w=$(xdotool search --name 'eti view' | head -n1); "
-                            "[ -n \"$w\" ] && break; sleep 0.2; done; sleep 0.5; "
-                            "xdotool mousemove --window $w 20 20; "
-                            "xdotool key --window $w bracketright; sleep 0.3; xdotool key --window $w bracketright; "
-                            "sleep 0.3; xdotool key --window $w v; sleep 0.3; xdotool key --window $w 2; "
-                            "sleep 0.3; xdotool key --window $w q"});
-  auto context = create_offscreen_context(GlBackend::automatic);
-  ViewRunResult result;
-  {
-    ReplayViewer viewer(*context, trial, 320, 240, {"t"});
-    auto window = make_window_front_end("eti view", 30.0);
-    result = run_viewer(viewer, *window, ViewRating{dir / "ratings.csv", "xvfb", trial.trial_id, 3});
-  }
-  waitpid(keys, nullptr, 0);
-  const auto ratings = read_ratings_csv(dir / "ratings.csv");
-  ASSERT_EQ(ratings.size(), 1u) << "the rating key did not arrive";
-  EXPECT_EQ(ratings[0].score, 2);
-  EXPECT_EQ(ratings[0].scale, 3);
-  EXPECT_EQ(result.layout, ViewKind::free);
-  EXPECT_GE(result.frame, trial.frame_at(trial.time_s.front() + 2.0));
-}
 }  // namespace
 }  // namespace eti::render
