@@ -203,7 +203,14 @@ std::int32_t ModelBuilder::add_cluster(std::span<const std::int32_t> members, do
   cluster_members_.push_back(std::move(sorted));
   cluster_stiffness_.push_back(stiffness);
   cluster_compliance_.push_back(-1.0);
+  cluster_mass_weighted_.push_back(0);
   return index;
+}
+
+void ModelBuilder::weigh_kinematic_members_by_mass(std::int32_t cluster) {
+  if (cluster < 0 || static_cast<std::size_t>(cluster) >= cluster_members_.size())
+    throw Error(fmt::format("weigh_kinematic_members_by_mass: no cluster {}", cluster));
+  cluster_mass_weighted_[static_cast<std::size_t>(cluster)] = 1;
 }
 
 std::int32_t ModelBuilder::add_cluster(std::span<const std::int32_t> members, Stiffness stiffness) {
@@ -309,7 +316,7 @@ void check_pools_unused(const Model& model) {
 }
 
 void compile_clusters(Model& model, const std::vector<std::vector<std::int32_t>>& members,
-                      const std::vector<double>& stiffness) {
+                      const std::vector<double>& stiffness, const std::vector<std::uint8_t>& mass_weighted) {
   ClusterSet& set = model.clusters;
   const std::size_t n = model.particle_count();
   std::vector<std::int32_t> membership_count(n, 0);
@@ -337,6 +344,35 @@ void compile_clusters(Model& model, const std::vector<std::vector<std::int32_t>>
       set.member_weights.push_back(weight);
       set.member_rest_offsets_m.push_back(offset);
     }
+    // Kinematic members: their weighted mean rest offset and whether they span more than a line.
+    double kinematic_total = 0.0;
+    Eigen::Vector3d kinematic_mean = Eigen::Vector3d::Zero();
+    for (const std::int32_t p : members[c]) {
+      const auto i = static_cast<std::size_t>(p);
+      const bool kinematic = model.inverse_masses_per_kg[i] == 0.0 && !mass_weighted[c];
+      set.member_kinematic.push_back(kinematic ? 1 : 0);
+      if (!kinematic) continue;
+      const double weight = model.masses_kg[i] / membership_count[i];
+      kinematic_total += weight;
+      kinematic_mean += weight * (model.rest_positions_m[i] - centre);
+    }
+    bool kinematic_fixes_rotation = false;
+    if (kinematic_total > 0.0) {
+      kinematic_mean /= kinematic_total;
+      Eigen::Matrix3d kinematic_spread = Eigen::Matrix3d::Zero();
+      for (const std::int32_t p : members[c]) {
+        const auto i = static_cast<std::size_t>(p);
+        if (model.inverse_masses_per_kg[i] != 0.0) continue;  // (kinematic_total is 0 when mass_weighted[c])
+        const Eigen::Vector3d offset = model.rest_positions_m[i] - centre - kinematic_mean;
+        kinematic_spread += (model.masses_kg[i] / membership_count[i]) * offset * offset.transpose();
+      }
+      const Eigen::Vector3d kinematic_values =
+          Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d>(kinematic_spread, Eigen::EigenvaluesOnly).eigenvalues();
+      kinematic_fixes_rotation = kinematic_values[2] > 0.0 && kinematic_values[1] > 1e-12 * kinematic_values[2];
+    }
+    set.kinematic_total_weights.push_back(kinematic_total);
+    set.kinematic_rest_offsets_m.push_back(kinematic_mean);
+    set.kinematic_fixes_rotation.push_back(kinematic_fixes_rotation ? 1 : 0);
     Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> eigen(spread, Eigen::EigenvaluesOnly);
     const Eigen::Vector3d values = eigen.eigenvalues();  // ascending
     if (!(values[1] > 1e-12 * values[2]))
@@ -473,7 +509,7 @@ Model ModelBuilder::build() const {
   for (const DistanceConstraint& d : model.distances)
     if (d.rest_length_m < 0.0) throw Error("distance constraint with negative rest length");
 
-  compile_clusters(model, cluster_members_, cluster_stiffness_);
+  compile_clusters(model, cluster_members_, cluster_stiffness_, cluster_mass_weighted_);
   if (std::any_of(cluster_compliance_.begin(), cluster_compliance_.end(), [](double c) { return c >= 0.0; }))
     model.clusters.compliance = cluster_compliance_;
   if (!model.emitters.empty()) {

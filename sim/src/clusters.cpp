@@ -55,11 +55,54 @@ struct ClusterFrame {
   SolverStatus status;
 };
 
+/// The rotation fit's checks: degenerate (A of rank <= 1: no rotation defined) or inverted; else extracts the rotation.
+SolverStatus rotation_of(const Eigen::Matrix3d& a, bool volumetric, bool newton, Eigen::Quaterniond& rotation) {
+  const Eigen::Matrix3d ata = a.transpose() * a;
+  const double i1 = ata.trace();
+  const double i2 = 0.5 * (i1 * i1 - (ata * ata).trace());
+  if (!(i1 > 0.0) || !(i2 > 1e-16 * i1 * i1) || !std::isfinite(i1)) return SolverStatus::degenerate_cluster;
+  const SolverStatus status =
+      volumetric && a.determinant() < -1e-9 * i1 * std::sqrt(i1) ? SolverStatus::inverted_cluster : SolverStatus::ok;
+  extract_rotation(a, rotation, newton);
+  return status;
+}
+
+/// Weight of the kinematic members relative to the others when they alone leave the rotation free (collinear).
+constexpr double kKinematicFitWeight = 1e6;
+
+/// Cluster c with kinematic members, which weigh infinitely (see ClusterSet::member_kinematic): the centre is
+/// theirs, and so is the rotation when they span more than a line; so their goals are where they are held.
+ClusterFrame fit_held_cluster(const ClusterSet& set, std::size_t c, const std::vector<Eigen::Vector3d>& p, bool newton,
+                              Eigen::Quaterniond& rotation, std::vector<Eigen::Vector3d>& goals) {
+  const auto begin = static_cast<std::size_t>(set.offsets[c]);
+  const auto end = static_cast<std::size_t>(set.offsets[c + 1]);
+  Eigen::Vector3d centre = Eigen::Vector3d::Zero();
+  for (std::size_t k = begin; k < end; ++k)
+    if (set.member_kinematic[k]) centre += set.member_weights[k] * p[static_cast<std::size_t>(set.members[k])];
+  centre /= set.kinematic_total_weights[c];
+  const Eigen::Vector3d& rest_centre = set.kinematic_rest_offsets_m[c];  // in the cluster's rest offsets
+  const bool kinematic_only = set.kinematic_fixes_rotation[c] != 0;
+  Eigen::Matrix3d a = Eigen::Matrix3d::Zero();
+  for (std::size_t k = begin; k < end; ++k) {
+    const bool kinematic = set.member_kinematic[k] != 0;
+    if (kinematic_only && !kinematic) continue;
+    const double weight = set.member_weights[k] * (kinematic && !kinematic_only ? kKinematicFitWeight : 1.0);
+    a += (weight * (p[static_cast<std::size_t>(set.members[k])] - centre)) *
+         (set.member_rest_offsets_m[k] - rest_centre).transpose();
+  }
+  ClusterFrame frame{centre, rotation_of(a, set.volumetric[c] != 0 && !kinematic_only, newton, rotation)};
+  if (frame.status == SolverStatus::degenerate_cluster) return frame;
+  const Eigen::Matrix3d r = rotation.toRotationMatrix();
+  for (std::size_t k = begin; k < end; ++k) goals[k] = r * (set.member_rest_offsets_m[k] - rest_centre) + centre;
+  return frame;
+}
+
 /// Fits cluster c to positions p, writes its goals into `goals` (one per membership slot) and updates its rotation.
 ClusterFrame fit_cluster(const ClusterSet& set, std::size_t c, const std::vector<Eigen::Vector3d>& p, bool newton,
                          Eigen::Quaterniond& rotation, std::vector<Eigen::Vector3d>& goals) {
   const auto begin = static_cast<std::size_t>(set.offsets[c]);
   const auto end = static_cast<std::size_t>(set.offsets[c + 1]);
+  if (set.kinematic_total_weights[c] > 0.0) return fit_held_cluster(set, c, p, newton, rotation, goals);
   Eigen::Vector3d centre = Eigen::Vector3d::Zero();
   for (std::size_t k = begin; k < end; ++k)
     centre += set.member_weights[k] * p[static_cast<std::size_t>(set.members[k])];

@@ -215,3 +215,76 @@ TEST(SimClusters, XpbdClusterStiffnessDoesNotDependOnIterations) {
 }
 }  // namespace
 }  // namespace eti::sim
+namespace eti::sim {
+namespace {
+// A block held by a frame at one end face (kinematic members spanning a plane) and carried through a turn: the
+// kinematic members weigh infinitely in the fit, so the rigid cluster's goals sit exactly on the held particles and
+// the whole block follows the frame, gravity notwithstanding (weighted by mass, the fit's centre sagged with the
+// free particles and the held particles' goals were off their pins).
+// Worst |goal - position| of the block's rigid cluster over 60 frames with its x = 0 face held by a turning frame,
+// and the worst distance of a particle from where the frame carries its rest position.
+std::pair<double, double> carry_block_by_its_face(bool kinematic_weighed_by_mass) {
+  ModelBuilder builder;
+  const auto block = testing::add_block(builder, {0.0, 0.0, 0.0}, 6, 3, 3, 0.01, 0.01);
+  const std::int32_t frame = builder.add_frame(Pose::identity());
+  std::vector<std::int32_t> held;
+  for (const auto i : block)
+    if (builder.position(i).x() < 1e-9) {
+      builder.bind_to_frame(i, frame);
+      held.push_back(i);
+    }
+  builder.add_cluster(block, 1.0);
+  if (kinematic_weighed_by_mass) builder.weigh_kinematic_members_by_mass(0);
+  const Model model = builder.build();
+  State state = initial_state(model);
+  double worst_goal = 0.0, worst_follow = 0.0;
+  for (int f = 1; f <= 60; ++f) {
+    StepInputs inputs;
+    Pose pose;
+    pose.orientation = Eigen::Quaterniond(Eigen::AngleAxisd(0.02 * f, Eigen::Vector3d(0.3, 1.0, 0.2).normalized()));
+    pose.position = Eigen::Vector3d(0.001 * f, -0.0005 * f, 0.002 * f);
+    inputs.frame_poses = {pose};
+    if (step(model, state, inputs) != SolverStatus::ok) return {1.0, 1.0};
+    worst_goal = std::max(worst_goal, state.residuals.cluster_max_goal_distance_m[0]);
+    for (const auto i : block)
+      worst_follow = std::max(worst_follow, (state.positions_m[static_cast<std::size_t>(i)] -
+                                             pose.apply(model.rest_positions_m[static_cast<std::size_t>(i)]))
+                                                .norm());
+  }
+  return {worst_goal, worst_follow};
+}
+
+TEST(SimClusters, KinematicMembersFixTheClusterFitWhereTheyAreHeld) {
+  const auto [worst_goal, worst_follow] = carry_block_by_its_face(false);
+  // m: every goal (the held ones included) is where its particle is, and the block is carried rigidly by its held
+  // face, up to the rotation iteration's tolerance (0.9 nm at the plain iteration's cap).
+  EXPECT_LT(worst_goal, 1e-8);
+  EXPECT_LT(worst_follow, 1e-8);
+  // Weighed by mass (the opt-out), the fit's centre follows the free particles as they fall: goals leave the pins.
+  const auto [mass_goal, mass_follow] = carry_block_by_its_face(true);
+  std::printf("held block: goals %.3g m off (kinematic weighed by mass: %.3g m), particles %.3g m (%.3g m)\n",
+              worst_goal, mass_goal, worst_follow, mass_follow);
+  EXPECT_GT(mass_goal, 1e-5);
+  EXPECT_GT(mass_follow, 1e-5);
+}
+
+// One held particle (a point: it fixes the centre, not the rotation): the fit pivots about it, so its goal is its
+// own position, and a soft cluster swings about it like a pendulum instead of pulling it off its pin.
+TEST(SimClusters, OneKinematicMemberIsThePivotOfTheFit) {
+  ModelBuilder builder;
+  const auto block = testing::add_block(builder, {0.0, 0.0, 0.0}, 3, 3, 3, 0.01, 0.01);
+  builder.pin(block.front());
+  builder.add_cluster(block, 1.0);
+  const Model model = builder.build();
+  ASSERT_EQ(model.clusters.kinematic_fixes_rotation[0], 0);
+  State state = initial_state(model);
+  ASSERT_EQ(testing::run(model, state, 30), SolverStatus::ok) << state.failure;
+  EXPECT_LT(state.residuals.cluster_max_goal_distance_m[0], 1e-9);
+  EXPECT_EQ(state.positions_m[static_cast<std::size_t>(block.front())], model.rest_positions_m[0]);
+  // Swung down about the pin: the far corner fell (a rigid cluster under gravity, hinged at one corner).
+  EXPECT_LT(state.positions_m[static_cast<std::size_t>(block.back())].z(),
+            model.rest_positions_m[static_cast<std::size_t>(block.back())].z() - 0.002);
+  EXPECT_LT(testing::rigid_fit_error(model.rest_positions_m, state.positions_m, block), 1e-9);
+}
+}  // namespace
+}  // namespace eti::sim

@@ -163,9 +163,12 @@ void add_ett(AirwayScene& scene, sim::ModelBuilder& builder) {
     for (int k = 0; k < 3; ++k) {
       const double angle = 2.0 * M_PI * k / 3.0;
       const Vector3d local(r * l, ring_radius * std::cos(angle), ring_radius * std::sin(angle));
-      // The hand-held connector rings weigh as the hand in the clusters' rigid fits (the fit weights members by
-      // mass and ignores that kinematic particles cannot move; with the tube's own mass the fitted tube pivoted
-      // about its connector like a pendulum).
+      // The hand-held connector rings weigh as the hand in the bending cluster's fit, which weighs its members by
+      // mass (weigh_kinematic_members_by_mass below): with the tube's own mass the fitted tube pivoted about its
+      // connector like a pendulum; weighed infinitely (the engine's default for kinematic members) the fit is the
+      // connector's and the tube cannot bend at all (held horizontally its tip sags 0.6 mm, real tube 8.7 mm). The
+      // finite weight lets the fit tilt with the sagging tube: that tilt is the tube's bending until the tube gets a
+      // rod model.
       const bool connector = 3 * r < ett.connector_particles;
       builder.add_particle(pose.apply(local), connector ? kEttConnectorFitMassFactor * particle_mass : particle_mass,
                            phase);
@@ -189,6 +192,7 @@ void add_ett(AirwayScene& scene, sim::ModelBuilder& builder) {
   for (int i = 0; i < 3 * rings; ++i) members[static_cast<std::size_t>(i)] = static_cast<std::int32_t>(first) + i;
   const double bending_compliance = kEttBendingComplianceTimesEI_m2 / (ett.youngs_modulus_Pa * ett.second_moment_m4);
   scene.bodies.ett_clusters = {builder.add_cluster(members, sim::Stiffness::xpbd(bending_compliance)), 1};
+  builder.weigh_kinematic_members_by_mass(scene.bodies.ett_clusters.first);
   for (int r = 0; r < ett.connector_particles / 3; ++r)
     for (int k = 0; k < 3; ++k) {
       builder.bind_to_frame(id(r, k), frame);

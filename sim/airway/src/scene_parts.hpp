@@ -48,6 +48,6 @@ inline constexpr double kEpiglottisClusterStiffness = 0.5;
 /// sag goes as weight / E I), chosen so the 3.0 mm tube (E I 2.56e-4 N m^2) compliance 10 m/N held horizontally by
 /// its connector sags 6 mm at the tip (real tube: w L^4 / 8 E I = 8.7 mm; tested).
 inline constexpr double kEttBendingComplianceTimesEI_m2 = 2.56e-3;
-/// Mass factor of the (kinematic) connector particles, so the clusters that hold them fit to them (see add_ett).
+/// Mass factor of the (kinematic) connector particles in the bending cluster's mass-weighted fit (see add_ett).
 inline constexpr double kEttConnectorFitMassFactor = 1e4;
 }  // namespace eti::airway::detail

@@ -43,6 +43,10 @@ class ModelBuilder {
   /// by a zero-length XPBD spring of that compliance (mass-split over the clusters holding it), so the cluster's
   /// stiffness does not depend on the iteration count or the time step.
   std::int32_t add_cluster(std::span<const std::int32_t> members, Stiffness stiffness);
+  /// By default a cluster's kinematic (zero inverse mass) members weigh infinitely in its fit (ClusterSet::
+  /// member_kinematic); this makes `cluster` weigh them by their mass like the others, so its fit may tilt away
+  /// from them (the ETT's whole-tube cluster bends that way; see sim/airway add_ett).
+  void weigh_kinematic_members_by_mass(std::int32_t cluster);
 
   /// A collision shape; `frame` -1 places it in the world (static), otherwise it moves with that frame.
   std::int32_t add_shape(const eti::geometry::ShapeGeometry& geometry, const Pose& local_pose,
@@ -80,7 +84,8 @@ class ModelBuilder {
   Model model_;
   std::vector<std::vector<std::int32_t>> cluster_members_;
   std::vector<double> cluster_stiffness_;
-  std::vector<double> cluster_compliance_;  // -1: PBD alpha
+  std::vector<double> cluster_compliance_;           // -1: PBD alpha
+  std::vector<std::uint8_t> cluster_mass_weighted_;  // 1: kinematic members weigh by mass in the fit
 };
 
 /// Generates a rectangular cloth of nx x ny particles in the x-z plane at height y0 (helpers for tests, benches and

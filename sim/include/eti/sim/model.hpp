@@ -95,6 +95,15 @@ struct ClusterSet {
   // Per particle, the membership slots that hold its goals: slots [particle_offsets[i], particle_offsets[i+1]).
   std::vector<std::int32_t> particle_offsets;
   std::vector<std::int32_t> particle_slots;
+  /// Kinematic members (zero inverse mass: pinned or bound to a frame) weigh infinitely in the fit: a cluster with
+  /// any takes its centre from them alone, and its rotation from them alone when their rest offsets are not
+  /// collinear (else from all members about their centre, the kinematic ones 1e6 times heavier). Per slot: 1 for a
+  /// kinematic member. Per cluster: the kinematic members' summed weight (0: none, the plain mass-weighted fit),
+  /// their weighted mean rest offset, and whether they fix the rotation by themselves.
+  std::vector<std::uint8_t> member_kinematic;
+  std::vector<double> kinematic_total_weights;
+  std::vector<Eigen::Vector3d> kinematic_rest_offsets_m;
+  std::vector<std::uint8_t> kinematic_fixes_rotation;
 
   std::size_t size() const { return stiffness.size(); }
   bool empty() const { return stiffness.empty(); }
