@@ -40,7 +40,7 @@ void ScriptedFrontEnd::show(const ShownFrame& frame) {
   last_image_ = frame.image;
 }
 
-int ScriptedFrontEnd::next_key(int /*wait_ms*/) { return next_ < keys_.size() ? keys_[next_++] : 'q'; }
+int ScriptedFrontEnd::next_key(int /*wait_ms*/) { return next_ < keys_.size() ? keys_[next_++] : 27; }
 
 ReplayViewer::ReplayViewer(const OffscreenContext& context, const LoggedTrial& trial, int width, int height,
                            std::vector<std::string> captions, StateSource* states)

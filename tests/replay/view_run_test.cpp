@@ -61,6 +61,12 @@ TEST(ViewRun, NumberKeysAppendRatingsWithTheComment) {
     for (const std::string& text : texts) status_shown |= text.rfind("rated 3 of 3", 0) == 0;
   EXPECT_TRUE(status_shown);
   EXPECT_THROW(append_rating(dir / "ratings.csv", {"r", "t", 4, 3, "", ""}), Error);
+  // A script that ends inside a comment still closes the viewer (the scripted front end ends with Esc, not 'q',
+  // which would be typed into the comment forever).
+  ReplayViewer open_comment(*context, trial, 160, 138, {"t"});
+  ScriptedFrontEnd unfinished(keys_of("cno enter"));
+  EXPECT_EQ(run_viewer(open_comment, unfinished, rating).ratings_given, 0);
+  EXPECT_EQ(open_comment.comment(), "no enter");
 }
 }  // namespace
 }  // namespace eti::render

@@ -37,7 +37,8 @@ class FrontEnd {
   virtual int next_key(int wait_ms) = 0;
 };
 
-/// A scripted front end for tests and batch use: returns `keys` in order (then 'q'), records every shown frame's
+/// A scripted front end for tests and batch use: returns `keys` in order (then Esc, which ends a comment being typed
+/// and then quits, so a script never hangs), records every shown frame's
 /// texts, and keeps the last image.
 class ScriptedFrontEnd : public FrontEnd {
  public:
