@@ -96,6 +96,8 @@ void run(const Options& options) {
   std::cout << fmt::format("{}: {} frames ({:.2f} s), {} input samples, {} snapshots, outcome {}; {:.2f} s wall\n",
                            result.path.string(), result.frames, result.outcome.end_time_s, result.samples,
                            result.snapshots, result.outcome.result, result.wall_s);
+  const std::string cost = simulation->cost_summary();
+  if (!cost.empty()) std::cout << "  " << cost << "\n";
 }
 
 const eti::cli::Registration registration("record", [](CLI::App& root) {

@@ -5,9 +5,11 @@
 #include <Eigen/Geometry>
 #include <cmath>
 #include <fstream>
+#include <limits>
 #include <nlohmann/json.hpp>
 #include <numbers>
 #include <random>
+#include <utility>
 
 #include "eti/common/error.hpp"
 
@@ -27,6 +29,30 @@ Eigen::Vector3d lerp(const Eigen::Vector3d& a, const Eigen::Vector3d& b, double 
   return a + (b - a) * smoothstep(u);
 }
 double phase(double t, double start, double end) { return end > start ? (t - start) / (end - start) : 1.0; }
+
+constexpr double kEttHeldOutside_m = 0.09;  // the tube tip's distance outside the mouth before the insertion
+constexpr double kGumPressMax_m = 0.006;    // shaft depth into the gum ridge at gum_pivot 1 (scaled by gum_pivot^2)
+
+// The blade shaft's gap to the gum ridge (surface to surface, < 0 when already inside) and the unit direction from
+// the nearest shaft point toward the ridge's centre line.
+std::pair<double, Eigen::Vector3d> shaft_gap_to_gums(const OperatorScene& scene, const Pose& scope) {
+  double best_gap = std::numeric_limits<double>::infinity();
+  Eigen::Vector3d best_direction = Eigen::Vector3d::UnitZ();
+  const Eigen::Vector3d& gum = scene.landmarks.upper_gum_m;
+  for (const OperatorScene::Capsule& capsule : scene.blade_capsules) {
+    const Pose placed = scope * capsule.local_pose;
+    const Eigen::Vector3d axis = placed.rotate(Eigen::Vector3d::UnitX());
+    const double along = std::clamp((gum - placed.position).dot(axis), -capsule.half_length_m, capsule.half_length_m);
+    const Eigen::Vector3d nearest = placed.position + along * axis;
+    const Eigen::Vector3d to_gum = gum - nearest;
+    const double gap = to_gum.norm() - capsule.radius_m - scene.upper_gum_radius_m;
+    if (gap < best_gap && to_gum.norm() > 0.0) {
+      best_gap = gap;
+      best_direction = to_gum.normalized();
+    }
+  }
+  return {best_gap, best_direction};
+}
 
 // Rotation whose +x is `forward` and whose +z is as close to `up_hint` as possible.
 Eigen::Quaterniond frame_from(const Eigen::Vector3d& forward, const Eigen::Vector3d& up_hint) {
@@ -150,6 +176,12 @@ OperatorScene make_operator_scene(const eti::airway::AirwayScene& scene, const O
   out.initial_head_rad = scene.initial_controls.head_elevation_rad;
   out.initial_jaw_rad = scene.initial_controls.jaw_opening_rad;
   out.saliva = scene.description.difficulty.saliva;
+  const auto& capsules = scene.laryngoscope->capsules;
+  for (std::size_t c = 1; c < capsules.size(); ++c)  // [0] is the handle
+    out.blade_capsules.push_back(
+        {capsules[c].local_pose, capsules[c].capsule.radius_m, capsules[c].capsule.half_length_m});
+  out.upper_gum_radius_m =
+      std::max(0.0, -scene.anatomy.signed_distance(eti::airway::Part::upper_gums, scene.anatomy.landmarks.upper_gum_m));
   if (scene.description.laryngoscope) out.scope_sensor = scene.description.laryngoscope->sensor;
   if (scene.description.ett) out.ett_sensor = scene.description.ett->sensor;
   return out;
@@ -180,7 +212,7 @@ SyntheticOperator::SyntheticOperator(const OperatorScene& scene, const OperatorS
       const auto& target_box = plan_.esophageal ? scene_.landmarks.esophagus_box : scene_.landmarks.airway_box;
       const Eigen::Vector3d start =
           scene_.landmarks.mouth_entry_m +
-          0.04 * (scene_.landmarks.mouth_entry_m - scene_.landmarks.glottis_center_m).normalized();
+          kEttHeldOutside_m * (scene_.landmarks.mouth_entry_m - scene_.landmarks.glottis_center_m).normalized();
       plan_.ett_placed_s = plan_.ett_start_s + (target_box.pose.position - start).norm() / skill_.ett_speed_m_per_s;
       attempt.withdraw_s = plan_.ett_placed_s + 1.0;
     }
@@ -287,6 +319,13 @@ Pose SyntheticOperator::scope_pose(double t) const {
     const Eigen::Quaterniond lever(Eigen::AngleAxisd(-pivot, lateral));
     pose.orientation = (lever * pose.orientation).normalized();
     pose.position = L.upper_gum_m + lever * (pose.position - L.upper_gum_m);
+    // ...with the shaft pressed onto and into the gum ridge as the lever builds up (the fulcrum is loaded).
+    const double progress = pivot / (skill_.gum_pivot * 0.2);
+    const double press_m = kGumPressMax_m * skill_.gum_pivot * skill_.gum_pivot;
+    if (!scene_.blade_capsules.empty() && press_m > 0.0) {
+      const auto [gap_m, toward_gums] = shaft_gap_to_gums(scene_, pose);
+      if (std::isfinite(gap_m)) pose.position += progress * std::max(gap_m + press_m, 0.0) * toward_gums;
+    }
   }
   return pose;
 }
@@ -294,15 +333,15 @@ Pose SyntheticOperator::scope_pose(double t) const {
 Pose SyntheticOperator::ett_pose(double t) const {
   const auto& L = scene_.landmarks;
   const Eigen::Vector3d back = (L.mouth_entry_m - L.glottis_center_m).normalized();
-  const Eigen::Vector3d start = L.mouth_entry_m + 0.04 * back;
+  const Eigen::Vector3d start = L.mouth_entry_m + kEttHeldOutside_m * back;
   const Eigen::Vector3d target = plan_.esophageal ? L.esophagus_box.pose.position : L.airway_box.pose.position;
   const Eigen::Vector3d direction = (target - start).normalized();
   Eigen::Vector3d up = direction.cross(Eigen::Vector3d::UnitY()).normalized();
   if (up.z() < 0) up = -up;
   const double u = t <= plan_.ett_start_s ? 0.0 : std::min(1.0, phase(t, plan_.ett_start_s, plan_.ett_placed_s));
-  // Outside the mouth (held 5 cm back) until the insertion starts, then at constant speed to the target.
-  const Eigen::Vector3d tip =
-      t <= plan_.ett_start_s ? Eigen::Vector3d(start + 0.05 * back) : Eigen::Vector3d(start + (target - start) * u);
+  // Held outside the mouth (clear of the laryngoscope's handle) until the insertion starts, then at constant speed to
+  // the target from that same point: no jump for the tube's springs to turn into a tip-speed spike.
+  const Eigen::Vector3d tip = start + (target - start) * u;
   Pose pose;
   pose.orientation = frame_from(direction, up);
   pose.position = tip - direction * scene_.ett_length_m;

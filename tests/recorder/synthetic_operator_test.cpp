@@ -147,3 +147,24 @@ TEST(SyntheticOperator, NoviceTakesLongerWithMoreAttemptsThanExpert) {
 }
 }  // namespace
 }  // namespace eti
+
+namespace eti {
+// The ETT is held outside the mouth and then pushed from that same point: the planned tip never moves faster than the
+// operator's insertion speed (a jump at the start of the insertion was the demo's tip-speed spike).
+TEST(SyntheticOperator, EttTipMovesAtMostAtTheInsertionSpeed) {
+  for (const char* preset : {"novice", "expert"}) {
+    const recorder::OperatorSkill skill = recorder::operator_preset(preset);
+    const SyntheticOperator op(recorder::make_operator_scene(term_scene(), skill), skill, 1);
+    const double length_m = term_scene().ett->length_m;
+    auto tip = [&](double t) {
+      const geometry::Pose pose = op.ett_pose(t);
+      return Eigen::Vector3d(pose.apply(Eigen::Vector3d(length_m, 0, 0)));
+    };
+    const double dt = 1e-3;
+    double fastest = 0.0;
+    for (double t = 0.0; t < op.plan().end_s; t += dt) fastest = std::max(fastest, (tip(t + dt) - tip(t)).norm() / dt);
+    EXPECT_LE(fastest, skill.ett_speed_m_per_s * (1.0 + 1e-6)) << preset;
+    EXPECT_GT(fastest, 0.99 * skill.ett_speed_m_per_s) << preset;
+  }
+}
+}  // namespace eti

@@ -24,13 +24,16 @@ namespace eti::recorder {
 
 struct OperatorSkill {
   std::string preset = "intermediate";
-  double speed = 1.0;                    // > 0; phase durations scale with 1 / speed
-  double tremor_m = 0.0005;              // RMS positional hand tremor
-  double tremor_rad = 0.004;             // RMS angular tremor
-  double rocking_amplitude_rad = 0.08;   // blade pitch rocking during the glottis search
-  int rocking_count = 3;                 // rocking cycles per attempt
-  int repositions = 2;                   // tip repositions per attempt during the search
-  double gum_pivot = 0.4;                // 0..1: how far the handle is levered back about the upper gums
+  double speed = 1.0;                   // > 0; phase durations scale with 1 / speed
+  double tremor_m = 0.0005;             // RMS positional hand tremor
+  double tremor_rad = 0.004;            // RMS angular tremor
+  double rocking_amplitude_rad = 0.08;  // blade pitch rocking during the glottis search
+  int rocking_count = 3;                // rocking cycles per attempt
+  int repositions = 2;                  // tip repositions per attempt during the search
+  /// 0..1: the tendency to lever the handle back about the upper gums during the search. The lever turns up to
+  /// 0.2 * gum_pivot rad, and the blade's shaft is pressed gum_pivot^2 * 6 mm into the gum ridge (novice 0.8:
+  /// 3.8 mm, intermediate 0.4: 1.0 mm, expert 0.1: 0.06 mm), which the gum probe turns into depth and force.
+  double gum_pivot = 0.4;
   double head_angle_deg = 12.0;          // chosen head elevation
   double esophageal_miss_chance = 0.15;  // probability that the ETT goes into the esophagus
   int attempts = 2;                      // laryngoscopy attempts (the last one intubates)
@@ -59,6 +62,14 @@ struct OperatorScene {
   double initial_head_rad = 0.0, initial_jaw_rad = 0.0;
   double head_rate_rad_per_s = 0.35, jaw_rate_rad_per_s = 0.35;  // hand-controller rate control (interaction)
   bool saliva = false;
+  /// The blade's capsules (proximal and distal blade, not the handle) in the laryngoscope frame, axis on local x, and
+  /// the radius of the gum ridge about upper_gum_m: where the shaft meets the gums when the operator levers on them.
+  struct Capsule {
+    eti::geometry::Pose local_pose;
+    double radius_m = 0.0, half_length_m = 0.0;
+  };
+  std::vector<Capsule> blade_capsules;
+  double upper_gum_radius_m = 0.0;
   std::string scope_sensor = "scope_tracker", ett_sensor = "ett_tracker", hand_sensor = "hand_controller";
 };
 /// Reads the landmarks of `scene` with the skill's head angle and a full jaw opening applied.
