@@ -122,6 +122,46 @@ struct TriangleRayCallback : btCollisionWorld::ClosestRayResultCallback {
 };
 }  // namespace
 
+namespace {
+// The proxy's points against one sensing mesh, from a one-off pair query (no persistent manifold).
+struct SensingContacts : btCollisionWorld::ContactResultCallback {
+  SensingContacts(const btCollisionObject* proxy_object, double report_distance_m, std::vector<RigidContact>& out)
+      : proxy(proxy_object), contacts(out) {
+    m_closestDistanceThreshold = static_cast<btScalar>(report_distance_m);
+  }
+  const btCollisionObject* proxy;
+  std::vector<RigidContact>& contacts;
+  std::int32_t mesh_id = -1;
+  const std::vector<std::int32_t>* labels = nullptr;
+  btScalar addSingleResult(btManifoldPoint& point, const btCollisionObjectWrapper* first, int, int,
+                           const btCollisionObjectWrapper*, int, int) override {
+    if (point.getDistance() > m_closestDistanceThreshold) return 0;
+    const bool proxy_first = first->getCollisionObject() == proxy;
+    RigidContact contact;
+    contact.mesh = mesh_id;
+    contact.distance_m = point.getDistance();
+    if (proxy_first) {
+      contact.capsule = point.m_index0;
+      contact.triangle = point.m_index1;
+      contact.point_on_proxy_m = to_eigen(point.getPositionWorldOnA());
+      contact.point_on_mesh_m = to_eigen(point.getPositionWorldOnB());
+      contact.normal = to_eigen(point.m_normalWorldOnB);
+    } else {
+      contact.capsule = point.m_index1;
+      contact.triangle = point.m_index0;
+      contact.point_on_proxy_m = to_eigen(point.getPositionWorldOnB());
+      contact.point_on_mesh_m = to_eigen(point.getPositionWorldOnA());
+      contact.normal = -to_eigen(point.m_normalWorldOnB);
+    }
+    if (labels && contact.triangle >= 0 && static_cast<std::size_t>(contact.triangle) < labels->size())
+      contact.label = (*labels)[static_cast<std::size_t>(contact.triangle)];
+    if (contact.normal.squaredNorm() > 0.0) contact.normal.normalize();
+    contacts.push_back(contact);
+    return 0;
+  }
+};
+}  // namespace
+
 void RigidLayer::Impl::gather_contacts() {
   contacts.clear();
   // Refresh the persistent manifolds at the current poses (after the last substep's integration), then read the
@@ -162,6 +202,13 @@ void RigidLayer::Impl::gather_contacts() {
       contacts.push_back(contact);
     }
   }
+  SensingContacts sensing(proxy.get(), settings.contact_report_distance_m, contacts);
+  for (const auto& mesh : meshes)
+    if (mesh->role == MeshRole::sensing) {
+      sensing.mesh_id = mesh->object->getUserIndex();
+      sensing.labels = &mesh->labels;
+      world->contactPairTest(proxy.get(), mesh->object.get(), sensing);
+    }
   // Manifold order follows Bullet's pair cache; sort so the report is a function of the geometry alone.
   std::sort(contacts.begin(), contacts.end(), [](const RigidContact& a, const RigidContact& b) {
     if (a.mesh != b.mesh) return a.mesh < b.mesh;
@@ -286,8 +333,11 @@ std::int32_t RigidLayer::add_static_mesh(const eti::geometry::MeshData& data, Me
   int flags = btCollisionObject::CF_STATIC_OBJECT;
   if (role == MeshRole::sensing) flags |= btCollisionObject::CF_NO_CONTACT_RESPONSE;
   mesh->object->setCollisionFlags(flags);
-  impl_->world->addCollisionObject(mesh->object.get(), btBroadphaseProxy::StaticFilter,
-                                   btBroadphaseProxy::AllFilter ^ btBroadphaseProxy::StaticFilter);
+  // Sensing meshes take no part in the proxy's dynamics: mask 0 keeps them out of every broadphase pair, so Bullet's
+  // substeps never run their narrowphase (the big soft-tissue meshes around the blade cost most of the rigid layer);
+  // gather_contacts queries them once per step instead. Ray casts filter by user index and still see them.
+  const int mask = role == MeshRole::sensing ? 0 : btBroadphaseProxy::AllFilter ^ btBroadphaseProxy::StaticFilter;
+  impl_->world->addCollisionObject(mesh->object.get(), btBroadphaseProxy::StaticFilter, mask);
   impl_->meshes.push_back(std::move(mesh));
   return id;
 }
