@@ -2,16 +2,21 @@
 // reproduces the rest anatomy; an opened jaw changes the picture in the mouth and little elsewhere; the ETT is drawn
 // along its particles (a bent tube's pixels follow the bend, not the chord); saliva particles appear when active.
 #include <gtest/gtest.h>
+#include <hdf5.h>
 
 #include <cmath>
+#include <opencv2/imgcodecs.hpp>
 #include <string>
 
 #include "eti/airway/scene.hpp"
 #include "eti/common/error.hpp"
+#include "eti/common/h5.hpp"
+#include "eti/replay/render_trial.hpp"
 #include "eti/replay/state_meshes.hpp"
 #include "eti/replay/trial_scene.hpp"
 #include "eti/schema/scene.hpp"
 #include "eti/sim/step.hpp"
+#include "trial_log_fixture.hpp"
 
 namespace eti::render {
 namespace {
@@ -234,6 +239,69 @@ TEST(StateRender, AStateOfAnotherSceneIsAnError) {
   Renderer renderer(*context, kWidth, kHeight);
   const TrialScene trial_scene(trial, renderer, 0.003, &states);
   EXPECT_THROW(trial_scene.frame_scene(0), Error);
+}
+// One state for every frame.
+class SameState : public StateSource {
+ public:
+  explicit SameState(sim::State state) : state_(std::move(state)) {}
+  const sim::State& state_at(size_t) override { return state_; }
+
+ private:
+  sim::State state_;
+};
+
+TEST(StateRender, RenderTrialOpensTheSourceOnlyForADrawableAnatomy) {
+  test::TempDir dir;
+  test::write_minimal_trial_log(dir / "minimal.h5");
+  int opened = 0;
+  const std::string text = scene_text(false);
+  const airway::AirwayScene scene = airway::build_airway_scene(schema::parse_scene(text, "term-coarse"));
+  sim::State open = sim::initial_state(scene.model);
+  airway::Controls controls;
+  controls.jaw_opening_rad = 0.45;
+  for (int i = 0; i < 20; ++i) sim::step(scene.model, open, airway::make_step_inputs(scene, open, controls, {}));
+  RenderOptions options;
+  options.width = 160;
+  options.height = 120;
+  options.view = ViewKind::xsec;
+  options.overlays = parse_overlay_toggles("none");
+  options.from_s = options.to_s = 1.0;
+  options.mesh_cell_m = 0.003;
+  options.states = [&](const std::filesystem::path&) -> std::unique_ptr<StateSource> {
+    ++opened;
+    return std::make_unique<SameState>(open);
+  };
+  options.output = dir / "minimal";
+  render_trial(dir / "minimal.h5", options);
+  EXPECT_EQ(opened, 0) << "a log whose anatomy is not drawn was re-simulated";
+
+  // The minimal log with the term-coarse scene text: the source opens once and its state is what is drawn.
+  test::write_minimal_trial_log(dir / "coarse.h5");
+  {
+    const h5::Handle file = h5::open_file_write(dir / "coarse.h5");
+    H5Ldelete(file.get(), "scene/text", H5P_DEFAULT);
+    h5::write_string_dataset(file.get(), "scene/text", text);
+  }
+  options.output = dir / "state";
+  render_trial(dir / "coarse.h5", options);
+  EXPECT_EQ(opened, 1);
+  RenderOptions log_only = options;
+  log_only.states = nullptr;
+  log_only.output = dir / "log";
+  render_trial(dir / "coarse.h5", log_only);
+  const cv::Mat drawn = cv::imread((dir / "state" / "frame_000000.png").string());
+  const cv::Mat from_log = cv::imread((dir / "log" / "frame_000000.png").string());
+  ASSERT_FALSE(drawn.empty());
+  ASSERT_EQ(drawn.size, from_log.size);
+  cv::Mat difference;
+  cv::absdiff(drawn, from_log, difference);
+  int changed = 0;
+  for (int y = 0; y < difference.rows; ++y)
+    for (int x = 0; x < difference.cols; ++x) {
+      const cv::Vec3b d = difference.at<cv::Vec3b>(y, x);
+      changed += std::max({d[0], d[1], d[2]}) > 25 ? 1 : 0;
+    }
+  EXPECT_GT(changed, 160 * 120 / 100) << "the opened jaw's state is not what was drawn";
 }
 }  // namespace
 }  // namespace eti::render
