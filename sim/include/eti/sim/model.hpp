@@ -191,9 +191,9 @@ struct SolverSettings {
   InvertedClusterPolicy inverted_clusters = InvertedClusterPolicy::fail;
   /// Cluster rotations by Newton steps (converge in ~2 iterations to the exact polar rotation) instead of the plain
   /// Mueller et al. 2016 iteration, which stops at its 20-iteration cap short of it on long or flat clusters (94 % of
-  /// the ETI scene's fits). Off by default for now: the ETI scene's tube was calibrated with the plain iteration (its
-  /// esophageal-push test fails with exact rotations until it is re-tuned); it cuts the scene's cluster time ~2x.
-  bool exact_cluster_rotation = false;
+  /// the ETI scene's fits). On by default: with it term-default's constraint phase takes 12.1 ms/frame instead of
+  /// 19.2 at one thread, and the scene's tests (the ETT's pushes and sag included) pass unchanged.
+  bool exact_cluster_rotation = true;
 };
 
 /// The compiled scene. Built only by ModelBuilder::build(), which validates everything and precomputes the solver's
