@@ -69,10 +69,17 @@ PushResult push_ett_toward(const AirwayScene& scene, bool airway) {
   return result;
 }
 
-// Disabled: not yet reliable. Pushed blind along the straight line to the trachea the tip reaches the glottis and
-// then catches on its posterior side: depending on the aim (1, 2, 3 mm anterior of the box centre) and on the last
-// digits of the compliance it ends in the trachea or slides back out. Needs the blade lifting the epiglottis in the
-// script, or the tube's Magill curve as its rest shape (see the session report).
+// Disabled: the tube does not fit the path. Measured on term-coarse (head 30 deg, jaw open; mm, table frame, +z
+// anterior): the straight line from the lips to the box crosses the glottis plane at z 17.8, above the anterior
+// commissure (17.0); between x 17 and -16 it runs up to 5 mm inside the tissue above the pharynx, so the tip stalls
+// at (14, 17) for 20 frames while the connector advances 20 mm, then springs 19 mm in one frame and ends 4-5 mm
+// posterior of the vocal processes, outside the lumen. No smooth arc does better: over circles tangent to the
+// trachea at the glottis (radius 40-300 mm, +-1 mm) the best keeps its centreline 0.8 mm from the ETT's collision
+// SDF, but the tube's collision radius is 2.85 mm (ring 1.85 + particle 1.0; the real tube's 2.15). The narrowest
+// places are the laryngeal inlet (the larynx rises 4 mm from the inlet to the glottis, an S-bend after the pharynx)
+// and the tongue base. The SDF is rigid on its bone, so a blade lifting the tongue or epiglottis does not open it;
+// a curved (styletted) rest shape alone does not either. Needs the anatomy's laryngeal axis lined up in the sniffing
+// position, or the ETT's body SDF following the deformed tissue, or a thinner ring (radius OD/2 - particle radius).
 TEST(AirwayEtt, DISABLED_PushedAlongTheAirwayAxisTheTubeEndsInTheTrachea) {
   const PushResult result = push_ett_toward(testing::coarse_term_scene(), true);
   ASSERT_TRUE(result.solver_ok);
