@@ -10,6 +10,7 @@
 
 #include "eti/common/error.hpp"
 #include "eti/common/h5.hpp"
+#include "eti/recorder/logged_inputs.hpp"
 #include "eti/recorder/state_serialization.hpp"
 #include "eti/schema/trial_log.hpp"
 
@@ -62,7 +63,6 @@ LoggedTrial read_logged_trial(const std::filesystem::path& path, const Simulatio
   const auto hashes = h5::read_dataset<std::uint64_t>(root, "frames/state_hash");
   const size_t frame_count = std::min({ticks.size(), times.size(), hashes.size()});
   log.frames.resize(frame_count);
-  log.consumed.resize(frame_count);
   for (size_t i = 0; i < frame_count; ++i) {
     if (ticks[i] != static_cast<std::int64_t>(i))
       throw Error(fmt::format("{}: frames/tick[{}] is {}, not {}", path.string(), i, ticks[i], i));
@@ -71,54 +71,9 @@ LoggedTrial read_logged_trial(const std::filesystem::path& path, const Simulatio
     log.frames[i].state_hash = hashes[i];
   }
 
-  h5::Handle inputs = h5::open_group(root, "inputs");
-  for (const std::string& id : h5::list_children(inputs.get())) {
-    const std::string group_path = "inputs/" + id;
-    h5::Handle group = h5::open_group(root, group_path);
-    SensorInfo info{
-        id, h5::read_string_attribute(group.get(), "kind"), h5::read_double_attribute(group.get(), "rate_hz"), {}};
-    const auto device = h5::read_dataset<double>(root, group_path + "/device_time_s");
-    const auto receive = h5::read_dataset<double>(root, group_path + "/receive_time_s");
-    const auto sim_tick = h5::read_dataset<std::int64_t>(root, group_path + "/sim_tick");
-    const auto position = h5::read_dataset<double>(root, group_path + "/position_m");
-    const auto orientation = h5::read_dataset<double>(root, group_path + "/orientation_wxyz");
-    std::vector<double> activation;
-    size_t width = 0;
-    if (h5::exists(root, group_path + "/activation")) {
-      std::vector<hsize_t> shape;
-      activation = h5::read_dataset<double>(root, group_path + "/activation", &shape);
-      width = shape.size() == 2 ? shape[1] : 0;
-      std::string names = h5::has_attribute(group.get(), "activation_names")
-                              ? h5::read_string_attribute(group.get(), "activation_names")
-                              : "";
-      for (size_t start = 0; start <= names.size() && !names.empty();) {
-        const size_t comma = std::min(names.find(',', start), names.size());
-        info.activation_names.push_back(names.substr(start, comma - start));
-        start = comma + 1;
-      }
-      info.activation_names.resize(width, "activation");
-    }
-    const size_t sensor = log.sensors.size();
-    const size_t samples = std::min({device.size(), receive.size(), sim_tick.size(), position.size() / 3,
-                                     orientation.size() / 4, width ? activation.size() / width : device.size()});
-    for (size_t i = 0; i < samples; ++i) {
-      if (sim_tick[i] < 0 || static_cast<size_t>(sim_tick[i]) >= frame_count) continue;  // the frame in flight
-      SensorSample s;
-      s.sensor = sensor;
-      s.device_time_s = device[i];
-      s.receive_time_s = receive[i];
-      s.sim_tick = sim_tick[i];
-      std::copy_n(position.begin() + 3 * i, 3, s.position_m.begin());
-      std::copy_n(orientation.begin() + 4 * i, 4, s.orientation_wxyz.begin());
-      s.activation.assign(activation.begin() + width * i, activation.begin() + width * (i + 1));
-      auto& slot = log.consumed[s.sim_tick];
-      if (!slot.empty() && slot.back().first == sensor)
-        slot.back().second = std::move(s);
-      else
-        slot.emplace_back(sensor, std::move(s));
-    }
-    log.sensors.push_back(std::move(info));
-  }
+  LoggedInputs inputs = read_logged_inputs(root, frame_count);
+  log.sensors = std::move(inputs.sensors);
+  log.consumed = std::move(inputs.consumed);
 
   if (simulation.has_controls()) {
     const auto head = h5::read_dataset<double>(root, "frames/controls/head_angle_rad");
