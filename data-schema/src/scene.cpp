@@ -196,7 +196,15 @@ SceneDescription parse_scene(std::string_view json_text, std::string_view origin
 
   if (root.has("haptics")) {
     ObjectReader reader = root.child("haptics");
-    scene.haptics = Haptics{reader.text("device", true), reader.number("rate_hz", 1000.0, 100.0, 10000.0)};
+    scene.haptics = Haptics{reader.text("device", true), reader.number("rate_hz", 1000.0, 100.0, 10000.0), {}};
+    if (reader.has("tissue_stiffness_N_per_m")) {
+      ObjectReader stiffness = reader.child("tissue_stiffness_N_per_m");
+      TissueStiffness& mu = scene.haptics->tissue_stiffness;
+      mu.body_N_per_m = stiffness.number("body", mu.body_N_per_m, 0.0, 1e5);
+      mu.tongue_N_per_m = stiffness.number("tongue", mu.tongue_N_per_m, 0.0, 1e5);
+      mu.epiglottis_N_per_m = stiffness.number("epiglottis", mu.epiglottis_N_per_m, 0.0, 1e5);
+      stiffness.finish();
+    }
     reader.finish();
   }
 

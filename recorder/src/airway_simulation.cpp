@@ -43,9 +43,13 @@ enum Probe {
   rigid_probe_count
 };
 
-// Soft-tissue stiffness mu of eq. 3.2 per tissue type (N/m). The scene description has no per-tissue stiffness
-// yet, so these are ours: the tongue and body tissue soft, the epiglottis (cartilage) stiffer.
-constexpr double kTissueStiffness_N_per_m[] = {150.0, 100.0, 300.0};  // body tissue, tongue, epiglottis
+// Soft-tissue stiffness mu of eq. 3.2 per tissue type (N/m), in particle_tissues' order: body tissue, tongue,
+// epiglottis; from the scene's haptics block (its defaults when the scene has none).
+std::vector<double> tissue_stiffness_N_per_m(const schema::SceneDescription& description) {
+  const schema::TissueStiffness mu =
+      description.haptics ? description.haptics->tissue_stiffness : schema::TissueStiffness{};
+  return {mu.body_N_per_m, mu.tongue_N_per_m, mu.epiglottis_N_per_m};
+}
 
 using Clock = std::chrono::steady_clock;
 double seconds_since(Clock::time_point start) { return std::chrono::duration<double>(Clock::now() - start).count(); }
@@ -84,8 +88,7 @@ class FrameHapticDevice final : public interaction::HapticDevice {
 struct RigidPath {
   RigidPath(const airway::AirwayScene& scene, const sim::State& state)
       : interaction(scene, state),
-        soft(particle_tissues(scene, state),
-             std::vector<double>(std::begin(kTissueStiffness_N_per_m), std::end(kTissueStiffness_N_per_m)),
+        soft(particle_tissues(scene, state), tissue_stiffness_N_per_m(scene.description),
              sorted(scene.shapes.blade_capsules)),
         haptics(device, {}, 1.0 / (scene.description.haptics ? scene.description.haptics->rate_hz : 1000.0)) {
     soft.reset_rest_positions(state.positions_m);

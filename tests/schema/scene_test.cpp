@@ -83,5 +83,27 @@ TEST(Scene, MalformedScenesGiveOneLineErrors) {
   scene["probes"].push_back("xray");
   EXPECT_NE(error_of(scene.dump()).find("scene key 'probes' holds \"xray\""), std::string::npos);
 }
+TEST(Scene, HapticTissueStiffnessIsReadWithDefaultsAndLimits) {
+  json scene = default_scene();
+  ASSERT_TRUE(scene.contains("haptics"));
+  scene["haptics"].erase("tissue_stiffness_N_per_m");
+  const schema::SceneDescription defaults = schema::parse_scene(scene.dump(), "s.json");
+  ASSERT_TRUE(defaults.haptics);
+  EXPECT_EQ(defaults.haptics->tissue_stiffness.body_N_per_m, 150.0);
+  EXPECT_EQ(defaults.haptics->tissue_stiffness.tongue_N_per_m, 100.0);
+  EXPECT_EQ(defaults.haptics->tissue_stiffness.epiglottis_N_per_m, 300.0);
+
+  scene["haptics"]["tissue_stiffness_N_per_m"] = {{"body", 210.5}, {"epiglottis", 0.0}};
+  const schema::SceneDescription read = schema::parse_scene(scene.dump(), "s.json");
+  EXPECT_EQ(read.haptics->tissue_stiffness.body_N_per_m, 210.5);
+  EXPECT_EQ(read.haptics->tissue_stiffness.tongue_N_per_m, 100.0);  // absent: the default
+  EXPECT_EQ(read.haptics->tissue_stiffness.epiglottis_N_per_m, 0.0);
+
+  scene["haptics"]["tissue_stiffness_N_per_m"] = {{"tongue", -1.0}};
+  EXPECT_EQ(error_of(scene.dump()),
+            "s.json: scene key 'haptics.tissue_stiffness_N_per_m.tongue' is -1, outside [0, 100000]");
+  scene["haptics"]["tissue_stiffness_N_per_m"] = {{"lips", 10.0}};
+  EXPECT_EQ(error_of(scene.dump()), "s.json: scene key 'haptics.tissue_stiffness_N_per_m.lips' is not a known key");
+}
 }  // namespace
 }  // namespace eti

@@ -50,9 +50,18 @@ struct SuctionCatheter {
   std::string sensor;
 };
 
+/// Soft-tissue stiffness mu of the haptic soft force (seed eq. 3.2) per tissue type, N/m: the force per metre that a
+/// contacting particle of that tissue is pushed from its rest position.
+struct TissueStiffness {
+  double body_N_per_m = 150.0;        // face, oral cavity, pharynx and larynx walls
+  double tongue_N_per_m = 100.0;      // the softest
+  double epiglottis_N_per_m = 300.0;  // cartilage: stiffer
+};
+
 struct Haptics {
   std::string device;  // logging (offline) | the name of a device driver
   double rate_hz = 1000.0;
+  TissueStiffness tissue_stiffness;
 };
 
 /// How finely the soft bodies are sampled (never what is built: the same bodies, constraints and shapes at any
