@@ -123,6 +123,33 @@ struct TriangleRayCallback : btCollisionWorld::ClosestRayResultCallback {
 }  // namespace
 
 namespace {
+// One Bullet contact point of the proxy against a static mesh, as the layer reports it (normal from the mesh towards
+// the proxy, unit length; the triangle's structure label when the mesh has labels).
+RigidContact to_rigid_contact(const btManifoldPoint& point, bool proxy_first, int mesh_id,
+                              const std::vector<std::int32_t>& labels) {
+  RigidContact contact;
+  contact.mesh = mesh_id;
+  contact.distance_m = point.getDistance();
+  // normalWorldOnB points from B towards A.
+  if (proxy_first) {
+    contact.capsule = point.m_index0;
+    contact.triangle = point.m_index1;
+    contact.point_on_proxy_m = to_eigen(point.getPositionWorldOnA());
+    contact.point_on_mesh_m = to_eigen(point.getPositionWorldOnB());
+    contact.normal = to_eigen(point.m_normalWorldOnB);
+  } else {
+    contact.capsule = point.m_index1;
+    contact.triangle = point.m_index0;
+    contact.point_on_proxy_m = to_eigen(point.getPositionWorldOnB());
+    contact.point_on_mesh_m = to_eigen(point.getPositionWorldOnA());
+    contact.normal = -to_eigen(point.m_normalWorldOnB);
+  }
+  if (contact.triangle >= 0 && static_cast<std::size_t>(contact.triangle) < labels.size())
+    contact.label = labels[static_cast<std::size_t>(contact.triangle)];
+  if (contact.normal.squaredNorm() > 0.0) contact.normal.normalize();
+  return contact;
+}
+
 // The proxy's points against one sensing mesh, from a one-off pair query (no persistent manifold).
 struct SensingContacts : btCollisionWorld::ContactResultCallback {
   SensingContacts(const btCollisionObject* proxy_object, double report_distance_m, std::vector<RigidContact>& out)
@@ -136,27 +163,9 @@ struct SensingContacts : btCollisionWorld::ContactResultCallback {
   btScalar addSingleResult(btManifoldPoint& point, const btCollisionObjectWrapper* first, int, int,
                            const btCollisionObjectWrapper*, int, int) override {
     if (point.getDistance() > m_closestDistanceThreshold) return 0;
-    const bool proxy_first = first->getCollisionObject() == proxy;
-    RigidContact contact;
-    contact.mesh = mesh_id;
-    contact.distance_m = point.getDistance();
-    if (proxy_first) {
-      contact.capsule = point.m_index0;
-      contact.triangle = point.m_index1;
-      contact.point_on_proxy_m = to_eigen(point.getPositionWorldOnA());
-      contact.point_on_mesh_m = to_eigen(point.getPositionWorldOnB());
-      contact.normal = to_eigen(point.m_normalWorldOnB);
-    } else {
-      contact.capsule = point.m_index1;
-      contact.triangle = point.m_index0;
-      contact.point_on_proxy_m = to_eigen(point.getPositionWorldOnB());
-      contact.point_on_mesh_m = to_eigen(point.getPositionWorldOnA());
-      contact.normal = -to_eigen(point.m_normalWorldOnB);
-    }
-    if (labels && contact.triangle >= 0 && static_cast<std::size_t>(contact.triangle) < labels->size())
-      contact.label = (*labels)[static_cast<std::size_t>(contact.triangle)];
-    if (contact.normal.squaredNorm() > 0.0) contact.normal.normalize();
-    contacts.push_back(contact);
+    static const std::vector<std::int32_t> no_labels;
+    contacts.push_back(
+        to_rigid_contact(point, first->getCollisionObject() == proxy, mesh_id, labels ? *labels : no_labels));
     return 0;
   }
 };
@@ -179,27 +188,7 @@ void RigidLayer::Impl::gather_contacts() {
     for (int p = 0; p < manifold.getNumContacts(); ++p) {
       const btManifoldPoint& point = manifold.getContactPoint(p);
       if (point.getDistance() > settings.contact_report_distance_m) continue;
-      RigidContact contact;
-      contact.mesh = mesh_id;
-      contact.distance_m = point.getDistance();
-      // normalWorldOnB points from B towards A.
-      if (proxy_first) {
-        contact.capsule = point.m_index0;
-        contact.triangle = point.m_index1;
-        contact.point_on_proxy_m = to_eigen(point.getPositionWorldOnA());
-        contact.point_on_mesh_m = to_eigen(point.getPositionWorldOnB());
-        contact.normal = to_eigen(point.m_normalWorldOnB);
-      } else {
-        contact.capsule = point.m_index1;
-        contact.triangle = point.m_index0;
-        contact.point_on_proxy_m = to_eigen(point.getPositionWorldOnB());
-        contact.point_on_mesh_m = to_eigen(point.getPositionWorldOnA());
-        contact.normal = -to_eigen(point.m_normalWorldOnB);
-      }
-      if (contact.triangle >= 0 && static_cast<std::size_t>(contact.triangle) < mesh.labels.size())
-        contact.label = mesh.labels[static_cast<std::size_t>(contact.triangle)];
-      if (contact.normal.squaredNorm() > 0.0) contact.normal.normalize();
-      contacts.push_back(contact);
+      contacts.push_back(to_rigid_contact(point, proxy_first, mesh_id, mesh.labels));
     }
   }
   SensingContacts sensing(proxy.get(), settings.contact_report_distance_m, contacts);
