@@ -1,10 +1,10 @@
 // eti bench scene-settings: the ETI scene's error against run time over solver settings (substeps x iterations), for
 // choosing its defaults from data (issue #4, deliverable 3). Every setting runs the same scripted start of a trial
 // (jaw opening and head elevation over the first second, then held; the ETT hanging from its connector under
-// gravity) and is compared with a reference run at many substeps, where the XPBD parts (the tube's stretch and
-// bending) have converged. The PBD parts (tissue and tongue clusters, seed semantics) stiffen with substeps x
-// iterations by design, so their difference from the reference is a measure of how the setting changes the tissue,
-// not an error to drive to zero.
+// gravity) and is compared with a reference run at many substeps (the tube's strain shrinks towards it; its tip
+// position does not separate the settings, being mostly the hanging swing of the first frames). The PBD parts (tissue
+// and tongue clusters, seed semantics) stiffen with substeps x iterations by design, so their difference from the
+// reference is a measure of how the setting changes the tissue, not an error to drive to zero.
 #include <fmt/format.h>
 #include <fmt/ranges.h>
 
@@ -252,7 +252,7 @@ const eti::cli::Registration registration("bench scene-settings", [](CLI::App& r
       "scene-settings", "The ETI scene's error against run time over substeps x iterations (choose its defaults)");
   command->add_option("--scene", options->scene, "built-in scene name or path");
   command->add_option("--settings", options->settings, "settings to compare, SUBSTEPSxITERATIONS");
-  command->add_option("--reference", options->reference, "the converged reference setting");
+  command->add_option("--reference", options->reference, "the reference setting (many substeps)");
   command->add_option("--frames", options->frames, "frames per run")->check(CLI::Range(kCheckpointEvery, 100000));
   command->add_option("--threads", options->threads, "threads")->check(CLI::PositiveNumber);
   command->add_flag("!--no-saliva", options->saliva, "run without saliva");
