@@ -495,19 +495,25 @@ std::vector<int> check_inputs(const Eigen::MatrixXd& x, const std::vector<int>& 
   if (!x.allFinite()) throw FitError("non-finite value in the design");
   return counts;
 }
+// Checks the inputs and points a problem at them (prepare() standardizes the design); `counts` gets the number of
+// observations per score level.
+Problem checked_problem(const Eigen::MatrixXd& x, const std::vector<int>& category, int levels,
+                        const std::vector<int>& cluster, std::vector<int>* counts) {
+  Problem pr;
+  *counts = check_inputs(x, category, levels, cluster, &pr.clusters);
+  pr.category = &category;
+  pr.cluster = &cluster;
+  pr.levels = levels;
+  return pr;
+}
 }  // namespace
 
 OrdinalFit fit_ordinal(const Eigen::MatrixXd& x, const std::vector<int>& category, int levels,
                        const std::vector<int>& cluster, const FitOptions& options) {
   const Index n = x.rows(), p = x.cols();
   const int k1 = levels - 1;
-  int clusters = 0;
-  const std::vector<int> counts = check_inputs(x, category, levels, cluster, &clusters);
-  Problem pr;
-  pr.category = &category;
-  pr.cluster = &cluster;
-  pr.levels = levels;
-  pr.clusters = clusters;
+  std::vector<int> counts;
+  Problem pr = checked_problem(x, category, levels, cluster, &counts);
   VectorXd theta = prepare(pr, x, counts, options);
   double ll = 0;
   const int iterations = newton(pr, theta, &ll, options);
@@ -537,9 +543,9 @@ OrdinalFit fit_ordinal(const Eigen::MatrixXd& x, const std::vector<int>& categor
       const MatrixXd scores = cluster_scores(pr, theta);
       meat = scores.transpose() * scores;
       if (options.covariance == Covariance::cr1) {
-        if (clusters < 2 || n <= pr.q())
+        if (pr.clusters < 2 || n <= pr.q())
           throw FitError("CR1 needs at least two clusters and more trials than parameters");
-        meat *= static_cast<double>(clusters) / (clusters - 1) * static_cast<double>(n - 1) /
+        meat *= static_cast<double>(pr.clusters) / (pr.clusters - 1) * static_cast<double>(n - 1) /
                 static_cast<double>(n - pr.q());
       }
     }
@@ -557,13 +563,8 @@ std::vector<std::optional<Eigen::VectorXd>> leave_one_cluster_out(const Eigen::M
                                                                   const std::vector<int>& category, int levels,
                                                                   const std::vector<int>& cluster,
                                                                   const OrdinalFit& full_fit) {
-  int clusters = 0;
-  const std::vector<int> counts = check_inputs(x, category, levels, cluster, &clusters);
-  Problem pr;
-  pr.category = &category;
-  pr.cluster = &cluster;
-  pr.levels = levels;
-  pr.clusters = clusters;
+  std::vector<int> counts;
+  Problem pr = checked_problem(x, category, levels, cluster, &counts);
   FitOptions options;
   const VectorXd start = full_fit.parameters();
   options.start = &start;
@@ -576,13 +577,13 @@ std::vector<std::optional<Eigen::VectorXd>> leave_one_cluster_out(const Eigen::M
   MatrixXd info_full;
   const double ll_full = evaluate(pr, theta_full);
   derivatives(pr, theta_full, &gradient_full, &info_full);
-  std::vector<std::optional<VectorXd>> estimates(static_cast<std::size_t>(clusters));
-  std::vector<std::vector<Index>> members(static_cast<std::size_t>(clusters));
+  std::vector<std::optional<VectorXd>> estimates(static_cast<std::size_t>(pr.clusters));
+  std::vector<std::vector<Index>> members(static_cast<std::size_t>(pr.clusters));
   for (Index i = 0; i < n; ++i) members[static_cast<std::size_t>(cluster[static_cast<std::size_t>(i)])].push_back(i);
 
     // Folds are independent; each writes only its own slot, so the result does not depend on the schedule.
 #pragma omp parallel for schedule(dynamic)
-  for (int g = 0; g < clusters; ++g) {
+  for (int g = 0; g < pr.clusters; ++g) {
     const auto& held_out = members[static_cast<std::size_t>(g)];
     std::vector<int> fold_counts = counts;
     for (Index i : held_out) --fold_counts[static_cast<std::size_t>(category[static_cast<std::size_t>(i)])];
