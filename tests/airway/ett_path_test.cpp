@@ -11,16 +11,22 @@ namespace eti::airway {
 namespace {
 using Eigen::Vector3d;
 
+constexpr double kMaxSteer_m = 0.02;
+
 struct PushResult {
   TubeOutcome outcome = TubeOutcome::outside;
   double tip_to_target_m = 0.0;
-  double worst_sag_m = 0.0;  // largest distance of a ring centre from the connector's line while pushing
+  double worst_sag_m = 0.0;          // largest distance of a ring centre from the connector's line while pushing
+  double worst_strain = 0.0;         // largest |L / L0 - 1| of the tube's centre line while pushing
+  double worst_steer_m = 0.0;        // largest sideways offset the hand gave the connector
+  double tip_below_glottis_m = 0.0;  // caudal distance of the tip past the glottis centre (table frame)
   bool solver_ok = false;
 };
 
-// Head extended (sniffing position, where the oral, pharyngeal and laryngeal axes line up) and the jaw open; the
-// connector is pushed at 5 cm/s along the straight line from 5 mm outside the lips to the target box's centre, the
-// tube along that line, then held for a quarter of a second.
+// Head extended (sniffing position) and the jaw open; the tip is driven at 5 cm/s along the straight line from 5 mm
+// outside the lips to the target box's centre, then held for a quarter of a second. The tube is a 12 cm cantilever
+// held at its connector: its tip sags 5-9 mm under its own weight, so the hand steers as an operator does by sight,
+// moving the connector sideways (integral control on the tip's distance from the line, at most 20 mm).
 PushResult push_ett_toward(const AirwayScene& scene, bool airway) {
   const Controls controls{30.0 * std::numbers::pi / 180.0, scene.limits.jaw_opening.max_rad, 0.0};
   sim::State state = sim::initial_state(scene.model);
@@ -29,73 +35,91 @@ PushResult push_ett_toward(const AirwayScene& scene, bool airway) {
   if (!testing::run(scene, state, 30, still)) return result;
   const Landmarks marks = current_landmarks(scene, state);
   const Vector3d target = airway ? marks.airway_box.pose.position : marks.esophagus_box.pose.position;
-  // Aimed 1 mm anterior (+z, the table frame's up) of the box centre: the straight line to the centre itself grazes
-  // the posterior glottis, where the tip can catch and slide into the esophagus inlet (so it does at 2 mm: the
-  // outcome at the glottis is sensitive to the aim, as it is for people; 1 and 3 mm reach the trachea).
-  const Vector3d aim = target + (airway ? 0.001 : 0.0) * Vector3d::UnitZ();
-  const Vector3d direction = (aim - marks.mouth_entry_m).normalized();
+  const Vector3d direction = (target - marks.mouth_entry_m).normalized();
   const Vector3d start_tip = marks.mouth_entry_m - 0.005 * direction;
   const double travel_m = (target - start_tip).norm();
-  const double tube_m = (scene.bodies.ett.count / 3 - 1) * scene.ett->particle_spacing_m;
+  const int rings = scene.bodies.ett.count / 3;
+  const double tube_m = (rings - 1) * scene.ett->particle_spacing_m;
   const double per_frame_m = 0.05 * scene.model.settings.frame_dt_s;
   const int push_frames = static_cast<int>(std::ceil(travel_m / per_frame_m));
+  Vector3d steer = Vector3d::Zero();
   const auto connector_at = [&](double advanced_m) {
     Pose pose;
     pose.orientation = Eigen::Quaterniond::FromTwoVectors(Vector3d::UnitX(), direction);
-    pose.position = start_tip + std::min(advanced_m, travel_m) * direction - tube_m * direction;
+    pose.position = start_tip + std::min(advanced_m, travel_m) * direction - tube_m * direction + steer;
     return pose;
   };
+  const auto ring_centre = [&](const std::vector<Vector3d>& positions, std::int32_t r) {
+    Vector3d centre = Vector3d::Zero();
+    for (int k = 0; k < 3; ++k) centre += positions[static_cast<std::size_t>(scene.bodies.ett.first + 3 * r + k)];
+    return Vector3d(centre / 3.0);
+  };
+  const auto centre_line_m = [&](const std::vector<Vector3d>& positions) {
+    double length = 0.0;
+    for (std::int32_t r = 0; r + 1 < rings; ++r)
+      length += (ring_centre(positions, r + 1) - ring_centre(positions, r)).norm();
+    return length;
+  };
+  const double rest_length_m = centre_line_m(scene.model.rest_positions_m);
+  int frame = 0;
   const auto drive = [&](int f) {
+    frame = std::min(f + 1, push_frames);
     InstrumentPoses tools;
-    tools.ett_connector = connector_at(f * per_frame_m);
+    tools.ett_connector = connector_at(frame * per_frame_m);
     return std::pair{controls, tools};
   };
   place_ett(scene, state, connector_at(0.0));  // in the hand, outside the lips
-  const auto track_sag = [&](const sim::State& s) {
+  const auto after_each = [&](const sim::State& s) {
     const Pose connector = s.frame_poses[static_cast<std::size_t>(scene.frames.ett_connector)];
-    for (std::int32_t r = 0; r < scene.bodies.ett.count / 3; ++r) {
-      Vector3d centre = Vector3d::Zero();
-      for (int k = 0; k < 3; ++k) centre += s.positions_m[static_cast<std::size_t>(scene.bodies.ett.first + 3 * r + k)];
-      const Vector3d local = connector.inverse_apply(centre / 3.0);
+    for (std::int32_t r = 0; r < rings; ++r) {
+      const Vector3d local = connector.inverse_apply(ring_centre(s.positions_m, r));
       result.worst_sag_m = std::max(result.worst_sag_m, std::hypot(local.y(), local.z()));
     }
+    result.worst_strain = std::max(result.worst_strain, std::abs(centre_line_m(s.positions_m) / rest_length_m - 1.0));
+    // The hand: the tip's sideways distance from where it should be on the line, integrated.
+    const Vector3d wanted = start_tip + std::min(frame * per_frame_m, travel_m) * direction;
+    Vector3d miss = wanted - ett_tip(scene, s);
+    miss -= miss.dot(direction) * direction;
+    Vector3d change = 0.1 * miss;  // at most 0.2 mm a frame (12 mm/s): a hand, not a jolt
+    if (change.norm() > 2e-4) change *= 2e-4 / change.norm();
+    steer += change;
+    if (steer.norm() > kMaxSteer_m) steer *= kMaxSteer_m / steer.norm();
+    result.worst_steer_m = std::max(result.worst_steer_m, steer.norm());
   };
-  if (!testing::run(
-          scene, state, push_frames + 15, [&](int f) { return drive(std::min(f + 1, push_frames)); }, track_sag))
-    return result;
+  if (!testing::run(scene, state, push_frames + 15, drive, after_each)) return result;
   result.solver_ok = true;
   result.outcome = ett_outcome(scene, state);
   result.tip_to_target_m = (ett_tip(scene, state) - target).norm();
+  const Pose& table = state.frame_poses[static_cast<std::size_t>(scene.frames.table)];
+  result.tip_below_glottis_m = marks.glottis_center_m.x() - table.inverse_apply(ett_tip(scene, state)).x();
   return result;
 }
 
-// Disabled: the tube does not fit the path. Measured on term-coarse (head 30 deg, jaw open; mm, table frame, +z
-// anterior): the straight line from the lips to the box crosses the glottis plane at z 17.8, above the anterior
-// commissure (17.0); between x 17 and -16 it runs up to 5 mm inside the tissue above the pharynx, so the tip stalls
-// at (14, 17) for 20 frames while the connector advances 20 mm, then springs 19 mm in one frame and ends 4-5 mm
-// posterior of the vocal processes, outside the lumen. No smooth arc does better: over circles tangent to the
-// trachea at the glottis (radius 40-300 mm, +-1 mm) the best keeps its centreline 0.8 mm from the ETT's collision
-// SDF, but the tube's collision radius is 2.85 mm (ring 1.85 + particle 1.0; the real tube's 2.15). The narrowest
-// places are the laryngeal inlet (the larynx rises 4 mm from the inlet to the glottis, an S-bend after the pharynx)
-// and the tongue base. The SDF is rigid on its bone, so a blade lifting the tongue or epiglottis does not open it;
-// a curved (styletted) rest shape alone does not either. Needs the anatomy's laryngeal axis lined up in the sniffing
-// position, or the ETT's body SDF following the deformed tissue, or a thinner ring (radius OD/2 - particle radius).
-TEST(AirwayEtt, DISABLED_PushedAlongTheAirwayAxisTheTubeEndsInTheTrachea) {
+void print(const char* name, const PushResult& r) {
+  std::printf(
+      "%s push: outcome %s, tip %.2f mm from the box centre, %.2f mm below the glottis; worst sag %.2f mm, "
+      "strain %.2e, steer %.2f mm\n",
+      name, outcome_name(r.outcome), 1e3 * r.tip_to_target_m, 1e3 * r.tip_below_glottis_m, 1e3 * r.worst_sag_m,
+      r.worst_strain, 1e3 * r.worst_steer_m);
+}
+
+TEST(AirwayEtt, PushedAlongTheAirwayAxisTheTubeEndsInTheTrachea) {
   const PushResult result = push_ett_toward(testing::coarse_term_scene(), true);
   ASSERT_TRUE(result.solver_ok);
-  std::printf("airway push: outcome %s, tip %.2f mm from the box centre, worst sag %.2f mm\n",
-              outcome_name(result.outcome), 1e3 * result.tip_to_target_m, 1e3 * result.worst_sag_m);
+  print("airway", result);
   EXPECT_EQ(result.outcome, TubeOutcome::airway);
   EXPECT_LT(result.tip_to_target_m, 0.004);
+  EXPECT_GT(result.tip_below_glottis_m, 0.005);
+  EXPECT_LT(result.worst_strain, 0.05);
 }
 
 TEST(AirwayEtt, PushedAlongTheEsophagealPathTheTubeEndsInTheEsophagus) {
   const PushResult result = push_ett_toward(testing::coarse_term_scene(), false);
   ASSERT_TRUE(result.solver_ok);
-  std::printf("esophageal push: outcome %s, tip %.2f mm from the box centre, worst sag %.2f mm\n",
-              outcome_name(result.outcome), 1e3 * result.tip_to_target_m, 1e3 * result.worst_sag_m);
+  print("esophageal", result);
   EXPECT_EQ(result.outcome, TubeOutcome::esophagus);
   EXPECT_LT(result.tip_to_target_m, 0.004);
+  EXPECT_LT(result.worst_strain, 0.05);
 }
 }  // namespace
 }  // namespace eti::airway

@@ -3,6 +3,7 @@
 #include "eti/airway/anatomy.hpp"
 
 #include <Eigen/Geometry>
+#include <algorithm>
 #include <cmath>
 
 #include "anatomy_layout.hpp"
@@ -335,7 +336,7 @@ double local_wall(const AnatomyLayout& layout, const Vector3d& p) {
   return wall;
 }
 
-double carrier_tissue(const AnatomyLayout& layout, Carrier carrier, const Vector3d& p) {
+double carrier_region(const AnatomyLayout& layout, Carrier carrier, const Vector3d& p) {
   const double to_head = std::min(layout.skull(p), layout.upper_gums(p));
   const double to_mandible = layout.mandible(p);
   const double to_table = layout.neck(p);
@@ -344,7 +345,18 @@ double carrier_tissue(const AnatomyLayout& layout, Carrier carrier, const Vector
                         : carrier == Carrier::mandible ? std::min(to_head, to_table)
                                                        : std::min(to_head, to_mandible);
   // Half the difference of distances: negative where this carrier's bone is the nearest.
-  return implicit::intersect(layout.tissue(p), 0.5 * (own - others));
+  return 0.5 * (own - others);
+}
+
+double carrier_tissue(const AnatomyLayout& layout, Carrier carrier, const Vector3d& p) {
+  return implicit::intersect(layout.tissue(p), carrier_region(layout, carrier, p));
+}
+
+double ett_wall(const AnatomyLayout& layout, Carrier carrier, const Vector3d& p, double pinned_layer_m,
+                double bone_reach_m) {
+  const double outer_layer = local_wall(layout, p) - pinned_layer_m - layout.lumen(p);
+  const double to_bone = std::min({layout.skull(p), layout.upper_gums(p), layout.mandible(p), layout.neck(p)});
+  return implicit::intersect(carrier_tissue(layout, carrier, p), implicit::unite(outer_layer, to_bone - bone_reach_m));
 }
 }  // namespace detail
 

@@ -58,6 +58,12 @@ eti::geometry::Aabb part_box(const AnatomyLayout& layout, Part part);
 inline eti::geometry::Aabb tissue_bounds(const AnatomyLayout& layout) { return part_box(layout, Part::body_tissue); }
 /// Wall thickness of the tube nearest to p.
 double local_wall(const AnatomyLayout& layout, const Eigen::Vector3d& p);
+/// Where `carrier`'s bone is the nearest (negative there): half the difference of the distances to the bones.
+double carrier_region(const AnatomyLayout& layout, Carrier carrier, const Eigen::Vector3d& p);
 /// The tissue whose nearest bone is `carrier` (outside it elsewhere).
 double carrier_tissue(const AnatomyLayout& layout, Carrier carrier, const Eigen::Vector3d& p);
+/// The rigid part of `carrier`'s tissue (negative inside): farther than (local wall - pinned_layer_m) from the lumen,
+/// or nearer than bone_reach_m to bone. The free tissue between it and the lumen is not in it.
+double ett_wall(const AnatomyLayout& layout, Carrier carrier, const Eigen::Vector3d& p, double pinned_layer_m,
+                double bone_reach_m);
 }  // namespace eti::airway::detail

@@ -152,7 +152,7 @@ void add_ett(AirwayScene& scene, sim::ModelBuilder& builder) {
   const sim::Phase phase = [] {
     sim::Phase p;
     p.group = static_cast<std::int32_t>(Body::ett);
-    p.channels = channel::ett | channel::body_sdf | channel::particles;
+    p.channels = channel::ett | channel::ett_wall | channel::particles;
     return p;
   }();
   const std::int32_t frame = scene.frames.ett_connector;

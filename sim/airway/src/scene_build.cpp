@@ -29,6 +29,10 @@ constexpr double kMinParticleSpacing_m = 0.0005;
 constexpr double kMaxParticleSpacing_m = 0.003;
 // Sampling grid of the saliva's lumen shell (fine enough for the 2.3-3 mm lumens at any lattice).
 constexpr double kLumenShellGridSpacing_m = 0.0011;
+// Tissue closer than this many lattice spacings to bone, or this many spacings from the outer face of its wall, is
+// pinned (seed 5.4.2: tissue near bone follows the skeleton; the wall's outer layer is held by the rest of the body).
+constexpr double kBoneReach = 1.0;
+constexpr double kPinnedWallLayers = 1.2;
 
 // Lattice points of a region (regular grid of `spacing` over `box`) where `inside` holds.
 template <typename Inside>
@@ -216,12 +220,12 @@ AirwayScene build_airway_scene(const schema::SceneDescription& description, cons
   // radius from every free point would only form clusters that never move, so they are left out; pinned points
   // collide with nothing (the body SDF stands for the rigid wall).
   {
-    const double bone_reach = 1.0 * h;
+    const double bone_reach = kBoneReach * h;
     std::vector<Vector3d> free_points, pinned_points;
     std::vector<Carrier> pinned_carriers;
     for (const Vector3d& p : lattice(tissue_box, h, [&](const Vector3d& q) { return layout.tissue(q) < 0.0; })) {
       const double to_bone = std::min({layout.skull(p), layout.upper_gums(p), layout.mandible(p), layout.neck(p)});
-      if (to_bone < bone_reach || layout.lumen(p) > detail::local_wall(layout, p) - 1.2 * h) {
+      if (to_bone < bone_reach || layout.lumen(p) > detail::local_wall(layout, p) - kPinnedWallLayers * h) {
         pinned_points.push_back(p);
         pinned_carriers.push_back(layout.nearest_bone(p));
       } else {
@@ -335,6 +339,27 @@ AirwayScene build_airway_scene(const schema::SceneDescription& description, cons
     shapes.body_sdf_head = add_body_sdf(Carrier::head);
     shapes.body_sdf_neck = add_body_sdf(Carrier::table);
     shapes.body_sdf_mandible = add_body_sdf(Carrier::mandible);
+    // The ETT's walls: only the tissue that is pinned (the outer layer of each wall, and tissue on bone) is rigid for
+    // the tube; the free tissue inside it meets the tube particle to particle and gives way as tissue does (and as the
+    // blade lifts it). The surface runs through the pinned particles' centres.
+    body_material.channels = channel::ett_wall;
+    const auto add_ett_wall_sdf = [&](Carrier carrier) {
+      std::vector<Vector3d> region;
+      for (std::int32_t i = bodies.tissue.first; i < bodies.tissue.end(); ++i) {
+        const Vector3d& p = builder.position(i);
+        if (layout.nearest_bone(p) == carrier) region.push_back(p);
+      }
+      if (region.empty()) return -1;
+      const auto grid = sample_grid(bounds_of(region, 3.0 * h), grid_spacing, [&](const Vector3d& p) {
+        return detail::ett_wall(layout, carrier, p, kPinnedWallLayers * h, kBoneReach * h) + inward_offset;
+      });
+      return builder.add_shape(grid, Pose::identity(), body_material, frame_of(carrier));
+    };
+    if (scene.ett) {
+      shapes.ett_wall_sdf_head = add_ett_wall_sdf(Carrier::head);
+      shapes.ett_wall_sdf_neck = add_ett_wall_sdf(Carrier::table);
+      shapes.ett_wall_sdf_mandible = add_ett_wall_sdf(Carrier::mandible);
+    }
   }
   if (scene.suction) {
     sim::ShapeMaterial suction_material;

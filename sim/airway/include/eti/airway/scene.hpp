@@ -30,10 +30,13 @@ namespace eti::airway {
 namespace channel {
 inline constexpr std::uint32_t soft = 1u << 0;         // tissue, tongue, epiglottis: hit by the blade capsules
 inline constexpr std::uint32_t ett = 1u << 1;          // ETT: hit by the thickened blade SDF
-inline constexpr std::uint32_t body_sdf = 1u << 2;     // ETT, tongue, saliva: kept inside the lumen by the body SDF
+inline constexpr std::uint32_t body_sdf = 1u << 2;     // tongue, saliva: kept inside the lumen by the body SDF
 inline constexpr std::uint32_t particles = 1u << 3;    // particle-particle contacts between bodies
 inline constexpr std::uint32_t suction = 1u << 4;      // suction catheter capsule: tissue, tongue, saliva
 inline constexpr std::uint32_t lumen_shell = 1u << 5;  // saliva: the shell around the pharynx' lumen (no leaks)
+/// ETT: the walls' rigid outer layer (pinned tissue, tissue on bone). The soft layer inside it meets the tube as its
+/// own particles, so the tube deforms the tissue and a blade that lifts the tissue opens the tube's way.
+inline constexpr std::uint32_t ett_wall = 1u << 6;
 }  // namespace channel
 
 /// Particle groups (sim::Phase::group) of the bodies.
@@ -81,6 +84,9 @@ struct ShapeIndices {
   std::int32_t body_sdf_neck = -1;           // same on the table frame (pharynx, larynx, trachea, esophagus)
   std::int32_t body_sdf_mandible = -1;       // same on the mandible frame (mouth floor, lower lip)
   std::int32_t suction_capsule = -1;
+  /// The ETT's walls: the rigid outer layer of the tissue (where it is pinned) per carrier; the ETT meets the free
+  /// tissue inside it through particle contacts (it has no body_sdf channel).
+  std::int32_t ett_wall_sdf_head = -1, ett_wall_sdf_neck = -1, ett_wall_sdf_mandible = -1;
   /// Saliva only: a 10 mm shell around the lumen below the oropharynx (table frame), so pooled saliva cannot seep
   /// through the thin coarse-lattice walls of the pharynx and esophagus. -1 without saliva.
   std::int32_t lumen_shell_sdf = -1;
