@@ -248,6 +248,7 @@ RecordResult record_trial(const std::filesystem::path& path, Simulation& simulat
       if (event.kind == 13 && !placement_time_s) placement_time_s = record.time_s;  // ett_placed
     layout.frame(record);
     ++result.frames;
+    if (options.on_frame) options.on_frame(record, simulation);
     if ((tick + 1) % options.snapshot_every_frames == 0) {
       layout.snapshot(tick, record.state_hash, serialize_state(simulation.state()));
       ++result.snapshots;

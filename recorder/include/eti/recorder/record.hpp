@@ -26,6 +26,9 @@ struct RecordOptions {
   std::string scene_text;         // stored in /scene/text; the Simulation must have been built from it
   /// Called after every flush (frames so far, trial time); for progress lines.
   std::function<void(std::int64_t frames, double time_s)> on_flush;
+  /// Called after every frame is logged, with its record and the simulation at the end of the frame (for a live
+  /// view; it may feed the input source before the next poll).
+  std::function<void(const FrameRecord& record, const Simulation& simulation)> on_frame;
 };
 
 struct RecordResult {

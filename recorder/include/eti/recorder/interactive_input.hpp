@@ -1,0 +1,126 @@
+#pragma once
+// A trial without hardware (`eti record --input interactive`): a person drives the laryngoscope, the ETT and the
+// hand controller with the keyboard. InteractiveMotion is the pure key -> pose mapping (held keys move the active
+// instrument at fixed rates in its own frame); InteractiveSource turns it into the sensor streams the other sources
+// produce (the two EM trackers at 120 Hz, the hand controller at 90 Hz, device time stamps), paced to wall time, so
+// the log is a normal trial log. The window that shows the trial and reads the keyboard is not here (cli/replay):
+// it hands the held keys and the key presses to the source between frames.
+//
+// Keys (lowercase ASCII; ' ' is the space bar), the active instrument in its own frame (airway/instruments.hpp:
+// laryngoscope +x along the blade toward its tip, +z up the handle; ETT +x from the connector toward the tip):
+//   w / s   forward / back (+x / -x)          a / d   left / right (+y / -y)      r / f   up / down (+z / -z)
+//   i / k   pitch tip up / down (about y)     j / l   yaw tip left / right (z)    q / e   roll (-x / +x)
+//   t / g   head up / down (head stick)       y / h   jaw open / close            b / n   table up / down
+//   space   suction trigger (held)            Tab     switch instrument           Enter / Esc   finish the trial
+#include <array>
+#include <chrono>
+#include <cstdint>
+#include <functional>
+#include <span>
+#include <string>
+#include <vector>
+
+#include "eti/geometry/pose.hpp"
+#include "eti/recorder/input_source.hpp"
+
+namespace eti::recorder {
+
+struct OperatorScene;
+
+enum class InteractiveInstrument { laryngoscope, ett };
+
+struct InteractiveRates {
+  double translate_m_per_s = 0.02;  // a held translation key
+  double rotate_rad_per_s = 0.5;    // a held rotation key
+};
+
+constexpr int kKeyTab = 9;
+constexpr int kKeyEnter = 13;
+constexpr int kKeyEscape = 27;
+
+/// One line of the key help (what the window's help panel and replay/INTERACTIVE.md show).
+struct InteractiveKeyHelp {
+  std::string keys;
+  std::string action;
+};
+std::vector<InteractiveKeyHelp> interactive_key_help(const InteractiveRates& rates = {});
+
+/// True for the keys that act while held (motion, sticks, suction), false for the others.
+bool is_held_key(int key);
+
+class InteractiveMotion {
+ public:
+  InteractiveMotion(const geometry::Pose& scope_start, const geometry::Pose& ett_start, InteractiveRates rates = {});
+  /// The keys held from now on (lowercase ASCII; keys that do not act while held are ignored).
+  void set_held_keys(std::span<const int> keys);
+  /// A key press: Tab switches the instrument, Enter or Esc finishes. Returns true when the key did something.
+  bool press(int key);
+  /// Moves the active instrument by the held keys for `dt_s` (>= 0): translation in its frame, then rotation about
+  /// its origin.
+  void advance(double dt_s);
+
+  const geometry::Pose& scope_pose() const { return scope_; }
+  const geometry::Pose& ett_pose() const { return ett_; }
+  InteractiveInstrument active() const { return active_; }
+  /// The hand controller's activations (head_stick, jaw_stick, table_stick, suction_trigger): -1, 0 or 1 per stick,
+  /// 0 or 1 for the trigger.
+  std::array<double, 4> activation() const;
+  bool finished() const { return finished_; }
+  const InteractiveRates& rates() const { return rates_; }
+
+ private:
+  bool held(int key) const;
+  geometry::Pose scope_, ett_;
+  InteractiveRates rates_;
+  InteractiveInstrument active_ = InteractiveInstrument::laryngoscope;
+  std::vector<int> held_;
+  bool finished_ = false;
+};
+
+/// Where the instruments start: the synthetic operator's poses at t = 0 (the blade 3 cm outside the mouth on the
+/// oral axis, the tube held 9 cm outside aimed at the airway).
+struct InteractiveStart {
+  geometry::Pose scope, ett;
+  std::string scope_sensor = "scope_tracker", ett_sensor = "ett_tracker", hand_sensor = "hand_controller";
+};
+InteractiveStart interactive_start(const OperatorScene& scene);
+
+struct InteractiveSourceOptions {
+  InteractiveRates rates;
+  double tracker_rate_hz = 120.0;  // both EM trackers
+  double hand_rate_hz = 90.0;      // the hand controller
+  /// Pace to wall time (a live source). Off in tests: poll then returns at once.
+  bool pace = true;
+};
+
+/// The live keyboard source. Sample k of a sensor is taken at trial time k / rate (from 0), received 3 ms later;
+/// its device clock runs from a fixed per-sensor offset. Each sample carries the instruments' poses after the motion
+/// has been advanced to its time with the keys held at that moment. poll(until) first waits until `until` has
+/// passed on the wall clock since the first poll (never runs ahead of real time; a slower simulation makes trial
+/// time run slower than the wall). The source ends at the first poll after finish.
+class InteractiveSource final : public InputSource {
+ public:
+  InteractiveSource(const InteractiveStart& start, InteractiveSourceOptions options = {});
+  const std::vector<SensorInfo>& sensors() const override { return sensors_; }
+  std::string description() const override { return "interactive:keyboard"; }
+  bool live() const override { return options_.pace; }
+  bool poll(double until_s, std::vector<SensorSample>& out) override;
+
+  /// The keyboard, between polls (see InteractiveMotion).
+  void set_held_keys(std::span<const int> keys) { motion_.set_held_keys(keys); }
+  bool press(int key) { return motion_.press(key); }
+  const InteractiveMotion& motion() const { return motion_; }
+
+ private:
+  SensorSample make_sample(std::size_t sensor, std::int64_t index);
+  InteractiveMotion motion_;
+  InteractiveSourceOptions options_;
+  std::vector<SensorInfo> sensors_;
+  std::vector<double> clock_offsets_s_;
+  std::vector<std::int64_t> next_index_;
+  double motion_time_s_ = 0.0;
+  bool started_ = false;
+  bool ended_ = false;
+  std::chrono::steady_clock::time_point wall_start_;
+};
+}  // namespace eti::recorder

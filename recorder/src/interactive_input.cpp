@@ -1,0 +1,212 @@
+#include "eti/recorder/interactive_input.hpp"
+
+#include <fmt/format.h>
+
+#include <Eigen/Geometry>
+#include <algorithm>
+#include <cmath>
+#include <thread>
+
+#include "eti/common/error.hpp"
+#include "eti/recorder/synthetic_operator.hpp"
+
+namespace eti::recorder {
+namespace {
+using geometry::Pose;
+
+constexpr double kLatency_s = 0.003;  // device to host, as the synthetic operator's devices
+
+// A held key's motion of the active instrument, in its own frame: a unit translation or a unit rotation axis.
+struct HeldMotion {
+  int key;
+  Eigen::Vector3d translation;
+  Eigen::Vector3d rotation_axis;
+};
+
+const std::vector<HeldMotion>& held_motions() {
+  static const std::vector<HeldMotion> motions = {
+      {'w', Eigen::Vector3d::UnitX(), Eigen::Vector3d::Zero()},
+      {'s', -Eigen::Vector3d::UnitX(), Eigen::Vector3d::Zero()},
+      {'a', Eigen::Vector3d::UnitY(), Eigen::Vector3d::Zero()},
+      {'d', -Eigen::Vector3d::UnitY(), Eigen::Vector3d::Zero()},
+      {'r', Eigen::Vector3d::UnitZ(), Eigen::Vector3d::Zero()},
+      {'f', -Eigen::Vector3d::UnitZ(), Eigen::Vector3d::Zero()},
+      // A rotation about -y turns +x toward +z: the tip up, toward the handle side.
+      {'i', Eigen::Vector3d::Zero(), -Eigen::Vector3d::UnitY()},
+      {'k', Eigen::Vector3d::Zero(), Eigen::Vector3d::UnitY()},
+      {'j', Eigen::Vector3d::Zero(), Eigen::Vector3d::UnitZ()},
+      {'l', Eigen::Vector3d::Zero(), -Eigen::Vector3d::UnitZ()},
+      {'q', Eigen::Vector3d::Zero(), -Eigen::Vector3d::UnitX()},
+      {'e', Eigen::Vector3d::Zero(), Eigen::Vector3d::UnitX()},
+  };
+  return motions;
+}
+
+// Hand-controller keys: channel (head, jaw, table, suction) and value while held.
+struct HeldControl {
+  int key;
+  int channel;
+  double value;
+};
+constexpr HeldControl kHeldControls[] = {{'t', 0, 1.0}, {'g', 0, -1.0}, {'y', 1, 1.0}, {'h', 1, -1.0},
+                                         {'b', 2, 1.0}, {'n', 2, -1.0}, {' ', 3, 1.0}};
+
+std::array<double, 3> array_of(const Eigen::Vector3d& v) { return {v.x(), v.y(), v.z()}; }
+}  // namespace
+
+std::vector<InteractiveKeyHelp> interactive_key_help(const InteractiveRates& rates) {
+  const std::string move = fmt::format("{:g} mm/s", rates.translate_m_per_s * 1000.0);
+  const std::string turn = fmt::format("{:g} rad/s", rates.rotate_rad_per_s);
+  return {{"W / S", "forward / back along the instrument (" + move + ")"},
+          {"A / D", "left / right (" + move + ")"},
+          {"R / F", "up / down, toward / away from the handle (" + move + ")"},
+          {"I / K", "pitch tip up / down (" + turn + ")"},
+          {"J / L", "yaw tip left / right (" + turn + ")"},
+          {"Q / E", "roll about the instrument axis (" + turn + ")"},
+          {"T / G", "head up / down (hand controller)"},
+          {"Y / H", "jaw open / close"},
+          {"B / N", "table up / down"},
+          {"Space", "suction (hold)"},
+          {"Tab", "switch instrument: laryngoscope / ETT"},
+          {"Enter / Esc", "finish the trial"},
+          {"V / O", "layout / overlays on-off"},
+          {"[ ] - = Z X", "orbit, elevation, zoom of the free view"}};
+}
+
+bool is_held_key(int key) {
+  for (const HeldMotion& motion : held_motions())
+    if (motion.key == key) return true;
+  for (const HeldControl& control : kHeldControls)
+    if (control.key == key) return true;
+  return false;
+}
+
+InteractiveMotion::InteractiveMotion(const Pose& scope_start, const Pose& ett_start, InteractiveRates rates)
+    : scope_(scope_start), ett_(ett_start), rates_(rates) {
+  if (!(rates_.translate_m_per_s > 0) || !(rates_.rotate_rad_per_s > 0) || !std::isfinite(rates_.translate_m_per_s) ||
+      !std::isfinite(rates_.rotate_rad_per_s))
+    throw Error("interactive input: the translation and rotation rates must be finite and > 0");
+  scope_.orientation.normalize();
+  ett_.orientation.normalize();
+}
+
+void InteractiveMotion::set_held_keys(std::span<const int> keys) {
+  held_.clear();
+  for (int key : keys)
+    if (is_held_key(key) && std::find(held_.begin(), held_.end(), key) == held_.end()) held_.push_back(key);
+}
+
+bool InteractiveMotion::held(int key) const { return std::find(held_.begin(), held_.end(), key) != held_.end(); }
+
+bool InteractiveMotion::press(int key) {
+  if (key == kKeyTab) {
+    active_ = active_ == InteractiveInstrument::laryngoscope ? InteractiveInstrument::ett
+                                                             : InteractiveInstrument::laryngoscope;
+    return true;
+  }
+  if (key == kKeyEnter || key == '\n' || key == kKeyEscape) {
+    finished_ = true;
+    return true;
+  }
+  return false;
+}
+
+void InteractiveMotion::advance(double dt_s) {
+  if (!(dt_s >= 0) || !std::isfinite(dt_s)) throw Error(fmt::format("interactive input: bad time step {}", dt_s));
+  Eigen::Vector3d translation = Eigen::Vector3d::Zero(), rotation = Eigen::Vector3d::Zero();
+  for (const HeldMotion& motion : held_motions())
+    if (held(motion.key)) {
+      translation += motion.translation;
+      rotation += motion.rotation_axis;
+    }
+  Pose& pose = active_ == InteractiveInstrument::laryngoscope ? scope_ : ett_;
+  if (translation.squaredNorm() > 0) pose.position += pose.rotate(translation * rates_.translate_m_per_s * dt_s);
+  if (rotation.squaredNorm() > 0) {
+    const double angle = rotation.norm() * rates_.rotate_rad_per_s * dt_s;
+    pose.orientation =
+        (pose.orientation * Eigen::Quaterniond(Eigen::AngleAxisd(angle, rotation.normalized()))).normalized();
+  }
+}
+
+std::array<double, 4> InteractiveMotion::activation() const {
+  std::array<double, 4> channels{0, 0, 0, 0};
+  for (const HeldControl& control : kHeldControls)
+    if (held(control.key)) channels[control.channel] += control.value;  // both directions held: rest
+  return channels;
+}
+
+InteractiveStart interactive_start(const OperatorScene& scene) {
+  OperatorSkill skill = operator_preset("intermediate");
+  skill.tremor_m = 0.0;
+  skill.tremor_rad = 0.0;
+  skill.esophageal_miss_chance = 0.0;  // the tube aimed at the airway
+  const SyntheticOperator planned(scene, skill, 1);
+  InteractiveStart start;
+  start.scope = planned.scope_pose(0.0);
+  start.ett = planned.ett_pose(0.0);
+  start.scope_sensor = scene.scope_sensor;
+  start.ett_sensor = scene.ett_sensor;
+  start.hand_sensor = scene.hand_sensor;
+  return start;
+}
+
+InteractiveSource::InteractiveSource(const InteractiveStart& start, InteractiveSourceOptions options)
+    : motion_(start.scope, start.ett, options.rates), options_(options) {
+  if (!(options_.tracker_rate_hz > 0) || !(options_.hand_rate_hz > 0))
+    throw Error("interactive input: sensor rates must be > 0");
+  sensors_ = {{start.scope_sensor, "em_tracker", options_.tracker_rate_hz, {}},
+              {start.ett_sensor, "em_tracker", options_.tracker_rate_hz, {}},
+              {start.hand_sensor,
+               "hand_controller",
+               options_.hand_rate_hz,
+               {"head_stick", "jaw_stick", "table_stick", "suction_trigger"}}};
+  clock_offsets_s_ = {100.0, 200.0, 300.0};  // each device's own clock
+  next_index_.assign(sensors_.size(), 0);
+}
+
+SensorSample InteractiveSource::make_sample(std::size_t sensor, std::int64_t index) {
+  const double t = static_cast<double>(index) / sensors_[sensor].rate_hz;
+  motion_.advance(t - motion_time_s_);
+  motion_time_s_ = t;
+  SensorSample sample;
+  sample.sensor = sensor;
+  sample.device_time_s = clock_offsets_s_[sensor] + t;
+  sample.receive_time_s = t + kLatency_s;
+  if (sensor == 2) {
+    const std::array<double, 4> activation = motion_.activation();
+    sample.activation.assign(activation.begin(), activation.end());
+    return sample;
+  }
+  const Pose& pose = sensor == 0 ? motion_.scope_pose() : motion_.ett_pose();
+  sample.position_m = array_of(pose.position);
+  sample.orientation_wxyz = {pose.orientation.w(), pose.orientation.x(), pose.orientation.y(), pose.orientation.z()};
+  return sample;
+}
+
+bool InteractiveSource::poll(double until_s, std::vector<SensorSample>& out) {
+  if (ended_) return false;
+  if (!started_) {
+    wall_start_ = std::chrono::steady_clock::now();
+    started_ = true;
+  }
+  if (options_.pace)
+    std::this_thread::sleep_until(wall_start_ + std::chrono::duration_cast<std::chrono::steady_clock::duration>(
+                                                    std::chrono::duration<double>(until_s)));
+  // Every sample received by `until_s`, in time order across the sensors (the motion advances monotonically).
+  for (;;) {
+    std::size_t next = sensors_.size();
+    double next_t = 0;
+    for (std::size_t sensor = 0; sensor < sensors_.size(); ++sensor) {
+      const double t = static_cast<double>(next_index_[sensor]) / sensors_[sensor].rate_hz;
+      if (t + kLatency_s <= until_s && (next == sensors_.size() || t < next_t)) {
+        next = sensor;
+        next_t = t;
+      }
+    }
+    if (next == sensors_.size()) break;
+    out.push_back(make_sample(next, next_index_[next]++));
+  }
+  if (motion_.finished()) ended_ = true;
+  return !ended_;
+}
+}  // namespace eti::recorder

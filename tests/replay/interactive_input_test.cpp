@@ -1,0 +1,193 @@
+// The interactive source's key -> pose mapping (recorder/interactive_input.hpp): held keys move the active
+// instrument at the documented rates in its own frame, the sticks and the trigger follow their keys, Tab switches the
+// instrument, Enter finishes; the samples come at the device rates with increasing device time.
+#include "eti/recorder/interactive_input.hpp"
+
+#include <gtest/gtest.h>
+
+#include <Eigen/Geometry>
+#include <cmath>
+#include <numbers>
+
+#include "eti/common/error.hpp"
+
+namespace eti::recorder {
+namespace {
+using geometry::Pose;
+
+Pose tilted_start() {
+  Pose pose;
+  pose.position = Eigen::Vector3d(0.01, -0.02, 0.03);
+  pose.orientation = Eigen::Quaterniond(Eigen::AngleAxisd(0.7, Eigen::Vector3d(1, 2, 3).normalized()));
+  return pose;
+}
+
+InteractiveStart start_poses() {
+  InteractiveStart start;
+  start.scope = tilted_start();
+  start.ett.position = Eigen::Vector3d(-0.1, 0, 0.05);
+  return start;
+}
+
+double angle_between(const Eigen::Quaterniond& a, const Eigen::Quaterniond& b) { return a.angularDistance(b); }
+
+TEST(InteractiveMotion, HeldForwardKeyMovesTheBladeAlongItsAxisAtTheDocumentedSpeed) {
+  const Pose start = tilted_start();
+  InteractiveMotion motion(start, Pose{});
+  const int keys[] = {'w'};
+  motion.set_held_keys(keys);
+  for (int i = 0; i < 120; ++i) motion.advance(1.0 / 120.0);  // 1 s at the tracker rate
+  const Eigen::Vector3d moved = motion.scope_pose().position - start.position;
+  const Eigen::Vector3d expected = start.rotate(Eigen::Vector3d::UnitX()) * 0.02;  // 20 mm/s
+  EXPECT_NEAR((moved - expected).norm(), 0.0, 1e-9);
+  EXPECT_NEAR(angle_between(motion.scope_pose().orientation, start.orientation), 0.0, 1e-9);
+  EXPECT_EQ(motion.ett_pose().position, Eigen::Vector3d::Zero());  // the other instrument stays
+}
+
+TEST(InteractiveMotion, EachTranslationKeyMovesAlongItsOwnAxis) {
+  const Pose start = tilted_start();
+  const std::pair<int, Eigen::Vector3d> cases[] = {{'s', -Eigen::Vector3d::UnitX()},
+                                                   {'a', Eigen::Vector3d::UnitY()},
+                                                   {'d', -Eigen::Vector3d::UnitY()},
+                                                   {'r', Eigen::Vector3d::UnitZ()},
+                                                   {'f', -Eigen::Vector3d::UnitZ()}};
+  for (const auto& [key, axis] : cases) {
+    InteractiveMotion motion(start, Pose{}, {0.05, 0.5});
+    const int keys[] = {key};
+    motion.set_held_keys(keys);
+    motion.advance(0.5);
+    const Eigen::Vector3d moved = motion.scope_pose().position - start.position;
+    EXPECT_NEAR((moved - start.rotate(axis) * 0.025).norm(), 0.0, 1e-12) << static_cast<char>(key);
+  }
+}
+
+TEST(InteractiveMotion, RotationKeysTurnAtTheDocumentedRateAboutTheInstrumentAxes) {
+  const Pose start = tilted_start();
+  // i: tip up (toward the handle, +z), k: down, j: tip left (+y), l: right, q / e: roll about x.
+  const std::pair<int, Eigen::Vector3d> cases[] = {{'i', -Eigen::Vector3d::UnitY()}, {'k', Eigen::Vector3d::UnitY()},
+                                                   {'j', Eigen::Vector3d::UnitZ()},  {'l', -Eigen::Vector3d::UnitZ()},
+                                                   {'q', -Eigen::Vector3d::UnitX()}, {'e', Eigen::Vector3d::UnitX()}};
+  for (const auto& [key, axis] : cases) {
+    InteractiveMotion motion(start, Pose{});
+    const int keys[] = {key};
+    motion.set_held_keys(keys);
+    for (int i = 0; i < 90; ++i) motion.advance(1.0 / 90.0);  // 1 s
+    const Eigen::Quaterniond expected = start.orientation * Eigen::Quaterniond(Eigen::AngleAxisd(0.5, axis));
+    EXPECT_NEAR(angle_between(motion.scope_pose().orientation, expected), 0.0, 1e-9) << static_cast<char>(key);
+    EXPECT_NEAR(angle_between(motion.scope_pose().orientation, start.orientation), 0.5, 1e-9);
+    EXPECT_NEAR((motion.scope_pose().position - start.position).norm(), 0.0, 1e-15);  // turns about its origin
+  }
+  // Tip up really lifts the tip: +x turns toward +z of the instrument.
+  InteractiveMotion motion(Pose{}, Pose{});
+  const int up[] = {'i'};
+  motion.set_held_keys(up);
+  motion.advance(0.2);
+  EXPECT_GT(motion.scope_pose().rotate(Eigen::Vector3d::UnitX()).z(), 0.09);
+}
+
+TEST(InteractiveMotion, TabSwitchesToTheTubeAndEnterFinishes) {
+  InteractiveMotion motion(Pose{}, Pose{});
+  EXPECT_EQ(motion.active(), InteractiveInstrument::laryngoscope);
+  EXPECT_TRUE(motion.press(kKeyTab));
+  EXPECT_EQ(motion.active(), InteractiveInstrument::ett);
+  const int keys[] = {'w', 'a'};
+  motion.set_held_keys(keys);
+  motion.advance(2.0);
+  EXPECT_NEAR((motion.ett_pose().position - Eigen::Vector3d(0.04, 0.04, 0)).norm(), 0.0, 1e-12);
+  EXPECT_EQ(motion.scope_pose().position, Eigen::Vector3d::Zero());
+  EXPECT_FALSE(motion.press('x'));
+  EXPECT_FALSE(motion.finished());
+  EXPECT_TRUE(motion.press(kKeyEnter));
+  EXPECT_TRUE(motion.finished());
+}
+
+TEST(InteractiveMotion, HandControllerKeysSetSticksAndTrigger) {
+  InteractiveMotion motion(Pose{}, Pose{});
+  EXPECT_EQ(motion.activation(), (std::array<double, 4>{0, 0, 0, 0}));
+  const int keys[] = {'t', 'h', 'b', ' ', 'w'};
+  motion.set_held_keys(keys);
+  EXPECT_EQ(motion.activation(), (std::array<double, 4>{1, -1, 1, 1}));
+  const int opposite[] = {'g', 'y', 'n', 't'};  // head up and down together: rest
+  motion.set_held_keys(opposite);
+  EXPECT_EQ(motion.activation(), (std::array<double, 4>{0, 1, -1, 0}));
+  motion.set_held_keys({});
+  EXPECT_EQ(motion.activation(), (std::array<double, 4>{0, 0, 0, 0}));
+}
+
+TEST(InteractiveMotion, RefusesBadRatesAndSteps) {
+  EXPECT_THROW(InteractiveMotion(Pose{}, Pose{}, {0.0, 0.5}), Error);
+  EXPECT_THROW(InteractiveMotion(Pose{}, Pose{}, {0.02, std::nan("")}), Error);
+  InteractiveMotion motion(Pose{}, Pose{});
+  EXPECT_THROW(motion.advance(-0.1), Error);
+}
+
+TEST(InteractiveSource, SamplesComeAtTheDeviceRatesWithIncreasingDeviceTimeAndCarryTheHeldMotion) {
+  InteractiveSourceOptions options;
+  options.pace = false;
+  InteractiveSource source(start_poses(), options);
+  ASSERT_EQ(source.sensors().size(), 3u);
+  EXPECT_EQ(source.sensors()[0].rate_hz, 120.0);
+  EXPECT_EQ(source.sensors()[1].rate_hz, 120.0);
+  EXPECT_EQ(source.sensors()[2].rate_hz, 90.0);
+  EXPECT_EQ(source.sensors()[2].kind, "hand_controller");
+  EXPECT_EQ(source.sensors()[2].activation_names.size(), 4u);
+  EXPECT_EQ(source.description(), "interactive:keyboard");
+  const int keys[] = {'w', 'y'};
+  source.set_held_keys(keys);
+  std::vector<SensorSample> samples;
+  const double dt = 1.0 / 60.0;
+  for (int frame = 0; frame < 120; ++frame) ASSERT_TRUE(source.poll((frame + 1) * dt, samples));  // 2 s
+  std::array<int, 3> count{0, 0, 0};
+  std::array<double, 3> last_device{-1, -1, -1};
+  double last_receive = -1;
+  for (const SensorSample& s : samples) {
+    ++count[s.sensor];
+    EXPECT_GT(s.device_time_s, last_device[s.sensor]);
+    EXPECT_GE(s.receive_time_s, last_receive);  // in receive order
+    EXPECT_LE(s.receive_time_s, 2.0 + 1e-12);
+    last_device[s.sensor] = s.device_time_s;
+    last_receive = s.receive_time_s;
+    if (s.sensor == 2) {
+      EXPECT_EQ(s.activation, (std::vector<double>{0, 1, 0, 0}));
+    }
+  }
+  // Samples at t = k / rate received 3 ms later, up to 2 s: k <= (2 - 0.003) * rate.
+  EXPECT_EQ(count[0], 240);  // k = 0..239
+  EXPECT_EQ(count[1], 240);
+  EXPECT_EQ(count[2], 180);  // k = 0..179
+  // Scope sample k is at k / 120 s: moved 20 mm/s times that along its axis; the tube held still.
+  const InteractiveStart start = start_poses();
+  for (const SensorSample& s : samples) {
+    const double t = s.receive_time_s - 0.003;
+    const Eigen::Vector3d p(s.position_m[0], s.position_m[1], s.position_m[2]);
+    if (s.sensor == 0) {
+      EXPECT_NEAR((p - (start.scope.position + start.scope.rotate(Eigen::Vector3d::UnitX()) * 0.02 * t)).norm(), 0.0,
+                  1e-9);
+      EXPECT_NEAR(s.device_time_s - 100.0, t, 1e-9);
+    }
+    if (s.sensor == 1) {
+      EXPECT_NEAR((p - start.ett.position).norm(), 0.0, 1e-15);
+    }
+  }
+  // Finish: the source hands out what is due and ends.
+  EXPECT_TRUE(source.press(kKeyEnter));
+  samples.clear();
+  EXPECT_FALSE(source.poll(121 * dt, samples));
+  EXPECT_FALSE(samples.empty());
+  samples.clear();
+  EXPECT_FALSE(source.poll(122 * dt, samples));
+  EXPECT_TRUE(samples.empty());
+}
+
+TEST(InteractiveSource, PacesToWallTime) {
+  InteractiveSource source(start_poses());
+  EXPECT_TRUE(source.live());
+  std::vector<SensorSample> samples;
+  const auto start = std::chrono::steady_clock::now();
+  source.poll(0.0, samples);
+  source.poll(0.2, samples);
+  const double wall_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  EXPECT_GE(wall_s, 0.2);
+}
+}  // namespace
+}  // namespace eti::recorder
