@@ -1,0 +1,173 @@
+// `eti record --input interactive` under Xvfb, driven by xdotool (#8 deliverable 7): the jaw is opened (Y held),
+// the blade pushed into the mouth (W held 3 s), then Enter finishes. The log validates, replays bit for bit, gives
+// features, and its laryngoscope stream moved straight along the blade's axis at the documented 20 mm/s for no
+// longer than the key was held. Skipped without Xvfb / xdotool and under the sanitizers (a live, paced recording
+// of a real scene).
+#include <fcntl.h>
+#include <fmt/format.h>
+#include <gtest/gtest.h>
+#include <signal.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <algorithm>
+#include <array>
+#include <chrono>
+#include <cmath>
+#include <thread>
+
+#include "eti/common/h5.hpp"
+#include "run_command.hpp"
+#include "trial_log_fixture.hpp"
+
+namespace eti {
+namespace {
+namespace fs = std::filesystem;
+using test::run_command;
+using test::shell_quote;
+
+#if defined(__SANITIZE_ADDRESS__)
+constexpr bool kSanitized = true;
+#else
+constexpr bool kSanitized = false;
+#endif
+
+constexpr double kSpeed_m_per_s = 0.02;  // recorder/interactive_input.hpp: a held translation key
+constexpr double kHoldForward_s = 3.0;
+
+pid_t spawn(const std::vector<std::string>& argv) {
+  const pid_t pid = fork();
+  if (pid == 0) {
+    std::vector<char*> args;
+    for (const std::string& a : argv) args.push_back(const_cast<char*>(a.c_str()));
+    args.push_back(nullptr);
+    const int null = open("/dev/null", O_WRONLY);
+    dup2(null, 1);
+    dup2(null, 2);
+    execvp(args[0], args.data());
+    _exit(127);
+  }
+  return pid;
+}
+
+// A private X server (as tests/replay/rating_window_test.cpp starts one).
+class Xvfb {
+ public:
+  Xvfb() {
+    if (access("/usr/bin/Xvfb", X_OK) != 0 || access("/usr/bin/xdotool", X_OK) != 0) return;
+    number_ = 500 + getpid() % 400;
+    display_ = fmt::format(":{}", number_);
+    pid_ = spawn({"/usr/bin/Xvfb", display_, "-screen", "0", "1280x800x24", "-nolisten", "tcp"});
+    for (int i = 0; i < 50 && !ready(); ++i) std::this_thread::sleep_for(std::chrono::milliseconds(100));
+  }
+  ~Xvfb() {
+    if (pid_ > 0) {
+      kill(pid_, SIGTERM);
+      waitpid(pid_, nullptr, 0);
+    }
+  }
+  bool ready() const {
+    if (pid_ <= 0) return false;
+    const std::string socket = fmt::format("/tmp/.X11-unix/X{}", number_);
+    return access(socket.c_str(), F_OK) == 0;
+  }
+  const std::string& display() const { return display_; }
+
+ private:
+  pid_t pid_ = -1;
+  int number_ = 0;
+  std::string display_;
+};
+
+std::string eti_command(const std::string& arguments) { return shell_quote(ETI_EXECUTABLE) + " " + arguments; }
+
+// The test binary has no Eigen: a few 3-vector helpers.
+using Vec = std::array<double, 3>;
+Vec operator-(const Vec& a, const Vec& b) { return {a[0] - b[0], a[1] - b[1], a[2] - b[2]}; }
+Vec operator*(double s, const Vec& a) { return {s * a[0], s * a[1], s * a[2]}; }
+double dot(const Vec& a, const Vec& b) { return a[0] * b[0] + a[1] * b[1] + a[2] * b[2]; }
+double norm(const Vec& a) { return std::sqrt(dot(a, a)); }
+// +x of the frame whose orientation is the unit quaternion (w, x, y, z) at `q`.
+Vec x_axis(const double* q) {
+  const double w = q[0], x = q[1], y = q[2], z = q[3];
+  return {1 - 2 * (y * y + z * z), 2 * (x * y + w * z), 2 * (x * z - w * y)};
+}
+
+std::vector<Vec> points(const std::vector<double>& flat) {
+  std::vector<Vec> out;
+  for (size_t i = 0; i + 2 < flat.size(); i += 3) out.push_back({flat[i], flat[i + 1], flat[i + 2]});
+  return out;
+}
+
+TEST(InteractiveRecord, XdotoolKeysDriveTheBladeIntoTheMouthAndRecordANormalLog) {
+  if (kSanitized) GTEST_SKIP() << "a live recording of the airway scene is too slow under the sanitizers";
+  Xvfb xvfb;
+  if (!xvfb.ready()) GTEST_SKIP() << "Xvfb or xdotool is not available here";
+  test::TempDir dir;
+  const fs::path log = dir / "interactive.h5";
+  const std::string env = fmt::format("DISPLAY={} QT_QPA_PLATFORM=xcb ", xvfb.display());
+  // xdotool without --window goes through XTEST: the server's keyboard state holds the key until keyup.
+  const pid_t keys =
+      spawn({"/bin/sh", "-c",
+             fmt::format("export DISPLAY={}; for i in $(seq 300); do w=$(xdotool search --name 'eti record' | "
+                         "head -n1); [ -n \"$w\" ] && break; sleep 0.2; done; sleep 1; "
+                         "xdotool mousemove --window $w 20 20; xdotool keydown y; sleep 1.5; xdotool keyup y; "
+                         "xdotool keydown w; sleep {}; xdotool keyup w; sleep 0.5; xdotool key Return",
+                         xvfb.display(), kHoldForward_s)});
+  const auto recorded = run_command(env + "timeout 120 " +
+                                    eti_command(fmt::format("record --scene term-coarse --input interactive --subject "
+                                                            "keyboard --size 320x220 --fps 10 -o {}",
+                                                            shell_quote(log.string()))));
+  waitpid(keys, nullptr, 0);
+  ASSERT_EQ(recorded.exit_status, 0) << recorded.stderr_text << recorded.stdout_text;
+  EXPECT_NE(recorded.stdout_text.find("interactive: "), std::string::npos) << recorded.stdout_text;
+
+  const auto validated = run_command(eti_command("validate " + shell_quote(log.string())));
+  EXPECT_EQ(validated.exit_status, 0) << validated.stdout_text << validated.stderr_text;
+  const auto verified = run_command(eti_command("replay --verify " + shell_quote(log.string())));
+  EXPECT_EQ(verified.exit_status, 0) << verified.stdout_text << verified.stderr_text;
+  EXPECT_NE(verified.stdout_text.find("identical"), std::string::npos) << verified.stdout_text;
+  const auto features = run_command(eti_command("features " + shell_quote(log.string())));
+  EXPECT_EQ(features.exit_status, 0) << features.stderr_text;
+  EXPECT_NE(features.stdout_text.find("keyboard"), std::string::npos) << features.stdout_text;
+
+  h5::Handle file = h5::open_file_read(log);
+  EXPECT_EQ(h5::read_string_attribute(h5::open_group(file.get(), "meta").get(), "input_source"),
+            "interactive:keyboard");
+  const auto position = points(h5::read_dataset<double>(file.get(), "inputs/scope_tracker/position_m"));
+  const auto orientation = h5::read_dataset<double>(file.get(), "inputs/scope_tracker/orientation_wxyz");
+  const auto device_time = h5::read_dataset<double>(file.get(), "inputs/scope_tracker/device_time_s");
+  ASSERT_GT(position.size(), 100u);
+  ASSERT_EQ(device_time.size(), position.size());
+  // 120 Hz device clock, increasing.
+  for (size_t i = 1; i < device_time.size(); ++i) ASSERT_NEAR(device_time[i] - device_time[i - 1], 1.0 / 120, 1e-9);
+  // Only W moved the blade: straight along its own +x (its orientation never changed), never faster than 20 mm/s,
+  // and in all for at most the 3 s the key was held (the source never runs ahead of the wall clock).
+  const Vec axis = x_axis(orientation.data());
+  const Vec moved = position.back() - position.front();
+  EXPECT_NEAR(norm(moved - dot(moved, axis) * axis), 0.0, 1e-9);
+  size_t full_steps = 0;
+  for (size_t i = 1; i < position.size(); ++i) {
+    const double step = norm(position[i] - position[i - 1]);
+    EXPECT_LE(step, kSpeed_m_per_s / 120 + 1e-12);
+    if (std::abs(step - kSpeed_m_per_s / 120) < 1e-9) ++full_steps;
+  }
+  for (size_t i = 0; i < orientation.size(); ++i) ASSERT_NEAR(orientation[i], orientation[i % 4], 1e-12);
+  const double along_m = dot(moved, axis);
+  EXPECT_GT(along_m, 0.2 * kSpeed_m_per_s * kHoldForward_s) << "the held W key barely arrived";
+  EXPECT_LE(along_m, kSpeed_m_per_s * (kHoldForward_s + 0.5));
+  // The moving samples are full 20 mm/s steps (a partial step only where the key went down or up).
+  EXPECT_NEAR(along_m, static_cast<double>(full_steps) * kSpeed_m_per_s / 120, 2.0 * kSpeed_m_per_s / 120);
+  // The blade went into the mouth, and the logged (simulated) laryngoscope followed the stream.
+  const auto in_mouth = h5::read_dataset<std::uint8_t>(file.get(), "probes/blade_in_mouth");
+  EXPECT_EQ(*std::max_element(in_mouth.begin(), in_mouth.end()), 1);
+  const auto kinematic =
+      points(h5::read_dataset<double>(file.get(), "frames/instruments/laryngoscope/kinematic_position_m"));
+  ASSERT_FALSE(kinematic.empty());
+  EXPECT_GT(dot(kinematic.back() - kinematic.front(), axis), 0.5 * along_m);
+  // Y opened the jaw.
+  const auto jaw = h5::read_dataset<double>(file.get(), "frames/controls/jaw_angle_rad");
+  EXPECT_GT(jaw.back(), jaw.front() + 0.05);
+}
+}  // namespace
+}  // namespace eti
