@@ -1,5 +1,5 @@
 // `eti record --input interactive` under Xvfb, driven by xdotool (#8 deliverable 7): the jaw is opened (Y held),
-// the blade pushed into the mouth (W held 3 s), then Enter finishes. The log validates, replays bit for bit, gives
+// the blade pushed into the mouth (W held 6 s), then Enter finishes. The log validates, replays bit for bit, gives
 // features, and its laryngoscope stream moved straight along the blade's axis at the documented 20 mm/s for no
 // longer than the key was held. Skipped without Xvfb / xdotool and under the sanitizers (a live, paced recording
 // of a real scene).
@@ -33,7 +33,9 @@ constexpr bool kSanitized = false;
 #endif
 
 constexpr double kSpeed_m_per_s = 0.02;  // recorder/interactive_input.hpp: a held translation key
-constexpr double kHoldForward_s = 3.0;
+constexpr double kHoldForward_s = 6.0;
+// The blade starts with its tip 30 mm outside the mouth on the oral axis (recorder/interactive_input.hpp).
+constexpr double kTipOutside_m = 0.03;
 
 pid_t spawn(const std::vector<std::string>& argv) {
   const pid_t pid = fork();
@@ -142,7 +144,7 @@ TEST(InteractiveRecord, XdotoolKeysDriveTheBladeIntoTheMouthAndRecordANormalLog)
   // 120 Hz device clock, increasing.
   for (size_t i = 1; i < device_time.size(); ++i) ASSERT_NEAR(device_time[i] - device_time[i - 1], 1.0 / 120, 1e-9);
   // Only W moved the blade: straight along its own +x (its orientation never changed), never faster than 20 mm/s,
-  // and in all for at most the 3 s the key was held (the source never runs ahead of the wall clock).
+  // and in all for at most the 6 s the key was held (the source never runs ahead of the wall clock).
   const Vec axis = x_axis(orientation.data());
   const Vec moved = position.back() - position.front();
   EXPECT_NEAR(norm(moved - dot(moved, axis) * axis), 0.0, 1e-9);
@@ -158,9 +160,17 @@ TEST(InteractiveRecord, XdotoolKeysDriveTheBladeIntoTheMouthAndRecordANormalLog)
   EXPECT_LE(along_m, kSpeed_m_per_s * (kHoldForward_s + 0.5));
   // The moving samples are full 20 mm/s steps (a partial step only where the key went down or up).
   EXPECT_NEAR(along_m, static_cast<double>(full_steps) * kSpeed_m_per_s / 120, 2.0 * kSpeed_m_per_s / 120);
-  // The blade went into the mouth, and the logged (simulated) laryngoscope followed the stream.
+  // The blade went into the mouth once its tip passed the mouth entry (on a loaded machine trial time runs slower
+  // than the wall, so the 6 s of W may move it less; then it is still outside).
   const auto in_mouth = h5::read_dataset<std::uint8_t>(file.get(), "probes/blade_in_mouth");
-  EXPECT_EQ(*std::max_element(in_mouth.begin(), in_mouth.end()), 1);
+  const int deepest = *std::max_element(in_mouth.begin(), in_mouth.end());
+  if (along_m > kTipOutside_m + 0.005) {
+    EXPECT_EQ(deepest, 1) << "moved " << along_m << " m";
+  }
+  if (along_m < kTipOutside_m - 0.005) {
+    EXPECT_EQ(deepest, 0) << "moved " << along_m << " m";
+  }
+  EXPECT_GT(along_m, kTipOutside_m + 0.005) << "the blade stayed outside: " << recorded.stdout_text;
   const auto kinematic =
       points(h5::read_dataset<double>(file.get(), "frames/instruments/laryngoscope/kinematic_position_m"));
   ASSERT_FALSE(kinematic.empty());
