@@ -1,5 +1,6 @@
 // eti rate --cohort DIR --rater ID [--blind] [--shuffle --seed N] [--calibration DIR] [-o ratings.csv]: the
-// instructor's rating session in the replay viewer window (keys: eti/replay/replay_viewer.hpp and the README).
+// instructor's rating session in the replay viewer window (keys: eti/replay/replay_viewer.hpp and the README). The
+// frames draw each trial re-simulated from its log, as eti view does (--from-log: the log alone).
 #include <fmt/format.h>
 
 #include <iostream>
@@ -10,6 +11,7 @@
 #include "eti/replay/render_trial.hpp"
 #include "eti/replay/replay_viewer.hpp"
 #include "registry.hpp"
+#include "replay_states.hpp"
 
 namespace {
 struct RateCommand {
@@ -17,6 +19,8 @@ struct RateCommand {
   std::string cohort, calibration, output = "ratings.csv", size = "960x560", backend = "auto";
   std::string script;  // keys instead of a window (batch use and tests)
   double max_minutes = 600;
+  int threads = 1;
+  bool from_log = false;
 };
 
 const eti::cli::Registration registration("rate", [](CLI::App& root) {
@@ -35,6 +39,8 @@ const eti::cli::Registration registration("rate", [](CLI::App& root) {
   app->add_option("--gl", command->backend, "auto | osmesa | egl")->capture_default_str();
   app->add_option("--keys", command->script, "run without a window, pressing these keys in order");
   app->add_option("--max-minutes", command->max_minutes, "close the window after this long")->capture_default_str();
+  app->add_flag("--from-log", command->from_log, "draw from the logs alone (rest tissue): no re-simulation");
+  app->add_option("--threads", command->threads, "threads of the re-simulation")->capture_default_str();
   app->callback([command] {
     eti::render::RatingSessionOptions options = command->options;
     options.cohort_dir = command->cohort;
@@ -51,7 +57,12 @@ const eti::cli::Registration registration("rate", [](CLI::App& root) {
       front_end = eti::render::make_window_front_end("eti rate", command->max_minutes * 60);
     std::cout << fmt::format("{} trials, {} already rated by {}\n", session.trials().size(), session.rated_count(),
                              options.rater_id);
-    const auto result = eti::render::run_rating_session(session, *front_end, *context, width, height);
+    eti::render::StateSourceFactory states;
+    if (!command->from_log) {
+      const int threads = command->threads;
+      states = [threads](const std::filesystem::path& log) { return eti::cli::open_replayed_states(log, threads); };
+    }
+    const auto result = eti::render::run_rating_session(session, *front_end, *context, width, height, 33, states);
     std::cout << fmt::format("rated {} now; {} of {} done{} -> {}\n", result.rated_now, session.rated_count(),
                              session.trials().size(), result.completed ? "" : " (resume later)",
                              options.ratings_csv.string());

@@ -197,14 +197,25 @@ ViewRunResult run_viewer(ReplayViewer& viewer, FrontEnd& front_end, const std::o
 }
 
 RatingRunResult run_rating_session(RatingSession& session, FrontEnd& front_end, const OffscreenContext& context,
-                                   int width, int height, int frame_ms) {
+                                   int width, int height, int frame_ms, const StateSourceFactory& states) {
   RatingRunResult result;
   const int scale = session.options().scale;
   while (const std::optional<SessionTrial> trial = session.current()) {
     const LoggedTrial log = read_logged_trial(trial->log);
+    std::unique_ptr<StateSource> source;
+    std::string drawn_from_log;
+    if (states) {
+      try {
+        source = states(trial->log);
+      } catch (const Error&) {  // its reason names the log's path, which blind mode must not show
+        drawn_from_log = "drawn from the log (no re-simulation)";
+      }
+    }
     ReplayViewer viewer(context, log, width, height,
                         {trial->display_name(session.options().blind),
-                         fmt::format("rate 1-{} with the number keys, c: comment", scale)});
+                         fmt::format("rate 1-{} with the number keys, c: comment", scale)},
+                        source.get());
+    viewer.set_status(drawn_from_log);
     for (;;) {
       front_end.show(viewer.compose());
       const int key = front_end.next_key(viewer.playing() ? frame_ms : 100);

@@ -125,7 +125,9 @@ struct RatingRunResult {
 };
 
 /// Walks the rater through the session's unrated trials with `front_end`: one viewer per trial, rating keys
-/// append the rating (durably) and move on. `frame_ms` is the wait per frame while playing.
+/// append the rating (durably) and move on. `frame_ms` is the wait per frame while playing. With `states`, each
+/// trial is drawn from its re-simulated State (as eti view and eti render do); a trial the factory cannot open
+/// (eti::Error) is drawn from its log alone, and the viewer says so.
 RatingRunResult run_rating_session(RatingSession& session, FrontEnd& front_end, const OffscreenContext& context,
-                                   int width, int height, int frame_ms = 33);
+                                   int width, int height, int frame_ms = 33, const StateSourceFactory& states = {});
 }  // namespace eti::render
