@@ -45,5 +45,50 @@ TEST(AirwaySaliva, StaysInsideTheLumen) {
   EXPECT_GT(active, 100);
   EXPECT_EQ(worst_outside, 0);
 }
+
+// term-default at its own resolution and solver settings (8 substeps x 2 iterations) with saliva on, started as a
+// trial starts (`eti bench scene-settings`): the jaw opens fully and the head rises to half its range over 1 s.
+// Before the lumen shell followed the head, the saliva squeezed between the table-frame shell and the raised head's
+// walls was shot out of the mouth at about 1 m/s: 30 particles out by 2.5 s (the first at 1 s), 108 by 5 s.
+TEST(AirwaySaliva, StaysInsideTheLumenWhileTheHeadRisesAtFullResolution) {
+  schema::SceneDescription description = testing::builtin("term-default");
+  description.difficulty.saliva = true;
+  const AirwayScene scene = build_airway_scene(description);
+  ASSERT_EQ(scene.model.settings.substeps, 8);
+  ASSERT_EQ(scene.model.settings.iterations, 2);
+  sim::State state = sim::initial_state(scene.model);
+  const int frames = 150;
+  int worst_outside = 0;
+  ASSERT_TRUE(testing::run(
+      scene, state, frames,
+      [&](int f) {
+        const double ramp = std::min(1.0, (f + 1) / 60.0);
+        Controls controls;
+        controls.jaw_opening_rad = ramp * scene.limits.jaw_opening.max_rad;
+        controls.head_elevation_rad = ramp * 0.5 * scene.limits.head_elevation.max_rad;
+        return std::pair{controls, InstrumentPoses{}};
+      },
+      [&](const sim::State& s) {
+        // The lumen is built in the head's rest frame for the mouth and in the table's for the rest.
+        const Pose& head = s.frame_poses[static_cast<std::size_t>(scene.frames.head)];
+        const Pose& table = s.frame_poses[static_cast<std::size_t>(scene.frames.table)];
+        int outside = 0;
+        for (std::int32_t i = scene.bodies.saliva.first; i < scene.bodies.saliva.end(); ++i) {
+          const auto k = static_cast<std::size_t>(i);
+          if (!s.particle_active[k]) continue;
+          const double d = std::min(scene.anatomy.lumen_signed_distance(head.inverse_apply(s.positions_m[k])),
+                                    scene.anatomy.lumen_signed_distance(table.inverse_apply(s.positions_m[k])));
+          if (d > scene.anatomy.parameters.particle_spacing_m) ++outside;
+        }
+        worst_outside = std::max(worst_outside, outside);
+      }))
+      << state.failure;
+  std::int64_t active = 0;
+  for (const auto& counters : state.emitter_counters) active += counters.active;
+  std::printf("term-default 8 x 2, head rising: %lld saliva active after %d frames, at most %d outside the lumen\n",
+              static_cast<long long>(active), frames, worst_outside);
+  EXPECT_GT(active, 80);
+  EXPECT_EQ(worst_outside, 0);
+}
 }  // namespace
 }  // namespace eti::airway

@@ -375,20 +375,27 @@ AirwayScene build_airway_scene(const schema::SceneDescription& description, cons
     scene.saliva.pool_per_gland = 400;
     detail::add_saliva(scene, builder);
     // The shell: negative between the lumen's surface and 10 mm outside it, so saliva pressed into a thin wall is
-    // pushed back into the lumen (the nearer boundary until 5 mm deep), never out of the body.
+    // pushed back into the lumen (the nearer boundary until 5 mm deep), never out of the body. One per carrier, each
+    // where that carrier's bone is the nearest, on its frame, like the body SDF: a single shell on the table frame
+    // stood, once the head rose, across the head's lumen, and the saliva squeezed between it and the head's walls was
+    // shot out of the mouth (108 of 200 particles in 5 s on term-default at 8 x 2).
     geometry::Aabb shell_box = tissue_box;
     shell_box.max.x() = std::min(shell_box.max.x(), layout.oropharynx.x());
     const double shell_m = 0.010;
-    const auto shell = sample_grid(shell_box, kLumenShellGridSpacing_m, [&](const Vector3d& p) {
-      const double d = layout.lumen(p);
-      return std::max(-d, d - shell_m);
-    });
     sim::ShapeMaterial shell_material;
     shell_material.margin_m = 0.25 * h;
     shell_material.static_friction = 0.2;
     shell_material.dynamic_friction = 0.1;
     shell_material.channels = channel::lumen_shell;
-    shapes.lumen_shell_sdf = builder.add_shape(shell, Pose::identity(), shell_material, frames.table);
+    const auto add_shell = [&](Carrier carrier) {
+      const auto shell = sample_grid(shell_box, kLumenShellGridSpacing_m, [&](const Vector3d& p) {
+        const double d = layout.lumen(p);
+        return std::max({-d, d - shell_m, detail::carrier_region(layout, carrier, p)});
+      });
+      return builder.add_shape(shell, Pose::identity(), shell_material, frame_of(carrier));
+    };
+    shapes.lumen_shell_sdf = add_shell(Carrier::table);
+    shapes.lumen_shell_sdf_head = add_shell(Carrier::head);
   }
 
   scene.model = builder.build();

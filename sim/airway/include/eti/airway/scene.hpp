@@ -90,6 +90,8 @@ struct ShapeIndices {
   /// Saliva only: a 10 mm shell around the lumen below the oropharynx (table frame), so pooled saliva cannot seep
   /// through the thin coarse-lattice walls of the pharynx and esophagus. -1 without saliva.
   std::int32_t lumen_shell_sdf = -1;
+  /// The same shell where the skull is the nearest bone, on the head frame (the table's holds the rest).
+  std::int32_t lumen_shell_sdf_head = -1;
 };
 
 /// Skeleton and table controls (radians). Head elevation rotates the head about the neck joint (y axis, positive
