@@ -57,20 +57,20 @@ std::array<double, 3> array_of(const Eigen::Vector3d& v) { return {v.x(), v.y(),
 std::vector<InteractiveKeyHelp> interactive_key_help(const InteractiveRates& rates) {
   const std::string move = fmt::format("{:g} mm/s", rates.translate_m_per_s * 1000.0);
   const std::string turn = fmt::format("{:g} rad/s", rates.rotate_rad_per_s);
-  return {{"W / S", "forward / back along the instrument (" + move + ")"},
-          {"A / D", "left / right (" + move + ")"},
-          {"R / F", "up / down, toward / away from the handle (" + move + ")"},
-          {"I / K", "pitch tip up / down (" + turn + ")"},
-          {"J / L", "yaw tip left / right (" + turn + ")"},
-          {"Q / E", "roll about the instrument axis (" + turn + ")"},
-          {"T / G", "head up / down (hand controller)"},
+  return {{"W / S", "forward / back, " + move},
+          {"A / D", "left / right, " + move},
+          {"R / F", "up / down (handle), " + move},
+          {"I / K", "pitch tip up / down, " + turn},
+          {"J / L", "yaw tip left / right, " + turn},
+          {"Q / E", "roll, " + turn},
+          {"T / G", "head up / down"},
           {"Y / H", "jaw open / close"},
           {"B / N", "table up / down"},
           {"Space", "suction (hold)"},
-          {"Tab", "switch instrument: laryngoscope / ETT"},
+          {"Tab", "switch laryngoscope / ETT"},
           {"Enter / Esc", "finish the trial"},
-          {"V / O", "layout / overlays on-off"},
-          {"[ ] - = Z X", "orbit, elevation, zoom of the free view"}};
+          {"V / O", "layout / overlays"},
+          {"[ ] - = Z X", "orbit / elevation / zoom"}};
 }
 
 bool is_held_key(int key) {
