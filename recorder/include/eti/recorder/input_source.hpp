@@ -32,7 +32,7 @@ class InputSource {
   virtual ~InputSource() = default;
   /// The sensors, known before the first sample (their log groups are declared before streaming starts).
   virtual const std::vector<SensorInfo>& sensors() const = 0;
-  /// meta/input_source: synthetic:PRESET, file:PATH or igtl://HOST:PORT.
+  /// meta/input_source: synthetic:PRESET, file:PATH, igtl://HOST:PORT or interactive:keyboard.
   virtual std::string description() const = 0;
   /// Live sources pace to wall time; offline sources run as fast as the simulation.
   virtual bool live() const { return false; }
