@@ -26,20 +26,27 @@ namespace {
 struct SolverSetting {
   int substeps = 0;
   int iterations = 0;
+  int fluid_iterations = 0;  // 0: as many as `iterations`
 };
 
+// SUBSTEPSxITERATIONS, optionally fFLUID_ITERATIONS (e.g. 20x1f2: the fluid iterates twice per substep, the solids
+// once).
 SolverSetting parse_setting(const std::string& text) {
   const std::size_t x = text.find('x');
+  const std::size_t f = text.find('f');
   SolverSetting s;
   const auto parse = [&](std::string_view part, int& out) {
     const auto [end, ec] = std::from_chars(part.data(), part.data() + part.size(), out);
     if (ec != std::errc() || end != part.data() + part.size() || out < 1)
-      throw eti::Error(fmt::format("solver setting '{}' is not SUBSTEPSxITERATIONS with positive integers", text));
+      throw eti::Error(
+          fmt::format("solver setting '{}' is not SUBSTEPSxITERATIONS[fFLUID] with positive integers", text));
   };
-  if (x == std::string::npos)
-    throw eti::Error(fmt::format("solver setting '{}' is not SUBSTEPSxITERATIONS (e.g. 20x1)", text));
+  if (x == std::string::npos || (f != std::string::npos && f < x))
+    throw eti::Error(fmt::format("solver setting '{}' is not SUBSTEPSxITERATIONS[fFLUID] (e.g. 20x1 or 20x1f2)", text));
   parse(std::string_view(text).substr(0, x), s.substeps);
-  parse(std::string_view(text).substr(x + 1), s.iterations);
+  const std::size_t iterations_end = f == std::string::npos ? text.size() : f;
+  parse(std::string_view(text).substr(x + 1, iterations_end - x - 1), s.iterations);
+  if (f != std::string::npos) parse(std::string_view(text).substr(f + 1), s.fluid_iterations);
   return s;
 }
 
@@ -87,7 +94,8 @@ Run run_setting(const eti::schema::SceneDescription& base, SolverSetting setting
   description.difficulty.saliva = options.saliva;
   description.solver.substeps = setting.substeps;
   description.solver.iterations = setting.iterations;
-  const eti::airway::AirwayScene scene = eti::airway::build_airway_scene(description);
+  eti::airway::AirwayScene scene = eti::airway::build_airway_scene(description);
+  scene.model.settings.fluid_iterations = setting.fluid_iterations;  // not a scene-file key (yet)
   if (!scene.ett) throw eti::Error(fmt::format("scene '{}' has no ETT: nothing to compare the tube on", options.scene));
   const auto& bodies = scene.bodies;
   std::vector<std::uint8_t> pinned(static_cast<std::size_t>(scene.model.particle_count()), 0);
@@ -251,7 +259,8 @@ const eti::cli::Registration registration("bench scene-settings", [](CLI::App& r
   CLI::App* command = group.add_subcommand(
       "scene-settings", "The ETI scene's error against run time over substeps x iterations (choose its defaults)");
   command->add_option("--scene", options->scene, "built-in scene name or path");
-  command->add_option("--settings", options->settings, "settings to compare, SUBSTEPSxITERATIONS");
+  command->add_option("--settings", options->settings,
+                      "settings to compare, SUBSTEPSxITERATIONS[fFLUID_ITERATIONS] (e.g. 20x1f2)");
   command->add_option("--reference", options->reference, "the reference setting (many substeps)");
   command->add_option("--frames", options->frames, "frames per run")->check(CLI::Range(kCheckpointEvery, 100000));
   command->add_option("--threads", options->threads, "threads")->check(CLI::PositiveNumber);

@@ -33,6 +33,9 @@ void check_settings(const SolverSettings& s) {
     throw Error(fmt::format("solver settings: frame_dt_s {} must be finite and > 0", s.frame_dt_s));
   if (s.substeps < 1) throw Error(fmt::format("solver settings: substeps {} must be >= 1", s.substeps));
   if (s.iterations < 1) throw Error(fmt::format("solver settings: iterations {} must be >= 1", s.iterations));
+  if (s.fluid_iterations < 0)
+    throw Error(fmt::format("solver settings: fluid iterations {} must be >= 0 (0: as many as iterations)",
+                            s.fluid_iterations));
   if (!finite(s.gravity_m_per_s2)) throw Error("solver settings: gravity is not finite");
   if (!(s.damping_per_s >= 0.0) || !std::isfinite(s.damping_per_s))
     throw Error(fmt::format("solver settings: damping_per_s {} must be finite and >= 0", s.damping_per_s));

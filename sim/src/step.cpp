@@ -5,6 +5,7 @@
 #include <fmt/format.h>
 #include <omp.h>
 
+#include <algorithm>
 #include <chrono>
 #include <cmath>
 
@@ -184,15 +185,21 @@ SolverStatus step(const Model& model, State& state, const StepInputs& inputs, co
     timing.collision_detection_ms += elapsed_ms(phase_started);
 
     phase_started = Clock::now();
-    for (int iteration = 0; iteration < settings.iterations; ++iteration) {
-      if (!ws.gauss_seidel.distances.empty() || !ws.gauss_seidel.bendings.empty()) detail::project_gauss_seidel(ctx);
-      if (!model.frame_attachments.empty()) detail::project_frame_attachments(ctx);
-      if (!model.clusters.empty()) {
-        const detail::PhaseFailure failure = detail::project_clusters(ctx);
-        if (failure.status != SolverStatus::ok)
-          return fail(state, failure.status, fmt::format("{} (frame {} substep {})", failure.message, state.frame, s));
+    const int fluid_iterations =
+        model.fluid ? (settings.fluid_iterations > 0 ? settings.fluid_iterations : settings.iterations) : 0;
+    const int sweeps = std::max(settings.iterations, fluid_iterations);
+    for (int iteration = 0; iteration < sweeps; ++iteration) {
+      if (iteration < settings.iterations) {
+        if (!ws.gauss_seidel.distances.empty() || !ws.gauss_seidel.bendings.empty()) detail::project_gauss_seidel(ctx);
+        if (!model.frame_attachments.empty()) detail::project_frame_attachments(ctx);
+        if (!model.clusters.empty()) {
+          const detail::PhaseFailure failure = detail::project_clusters(ctx);
+          if (failure.status != SolverStatus::ok)
+            return fail(state, failure.status,
+                        fmt::format("{} (frame {} substep {})", failure.message, state.frame, s));
+        }
       }
-      if (model.fluid) detail::project_fluid_density(ctx);
+      if (iteration < fluid_iterations) detail::project_fluid_density(ctx);
       if (model.particle_collisions) detail::project_particle_contacts(ctx);
       if (!model.shapes.empty()) detail::project_shape_contacts(ctx);
     }

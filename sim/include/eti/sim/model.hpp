@@ -171,6 +171,11 @@ struct SolverSettings {
   double frame_dt_s = 1.0 / 60.0;
   int substeps = 1;
   int iterations = 1;
+  /// Iterations of the fluid's density constraint per substep, apart from the solids' (0: `iterations`). The fluid
+  /// converges by iterations and the solids by substeps; with more fluid iterations than solid ones the extra
+  /// iterations project only the density constraint and the contacts (particle and shape), the solids' constraints
+  /// resting. A model without fluid ignores it.
+  int fluid_iterations = 0;
   Eigen::Vector3d gravity_m_per_s2{0.0, -9.81, 0.0};
   double damping_per_s = 0.0;  // velocities decay as exp(-damping * t)
   /// Collision radius of every particle (seed 3.7: "a single collision radius"); particles touch at 2 radii.
