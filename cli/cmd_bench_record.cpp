@@ -2,6 +2,7 @@
 // cost, at 1 and 2 threads; on the capsule-pusher test scene (the machinery alone) or on an ETI scene driven by the
 // synthetic operator (--scene term-default), where it also prints where the recording's frame time went.
 #include <fmt/format.h>
+#include <sys/resource.h>
 #include <unistd.h>
 
 #include <filesystem>
@@ -30,6 +31,15 @@ struct Options {
 
 bool is_pusher(const Options& options) { return options.scene == "capsule-pusher"; }
 
+// CPU seconds of this process so far (all threads, user + system): the cost of a trial on a shared machine, where
+// wall time also counts the other processes.
+double process_cpu_s() {
+  rusage usage{};
+  getrusage(RUSAGE_SELF, &usage);
+  auto seconds = [](const timeval& t) { return static_cast<double>(t.tv_sec) + 1e-6 * static_cast<double>(t.tv_usec); };
+  return seconds(usage.ru_utime) + seconds(usage.ru_stime);
+}
+
 std::unique_ptr<eti::recorder::InputSource> make_source(const Options& options, const std::string& scene_text) {
   if (is_pusher(options)) return eti::recorder::capsule_pusher_source(options.duration_s);
   const eti::recorder::OperatorSkill skill = eti::recorder::operator_preset(options.preset);
@@ -52,10 +62,11 @@ void run(const Options& options) {
         options.block[0], options.block[1], options.block[2], options.block[0] * options.block[1] * options.block[2],
         options.duration_s);
   else
-    std::cout << fmt::format("scene {}, synthetic operator '{}' (seed 1), the first {:.1f} s of the trial\n",
-                             options.scene, options.preset, options.duration_s);
-  std::cout << "threads  record frames/s  x real time  flush ms/flush  flush share  log MiB/min  verify frames/s  x "
-               "real time\n";
+    std::cout << fmt::format(
+        "scene {}, synthetic operator '{}' (seed 1), the trial up to {:.1f} s (the whole trial when it ends sooner)\n",
+        options.scene, options.preset, options.duration_s);
+  std::cout << "threads  trial s  outcome    record frames/s  x real time  CPU s/trial s  flush ms/flush  flush share  "
+               "log MiB/min  verify frames/s  x real time  CPU s/trial s\n";
   try {
     for (int threads : options.threads) {
       auto simulation = eti::recorder::make_simulation(scene);
@@ -65,16 +76,22 @@ void run(const Options& options) {
       record.threads = threads;
       record.max_duration_s = options.duration_s;
       const fs::path path = dir / fmt::format("t{}.h5", threads);
+      const double record_cpu_start = process_cpu_s();
       const auto result = eti::recorder::record_trial(path, *simulation, *source, record);
+      const double record_cpu_s = process_cpu_s() - record_cpu_start;
       const double trial_s = result.outcome.end_time_s;
       const double flushes = std::ceil(result.frames / double(record.flush_every_frames));
       const double mib_per_min = fs::file_size(path) / (1024.0 * 1024.0) / (trial_s / 60.0);
+      const double verify_cpu_start = process_cpu_s();
       const auto verify = eti::recorder::verify_log(path, eti::recorder::make_simulation, {threads, std::nullopt});
+      const double verify_cpu_s = process_cpu_s() - verify_cpu_start;
       if (!verify.identical) throw eti::Error("replay differs: " + verify.message);
-      std::cout << fmt::format("{:>7}  {:>15.1f}  {:>11.2f}  {:>14.3f}  {:>10.2f}%  {:>11.2f}  {:>15.1f}  {:>11.2f}\n",
-                               threads, result.frames / result.wall_s, trial_s / result.wall_s,
-                               1e3 * result.flush_wall_s / flushes, 100.0 * result.flush_wall_s / result.wall_s,
-                               mib_per_min, verify.frames_checked / verify.wall_s, trial_s / verify.wall_s);
+      std::cout << fmt::format(
+          "{:>7}  {:>7.2f}  {:<9}  {:>15.1f}  {:>11.2f}  {:>13.2f}  {:>14.3f}  {:>10.2f}%  {:>11.2f}  {:>15.1f}  "
+          "{:>11.2f}  {:>13.2f}\n",
+          threads, trial_s, result.outcome.result, result.frames / result.wall_s, trial_s / result.wall_s,
+          record_cpu_s / trial_s, 1e3 * result.flush_wall_s / flushes, 100.0 * result.flush_wall_s / result.wall_s,
+          mib_per_min, verify.frames_checked / verify.wall_s, trial_s / verify.wall_s, verify_cpu_s / trial_s);
       const std::string cost = simulation->cost_summary();
       if (!cost.empty()) std::cout << fmt::format("         recording: {}\n", cost);
     }

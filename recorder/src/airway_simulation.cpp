@@ -4,6 +4,7 @@
 
 #include <algorithm>
 #include <chrono>
+#include <ctime>
 #include <optional>
 
 #include "eti/airway/scene.hpp"
@@ -53,6 +54,13 @@ std::vector<double> tissue_stiffness_N_per_m(const schema::SceneDescription& des
 
 using Clock = std::chrono::steady_clock;
 double seconds_since(Clock::time_point start) { return std::chrono::duration<double>(Clock::now() - start).count(); }
+// CPU time of the calling thread: the rigid layer and the probes run on it alone, and unlike wall time it does not
+// grow when other processes share the cores.
+double thread_cpu_s() {
+  timespec now{};
+  clock_gettime(CLOCK_THREAD_CPUTIME_ID, &now);
+  return static_cast<double>(now.tv_sec) + 1e-9 * static_cast<double>(now.tv_nsec);
+}
 
 std::array<double, 3> array_of(const Eigen::Vector3d& v) { return {v.x(), v.y(), v.z()}; }
 
@@ -232,6 +240,7 @@ class AirwaySimulation final : public Simulation {
       const Pose scope_target = tools.laryngoscope ? *tools.laryngoscope : layer.kinematic_pose();
       r.device.rows.clear();
       const auto rigid_start = Clock::now();
+      const double rigid_cpu_start = thread_cpu_s();
       if (has_haptics()) {
         r.device.set_segment(frame_end_s - dt, r.previous_hip_m, frame_end_s, scope_target.position);
         r.haptics.run_until(frame_end_s, r.snapshot);
@@ -240,11 +249,14 @@ class AirwaySimulation final : public Simulation {
       r.interaction.update(state_, scope_target, dt);
       tools.laryngoscope = r.interaction.blade_pose_for_pbd();
       cost_.rigid_s += seconds_since(rigid_start);
+      cost_.rigid_cpu_s += thread_cpu_s() - rigid_cpu_start;
     }
     const auto step_start = Clock::now();
+    const double step_cpu_start = thread_cpu_s();
     const sim::StepInputs inputs = airway::make_step_inputs(scene_, state_, controls_->controls(), tools);
     sim::step(scene_.model, state_, inputs, options);
     cost_.step_s += seconds_since(step_start);
+    cost_.step_cpu_s += thread_cpu_s() - step_cpu_start;
     ++cost_.frames;
     if (!state_.ok()) throw Error(fmt::format("simulation failed at frame {}: {}", record.tick, state_.failure));
     if (rigid_) {
@@ -378,8 +390,11 @@ class AirwaySimulation final : public Simulation {
   std::string cost_summary() const override {
     if (cost_.frames == 0) return {};
     const double n = static_cast<double>(cost_.frames);
-    std::string line = fmt::format("PBD step {:.2f} ms/frame, rigid layer + haptics {:.2f}, probes + snapshot {:.2f}",
-                                   1e3 * cost_.step_s / n, 1e3 * cost_.rigid_s / n, 1e3 * cost_.probes_s / n);
+    std::string line = fmt::format(
+        "PBD step {:.2f} ms/frame (CPU of the calling thread {:.2f}), rigid layer + haptics {:.2f} (CPU {:.2f}), "
+        "probes + snapshot {:.2f}",
+        1e3 * cost_.step_s / n, 1e3 * cost_.step_cpu_s / n, 1e3 * cost_.rigid_s / n, 1e3 * cost_.rigid_cpu_s / n,
+        1e3 * cost_.probes_s / n);
     if (rigid_) {
       const auto& i = rigid_->interaction;
       line += fmt::format("; soft-mesh refits {} of {}", i.soft_mesh_refits(), i.soft_mesh_updates());
@@ -408,6 +423,7 @@ class AirwaySimulation final : public Simulation {
   int scope_ = -1, ett_ = -1, hand_ = -1;
   struct Cost {
     double step_s = 0.0, rigid_s = 0.0, probes_s = 0.0;  // wall time (never feeds back into the simulation)
+    double step_cpu_s = 0.0, rigid_cpu_s = 0.0;          // CPU time of the calling thread
     std::int64_t frames = 0;
   } cost_;
 };

@@ -193,3 +193,47 @@ TEST(RigidLayer, FollowsAFreeTargetAndRejectsBadInput) {
   EXPECT_THROW(layer.set_kinematic_target(pose_at(Eigen::Vector3d(NAN, 0, 0))), eti::Error);
   EXPECT_THROW(layer.step(0.0), eti::Error);
 }
+
+// The per-pair lists of nearby triangles change nothing: a blade pressed into the bone and slid along it (several
+// cm, so the lists are rebuilt), with the bone raised by a vertex update and moved rigidly on the way, gives the
+// same proxy poses and contacts bit for bit as a BVH query in every substep.
+TEST(RigidLayer, TriangleListsGiveTheContactsOfAFullQueryBitForBit) {
+  auto run = [](double slack_m) {
+    ei::RigidLayerSettings settings;
+    settings.triangle_cache_slack_m = slack_m;
+    ei::RigidLayer layer(laryngoscope_capsules(), settings, pose_at(Eigen::Vector3d(0, 0.02, 0)));
+    eti::geometry::MeshData bone = bone_block();
+    const std::int32_t id = layer.add_static_mesh(bone, ei::MeshRole::blocking, "bones");
+    std::vector<double> trace;
+    for (int frame = 1; frame <= 90; ++frame) {
+      if (frame == 40) {
+        for (Eigen::Vector3d& v : bone.vertices) v.y() += 0.002;
+        layer.update_static_mesh_vertices(id, bone.vertices);
+      }
+      if (frame == 60) layer.set_static_mesh_pose(id, pose_at(Eigen::Vector3d(0.001, -0.001, 0)));
+      Pose target =
+          pose_at(Eigen::Vector3d(-0.02 + 0.0005 * frame, std::max(0.001, 0.02 - 0.001 * frame), 0.0002 * frame));
+      target.orientation = Eigen::Quaterniond(Eigen::AngleAxisd(0.004 * frame, Eigen::Vector3d(0, 1, 1).normalized()));
+      layer.set_kinematic_target(target);
+      layer.step(frame_s);
+      const Pose proxy = layer.proxy_pose();
+      for (int k = 0; k < 3; ++k) trace.push_back(proxy.position[k]);
+      for (int k = 0; k < 4; ++k) trace.push_back(proxy.orientation.coeffs()[k]);
+      for (const ei::RigidContact& contact : layer.contacts()) {
+        trace.push_back(contact.distance_m);
+        trace.push_back(contact.triangle);
+        for (int k = 0; k < 3; ++k) trace.push_back(contact.normal[k]);
+      }
+    }
+    return std::make_pair(trace, layer.max_blocking_penetration_m());
+  };
+  const auto [listed, listed_depth] = run(3e-3);
+  const auto [queried, queried_depth] = run(0.0);
+  ASSERT_EQ(listed.size(), queried.size());
+  EXPECT_GT(listed.size(), 90u * 7u + 100u);  // contacts were made
+  EXPECT_EQ(std::memcmp(listed.data(), queried.data(), listed.size() * sizeof(double)), 0);
+  EXPECT_EQ(listed_depth, queried_depth);
+  ei::RigidLayerSettings bad;
+  bad.triangle_cache_slack_m = -1e-3;
+  EXPECT_THROW(ei::RigidLayer(laryngoscope_capsules(), bad, Pose::identity()), eti::Error);
+}

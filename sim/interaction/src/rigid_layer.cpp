@@ -8,6 +8,7 @@
 #include <cmath>
 #include <numbers>
 
+#include "capsule_mesh_algorithm.hpp"
 #include "eti/common/error.hpp"
 
 namespace eti::interaction {
@@ -71,6 +72,7 @@ struct StaticMesh {
 struct RigidLayer::Impl {
   RigidLayerSettings settings;
   std::vector<InstrumentCapsule> capsules;
+  CapsuleMeshAlgorithms capsule_mesh;  // registered with the dispatcher, so destroyed after it
   // Bullet objects, declared so that C++ destroys them in the reverse order Bullet needs: bodies and meshes (removed
   // from the world in ~Impl first), then shapes, then the world, then its solver, broadphase, dispatcher, config.
   std::unique_ptr<btDefaultCollisionConfiguration> configuration;
@@ -242,6 +244,8 @@ RigidLayer::RigidLayer(std::vector<InstrumentCapsule> capsules, const RigidLayer
           fmt::format("rigid layer: capsule {} needs a positive radius, a non-negative half length and a "
                       "finite unit-quaternion pose",
                       i));
+  if (!(settings.triangle_cache_slack_m >= 0.0) || !std::isfinite(settings.triangle_cache_slack_m))
+    throw eti::Error("rigid layer: the triangle cache slack must be finite and >= 0");
   if (!(settings.fixed_step_s > 0.0) || !(settings.proxy_mass_kg > 0.0) || !(settings.coupling.frequency_Hz > 0.0) ||
       !(settings.coupling.damping_ratio >= 0.0))
     throw eti::Error("rigid layer: fixed step, proxy mass and coupling frequency must be positive");
@@ -251,6 +255,8 @@ RigidLayer::RigidLayer(std::vector<InstrumentCapsule> capsules, const RigidLayer
   m.capsules = std::move(capsules);
   m.configuration = std::make_unique<btDefaultCollisionConfiguration>();
   m.dispatcher = std::make_unique<btCollisionDispatcher>(m.configuration.get());
+  if (settings.closed_form_capsule_contacts)
+    m.capsule_mesh = register_capsule_mesh_algorithm(*m.dispatcher, settings.triangle_cache_slack_m);
   m.broadphase = std::make_unique<btDbvtBroadphase>();
   m.solver = std::make_unique<btSequentialImpulseConstraintSolver>();
   m.world = std::make_unique<btDiscreteDynamicsWorld>(m.dispatcher.get(), m.broadphase.get(), m.solver.get(),
@@ -315,6 +321,7 @@ std::int32_t RigidLayer::add_static_mesh(const eti::geometry::MeshData& data, Me
       mesh->vertices.data(), static_cast<int>(3 * sizeof(btScalar)));
   mesh->shape = std::make_unique<RefittableMeshShape>(mesh->mesh_interface.get(), true);
   mesh->shape->setMargin(0.0f);
+  mesh->shape->setUserIndex(0);
   mesh->object = std::make_unique<btCollisionObject>();
   mesh->object->setCollisionShape(mesh->shape.get());
   const std::int32_t id = static_cast<std::int32_t>(impl_->meshes.size());
@@ -357,6 +364,7 @@ void RigidLayer::update_static_mesh_vertices(std::int32_t id, std::span<const Ei
   // bounds are also the shape's local AABB (a superset of the exact one: the broadphase only gates pairs with it).
   const btVector3 pad(1e-4f, 1e-4f, 1e-4f);
   mesh.shape->refit_within(lower - pad, upper + pad);
+  mesh.shape->setUserIndex(mesh.shape->getUserIndex() + 1);  // the vertices' version: pairs drop their triangle lists
   impl_->world->updateSingleAabb(mesh.object.get());
 }
 

@@ -43,6 +43,12 @@ struct RigidLayerSettings {
   double allowed_penetration_m = 1e-3;
   /// Contacts are reported for separations up to this (a touching blade reports a small positive distance).
   double contact_report_distance_m = 5e-4;
+  /// Capsule-vs-mesh contacts in closed form (segment-triangle closest points); false: Bullet's GJK per triangle,
+  /// which gives the same contacts several times slower (kept for cross-checks).
+  bool closed_form_capsule_contacts = true;
+  /// With closed-form contacts, each capsule keeps the triangles within reach plus this slack and reuses the list
+  /// while its core's ends have moved less than the slack (the contacts are the same bit for bit); 0: none.
+  double triangle_cache_slack_m = 2e-3;
 };
 
 /// What a static mesh is for: blocking meshes (bones, offset body) push the proxy back; sensing meshes (upper gums,
