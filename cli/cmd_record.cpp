@@ -142,7 +142,8 @@ std::vector<std::string> help_lines(const eti::recorder::InteractiveRates& rates
 }
 
 // --input interactive: the record loop with the live window. Every frame: push the frame to the view, read the
-// keyboard into the source (presses, then the held keys), and draw at most `fps` times a second.
+// keyboard and the mouse into the source (presses, the held keys, drags and wheel), and draw at most `fps` times a
+// second.
 eti::recorder::RecordResult record_interactive(const Options& options, const std::string& scene_text,
                                                eti::recorder::Simulation& simulation,
                                                eti::recorder::RecordOptions record) {
@@ -173,6 +174,10 @@ eti::recorder::RecordResult record_interactive(const Options& options, const std
     }
     const std::vector<int> held = window->held_keys();
     source.set_held_keys(held);
+    const eti::render::MouseMotion mouse = window->mouse_motion();
+    source.drag(mouse.left_dx_px, mouse.left_dy_px, false);
+    source.drag(mouse.right_dx_px, mouse.right_dy_px, true);
+    source.wheel(mouse.wheel_notches);
     // Draw when due: at most `fps` a second, and spending at most a quarter of the wall time on drawing, so a slow
     // renderer leaves the simulation three quarters of the machine (trial time then runs near real time).
     const auto now = Clock::now();

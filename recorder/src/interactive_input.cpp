@@ -69,6 +69,9 @@ std::vector<InteractiveKeyHelp> interactive_key_help(const InteractiveRates& rat
           {"Space", "suction (hold)"},
           {"Tab", "switch laryngoscope / ETT"},
           {"Enter / Esc", "finish the trial"},
+          {"mouse left", fmt::format("drag: move, {:g} mm/px", rates.drag_m_per_px * 1000.0)},
+          {"mouse right", fmt::format("drag: turn, {:g} mrad/px", rates.drag_rad_per_px * 1000.0)},
+          {"wheel", fmt::format("forward / back, {:g} mm/notch", rates.wheel_m_per_notch * 1000.0)},
           {"V / O", "layout / overlays"},
           {"[ ] - = Z X", "orbit / elevation / zoom"}};
 }
@@ -83,9 +86,10 @@ bool is_held_key(int key) {
 
 InteractiveMotion::InteractiveMotion(const Pose& scope_start, const Pose& ett_start, InteractiveRates rates)
     : scope_(scope_start), ett_(ett_start), rates_(rates) {
-  if (!(rates_.translate_m_per_s > 0) || !(rates_.rotate_rad_per_s > 0) || !std::isfinite(rates_.translate_m_per_s) ||
-      !std::isfinite(rates_.rotate_rad_per_s))
-    throw Error("interactive input: the translation and rotation rates must be finite and > 0");
+  for (double rate : {rates_.translate_m_per_s, rates_.rotate_rad_per_s, rates_.drag_m_per_px, rates_.drag_rad_per_px,
+                      rates_.wheel_m_per_notch})
+    if (!(rate > 0) || !std::isfinite(rate))
+      throw Error("interactive input: the key, drag and wheel rates must be finite and > 0");
   scope_.orientation.normalize();
   ett_.orientation.normalize();
 }
@@ -126,6 +130,26 @@ void InteractiveMotion::advance(double dt_s) {
     pose.orientation =
         (pose.orientation * Eigen::Quaterniond(Eigen::AngleAxisd(angle, rotation.normalized()))).normalized();
   }
+}
+
+void InteractiveMotion::drag(double dx_px, double dy_px, bool turn) {
+  if (!std::isfinite(dx_px) || !std::isfinite(dy_px))
+    throw Error(fmt::format("interactive input: bad mouse drag ({}, {}) px", dx_px, dy_px));
+  Pose& pose = active_ == InteractiveInstrument::laryngoscope ? scope_ : ett_;
+  if (!turn) {
+    pose.position += pose.rotate(Eigen::Vector3d(0.0, -dx_px, -dy_px) * rates_.drag_m_per_px);
+    return;
+  }
+  // As the keys: yaw tip right is about -z (L), pitch tip down about +y (K); yaw first, then pitch, in its frame.
+  const Eigen::Quaterniond yaw(Eigen::AngleAxisd(dx_px * rates_.drag_rad_per_px, -Eigen::Vector3d::UnitZ()));
+  const Eigen::Quaterniond pitch(Eigen::AngleAxisd(dy_px * rates_.drag_rad_per_px, Eigen::Vector3d::UnitY()));
+  pose.orientation = (pose.orientation * yaw * pitch).normalized();
+}
+
+void InteractiveMotion::wheel(double notches) {
+  if (!std::isfinite(notches)) throw Error(fmt::format("interactive input: bad wheel notches {}", notches));
+  Pose& pose = active_ == InteractiveInstrument::laryngoscope ? scope_ : ett_;
+  pose.position += pose.rotate(Eigen::Vector3d::UnitX() * notches * rates_.wheel_m_per_notch);
 }
 
 std::array<double, 4> InteractiveMotion::activation() const {

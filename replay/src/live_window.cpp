@@ -5,6 +5,7 @@
 #include <opencv2/highgui.hpp>
 #include <opencv2/imgproc.hpp>
 #include <optional>
+#include <utility>
 
 #include "eti/replay/live_view.hpp"
 #include "shared_library.hpp"
@@ -68,7 +69,9 @@ class HighGuiLiveWindow : public LiveWindow {
  public:
   HighGuiLiveWindow(std::string title, double max_wall_s, std::vector<std::vector<std::string>>* shown_texts)
       : title_(std::move(title)), max_wall_s_(max_wall_s), shown_texts_(shown_texts), start_(Clock::now()) {
-    cv::namedWindow(title_, cv::WINDOW_AUTOSIZE);
+    // GUI_NORMAL: no toolbar, and no context menu to take the right button's drags (Qt).
+    cv::namedWindow(title_, cv::WINDOW_AUTOSIZE | cv::WINDOW_GUI_NORMAL);
+    cv::setMouseCallback(title_, &HighGuiLiveWindow::on_mouse, this);
     keyboard_.emplace();  // after the GUI's own X connection (Qt initialises Xlib threading first)
   }
   ~HighGuiLiveWindow() override { cv::destroyWindow(title_); }
@@ -108,7 +111,31 @@ class HighGuiLiveWindow : public LiveWindow {
 
   bool reads_keyboard_state() const override { return keyboard_->available(); }
 
+  MouseMotion mouse_motion() override { return std::exchange(mouse_, MouseMotion{}); }
+
  private:
+  // HighGUI calls this from waitKeyEx, on this thread.
+  static void on_mouse(int event, int x, int y, int flags, void* self) {
+    auto& window = *static_cast<HighGuiLiveWindow*>(self);
+    if (event == cv::EVENT_MOUSEWHEEL) {
+      window.mouse_.wheel_notches += cv::getMouseWheelDelta(flags) / 120.0;  // 120 per notch (Qt, GTK)
+      return;
+    }
+    if (event == cv::EVENT_MOUSEMOVE && window.last_mouse_) {
+      const double dx = x - window.last_mouse_->x, dy = y - window.last_mouse_->y;
+      // Shift + left drag turns as the right button does (for one-button mice and touch pads).
+      const bool shift = (flags & cv::EVENT_FLAG_SHIFTKEY) != 0;
+      if ((flags & cv::EVENT_FLAG_LBUTTON) && !shift) {
+        window.mouse_.left_dx_px += dx;
+        window.mouse_.left_dy_px += dy;
+      } else if (flags & (cv::EVENT_FLAG_RBUTTON | cv::EVENT_FLAG_LBUTTON)) {
+        window.mouse_.right_dx_px += dx;
+        window.mouse_.right_dy_px += dy;
+      }
+    }
+    window.last_mouse_ = cv::Point(x, y);
+  }
+
   std::string title_;
   double max_wall_s_;
   std::vector<std::vector<std::string>>* shown_texts_;
@@ -117,6 +144,8 @@ class HighGuiLiveWindow : public LiveWindow {
   std::array<std::optional<Clock::time_point>, 256> pressed_at_{};
   cv::Mat bgr_;
   bool shown_ = false;
+  MouseMotion mouse_;
+  std::optional<cv::Point> last_mouse_;
 };
 }  // namespace
 

@@ -179,5 +179,62 @@ TEST(InteractiveRecord, XdotoolKeysDriveTheBladeIntoTheMouthAndRecordANormalLog)
   const auto jaw = h5::read_dataset<double>(file.get(), "frames/controls/jaw_angle_rad");
   EXPECT_GT(jaw.back(), jaw.front() + 0.05);
 }
+
+// q = a^-1 * b for unit quaternions (w, x, y, z): the rotation from a to b in a's frame.
+std::array<double, 4> relative_rotation(const double* a, const double* b) {
+  const double aw = a[0], ax = -a[1], ay = -a[2], az = -a[3];
+  return {aw * b[0] - ax * b[1] - ay * b[2] - az * b[3], aw * b[1] + ax * b[0] + ay * b[3] - az * b[2],
+          aw * b[2] - ax * b[3] + ay * b[0] + az * b[1], aw * b[3] + ax * b[2] - ay * b[1] + az * b[0]};
+}
+
+// The mouse in the same window: wheel notches move the blade 1 mm each along its axis, then a right-button drag to
+// the right yaws its tip right (about its own -z) by 2 mrad a pixel, and nothing else moves.
+TEST(InteractiveRecord, XdotoolMouseWheelAndRightDragMoveAndTurnTheBlade) {
+  if (kSanitized) GTEST_SKIP() << "a live recording of the airway scene is too slow under the sanitizers";
+  Xvfb xvfb;
+  if (!xvfb.ready()) GTEST_SKIP() << "Xvfb or xdotool is not available here";
+  test::TempDir dir;
+  const fs::path log = dir / "mouse.h5";
+  const std::string env = fmt::format("DISPLAY={} QT_QPA_PLATFORM=xcb ", xvfb.display());
+  const pid_t mouse = spawn(
+      {"/bin/sh", "-c",
+       fmt::format("export DISPLAY={}; for i in $(seq 300); do w=$(xdotool search --name 'eti record' | "
+                   "head -n1); [ -n \"$w\" ] && break; sleep 0.2; done; sleep 1; "
+                   "xdotool mousemove --window $w 160 110; sleep 0.3; "
+                   "for k in 1 2 3; do xdotool click 4; sleep 0.2; done; sleep 0.3; "
+                   "xdotool mousedown 3; for k in $(seq 8); do xdotool mousemove_relative -- 5 0; sleep 0.05; done; "
+                   "xdotool mouseup 3; sleep 0.5; xdotool key Return",
+                   xvfb.display())});
+  const auto recorded = run_command(env + "timeout 120 " +
+                                    eti_command(fmt::format("record --scene term-coarse --input interactive --subject "
+                                                            "mouse --size 320x220 --fps 10 -o {}",
+                                                            shell_quote(log.string()))));
+  waitpid(mouse, nullptr, 0);
+  ASSERT_EQ(recorded.exit_status, 0) << recorded.stderr_text << recorded.stdout_text;
+  const auto verified = run_command(eti_command("replay --verify " + shell_quote(log.string())));
+  EXPECT_EQ(verified.exit_status, 0) << verified.stdout_text << verified.stderr_text;
+
+  h5::Handle file = h5::open_file_read(log);
+  const auto position = points(h5::read_dataset<double>(file.get(), "inputs/scope_tracker/position_m"));
+  const auto orientation = h5::read_dataset<double>(file.get(), "inputs/scope_tracker/orientation_wxyz");
+  ASSERT_GT(position.size(), 10u);
+  // The wheel came first: the blade moved a whole number of millimetres along its starting axis, and only so.
+  const Vec axis = x_axis(orientation.data());
+  const Vec moved = position.back() - position.front();
+  EXPECT_NEAR(norm(moved - dot(moved, axis) * axis), 0.0, 1e-12);
+  const double notches = dot(moved, axis) / 1e-3;
+  EXPECT_NEAR(notches, std::round(notches), 1e-9);
+  EXPECT_GE(std::round(notches), 1.0) << "no wheel notch arrived";
+  EXPECT_LE(std::round(notches), 3.0);
+  // The drag turned it about its own z only, tip right (negative), by a whole number of pixels at 2 mrad each.
+  const auto turn = relative_rotation(orientation.data(), orientation.data() + orientation.size() - 4);
+  EXPECT_NEAR(turn[1], 0.0, 1e-12);
+  EXPECT_NEAR(turn[2], 0.0, 1e-12);
+  const double yaw_rad = 2 * std::atan2(turn[3], turn[0]);
+  const double pixels = -yaw_rad / 2e-3;
+  EXPECT_GE(pixels, 1.0 - 1e-9) << "no drag arrived";
+  EXPECT_LE(pixels, 40.0 + 1e-9);
+  EXPECT_NEAR(pixels, std::round(pixels), 1e-6);
+}
 }  // namespace
 }  // namespace eti

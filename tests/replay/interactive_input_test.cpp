@@ -7,6 +7,7 @@
 
 #include <Eigen/Geometry>
 #include <cmath>
+#include <limits>
 #include <numbers>
 
 #include "eti/common/error.hpp"
@@ -119,6 +120,72 @@ TEST(InteractiveMotion, RefusesBadRatesAndSteps) {
   EXPECT_THROW(InteractiveMotion(Pose{}, Pose{}, {0.02, std::nan("")}), Error);
   InteractiveMotion motion(Pose{}, Pose{});
   EXPECT_THROW(motion.advance(-0.1), Error);
+}
+
+// The mouse moves what the keys move, by the documented amounts: 0.1 mm/px (left drag), 2 mrad/px (right drag),
+// 1 mm a wheel notch. Each case equals its key held for the time that gives the same distance or angle.
+TEST(InteractiveMotion, MouseDragsAndWheelMoveTheActiveInstrumentAsTheirKeysDo) {
+  const Pose start = tilted_start();
+  struct Case {
+    double dx_px, dy_px;
+    bool turn;
+    double wheel;
+    int key;
+    double held_s;
+  };
+  const Case cases[] = {
+      {100, 0, false, 0, 'd', 0.5},  // 10 mm right = D (20 mm/s) for 0.5 s
+      {0, 50, false, 0, 'f', 0.25},  // 5 mm down = F for 0.25 s
+      {-40, 0, false, 0, 'a', 0.2},  // 4 mm left = A for 0.2 s
+      {100, 0, true, 0, 'l', 0.4},   // yaw tip right 0.2 rad = L (0.5 rad/s) for 0.4 s
+      {0, 100, true, 0, 'k', 0.4},   // pitch tip down 0.2 rad = K for 0.4 s
+      {0, -25, true, 0, 'i', 0.1},   // pitch tip up 0.05 rad = I for 0.1 s
+      {0, 0, false, 3, 'w', 0.15},   // 3 notches forward = W for 0.15 s
+      {0, 0, false, -2, 's', 0.1},   // 2 notches back = S for 0.1 s
+  };
+  for (const Case& c : cases) {
+    InteractiveMotion by_mouse(start, Pose{}), by_key(start, Pose{});
+    by_mouse.drag(c.dx_px, c.dy_px, c.turn);
+    by_mouse.wheel(c.wheel);
+    const int keys[] = {c.key};
+    by_key.set_held_keys(keys);
+    by_key.advance(c.held_s);
+    EXPECT_NEAR((by_mouse.scope_pose().position - by_key.scope_pose().position).norm(), 0.0, 1e-12)
+        << static_cast<char>(c.key);
+    EXPECT_NEAR(angle_between(by_mouse.scope_pose().orientation, by_key.scope_pose().orientation), 0.0, 1e-12)
+        << static_cast<char>(c.key);
+    EXPECT_GT((by_mouse.scope_pose().position - start.position).norm() +
+                  angle_between(by_mouse.scope_pose().orientation, start.orientation),
+              1e-3);  // it did move
+  }
+  // The drag acts on the active instrument only: after Tab, the tube.
+  InteractiveMotion motion(start, Pose{});
+  motion.press(kKeyTab);
+  motion.drag(0, -100, false);  // 10 mm up the tube's +z
+  EXPECT_NEAR((motion.ett_pose().position - Eigen::Vector3d(0, 0, 0.01)).norm(), 0.0, 1e-15);
+  EXPECT_EQ(motion.scope_pose().position, start.position);
+  EXPECT_THROW(motion.drag(std::nan(""), 0, false), Error);
+  EXPECT_THROW(motion.wheel(std::numeric_limits<double>::infinity()), Error);
+}
+
+TEST(InteractiveSource, ADragBetweenPollsIsInTheNextSamples) {
+  InteractiveSourceOptions options;
+  options.pace = false;
+  const InteractiveStart start = start_poses();
+  InteractiveSource source(start, options);
+  std::vector<SensorSample> samples;
+  ASSERT_TRUE(source.poll(0.1, samples));
+  source.drag(0, 0, false);
+  source.wheel(5);  // 5 mm forward
+  samples.clear();
+  ASSERT_TRUE(source.poll(0.2, samples));
+  ASSERT_FALSE(samples.empty());
+  for (const SensorSample& s : samples)
+    if (s.sensor == 0) {
+      const Eigen::Vector3d p(s.position_m[0], s.position_m[1], s.position_m[2]);
+      EXPECT_NEAR((p - (start.scope.position + start.scope.rotate(Eigen::Vector3d::UnitX()) * 0.005)).norm(), 0.0,
+                  1e-12);
+    }
 }
 
 TEST(InteractiveSource, SamplesComeAtTheDeviceRatesWithIncreasingDeviceTimeAndCarryTheHeldMotion) {

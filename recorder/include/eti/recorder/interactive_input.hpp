@@ -12,6 +12,8 @@
 //   i / k   pitch tip up / down (about y)     j / l   yaw tip left / right (z)    q / e   roll (-x / +x)
 //   t / g   head up / down (head stick)       y / h   jaw open / close            b / n   table up / down
 //   space   suction trigger (held)            Tab     switch instrument           Enter / Esc   finish the trial
+// Mouse, the active instrument: left drag moves it (right: -y, down: -z), right drag turns it (right: yaw tip right,
+// down: pitch tip down), the wheel moves it forward / back (+x / -x).
 #include <array>
 #include <chrono>
 #include <cstdint>
@@ -32,6 +34,9 @@ enum class InteractiveInstrument { laryngoscope, ett };
 struct InteractiveRates {
   double translate_m_per_s = 0.02;  // a held translation key
   double rotate_rad_per_s = 0.5;    // a held rotation key
+  double drag_m_per_px = 1e-4;      // a left-button drag: 0.1 mm per pixel
+  double drag_rad_per_px = 2e-3;    // a right-button drag: 2 mrad per pixel
+  double wheel_m_per_notch = 1e-3;  // one wheel notch
 };
 
 constexpr int kKeyTab = 9;
@@ -58,6 +63,12 @@ class InteractiveMotion {
   /// Moves the active instrument by the held keys for `dt_s` (>= 0): translation in its frame, then rotation about
   /// its origin.
   void advance(double dt_s);
+  /// A mouse drag of (`dx_px` right, `dy_px` down) pixels, applied to the active instrument at once: with the left
+  /// button a translation in its frame (right -> -y, down -> -z), with the right button (`turn`) a rotation (right ->
+  /// yaw tip right, down -> pitch tip down). Non-finite values are refused.
+  void drag(double dx_px, double dy_px, bool turn);
+  /// Wheel notches (positive away from the user): forward (+x) or back along the active instrument.
+  void wheel(double notches);
 
   const geometry::Pose& scope_pose() const { return scope_; }
   const geometry::Pose& ett_pose() const { return ett_; }
@@ -109,6 +120,9 @@ class InteractiveSource final : public InputSource {
   /// The keyboard, between polls (see InteractiveMotion).
   void set_held_keys(std::span<const int> keys) { motion_.set_held_keys(keys); }
   bool press(int key) { return motion_.press(key); }
+  /// The mouse, between polls: the next sample carries the moved instrument.
+  void drag(double dx_px, double dy_px, bool turn) { motion_.drag(dx_px, dy_px, turn); }
+  void wheel(double notches) { motion_.wheel(notches); }
   const InteractiveMotion& motion() const { return motion_; }
 
  private:

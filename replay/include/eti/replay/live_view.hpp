@@ -66,6 +66,14 @@ class LiveView {
 /// Width of the help panel LiveView adds right of the view.
 constexpr int kLiveHelpPanelWidth = 330;
 
+/// The mouse since the last read: drags with the left and the right button (pixels, x right, y down) and wheel
+/// notches (positive away from the user).
+struct MouseMotion {
+  double left_dx_px = 0, left_dy_px = 0;
+  double right_dx_px = 0, right_dy_px = 0;
+  double wheel_notches = 0;
+};
+
 class LiveWindow {
  public:
   virtual ~LiveWindow() = default;
@@ -79,6 +87,8 @@ class LiveWindow {
   virtual std::vector<int> held_keys() = 0;
   /// True when held keys come from the X keyboard state.
   virtual bool reads_keyboard_state() const = 0;
+  /// The mouse motion since the last call (events arrive while pressed_keys waits).
+  virtual MouseMotion mouse_motion() { return {}; }
 };
 
 /// A HighGUI window titled `title`; closes (Esc) after `max_wall_s`. Records the texts shown when `shown_texts`.
