@@ -231,6 +231,8 @@ RecordResult record_trial(const std::filesystem::path& path, Simulation& simulat
   RecordResult result;
   std::optional<double> placement_time_s;
   bool source_open = true;
+  std::vector<std::string> probe_names;
+  for (const ProbeSpec& spec : simulation.probe_specs()) probe_names.push_back(spec.name);
   for (std::int64_t tick = 0; source_open && tick < max_frames; ++tick) {
     batch.clear();
     source_open = source.poll(static_cast<double>(tick + 1) * dt_s, batch);
@@ -247,6 +249,7 @@ RecordResult record_trial(const std::filesystem::path& path, Simulation& simulat
     for (const FrameEvent& event : record.events)
       if (event.kind == 13 && !placement_time_s) placement_time_s = record.time_s;  // ett_placed
     layout.frame(record);
+    source.observe_frame(record.time_s, probe_names, record.probes);
     ++result.frames;
     if (options.on_frame) options.on_frame(record, simulation);
     if ((tick + 1) % options.snapshot_every_frames == 0) {

@@ -3,6 +3,7 @@
 #include <fmt/format.h>
 
 #include <Eigen/Geometry>
+#include <algorithm>
 #include <cmath>
 #include <fstream>
 #include <limits>
@@ -31,7 +32,12 @@ Eigen::Vector3d lerp(const Eigen::Vector3d& a, const Eigen::Vector3d& b, double 
 double phase(double t, double start, double end) { return end > start ? (t - start) / (end - start) : 1.0; }
 
 constexpr double kEttHeldOutside_m = 0.09;  // the tube tip's distance outside the mouth before the insertion
-constexpr double kGumPressMax_m = 0.006;    // shaft depth into the gum ridge at gum_pivot 1 (scaled by gum_pivot^2)
+// Steering the tube by sight (per observed frame): a tenth of the tip's sideways miss, at most 0.2 mm a frame
+// (12 mm/s at 60 Hz: a hand, not a jolt), at most 20 mm in all.
+constexpr double kEttSteerGain = 0.1;
+constexpr double kEttSteerStep_m = 2e-4;
+constexpr double kEttSteerMax_m = 0.02;
+constexpr double kGumPressMax_m = 0.006;  // shaft depth into the gum ridge at gum_pivot 1 (scaled by gum_pivot^2)
 
 // The blade shaft's gap to the gum ridge (surface to surface, < 0 when already inside) and the unit direction from
 // the nearest shaft point toward the ridge's centre line.
@@ -330,22 +336,44 @@ Pose SyntheticOperator::scope_pose(double t) const {
   return pose;
 }
 
-Pose SyntheticOperator::ett_pose(double t) const {
+SyntheticOperator::EttLine SyntheticOperator::ett_line(double t) const {
   const auto& L = scene_.landmarks;
   const Eigen::Vector3d back = (L.mouth_entry_m - L.glottis_center_m).normalized();
   const Eigen::Vector3d start = L.mouth_entry_m + kEttHeldOutside_m * back;
   const Eigen::Vector3d target = plan_.esophageal ? L.esophagus_box.pose.position : L.airway_box.pose.position;
-  const Eigen::Vector3d direction = (target - start).normalized();
-  Eigen::Vector3d up = direction.cross(Eigen::Vector3d::UnitY()).normalized();
-  if (up.z() < 0) up = -up;
   const double u = t <= plan_.ett_start_s ? 0.0 : std::min(1.0, phase(t, plan_.ett_start_s, plan_.ett_placed_s));
   // Held outside the mouth (clear of the laryngoscope's handle) until the insertion starts, then at constant speed to
   // the target from that same point: no jump for the tube's springs to turn into a tip-speed spike.
-  const Eigen::Vector3d tip = start + (target - start) * u;
+  return {start + (target - start) * u, (target - start).normalized()};
+}
+
+Pose SyntheticOperator::ett_pose(double t) const {
+  const EttLine line = ett_line(t);
+  Eigen::Vector3d up = line.direction.cross(Eigen::Vector3d::UnitY()).normalized();
+  if (up.z() < 0) up = -up;
   Pose pose;
-  pose.orientation = frame_from(direction, up);
-  pose.position = tip - direction * scene_.ett_length_m;
+  pose.orientation = frame_from(line.direction, up);
+  pose.position = line.tip_m - line.direction * scene_.ett_length_m + ett_steer_m_;
   return pose;
+}
+
+void SyntheticOperator::observe_frame(double time_s, const std::vector<std::string>& probe_names,
+                                      const std::vector<std::vector<double>>& probe_values) {
+  if (time_s <= plan_.ett_start_s) return;  // the hand steers once the tube is on its way
+  const auto named = std::find(probe_names.begin(), probe_names.end(), "ett_tip_position_m");
+  const auto index = static_cast<std::size_t>(named - probe_names.begin());
+  if (named == probe_names.end() || index >= probe_values.size() || probe_values[index].size() != 3) return;
+  const Eigen::Vector3d tip(probe_values[index][0], probe_values[index][1], probe_values[index][2]);
+  if (!tip.allFinite()) return;
+  // The tube is a cantilever held at its connector and its tip sags 5-9 mm under its weight, so an operator steers
+  // by sight: the connector moves sideways by the integral of the tip's distance from the line it should follow.
+  const EttLine line = ett_line(time_s);
+  Eigen::Vector3d miss = line.tip_m - tip;
+  miss -= miss.dot(line.direction) * line.direction;
+  Eigen::Vector3d change = kEttSteerGain * miss;
+  if (change.norm() > kEttSteerStep_m) change *= kEttSteerStep_m / change.norm();
+  ett_steer_m_ += change;
+  if (ett_steer_m_.norm() > kEttSteerMax_m) ett_steer_m_ *= kEttSteerMax_m / ett_steer_m_.norm();
 }
 
 SensorSample SyntheticOperator::make_sample(std::size_t sensor, std::int64_t index) {

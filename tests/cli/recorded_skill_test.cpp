@@ -65,6 +65,8 @@ TEST(RecordedSkill, NoviceMakesMoreAttemptsAndLoadsTheGumsExpertSeesMoreAndScore
   ASSERT_TRUE(e.log_error.empty()) << e.log_error;
   EXPECT_EQ(value(n, Feature::attempts), 2.0);
   EXPECT_EQ(value(e, Feature::attempts), 1.0);
+  // Steered by sight (the operator follows the tube's observed tip), the expert's tube ends in the trachea.
+  EXPECT_EQ(e.outcome, "trachea");
   // The novice levers on the upper gums (gum_pivot 0.8: the shaft pressed 3.8 mm into the ridge), the expert
   // (0.1: 0.06 mm) does not load them.
   EXPECT_GT(value(n, Feature::gum_force_max_N), 1.0);

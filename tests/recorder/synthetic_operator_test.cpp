@@ -1,11 +1,14 @@
 // The synthetic operator on the term-default ETI scene's landmarks: presets and parameter files, seeded determinism,
 // device rates and time stamps, steering by the landmarks (blade tip at the epiglottis, ETT tip in the airway box),
-// and novice vs expert differing in the expected direction (longer trial, more blade insertions).
+// novice vs expert differing in the expected direction (longer trial, more blade insertions), and the tube steered by
+// the observed tip.
 #include "eti/recorder/synthetic_operator.hpp"
 
 #include <gtest/gtest.h>
 
 #include <fstream>
+#include <string>
+#include <vector>
 
 #include "eti/common/error.hpp"
 #include "eti/interaction/probes.hpp"
@@ -166,5 +169,36 @@ TEST(SyntheticOperator, EttTipMovesAtMostAtTheInsertionSpeed) {
     EXPECT_LE(fastest, skill.ett_speed_m_per_s * (1.0 + 1e-6)) << preset;
     EXPECT_GT(fastest, 0.99 * skill.ett_speed_m_per_s) << preset;
   }
+}
+
+// Steering by sight: during the insertion the connector moves by a tenth of the tip's sideways miss from the planned
+// line, at most 0.2 mm a frame and 20 mm in all; the miss along the line, a frame before the insertion and a log
+// without the tip probe change nothing.
+TEST(SyntheticOperator, SteersTheTubeByTheObservedTip) {
+  const recorder::OperatorSkill skill = recorder::operator_preset("expert");
+  SyntheticOperator op(recorder::make_operator_scene(term_scene(), skill), skill, 1);
+  const double start_s = op.plan().ett_start_s, placed_s = op.plan().ett_placed_s;
+  const double t = 0.5 * (start_s + placed_s);
+  const double length_m = term_scene().ett->length_m;
+  const auto planned_tip = [&](double at_s) {
+    return Eigen::Vector3d(op.ett_pose(at_s).apply(Eigen::Vector3d(length_m, 0, 0)));
+  };
+  const Eigen::Vector3d direction = op.ett_pose(t).orientation * Eigen::Vector3d::UnitX();
+  Eigen::Vector3d sideways = direction.cross(Eigen::Vector3d::UnitY()).normalized();
+  const std::vector<std::string> names{"gum_force_N", "ett_tip_position_m"};
+  const auto observe = [&](double at_s, const Eigen::Vector3d& tip) {
+    op.observe_frame(at_s, names, {{0.0}, {tip.x(), tip.y(), tip.z()}});
+  };
+  const Eigen::Vector3d before = op.ett_pose(t).position;
+  observe(start_s - 0.1, planned_tip(start_s - 0.1) - 0.5e-3 * sideways);  // not yet inserting
+  op.observe_frame(t, {"gum_force_N"}, {{0.0}});                           // no tip probe
+  observe(t, planned_tip(t) + 5e-3 * direction);                           // ahead on the line: no sideways miss
+  EXPECT_NEAR((op.ett_pose(t).position - before).norm(), 0.0, 1e-12);
+  observe(t, planned_tip(t) - 1e-3 * sideways);  // 1 mm below the line: a tenth of it
+  EXPECT_NEAR((op.ett_pose(t).position - before - 1e-4 * sideways).norm(), 0.0, 1e-12);
+  observe(t, planned_tip(t) - 9e-3 * sideways);  // 9 mm off: at most 0.2 mm in one frame
+  EXPECT_NEAR((op.ett_pose(t).position - before - 3e-4 * sideways).norm(), 0.0, 1e-12);
+  for (int frame = 0; frame < 400; ++frame) observe(t, planned_tip(t) - 0.05 * sideways);
+  EXPECT_NEAR((op.ett_pose(t).position - before).norm(), 0.02, 1e-12);  // the hand's reach
 }
 }  // namespace eti

@@ -42,5 +42,11 @@ class InputSource {
   virtual bool poll(double until_s, std::vector<SensorSample>& out) = 0;
   /// True when the source ended because its peer went away rather than by reaching its end.
   virtual bool ended_by_disconnect() const { return false; }
+  /// What the frame that ended at trial time `time_s` measured: its probes, `probe_values[i]` named
+  /// `probe_names[i]`, called by the record loop after every frame and before the next poll. A source that acts on
+  /// what it sees (the synthetic operator steering the tube by sight) uses it; what it then sends is logged as any
+  /// input is, so a replay needs no source. Default: ignored.
+  virtual void observe_frame(double /*time_s*/, const std::vector<std::string>& /*probe_names*/,
+                             const std::vector<std::vector<double>>& /*probe_values*/) {}
 };
 }  // namespace eti::recorder

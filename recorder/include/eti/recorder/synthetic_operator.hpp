@@ -94,13 +94,22 @@ class SyntheticOperator final : public InputSource {
   const std::vector<SensorInfo>& sensors() const override { return sensors_; }
   std::string description() const override { return "synthetic:" + skill_.preset; }
   bool poll(double until_s, std::vector<SensorSample>& out) override;
+  /// Steers the tube by sight during its insertion: the connector moves sideways so that the logged tip
+  /// (probe ett_tip_position_m) follows the planned line despite the tube's sag.
+  void observe_frame(double time_s, const std::vector<std::string>& probe_names,
+                     const std::vector<std::vector<double>>& probe_values) override;
 
   const OperatorPlan& plan() const { return plan_; }
-  /// The planned poses (no tremor) at time t: laryngoscope heel frame and ETT connector frame, world.
+  /// The planned poses (no tremor) at time t: laryngoscope heel frame and ETT connector frame, world; the ETT's
+  /// with the steering observed so far.
   eti::geometry::Pose scope_pose(double t_s) const;
   eti::geometry::Pose ett_pose(double t_s) const;
 
  private:
+  struct EttLine {
+    Eigen::Vector3d tip_m, direction;  // where the tube's tip should be at a time, and the line it follows
+  };
+  EttLine ett_line(double t_s) const;
   SensorSample make_sample(std::size_t sensor, std::int64_t index);
   OperatorScene scene_;
   OperatorSkill skill_;
@@ -109,6 +118,7 @@ class SyntheticOperator final : public InputSource {
   std::vector<SensorInfo> sensors_;
   std::vector<double> rates_hz_, clock_offsets_s_;
   std::vector<std::int64_t> next_index_;
-  std::vector<double> search_offsets_m_;  // per attempt and reposition, lateral/vertical tip offsets
+  std::vector<double> search_offsets_m_;                   // per attempt and reposition, lateral/vertical tip offsets
+  Eigen::Vector3d ett_steer_m_ = Eigen::Vector3d::Zero();  // the hand's sideways offset of the ETT connector
 };
 }  // namespace eti::recorder
