@@ -123,7 +123,7 @@ void InteractiveMotion::advance(double dt_s) {
       translation += motion.translation;
       rotation += motion.rotation_axis;
     }
-  Pose& pose = active_ == InteractiveInstrument::laryngoscope ? scope_ : ett_;
+  Pose& pose = active_pose();
   if (translation.squaredNorm() > 0) pose.position += pose.rotate(translation * rates_.translate_m_per_s * dt_s);
   if (rotation.squaredNorm() > 0) {
     const double angle = rotation.norm() * rates_.rotate_rad_per_s * dt_s;
@@ -135,7 +135,7 @@ void InteractiveMotion::advance(double dt_s) {
 void InteractiveMotion::drag(double dx_px, double dy_px, bool turn) {
   if (!std::isfinite(dx_px) || !std::isfinite(dy_px))
     throw Error(fmt::format("interactive input: bad mouse drag ({}, {}) px", dx_px, dy_px));
-  Pose& pose = active_ == InteractiveInstrument::laryngoscope ? scope_ : ett_;
+  Pose& pose = active_pose();
   if (!turn) {
     pose.position += pose.rotate(Eigen::Vector3d(0.0, -dx_px, -dy_px) * rates_.drag_m_per_px);
     return;
@@ -148,7 +148,7 @@ void InteractiveMotion::drag(double dx_px, double dy_px, bool turn) {
 
 void InteractiveMotion::wheel(double notches) {
   if (!std::isfinite(notches)) throw Error(fmt::format("interactive input: bad wheel notches {}", notches));
-  Pose& pose = active_ == InteractiveInstrument::laryngoscope ? scope_ : ett_;
+  Pose& pose = active_pose();
   pose.position += pose.rotate(Eigen::Vector3d::UnitX() * notches * rates_.wheel_m_per_notch);
 }
 

@@ -96,6 +96,15 @@ class Xvfb {
 
 std::string eti_command(const std::string& arguments) { return shell_quote(ETI_EXECUTABLE) + " " + arguments; }
 
+// The start of an xdotool script on `xvfb`: waits (up to a minute) for the `eti record` window, then a second more
+// for it to draw, and leaves its id in $w.
+std::string wait_for_window(const Xvfb& xvfb) {
+  return fmt::format(
+      "export DISPLAY={}; for i in $(seq 300); do w=$(xdotool search --name 'eti record' | head -n1); "
+      "[ -n \"$w\" ] && break; sleep 0.2; done; sleep 1; ",
+      xvfb.display());
+}
+
 // The test binary has no Eigen: a few 3-vector helpers.
 using Vec = std::array<double, 3>;
 Vec operator-(const Vec& a, const Vec& b) { return {a[0] - b[0], a[1] - b[1], a[2] - b[2]}; }
@@ -124,11 +133,9 @@ TEST(InteractiveRecord, XdotoolKeysDriveTheBladeIntoTheMouthAndRecordANormalLog)
   // xdotool without --window goes through XTEST: the server's keyboard state holds the key until keyup.
   const pid_t keys =
       spawn({"/bin/sh", "-c",
-             fmt::format("export DISPLAY={}; for i in $(seq 300); do w=$(xdotool search --name 'eti record' | "
-                         "head -n1); [ -n \"$w\" ] && break; sleep 0.2; done; sleep 1; "
-                         "xdotool mousemove --window $w 20 20; xdotool keydown y; sleep 1.5; xdotool keyup y; "
+             fmt::format("{}xdotool mousemove --window $w 20 20; xdotool keydown y; sleep 1.5; xdotool keyup y; "
                          "xdotool keydown w; sleep {}; xdotool keyup w; sleep 0.5; xdotool key Return",
-                         xvfb.display(), kHoldForward_s)});
+                         wait_for_window(xvfb), kHoldForward_s)});
   const auto recorded = run_command(env + "timeout 120 " +
                                     eti_command(fmt::format("record --scene term-coarse --input interactive --subject "
                                                             "keyboard --size 320x220 --fps 10 -o {}",
@@ -215,13 +222,11 @@ TEST(InteractiveRecord, XdotoolMouseWheelAndRightDragMoveAndTurnTheBlade) {
   const std::string env = fmt::format("DISPLAY={} QT_QPA_PLATFORM=xcb ", xvfb.display());
   const pid_t mouse = spawn(
       {"/bin/sh", "-c",
-       fmt::format("export DISPLAY={}; for i in $(seq 300); do w=$(xdotool search --name 'eti record' | "
-                   "head -n1); [ -n \"$w\" ] && break; sleep 0.2; done; sleep 1; "
-                   "xdotool mousemove --window $w 160 110; sleep 0.3; "
+       fmt::format("{}xdotool mousemove --window $w 160 110; sleep 0.3; "
                    "for k in 1 2 3; do xdotool click 4; sleep 0.2; done; sleep 0.3; "
                    "xdotool mousedown 3; for k in $(seq 8); do xdotool mousemove_relative -- 5 0; sleep 0.05; done; "
                    "xdotool mouseup 3; sleep 0.5; xdotool key Return",
-                   xvfb.display())});
+                   wait_for_window(xvfb))});
   const auto recorded = run_command(env + "timeout 120 " +
                                     eti_command(fmt::format("record --scene term-coarse --input interactive --subject "
                                                             "mouse --size 320x220 --fps 10 -o {}",

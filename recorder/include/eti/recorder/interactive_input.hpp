@@ -81,6 +81,7 @@ class InteractiveMotion {
 
  private:
   bool held(int key) const;
+  geometry::Pose& active_pose() { return active_ == InteractiveInstrument::laryngoscope ? scope_ : ett_; }
   geometry::Pose scope_, ett_;
   InteractiveRates rates_;
   InteractiveInstrument active_ = InteractiveInstrument::laryngoscope;
