@@ -38,11 +38,13 @@ foreach(folder ${test_folders})
   gtest_discover_tests(test_${folder} DISCOVERY_TIMEOUT 60 PROPERTIES LABELS ${folder} ENVIRONMENT "${test_environment}")
 endforeach()
 
-# The CLI tests run the real `eti` binary.
-if(TARGET test_cli)
-  add_dependencies(test_cli eti)
-  target_compile_definitions(test_cli PRIVATE ETI_EXECUTABLE="$<TARGET_FILE:eti>")
-endif()
+# The CLI tests and the long suite (tests/long: recorded cohorts, `ctest --preset long`) run the real `eti` binary.
+foreach(cli_test test_cli test_long)
+  if(TARGET ${cli_test})
+    add_dependencies(${cli_test} eti)
+    target_compile_definitions(${cli_test} PRIVATE ETI_EXECUTABLE="$<TARGET_FILE:eti>")
+  endif()
+endforeach()
 
 # Code style: every tracked C++ file matches .clang-format (scripts/check-format.sh names the ones that do not).
 find_program(ETI_CLANG_FORMAT clang-format)
