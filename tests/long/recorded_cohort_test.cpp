@@ -159,7 +159,7 @@ void expect_novices_load_the_gums_and_experts_intubate(const RecordedCohortRun& 
   std::cout << fmt::format("tubes in the trachea: novice {} of {}, intermediate {} of {}, expert {} of {}\n",
                            in_trachea[1], trials[1], in_trachea[2], trials[2], in_trachea[3], trials[3]);
   // The synthetic operator steers its tube by sight but does not withdraw and retry a tube that missed the larynx
-  // (most misses end 4-7 mm to the side of it): experts place most tubes, novices (two attempts, 3 cm/s) few.
+  // (the expert misses end 3.6-8.8 mm to the side of it): experts place most tubes, novices (3 cm/s) few.
   EXPECT_GE(in_trachea[3], 10);
   EXPECT_LT(in_trachea[1], in_trachea[3]);
 }
