@@ -37,6 +37,11 @@ constexpr double kEttHeldOutside_m = 0.09;  // the tube tip's distance outside t
 constexpr double kEttSteerGain = 0.1;
 constexpr double kEttSteerStep_m = 2e-4;
 constexpr double kEttSteerMax_m = 0.02;
+// Below this head angle a tube pushed straight from the lips toward the esophagus stops on the posterior pharyngeal
+// wall (term-coarse: 18.5 / 11.8 / 7.7 mm short at 6 / 12 / 18 degrees; it arrives at 30), so an esophageal miss
+// follows the pharynx to the esophageal entrance first (then 4.0 / 3.3 / 3.0 mm from the box centre;
+// tests/airway/ett_path_test.cpp).
+constexpr double kStraightToEsophagusHead_rad = 24.0 * kPi / 180.0;
 constexpr double kGumPressMax_m = 0.006;  // shaft depth into the gum ridge at gum_pivot 1 (scaled by gum_pivot^2)
 
 // The blade shaft's gap to the gum ridge (surface to surface, < 0 when already inside) and the unit direction from
@@ -215,11 +220,10 @@ SyntheticOperator::SyntheticOperator(const OperatorScene& scene, const OperatorS
     if (attempt.intubates) {
       plan_.ett_start_s = attempt.withdraw_s;
       plan_.esophageal = uniform(rng) < skill_.esophageal_miss_chance;
-      const auto& target_box = plan_.esophageal ? scene_.landmarks.esophagus_box : scene_.landmarks.airway_box;
-      const Eigen::Vector3d start =
-          scene_.landmarks.mouth_entry_m +
-          kEttHeldOutside_m * (scene_.landmarks.mouth_entry_m - scene_.landmarks.glottis_center_m).normalized();
-      plan_.ett_placed_s = plan_.ett_start_s + (target_box.pose.position - start).norm() / skill_.ett_speed_m_per_s;
+      const std::vector<Eigen::Vector3d> path = ett_path();
+      double path_m = 0.0;
+      for (std::size_t i = 1; i < path.size(); ++i) path_m += (path[i] - path[i - 1]).norm();
+      plan_.ett_placed_s = plan_.ett_start_s + path_m / skill_.ett_speed_m_per_s;
       attempt.withdraw_s = plan_.ett_placed_s + 1.0;
     }
     attempt.out_s = attempt.withdraw_s + 1.5 * slow;
@@ -336,15 +340,40 @@ Pose SyntheticOperator::scope_pose(double t) const {
   return pose;
 }
 
-SyntheticOperator::EttLine SyntheticOperator::ett_line(double t) const {
+std::vector<Eigen::Vector3d> SyntheticOperator::ett_path() const {
   const auto& L = scene_.landmarks;
   const Eigen::Vector3d back = (L.mouth_entry_m - L.glottis_center_m).normalized();
-  const Eigen::Vector3d start = L.mouth_entry_m + kEttHeldOutside_m * back;
-  const Eigen::Vector3d target = plan_.esophageal ? L.esophagus_box.pose.position : L.airway_box.pose.position;
+  std::vector<Eigen::Vector3d> path{L.mouth_entry_m + kEttHeldOutside_m * back};
+  if (plan_.esophageal && scene_.head_angle_rad < kStraightToEsophagusHead_rad) {
+    const auto& box = L.esophagus_box;
+    path.push_back(box.pose.position - box.half_extents_m.x() * (box.pose.orientation * Eigen::Vector3d::UnitX()));
+  }
+  path.push_back(plan_.esophageal ? L.esophagus_box.pose.position : L.airway_box.pose.position);
+  return path;
+}
+
+SyntheticOperator::EttLine SyntheticOperator::ett_line(double t) const {
+  const std::vector<Eigen::Vector3d> path = ett_path();
+  double path_m = 0.0;
+  for (std::size_t i = 1; i < path.size(); ++i) path_m += (path[i] - path[i - 1]).norm();
   const double u = t <= plan_.ett_start_s ? 0.0 : std::min(1.0, phase(t, plan_.ett_start_s, plan_.ett_placed_s));
-  // Held outside the mouth (clear of the laryngoscope's handle) until the insertion starts, then at constant speed to
-  // the target from that same point: no jump for the tube's springs to turn into a tip-speed spike.
-  return {start + (target - start) * u, (target - start).normalized()};
+  // Held outside the mouth (clear of the laryngoscope's handle) until the insertion starts, then at constant speed
+  // along the path from that same point: no jump for the tube's springs to turn into a tip-speed spike.
+  const Eigen::Vector3d first_leg = (path[1] - path[0]).normalized();
+  if (path.size() == 2) return {path[0] + (path[1] - path[0]) * u, first_leg};
+  double left_m = u * path_m;
+  for (std::size_t i = 1; i < path.size(); ++i) {
+    const double leg_m = (path[i] - path[i - 1]).norm();
+    if (left_m <= leg_m || i + 1 == path.size()) {
+      const Eigen::Vector3d tip = path[i - 1] + (path[i] - path[i - 1]) * (leg_m > 0.0 ? left_m / leg_m : 0.0);
+      if (i == 1) return {tip, first_leg};
+      // Past the first leg the hand pivots the tube about the lips.
+      const Eigen::Vector3d lips = path[0] + (scene_.landmarks.mouth_entry_m - path[0]).dot(first_leg) * first_leg;
+      return {tip, (tip - lips).normalized()};
+    }
+    left_m -= leg_m;
+  }
+  return {path.back(), first_leg};
 }
 
 Pose SyntheticOperator::ett_pose(double t) const {

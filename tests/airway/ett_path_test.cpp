@@ -2,8 +2,10 @@
 #include <gtest/gtest.h>
 
 #include <Eigen/Geometry>
+#include <algorithm>
 #include <cmath>
 #include <numbers>
+#include <vector>
 
 #include "airway_test_util.hpp"
 
@@ -23,12 +25,14 @@ struct PushResult {
   bool solver_ok = false;
 };
 
-// Head extended (sniffing position) and the jaw open; the tip is driven at 5 cm/s along the straight line from 5 mm
-// outside the lips to the target box's centre, then held for a quarter of a second. The tube is a 12 cm cantilever
-// held at its connector: its tip sags 5-9 mm under its own weight, so the hand steers as an operator does by sight,
-// moving the connector sideways (integral control on the tip's distance from the line, at most 20 mm).
-PushResult push_ett_toward(const AirwayScene& scene, bool airway) {
-  const Controls controls{30.0 * std::numbers::pi / 180.0, scene.limits.jaw_opening.max_rad, 0.0};
+// Head extended (sniffing position, unless `head_deg` says otherwise) and the jaw open; the tip is driven at 5 cm/s
+// along the straight line from 5 mm outside the lips to the target box's centre (or first to the esophageal
+// entrance, the start of the esophagus box, with `via_entrance`; the hand pivots the tube about the lips), then held
+// for a quarter of a second. The tube is a 12 cm cantilever held at its connector: its tip sags 5-9 mm under its own
+// weight, so the hand steers as an operator does by sight, moving the connector sideways (integral control on the
+// tip's distance from the line, at most 20 mm).
+PushResult push_ett_toward(const AirwayScene& scene, bool airway, double head_deg = 30.0, bool via_entrance = false) {
+  const Controls controls{head_deg * std::numbers::pi / 180.0, scene.limits.jaw_opening.max_rad, 0.0};
   sim::State state = sim::initial_state(scene.model);
   PushResult result;
   const auto still = [&](int) { return std::pair{controls, InstrumentPoses{}}; };
@@ -37,7 +41,28 @@ PushResult push_ett_toward(const AirwayScene& scene, bool airway) {
   const Vector3d target = airway ? marks.airway_box.pose.position : marks.esophagus_box.pose.position;
   const Vector3d direction = (target - marks.mouth_entry_m).normalized();
   const Vector3d start_tip = marks.mouth_entry_m - 0.005 * direction;
-  const double travel_m = (target - start_tip).norm();
+  std::vector<Vector3d> path{start_tip};
+  if (via_entrance) {
+    const OrientedBox& box = marks.esophagus_box;
+    path.push_back(box.pose.position - box.half_extents_m.x() * box.pose.rotate(Vector3d::UnitX()));
+  }
+  path.push_back(target);
+  double travel_m = 0.0;
+  for (std::size_t i = 1; i < path.size(); ++i) travel_m += (path[i] - path[i - 1]).norm();
+  const auto planned_tip = [&](double advanced_m) {
+    double left = std::clamp(advanced_m, 0.0, travel_m);
+    for (std::size_t i = 1; i < path.size(); ++i) {
+      const double leg = (path[i] - path[i - 1]).norm();
+      if (left <= leg || i + 1 == path.size()) return Vector3d(path[i - 1] + (path[i] - path[i - 1]) * (left / leg));
+      left -= leg;
+    }
+    return path.back();
+  };
+  // The hand pivots the tube about the lips: the connector is on the line from the start through the planned tip.
+  const auto axis_at = [&](double advanced_m) {
+    const Vector3d along = planned_tip(advanced_m) - (start_tip - 0.01 * direction);
+    return Vector3d(along.normalized());
+  };
   const int rings = scene.bodies.ett.count / 3;
   const double tube_m = (rings - 1) * scene.ett->particle_spacing_m;
   const double per_frame_m = 0.05 * scene.model.settings.frame_dt_s;
@@ -45,8 +70,9 @@ PushResult push_ett_toward(const AirwayScene& scene, bool airway) {
   Vector3d steer = Vector3d::Zero();
   const auto connector_at = [&](double advanced_m) {
     Pose pose;
-    pose.orientation = Eigen::Quaterniond::FromTwoVectors(Vector3d::UnitX(), direction);
-    pose.position = start_tip + std::min(advanced_m, travel_m) * direction - tube_m * direction + steer;
+    const Vector3d axis = axis_at(advanced_m);
+    pose.orientation = Eigen::Quaterniond::FromTwoVectors(Vector3d::UnitX(), axis);
+    pose.position = planned_tip(advanced_m) - tube_m * axis + steer;
     return pose;
   };
   const auto ring_centre = [&](const std::vector<Vector3d>& positions, std::int32_t r) {
@@ -77,9 +103,10 @@ PushResult push_ett_toward(const AirwayScene& scene, bool airway) {
     }
     result.worst_strain = std::max(result.worst_strain, std::abs(centre_line_m(s.positions_m) / rest_length_m - 1.0));
     // The hand: the tip's sideways distance from where it should be on the line, integrated.
-    const Vector3d wanted = start_tip + std::min(frame * per_frame_m, travel_m) * direction;
+    const Vector3d wanted = planned_tip(frame * per_frame_m);
+    const Vector3d axis = axis_at(frame * per_frame_m);
     Vector3d miss = wanted - ett_tip(scene, s);
-    miss -= miss.dot(direction) * direction;
+    miss -= miss.dot(axis) * axis;
     Vector3d change = 0.1 * miss;  // at most 0.2 mm a frame (12 mm/s): a hand, not a jolt
     if (change.norm() > 2e-4) change *= 2e-4 / change.norm();
     steer += change;
@@ -120,6 +147,23 @@ TEST(AirwayEtt, PushedAlongTheEsophagealPathTheTubeEndsInTheEsophagus) {
   EXPECT_EQ(result.outcome, TubeOutcome::esophagus);
   EXPECT_LT(result.tip_to_target_m, 0.004);
   EXPECT_LT(result.worst_strain, 0.05);
+}
+// At a novice's head angle (6 degrees) a tube pushed straight toward the esophagus stops on the posterior
+// pharyngeal wall; through the esophageal entrance (the synthetic operator's path for an esophageal miss below the
+// sniffing position) it arrives. Measured at 6 / 12 / 18 degrees: straight 18.5 / 11.8 / 7.7 mm short, through the
+// entrance 4.0 / 3.3 / 3.0 mm from the box centre; at 30 degrees straight arrives (above).
+TEST(AirwayEtt, PushedThroughTheEsophagealEntranceAtANovicesHeadAngleTheTubeEndsInTheEsophagus) {
+  const PushResult straight = push_ett_toward(testing::coarse_term_scene(), false, 6.0, false);
+  const PushResult through_entrance = push_ett_toward(testing::coarse_term_scene(), false, 6.0, true);
+  ASSERT_TRUE(straight.solver_ok);
+  ASSERT_TRUE(through_entrance.solver_ok);
+  print("esophageal straight, head 6 deg,", straight);
+  print("esophageal through the entrance, head 6 deg,", through_entrance);
+  EXPECT_NE(straight.outcome, TubeOutcome::esophagus);
+  EXPECT_GT(straight.tip_to_target_m, 0.01);
+  EXPECT_EQ(through_entrance.outcome, TubeOutcome::esophagus);
+  EXPECT_LT(through_entrance.tip_to_target_m, 0.005);
+  EXPECT_LT(through_entrance.worst_strain, 0.05);
 }
 }  // namespace
 }  // namespace eti::airway

@@ -201,4 +201,40 @@ TEST(SyntheticOperator, SteersTheTubeByTheObservedTip) {
   for (int frame = 0; frame < 400; ++frame) observe(t, planned_tip(t) - 0.05 * sideways);
   EXPECT_NEAR((op.ett_pose(t).position - before).norm(), 0.02, 1e-12);  // the hand's reach
 }
+// An esophageal miss below the sniffing position goes through the esophageal entrance (the start of the esophagus
+// box): the planned tip passes it, on a path longer than the straight line; in the sniffing position, and for every
+// airway plan, the path stays the straight line to the box centre.
+TEST(SyntheticOperator, EsophagealMissBelowTheSniffingPositionGoesThroughTheEntrance) {
+  const auto plan_for = [](double head_deg) {
+    recorder::OperatorSkill skill = recorder::operator_preset("novice");
+    skill.esophageal_miss_chance = 1.0;
+    skill.head_angle_deg = head_deg;
+    return std::pair{recorder::make_operator_scene(term_scene(), skill), skill};
+  };
+  const double length_m = term_scene().ett->length_m;
+  for (double head_deg : {6.0, 30.0}) {
+    const auto [scene, skill] = plan_for(head_deg);
+    SyntheticOperator op(scene, skill, 1);
+    ASSERT_TRUE(op.plan().esophageal);
+    const auto& box = scene.landmarks.esophagus_box;
+    const Eigen::Vector3d entrance =
+        box.pose.position - box.half_extents_m.x() * (box.pose.orientation * Eigen::Vector3d::UnitX());
+    const auto planned_tip = [&](double at_s) {
+      return Eigen::Vector3d(op.ett_pose(at_s).apply(Eigen::Vector3d(length_m, 0, 0)));
+    };
+    // The closest the planned tip comes to the entrance, sampled at 1 ms.
+    double closest_m = 1.0;
+    for (double t = op.plan().ett_start_s; t <= op.plan().ett_placed_s; t += 1e-3)
+      closest_m = std::min(closest_m, (planned_tip(t) - entrance).norm());
+    EXPECT_NEAR((planned_tip(op.plan().ett_placed_s) - box.pose.position).norm(), 0.0, 1e-9) << head_deg;
+    const Eigen::Vector3d start = planned_tip(op.plan().ett_start_s);
+    const double straight_s = (box.pose.position - start).norm() / skill.ett_speed_m_per_s;
+    if (head_deg < 24.0) {
+      EXPECT_LT(closest_m, 1e-4) << head_deg;
+      EXPECT_GT(op.plan().ett_placed_s - op.plan().ett_start_s, straight_s + 1e-6);
+    } else {
+      EXPECT_NEAR(op.plan().ett_placed_s - op.plan().ett_start_s, straight_s, 1e-9);
+    }
+  }
+}
 }  // namespace eti

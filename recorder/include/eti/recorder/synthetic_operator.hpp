@@ -110,6 +110,9 @@ class SyntheticOperator final : public InputSource {
     Eigen::Vector3d tip_m, direction;  // where the tube's tip should be at a time, and the line it follows
   };
   EttLine ett_line(double t_s) const;
+  /// The tip's planned path: from outside the mouth to the target box's centre, through the esophageal entrance
+  /// for an esophageal miss below the sniffing position.
+  std::vector<Eigen::Vector3d> ett_path() const;
   SensorSample make_sample(std::size_t sensor, std::int64_t index);
   OperatorScene scene_;
   OperatorSkill skill_;
