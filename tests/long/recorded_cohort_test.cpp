@@ -164,6 +164,24 @@ void expect_novices_load_the_gums_and_experts_intubate(const RecordedCohortRun& 
   EXPECT_LT(in_trachea[1], in_trachea[3]);
 }
 
+// Novices miss into the esophagus (esophageal_miss_chance 0.3 in their preset; below the sniffing position the
+// operator's miss goes through the esophageal entrance): those trials are flagged, and only those.
+void expect_the_esophageal_trials_flagged(const RecordedCohortRun& run) {
+  const auto features = run.output("features.csv");
+  std::vector<std::string> esophageal;
+  for (const auto& row : features.rows)
+    if (row[features.column("outcome")] == "esophagus") esophageal.push_back(row[features.column("trial_id")]);
+  std::cout << "trials in the esophagus:";
+  for (const auto& id : esophageal) std::cout << " " << id;
+  std::cout << "\n";
+  ASSERT_FALSE(esophageal.empty());
+  const auto flags = run.output("flags.csv");
+  std::vector<std::string> flagged;
+  for (const auto& row : flags.rows)
+    if (row[flags.column("flag")] == "esophageal_placement") flagged.push_back(row[flags.column("trial_id")]);
+  EXPECT_EQ(flagged, esophageal);
+}
+
 void expect_the_known_rater_agreement(const RecordedCohortRun& run) {
   const auto agreement = run.output("agreement.csv");
   std::map<std::string, std::string> value;
@@ -189,6 +207,7 @@ TEST(RecordedCohort, TenTraineesFiveTrialsEachThroughRecordAndCohort) {
   expect_every_trial_scored(run);
   expect_scores_follow_skill(run);
   expect_novices_load_the_gums_and_experts_intubate(run);
+  expect_the_esophageal_trials_flagged(run);
   expect_the_known_rater_agreement(run);
   const auto replay = run_command(shell_quote(ETI_EXECUTABLE) + " replay --verify --threads 2 " +
                                   shell_quote((run.dir / "logs" / "T05" / "T05-3.h5").string()));
