@@ -220,10 +220,10 @@ SyntheticOperator::SyntheticOperator(const OperatorScene& scene, const OperatorS
     if (attempt.intubates) {
       plan_.ett_start_s = attempt.withdraw_s;
       plan_.esophageal = uniform(rng) < skill_.esophageal_miss_chance;
-      const std::vector<Eigen::Vector3d> path = ett_path();
-      double path_m = 0.0;
-      for (std::size_t i = 1; i < path.size(); ++i) path_m += (path[i] - path[i - 1]).norm();
-      plan_.ett_placed_s = plan_.ett_start_s + path_m / skill_.ett_speed_m_per_s;
+      ett_path_m_ = ett_path();
+      for (std::size_t i = 1; i < ett_path_m_.size(); ++i)
+        ett_path_length_m_ += (ett_path_m_[i] - ett_path_m_[i - 1]).norm();
+      plan_.ett_placed_s = plan_.ett_start_s + ett_path_length_m_ / skill_.ett_speed_m_per_s;
       attempt.withdraw_s = plan_.ett_placed_s + 1.0;
     }
     attempt.out_s = attempt.withdraw_s + 1.5 * slow;
@@ -344,24 +344,20 @@ std::vector<Eigen::Vector3d> SyntheticOperator::ett_path() const {
   const auto& L = scene_.landmarks;
   const Eigen::Vector3d back = (L.mouth_entry_m - L.glottis_center_m).normalized();
   std::vector<Eigen::Vector3d> path{L.mouth_entry_m + kEttHeldOutside_m * back};
-  if (plan_.esophageal && scene_.head_angle_rad < kStraightToEsophagusHead_rad) {
-    const auto& box = L.esophagus_box;
-    path.push_back(box.pose.position - box.half_extents_m.x() * (box.pose.orientation * Eigen::Vector3d::UnitX()));
-  }
+  if (plan_.esophageal && scene_.head_angle_rad < kStraightToEsophagusHead_rad)
+    path.push_back(L.esophagus_box.entry_m());
   path.push_back(plan_.esophageal ? L.esophagus_box.pose.position : L.airway_box.pose.position);
   return path;
 }
 
 SyntheticOperator::EttLine SyntheticOperator::ett_line(double t) const {
-  const std::vector<Eigen::Vector3d> path = ett_path();
-  double path_m = 0.0;
-  for (std::size_t i = 1; i < path.size(); ++i) path_m += (path[i] - path[i - 1]).norm();
+  const std::vector<Eigen::Vector3d>& path = ett_path_m_;
   const double u = t <= plan_.ett_start_s ? 0.0 : std::min(1.0, phase(t, plan_.ett_start_s, plan_.ett_placed_s));
   // Held outside the mouth (clear of the laryngoscope's handle) until the insertion starts, then at constant speed
   // along the path from that same point: no jump for the tube's springs to turn into a tip-speed spike.
   const Eigen::Vector3d first_leg = (path[1] - path[0]).normalized();
   if (path.size() == 2) return {path[0] + (path[1] - path[0]) * u, first_leg};
-  double left_m = u * path_m;
+  double left_m = u * ett_path_length_m_;
   for (std::size_t i = 1; i < path.size(); ++i) {
     const double leg_m = (path[i] - path[i - 1]).norm();
     if (left_m <= leg_m || i + 1 == path.size()) {

@@ -42,10 +42,7 @@ PushResult push_ett_toward(const AirwayScene& scene, bool airway, double head_de
   const Vector3d direction = (target - marks.mouth_entry_m).normalized();
   const Vector3d start_tip = marks.mouth_entry_m - 0.005 * direction;
   std::vector<Vector3d> path{start_tip};
-  if (via_entrance) {
-    const OrientedBox& box = marks.esophagus_box;
-    path.push_back(box.pose.position - box.half_extents_m.x() * box.pose.rotate(Vector3d::UnitX()));
-  }
+  if (via_entrance) path.push_back(marks.esophagus_box.entry_m());
   path.push_back(target);
   double travel_m = 0.0;
   for (std::size_t i = 1; i < path.size(); ++i) travel_m += (path[i] - path[i - 1]).norm();

@@ -51,6 +51,7 @@ int rating(int rater, int trainee, int trial) {
 }
 
 std::string trial_id(int trainee, int trial) { return fmt::format("T{:02d}-{}", trainee, trial + 1); }
+int skill_level_of(const std::string& trial_id) { return skill_level(std::stoi(trial_id.substr(1, 2))); }
 
 struct RecordedCohortRun {
   test::TempDir dir;
@@ -124,8 +125,7 @@ void expect_scores_follow_skill(const RecordedCohortRun& run) {
   for (const auto& row : scores.rows) {
     const std::string& score = row[scores.column("predicted_score")];
     if (score == "NA") continue;
-    const int trainee = std::stoi(row[scores.column("trial_id")].substr(1, 2));
-    by_level[skill_level(trainee)].push_back(std::stod(score));
+    by_level[skill_level_of(row[scores.column("trial_id")])].push_back(std::stod(score));
   }
   auto mean = [](const std::vector<double>& v) {
     double sum = 0;
@@ -145,7 +145,7 @@ void expect_novices_load_the_gums_and_experts_intubate(const RecordedCohortRun& 
   std::map<int, int> trials, in_trachea;
   for (const auto& row : features.rows) {
     const std::string& id = row[features.column("trial_id")];
-    const int level = skill_level(std::stoi(id.substr(1, 2)));
+    const int level = skill_level_of(id);
     const double gum_force = std::stod(row[features.column("gum_force_max_N")]);
     if (level == 1) {
       EXPECT_GT(gum_force, 1.0) << id;

@@ -217,8 +217,7 @@ TEST(SyntheticOperator, EsophagealMissBelowTheSniffingPositionGoesThroughTheEntr
     SyntheticOperator op(scene, skill, 1);
     ASSERT_TRUE(op.plan().esophageal);
     const auto& box = scene.landmarks.esophagus_box;
-    const Eigen::Vector3d entrance =
-        box.pose.position - box.half_extents_m.x() * (box.pose.orientation * Eigen::Vector3d::UnitX());
+    const Eigen::Vector3d entrance = box.entry_m();
     const auto planned_tip = [&](double at_s) {
       return Eigen::Vector3d(op.ett_pose(at_s).apply(Eigen::Vector3d(length_m, 0, 0)));
     };

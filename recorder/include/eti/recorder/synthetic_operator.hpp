@@ -111,7 +111,7 @@ class SyntheticOperator final : public InputSource {
   };
   EttLine ett_line(double t_s) const;
   /// The tip's planned path: from outside the mouth to the target box's centre, through the esophageal entrance
-  /// for an esophageal miss below the sniffing position.
+  /// for an esophageal miss below the sniffing position. Built once, when the plan is made.
   std::vector<Eigen::Vector3d> ett_path() const;
   SensorSample make_sample(std::size_t sensor, std::int64_t index);
   OperatorScene scene_;
@@ -123,5 +123,7 @@ class SyntheticOperator final : public InputSource {
   std::vector<std::int64_t> next_index_;
   std::vector<double> search_offsets_m_;                   // per attempt and reposition, lateral/vertical tip offsets
   Eigen::Vector3d ett_steer_m_ = Eigen::Vector3d::Zero();  // the hand's sideways offset of the ETT connector
+  std::vector<Eigen::Vector3d> ett_path_m_;                // ett_path() of the plan
+  double ett_path_length_m_ = 0.0;
 };
 }  // namespace eti::recorder

@@ -63,6 +63,9 @@ struct OrientedBox {
   Pose pose;
   Eigen::Vector3d half_extents_m = Eigen::Vector3d::Zero();
   bool contains(const Eigen::Vector3d& world_point_m) const;
+  /// Centre of the box's -x face: where a tube's box (its long axis along local x) begins, e.g. the esophageal
+  /// entrance of `Landmarks::esophagus_box`.
+  Eigen::Vector3d entry_m() const { return pose.position - half_extents_m.x() * pose.rotate(Eigen::Vector3d::UnitX()); }
 };
 
 /// Points and frames named by the features, probes and views (rest, world = the anatomy frame above).
