@@ -49,11 +49,12 @@ void find_particle_neighbours(SubstepContext& ctx) {
                k < static_cast<std::size_t>(classes.partner_offsets[own + 1]); ++k) {
             const auto partner = static_cast<std::size_t>(classes.partners[k]);
             if (ws.class_members[partner].empty()) continue;
-            const bool finished =
-                ws.class_hashes[partner].for_each_near_cell(cell, [&](std::int32_t j, const Eigen::Vector3d& x_j) {
+            const bool finished = ws.class_hashes[partner].for_each_within(
+                x_i, cell, contact_reach, [&](std::int32_t j, const Eigen::Vector3d& x_j) {
                   if (!row.examine()) return false;
-                  if (j != i && (x_i - x_j).squaredNorm() < reach_sq && may_collide(model, i, j)) return row.keep(j);
-                  return true;
+                  // The filter runs on every candidate, so that the distance test needs no branch (see RowFill).
+                  const bool near = (j != i) & ((x_i - x_j).squaredNorm() < reach_sq);
+                  return row.keep_if(j, near & may_collide(model, i, j));
                 });
             if (!finished) break;
           }
@@ -62,10 +63,8 @@ void find_particle_neighbours(SubstepContext& ctx) {
   if (model.fluid) {
     // The fluid's own hash over the active fluid particles, with the cell size (and so the row order) it always had.
     ws.hash.build(ws.fluid_rows, p, std::max(contact_reach, fluid_reach), ctx.threads);
-    const double reach_sq = fluid_reach * fluid_reach;
-    build_neighbour_lists(ws.hash, ws.fluid_rows, p, reach_sq, ctx.threads,
-                          static_cast<std::size_t>(model.settings.max_fluid_neighbours), ws.fluid_neighbours,
-                          [&](std::int32_t, std::int32_t) { return true; });
+    build_neighbour_lists(ws.hash, ws.fluid_rows, p, fluid_reach, ctx.threads,
+                          static_cast<std::size_t>(model.settings.max_fluid_neighbours), ws.fluid_neighbours);
     const std::size_t pairs = ws.fluid_neighbours.indices.size();
     ws.fluid_neighbour_rows.resize(pairs);
     ws.fluid_pair_gradients.resize(pairs);

@@ -84,4 +84,17 @@ void SpatialHash::build(const std::vector<std::int32_t>& members, const std::vec
     entry_positions_[slot] = positions[static_cast<std::size_t>(members[k])];
   }
 }
+
+void build_neighbour_lists(const SpatialHash& hash, const std::vector<std::int32_t>& rows,
+                           const std::vector<Eigen::Vector3d>& positions, double reach_m, const Parallelism& threads,
+                           std::size_t max_kept, NeighbourLists& lists) {
+  const double reach_sq = reach_m * reach_m;
+  build_neighbour_rows(rows, threads, max_kept, lists, [&](std::int32_t i, RowFill& row) {
+    const Eigen::Vector3d& x_i = positions[static_cast<std::size_t>(i)];
+    hash.for_each_within(x_i, reach_m, [&](std::int32_t j, const Eigen::Vector3d& x_j) {
+      if (!row.examine()) return false;
+      return row.keep_if(j, (j != i) & ((x_i - x_j).squaredNorm() < reach_sq));
+    });
+  });
+}
 }  // namespace eti::sim::detail

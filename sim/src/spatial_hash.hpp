@@ -16,36 +16,62 @@ class SpatialHash {
   void build(const std::vector<std::int32_t>& members, const std::vector<Eigen::Vector3d>& positions,
              double cell_size_m, const Parallelism& threads);
 
-  /// Calls visit(j, position_j) for every member j in the 27 cells around `point` (each once) until visit returns
-  /// false; returns false when stopped that way. With a dense grid (the usual case: members within a box of at most 8
-  /// cells per member) the 27 cells are 9 contiguous runs of the cell-sorted members, whose positions are stored
-  /// beside them.
+  /// Calls visit(j, position_j) for every member j of the 27 cells around `point`'s cell that can hold a member
+  /// closer than `reach_m` (at most one cell size; each member once, in a fixed order) until visit returns false;
+  /// returns false when stopped that way. A cell whose box lies farther than the reach from the point is skipped: it
+  /// holds no member the caller would accept, so the visited members that pass a distance test are the same as over
+  /// all 27 cells, in the same order (about a quarter fewer candidates when the reach is the cell size). With a dense
+  /// grid (the usual case: members within a box of at most 8 cells per member) the cells are at most 9 contiguous
+  /// runs of the cell-sorted members, whose positions are stored beside them.
   template <class Visit>
-  bool for_each_near(const Eigen::Vector3d& point, Visit&& visit) const {
-    return for_each_near_cell(cell_of(point), visit);
+  bool for_each_within(const Eigen::Vector3d& point, double reach_m, Visit&& visit) const {
+    return for_each_within(point, cell_of(point), reach_m, visit);
   }
 
-  /// The same around a cell computed by cell_of (of any hash with the same cell size).
+  /// The same with `centre` = cell_of(point) already computed (by any hash with the same cell size).
   template <class Visit>
-  bool for_each_near_cell(const Eigen::Vector3i& centre, Visit&& visit) const {
+  bool for_each_within(const Eigen::Vector3d& point, const Eigen::Vector3i& centre, double reach_m,
+                       Visit&& visit) const {
+    // In cell units: the point's distance to the lower and upper neighbour cells along each axis. The slack (1e-7
+    // of a cell) covers the rounding of floor(x / cell) so that no cell holding an acceptable member is skipped.
+    const double reach_cells = reach_m * inverse_cell_size_ * (1.0 + 1e-7) + 1e-7;
+    const double reach_sq = reach_cells * reach_cells;
+    Eigen::Vector3d below;  // squared distance to the cell before, along each axis
+    Eigen::Vector3d above;  // and to the cell after
+    for (int axis = 0; axis < 3; ++axis) {
+      const double offset = std::clamp(point[axis] * inverse_cell_size_ - centre[axis], 0.0, 1.0);
+      below[axis] = offset * offset;
+      above[axis] = (1.0 - offset) * (1.0 - offset);
+    }
+    auto axis_distance_sq = [&](int axis, int step) { return step < 0 ? below[axis] : step > 0 ? above[axis] : 0.0; };
     if (dense_) {
       const Eigen::Vector3i local = centre - grid_min_;
-      const int x0 = std::max(local.x() - 1, 0);
-      const int x1 = std::min(local.x() + 1, grid_size_.x() - 1);
-      if (x0 > x1) return true;
-      for (int z = std::max(local.z() - 1, 0); z <= std::min(local.z() + 1, grid_size_.z() - 1); ++z)
-        for (int y = std::max(local.y() - 1, 0); y <= std::min(local.y() + 1, grid_size_.y() - 1); ++y) {
+      for (int dz = -1; dz <= 1; ++dz) {
+        const int z = local.z() + dz;
+        if (z < 0 || z >= grid_size_.z()) continue;
+        const double z_sq = axis_distance_sq(2, dz);
+        if (z_sq > reach_sq) continue;
+        for (int dy = -1; dy <= 1; ++dy) {
+          const int y = local.y() + dy;
+          if (y < 0 || y >= grid_size_.y()) continue;
+          const double yz_sq = z_sq + axis_distance_sq(1, dy);
+          if (yz_sq > reach_sq) continue;
+          const int x0 = std::max(local.x() - (yz_sq + below.x() <= reach_sq ? 1 : 0), 0);
+          const int x1 = std::min(local.x() + (yz_sq + above.x() <= reach_sq ? 1 : 0), grid_size_.x() - 1);
+          if (x0 > x1) continue;
           const std::size_t row = (static_cast<std::size_t>(z) * grid_size_.y() + y) * grid_size_.x();
           const std::int32_t end = cell_starts_[row + static_cast<std::size_t>(x1) + 1];
           for (std::int32_t k = cell_starts_[row + static_cast<std::size_t>(x0)]; k < end; ++k)
             if (!visit(entries_[static_cast<std::size_t>(k)], entry_positions_[static_cast<std::size_t>(k)]))
               return false;
         }
+      }
       return true;
     }
     for (int dz = -1; dz <= 1; ++dz)
       for (int dy = -1; dy <= 1; ++dy)
         for (int dx = -1; dx <= 1; ++dx) {
+          if (axis_distance_sq(0, dx) + axis_distance_sq(1, dy) + axis_distance_sq(2, dz) > reach_sq) continue;
           const Eigen::Vector3i cell = centre + Eigen::Vector3i(dx, dy, dz);
           const std::uint32_t bucket = bucket_of(cell);
           for (std::int32_t k = bucket_starts_[bucket]; k < bucket_starts_[bucket + 1]; ++k)
@@ -94,11 +120,13 @@ struct NeighbourLists {
 };
 
 /// One row being filled, with its cap: keep(j) adds j and returns false once the row is full; examine() counts a
-/// candidate and returns false once 8 x max_kept have been looked at. Either way the row is marked capped.
+/// candidate and returns false once 8 x max_kept have been looked at. Either way the row is marked capped. The row
+/// writes into `slots` (room for max_kept entries) without a branch on the candidate: keep_if(j, near) stores j and
+/// counts it only when `near` (a mispredicted branch per candidate was most of the neighbour search's time).
 struct RowFill {
-  std::vector<std::int32_t>& buffer;
-  std::size_t start = 0;
+  std::int32_t* slots = nullptr;
   std::size_t max_kept = 0;
+  std::size_t kept = 0;
   std::size_t examined = 0;
   bool capped = false;
   bool examine() {
@@ -106,12 +134,14 @@ struct RowFill {
     capped = true;
     return false;
   }
-  bool keep(std::int32_t j) {
-    buffer.push_back(j);
-    if (buffer.size() - start < max_kept) return true;
+  bool keep_if(std::int32_t j, bool near) {
+    slots[kept] = j;
+    kept += near ? 1 : 0;
+    if (kept < max_kept) return true;
     capped = true;
     return false;
   }
+  bool keep(std::int32_t j) { return keep_if(j, true); }
 };
 
 /// The general form: row r holds the j that query(rows[r], RowFill&) keeps, in that order, at most `max_kept`.
@@ -121,12 +151,11 @@ template <class Query>
 void build_neighbour_rows(const std::vector<std::int32_t>& rows, const Parallelism& threads, std::size_t max_kept,
                           NeighbourLists& lists, Query&& query);
 
-/// Fills `lists` with one row per entry of `rows` (particle indices): the members j != rows[r] closer than
-/// sqrt(reach_sq) that `accept(i, j)`, at most `max_kept` per row.
-template <class Accept>
+/// Fills `lists` with one row per entry of `rows` (particle indices): the members j != rows[r] closer than `reach_m`,
+/// at most `max_kept` per row.
 void build_neighbour_lists(const SpatialHash& hash, const std::vector<std::int32_t>& rows,
-                           const std::vector<Eigen::Vector3d>& positions, double reach_sq, const Parallelism& threads,
-                           std::size_t max_kept, NeighbourLists& lists, Accept&& accept);
+                           const std::vector<Eigen::Vector3d>& positions, double reach_m, const Parallelism& threads,
+                           std::size_t max_kept, NeighbourLists& lists);
 }  // namespace eti::sim::detail
 
 #include "spatial_hash_impl.hpp"

@@ -3,6 +3,7 @@
 #include <omp.h>
 
 #include <algorithm>
+#include <cmath>
 
 #include "parallel.hpp"
 
@@ -23,16 +24,18 @@ void build_neighbour_rows(const std::vector<std::int32_t>& rows, const Paralleli
     const std::int64_t begin = row_count * thread / thread_count;
     const std::int64_t end = row_count * (thread + 1) / thread_count;
     std::vector<std::int32_t>& buffer = lists.thread_buffers[static_cast<std::size_t>(thread)];
-    buffer.clear();
+    std::size_t used = 0;  // entries of `buffer` in use (it keeps room for one more full row)
     std::int64_t capped = 0;
     for (std::int64_t r = begin; r < end; ++r) {
-      lists.offsets[static_cast<std::size_t>(r)] = static_cast<std::int32_t>(buffer.size());  // local for now
-      RowFill row{buffer, buffer.size(), max_kept};
+      lists.offsets[static_cast<std::size_t>(r)] = static_cast<std::int32_t>(used);  // local for now
+      if (buffer.size() < used + max_kept + 1) buffer.resize(std::max(2 * buffer.size(), used + max_kept + 1));
+      RowFill row{buffer.data() + used, max_kept};
       query(rows[static_cast<std::size_t>(r)], row);
+      used += row.kept;
       if (row.capped) ++capped;
     }
     lists.thread_capped[static_cast<std::size_t>(thread)] = capped;
-    lists.thread_totals[static_cast<std::size_t>(thread) + 1] = static_cast<std::int32_t>(buffer.size());
+    lists.thread_totals[static_cast<std::size_t>(thread) + 1] = static_cast<std::int32_t>(used);
 #pragma omp barrier
 #pragma omp single
     {
@@ -42,24 +45,10 @@ void build_neighbour_rows(const std::vector<std::int32_t>& rows, const Paralleli
     }
     const std::int32_t base = lists.thread_totals[static_cast<std::size_t>(thread)];
     for (std::int64_t r = begin; r < end; ++r) lists.offsets[static_cast<std::size_t>(r)] += base;
-    std::copy(buffer.begin(), buffer.end(), lists.indices.begin() + base);
+    std::copy(buffer.begin(), buffer.begin() + static_cast<std::ptrdiff_t>(used), lists.indices.begin() + base);
   }
   lists.capped_rows = 0;
   for (const std::int64_t count : lists.thread_capped) lists.capped_rows += count;
-}
-
-template <class Accept>
-void build_neighbour_lists(const SpatialHash& hash, const std::vector<std::int32_t>& rows,
-                           const std::vector<Eigen::Vector3d>& positions, double reach_sq, const Parallelism& threads,
-                           std::size_t max_kept, NeighbourLists& lists, Accept&& accept) {
-  build_neighbour_rows(rows, threads, max_kept, lists, [&](std::int32_t i, RowFill& row) {
-    const Eigen::Vector3d& x_i = positions[static_cast<std::size_t>(i)];
-    hash.for_each_near(x_i, [&](std::int32_t j, const Eigen::Vector3d& x_j) {
-      if (!row.examine()) return false;
-      if (j != i && (x_i - x_j).squaredNorm() < reach_sq && accept(i, j)) return row.keep(j);
-      return true;
-    });
-  });
 }
 
 }  // namespace eti::sim::detail
