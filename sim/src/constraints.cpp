@@ -90,8 +90,15 @@ double wrap_angle(double angle) {
 
 double dihedral_angle(const Eigen::Vector3d& wing_a, const Eigen::Vector3d& wing_b, const Eigen::Vector3d& edge_a,
                       const Eigen::Vector3d& edge_b) {
-  const DihedralGradient r = dihedral_with_gradient(wing_a, wing_b, edge_a, edge_b);
-  return r.valid ? r.angle : 0.0;
+  // dihedral_with_gradient's angle, operation for operation, without the gradients (the per-frame residuals of every
+  // bending row were a fifth of the cloth's step).
+  const Eigen::Vector3d e = edge_b - edge_a;
+  const double e_length = e.norm();
+  const Eigen::Vector3d n1 = (wing_a - edge_a).cross(wing_a - edge_b);
+  const Eigen::Vector3d n2 = (wing_b - edge_b).cross(wing_b - edge_a);
+  if (e_length < 1e-12 || n1.squaredNorm() < 1e-24 || n2.squaredNorm() < 1e-24) return 0.0;
+  const double inverse_e = 1.0 / e_length;
+  return fast_atan2(n1.cross(n2).dot(e) * inverse_e, n1.dot(n2));
 }
 
 void project_distances(SubstepContext& ctx) {

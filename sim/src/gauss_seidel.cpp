@@ -3,9 +3,14 @@
 #include <omp.h>
 
 #include <algorithm>
+#include <array>
+#include <atomic>
 #include <cmath>
 #include <numbers>
 
+#include "bending_lanes.hpp"
+#include "eti/common/error.hpp"
+#include "fast_atan.hpp"
 #include "solver_parts.hpp"
 
 namespace eti::sim::detail {
@@ -26,18 +31,7 @@ inline double atan_nonnegative(double x) {
     base = 0.25 * pi;
     x = (x - 1.0) / (x + 1.0);
   }
-  const double z = x * x;
-  const double p =
-      (((-8.750608600031904122785e-1 * z - 1.615753718733365076637e1) * z - 7.500855792314704667340e1) * z -
-       1.228866684490136173410e2) *
-          z -
-      6.485021904942025371773e1;
-  const double q =
-      ((((z + 2.485846490142306297962e1) * z + 1.650270098316988542046e2) * z + 4.328810604912902668951e2) * z +
-       4.853903996359136964868e2) *
-          z +
-      1.945506571482613964425e2;
-  return base + (x + x * z * p / q);
+  return base + atan_rational(x);
 }
 }  // namespace
 
@@ -120,15 +114,73 @@ inline void project_bending(const PackedBending& bc, double& lambda, Eigen::Vect
   if (bc.w4 > 0.0) p[bc.i4] += (bc.w4 * dl) * g4;
 }
 
+/// Bending rows k .. k + N - 1 side by side (no lambda here: a lambda's body would be compiled apart, without AVX2).
+template <int N>
+[[gnu::always_inline]] inline void project_bending_group(GaussSeidelPlan& plan, std::size_t k, Eigen::Vector3d* p,
+                                                         double inverse_h2) {
+  std::array<const PackedBending*, N> packed;
+  std::array<double*, N> lambdas;
+  for (std::size_t l = 0; l < static_cast<std::size_t>(N); ++l) {
+    packed[l] = &plan.bendings[k + l];
+    lambdas[l] = &plan.bending_lambdas[k + l];
+  }
+  lanes::Rows<N>::project(packed, lambdas, p, inverse_h2);
+}
+
+/// Bending rows [begin, end) of one range with the given kernel (all inlined, so that the AVX2 entry point below
+/// compiles all of it for AVX2).
+template <BendingKernel Kernel>
+[[gnu::always_inline]] inline void run_bendings(GaussSeidelPlan& plan, std::size_t begin, std::size_t end,
+                                                Eigen::Vector3d* p, double inverse_h2) {
+  for (std::size_t k = begin; k < end;) {
+    const std::uint8_t group = Kernel == BendingKernel::scalar ? 1 : plan.bending_lanes[k];
+    if (group == 4 && Kernel == BendingKernel::lanes4) {
+      project_bending_group<4>(plan, k, p, inverse_h2);
+    } else if (group == 4) {
+      project_bending_group<2>(plan, k, p, inverse_h2);
+      project_bending_group<2>(plan, k + 2, p, inverse_h2);
+    } else if (group == 2) {
+      project_bending_group<2>(plan, k, p, inverse_h2);
+    } else {
+      project_bending(plan.bendings[k], plan.bending_lambdas[k], p, inverse_h2);
+    }
+    k += group;
+  }
+}
+
+[[gnu::target("avx2")]] void run_bendings_avx2(GaussSeidelPlan& plan, std::size_t begin, std::size_t end,
+                                               Eigen::Vector3d* p, double inverse_h2) {
+  run_bendings<BendingKernel::lanes4>(plan, begin, end, p, inverse_h2);
+}
+
+BendingKernel widest_bending_kernel() {
+  return __builtin_cpu_supports("avx2") ? BendingKernel::lanes4 : BendingKernel::lanes2;
+}
+
+std::atomic<BendingKernel>& chosen_bending_kernel() {
+  static std::atomic<BendingKernel> kernel{widest_bending_kernel()};
+  return kernel;
+}
+
 /// Distances then bendings of one range pair (a block, or the boundary).
-void run_rows(GaussSeidelPlan& plan, int range, Eigen::Vector3d* p, double inverse_h2) {
+void run_rows(GaussSeidelPlan& plan, int range, Eigen::Vector3d* p, double inverse_h2, BendingKernel kernel) {
   const auto r = static_cast<std::size_t>(range);
   for (auto k = static_cast<std::size_t>(plan.distance_starts[r]);
        k < static_cast<std::size_t>(plan.distance_starts[r + 1]); ++k)
     project_distance(plan.distances[k], plan.distance_lambdas[k], p, inverse_h2);
-  for (auto k = static_cast<std::size_t>(plan.bending_starts[r]);
-       k < static_cast<std::size_t>(plan.bending_starts[r + 1]); ++k)
-    project_bending(plan.bendings[k], plan.bending_lambdas[k], p, inverse_h2);
+  const auto begin = static_cast<std::size_t>(plan.bending_starts[r]);
+  const auto end = static_cast<std::size_t>(plan.bending_starts[r + 1]);
+  switch (kernel) {
+    case BendingKernel::lanes4:
+      run_bendings_avx2(plan, begin, end, p, inverse_h2);
+      break;
+    case BendingKernel::lanes2:
+      run_bendings<BendingKernel::lanes2>(plan, begin, end, p, inverse_h2);
+      break;
+    case BendingKernel::scalar:
+      run_bendings<BendingKernel::scalar>(plan, begin, end, p, inverse_h2);
+      break;
+  }
 }
 }  // namespace
 
@@ -194,6 +246,35 @@ void plan_gauss_seidel(const Model& model, Workspace& ws) {
     plan.distance_starts.push_back(static_cast<std::int32_t>(plan.distances.size()));
     plan.bending_starts.push_back(static_cast<std::int32_t>(plan.bendings.size()));
   }
+  // Groups of 4 (else 2) consecutive bending rows of one range that share no movable particle, taken greedily from
+  // the range's start: projected side by side (bending_lanes.hpp).
+  plan.bending_lanes.assign(plan.bendings.size(), 1);
+  auto independent = [&](std::size_t first, std::size_t count) {
+    for (std::size_t a = first; a < first + count; ++a)
+      for (std::size_t b = a + 1; b < first + count; ++b) {
+        const PackedBending& row_a = plan.bendings[a];
+        const PackedBending& row_b = plan.bendings[b];
+        for (const std::int32_t i : {row_a.i1, row_a.i2, row_a.i3, row_a.i4}) {
+          if (w[static_cast<std::size_t>(i)] == 0.0) continue;
+          for (const std::int32_t j : {row_b.i1, row_b.i2, row_b.i3, row_b.i4})
+            if (i == j) return false;
+        }
+      }
+    return true;
+  };
+  for (int r = 0; r <= blocks; ++r) {
+    const auto end = static_cast<std::size_t>(plan.bending_starts[static_cast<std::size_t>(r) + 1]);
+    for (auto k = static_cast<std::size_t>(plan.bending_starts[static_cast<std::size_t>(r)]); k < end;) {
+      std::uint8_t lanes = 1;
+      if (k + 4 <= end && independent(k, 4)) {
+        lanes = 4;
+      } else if (k + 2 <= end && independent(k, 2)) {
+        lanes = 2;
+      }
+      plan.bending_lanes[k] = lanes;
+      k += lanes;
+    }
+  }
   plan.distance_lambdas.assign(plan.distances.size(), 0.0);
   plan.bending_lambdas.assign(plan.bendings.size(), 0.0);
 }
@@ -207,19 +288,28 @@ void project_gauss_seidel(SubstepContext& ctx) {
   GaussSeidelPlan& plan = ctx.ws.gauss_seidel;
   Eigen::Vector3d* p = ctx.ws.predicted.data();
   const double inverse_h2 = 1.0 / (ctx.h * ctx.h);
+  const BendingKernel kernel = chosen_bending_kernel().load(std::memory_order_relaxed);
   const int blocks = plan.block_count;
   const auto rows = static_cast<std::int64_t>(plan.distances.size() + plan.bendings.size());
   if (blocks == 1 || ctx.threads.serial(rows)) {
-    for (int r = 0; r <= blocks; ++r) run_rows(plan, r, p, inverse_h2);
+    for (int r = 0; r <= blocks; ++r) run_rows(plan, r, p, inverse_h2, kernel);
     return;
   }
 #pragma omp parallel num_threads(std::min(ctx.threads.threads, blocks))
   {
 #pragma omp for schedule(static)
-    for (int b = 0; b < blocks; ++b) run_rows(plan, b, p, inverse_h2);
+    for (int b = 0; b < blocks; ++b) run_rows(plan, b, p, inverse_h2, kernel);
 #pragma omp single
-    run_rows(plan, blocks, p, inverse_h2);
+    run_rows(plan, blocks, p, inverse_h2, kernel);
   }
+}
+
+BendingKernel bending_kernel() { return chosen_bending_kernel().load(); }
+
+void set_bending_kernel(BendingKernel kernel) {
+  if (kernel == BendingKernel::lanes4 && widest_bending_kernel() != BendingKernel::lanes4)
+    throw eti::Error("the 4-lane bending kernel needs a CPU with AVX2");
+  chosen_bending_kernel().store(kernel);
 }
 
 void store_gauss_seidel_lambdas(SubstepContext& ctx) {

@@ -35,6 +35,9 @@ struct GaussSeidelPlan {
   std::vector<std::int32_t> distance_starts, bending_starts;
   std::vector<PackedDistance> distances;
   std::vector<PackedBending> bendings;
+  // At the first row of a group: 4 or 2 rows k.. of one range that share no movable particle, projected side by side;
+  // else 1.
+  std::vector<std::uint8_t> bending_lanes;
   std::vector<double> distance_lambdas, bending_lambdas;  // in packed order
 };
 }  // namespace eti::sim::detail

@@ -31,6 +31,12 @@ void project_bendings(SubstepContext& ctx);
 /// bendings; zeroing and storing their multipliers (State's lists) around a substep.
 void plan_gauss_seidel(const Model& model, Workspace& ws);
 void project_gauss_seidel(SubstepContext& ctx);
+/// How project_gauss_seidel runs bending rows: one by one, 2 side by side (SSE2), or 4 (AVX2; the default where
+/// the CPU has it, else 2). Every kernel gives the same bits (bending_lanes.hpp); the setter is for tests and
+/// benchmarks, and refuses the 4-lane kernel on a CPU without AVX2.
+enum class BendingKernel : std::uint8_t { scalar, lanes2, lanes4 };
+BendingKernel bending_kernel();
+void set_bending_kernel(BendingKernel kernel);
 void reset_gauss_seidel_lambdas(Workspace& ws);
 void store_gauss_seidel_lambdas(SubstepContext& ctx);
 /// Dihedral angle and its gradient (shared by the coloured and the planned solver).

@@ -1,12 +1,15 @@
 // The solver's own atan2 (used for dihedral angles) against libm, and the block Gauss-Seidel plan on a cloth large
-// enough to be cut into blocks: same bits at 1 and 2 threads, and the multipliers stored for every constraint.
+// enough to be cut into blocks: same bits at 1 and 2 threads, and the multipliers stored for every constraint; the
+// bending kernels (rows one by one, 2 or 4 side by side) give the same bits.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <cstring>
 #include <random>
 
 #include "../../sim/src/solver_parts.hpp"
+#include "eti/common/error.hpp"
 #include "sim_test_util.hpp"
 
 namespace eti::sim {
@@ -73,6 +76,67 @@ TEST(SimGaussSeidel, BlockedClothIsBitIdenticalAtOneAndTwoThreads) {
   for (const double lambda : finals[0].distance_lambdas) zero += lambda == 0.0 ? 1 : 0;
   for (const double lambda : finals[0].bending_lambdas) zero += lambda == 0.0 ? 1 : 0;
   EXPECT_EQ(zero, 0u);
+}
+
+Model bent_cloth(int side) {
+  ModelBuilder builder;
+  builder.settings().frame_dt_s = 0.005;
+  builder.settings().substeps = 2;
+  builder.settings().iterations = 2;
+  ClothSpec spec;
+  spec.nx = side;
+  spec.ny = side;
+  spec.spacing_m = 0.01;
+  spec.particle_mass_kg = 1e-4;
+  spec.bending = Stiffness::xpbd(1e-2);
+  const ClothIndices cloth = add_cloth(builder, spec);
+  builder.pin(cloth.first_particle);
+  builder.pin(cloth.first_particle + spec.nx - 1);
+  return builder.build();
+}
+
+TEST(SimGaussSeidel, BendingKernelsGiveTheSameBits) {
+  const Model model = bent_cloth(48);
+  // Most bending rows run in groups (rows of one colour share no movable particle).
+  detail::Workspace ws;
+  detail::plan_gauss_seidel(model, ws);
+  std::size_t grouped = 0;
+  for (std::size_t k = 0; k < ws.gauss_seidel.bendings.size();) {
+    const std::uint8_t group = ws.gauss_seidel.bending_lanes[k];
+    ASSERT_TRUE(group == 1 || group == 2 || group == 4) << k;
+    if (group > 1) grouped += group;
+    k += group;
+  }
+  EXPECT_GT(static_cast<double>(grouped), 0.95 * static_cast<double>(ws.gauss_seidel.bendings.size()));
+
+  const detail::BendingKernel widest = detail::bending_kernel();
+  std::vector<detail::BendingKernel> kernels{detail::BendingKernel::scalar, detail::BendingKernel::lanes2};
+  if (__builtin_cpu_supports("avx2")) {
+    kernels.push_back(detail::BendingKernel::lanes4);
+    EXPECT_EQ(widest, detail::BendingKernel::lanes4);
+  } else {
+    EXPECT_EQ(widest, detail::BendingKernel::lanes2);
+    EXPECT_THROW(detail::set_bending_kernel(detail::BendingKernel::lanes4), eti::Error);
+  }
+  std::vector<State> finals;
+  for (const detail::BendingKernel kernel : kernels) {
+    detail::set_bending_kernel(kernel);
+    State state = initial_state(model);
+    ASSERT_EQ(testing::run(model, state, 60, ExecutionOptions{}), SolverStatus::ok) << state.failure;
+    finals.push_back(std::move(state));
+  }
+  detail::set_bending_kernel(widest);
+  for (std::size_t k = 1; k < finals.size(); ++k) {
+    EXPECT_EQ(std::memcmp(finals[0].positions_m.data(), finals[k].positions_m.data(),
+                          finals[0].positions_m.size() * sizeof(Eigen::Vector3d)),
+              0)
+        << "kernel " << k;
+    EXPECT_EQ(finals[0].bending_lambdas, finals[k].bending_lambdas) << "kernel " << k;
+  }
+  // The cloth did bend: the rows were not all at rest.
+  double largest_bend = 0.0;
+  for (const double angle : finals[0].residuals.bending_rad) largest_bend = std::max(largest_bend, std::abs(angle));
+  EXPECT_GT(largest_bend, 0.01);
 }
 }  // namespace
 }  // namespace eti::sim
