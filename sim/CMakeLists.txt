@@ -12,7 +12,7 @@ eti_module(NAME sim DEPS eti_geometry eti_common Eigen3::Eigen OpenMP::OpenMP_CX
 # The 4-lane bending rows (src/bending_lanes.hpp) are inline helpers on 32-byte GCC vectors, compiled for AVX2 in one
 # function chosen at run time; GCC notes that passing such vectors without AVX changes the ABI, which cannot matter
 # inside one translation unit (no pragma silences it).
-set_source_files_properties(src/gauss_seidel.cpp PROPERTIES COMPILE_OPTIONS -Wno-psabi)
+set_source_files_properties(src/gauss_seidel.cpp src/bending_residuals.cpp PROPERTIES COMPILE_OPTIONS -Wno-psabi)
 
 # sim/airway: the neonatal ETI scene (procedural anatomy, bodies, instruments, saliva, difficulty) built into a Model.
 add_subdirectory(airway)

@@ -10,6 +10,7 @@
 #include <cstdint>
 #include <numbers>
 
+#include "eti/sim/model.hpp"
 #include "fast_atan.hpp"
 #include "gauss_seidel.hpp"
 
@@ -80,6 +81,33 @@ struct Rows {
     angle = select(y < splat(0.0), -angle, angle);
     const Mask origin = ~(ax > splat(0.0)) & ~(ay > splat(0.0));
     return select(origin, splat(0.0), angle);
+  }
+
+  /// dihedral_angle (constraints.cpp) of N bending constraints at positions x, operation for operation.
+  [[gnu::always_inline]] static Double dihedral_angles(const std::array<const BendingConstraint*, N>& rows,
+                                                       const Eigen::Vector3d* x) {
+    auto load = [&](std::int32_t BendingConstraint::*index) {
+      Vec3 v;
+      for (int l = 0; l < N; ++l) {
+        const Eigen::Vector3d& point = x[rows[l]->*index];
+        v.x[l] = point.x();
+        v.y[l] = point.y();
+        v.z[l] = point.z();
+      }
+      return v;
+    };
+    const Vec3 wing_a = load(&BendingConstraint::wing_a);
+    const Vec3 wing_b = load(&BendingConstraint::wing_b);
+    const Vec3 edge_a = load(&BendingConstraint::edge_a);
+    const Vec3 edge_b = load(&BendingConstraint::edge_b);
+    const Vec3 e = sub(edge_b, edge_a);
+    const Double e_length = lane_sqrt(squared_norm(e));
+    const Vec3 n1 = cross(sub(wing_a, edge_a), sub(wing_a, edge_b));
+    const Vec3 n2 = cross(sub(wing_b, edge_b), sub(wing_b, edge_a));
+    const Mask degenerate =
+        (e_length < splat(1e-12)) | (squared_norm(n1) < splat(1e-24)) | (squared_norm(n2) < splat(1e-24));
+    const Double inverse_e = 1.0 / e_length;
+    return select(degenerate, splat(0.0), atan2(dot(cross(n1, n2), e) * inverse_e, dot(n1, n2)));
   }
 
   /// The N rows (no movable particle in common) as project_bending of each in turn.

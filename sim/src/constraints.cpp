@@ -166,13 +166,7 @@ void compute_constraint_residuals(const Model& model, State& state, const Parall
   };
   distance_residuals(model.distances, r.distance_m);
   distance_residuals(model.particle_attachments, r.attachment_m);
-  r.bending_rad.resize(model.bendings.size());
-  parallel_for(static_cast<std::int64_t>(model.bendings.size()), threads, [&](std::int64_t k) {
-    const BendingConstraint& b = model.bendings[static_cast<std::size_t>(k)];
-    const double angle = dihedral_angle(x[static_cast<std::size_t>(b.wing_a)], x[static_cast<std::size_t>(b.wing_b)],
-                                        x[static_cast<std::size_t>(b.edge_a)], x[static_cast<std::size_t>(b.edge_b)]);
-    r.bending_rad[static_cast<std::size_t>(k)] = wrap_angle(angle - b.rest_angle_rad);
-  });
+  compute_bending_residuals(model, x, r.bending_rad, threads);
   r.frame_attachment_m.resize(model.frame_attachments.size());
   for (std::size_t k = 0; k < model.frame_attachments.size(); ++k) {
     const FrameAttachment& fa = model.frame_attachments[k];

@@ -52,6 +52,9 @@ double wrap_angle(double angle);
 double fast_atan2(double y, double x);
 void project_frame_attachments(SubstepContext& ctx);
 void compute_constraint_residuals(const Model& model, State& state, const Parallelism& threads);
+/// bending_residuals.cpp: out[k] = bending k's angle from rest at positions x (rad, wrapped to (-pi, pi]).
+void compute_bending_residuals(const Model& model, const std::vector<Eigen::Vector3d>& x, std::vector<double>& out,
+                               const Parallelism& threads);
 /// Signed dihedral angle of a bending constraint's four points (rad, in (-pi, pi]); exposed for tests.
 double dihedral_angle(const Eigen::Vector3d& wing_a, const Eigen::Vector3d& wing_b, const Eigen::Vector3d& edge_a,
                       const Eigen::Vector3d& edge_b);

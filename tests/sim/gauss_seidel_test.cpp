@@ -133,6 +133,25 @@ TEST(SimGaussSeidel, BendingKernelsGiveTheSameBits) {
         << "kernel " << k;
     EXPECT_EQ(finals[0].bending_lambdas, finals[k].bending_lambdas) << "kernel " << k;
   }
+  // The residuals (4 or 2 lanes) are dihedral_angle's, one by one, to the bit, with either kernel.
+  for (const detail::BendingKernel kernel : kernels) {
+    detail::set_bending_kernel(kernel);
+    std::vector<double> residuals;
+    detail::compute_bending_residuals(model, finals[0].positions_m, residuals, detail::Parallelism{});
+    ASSERT_EQ(residuals.size(), model.bendings.size());
+    std::size_t differing = 0;
+    for (std::size_t k = 0; k < residuals.size(); ++k) {
+      const BendingConstraint& b = model.bendings[k];
+      const auto& x = finals[0].positions_m;
+      const double expected = detail::wrap_angle(
+          detail::dihedral_angle(x[static_cast<std::size_t>(b.wing_a)], x[static_cast<std::size_t>(b.wing_b)],
+                                 x[static_cast<std::size_t>(b.edge_a)], x[static_cast<std::size_t>(b.edge_b)]) -
+          b.rest_angle_rad);
+      if (std::memcmp(&expected, &residuals[k], sizeof expected) != 0) ++differing;
+    }
+    EXPECT_EQ(differing, 0u);
+  }
+  detail::set_bending_kernel(widest);
   // The cloth did bend: the rows were not all at rest.
   double largest_bend = 0.0;
   for (const double angle : finals[0].residuals.bending_rad) largest_bend = std::max(largest_bend, std::abs(angle));
