@@ -64,6 +64,27 @@ struct Rows {
     return r;
   }
 
+  /// The positions of each row's particle `index` (a member pointer), lane by lane. (No lambdas in this file: a
+  /// lambda's body is compiled apart, without the AVX2 of its caller.)
+  template <class Row>
+  [[gnu::always_inline]] static Vec3 points(const std::array<const Row*, N>& rows, std::int32_t Row::*index,
+                                            const Eigen::Vector3d* x) {
+    Vec3 v;
+    for (int l = 0; l < N; ++l) {
+      const Eigen::Vector3d& point = x[rows[l]->*index];
+      v.x[l] = point.x();
+      v.y[l] = point.y();
+      v.z[l] = point.z();
+    }
+    return v;
+  }
+
+  /// p[i] += scale * lane `l` of `direction`, for a movable particle (inverse mass w > 0).
+  [[gnu::always_inline]] static void move(Eigen::Vector3d* p, std::int32_t i, double w, double scale,
+                                          const Vec3& direction, int l) {
+    if (w > 0.0) p[i] += Eigen::Vector3d(scale * direction.x[l], scale * direction.y[l], scale * direction.z[l]);
+  }
+
   /// fast_atan2 (gauss_seidel.cpp) lane by lane: the ratio min / max is the one the scalar branch divides; it never
   /// exceeds 1, so of atan_nonnegative's two reductions only the one above 0.66 can apply.
   [[gnu::always_inline]] static Double atan2(Double y, Double x) {
@@ -86,20 +107,10 @@ struct Rows {
   /// dihedral_angle (constraints.cpp) of N bending constraints at positions x, operation for operation.
   [[gnu::always_inline]] static Double dihedral_angles(const std::array<const BendingConstraint*, N>& rows,
                                                        const Eigen::Vector3d* x) {
-    auto load = [&](std::int32_t BendingConstraint::*index) {
-      Vec3 v;
-      for (int l = 0; l < N; ++l) {
-        const Eigen::Vector3d& point = x[rows[l]->*index];
-        v.x[l] = point.x();
-        v.y[l] = point.y();
-        v.z[l] = point.z();
-      }
-      return v;
-    };
-    const Vec3 wing_a = load(&BendingConstraint::wing_a);
-    const Vec3 wing_b = load(&BendingConstraint::wing_b);
-    const Vec3 edge_a = load(&BendingConstraint::edge_a);
-    const Vec3 edge_b = load(&BendingConstraint::edge_b);
+    const Vec3 wing_a = points(rows, &BendingConstraint::wing_a, x);
+    const Vec3 wing_b = points(rows, &BendingConstraint::wing_b, x);
+    const Vec3 edge_a = points(rows, &BendingConstraint::edge_a, x);
+    const Vec3 edge_b = points(rows, &BendingConstraint::edge_b, x);
     const Vec3 e = sub(edge_b, edge_a);
     const Double e_length = lane_sqrt(squared_norm(e));
     const Vec3 n1 = cross(sub(wing_a, edge_a), sub(wing_a, edge_b));
@@ -114,20 +125,10 @@ struct Rows {
   [[gnu::always_inline]] static void project(const std::array<const PackedBending*, N>& rows,
                                              const std::array<double*, N>& lambdas, Eigen::Vector3d* p,
                                              double inverse_h2) {
-    auto load = [&](std::int32_t PackedBending::*index) {
-      Vec3 v;
-      for (int l = 0; l < N; ++l) {
-        const Eigen::Vector3d& x = p[rows[l]->*index];
-        v.x[l] = x.x();
-        v.y[l] = x.y();
-        v.z[l] = x.z();
-      }
-      return v;
-    };
-    const Vec3 x1 = load(&PackedBending::i1);
-    const Vec3 x2 = load(&PackedBending::i2);
-    const Vec3 x3 = load(&PackedBending::i3);
-    const Vec3 x4 = load(&PackedBending::i4);
+    const Vec3 x1 = points(rows, &PackedBending::i1, p);
+    const Vec3 x2 = points(rows, &PackedBending::i2, p);
+    const Vec3 x3 = points(rows, &PackedBending::i3, p);
+    const Vec3 x4 = points(rows, &PackedBending::i4, p);
     const Vec3 e = sub(x4, x3);
     const Vec3 d13 = sub(x1, x3);
     const Vec3 d14 = sub(x1, x4);
@@ -178,13 +179,10 @@ struct Rows {
       const PackedBending& bc = *rows[l];
       const double d = dl[l];
       *lambdas[l] += d;
-      auto move = [&](std::int32_t i, double w, double scale, const Vec3& direction) {
-        if (w > 0.0) p[i] += Eigen::Vector3d(scale * direction.x[l], scale * direction.y[l], scale * direction.z[l]);
-      };
-      move(bc.i1, bc.w1, bc.w1 * d * c1[l], n1);
-      move(bc.i2, bc.w2, bc.w2 * d * c2[l], n2);
-      move(bc.i3, bc.w3, bc.w3 * d, g3);
-      move(bc.i4, bc.w4, bc.w4 * d, g4);
+      move(p, bc.i1, bc.w1, bc.w1 * d * c1[l], n1, l);
+      move(p, bc.i2, bc.w2, bc.w2 * d * c2[l], n2, l);
+      move(p, bc.i3, bc.w3, bc.w3 * d, g3, l);
+      move(p, bc.i4, bc.w4, bc.w4 * d, g4, l);
     }
   }
 };
