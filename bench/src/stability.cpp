@@ -396,17 +396,11 @@ std::vector<StabilityCase> run_stability(const StabilityOptions& options) {
   cases.push_back(clamped_tube_stretched());
   cases.push_back(cloth_pinned_beyond_rest());
   for (auto& c : bad_clusters()) cases.push_back(std::move(c));
-  const std::string once_per_frame = "one substep: the tube moves 33 mm per contact search";
-  const std::string margin_limit =
-      "ENGINE: contacts are searched at the predicted position, so a margin does not stop a thin obstacle being "
-      "jumped (reported)";
-  cases.push_back(tunnelling(false, 1, 0.0, once_per_frame));
-  cases.push_back(tunnelling(false, 1, 0.035, margin_limit));
-  cases.push_back(tunnelling(false, 16, 0.0, ""));
-  cases.push_back(tunnelling(true, 1, 0.0, once_per_frame));
-  cases.push_back(tunnelling(true, 1, 0.035, margin_limit));
-  cases.push_back(tunnelling(true, 16, 0.0, "16 substeps: 2.1 mm per substep exceeds the 2 mm particle radius"));
-  cases.push_back(tunnelling(true, 32, 0.0, ""));
+  // Since session 8 contacts are also found along each substep's path (swept), so a thin obstacle holds the tube
+  // however far it moves per substep, margin or not: all counted.
+  for (const bool mesh : {false, true})
+    for (const auto& [substeps, margin_m] : {std::pair{1, 0.0}, {1, 0.035}, {16, 0.0}, {32, 0.0}})
+      cases.push_back(tunnelling(mesh, substeps, margin_m, ""));
   cases.push_back(teleported_shape(1));
   cases.push_back(teleported_shape(8));
   cases.push_back(dropped_column());

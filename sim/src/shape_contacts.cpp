@@ -1,8 +1,11 @@
 // Particles against kinematic or static collision shapes: contacts are found once per substep (closest surface point
-// within radius + margin, through eti::geometry::closest_surface) and each iteration projects the particle out of the
-// contact's tangent half-space, with Coulomb friction against the shape's own motion (Macklin et al. 2014).
+// within radius + margin, through eti::geometry::closest_surface, or where the substep's path enters the shape for a
+// particle moving farther than its radius) and each iteration projects the particle out of the contact's tangent
+// half-space, with Coulomb friction against the shape's own motion (Macklin et al. 2014).
 #include <algorithm>
 #include <cmath>
+#include <optional>
+#include <variant>
 
 #include "eti/geometry/query.hpp"
 #include "parallel.hpp"
@@ -13,6 +16,7 @@ void update_shape_poses(SubstepContext& ctx) {
   const Model& model = ctx.model;
   Workspace& ws = ctx.ws;
   const double reach = model.settings.particle_radius_m;
+  ws.largest_shape_motion_m = 0.0;
   for (std::size_t s = 0; s < model.shapes.size(); ++s) {
     const Shape& shape = model.shapes[s];
     if (shape.frame < 0) {
@@ -24,13 +28,59 @@ void update_shape_poses(SubstepContext& ctx) {
     }
     ws.shape_boxes[s] =
         eti::geometry::world_aabb(shape.geometry, ws.shape_end_poses[s]).inflated(reach + shape.material.margin_m);
+    // A rigid motion displaces points by an affine map, so over the box its largest displacement is at a corner.
+    double motion = 0.0;
+    if (shape.frame >= 0 && shape.material.swept) {
+      const eti::geometry::Aabb& box = ws.shape_boxes[s];
+      for (int corner = 0; corner < 8; ++corner) {
+        const Eigen::Vector3d q(corner & 1 ? box.max.x() : box.min.x(), corner & 2 ? box.max.y() : box.min.y(),
+                                corner & 4 ? box.max.z() : box.min.z());
+        motion = std::max(motion, (ws.shape_end_poses[s].apply(ws.shape_begin_poses[s].inverse_apply(q)) - q).norm());
+      }
+    }
+    ws.shape_motion_bounds_m[s] = motion;
+    ws.largest_shape_motion_m = std::max(ws.largest_shape_motion_m, motion);
   }
 }
+
+namespace {
+/// Continuous detection for a particle that moves more than its radius relative to the shape in this substep: the
+/// path from where it started (carried along with the shape's own motion) to its predicted position, and a radius
+/// on, is cast against the shape at the substep's end pose, and where the path enters the solid (or crosses a sheet)
+/// the contact is the tangent plane there, seen from the side it came from. Without it a thin obstacle (a 1 mm capsule,
+/// an open sheet) is jumped whenever the particle moves farther than the shape is thick, however large the margin.
+std::optional<ShapeContactSlot> swept_contact(const Shape& shape, const Pose& begin_pose, const Pose& end_pose,
+                                              const eti::geometry::Aabb& shape_box, const Eigen::Vector3d& start,
+                                              const Eigen::Vector3d& predicted, double radius) {
+  const Eigen::Vector3d from = shape.frame >= 0 ? end_pose.apply(begin_pose.inverse_apply(start)) : start;
+  const Eigen::Vector3d path = predicted - from;
+  const double length = path.norm();
+  if (!(length > radius)) return std::nullopt;
+  eti::geometry::Aabb path_box = eti::geometry::Aabb::empty();
+  path_box.expand(from);
+  path_box.expand(predicted);
+  if (!path_box.overlaps(shape_box)) return std::nullopt;
+  // Cast a radius beyond the predicted position: a surface the particle's sphere ends on is met by the path's own
+  // line, with the face's normal (the closest point of a point lying on an open sheet has no defined side).
+  const auto hit = eti::geometry::ray_cast(shape.geometry, end_pose, from, path, length + radius);
+  if (!hit || !hit->normal.allFinite()) return std::nullopt;
+  Eigen::Vector3d normal = hit->normal;
+  const auto* mesh = std::get_if<eti::geometry::TriangleMeshShape>(&shape.geometry);
+  if (mesh && !(*mesh)->is_closed() && normal.dot(path) > 0.0) normal = -normal;  // a sheet: the side it came from
+  if (!(normal.dot(path) < 0.0)) return std::nullopt;  // leaving a solid it started in: the closest point handles it
+  ShapeContactSlot contact;
+  contact.point = hit->point;
+  contact.normal = normal;
+  contact.depth_m = radius - normal.dot(predicted - hit->point);
+  return contact;
+}
+}  // namespace
 
 void detect_shape_contacts(SubstepContext& ctx) {
   const Model& model = ctx.model;
   Workspace& ws = ctx.ws;
   const auto& p = ws.predicted;
+  const auto& x = ctx.state.positions_m;
   const auto& w = model.inverse_masses_per_kg;
   const double radius = model.settings.particle_radius_m;
   const auto capacity = static_cast<std::size_t>(model.settings.max_shape_contacts_per_particle);
@@ -40,19 +90,34 @@ void detect_shape_contacts(SubstepContext& ctx) {
     ShapeContactSlot* slots = &ws.contact_slots[i * capacity];
     const std::uint32_t channels = model.phases[i].channels;
     if (w[i] > 0.0 && channels != 0 && ctx.state.particle_active[i]) {
+      // Cheap rejection first (most particles, most substeps): a relative path is at most the particle's own motion
+      // plus the most any point of the shape's box moved.
+      const double own_motion = (p[i] - x[i]).norm();
+      const bool may_sweep = own_motion + ws.largest_shape_motion_m > radius;
       for (std::size_t s = 0; s < model.shapes.size(); ++s) {
         const Shape& shape = model.shapes[s];
-        if ((shape.material.channels & channels) == 0 || !ws.shape_boxes[s].contains(p[i])) continue;
-        const double reach = radius + shape.material.margin_m;
-        const auto surface = eti::geometry::closest_surface(shape.geometry, ws.shape_end_poses[s], p[i], reach);
-        if (!surface || !(surface->signed_distance_m < reach) || !surface->normal.allFinite()) continue;
-        ShapeContactSlot contact;
+        if ((shape.material.channels & channels) == 0) continue;
+        // The path's entry wins over the closest point at the predicted position, which may lie past a thin shape.
+        std::optional<ShapeContactSlot> found =
+            may_sweep && shape.material.swept && own_motion + ws.shape_motion_bounds_m[s] > radius
+                ? swept_contact(shape, ws.shape_begin_poses[s], ws.shape_end_poses[s], ws.shape_boxes[s], x[i], p[i],
+                                radius)
+                : std::nullopt;
+        if (!found && ws.shape_boxes[s].contains(p[i])) {
+          const double reach = radius + shape.material.margin_m;
+          const auto surface = eti::geometry::closest_surface(shape.geometry, ws.shape_end_poses[s], p[i], reach);
+          if (surface && surface->signed_distance_m < reach && surface->normal.allFinite()) {
+            found.emplace();
+            found->point = surface->point;
+            found->normal = surface->normal;
+            found->depth_m = radius - surface->signed_distance_m;
+          }
+        }
+        if (!found) continue;
+        ShapeContactSlot& contact = *found;
         contact.shape = static_cast<std::int32_t>(s);
-        contact.point = surface->point;
-        contact.normal = surface->normal;
-        contact.depth_m = radius - surface->signed_distance_m;
         contact.shape_displacement =
-            surface->point - ws.shape_begin_poses[s].apply(ws.shape_end_poses[s].inverse_apply(surface->point));
+            contact.point - ws.shape_begin_poses[s].apply(ws.shape_end_poses[s].inverse_apply(contact.point));
         if (count < capacity) {
           slots[count++] = contact;
         } else {  // keep the deepest contacts

@@ -69,6 +69,7 @@ void prepare(const Model& model, Workspace& ws) {
     ws.shape_begin_poses.resize(model.shapes.size());
     ws.shape_end_poses.resize(model.shapes.size());
     ws.shape_boxes.resize(model.shapes.size());
+    ws.shape_motion_bounds_m.resize(model.shapes.size());
     ws.contact_slots.resize(n * static_cast<std::size_t>(model.settings.max_shape_contacts_per_particle));
     ws.contact_counts.assign(n, 0);
   }

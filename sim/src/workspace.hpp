@@ -35,6 +35,8 @@ struct Workspace {
   std::vector<Pose> shape_begin_poses;
   std::vector<Pose> shape_end_poses;
   std::vector<eti::geometry::Aabb> shape_boxes;
+  std::vector<double> shape_motion_bounds_m;    // per shape: how far any point of its box moves in the substep
+  double largest_shape_motion_m = 0.0;          // the largest of them
   std::vector<ShapeContactSlot> contact_slots;  // max_shape_contacts_per_particle per particle
   std::vector<std::uint8_t> contact_counts;
 

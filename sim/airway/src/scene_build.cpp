@@ -291,6 +291,10 @@ AirwayScene build_airway_scene(const schema::SceneDescription& description, cons
     blade_material.static_friction = 0.3;
     blade_material.dynamic_friction = 0.2;
     blade_material.channels = channel::soft;
+    // Not swept: the blade stands at the proxy's last non-colliding pose (seed fig. 5.10), which jumps when the proxy
+    // frees itself, and carrying tissue along such a jump is not what a blade does (swept, the calibrated expert
+    // trial at 5 cm/s ended outside the airway: 660 swept contacts, relative paths up to 22 mm in one substep).
+    blade_material.swept = false;
     for (const PlacedCapsule& capsule : scene.laryngoscope->capsules)
       shapes.blade_capsules.push_back(
           builder.add_shape(capsule.capsule, capsule.local_pose, blade_material, frames.laryngoscope));

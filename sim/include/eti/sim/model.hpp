@@ -115,6 +115,10 @@ struct ShapeMaterial {
   double static_friction = 0.0;
   double dynamic_friction = 0.0;
   std::uint32_t channels = all_channels;
+  // Swept contacts: a particle moving farther than its radius relative to the shape within a substep is also tested
+  // along its path, so it cannot jump a thin shape (or a shape jump over it). Off for a shape whose pose jumps for
+  // reasons that should not carry particles along (see the ETI scene's blade).
+  bool swept = true;
 };
 
 /// A collision shape placed in the world by `local_pose` relative to a kinematic frame (frame -1: the world, static).
