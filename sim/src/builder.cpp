@@ -385,6 +385,7 @@ void compile_clusters(Model& model, const std::vector<std::vector<std::int32_t>>
     set.stiffness.push_back(stiffness[c]);
     set.rest_centers_m.push_back(centre);
     set.total_weights.push_back(total);
+    set.rest_spreads.push_back(spread.trace());
   }
   // Per particle, its slots in ascending cluster order.
   set.particle_offsets.assign(n + 1, 0);

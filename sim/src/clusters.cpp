@@ -130,12 +130,14 @@ ClusterFrame fit_cluster(const ClusterSet& set, std::size_t c, const std::vector
   }
   Eigen::Matrix3d a;
   a << a00, a01, a02, a10, a11, a12, a20, a21, a22;
-  // Degenerate: the particles collapsed onto a line or a point (A has rank <= 1), so no rotation is defined.
+  // Degenerate: the particles collapsed onto a line or a point (A has rank <= 1), so no rotation is defined. A point
+  // is judged against the cluster's rest size: rounding of the centre leaves |A| a few ulps from zero, not zero.
   const Eigen::Matrix3d ata = a.transpose() * a;
   const double i1 = ata.trace();
   const double i2 = 0.5 * (i1 * i1 - (ata * ata).trace());
+  const double rest_spread = set.rest_spreads[c];
   ClusterFrame frame{centre, SolverStatus::ok};
-  if (!(i1 > 0.0) || !(i2 > 1e-16 * i1 * i1) || !std::isfinite(i1)) {
+  if (!(i1 > 1e-16 * rest_spread * rest_spread) || !(i2 > 1e-16 * i1 * i1) || !std::isfinite(i1)) {
     frame.status = SolverStatus::degenerate_cluster;
     return frame;
   }

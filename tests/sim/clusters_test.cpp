@@ -146,6 +146,23 @@ TEST(SimClusters, CollapsedClusterFailsExplicitly) {
   EXPECT_EQ(state.frame, 0u);
 }
 
+TEST(SimClusters, ClusterCollapsedToAPointFailsExplicitlyUnderEitherPolicy) {
+  // All 27 particles of a 3 x 3 x 3 block on one point, falling: no rotation is defined. Rounding of the centre
+  // leaves A = sum w (p - c) r^T a few ulps from zero, not exactly zero, so the test is against the cluster's size.
+  for (const auto policy : {InvertedClusterPolicy::fail, InvertedClusterPolicy::recover}) {
+    ModelBuilder builder;
+    builder.settings().inverted_clusters = policy;
+    const auto block = add_block(builder, {0, 0, 0}, 3, 3, 3, 0.02, 0.01);
+    builder.add_cluster(block, 1.0);
+    const Model model = builder.build();
+    State state = initial_state(model);
+    for (auto& x : state.positions_m) x = Eigen::Vector3d(0.02, 0.02, 0.02);
+    EXPECT_EQ(step(model, state), SolverStatus::degenerate_cluster);
+    EXPECT_EQ(state.failure,
+              "cluster 0 degenerated: its particles collapsed onto a line or a point (frame 0 substep 0)");
+  }
+}
+
 TEST(SimClusters, InvertedClusterFailsOrRecoversAsDeclared) {
   for (const auto policy : {InvertedClusterPolicy::fail, InvertedClusterPolicy::recover}) {
     ModelBuilder builder;

@@ -91,6 +91,9 @@ struct ClusterSet {
   std::vector<double> compliance;
   std::vector<Eigen::Vector3d> rest_centers_m;
   std::vector<double> total_weights;
+  // sum of w |r|^2 over the members (kg m^2): the size of the fit matrix A of the cluster at rest, against which a
+  // collapse to a point is judged
+  std::vector<double> rest_spreads;
   std::vector<std::uint8_t> volumetric;  // rest shape spans 3D (inversion is detectable)
   // Per particle, the membership slots that hold its goals: slots [particle_offsets[i], particle_offsets[i+1]).
   std::vector<std::int32_t> particle_offsets;
