@@ -42,7 +42,12 @@ constexpr double kEttSteerMax_m = 0.02;
 // follows the pharynx to the esophageal entrance first (then 4.0 / 3.3 / 3.0 mm from the box centre;
 // tests/airway/ett_path_test.cpp).
 constexpr double kStraightToEsophagusHead_rad = 24.0 * kPi / 180.0;
-constexpr double kGumPressMax_m = 0.006;  // shaft depth into the gum ridge at gum_pivot 1 (scaled by gum_pivot^2)
+constexpr double kGumPressMax_m = 0.006;
+// The look after a push (it has to come before the blade is withdrawn, 1 s after the push ends), the pull-back at
+// twice the pushing speed, and the pause before pushing again.
+constexpr double kTubeCheckDelay_s = 0.3;
+constexpr double kTubePullSpeedFactor = 2.0;
+constexpr double kTubeRetryPause_s = 0.5;  // shaft depth into the gum ridge at gum_pivot 1 (scaled by gum_pivot^2)
 
 // The blade shaft's gap to the gum ridge (surface to surface, < 0 when already inside) and the unit direction from
 // the nearest shaft point toward the ridge's centre line.
@@ -93,6 +98,7 @@ void check_skill(const OperatorSkill& s) {
   require(s.head_angle_deg >= 0 && s.head_angle_deg <= 30, "head_angle_deg must be in [0, 30]");
   require(s.esophageal_miss_chance >= 0 && s.esophageal_miss_chance <= 1, "esophageal_miss_chance must be in [0, 1]");
   require(s.attempts >= 1 && s.attempts <= 10, "attempts must be in [1, 10]");
+  require(s.tube_retries >= 0 && s.tube_retries <= 5, "tube_retries must be in [0, 5]");
   require(s.ett_speed_m_per_s > 0.001 && s.ett_speed_m_per_s <= 0.2, "ett_speed_m_per_s must be in (0.001, 0.2]");
   require(s.glottic_view >= 0 && s.glottic_view <= 1, "glottic_view must be in [0, 1]");
   require(s.scope_rate_hz >= 75 && s.scope_rate_hz <= 120, "scope_rate_hz must be in [75, 120] (EM tracker rates)");
@@ -151,6 +157,8 @@ OperatorSkill read_operator_parameters(const std::filesystem::path& path) {
         s.esophageal_miss_chance = value.get<double>();
       else if (key == "attempts")
         s.attempts = value.get<int>();
+      else if (key == "tube_retries")
+        s.tube_retries = value.get<int>();
       else if (key == "glottic_view")
         s.glottic_view = value.get<double>();
       else if (key == "ett_speed_m_per_s")
@@ -220,10 +228,15 @@ SyntheticOperator::SyntheticOperator(const OperatorScene& scene, const OperatorS
     if (attempt.intubates) {
       plan_.ett_start_s = attempt.withdraw_s;
       plan_.esophageal = uniform(rng) < skill_.esophageal_miss_chance;
-      ett_path_m_ = ett_path();
-      for (std::size_t i = 1; i < ett_path_m_.size(); ++i)
-        ett_path_length_m_ += (ett_path_m_[i] - ett_path_m_[i - 1]).norm();
-      plan_.ett_placed_s = plan_.ett_start_s + ett_path_length_m_ / skill_.ett_speed_m_per_s;
+      TubePush push;
+      push.start_s = plan_.ett_start_s;
+      push.path_m = ett_path();
+      for (std::size_t i = 1; i < push.path_m.size(); ++i)
+        push.length_m += (push.path_m[i] - push.path_m[i - 1]).norm();
+      push.placed_s = push.start_s + push.length_m / skill_.ett_speed_m_per_s;
+      plan_.ett_placed_s = push.placed_s;
+      plan_.tube_passes.push_back({push.start_s, push.placed_s});
+      pushes_.push_back(std::move(push));
       attempt.withdraw_s = plan_.ett_placed_s + 1.0;
     }
     attempt.out_s = attempt.withdraw_s + 1.5 * slow;
@@ -233,6 +246,7 @@ SyntheticOperator::SyntheticOperator(const OperatorScene& scene, const OperatorS
       search_offsets_m_.push_back((uniform(rng) - 0.5) * 0.006 * slow);
   }
   plan_.end_s = plan_.attempts.back().out_s + 1.0;
+  retries_left_ = plan_.esophageal ? 0 : skill_.tube_retries;  // an esophageal miss goes unnoticed
 
   sensors_ = {{scene_.scope_sensor, "em_tracker", skill_.scope_rate_hz, {}},
               {scene_.ett_sensor, "em_tracker", skill_.scope_rate_hz, {}},
@@ -350,14 +364,14 @@ std::vector<Eigen::Vector3d> SyntheticOperator::ett_path() const {
   return path;
 }
 
-SyntheticOperator::EttLine SyntheticOperator::ett_line(double t) const {
-  const std::vector<Eigen::Vector3d>& path = ett_path_m_;
-  const double u = t <= plan_.ett_start_s ? 0.0 : std::min(1.0, phase(t, plan_.ett_start_s, plan_.ett_placed_s));
+SyntheticOperator::EttLine SyntheticOperator::push_line(const TubePush& push, double t) const {
+  const std::vector<Eigen::Vector3d>& path = push.path_m;
+  const double u = t <= push.start_s ? 0.0 : std::min(1.0, phase(t, push.start_s, push.placed_s));
   // Held outside the mouth (clear of the laryngoscope's handle) until the insertion starts, then at constant speed
   // along the path from that same point: no jump for the tube's springs to turn into a tip-speed spike.
   const Eigen::Vector3d first_leg = (path[1] - path[0]).normalized();
   if (path.size() == 2) return {path[0] + (path[1] - path[0]) * u, first_leg};
-  double left_m = u * ett_path_length_m_;
+  double left_m = u * push.length_m;
   for (std::size_t i = 1; i < path.size(); ++i) {
     const double leg_m = (path[i] - path[i - 1]).norm();
     if (left_m <= leg_m || i + 1 == path.size()) {
@@ -370,6 +384,49 @@ SyntheticOperator::EttLine SyntheticOperator::ett_line(double t) const {
     left_m -= leg_m;
   }
   return {path.back(), first_leg};
+}
+
+SyntheticOperator::EttLine SyntheticOperator::ett_line(double t) const {
+  // The latest push that has started, or the pull-back before it (pulls_[k - 1] precedes pushes_[k]).
+  for (std::size_t k = pushes_.size(); k-- > 1;) {
+    if (t >= pushes_[k].start_s) return push_line(pushes_[k], t);
+    const TubePull& pull = pulls_[k - 1];
+    if (t >= pull.start_s) {
+      const double u = std::min(1.0, phase(t, pull.start_s, pull.end_s));
+      return {pull.from_m + (pull.to_m - pull.from_m) * u, pull.direction};
+    }
+  }
+  return push_line(pushes_.front(), t);
+}
+
+void SyntheticOperator::plan_retry(double time_s) {
+  const TubePush& last = pushes_.back();
+  const EttLine placed = push_line(last, last.placed_s);
+  // The next push follows the same line, the hand keeping the sideways correction it had learned by sight (aiming
+  // past the miss instead overshot: of two expert tubes caught 6-7 mm beside the larynx, aimed as far to the other
+  // side, neither reached the trachea, one ended 6 mm on the other side; pushed along the same line, both did).
+  TubePull pull;
+  pull.start_s = time_s;
+  pull.end_s = time_s + last.length_m / (kTubePullSpeedFactor * skill_.ett_speed_m_per_s);
+  pull.from_m = placed.tip_m;
+  pull.to_m = last.path_m.front();
+  pull.direction = placed.direction;
+  TubePush next;
+  next.start_s = pull.end_s + kTubeRetryPause_s;
+  next.path_m = last.path_m;
+  next.length_m = last.length_m;
+  next.placed_s = next.start_s + next.length_m / skill_.ett_speed_m_per_s;
+  // The blade stays where it is meanwhile; the rest of the plan moves later by as much.
+  OperatorPlan::Attempt& attempt = plan_.attempts.back();
+  const double later_s = next.placed_s - last.placed_s;
+  attempt.withdraw_s += later_s;
+  attempt.out_s += later_s;
+  plan_.end_s += later_s;
+  plan_.ett_placed_s = next.placed_s;
+  plan_.tube_passes.push_back({next.start_s, next.placed_s});
+  pulls_.push_back(pull);
+  pushes_.push_back(std::move(next));
+  --retries_left_;
 }
 
 Pose SyntheticOperator::ett_pose(double t) const {
@@ -385,11 +442,23 @@ Pose SyntheticOperator::ett_pose(double t) const {
 void SyntheticOperator::observe_frame(double time_s, const std::vector<std::string>& probe_names,
                                       const std::vector<std::vector<double>>& probe_values) {
   if (time_s <= plan_.ett_start_s) return;  // the hand steers once the tube is on its way
-  const auto named = std::find(probe_names.begin(), probe_names.end(), "ett_tip_position_m");
-  const auto index = static_cast<std::size_t>(named - probe_names.begin());
-  if (named == probe_names.end() || index >= probe_values.size() || probe_values[index].size() != 3) return;
-  const Eigen::Vector3d tip(probe_values[index][0], probe_values[index][1], probe_values[index][2]);
+  auto probe = [&](const char* name, std::size_t size) -> const std::vector<double>* {
+    const auto named = std::find(probe_names.begin(), probe_names.end(), name);
+    const auto index = static_cast<std::size_t>(named - probe_names.begin());
+    if (named == probe_names.end() || index >= probe_values.size() || probe_values[index].size() != size)
+      return nullptr;
+    return &probe_values[index];
+  };
+  const std::vector<double>* tip_value = probe("ett_tip_position_m", 3);
+  if (!tip_value) return;
+  const Eigen::Vector3d tip((*tip_value)[0], (*tip_value)[1], (*tip_value)[2]);
   if (!tip.allFinite()) return;
+  // The look after the latest push: a tube that did not pass the cords is pulled back and pushed again.
+  if (pushes_checked_ < pushes_.size() && time_s >= pushes_.back().placed_s + kTubeCheckDelay_s) {
+    ++pushes_checked_;
+    const std::vector<double>* in_airway = probe("ett_in_airway", 1);
+    if (retries_left_ > 0 && in_airway && !((*in_airway)[0] > 0.5)) plan_retry(time_s);
+  }
   // The tube is a cantilever held at its connector and its tip sags 5-9 mm under its weight, so an operator steers
   // by sight: the connector moves sideways by the integral of the tip's distance from the line it should follow.
   const EttLine line = ett_line(time_s);

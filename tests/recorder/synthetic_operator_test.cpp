@@ -237,3 +237,75 @@ TEST(SyntheticOperator, EsophagealMissBelowTheSniffingPositionGoesThroughTheEntr
   }
 }
 }  // namespace eti
+
+namespace eti {
+namespace {
+// The look after the push: a tube seen outside the airway box is pulled back to where it started, at twice the
+// pushing speed, and pushed again along the same line; the blade stays meanwhile and the plan ends later by as
+// much. A tube in the airway, an esophageal miss or no retries left change nothing.
+TEST(SyntheticOperator, PullsBackAndPushesAgainATubeSeenToMissTheTrachea) {
+  recorder::OperatorSkill skill = recorder::operator_preset("expert");
+  skill.esophageal_miss_chance = 0.0;
+  const auto scene = recorder::make_operator_scene(term_scene(), skill);
+  const double length_m = scene.ett_length_m;
+  const std::vector<std::string> names{"ett_in_airway", "ett_tip_position_m"};
+  const auto look = [&](SyntheticOperator& op, double at_s, double in_airway, const Eigen::Vector3d& tip) {
+    op.observe_frame(at_s, names, {{in_airway}, {tip.x(), tip.y(), tip.z()}});
+  };
+  const auto planned_tip = [&](const SyntheticOperator& op, double at_s) {
+    return Eigen::Vector3d(op.ett_pose(at_s).apply(Eigen::Vector3d(length_m, 0, 0)));
+  };
+
+  SyntheticOperator placed(scene, skill, 1);
+  const recorder::OperatorPlan first_plan = placed.plan();
+  ASSERT_EQ(first_plan.tube_passes.size(), 1u);
+  const double check_s = first_plan.ett_placed_s + 0.3;
+  look(placed, check_s, 1.0, planned_tip(placed, check_s));        // in the trachea: done
+  look(placed, check_s + 0.1, 0.0, planned_tip(placed, check_s));  // (looked already)
+  EXPECT_EQ(placed.plan().tube_passes.size(), 1u);
+  EXPECT_EQ(placed.plan().end_s, first_plan.end_s);
+  const Eigen::Vector3d start = planned_tip(placed, 0.0);  // held outside the mouth (nothing steered)
+
+  SyntheticOperator missed(scene, skill, 1);
+  const Eigen::Vector3d target = planned_tip(missed, first_plan.ett_placed_s);
+  look(missed, check_s - 0.01, 0.0, target);  // too early to look
+  EXPECT_EQ(missed.plan().tube_passes.size(), 1u);
+  const Eigen::Vector3d direction = missed.ett_pose(check_s).orientation * Eigen::Vector3d::UnitX();
+  const Eigen::Vector3d sideways = direction.cross(Eigen::Vector3d::UnitZ()).normalized();
+  const Eigen::Vector3d caught = target + 0.006 * sideways - 0.004 * direction;  // 6 mm aside, 4 mm short
+  const Eigen::Vector3d steer_before = missed.ett_pose(check_s).position;
+  look(missed, check_s, 0.0, caught);
+  const Eigen::Vector3d steer_m = missed.ett_pose(check_s).position - steer_before;  // this frame's steering
+  const recorder::OperatorPlan& plan = missed.plan();
+  ASSERT_EQ(plan.tube_passes.size(), 2u);
+  const double path_m = (target - start).norm();
+  const double pull_s = path_m / (2.0 * skill.ett_speed_m_per_s);
+  EXPECT_NEAR(plan.tube_passes[1].start_s, check_s + pull_s + 0.5, 1e-9);
+  EXPECT_NEAR(plan.tube_passes[1].placed_s - plan.tube_passes[1].start_s, path_m / skill.ett_speed_m_per_s, 1e-9);
+  const double later_s = plan.tube_passes[1].placed_s - first_plan.ett_placed_s;
+  EXPECT_NEAR(plan.end_s, first_plan.end_s + later_s, 1e-9);
+  EXPECT_NEAR(plan.attempts.back().withdraw_s, first_plan.attempts.back().withdraw_s + later_s, 1e-9);
+  EXPECT_NEAR(plan.ett_placed_s, plan.tube_passes[1].placed_s, 1e-12);
+  // Halfway back, back at the start, and at the end of the second push, at the same target.
+  EXPECT_NEAR((planned_tip(missed, check_s + 0.5 * pull_s) - steer_m - 0.5 * (target + start)).norm(), 0.0, 1e-9);
+  EXPECT_NEAR((planned_tip(missed, plan.tube_passes[1].start_s) - steer_m - start).norm(), 0.0, 1e-9);
+  EXPECT_NEAR((planned_tip(missed, plan.tube_passes[1].placed_s) - steer_m - target).norm(), 0.0, 1e-9);
+  // The blade holds still until the new withdrawal time.
+  const double blade_still_s = plan.attempts.back().withdraw_s - 0.01;
+  EXPECT_NEAR((missed.scope_pose(blade_still_s).position - missed.scope_pose(check_s).position).norm(), 0.0, 1e-12);
+  // One retry (the expert preset's): the second look changes nothing.
+  look(missed, plan.tube_passes[1].placed_s + 0.3, 0.0, caught);
+  EXPECT_EQ(missed.plan().tube_passes.size(), 2u);
+
+  skill.tube_retries = 0;
+  SyntheticOperator no_retry(scene, skill, 1);
+  look(no_retry, check_s, 0.0, caught);
+  EXPECT_EQ(no_retry.plan().tube_passes.size(), 1u);
+  skill.tube_retries = 1;
+  skill.esophageal_miss_chance = 1.0;
+  SyntheticOperator esophageal(scene, skill, 1);
+  look(esophageal, esophageal.plan().ett_placed_s + 0.3, 0.0, caught);
+  EXPECT_EQ(esophageal.plan().tube_passes.size(), 1u);  // unnoticed
+}
+}  // namespace
+}  // namespace eti

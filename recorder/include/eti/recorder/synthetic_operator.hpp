@@ -7,8 +7,10 @@
 // The procedure: head positioning to the chosen angle and jaw opening (hand-controller sticks, rate control), blade
 // insertion along the tongue toward the vallecula, epiglottis lift, glottis search with rocking and repositions,
 // gum pivoting (levering the handle back about the upper gums), suction (trigger pulses) when the scene has saliva,
-// ETT insertion at the operator's speed toward the glottis (or the esophagus, with the skill's miss chance), blade
-// withdrawal. Failed attempts withdraw the blade and start again after a pause.
+// ETT insertion at the operator's speed toward the glottis (or the esophagus, with the skill's miss chance), a look
+// at where the tube went (a tube aimed at the trachea that did not pass the cords is pulled back and pushed again
+// along the same line, up to the skill's tube retries; an esophageal miss goes unnoticed), blade withdrawal. Failed
+// attempts withdraw the blade and start again after a pause.
 #include <Eigen/Core>
 #include <cstdint>
 #include <filesystem>
@@ -37,6 +39,7 @@ struct OperatorSkill {
   double head_angle_deg = 12.0;          // chosen head elevation
   double esophageal_miss_chance = 0.15;  // probability that the ETT goes into the esophagus
   int attempts = 2;                      // laryngoscopy attempts (the last one intubates)
+  int tube_retries = 1;                  // times a tube seen to miss the trachea is pulled back and pushed again
   double ett_speed_m_per_s = 0.015;
   double scope_rate_hz = 120.0;  // EM tracker rate, 75..120 Hz
   /// 0..1: where along the glottis' long axis (posterior end 0, anterior commissure 1) the operator aims the blade
@@ -83,7 +86,11 @@ struct OperatorPlan {
   };
   double positioning_end_s = 0;
   std::vector<Attempt> attempts;
-  double ett_start_s = 0, ett_placed_s = 0;
+  double ett_start_s = 0, ett_placed_s = 0;  // the first push starts, the last push ends
+  struct TubePass {
+    double start_s, placed_s;
+  };
+  std::vector<TubePass> tube_passes;  // the first push, then the retries decided while the trial runs
   bool esophageal = false;
   double end_s = 0;
 };
@@ -95,7 +102,9 @@ class SyntheticOperator final : public InputSource {
   std::string description() const override { return "synthetic:" + skill_.preset; }
   bool poll(double until_s, std::vector<SensorSample>& out) override;
   /// Steers the tube by sight during its insertion: the connector moves sideways so that the logged tip
-  /// (probe ett_tip_position_m) follows the planned line despite the tube's sag.
+  /// (probe ett_tip_position_m) follows the planned line despite the tube's sag. A short look after each push
+  /// (probe ett_in_airway) decides a retry: the tube is pulled back out of the mouth and pushed again along the
+  /// same line (with the steering learned so far), and the rest of the plan moves later by as much.
   void observe_frame(double time_s, const std::vector<std::string>& probe_names,
                      const std::vector<std::vector<double>>& probe_values) override;
 
@@ -113,6 +122,19 @@ class SyntheticOperator final : public InputSource {
   /// The tip's planned path: from outside the mouth to the target box's centre, through the esophageal entrance
   /// for an esophageal miss below the sniffing position. Built once, when the plan is made.
   std::vector<Eigen::Vector3d> ett_path() const;
+  /// One push of the tube: the tip along `path_m` from start_s to placed_s at the skill's speed.
+  struct TubePush {
+    double start_s = 0, placed_s = 0;
+    std::vector<Eigen::Vector3d> path_m;
+    double length_m = 0;
+  };
+  /// The tip pulled straight back from where the push before aimed it to its start, from start_s to end_s.
+  struct TubePull {
+    double start_s = 0, end_s = 0;
+    Eigen::Vector3d from_m, to_m, direction;
+  };
+  EttLine push_line(const TubePush& push, double t_s) const;
+  void plan_retry(double time_s);
   SensorSample make_sample(std::size_t sensor, std::int64_t index);
   OperatorScene scene_;
   OperatorSkill skill_;
@@ -123,7 +145,9 @@ class SyntheticOperator final : public InputSource {
   std::vector<std::int64_t> next_index_;
   std::vector<double> search_offsets_m_;                   // per attempt and reposition, lateral/vertical tip offsets
   Eigen::Vector3d ett_steer_m_ = Eigen::Vector3d::Zero();  // the hand's sideways offset of the ETT connector
-  std::vector<Eigen::Vector3d> ett_path_m_;                // ett_path() of the plan
-  double ett_path_length_m_ = 0.0;
+  std::vector<TubePush> pushes_;                           // the first from the plan (ett_path()), then the retries
+  std::vector<TubePull> pulls_;                            // pulls_[k] comes between pushes_[k] and pushes_[k + 1]
+  int retries_left_ = 0;
+  std::size_t pushes_checked_ = 0;
 };
 }  // namespace eti::recorder
