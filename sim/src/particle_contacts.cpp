@@ -52,9 +52,8 @@ void find_particle_neighbours(SubstepContext& ctx) {
             const bool finished = ws.class_hashes[partner].for_each_within(
                 x_i, cell, contact_reach, [&](std::int32_t j, const Eigen::Vector3d& x_j) {
                   if (!row.examine()) return false;
-                  // The filter runs on every candidate, so that the distance test needs no branch (see RowFill).
-                  const bool near = (j != i) & ((x_i - x_j).squaredNorm() < reach_sq);
-                  return row.keep_if(j, near & may_collide(model, i, j));
+                  if (j != i && (x_i - x_j).squaredNorm() < reach_sq && may_collide(model, i, j)) return row.keep(j);
+                  return true;
                 });
             if (!finished) break;
           }
