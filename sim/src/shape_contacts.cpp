@@ -4,6 +4,7 @@
 // half-space, with Coulomb friction against the shape's own motion (Macklin et al. 2014).
 #include <algorithm>
 #include <cmath>
+#include <limits>
 #include <optional>
 #include <variant>
 
@@ -35,7 +36,9 @@ void update_shape_poses(SubstepContext& ctx) {
       for (int corner = 0; corner < 8; ++corner) {
         const Eigen::Vector3d q(corner & 1 ? box.max.x() : box.min.x(), corner & 2 ? box.max.y() : box.min.y(),
                                 corner & 4 ? box.max.z() : box.min.z());
-        motion = std::max(motion, (ws.shape_end_poses[s].apply(ws.shape_begin_poses[s].inverse_apply(q)) - q).norm());
+        const double moved = (ws.shape_end_poses[s].apply(ws.shape_begin_poses[s].inverse_apply(q)) - q).norm();
+        // An unbounded box (a plane's) has infinite corners: no bound, every particle is a candidate.
+        motion = std::isfinite(moved) ? std::max(motion, moved) : std::numeric_limits<double>::infinity();
       }
     }
     ws.shape_motion_bounds_m[s] = motion;

@@ -113,6 +113,27 @@ TEST(SimSweptContacts, AThinKinematicShapeSweptThroughAParticlePushesItAhead) {
   }
 }
 
+TEST(SimSweptContacts, APlaneOnAKinematicFrameSweptThroughAParticleLiftsIt) {
+  // A floor (unbounded: its box has infinite corners) rising 60 mm per frame through a particle resting above it.
+  ModelBuilder builder;
+  builder.settings().substeps = 1;
+  builder.settings().particle_radius_m = radius;
+  builder.settings().gravity_m_per_s2.setZero();
+  const auto frame = builder.add_frame(Pose::identity());
+  builder.add_shape(geo::Plane{Eigen::Vector3d::UnitY(), 0.0}, Pose::identity(), ShapeMaterial{}, frame);
+  builder.add_particle({0.0, 0.03, 0.0}, 0.001);
+  const Model model = builder.build();
+  State state = initial_state(model);
+  for (int f = 1; f <= 3; ++f) {
+    StepInputs inputs;
+    Pose pose = Pose::identity();
+    pose.position.y() = 0.06 * f;
+    inputs.frame_poses = {pose};
+    ASSERT_EQ(step(model, state, inputs), SolverStatus::ok) << state.failure;
+    EXPECT_NEAR(state.positions_m[0].y(), pose.position.y() + radius, 1e-9) << "frame " << f;
+  }
+}
+
 TEST(SimSweptContacts, ASlowParticleKeepsItsClosestPointContact) {
   // 1 mm per substep against a 2 mm radius: no sweep; the particle lands a radius above a plane as before, with the
   // depth measured at the predicted position.
