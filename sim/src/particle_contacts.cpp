@@ -49,8 +49,8 @@ void find_particle_neighbours(SubstepContext& ctx) {
                k < static_cast<std::size_t>(classes.partner_offsets[own + 1]); ++k) {
             const auto partner = static_cast<std::size_t>(classes.partners[k]);
             if (ws.class_members[partner].empty()) continue;
-            const bool finished = ws.class_hashes[partner].for_each_within(
-                x_i, cell, contact_reach, [&](std::int32_t j, const Eigen::Vector3d& x_j) {
+            const bool finished =
+                ws.class_hashes[partner].for_each_near_cell(cell, [&](std::int32_t j, const Eigen::Vector3d& x_j) {
                   if (!row.examine()) return false;
                   if (j != i && (x_i - x_j).squaredNorm() < reach_sq && may_collide(model, i, j)) return row.keep(j);
                   return true;

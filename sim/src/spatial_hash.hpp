@@ -32,16 +32,37 @@ class SpatialHash {
   template <class Visit>
   bool for_each_within(const Eigen::Vector3d& point, const Eigen::Vector3i& centre, double reach_m,
                        Visit&& visit) const {
+    return scan<true>(point, centre, reach_m, visit);
+  }
+
+  /// Every member of the 27 cells around `centre`, without the culling: for sparse hashes (a few members per cell,
+  /// as the particle-contact classes) the culling costs more than it saves (a recorded term-coarse trial's PBD
+  /// step 7.62 ms/frame without it, 7.88 with; the fluid's dam break 17.0 ms/step with it, 17.4 without).
+  template <class Visit>
+  bool for_each_near_cell(const Eigen::Vector3i& centre, Visit&& visit) const {
+    return scan<false>(Eigen::Vector3d::Zero(), centre, 0.0, visit);
+  }
+
+  Eigen::Vector3i cell_of(const Eigen::Vector3d& point) const { return cell_at(point, inverse_cell_size_); }
+  /// The cell of `point` in a grid of cells 1 / inverse_cell_size wide.
+  static Eigen::Vector3i cell_at(const Eigen::Vector3d& point, double inverse_cell_size);
+
+ private:
+  template <bool Cull, class Visit>
+  bool scan(const Eigen::Vector3d& point, const Eigen::Vector3i& centre, double reach_m, Visit&& visit) const {
     // In cell units: the point's distance to the lower and upper neighbour cells along each axis. The slack (1e-7
     // of a cell) covers the rounding of floor(x / cell) so that no cell holding an acceptable member is skipped.
-    const double reach_cells = reach_m * inverse_cell_size_ * (1.0 + 1e-7) + 1e-7;
-    const double reach_sq = reach_cells * reach_cells;
-    Eigen::Vector3d below;  // squared distance to the cell before, along each axis
-    Eigen::Vector3d above;  // and to the cell after
-    for (int axis = 0; axis < 3; ++axis) {
-      const double offset = std::clamp(point[axis] * inverse_cell_size_ - centre[axis], 0.0, 1.0);
-      below[axis] = offset * offset;
-      above[axis] = (1.0 - offset) * (1.0 - offset);
+    double reach_sq = 0.0;
+    Eigen::Vector3d below = Eigen::Vector3d::Zero();  // squared distance to the cell before, along each axis
+    Eigen::Vector3d above = Eigen::Vector3d::Zero();  // and to the cell after
+    if constexpr (Cull) {
+      const double reach_cells = reach_m * inverse_cell_size_ * (1.0 + 1e-7) + 1e-7;
+      reach_sq = reach_cells * reach_cells;
+      for (int axis = 0; axis < 3; ++axis) {
+        const double offset = std::clamp(point[axis] * inverse_cell_size_ - centre[axis], 0.0, 1.0);
+        below[axis] = offset * offset;
+        above[axis] = (1.0 - offset) * (1.0 - offset);
+      }
     }
     auto axis_distance_sq = [&](int axis, int step) { return step < 0 ? below[axis] : step > 0 ? above[axis] : 0.0; };
     if (dense_) {
@@ -50,14 +71,14 @@ class SpatialHash {
         const int z = local.z() + dz;
         if (z < 0 || z >= grid_size_.z()) continue;
         const double z_sq = axis_distance_sq(2, dz);
-        if (z_sq > reach_sq) continue;
+        if (Cull && z_sq > reach_sq) continue;
         for (int dy = -1; dy <= 1; ++dy) {
           const int y = local.y() + dy;
           if (y < 0 || y >= grid_size_.y()) continue;
           const double yz_sq = z_sq + axis_distance_sq(1, dy);
-          if (yz_sq > reach_sq) continue;
-          const int x0 = std::max(local.x() - (yz_sq + below.x() <= reach_sq ? 1 : 0), 0);
-          const int x1 = std::min(local.x() + (yz_sq + above.x() <= reach_sq ? 1 : 0), grid_size_.x() - 1);
+          if (Cull && yz_sq > reach_sq) continue;
+          const int x0 = std::max(local.x() - (!Cull || yz_sq + below.x() <= reach_sq ? 1 : 0), 0);
+          const int x1 = std::min(local.x() + (!Cull || yz_sq + above.x() <= reach_sq ? 1 : 0), grid_size_.x() - 1);
           if (x0 > x1) continue;
           const std::size_t row = (static_cast<std::size_t>(z) * grid_size_.y() + y) * grid_size_.x();
           const std::int32_t end = cell_starts_[row + static_cast<std::size_t>(x1) + 1];
@@ -71,7 +92,7 @@ class SpatialHash {
     for (int dz = -1; dz <= 1; ++dz)
       for (int dy = -1; dy <= 1; ++dy)
         for (int dx = -1; dx <= 1; ++dx) {
-          if (axis_distance_sq(0, dx) + axis_distance_sq(1, dy) + axis_distance_sq(2, dz) > reach_sq) continue;
+          if (Cull && axis_distance_sq(0, dx) + axis_distance_sq(1, dy) + axis_distance_sq(2, dz) > reach_sq) continue;
           const Eigen::Vector3i cell = centre + Eigen::Vector3i(dx, dy, dz);
           const std::uint32_t bucket = bucket_of(cell);
           for (std::int32_t k = bucket_starts_[bucket]; k < bucket_starts_[bucket + 1]; ++k)
@@ -82,11 +103,6 @@ class SpatialHash {
     return true;
   }
 
-  Eigen::Vector3i cell_of(const Eigen::Vector3d& point) const { return cell_at(point, inverse_cell_size_); }
-  /// The cell of `point` in a grid of cells 1 / inverse_cell_size wide.
-  static Eigen::Vector3i cell_at(const Eigen::Vector3d& point, double inverse_cell_size);
-
- private:
   std::uint32_t bucket_of(const Eigen::Vector3i& cell) const {
     const auto x = static_cast<std::uint32_t>(cell.x()) * 73856093u;
     const auto y = static_cast<std::uint32_t>(cell.y()) * 19349663u;
