@@ -42,12 +42,12 @@ constexpr double kEttSteerMax_m = 0.02;
 // follows the pharynx to the esophageal entrance first (then 4.0 / 3.3 / 3.0 mm from the box centre;
 // tests/airway/ett_path_test.cpp).
 constexpr double kStraightToEsophagusHead_rad = 24.0 * kPi / 180.0;
-constexpr double kGumPressMax_m = 0.006;
+constexpr double kGumPressMax_m = 0.006;  // shaft depth into the gum ridge at gum_pivot 1 (scaled by gum_pivot^2)
 // The look after a push (it has to come before the blade is withdrawn, 1 s after the push ends), the pull-back at
 // twice the pushing speed, and the pause before pushing again.
 constexpr double kTubeCheckDelay_s = 0.3;
 constexpr double kTubePullSpeedFactor = 2.0;
-constexpr double kTubeRetryPause_s = 0.5;  // shaft depth into the gum ridge at gum_pivot 1 (scaled by gum_pivot^2)
+constexpr double kTubeRetryPause_s = 0.5;
 
 // The blade shaft's gap to the gum ridge (surface to surface, < 0 when already inside) and the unit direction from
 // the nearest shaft point toward the ridge's centre line.

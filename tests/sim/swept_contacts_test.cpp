@@ -87,6 +87,15 @@ TEST(SimSweptContacts, AFastParticleStopsOnTheSideOfAThinShapeItCameFrom) {
   }
 }
 
+/// One frame with the model's only kinematic frame moved to `position` (no rotation).
+void step_with_frame_at(const Model& model, State& state, const Eigen::Vector3d& position) {
+  StepInputs inputs;
+  Pose pose = Pose::identity();
+  pose.position = position;
+  inputs.frame_poses = {pose};
+  ASSERT_EQ(step(model, state, inputs), SolverStatus::ok) << state.failure;
+}
+
 TEST(SimSweptContacts, AThinKinematicShapeSweptThroughAParticlePushesItAhead) {
   ModelBuilder builder;
   builder.settings().substeps = 2;
@@ -102,13 +111,9 @@ TEST(SimSweptContacts, AThinKinematicShapeSweptThroughAParticlePushesItAhead) {
   const Model model = builder.build();
   State state = initial_state(model);
   for (int f = 1; f <= 6; ++f) {
-    StepInputs inputs;
-    Pose pose = Pose::identity();
-    pose.position.x() = 0.1 * f;
-    inputs.frame_poses = {pose};
-    ASSERT_EQ(step(model, state, inputs), SolverStatus::ok) << state.failure;
+    ASSERT_NO_FATAL_FAILURE(step_with_frame_at(model, state, {0.1 * f, 0.0, 0.0}));
     // Once met (frame 1), the particle stays in front of the capsule, touching it.
-    EXPECT_NEAR(state.positions_m[0].x(), pose.position.x() + half_thick + radius, 1e-9) << "frame " << f;
+    EXPECT_NEAR(state.positions_m[0].x(), 0.1 * f + half_thick + radius, 1e-9) << "frame " << f;
     EXPECT_NEAR(state.positions_m[0].y(), 0.0, 1e-12);
   }
 }
@@ -125,12 +130,8 @@ TEST(SimSweptContacts, APlaneOnAKinematicFrameSweptThroughAParticleLiftsIt) {
   const Model model = builder.build();
   State state = initial_state(model);
   for (int f = 1; f <= 3; ++f) {
-    StepInputs inputs;
-    Pose pose = Pose::identity();
-    pose.position.y() = 0.06 * f;
-    inputs.frame_poses = {pose};
-    ASSERT_EQ(step(model, state, inputs), SolverStatus::ok) << state.failure;
-    EXPECT_NEAR(state.positions_m[0].y(), pose.position.y() + radius, 1e-9) << "frame " << f;
+    ASSERT_NO_FATAL_FAILURE(step_with_frame_at(model, state, {0.0, 0.06 * f, 0.0}));
+    EXPECT_NEAR(state.positions_m[0].y(), 0.06 * f + radius, 1e-9) << "frame " << f;
   }
 }
 
