@@ -45,6 +45,9 @@ eti_require_found(nlohmann_json_FOUND "nlohmann-json" nlohmann-json3-dev)
 find_package(fmt QUIET CONFIG)
 eti_require_found(fmt_FOUND "fmt" libfmt-dev)
 
+find_package(assimp 5 QUIET CONFIG)
+eti_require_found(assimp_FOUND "Assimp (mesh files)" libassimp-dev)
+
 find_package(OpenMP QUIET COMPONENTS CXX)
 eti_require_found(OpenMP_CXX_FOUND "OpenMP (part of g++)" build-essential)
 find_package(Threads REQUIRED)

@@ -19,6 +19,7 @@
 #   python3-numpy python3-h5py python3-scipy python3-pywt   test-time peers (h5py reads our logs;
 #                        SciPy find_peaks and PyWavelets check the feature extractors)
 #   r-base-core r-cran-ordinal r-cran-rpart               test-time peers for the scoring model
+#   libassimp-dev        patient meshes: OBJ / STL / PLY segmentations (ITK-SNAP, 3D Slicer) read in place of a part
 #   libopenigtlink-dev   live tracker input (OpenIGTLink TRANSFORM / POSITION from a PLUS server)
 #   xvfb xdotool         test-time: the viewer runs under a virtual X server, driven by synthetic keys
 #   snakemake            the cohort workflow that fans per-trial work out (tested locally)
@@ -43,7 +44,7 @@ packages=(
   libcli11-dev nlohmann-json3-dev libfmt-dev libcairo2-dev clang-format
   python3 python3-numpy python3-h5py python3-scipy python3-pywt
   r-base-core r-cran-ordinal r-cran-rpart
-  libopenigtlink-dev
+  libopenigtlink-dev libassimp-dev
   xvfb xdotool snakemake chromium
 )
 

@@ -6,7 +6,7 @@ if(NOT geometry_sources)
 endif()
 add_library(eti_geometry STATIC ${geometry_sources})
 target_include_directories(eti_geometry PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/geometry/include)
-target_link_libraries(eti_geometry PUBLIC eti_common Eigen3::Eigen PRIVATE eti_build_flags)
+target_link_libraries(eti_geometry PUBLIC eti_common Eigen3::Eigen PRIVATE eti_build_flags assimp::assimp fmt::fmt)
 
 eti_module(NAME sim DEPS eti_geometry eti_common Eigen3::Eigen OpenMP::OpenMP_CXX)
 # The 4-lane bending rows (src/bending_lanes.hpp) are inline helpers on 32-byte GCC vectors, compiled for AVX2 in one
