@@ -3,12 +3,15 @@
 #include <fmt/format.h>
 #include <fmt/ranges.h>
 
+#include <algorithm>
+#include <cctype>
 #include <cmath>
 #include <filesystem>
 #include <nlohmann/json.hpp>
 #include <set>
 
 #include "eti/common/atomic_file.hpp"
+#include "eti/common/base64.hpp"
 #include "eti/common/error.hpp"
 #include "eti/schema/trial_log.hpp"
 
@@ -104,6 +107,72 @@ ControlRange read_control(ObjectReader& parent, const std::string& key, double l
     parent.fail(parent.key_path(key), "has initial outside [min, max]");
   return range;
 }
+std::array<double, 16> read_registration(ObjectReader& reader, const std::string& key) {
+  std::array<double, 16> m = PatientMesh{}.registration;
+  if (!reader.has(key)) return m;
+  const json& rows = reader.value(key, true);
+  const std::string path = reader.key_path(key);
+  if (!rows.is_array() || rows.size() != 4) reader.fail(path, "should be a 4x4 matrix (four rows of four numbers)");
+  for (std::size_t r = 0; r < 4; ++r) {
+    if (!rows[r].is_array() || rows[r].size() != 4)
+      reader.fail(path, "should be a 4x4 matrix (four rows of four numbers)");
+    for (std::size_t c = 0; c < 4; ++c) {
+      if (!rows[r][c].is_number() || !std::isfinite(rows[r][c].get<double>()))
+        reader.fail(path, "should hold finite numbers");
+      m[4 * r + c] = rows[r][c].get<double>();
+    }
+  }
+  if (m[12] != 0.0 || m[13] != 0.0 || m[14] != 0.0 || m[15] != 1.0)
+    reader.fail(path, "should have the last row [0, 0, 0, 1]");
+  // Rigid: the rotation block's columns orthonormal and a right-handed frame (a mirror would turn the mesh inside out;
+  // a scale belongs in `units`).
+  double worst = 0.0;
+  for (int a = 0; a < 3; ++a)
+    for (int b = 0; b < 3; ++b) {
+      double dot = 0.0;
+      for (int k = 0; k < 3; ++k) dot += m[4 * k + a] * m[4 * k + b];
+      worst = std::max(worst, std::abs(dot - (a == b ? 1.0 : 0.0)));
+    }
+  const double det =
+      m[0] * (m[5] * m[10] - m[6] * m[9]) - m[1] * (m[4] * m[10] - m[6] * m[8]) + m[2] * (m[4] * m[9] - m[5] * m[8]);
+  if (worst > 1e-6)
+    reader.fail(path, fmt::format("is not a rigid transform (rotation off orthonormal by {:.3g}; "
+                                  "give a scale as units)",
+                                  worst));
+  if (det < 0.0) reader.fail(path, "is a mirror (determinant -1); a registration must be a rotation and translation");
+  return m;
+}
+
+std::vector<PatientMesh> read_patient_meshes(const json& list, std::string_view origin) {
+  if (!list.is_array()) throw Error(fmt::format("{}: scene key 'patient.meshes' should be a list of meshes", origin));
+  std::vector<PatientMesh> meshes;
+  for (std::size_t i = 0; i < list.size(); ++i) {
+    ObjectReader reader(list[i], fmt::format("patient.meshes[{}]", i), origin);
+    PatientMesh mesh;
+    mesh.part = reader.text("part", true);
+    for (const PatientMesh& earlier : meshes)
+      if (earlier.part == mesh.part)
+        reader.fail(reader.key_path("part"), fmt::format("'{}' is given twice", mesh.part));
+    if (reader.has("file"))
+      reader.fail(reader.key_path("file"),
+                  "is a file reference: read the scene with load_scene_text (every eti command does), which embeds it");
+    ObjectReader embedded = reader.child("embedded");
+    mesh.format = embedded.text("format", true, {"obj", "stl", "ply"});
+    mesh.file_name = embedded.text("file_name", false);
+    try {
+      mesh.bytes = base64_decode(embedded.text("base64", true));
+    } catch (const Error& e) {
+      embedded.fail(embedded.key_path("base64"), fmt::format("is not valid base64 ({})", e.what()));
+    }
+    embedded.finish();
+    const std::string units = reader.text("units", false, {"m", "cm", "mm"});
+    mesh.metres_per_unit = units == "m" ? 1.0 : (units == "cm" ? 1e-2 : 1e-3);
+    mesh.registration = read_registration(reader, "registration");
+    reader.finish();
+    meshes.push_back(std::move(mesh));
+  }
+  return meshes;
+}
 }  // namespace
 
 SceneDescription parse_scene(std::string_view json_text, std::string_view origin) {
@@ -146,6 +215,10 @@ SceneDescription parse_scene(std::string_view json_text, std::string_view origin
   ObjectReader patient = root.child("patient");
   scene.patient_preset = patient.text("preset", true, {"term", "preterm"});
   scene.patient_mass_kg = patient.number("mass_kg", scene.patient_preset == "term" ? 3.5 : 1.5, 0.4, 6.0);
+  if (patient.has("meshes")) {
+    if (version.minor < 1) patient.fail("patient.meshes", "needs scene version 1.1 or later");
+    scene.patient_meshes = read_patient_meshes(patient.value("meshes", true), origin);
+  }
   patient.finish();
 
   if (root.has("difficulty")) {
@@ -239,12 +312,48 @@ std::string_view builtin_scene_text(std::string_view name) {
   throw Error(fmt::format("no built-in scene '{}' (built-in: {})", name, fmt::join(builtin_scene_names(), ", ")));
 }
 
+std::string embed_mesh_files(std::string_view json_text, const std::filesystem::path& base_directory,
+                             std::string_view origin) {
+  json document = json::parse(json_text, nullptr, false);
+  if (document.is_discarded() || !document.is_object() || !document.contains("patient") ||
+      !document["patient"].is_object() || !document["patient"].contains("meshes") ||
+      !document["patient"]["meshes"].is_array())
+    return std::string(json_text);  // nothing to embed (parse_scene reports anything malformed)
+  bool changed = false;
+  json& meshes = document["patient"]["meshes"];
+  for (std::size_t i = 0; i < meshes.size(); ++i) {
+    json& mesh = meshes[i];
+    if (!mesh.is_object() || !mesh.contains("file")) continue;
+    const std::string key = fmt::format("patient.meshes[{}].file", i);
+    if (!mesh["file"].is_string()) throw Error(fmt::format("{}: scene key '{}' should be a path", origin, key));
+    std::filesystem::path file(mesh["file"].get<std::string>());
+    if (file.is_relative()) file = base_directory / file;
+    std::string format = file.extension().string();
+    if (!format.empty()) format.erase(0, 1);
+    std::transform(format.begin(), format.end(), format.begin(),
+                   [](unsigned char c) { return static_cast<char>(std::tolower(c)); });
+    if (format != "obj" && format != "stl" && format != "ply")
+      throw Error(
+          fmt::format("{}: scene key '{}': '{}' is not an .obj, .stl or .ply file", origin, key, file.string()));
+    std::string bytes;
+    try {
+      bytes = read_text_file(file);  // reads bytes as they are
+    } catch (const Error&) {
+      throw Error(fmt::format("{}: scene key '{}': cannot read '{}'", origin, key, file.string()));
+    }
+    mesh.erase("file");
+    mesh["embedded"] = {{"format", format}, {"file_name", file.filename().string()}, {"base64", base64_encode(bytes)}};
+    changed = true;
+  }
+  return changed ? document.dump(2) + "\n" : std::string(json_text);
+}
+
 std::string load_scene_text(std::string_view name_or_path) {
   for (const std::string& known : builtin_scene_names())
     if (known == name_or_path) return std::string(builtin_scene_text(known));
   const std::filesystem::path path(name_or_path);
   if (!std::filesystem::exists(path))
     throw Error(fmt::format("scene '{}' is neither a built-in scene nor an existing file", name_or_path));
-  return read_text_file(path);
+  return embed_mesh_files(read_text_file(path), path.parent_path(), path.string());
 }
 }  // namespace eti::schema

@@ -2,6 +2,7 @@
 // The scene description (data-schema/scene-v1.md): JSON text read strictly into a typed struct. Unknown keys,
 // wrong types and impossible values are one-line errors naming the key.
 #include <array>
+#include <filesystem>
 #include <optional>
 #include <string>
 #include <string_view>
@@ -10,7 +11,7 @@
 namespace eti::schema {
 
 inline constexpr int kSceneMajor = 1;
-inline constexpr int kSceneMinor = 0;
+inline constexpr int kSceneMinor = 1;  // 1.1: patient.meshes
 
 struct SolverSettings {
   double dt_s = 1.0 / 60.0;
@@ -76,6 +77,18 @@ struct Recording {
   int flush_every_frames = 30;
 };
 
+/// A patient-specific surface mesh in place of one procedural part (scene-v1.md, "Patient meshes"). In a scene read
+/// by parse_scene the file's bytes are embedded in the text (load_scene_text does that), so a log's scene is whole.
+struct PatientMesh {
+  std::string part;               // a part label: "tongue", "mandible", ... (checked when the anatomy is built)
+  std::string file_name;          // the file it came from (messages only)
+  std::string format;             // obj | stl | ply
+  std::string bytes;              // the file's content
+  double metres_per_unit = 1e-3;  // units: m 1, cm 1e-2, mm 1e-3 (the default: ITK-SNAP and 3D Slicer write mm)
+  /// Rigid transform from file coordinates to the anatomy frame, row-major 4x4, translation in the file's units.
+  std::array<double, 16> registration = {1, 0, 0, 0, 0, 1, 0, 0, 0, 0, 1, 0, 0, 0, 0, 1};
+};
+
 struct SceneDescription {
   std::string version;
   std::string name;
@@ -84,6 +97,7 @@ struct SceneDescription {
   SolverSettings solver;
   std::string patient_preset;  // term | preterm
   double patient_mass_kg = 3.5;
+  std::vector<PatientMesh> patient_meshes;  // empty: the procedural anatomy throughout
   Difficulty difficulty;
   Resolution resolution;
   ControlRange head_elevation, jaw_opening, table_angle;
@@ -102,6 +116,13 @@ SceneDescription parse_scene(std::string_view json_text, std::string_view origin
 std::vector<std::string> builtin_scene_names();
 std::string_view builtin_scene_text(std::string_view name);
 
-/// A scene argument as users give it: a built-in name or a path to a .json file. Returns the text.
+/// Replaces every `patient.meshes[i].file` (a path, relative to `base_directory` unless absolute) by `embedded`
+/// (format, file name, base64 content). Text without file references is returned unchanged. Throws eti::Error naming
+/// the key for a missing or unreadable file or an unknown extension.
+std::string embed_mesh_files(std::string_view json_text, const std::filesystem::path& base_directory,
+                             std::string_view origin);
+
+/// A scene argument as users give it: a built-in name or a path to a .json file. Returns the text, with the files
+/// it names embedded (embed_mesh_files), so the text alone rebuilds the scene.
 std::string load_scene_text(std::string_view name_or_path);
 }  // namespace eti::schema
