@@ -1,11 +1,17 @@
-// eti scene list | show NAME | check FILE: the built-in scenes, what a scene builds, and checking a scene file.
+// eti scene list | show NAME | check FILE | time NAME | export-meshes NAME DIR: the built-in scenes, what a scene
+// builds, checking a scene file, timing it, and writing its labelled part meshes (the frame patient meshes register
+// to).
 #include <fmt/format.h>
 
 #include <chrono>
+#include <filesystem>
 #include <iostream>
+#include <nlohmann/json.hpp>
 
 #include "eti/airway/scene.hpp"
+#include "eti/common/atomic_file.hpp"
 #include "eti/common/error.hpp"
+#include "eti/geometry/mesh_io.hpp"
 #include "eti/schema/scene.hpp"
 #include "registry.hpp"
 #include "scene_timing.hpp"
@@ -45,6 +51,40 @@ void print_summary(const eti::airway::AirwayScene& scene) {
   std::size_t triangles = 0;
   for (const auto& mesh : scene.meshes) triangles += mesh.rest_mesh.triangles.size();
   std::cout << fmt::format("render meshes: {} labelled parts, {} triangles\n", scene.meshes.size(), triangles);
+  for (const eti::schema::PatientMesh& mesh : d.patient_meshes)
+    std::cout << fmt::format("patient mesh: {} from {} ({} bytes of {}, units {} m)\n", mesh.part,
+                             mesh.file_name.empty() ? "(no file name)" : mesh.file_name, mesh.bytes.size(), mesh.format,
+                             mesh.metres_per_unit);
+}
+
+struct ExportOptions {
+  std::string scene;
+  std::string directory;
+  std::string format = "stl";
+};
+
+// Writes every part's rest mesh in mm (what 3D Slicer and ITK-SNAP use), one file per part, and prints the scene-file
+// entries that would read them back: a patient segmentation is registered to these before it replaces one.
+void export_meshes(const ExportOptions& options) {
+  const auto description = eti::schema::parse_scene(eti::schema::load_scene_text(options.scene), options.scene);
+  const eti::airway::AirwayScene scene = eti::airway::build_airway_scene(description);
+  const auto format = eti::geometry::mesh_format_from_name(options.format);
+  if (!format) throw eti::Error(fmt::format("unknown mesh format '{}' (stl, ply, obj)", options.format));
+  const std::filesystem::path directory(options.directory);
+  std::filesystem::create_directories(directory);
+  nlohmann::json entries = nlohmann::json::array();
+  for (const eti::airway::AnatomyPart& part : scene.anatomy.parts) {
+    eti::geometry::MeshData mesh_mm = part.mesh;
+    for (Eigen::Vector3d& v : mesh_mm.vertices) v *= 1e3;
+    const std::string label(eti::airway::part_label(part.part));
+    const std::filesystem::path file = directory / (label + "." + options.format);
+    eti::write_text_atomically(file, eti::geometry::write_mesh(mesh_mm, *format));
+    std::cout << fmt::format("{:<12} {:>7} triangles  {}\n", label, mesh_mm.triangles.size(), file.string());
+    if (eti::airway::part_is_replaceable(part.part))
+      entries.push_back({{"part", label}, {"file", file.string()}, {"units", "mm"}});
+  }
+  std::cout << "patient.meshes entries (scene version 1.1) that read the replaceable parts back:\n"
+            << entries.dump(2) << "\n";
 }
 
 // Options of `eti scene time`: any scene (built-in or file, so also term-coarse and solver variants), unlike
@@ -102,6 +142,14 @@ const eti::cli::Registration registration("scene", [](CLI::App& root) {
   time->add_option("--iterations", time_options->iterations, "override the scene's iterations")
       ->check(CLI::PositiveNumber);
   time->callback([time_options] { time_scene(*time_options); });
+  auto export_options = std::make_shared<ExportOptions>();
+  CLI::App* exporter = group.add_subcommand(
+      "export-meshes", "Write a scene's labelled part meshes (mm, anatomy frame) to a directory, one file per part");
+  exporter->add_option("name", export_options->scene, "built-in scene name or path")->required();
+  exporter->add_option("directory", export_options->directory, "output directory (created if missing)")->required();
+  exporter->add_option("--format", export_options->format, "stl (binary), ply (ascii) or obj")
+      ->check(CLI::IsMember({"stl", "ply", "obj"}));
+  exporter->callback([export_options] { export_meshes(*export_options); });
   auto check_file = std::make_shared<std::string>();
   CLI::App* check = group.add_subcommand("check", "Check a scene file: strict reading, then building it");
   check->add_option("file", *check_file, "scene file (.json) or built-in name")->required();

@@ -5,9 +5,12 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <nlohmann/json.hpp>
 
 #include "eti/airway/scene.hpp"
+#include "eti/common/atomic_file.hpp"
 #include "eti/common/h5.hpp"
+#include "eti/geometry/mesh_io.hpp"
 #include "eti/recorder/record.hpp"
 #include "eti/recorder/simulation_factory.hpp"
 #include "eti/recorder/synthetic_operator.hpp"
@@ -75,6 +78,37 @@ TEST(AirwayRecord, VirtualCouplingTrialLogsEveryProbeAndReplaysBitForBit) {
   EXPECT_TRUE(from_time.identical) << from_time.message;
   EXPECT_EQ(from_time.snapshot_tick, -1);
   EXPECT_EQ(from_time.frames_checked, 24);
+}
+
+// A patient mesh is part of the log: recorded from a scene file naming a mesh file, the trial verifies bit for bit
+// after the file is gone.
+TEST(AirwayRecord, APatientMeshTravelsInTheLogAndReplaysWithoutItsFile) {
+  test::TempDir dir;
+  const airway::AirwayScene procedural =
+      airway::build_airway_scene(schema::parse_scene(coarse_scene_text(), "term-coarse"));
+  geometry::MeshData mandible_mm = procedural.anatomy.part(airway::Part::mandible).mesh;
+  for (Eigen::Vector3d& v : mandible_mm.vertices) v *= 1e3;
+  mandible_mm.triangle_labels.clear();
+  std::filesystem::create_directories(dir / "segmentation");
+  write_text_atomically(dir / "segmentation" / "mandible.stl",
+                        geometry::write_mesh(mandible_mm, geometry::MeshFormat::stl));
+  nlohmann::json scene = nlohmann::json::parse(coarse_scene_text());
+  scene["version"] = "1.1";
+  scene["patient"]["meshes"] = {{{"part", "mandible"}, {"file", "segmentation/mandible.stl"}, {"units", "mm"}}};
+  write_text_atomically(dir / "patient.json", scene.dump(2));
+
+  const std::string text = schema::load_scene_text((dir / "patient.json").string());
+  std::filesystem::remove_all(dir / "segmentation");
+  const auto result = record_expert(dir / "patient.h5", text, 12);
+  EXPECT_EQ(result.frames, 12);
+  const auto verified = recorder::verify_log(result.path, recorder::make_simulation, {1, std::nullopt});
+  EXPECT_TRUE(verified.identical) << verified.message;
+  EXPECT_EQ(verified.frames_checked, 12);
+  h5::Handle file = schema::open_trial_log(result.path);
+  const auto logged = schema::parse_scene(h5::read_string_dataset(file.get(), "scene/text"), "log");
+  ASSERT_EQ(logged.patient_meshes.size(), 1u);
+  EXPECT_EQ(logged.patient_meshes[0].file_name, "mandible.stl");
+  EXPECT_EQ(logged.patient_meshes[0].bytes.size(), 84 + 50 * mandible_mm.triangles.size()) << "binary STL, whole";
 }
 
 TEST(AirwayRecord, DirectCouplingTrialReplaysFromASnapshot) {

@@ -2,16 +2,21 @@
 // by marching tetrahedra.
 #include "eti/airway/anatomy.hpp"
 
+#include <fmt/format.h>
+
 #include <Eigen/Geometry>
 #include <algorithm>
 #include <cmath>
+#include <optional>
 
 #include "anatomy_layout.hpp"
 #include "eti/common/error.hpp"
+#include "eti/geometry/mesh_check.hpp"
 #include "implicit.hpp"
 
 namespace eti::airway {
 using Eigen::Vector3d;
+namespace geometry = eti::geometry;
 
 AnatomyParameters anatomy_parameters(PatientPreset preset, double tongue_scale) {
   if (!(tongue_scale >= 0.5 && tongue_scale <= 2.0))
@@ -199,7 +204,15 @@ double AnatomyLayout::tissue(const Vector3d& p) const {
   return walls;
 }
 
+double ReplacedSolid::distance(const Vector3d& p) const { return grid->value(p); }
+
+double AnatomyLayout::tongue_solid(const Vector3d& p) const {
+  if (const ReplacedSolid* solid = replacement(Part::tongue)) return solid->distance(p);
+  return tongue.distance(p);
+}
+
 double AnatomyLayout::skull(const Vector3d& p) const {
+  if (const ReplacedSolid* solid = replacement(Part::skull)) return solid->distance(p);
   double d = cranium.distance(p);
   for (const Tube& tube : tubes)
     d = implicit::subtract(d, implicit::swept_sphere(tube.centreline_m, tube.lumen_radius_m + tube.wall_m + 0.0008, p));
@@ -209,11 +222,18 @@ double AnatomyLayout::skull(const Vector3d& p) const {
   return d;
 }
 
-double AnatomyLayout::upper_gums(const Vector3d& p) const { return implicit::swept_sphere(gum_arch, gum_radius, p); }
+double AnatomyLayout::upper_gums(const Vector3d& p) const {
+  if (const ReplacedSolid* solid = replacement(Part::upper_gums)) return solid->distance(p);
+  return implicit::swept_sphere(gum_arch, gum_radius, p);
+}
 double AnatomyLayout::mandible(const Vector3d& p) const {
+  if (const ReplacedSolid* solid = replacement(Part::mandible)) return solid->distance(p);
   return implicit::swept_sphere(mandible_arch, mandible_radius, p);
 }
-double AnatomyLayout::neck(const Vector3d& p) const { return implicit::swept_sphere(spine, spine_radius, p); }
+double AnatomyLayout::neck(const Vector3d& p) const {
+  if (const ReplacedSolid* solid = replacement(Part::neck)) return solid->distance(p);
+  return implicit::swept_sphere(spine, spine_radius, p);
+}
 
 double AnatomyLayout::part(Part part_id, const Vector3d& p) const {
   const auto cut = [&](double d, bool above) {
@@ -223,6 +243,8 @@ double AnatomyLayout::part(Part part_id, const Vector3d& p) const {
     const double outer = implicit::swept_sphere(tube.centreline_m, tube.lumen_radius_m + tube.wall_m, p);
     return implicit::subtract(outer, implicit::swept_sphere(tube.centreline_m, tube.lumen_radius_m, p));
   };
+  if (part_id != Part::body_tissue)
+    if (const ReplacedSolid* solid = replacement(part_id)) return solid->distance(p);
   switch (part_id) {
     case Part::skull:
       return skull(p);
@@ -284,6 +306,7 @@ eti::geometry::Aabb ellipsoid_box(const detail::EllipsoidSolid& e) {
 
 namespace detail {
 eti::geometry::Aabb part_box(const AnatomyLayout& l, Part part) {
+  if (const ReplacedSolid* solid = l.replacement(part)) return solid->mesh_bounds;
   eti::geometry::Aabb walls;
   for (const detail::Tube& tube : l.tubes)
     walls.expand(points_box(tube.centreline_m, tube.lumen_radius_m + tube.wall_m));
@@ -420,14 +443,85 @@ Landmarks make_landmarks(const detail::AnatomyLayout& l) {
 }
 }  // namespace
 
-Anatomy build_anatomy(const AnatomyParameters& parameters, double mesh_cell_m) {
+bool part_is_replaceable(Part part) {
+  return part != Part::body_tissue && part != Part::epiglottis && part != Part::count;
+}
+
+namespace {
+// Checks a patient mesh (messages name the source and what to do), scales a tongue, and samples its distance on a
+// grid at the particle spacing (as the body SDFs are), padded by six spacings: the pinned-to-bone reach is two, and
+// farther out the distance only ranks which bone is nearest. Sampling at half the spacing changed the term-coarse
+// scene with every replaceable part replaced by its own mesh by 12 of 5,094 particles and took 3x as long to build.
+std::shared_ptr<const detail::ReplacedSolid> replaced_solid(PartReplacement& replacement,
+                                                            const AnatomyParameters& parameters) {
+  const std::string what = fmt::format("{}: the {} mesh", replacement.source, part_label(replacement.part));
+  geometry::MeshData& mesh = replacement.mesh;
+  if (replacement.part == Part::tongue && parameters.tongue_scale != 1.0) {
+    Vector3d centroid = Vector3d::Zero();
+    for (const Vector3d& v : mesh.vertices) centroid += v;
+    centroid /= static_cast<double>(std::max<std::size_t>(1, mesh.vertices.size()));
+    for (Vector3d& v : mesh.vertices) v = centroid + parameters.tongue_scale * (v - centroid);
+  }
+  const geometry::MeshCheck check = geometry::check_mesh(mesh);
+  if (check.boundary_edges > 0)
+    throw Error(fmt::format("{} is not watertight: {} boundary edges (holes); close it before export", what,
+                            check.boundary_edges));
+  if (check.non_manifold_edges > 0)
+    throw Error(fmt::format("{} is not a manifold surface: {} edges shared by three or more triangles", what,
+                            check.non_manifold_edges));
+  if (check.misoriented_edges > 0)
+    throw Error(fmt::format("{} is inconsistently wound: {} edges used twice in the same direction", what,
+                            check.misoriented_edges));
+  if (check.degenerate_triangles > 0)
+    throw Error(fmt::format("{} has {} degenerate triangles (zero area or a repeated corner)", what,
+                            check.degenerate_triangles));
+  if (!(check.volume_m3 > 0.0))
+    throw Error(fmt::format("{} is wound inward (volume {:.3g} m^3 <= 0)", what, check.volume_m3));
+  geometry::Aabb box;
+  for (const Vector3d& v : mesh.vertices) box.expand(v);
+  const double extent_m = (box.max - box.min).maxCoeff();
+  if (!(extent_m >= 0.001 && extent_m <= 0.3))
+    throw Error(fmt::format("{} is {:.4g} m across in the anatomy frame, outside [1 mm, 30 cm]: check its units", what,
+                            extent_m));
+  mesh.triangle_labels.assign(mesh.triangles.size(), static_cast<std::int32_t>(replacement.part));
+  auto solid = std::make_shared<detail::ReplacedSolid>();
+  const geometry::TriangleMesh surface(mesh);
+  solid->mesh_bounds = surface.bounds();
+  geometry::SdfBuildOptions options;
+  options.spacing_m = parameters.particle_spacing_m;
+  options.padding_m = 6.0 * parameters.particle_spacing_m;
+  options.threads = 2;  // the values do not depend on it
+  solid->grid = geometry::build_signed_distance_grid(surface, options);
+  return solid;
+}
+}  // namespace
+
+Anatomy build_anatomy(const AnatomyParameters& parameters, double mesh_cell_m,
+                      std::vector<PartReplacement> replacements) {
   if (!(mesh_cell_m > 0.0)) throw Error("anatomy: mesh cell size must be > 0");
   Anatomy anatomy;
   anatomy.parameters = parameters;
   auto layout = std::make_shared<detail::AnatomyLayout>(detail::make_layout(parameters));
+  std::array<std::optional<geometry::MeshData>, kPartCount> replaced_meshes;
+  for (PartReplacement& replacement : replacements) {
+    if (!part_is_replaceable(replacement.part))
+      throw Error(
+          fmt::format("{}: the part '{}' cannot be replaced by a mesh (replaceable: skull, upper_gums, mandible, "
+                      "neck, tongue, vallecula, uvula, glottis, trachea, esophagus)",
+                      replacement.source, part_label(replacement.part)));
+    const auto index = static_cast<std::size_t>(replacement.part);
+    if (layout->replaced[index])
+      throw Error(fmt::format("{}: the part '{}' is replaced twice", replacement.source, part_label(replacement.part)));
+    layout->replaced[index] = replaced_solid(replacement, parameters);
+    replaced_meshes[index] = std::move(replacement.mesh);
+  }
   anatomy.layout = layout;
   for (int i = 0; i < kPartCount; ++i) {
     const Part part = static_cast<Part>(i);
+    if (replaced_meshes[static_cast<std::size_t>(i)]) {
+      anatomy.parts.push_back({part, part_carrier(part), std::move(*replaced_meshes[static_cast<std::size_t>(i)])});
+      continue;
+    }
     // Small parts get finer cells; the cranium (seen from outside only) coarser ones.
     const bool small = part == Part::glottis || part == Part::epiglottis || part == Part::vallecula ||
                        part == Part::uvula || part == Part::upper_gums;

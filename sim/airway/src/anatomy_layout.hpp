@@ -2,9 +2,11 @@
 // The implicit solids of the procedural anatomy (rest pose, metres; frame in anatomy.hpp).
 #include <Eigen/Core>
 #include <array>
+#include <memory>
 #include <vector>
 
 #include "eti/airway/anatomy.hpp"
+#include "eti/geometry/sdf_grid.hpp"
 
 namespace eti::airway::detail {
 struct Tube {
@@ -17,6 +19,15 @@ struct EllipsoidSolid {
   Eigen::Vector3d center_m = Eigen::Vector3d::Zero();
   Eigen::Matrix3d axes = Eigen::Matrix3d::Identity();  // columns: local axes
   Eigen::Vector3d semi_axes_m = Eigen::Vector3d::Ones();
+  double distance(const Eigen::Vector3d& p) const;
+};
+
+/// A patient mesh standing in for a part's implicit solid: its signed distance sampled on a padded grid (the scene
+/// build asks millions of times); beyond the grid, the grid's continuous over-estimate (value at the box plus the
+/// distance to it), which keeps the sign and only ranks far-away bones.
+struct ReplacedSolid {
+  std::shared_ptr<const eti::geometry::SignedDistanceGrid> grid;
+  eti::geometry::Aabb mesh_bounds;
   double distance(const Eigen::Vector3d& p) const;
 };
 
@@ -36,9 +47,12 @@ struct AnatomyLayout {
   std::array<Eigen::Vector3d, 3> glottis_points;
   double vocal_fold_radius = 0.0;
   double tongue_gap = 0.0;  // clearance of the tongue's bed in the tissue
+  /// Patient meshes in place of parts (null: the procedural solid). Every solid function below consults it.
+  std::array<std::shared_ptr<const ReplacedSolid>, kPartCount> replaced{};
+  const ReplacedSolid* replacement(Part part) const { return replaced[static_cast<std::size_t>(part)].get(); }
 
   double lumen(const Eigen::Vector3d& p) const;
-  double tongue_solid(const Eigen::Vector3d& p) const { return tongue.distance(p); }
+  double tongue_solid(const Eigen::Vector3d& p) const;
   double epiglottis_solid(const Eigen::Vector3d& p) const { return epiglottis.distance(p); }
   /// All soft tissue walls (what the tissue particles fill and the body SDF is made of), without the tongue bed.
   double tissue(const Eigen::Vector3d& p) const;

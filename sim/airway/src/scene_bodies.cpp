@@ -2,6 +2,7 @@
 #include <Eigen/Geometry>
 #include <algorithm>
 #include <cmath>
+#include <limits>
 
 #include "anatomy_layout.hpp"
 #include "eti/common/error.hpp"
@@ -114,10 +115,26 @@ void add_tongue_and_epiglottis_springs(AirwayScene& scene, sim::ModelBuilder& bu
   // particle within the threshold (seed 5.4.2, fig. 5.8).
   const double threshold = 4.0 * h;
   const EllipsoidSolid& tongue = layout.tongue;
+  // The floor side of the tongue: deeper than 30 % of its half thickness above its middle, measured toward the mouth
+  // floor. The procedural tongue's third axis is that direction; a patient tongue's extent is taken along the oral
+  // axes' caudal direction (oral_caudal, the same direction).
+  const bool patient_tongue = layout.replacement(Part::tongue) != nullptr;
+  double middle = 0.0, half_thickness = tongue.semi_axes_m.z();
+  if (patient_tongue) {
+    double low = std::numeric_limits<double>::infinity(), high = -low;
+    for (std::int32_t i = bodies.tongue.first; i < bodies.tongue.end(); ++i) {
+      const double depth = layout.oral_caudal.dot(builder.position(i));
+      low = std::min(low, depth);
+      high = std::max(high, depth);
+    }
+    middle = 0.5 * (low + high);
+    half_thickness = 0.5 * (high - low);
+  }
   for (std::int32_t i = bodies.tongue.first; i < bodies.tongue.end(); ++i) {
     const Vector3d& p = builder.position(i);
-    const Vector3d local = tongue.axes.transpose() * (p - tongue.center_m);
-    if (local.z() < -0.3 * tongue.semi_axes_m.z() || layout.tongue_solid(p) < -2.0 * h) continue;
+    const double depth =
+        patient_tongue ? layout.oral_caudal.dot(p) - middle : (tongue.axes.transpose() * (p - tongue.center_m)).z();
+    if (depth < -0.3 * half_thickness || layout.tongue_solid(p) < -2.0 * h) continue;
     const std::int32_t mouth = closest(builder, bodies.tissue.first, bodies.tissue.count, p, threshold);
     if (mouth >= 0) bodies.tongue_attachments.push_back(builder.add_particle_attachment(i, mouth, spring));
   }

@@ -8,6 +8,7 @@
 #include <string>
 
 #include "anatomy_layout.hpp"
+#include "eti/airway/patient_mesh.hpp"
 #include "eti/airway/scene.hpp"
 #include "eti/common/error.hpp"
 #include "eti/geometry/clusters.hpp"
@@ -134,7 +135,9 @@ AirwayScene build_airway_scene(const schema::SceneDescription& description, cons
     throw Error("scene: patient preset '" + description.patient_preset + "' is not term or preterm");
   AnatomyParameters parameters = anatomy_parameters(preset, description.difficulty.tongue_scale);
   parameters.particle_spacing_m = resolved_particle_spacing_m(description, options, parameters.particle_spacing_m);
-  scene.anatomy = build_anatomy(parameters, 0.0015 * parameters.layout_scale);
+  std::vector<PartReplacement> replacements;
+  for (const schema::PatientMesh& mesh : description.patient_meshes) replacements.push_back(read_patient_mesh(mesh));
+  scene.anatomy = build_anatomy(parameters, 0.0015 * parameters.layout_scale, std::move(replacements));
   const detail::AnatomyLayout& layout = *scene.anatomy.layout;
   const double h = parameters.particle_spacing_m;
   const double particle_mass = kTissueDensity_kg_per_m3 * h * h * h;

@@ -112,6 +112,24 @@ struct Anatomy {
   const AnatomyPart& part(Part part) const { return parts[static_cast<std::size_t>(part)]; }
 };
 
-/// Builds the anatomy. `mesh_cell_m` is the marching-tetrahedra cell (smaller: finer meshes); > 0.
-Anatomy build_anatomy(const AnatomyParameters& parameters, double mesh_cell_m = 0.0015);
+/// A patient-specific surface in place of a procedural part: a mesh in the anatomy frame (metres), e.g. a
+/// segmentation (read_patient_mesh in patient_mesh.hpp turns a scene's file into one).
+struct PartReplacement {
+  Part part = Part::tongue;
+  eti::geometry::MeshData mesh;
+  std::string source;  // names it in messages (the file name)
+};
+
+/// The parts a mesh can replace: the bones (skull, upper_gums, mandible, neck), the tongue, and the labelled surfaces
+/// skinned to the tissue (vallecula, uvula, glottis, trachea, esophagus). Not (yet) body_tissue, whose pinned outer
+/// layer is defined by the procedural lumen, nor the epiglottis, whose particles are laid on its leaf's mid-surface.
+bool part_is_replaceable(Part part);
+
+/// Builds the anatomy. `mesh_cell_m` is the marching-tetrahedra cell (smaller: finer meshes); > 0. Each replacement's
+/// mesh becomes that part's render mesh and its solid (particles, SDFs, bone distances); the tongue's is scaled about
+/// its centroid by parameters.tongue_scale. Landmarks and outcome boxes stay the preset's. Throws eti::Error naming
+/// the source for a part that cannot be replaced or is given twice, and for a mesh that is open, non-manifold,
+/// inconsistently wound, inward, has degenerate triangles, or is not 1 mm - 30 cm across.
+Anatomy build_anatomy(const AnatomyParameters& parameters, double mesh_cell_m = 0.0015,
+                      std::vector<PartReplacement> replacements = {});
 }  // namespace eti::airway

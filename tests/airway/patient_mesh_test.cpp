@@ -1,0 +1,135 @@
+// Patient meshes in place of procedural parts: a part's own mesh, written to a file in mm with a registration,
+// rebuilds the same body; a larger tongue gets proportionally more particles and stays attached; broken meshes and
+// parts that cannot be replaced fail with the file named.
+#include "eti/airway/patient_mesh.hpp"
+
+#include <gtest/gtest.h>
+
+#include "airway_test_util.hpp"
+#include "eti/common/error.hpp"
+#include "eti/geometry/mesh_check.hpp"
+#include "eti/geometry/mesh_io.hpp"
+
+namespace eti::airway {
+namespace {
+using Eigen::Vector3d;
+using testing::coarse_term_scene;
+using testing::shipped_scene;
+
+/// The part's procedural mesh as a file would hold it: in mm, shifted by `file_offset_mm` (undone by the registration).
+schema::PatientMesh as_patient_file(const geometry::MeshData& mesh_m, Part part, geometry::MeshFormat format,
+                                    const Vector3d& file_offset_mm, double scale_about_centroid = 1.0) {
+  geometry::MeshData file = mesh_m;
+  Vector3d centroid = Vector3d::Zero();
+  for (const Vector3d& v : file.vertices) centroid += v;
+  centroid /= static_cast<double>(file.vertices.size());
+  for (Vector3d& v : file.vertices) v = 1e3 * (centroid + scale_about_centroid * (v - centroid)) - file_offset_mm;
+  file.triangle_labels.clear();
+  schema::PatientMesh patient;
+  patient.part = std::string(part_label(part));
+  patient.file_name = std::string(part_label(part)) + "." + std::string(geometry::mesh_format_name(format));
+  patient.format = std::string(geometry::mesh_format_name(format));
+  patient.bytes = geometry::write_mesh(file, format);
+  patient.metres_per_unit = 1e-3;
+  patient.registration[3] = file_offset_mm.x();
+  patient.registration[7] = file_offset_mm.y();
+  patient.registration[11] = file_offset_mm.z();
+  return patient;
+}
+
+std::string build_error(const schema::PatientMesh& mesh) {
+  schema::SceneDescription description = shipped_scene("term-coarse");
+  description.patient_meshes = {mesh};
+  try {
+    build_airway_scene(description);
+  } catch (const Error& e) {
+    return e.what();
+  }
+  return "no error";
+}
+
+TEST(PatientMesh, APartsOwnMeshFromAFileRebuildsTheSameBone) {
+  const AirwayScene& procedural = coarse_term_scene();
+  const geometry::MeshData& mandible = procedural.anatomy.part(Part::mandible).mesh;
+  schema::SceneDescription description = shipped_scene("term-coarse");
+  description.patient_meshes = {as_patient_file(mandible, Part::mandible, geometry::MeshFormat::ply, {-10, 5, 2})};
+  const AirwayScene scene = build_airway_scene(description);
+
+  const geometry::MeshData& replaced = scene.anatomy.part(Part::mandible).mesh;
+  ASSERT_EQ(replaced.vertices.size(), mandible.vertices.size());
+  double worst_m = 0.0;
+  for (std::size_t v = 0; v < mandible.vertices.size(); ++v)
+    worst_m = std::max(worst_m, (replaced.vertices[v] - mandible.vertices[v]).norm());
+  EXPECT_LT(worst_m, 1e-8) << "mm -> m and the registration undo the file's offset (single precision in Assimp)";
+  EXPECT_EQ(replaced.triangle_labels.front(), static_cast<std::int32_t>(Part::mandible));
+  // The bone's particles are the lattice points inside its (now sampled) solid near the tissue: the same body.
+  const double ratio = static_cast<double>(scene.bodies.mandible.count) / procedural.bodies.mandible.count;
+  EXPECT_NEAR(ratio, 1.0, 0.03) << scene.bodies.mandible.count << " vs " << procedural.bodies.mandible.count;
+  EXPECT_NEAR(static_cast<double>(scene.bodies.tissue.count) / procedural.bodies.tissue.count, 1.0, 0.01);
+}
+
+TEST(PatientMesh, ALargerPatientTongueHasProportionallyMoreParticlesAndStaysAttached) {
+  const AirwayScene& procedural = coarse_term_scene();
+  const geometry::MeshData& tongue = procedural.anatomy.part(Part::tongue).mesh;
+  schema::SceneDescription description = shipped_scene("term-coarse");
+  description.patient_meshes = {as_patient_file(tongue, Part::tongue, geometry::MeshFormat::stl, {0, 0, 0}, 1.15)};
+  const AirwayScene scene = build_airway_scene(description);
+  const double volume_ratio = 1.15 * 1.15 * 1.15;
+  const double ratio = static_cast<double>(scene.bodies.tongue.count) / procedural.bodies.tongue.count;
+  EXPECT_NEAR(ratio / volume_ratio, 1.0, 0.1) << scene.bodies.tongue.count << " vs " << procedural.bodies.tongue.count;
+  EXPECT_GT(scene.bodies.tongue_attachments.size(), procedural.bodies.tongue_attachments.size())
+      << "more floor for a larger tongue";
+
+  // Under gravity for 2 s the patient tongue hangs on its mouth-floor springs as the procedural one does.
+  sim::State state = sim::initial_state(scene.model);
+  const std::vector<Vector3d> rest = state.positions_m;
+  ASSERT_TRUE(testing::run(scene, state, 120, [&](int) {
+    return std::pair{scene.initial_controls, InstrumentPoses{}};
+  }));
+  EXPECT_LT(testing::max_displacement(state, rest, scene.bodies.tongue.first, scene.bodies.tongue.count), 1e-3);
+}
+
+TEST(PatientMesh, BrokenMeshesAndUnreplaceablePartsFailNamingTheFile) {
+  const geometry::MeshData& tongue = coarse_term_scene().anatomy.part(Part::tongue).mesh;
+  schema::PatientMesh file = as_patient_file(tongue, Part::tongue, geometry::MeshFormat::obj, {0, 0, 0});
+
+  geometry::MeshData holed = tongue;
+  holed.triangles.pop_back();
+  holed.triangle_labels.clear();
+  schema::PatientMesh with_hole = file;
+  for (Vector3d& v : holed.vertices) v *= 1e3;
+  with_hole.bytes = geometry::write_mesh(holed, geometry::MeshFormat::obj);
+  EXPECT_EQ(build_error(with_hole),
+            "tongue.obj: the tongue mesh is not watertight: 3 boundary edges (holes); close it before export");
+
+  schema::PatientMesh in_metres = file;
+  in_metres.metres_per_unit = 1.0;
+  // 32 mm of tongue read as metres.
+  EXPECT_NE(build_error(in_metres).find("tongue.obj: the tongue mesh is 32 m across in the anatomy frame, outside "
+                                        "[1 mm, 30 cm]: check its units"),
+            std::string::npos)
+      << build_error(in_metres);
+
+  schema::PatientMesh tissue = file;
+  tissue.part = "body_tissue";
+  EXPECT_NE(build_error(tissue).find("the part 'body_tissue' cannot be replaced by a mesh"), std::string::npos);
+  schema::PatientMesh spleen = file;
+  spleen.part = "spleen";
+  EXPECT_EQ(build_error(spleen), "tongue.obj: 'spleen' is not a part label");
+  schema::PatientMesh garbage = file;
+  garbage.bytes = "this is no mesh";
+  EXPECT_NE(build_error(garbage).find("tongue.obj: not a readable obj mesh"), std::string::npos);
+}
+
+TEST(PatientMesh, AMeshWoundInwardIsTurnedOutward) {
+  geometry::MeshData tongue = coarse_term_scene().anatomy.part(Part::tongue).mesh;
+  const double volume = geometry::check_mesh(tongue).volume_m3;
+  for (Eigen::Vector3i& t : tongue.triangles) std::swap(t[0], t[1]);
+  const PartReplacement replacement =
+      read_patient_mesh(as_patient_file(tongue, Part::tongue, geometry::MeshFormat::stl, {0, 0, 0}));
+  const geometry::MeshCheck check = geometry::check_mesh(replacement.mesh);
+  EXPECT_TRUE(check.watertight());
+  EXPECT_NEAR(check.volume_m3 / volume, 1.0, 1e-6);
+}
+}  // namespace
+}  // namespace eti::airway
