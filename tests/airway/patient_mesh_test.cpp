@@ -89,6 +89,32 @@ TEST(PatientMesh, ALargerPatientTongueHasProportionallyMoreParticlesAndStaysAtta
   EXPECT_LT(testing::max_displacement(state, rest, scene.bodies.tongue.first, scene.bodies.tongue.count), 1e-3);
 }
 
+TEST(PatientMesh, APatientEpiglottisIsLaidOnItsMidSurfaceAndKeepsItsBase) {
+  const AirwayScene& procedural = coarse_term_scene();
+  schema::SceneDescription description = shipped_scene("term-coarse");
+  description.patient_meshes = {as_patient_file(procedural.anatomy.part(Part::epiglottis).mesh, Part::epiglottis,
+                                                geometry::MeshFormat::stl, {1, 2, 3})};
+  const AirwayScene scene = build_airway_scene(description);
+  // Its own mesh gives the preset's leaf: the same particles (two layers on the mid-plane), the same tip.
+  EXPECT_NEAR(static_cast<double>(scene.bodies.epiglottis.count), procedural.bodies.epiglottis.count,
+              0.25 * procedural.bodies.epiglottis.count)
+      << scene.bodies.epiglottis.count << " vs " << procedural.bodies.epiglottis.count;
+  EXPECT_LT((scene.anatomy.landmarks.epiglottis_tip_m - procedural.anatomy.landmarks.epiglottis_tip_m).norm(), 0.5e-3);
+  // Every particle lies within 0.35 spacings (the layers' offset) of the leaf, i.e. on its mid-surface.
+  const double h = scene.anatomy.parameters.particle_spacing_m;
+  for (std::int32_t i = scene.bodies.epiglottis.first; i < scene.bodies.epiglottis.end(); ++i)
+    EXPECT_LT(
+        scene.anatomy.signed_distance(Part::epiglottis, scene.model.rest_positions_m[static_cast<std::size_t>(i)]),
+        0.36 * h);
+  sim::State state = sim::initial_state(scene.model);
+  const std::vector<Vector3d> rest = state.positions_m;
+  ASSERT_TRUE(testing::run(scene, state, 60, [&](int) {
+    return std::pair{scene.initial_controls, InstrumentPoses{}};
+  }));
+  EXPECT_LT(testing::max_displacement(state, rest, scene.bodies.epiglottis.first, scene.bodies.epiglottis.count), 1e-3)
+      << "held at its base under gravity";
+}
+
 TEST(PatientMesh, BrokenMeshesAndUnreplaceablePartsFailNamingTheFile) {
   const geometry::MeshData& tongue = coarse_term_scene().anatomy.part(Part::tongue).mesh;
   schema::PatientMesh file = as_patient_file(tongue, Part::tongue, geometry::MeshFormat::obj, {0, 0, 0});

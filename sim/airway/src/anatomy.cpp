@@ -4,9 +4,11 @@
 
 #include <fmt/format.h>
 
+#include <Eigen/Eigenvalues>
 #include <Eigen/Geometry>
 #include <algorithm>
 #include <cmath>
+#include <limits>
 #include <optional>
 
 #include "anatomy_layout.hpp"
@@ -209,6 +211,11 @@ double ReplacedSolid::distance(const Vector3d& p) const { return grid->value(p);
 double AnatomyLayout::tongue_solid(const Vector3d& p) const {
   if (const ReplacedSolid* solid = replacement(Part::tongue)) return solid->distance(p);
   return tongue.distance(p);
+}
+
+double AnatomyLayout::epiglottis_solid(const Vector3d& p) const {
+  if (const ReplacedSolid* solid = replacement(Part::epiglottis)) return solid->distance(p);
+  return epiglottis.distance(p);
 }
 
 double AnatomyLayout::skull(const Vector3d& p) const {
@@ -443,15 +450,40 @@ Landmarks make_landmarks(const detail::AnatomyLayout& l) {
 }
 }  // namespace
 
-bool part_is_replaceable(Part part) {
-  return part != Part::body_tissue && part != Part::epiglottis && part != Part::count;
-}
+bool part_is_replaceable(Part part) { return part != Part::body_tissue && part != Part::count; }
 
 namespace {
+// A patient epiglottis' leaf frame: principal axes of its vertices (axis 2, the least spread, is the leaf's normal),
+// axis 0 turned to point as the preset's base-to-tip axis, centred on and spanning the mesh's extents along them.
+detail::EllipsoidSolid leaf_frame(const geometry::MeshData& mesh, const Vector3d& preset_tip_direction) {
+  Vector3d mean = Vector3d::Zero();
+  for (const Vector3d& v : mesh.vertices) mean += v;
+  mean /= static_cast<double>(mesh.vertices.size());
+  Eigen::Matrix3d covariance = Eigen::Matrix3d::Zero();
+  for (const Vector3d& v : mesh.vertices) covariance += (v - mean) * (v - mean).transpose();
+  const Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> eigen(covariance);  // eigenvalues ascending
+  Eigen::Matrix3d axes;
+  axes.col(0) = eigen.eigenvectors().col(2);
+  if (axes.col(0).dot(preset_tip_direction) < 0.0) axes.col(0) = -axes.col(0);
+  axes.col(2) = eigen.eigenvectors().col(0);
+  axes.col(1) = axes.col(2).cross(axes.col(0));
+  Vector3d low = Vector3d::Constant(std::numeric_limits<double>::infinity()), high = -low;
+  for (const Vector3d& v : mesh.vertices) {
+    const Vector3d local = axes.transpose() * (v - mean);
+    low = low.cwiseMin(local);
+    high = high.cwiseMax(local);
+  }
+  detail::EllipsoidSolid frame;
+  frame.axes = axes;
+  frame.center_m = mean + axes * (0.5 * (low + high));
+  frame.semi_axes_m = 0.5 * (high - low);
+  return frame;
+}
+
 // Checks a patient mesh (messages name the source and what to do), scales a tongue, and samples its distance on a
-// grid at the particle spacing (as the body SDFs are), padded by six spacings: the pinned-to-bone reach is two, and
-// farther out the distance only ranks which bone is nearest. Sampling at half the spacing changed the term-coarse
-// scene with every replaceable part replaced by its own mesh by 12 of 5,094 particles and took 3x as long to build.
+// grid at the particle spacing (as the body SDFs are; finer for a thin part), padded by three spacings: the
+// pinned-to-bone reach is two, and farther out the distance only ranks which bone is nearest (the grid's over-estimate
+// there gave the same particles as the mesh's exact distance on term-coarse with every part replaced).
 std::shared_ptr<const detail::ReplacedSolid> replaced_solid(PartReplacement& replacement,
                                                             const AnatomyParameters& parameters) {
   const std::string what = fmt::format("{}: the {} mesh", replacement.source, part_label(replacement.part));
@@ -488,8 +520,11 @@ std::shared_ptr<const detail::ReplacedSolid> replaced_solid(PartReplacement& rep
   const geometry::TriangleMesh surface(mesh);
   solid->mesh_bounds = surface.bounds();
   geometry::SdfBuildOptions options;
-  options.spacing_m = parameters.particle_spacing_m;
-  options.padding_m = 6.0 * parameters.particle_spacing_m;
+  // A thin part (an epiglottis leaf 1.5 mm thick) would vanish between nodes a spacing apart: at least four nodes
+  // across its thinnest extent.
+  const double thinnest_m = 2.0 * leaf_frame(mesh, Vector3d::UnitX()).semi_axes_m.minCoeff();
+  options.spacing_m = std::min(parameters.particle_spacing_m, 0.25 * thinnest_m);
+  options.padding_m = 3.0 * parameters.particle_spacing_m;
   options.threads = 2;  // the values do not depend on it
   solid->grid = geometry::build_signed_distance_grid(surface, options);
   return solid;
@@ -513,6 +548,8 @@ Anatomy build_anatomy(const AnatomyParameters& parameters, double mesh_cell_m,
     if (layout->replaced[index])
       throw Error(fmt::format("{}: the part '{}' is replaced twice", replacement.source, part_label(replacement.part)));
     layout->replaced[index] = replaced_solid(replacement, parameters);
+    if (replacement.part == Part::epiglottis)
+      layout->epiglottis = leaf_frame(replacement.mesh, layout->epiglottis.axes.col(0));
     replaced_meshes[index] = std::move(replacement.mesh);
   }
   anatomy.layout = layout;

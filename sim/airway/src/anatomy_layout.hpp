@@ -41,6 +41,8 @@ struct AnatomyLayout {
   // Lumen tubes: oral, pharynx, larynx (vestibule), trachea, esophagus, vallecula.
   std::vector<Tube> tubes;
   std::size_t trachea_tube = 0, esophagus_tube = 0;
+  /// The epiglottis' frame is its leaf's: axis 0 from base to tip, axis 2 the leaf's normal (a patient epiglottis: the
+  /// principal axes of its mesh, axis 0 pointing as the preset's; its semi-axes half the mesh's extents).
   EllipsoidSolid tongue, epiglottis, mouth_floor, cranium, uvula, vallecula_patch;
   std::vector<Eigen::Vector3d> gum_arch, mandible_arch, spine;
   double gum_radius = 0.0, mandible_radius = 0.0, spine_radius = 0.0;
@@ -53,7 +55,7 @@ struct AnatomyLayout {
 
   double lumen(const Eigen::Vector3d& p) const;
   double tongue_solid(const Eigen::Vector3d& p) const;
-  double epiglottis_solid(const Eigen::Vector3d& p) const { return epiglottis.distance(p); }
+  double epiglottis_solid(const Eigen::Vector3d& p) const;
   /// All soft tissue walls (what the tissue particles fill and the body SDF is made of), without the tongue bed.
   double tissue(const Eigen::Vector3d& p) const;
   double skull(const Eigen::Vector3d& p) const;

@@ -5,6 +5,7 @@
 #include <algorithm>
 #include <cmath>
 #include <numbers>
+#include <optional>
 #include <string>
 
 #include "anatomy_layout.hpp"
@@ -249,23 +250,41 @@ AirwayScene build_airway_scene(const schema::SceneDescription& description, cons
     }
     bodies.tissue = range_from(first);
   }
-  // Epiglottis: two layers of particles on the leaf's mid-surface (the leaf is thinner than the lattice).
+  // Epiglottis: two layers of particles on the leaf's mid-surface (the leaf is thinner than the lattice), on a grid of
+  // one spacing in the leaf's plane. A patient leaf is curved: its mid-surface is found along the normal through each
+  // grid point (the middle of the first stretch inside its solid, searched in steps of a twentieth of a spacing).
   {
     const std::size_t first = builder.particle_count();
     const detail::EllipsoidSolid& leaf = layout.epiglottis;
+    const bool patient_leaf = layout.replacement(Part::epiglottis) != nullptr;
     const int nu = static_cast<int>(std::floor(leaf.semi_axes_m.x() / h));
     const int nv = static_cast<int>(std::floor(leaf.semi_axes_m.y() / h));
+    const auto mid_surface = [&](const Vector3d& in_plane) -> std::optional<double> {
+      const double reach = leaf.semi_axes_m.z() + h, step = 0.05 * h;
+      std::optional<double> entered;
+      for (double t = -reach; t <= reach; t += step) {
+        const bool inside = layout.epiglottis_solid(in_plane + t * leaf.axes.col(2)) < 0.0;
+        if (inside && !entered) entered = t;
+        if (!inside && entered) return 0.5 * (*entered + t - step);
+      }
+      return entered;
+    };
     for (int layer = -1; layer <= 1; layer += 2)
       for (int i = -nu; i <= nu; ++i)
         for (int j = -nv; j <= nv; ++j) {
           const double u = i * h, v = j * h;
-          if ((u * u) / (leaf.semi_axes_m.x() * leaf.semi_axes_m.x()) +
-                  (v * v) / (leaf.semi_axes_m.y() * leaf.semi_axes_m.y()) >
-              1.0)
+          Vector3d on_leaf = leaf.center_m + u * leaf.axes.col(0) + v * leaf.axes.col(1);
+          if (patient_leaf) {
+            const std::optional<double> middle = mid_surface(on_leaf);
+            if (!middle) continue;
+            on_leaf += *middle * leaf.axes.col(2);
+          } else if ((u * u) / (leaf.semi_axes_m.x() * leaf.semi_axes_m.x()) +
+                         (v * v) / (leaf.semi_axes_m.y() * leaf.semi_axes_m.y()) >
+                     1.0) {
             continue;
-          const Vector3d p =
-              leaf.center_m + u * leaf.axes.col(0) + v * leaf.axes.col(1) + layer * 0.35 * h * leaf.axes.col(2);
-          builder.add_particle(p, particle_mass, phase_of(Body::epiglottis));
+          }
+          builder.add_particle(on_leaf + layer * 0.35 * h * leaf.axes.col(2), particle_mass,
+                               phase_of(Body::epiglottis));
         }
     bodies.epiglottis = range_from(first);
   }

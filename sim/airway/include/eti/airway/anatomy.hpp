@@ -120,14 +120,15 @@ struct PartReplacement {
   std::string source;  // names it in messages (the file name)
 };
 
-/// The parts a mesh can replace: the bones (skull, upper_gums, mandible, neck), the tongue, and the labelled surfaces
-/// skinned to the tissue (vallecula, uvula, glottis, trachea, esophagus). Not (yet) body_tissue, whose pinned outer
-/// layer is defined by the procedural lumen, nor the epiglottis, whose particles are laid on its leaf's mid-surface.
+/// The parts a mesh can replace: the bones (skull, upper_gums, mandible, neck), the tongue, the epiglottis, and the
+/// labelled surfaces skinned to the tissue (vallecula, uvula, glottis, trachea, esophagus). Not (yet) body_tissue,
+/// whose pinned outer layer and lumen are defined by the procedural tubes.
 bool part_is_replaceable(Part part);
 
 /// Builds the anatomy. `mesh_cell_m` is the marching-tetrahedra cell (smaller: finer meshes); > 0. Each replacement's
 /// mesh becomes that part's render mesh and its solid (particles, SDFs, bone distances); the tongue's is scaled about
-/// its centroid by parameters.tongue_scale. Landmarks and outcome boxes stay the preset's. Throws eti::Error naming
+/// its centroid by parameters.tongue_scale; the epiglottis' leaf frame (and so its tip landmark) becomes its mesh's
+/// principal axes. The other landmarks and the outcome boxes stay the preset's. Throws eti::Error naming
 /// the source for a part that cannot be replaced or is given twice, and for a mesh that is open, non-manifold,
 /// inconsistently wound, inward, has degenerate triangles, or is not 1 mm - 30 cm across.
 Anatomy build_anatomy(const AnatomyParameters& parameters, double mesh_cell_m = 0.0015,
