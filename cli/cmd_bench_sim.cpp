@@ -311,7 +311,11 @@ double dam_break(const Model& model, int frames) {
   for (int k = -3; k <= 3; ++k)
     for (int j = -3; j <= 3; ++j)
       for (int i = -3; i <= 3; ++i) g_scale += (volume * grad_spiky(spacing * Eigen::Vector3d(i, j, k))).squaredNorm();
-  const double epsilon = fl.relaxation * g_scale, tensile = fl.tensile_k / g_scale;
+  // The tensile push per substep (FluidSettings::tensile_reference_substep_s): shared over the iterations, scaled by
+  // (h / h_ref)^2 below the reference substep.
+  const double h_ratio = std::min(1.0, h / fl.tensile_reference_substep_s);
+  const int sweeps = model.settings.fluid_iterations > 0 ? model.settings.fluid_iterations : model.settings.iterations;
+  const double epsilon = fl.relaxation * g_scale, tensile = fl.tensile_k / g_scale * h_ratio * h_ratio / sweeps;
   const double w_dq = w_poly6(std::pow(fl.tensile_dq_ratio * kh, 2));
   const std::size_t n = b.x.size();
   std::vector<std::vector<std::int32_t>> near(n);

@@ -62,6 +62,8 @@ void check_fluid(const FluidSettings& f) {
   if (!(f.relaxation > 0.0) || !std::isfinite(f.relaxation)) throw Error("fluid: relaxation must be finite and > 0");
   if (!(f.tensile_k >= 0.0) || !(f.tensile_n > 0.0) || !(f.tensile_dq_ratio > 0.0 && f.tensile_dq_ratio < 1.0))
     throw Error("fluid: tensile correction needs k >= 0, n > 0 and 0 < dq_ratio < 1");
+  if (!(f.tensile_reference_substep_s > 0.0) || !std::isfinite(f.tensile_reference_substep_s))
+    throw Error("fluid: tensile_reference_substep_s must be finite and > 0");
   if (!(f.xsph_viscosity >= 0.0 && f.xsph_viscosity <= 1.0)) throw Error("fluid: xsph_viscosity must be in [0, 1]");
   if (!(f.vorticity_epsilon >= 0.0) || !std::isfinite(f.vorticity_epsilon))
     throw Error("fluid: vorticity_epsilon must be finite and >= 0");

@@ -56,8 +56,28 @@ TEST(BenchAccuracy, PendulumPeriodWithinOnePercent) {
 TEST(BenchAccuracy, HydrostaticColumnDensityWithinOnePercent) {
   const Hydrostatic h = hydrostatic_column(at(4, 2), 120);
   EXPECT_LT(std::abs(h.interior_density_error), 0.01);
-  EXPECT_LT(h.max_compression, 0.10);                       // worst single particle (surface layers ripple)
-  EXPECT_GT(h.lower_density_ratio, h.upper_density_ratio);  // pressure (density) rises with depth
+  EXPECT_LT(h.max_compression, 0.10);  // worst single particle (surface layers ripple)
+  // Incompressible: the lowest quarter and the upper half both at rest density (measured 0.9996 / 1.0046; before the
+  // tensile push was made per substep, 1.0037 / 1.0027: the depth gradient PBF shows is its residual, not pressure).
+  EXPECT_NEAR(h.lower_density_ratio, 1.0, 0.01);
+  EXPECT_NEAR(h.upper_density_ratio, 1.0, 0.01);
+}
+
+// The artificial pressure is a per-substep push (FluidSettings::tensile_reference_substep_s): finer substeps must not
+// expand the fluid. Before it was, the interior density fell 14.5 % at n = 32 and 36 % at n = 64, and the dam-break
+// front ran 87 % (RMS) ahead of the data at n = 32.
+TEST(BenchAccuracy, PbfStaysAccurateAsSubstepsGrow) {
+  for (const int n : {8, 32, 64}) {
+    SCOPED_TRACE(n);
+    const Hydrostatic h = hydrostatic_column(at(n, 1), 120);
+    EXPECT_LT(std::abs(h.interior_density_error), 0.005);  // measured 0.09 / 0.14 / 0.11 %
+    EXPECT_NEAR(h.column_height_m, 0.22, 0.01);            // measured 0.219 / 0.227 / 0.221 m (12 layers of 2 cm)
+  }
+  for (const int n : {8, 32}) {
+    SCOPED_TRACE(n);
+    EXPECT_LT(dam_break(at(n, 1)).rms_relative_error, 0.12);  // measured 8.9 / 9.4 % against Martin & Moyce
+  }
+  EXPECT_LT(dam_break(at(16, 2)).rms_relative_error, 0.12) << "per substep, not per iteration";  // measured 9.5 %
 }
 }  // namespace
 }  // namespace eti::bench

@@ -142,6 +142,11 @@ struct FluidSettings {
   double relaxation = 0.01;  // CFM epsilon = relaxation * G
   double tensile_k = 0.1;    // artificial pressure s_corr = -(k / G) (W(r) / W(dq))^n: a density error per pair
   double tensile_n = 4.0;
+  /// s_corr is a push applied in every fluid iteration of every substep, so unscaled it acted more often the finer
+  /// the step, the way no force does: the column expanded and the dam-break front ran ahead as substeps grew. It is
+  /// therefore divided by the fluid iterations and, for substeps shorter than this one, scaled by (h / h_ref)^2 like
+  /// a force's displacement (longer substeps keep k as it is: 4x at 1/240 s made the column explode).
+  double tensile_reference_substep_s = 1.0 / 480.0;
   double tensile_dq_ratio = 0.2;   // dq = ratio * h
   double xsph_viscosity = 0.01;    // c in v_i += c sum_j (v_j - v_i) W_ij m/rho_j
   double vorticity_epsilon = 0.0;  // vorticity confinement strength (m/s^2 scale); 0 disables it
