@@ -32,9 +32,11 @@ const eti::cli::Registration registration("replay", [](CLI::App& root) {
       std::cerr << fmt::format("eti: replay differs: {}: {}\n", options->log, result.message);
       throw eti::cli::ExitStatus{1};
     }
-    std::cout << fmt::format("{}: replay identical: {}; {:.2f} s wall ({:.1f} frames/s)\n", options->log,
-                             result.message, result.wall_s,
-                             result.wall_s > 0 ? result.frames_checked / result.wall_s : 0.0);
+    std::cout << fmt::format(
+        "{}: replay identical: {}; {:.2f} s wall ({:.2f} s rebuilding the scene and reading the log, then {:.1f} "
+        "frames/s)\n",
+        options->log, result.message, result.wall_s, result.setup_wall_s,
+        result.replay_wall_s > 0 ? result.frames_checked / result.replay_wall_s : 0.0);
   });
 });
 }  // namespace

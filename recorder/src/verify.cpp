@@ -302,6 +302,12 @@ VerifyResult verify_log(const std::filesystem::path& path, const SimulationFacto
 
   sim::ExecutionOptions execution;
   execution.threads = options.threads;
+  const auto replay_start = Clock::now();
+  result.setup_wall_s = std::chrono::duration<double>(replay_start - wall_start).count();
+  const auto finish_timing = [&] {
+    result.wall_s = std::chrono::duration<double>(Clock::now() - wall_start).count();
+    result.replay_wall_s = std::chrono::duration<double>(Clock::now() - replay_start).count();
+  };
   const FrameRecord* previous = start > 0 ? &log.frames[start - 1] : nullptr;
   std::optional<FrameRecord> replayed_previous;
   const double start_time_s = start > 0 ? log.frames[start - 1].time_s : 0.0;
@@ -323,7 +329,7 @@ VerifyResult verify_log(const std::filesystem::path& path, const SimulationFacto
       result.mismatch_stream = difference->first;
       result.message = fmt::format("frame {} (t = {:.4f} s): {} differs: {}", tick, logged.time_s, difference->first,
                                    difference->second);
-      result.wall_s = std::chrono::duration<double>(Clock::now() - wall_start).count();
+      finish_timing();
       return result;
     }
     replayed_previous = std::move(replayed);
@@ -347,7 +353,7 @@ VerifyResult verify_log(const std::filesystem::path& path, const SimulationFacto
         options.threads);
     if (simulation->has_haptics()) result.message += fmt::format(", {} haptic ticks", haptic_cursor);
   }
-  result.wall_s = std::chrono::duration<double>(Clock::now() - wall_start).count();
+  finish_timing();
   return result;
 }
 }  // namespace eti::recorder

@@ -26,7 +26,9 @@ struct VerifyResult {
   std::int64_t mismatch_frame = -1;  // first differing frame, -1 when identical
   std::string mismatch_stream;       // e.g. "frames/state_hash", "probes/gum_force_N"
   std::string message;               // one line: what differs, or a summary
-  double wall_s = 0;
+  double wall_s = 0;                 // the whole verification
+  double setup_wall_s = 0;   // of which: rebuilding the scene and reading the log (once, before the first frame)
+  double replay_wall_s = 0;  // of which: replaying and comparing the frames (what compares with recording them)
 };
 
 /// Verifies `path` (a finished or .partial log). Throws eti::Error for an unreadable log, a scene the factory
