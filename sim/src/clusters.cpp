@@ -50,6 +50,12 @@ void extract_rotation(const Eigen::Matrix3d& a, Eigen::Quaterniond& q, bool newt
   }
 }
 
+/// What a cluster fit costs in units of a cheap per-particle loop item (Parallelism::heavier).
+constexpr std::int64_t kClusterFitWeight = 32;
+/// Fits are dealt to the threads in runs of this many: clusters of one body (the tongue's, the held ones) lie side by
+/// side and cost differently, so halves of the index range were unequal.
+constexpr std::int64_t kClusterChunk = 8;
+
 struct ClusterFrame {
   Eigen::Vector3d centre;
   SolverStatus status;
@@ -154,7 +160,10 @@ PhaseFailure project_clusters(SubstepContext& ctx) {
   Workspace& ws = ctx.ws;
   auto& p = ws.predicted;
   const auto cluster_count = static_cast<std::int64_t>(set.size());
-  parallel_for(cluster_count, ctx.threads, [&](std::int64_t c) {
+  // A fit costs about as much as 32 particle updates: with the particle threshold the ETI scenes' 239-635 clusters
+  // all ran on one thread (1024 items), a third of the frame.
+  const Parallelism fits = ctx.threads.heavier(kClusterFitWeight);
+  parallel_for_interleaved(cluster_count, fits, kClusterChunk, [&](std::int64_t c) {
     const auto index = static_cast<std::size_t>(c);
     ws.cluster_status[index] =
         static_cast<std::uint8_t>(fit_cluster(set, index, p, ctx.model.settings.exact_cluster_rotation,
@@ -177,7 +186,6 @@ PhaseFailure project_clusters(SubstepContext& ctx) {
   const double inverse_h2 = 1.0 / (ctx.h * ctx.h);
   parallel_for(static_cast<std::int64_t>(ws.clustered_particles.size()), ctx.threads, [&](std::int64_t r) {
     const auto i = static_cast<std::size_t>(ws.clustered_particles[static_cast<std::size_t>(r)]);
-    if (w[i] == 0.0) return;
     const auto begin = static_cast<std::size_t>(set.particle_offsets[i]);
     const auto end = static_cast<std::size_t>(set.particle_offsets[i + 1]);
     Eigen::Vector3d correction = Eigen::Vector3d::Zero();
@@ -207,7 +215,7 @@ void compute_cluster_residuals(const Model& model, State& state, Workspace& ws, 
   const ClusterSet& set = model.clusters;
   auto& out = state.residuals.cluster_max_goal_distance_m;
   out.resize(set.size());
-  parallel_for(static_cast<std::int64_t>(set.size()), threads, [&](std::int64_t c) {
+  parallel_for(static_cast<std::int64_t>(set.size()), threads.heavier(kClusterFitWeight), [&](std::int64_t c) {
     const auto index = static_cast<std::size_t>(c);
     Eigen::Quaterniond rotation = state.cluster_rotations[index];  // a copy: residuals never change the state
     const ClusterFrame frame =

@@ -3,6 +3,7 @@
 // two indices write the same memory, so results do not depend on the thread count or the schedule.
 #include <omp.h>
 
+#include <algorithm>
 #include <cstdint>
 
 namespace eti::sim::detail {
@@ -12,6 +13,11 @@ struct Parallelism {
   int threads = 1;
   std::int64_t min_items = 1024;
   bool serial(std::int64_t count) const { return threads <= 1 || count < min_items; }
+  /// For loops whose items each cost about `items_each` of the cheap ones (a cluster fit: dozens of members and a
+  /// rotation), so they go parallel at proportionally shorter lengths.
+  Parallelism heavier(std::int64_t items_each) const {
+    return {threads, std::max<std::int64_t>(1, min_items / items_each)};
+  }
 };
 
 template <class Body>
@@ -21,6 +27,18 @@ void parallel_for(std::int64_t count, const Parallelism& threads, Body&& body) {
     return;
   }
 #pragma omp parallel for schedule(static) num_threads(threads.threads)
+  for (std::int64_t i = 0; i < count; ++i) body(i);
+}
+
+/// parallel_for with the indices dealt to the threads in runs of `chunk` (round robin) instead of one block each:
+/// for loops whose cost varies along the index range. Which thread computes an index still changes no result.
+template <class Body>
+void parallel_for_interleaved(std::int64_t count, const Parallelism& threads, std::int64_t chunk, Body&& body) {
+  if (threads.serial(count)) {
+    for (std::int64_t i = 0; i < count; ++i) body(i);
+    return;
+  }
+#pragma omp parallel for schedule(static, chunk) num_threads(threads.threads)
   for (std::int64_t i = 0; i < count; ++i) body(i);
 }
 

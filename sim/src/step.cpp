@@ -79,7 +79,8 @@ void prepare(const Model& model, Workspace& ws) {
     ws.member_goals.resize(model.clusters.members.size());
     ws.cluster_status.resize(model.clusters.size());
     for (std::size_t i = 0; i < n; ++i)
-      if (model.clusters.particle_offsets[i + 1] > model.clusters.particle_offsets[i])
+      if (model.clusters.particle_offsets[i + 1] > model.clusters.particle_offsets[i] &&
+          model.inverse_masses_per_kg[i] > 0.0)
         ws.clustered_particles.push_back(static_cast<std::int32_t>(i));
   }
   if (model.fluid) {

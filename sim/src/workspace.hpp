@@ -53,6 +53,8 @@ struct Workspace {
   // Clusters (only with clusters).
   std::vector<Eigen::Vector3d> member_goals;
   std::vector<std::uint8_t> cluster_status;  // SolverStatus per cluster for the last projection
+  /// Particles in a cluster that can move (inverse mass > 0): pinned ones never do, and left in the list they made
+  /// the static halves of the blend loop unequal (the ETI tissue's pinned particles are numbered last).
   std::vector<std::int32_t> clustered_particles;
   std::vector<Eigen::Vector3d> cluster_lambdas;  // XPBD clusters: per membership slot, reset each substep
 
