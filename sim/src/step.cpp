@@ -118,8 +118,9 @@ SolverStatus step(const Model& model, State& state, const StepInputs& inputs, co
   prepare(model, ws);
   const detail::Parallelism threads{options.threads > 0 ? options.threads : omp_get_max_threads(),
                                     options.min_parallel_items};
-  // Loops of a few flops per particle (prediction, checks, velocity update) only pay for a team when very long.
-  const detail::Parallelism light{threads.threads, 32 * options.min_parallel_items};
+  // Loops of a few flops per particle (prediction, checks, velocity update) only pay for a team when long: 4096
+  // items (term-default's 13,400 particles: velocities 0.70 -> 0.41 ms/frame at 2 threads; 32768 kept them serial).
+  const detail::Parallelism light{threads.threads, 4 * options.min_parallel_items};
   if (detail::remove_fluid(model, state, inputs.fluid_removals)) ws.lists_stale = true;
   const SolverSettings& settings = model.settings;
   const double h = model.substep_dt_s();
