@@ -242,8 +242,11 @@ void cluster_goals(const ClusterSet& set, std::size_t c, const std::vector<Eigen
   for (std::size_t k = begin; k < end; ++k) goals[k - begin] = r * set.member_rest_offsets_m[k] + centre;
 }
 
-/// Soft block: each cluster in turn moves its members toward its goals (Gauss-Seidel over clusters), then the
-/// floor (plane y = 0) with Coulomb friction. Returns the worst max goal distance (mm).
+/// Soft block: the blended goals of seed eq. 4.21 (Jacobi over clusters: every cluster fits the same positions, then
+/// each particle moves by the mean over its clusters of alpha (goal - p)), then the floor (plane y = 0) with Coulomb
+/// friction. Returns the worst max goal distance (mm). Until session 9 this reference moved each particle fully toward
+/// each of its clusters in turn (Gauss-Seidel, unblended): about as many times stiffer as clusters hold a particle, a
+/// different material, whose smaller goal distance (17.8 against the engine's 30.7 mm) was not the same problem's.
 double soft_block(const Model& model, int frames) {
   Body b(model);
   const double h = model.substep_dt_s();
@@ -251,20 +254,25 @@ double soft_block(const Model& model, int frames) {
   const double radius = model.settings.particle_radius_m;
   const ShapeMaterial& floor = model.shapes.front().material;
   std::vector<Eigen::Vector3d> goals;
+  std::vector<int> holding(b.p.size(), 0);  // clusters holding each particle
+  for (const std::int32_t member : set.members) ++holding[static_cast<std::size_t>(member)];
+  std::vector<Eigen::Vector3d> pull(b.p.size());
   double worst = 0.0;
   for (int f = 0; f < frames; ++f) {
     for (int s = 0; s < model.settings.substeps; ++s) {
       b.predict(model, h);
       for (int it = 0; it < model.settings.iterations; ++it) {
+        std::fill(pull.begin(), pull.end(), Eigen::Vector3d::Zero());
         for (std::size_t c = 0; c < set.size(); ++c) {
           cluster_goals(set, c, b.p, goals);
           for (auto k = static_cast<std::size_t>(set.offsets[c]); k < static_cast<std::size_t>(set.offsets[c + 1]);
                ++k) {
             const auto i = static_cast<std::size_t>(set.members[k]);
-            if (b.w[i] > 0.0)
-              b.p[i] += set.stiffness[c] * (goals[k - static_cast<std::size_t>(set.offsets[c])] - b.p[i]);
+            pull[i] += set.stiffness[c] * (goals[k - static_cast<std::size_t>(set.offsets[c])] - b.p[i]);
           }
         }
+        for (std::size_t i = 0; i < b.p.size(); ++i)
+          if (b.w[i] > 0.0 && holding[i] > 0) b.p[i] += pull[i] / holding[i];
         for (std::size_t i = 0; i < b.p.size(); ++i) {
           const double depth = radius - b.p[i].y();
           if (depth <= 0.0 || b.w[i] == 0.0) continue;
