@@ -143,6 +143,65 @@ std::array<double, 16> read_registration(ObjectReader& reader, const std::string
   return m;
 }
 
+// A point in mm of the anatomy frame, read into metres; within 500 mm of the origin (the neck joint).
+PatientLandmarks::Point read_point_mm(ObjectReader& reader, const json& value, const std::string& key) {
+  if (!value.is_array() || value.size() != 3) reader.fail(key, "should be a point [x, y, z] in mm");
+  PatientLandmarks::Point point{};
+  for (std::size_t k = 0; k < 3; ++k) {
+    if (!value[k].is_number() || !std::isfinite(value[k].get<double>()) || std::abs(value[k].get<double>()) > 500.0)
+      reader.fail(key, "should hold three finite numbers within 500 mm of the neck joint");
+    point[k] = 1e-3 * value[k].get<double>();
+  }
+  return point;
+}
+
+PatientLandmarks read_patient_landmarks(ObjectReader& reader) {
+  PatientLandmarks out;
+  const auto point = [&](const std::string& key) -> std::optional<PatientLandmarks::Point> {
+    if (!reader.has(key)) return std::nullopt;
+    return read_point_mm(reader, reader.value(key, true), reader.key_path(key));
+  };
+  if (reader.has("glottis_points")) {
+    const std::string key = reader.key_path("glottis_points");
+    const json& list = reader.value("glottis_points", true);
+    if (!list.is_array() || list.size() != 3)
+      reader.fail(key, "should be three points: anterior commissure, left and right vocal processes");
+    std::array<PatientLandmarks::Point, 3> points{};
+    for (std::size_t i = 0; i < 3; ++i) points[i] = read_point_mm(reader, list[i], key);
+    // They must span a plane (the glottic opening is measured in it): twice the triangle's area, in m^2.
+    double cross[3];
+    const auto d = [&](int a, int k) {
+      return points[static_cast<std::size_t>(a)][static_cast<std::size_t>(k)] - points[0][static_cast<std::size_t>(k)];
+    };
+    cross[0] = d(1, 1) * d(2, 2) - d(1, 2) * d(2, 1);
+    cross[1] = d(1, 2) * d(2, 0) - d(1, 0) * d(2, 2);
+    cross[2] = d(1, 0) * d(2, 1) - d(1, 1) * d(2, 0);
+    if (std::sqrt(cross[0] * cross[0] + cross[1] * cross[1] + cross[2] * cross[2]) < 1e-7)
+      reader.fail(key, "are (nearly) collinear: they must span the glottis plane (a triangle of at least 0.05 mm^2)");
+    out.glottis_points_m = points;
+  }
+  out.epiglottis_tip_m = point("epiglottis_tip");
+  out.uvula_tip_m = point("uvula_tip");
+  out.mouth_entry_m = point("mouth_entry");
+  out.upper_gum_m = point("upper_gum");
+  const auto box = [&](const std::string& key) -> std::optional<PatientLandmarks::TubeBox> {
+    if (!reader.has(key)) return std::nullopt;
+    ObjectReader tube = reader.child(key);
+    PatientLandmarks::TubeBox b;
+    b.from_m = read_point_mm(tube, tube.value("from", true), tube.key_path("from"));
+    b.to_m = read_point_mm(tube, tube.value("to", true), tube.key_path("to"));
+    b.radius_m = 1e-3 * tube.number("radius", 0.0, 0.1, 20.0);
+    if (!tube.has("radius")) tube.fail(tube.key_path("radius"), "is missing");
+    tube.finish();
+    const double dx = b.to_m[0] - b.from_m[0], dy = b.to_m[1] - b.from_m[1], dz = b.to_m[2] - b.from_m[2];
+    if (std::sqrt(dx * dx + dy * dy + dz * dz) < 1e-3) tube.fail(tube.key_path("to"), "is within 1 mm of 'from'");
+    return b;
+  };
+  out.airway_box_m = box("airway_box");
+  out.esophagus_box_m = box("esophagus_box");
+  return out;
+}
+
 std::vector<PatientMesh> read_patient_meshes(const json& list, std::string_view origin) {
   if (!list.is_array()) throw Error(fmt::format("{}: scene key 'patient.meshes' should be a list of meshes", origin));
   std::vector<PatientMesh> meshes;
@@ -218,6 +277,12 @@ SceneDescription parse_scene(std::string_view json_text, std::string_view origin
   if (patient.has("meshes")) {
     if (version.minor < 1) patient.fail("patient.meshes", "needs scene version 1.1 or later");
     scene.patient_meshes = read_patient_meshes(patient.value("meshes", true), origin);
+  }
+  if (patient.has("landmarks_mm")) {
+    if (version.minor < 1) patient.fail("patient.landmarks_mm", "needs scene version 1.1 or later");
+    ObjectReader landmarks = patient.child("landmarks_mm");
+    scene.patient_landmarks = read_patient_landmarks(landmarks);
+    landmarks.finish();
   }
   patient.finish();
 

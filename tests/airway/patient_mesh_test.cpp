@@ -115,6 +115,28 @@ TEST(PatientMesh, APatientEpiglottisIsLaidOnItsMidSurfaceAndKeepsItsBase) {
       << "held at its base under gravity";
 }
 
+TEST(PatientMesh, PatientLandmarksReplaceThePresets) {
+  schema::SceneDescription description = shipped_scene("term-coarse");
+  schema::PatientLandmarks& marks = description.patient_landmarks;
+  marks.glottis_points_m = std::array<schema::PatientLandmarks::Point, 3>{
+      {{0.010, 0.0, -0.005}, {0.008, 0.0015, -0.006}, {0.008, -0.0015, -0.006}}};
+  marks.airway_box_m = schema::PatientLandmarks::TubeBox{{0.005, 0.0, -0.008}, {-0.019, 0.0, -0.014}, 0.0033};
+  const AirwayScene scene = build_airway_scene(description);
+  const Landmarks& m = scene.anatomy.landmarks;
+  EXPECT_EQ(m.glottis_points_m[1], Vector3d(0.008, 0.0015, -0.006));
+  EXPECT_LT((m.glottis_center_m - Vector3d(26.0 / 3 * 1e-3, 0.0, -17.0 / 3 * 1e-3)).norm(), 1e-15);
+  // The box is the segment's: its ends and midpoint inside, a radius and a bit off the axis outside.
+  const Vector3d from(0.005, 0.0, -0.008), to(-0.019, 0.0, -0.014);
+  const Vector3d side = (to - from).cross(Vector3d::UnitY()).normalized();
+  EXPECT_TRUE(m.airway_box.contains(0.5 * (from + to)));
+  EXPECT_TRUE(m.airway_box.contains(from + 0.999 * (to - from) + 0.0032 * side));
+  EXPECT_FALSE(m.airway_box.contains(0.5 * (from + to) + 0.0034 * side));
+  EXPECT_FALSE(m.airway_box.contains(to + 0.0005 * (to - from).normalized()));
+  // Unlisted landmarks stay the preset's.
+  EXPECT_EQ(m.epiglottis_tip_m, coarse_term_scene().anatomy.landmarks.epiglottis_tip_m);
+  EXPECT_EQ(m.esophagus_box.pose.position, coarse_term_scene().anatomy.landmarks.esophagus_box.pose.position);
+}
+
 TEST(PatientMesh, BrokenMeshesAndUnreplaceablePartsFailNamingTheFile) {
   const geometry::MeshData& tongue = coarse_term_scene().anatomy.part(Part::tongue).mesh;
   schema::PatientMesh file = as_patient_file(tongue, Part::tongue, geometry::MeshFormat::obj, {0, 0, 0});

@@ -132,5 +132,40 @@ TEST(PatientMeshScene, MalformedEntriesAreOneLineErrors) {
             std::string::npos);
   EXPECT_NE(with_registration({{1, 0, 0}, {0, 1, 0}, {0, 0, 1}}).find("should be a 4x4 matrix"), std::string::npos);
 }
+TEST(PatientMeshScene, LandmarksAreReadInMillimetresAndChecked) {
+  json scene = json::parse(schema::builtin_scene_text("term-default"));
+  scene["version"] = "1.1";
+  scene["patient"]["landmarks_mm"] = {{"glottis_points", {{10, 0, -5}, {8, 1.5, -6}, {8, -1.5, -6}}},
+                                      {"epiglottis_tip", {14, 0, -2}},
+                                      {"airway_box", {{"from", {5, 0, -8}}, {"to", {-19, 0, -14}}, {"radius", 3.3}}}};
+  const auto landmarks = schema::parse_scene(scene.dump(), "s").patient_landmarks;
+  ASSERT_TRUE(landmarks.glottis_points_m && landmarks.epiglottis_tip_m && landmarks.airway_box_m);
+  EXPECT_EQ((*landmarks.glottis_points_m)[1][1], 1.5e-3);
+  EXPECT_EQ((*landmarks.epiglottis_tip_m)[0], 14e-3);
+  EXPECT_EQ(landmarks.airway_box_m->to_m[0], -19e-3);
+  EXPECT_EQ(landmarks.airway_box_m->radius_m, 3.3e-3);
+  EXPECT_FALSE(landmarks.uvula_tip_m || landmarks.esophagus_box_m);
+
+  json collinear = scene;
+  collinear["patient"]["landmarks_mm"]["glottis_points"] = {{0, 0, 0}, {1, 0, 0}, {2, 0, 0}};
+  EXPECT_NE(parse_error(collinear).find("'patient.landmarks_mm.glottis_points' are (nearly) collinear"),
+            std::string::npos);
+  json far = scene;
+  far["patient"]["landmarks_mm"]["epiglottis_tip"] = {900, 0, 0};
+  EXPECT_NE(parse_error(far).find("within 500 mm of the neck joint"), std::string::npos);
+  json point_box = scene;
+  point_box["patient"]["landmarks_mm"]["airway_box"]["to"] = {5, 0, -8.5};
+  EXPECT_NE(parse_error(point_box).find("'patient.landmarks_mm.airway_box.to' is within 1 mm of 'from'"),
+            std::string::npos);
+  json no_radius = scene;
+  no_radius["patient"]["landmarks_mm"]["airway_box"].erase("radius");
+  EXPECT_NE(parse_error(no_radius).find("'patient.landmarks_mm.airway_box.radius' is missing"), std::string::npos);
+  json unknown = scene;
+  unknown["patient"]["landmarks_mm"]["carina"] = {0, 0, 0};
+  EXPECT_NE(parse_error(unknown).find("'patient.landmarks_mm.carina' is not a known key"), std::string::npos);
+  json old = scene;
+  old["version"] = "1.0";
+  EXPECT_EQ(parse_error(old), "s.json: scene key 'patient.landmarks_mm' needs scene version 1.1 or later");
+}
 }  // namespace
 }  // namespace eti

@@ -2,6 +2,8 @@
 
 #include <fmt/format.h>
 
+#include <Eigen/Geometry>
+
 #include "eti/common/error.hpp"
 #include "eti/geometry/mesh_check.hpp"
 #include "eti/geometry/mesh_io.hpp"
@@ -29,5 +31,31 @@ PartReplacement read_patient_mesh(const schema::PatientMesh& patient_mesh) {
   if (wound_inward)
     for (Eigen::Vector3i& t : replacement.mesh.triangles) std::swap(t[1], t[2]);
   return replacement;
+}
+
+void apply_patient_landmarks(Landmarks& landmarks, const schema::PatientLandmarks& patient) {
+  const auto vector = [](const schema::PatientLandmarks::Point& p) { return Eigen::Vector3d(p[0], p[1], p[2]); };
+  if (patient.glottis_points_m) {
+    Eigen::Vector3d centre = Eigen::Vector3d::Zero();
+    for (std::size_t i = 0; i < 3; ++i) {
+      landmarks.glottis_points_m[i] = vector((*patient.glottis_points_m)[i]);
+      centre += landmarks.glottis_points_m[i] / 3.0;
+    }
+    landmarks.glottis_center_m = centre;
+  }
+  if (patient.epiglottis_tip_m) landmarks.epiglottis_tip_m = vector(*patient.epiglottis_tip_m);
+  if (patient.uvula_tip_m) landmarks.uvula_tip_m = vector(*patient.uvula_tip_m);
+  if (patient.mouth_entry_m) landmarks.mouth_entry_m = vector(*patient.mouth_entry_m);
+  if (patient.upper_gum_m) landmarks.upper_gum_m = vector(*patient.upper_gum_m);
+  const auto box = [&](const schema::PatientLandmarks::TubeBox& tube) {
+    const Eigen::Vector3d from = vector(tube.from_m), to = vector(tube.to_m);
+    OrientedBox out;
+    out.pose.position = 0.5 * (from + to);
+    out.pose.orientation = Eigen::Quaterniond::FromTwoVectors(Eigen::Vector3d::UnitX(), to - from);
+    out.half_extents_m = Eigen::Vector3d(0.5 * (to - from).norm(), tube.radius_m, tube.radius_m);
+    return out;
+  };
+  if (patient.airway_box_m) landmarks.airway_box = box(*patient.airway_box_m);
+  if (patient.esophagus_box_m) landmarks.esophagus_box = box(*patient.esophagus_box_m);
 }
 }  // namespace eti::airway

@@ -89,6 +89,19 @@ struct PatientMesh {
   std::array<double, 16> registration = {1, 0, 0, 0, 0, 1, 0, 0, 0, 0, 1, 0, 0, 0, 0, 1};
 };
 
+/// Landmarks of a patient's anatomy in place of the preset's (scene-v1.md, "Patient landmarks"), in the anatomy frame,
+/// converted to metres. Each is optional; the outcome boxes are given as a tube segment (from, to, radius).
+struct PatientLandmarks {
+  using Point = std::array<double, 3>;
+  struct TubeBox {
+    Point from_m{}, to_m{};
+    double radius_m = 0.0;
+  };
+  std::optional<std::array<Point, 3>> glottis_points_m;  // anterior commissure, left and right vocal processes
+  std::optional<Point> epiglottis_tip_m, uvula_tip_m, mouth_entry_m, upper_gum_m;
+  std::optional<TubeBox> airway_box_m, esophagus_box_m;
+};
+
 struct SceneDescription {
   std::string version;
   std::string name;
@@ -98,6 +111,7 @@ struct SceneDescription {
   std::string patient_preset;  // term | preterm
   double patient_mass_kg = 3.5;
   std::vector<PatientMesh> patient_meshes;  // empty: the procedural anatomy throughout
+  PatientLandmarks patient_landmarks;       // all empty: the preset's landmarks
   Difficulty difficulty;
   Resolution resolution;
   ControlRange head_elevation, jaw_opening, table_angle;
