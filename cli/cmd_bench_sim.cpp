@@ -322,7 +322,7 @@ double dam_break(const Model& model, int frames) {
   // The tensile push per substep (FluidSettings::tensile_reference_substep_s): shared over the iterations, scaled by
   // (h / h_ref)^2 below the reference substep.
   const double h_ratio = std::min(1.0, h / fl.tensile_reference_substep_s);
-  const int sweeps = model.settings.fluid_iterations > 0 ? model.settings.fluid_iterations : model.settings.iterations;
+  const int sweeps = model.settings.fluid_iteration_count();
   const double epsilon = fl.relaxation * g_scale, tensile = fl.tensile_k / g_scale * h_ratio * h_ratio / sweeps;
   const double w_dq = w_poly6(std::pow(fl.tensile_dq_ratio * kh, 2));
   const std::size_t n = b.x.size();

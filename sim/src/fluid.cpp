@@ -77,10 +77,9 @@ void project_fluid_density(SubstepContext& ctx) {
   const double epsilon = fluid.relaxation * model.fluid_gradient_scale;
   // Per substep, not per projection (FluidSettings::tensile_reference_substep_s): exact 1 at and above the reference.
   const double h_ratio = ctx.h / fluid.tensile_reference_substep_s;
-  const int fluid_iterations =
-      model.settings.fluid_iterations > 0 ? model.settings.fluid_iterations : model.settings.iterations;
   const double tensile_scale = fluid.tensile_k / model.fluid_gradient_scale *
-                               (h_ratio < 1.0 ? h_ratio * h_ratio : 1.0) / static_cast<double>(fluid_iterations);
+                               (h_ratio < 1.0 ? h_ratio * h_ratio : 1.0) /
+                               static_cast<double>(model.settings.fluid_iteration_count());
   const double dq = fluid.tensile_dq_ratio * kernels.h;
   const double w_dq = kernels.poly6(dq * dq);
   const int integer_n = fluid.tensile_n == 4.0 ? 4 : 0;  // the usual n = 4 without std::pow in the inner loop

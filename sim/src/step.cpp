@@ -188,8 +188,7 @@ SolverStatus step(const Model& model, State& state, const StepInputs& inputs, co
     timing.collision_detection_ms += elapsed_ms(phase_started);
 
     phase_started = Clock::now();
-    const int fluid_iterations =
-        model.fluid ? (settings.fluid_iterations > 0 ? settings.fluid_iterations : settings.iterations) : 0;
+    const int fluid_iterations = model.fluid ? settings.fluid_iteration_count() : 0;
     const int sweeps = std::max(settings.iterations, fluid_iterations);
     for (int iteration = 0; iteration < sweeps; ++iteration) {
       if (iteration < settings.iterations) {

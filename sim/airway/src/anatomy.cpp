@@ -455,10 +455,14 @@ bool part_is_replaceable(Part part) { return part != Part::body_tissue && part !
 namespace {
 // A patient epiglottis' leaf frame: principal axes of its vertices (axis 2, the least spread, is the leaf's normal),
 // axis 0 turned to point as the preset's base-to-tip axis, centred on and spanning the mesh's extents along them.
-detail::EllipsoidSolid leaf_frame(const geometry::MeshData& mesh, const Vector3d& preset_tip_direction) {
+Vector3d vertex_mean(const geometry::MeshData& mesh) {
   Vector3d mean = Vector3d::Zero();
   for (const Vector3d& v : mesh.vertices) mean += v;
-  mean /= static_cast<double>(mesh.vertices.size());
+  return mean / static_cast<double>(std::max<std::size_t>(1, mesh.vertices.size()));
+}
+
+detail::EllipsoidSolid leaf_frame(const geometry::MeshData& mesh, const Vector3d& preset_tip_direction) {
+  const Vector3d mean = vertex_mean(mesh);
   Eigen::Matrix3d covariance = Eigen::Matrix3d::Zero();
   for (const Vector3d& v : mesh.vertices) covariance += (v - mean) * (v - mean).transpose();
   const Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> eigen(covariance);  // eigenvalues ascending
@@ -489,9 +493,7 @@ std::shared_ptr<const detail::ReplacedSolid> replaced_solid(PartReplacement& rep
   const std::string what = fmt::format("{}: the {} mesh", replacement.source, part_label(replacement.part));
   geometry::MeshData& mesh = replacement.mesh;
   if (replacement.part == Part::tongue && parameters.tongue_scale != 1.0) {
-    Vector3d centroid = Vector3d::Zero();
-    for (const Vector3d& v : mesh.vertices) centroid += v;
-    centroid /= static_cast<double>(std::max<std::size_t>(1, mesh.vertices.size()));
+    const Vector3d centroid = vertex_mean(mesh);
     for (Vector3d& v : mesh.vertices) v = centroid + parameters.tongue_scale * (v - centroid);
   }
   const geometry::MeshCheck check = geometry::check_mesh(mesh);

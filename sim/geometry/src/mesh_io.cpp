@@ -12,7 +12,6 @@
 #include <bit>
 #include <cctype>
 #include <cstdint>
-#include <cstring>
 #include <map>
 
 #include "eti/common/error.hpp"

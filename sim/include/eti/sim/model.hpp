@@ -188,6 +188,8 @@ struct SolverSettings {
   /// iterations project only the density constraint and the contacts (particle and shape), the solids' constraints
   /// resting. A model without fluid ignores it.
   int fluid_iterations = 0;
+  /// The density constraint's iterations per substep: fluid_iterations, or iterations when that is 0.
+  int fluid_iteration_count() const { return fluid_iterations > 0 ? fluid_iterations : iterations; }
   Eigen::Vector3d gravity_m_per_s2{0.0, -9.81, 0.0};
   double damping_per_s = 0.0;  // velocities decay as exp(-damping * t)
   /// Collision radius of every particle (seed 3.7: "a single collision radius"); particles touch at 2 radii.
