@@ -3,6 +3,7 @@
 // to).
 #include <fmt/format.h>
 
+#include <algorithm>
 #include <chrono>
 #include <filesystem>
 #include <iostream>
@@ -33,10 +34,12 @@ void print_summary(const eti::airway::AirwayScene& scene) {
       "tongue {}, ETT {}, saliva pool {}\n",
       scene.model.particle_count(), b.skull.count, b.mandible.count, b.neck.count, b.tissue.count,
       b.pinned_tissue.size(), b.epiglottis.count, b.tongue.count, b.ett.count, b.saliva.count);
-  std::cout << fmt::format("clusters {} (tissue {}, tongue {}, epiglottis 1), distances {}, springs {}, shapes {}\n",
-                           scene.model.clusters.size(), b.tissue_clusters.count, b.tongue_clusters.count,
-                           scene.model.distances.size(), scene.model.particle_attachments.size(),
-                           scene.model.shapes.size());
+  const auto& holding_frames = scene.model.clusters.holding_frames;
+  std::cout << fmt::format(
+      "clusters {} (tissue {}, tongue {}, epiglottis 1; {} held by one bone), distances {}, springs {}, shapes {}\n",
+      scene.model.clusters.size(), b.tissue_clusters.count, b.tongue_clusters.count,
+      std::count_if(holding_frames.begin(), holding_frames.end(), [](std::int32_t f) { return f >= 0; }),
+      scene.model.distances.size(), scene.model.particle_attachments.size(), scene.model.shapes.size());
   std::cout << fmt::format("instruments: laryngoscope {}, ETT {}, suction {}\n",
                            scene.laryngoscope ? scene.laryngoscope->blade_name : "none",
                            scene.ett ? fmt::format("{:.1f} mm", 1000.0 * scene.ett->inner_diameter_m) : "none",

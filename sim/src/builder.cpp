@@ -4,12 +4,14 @@
 #include <fmt/format.h>
 
 #include <Eigen/Eigenvalues>
+#include <Eigen/SVD>
 #include <algorithm>
 #include <array>
 #include <cmath>
 #include <map>
 #include <string>
 #include <tuple>
+#include <utility>
 
 #include "colouring.hpp"
 #include "eti/common/error.hpp"
@@ -320,6 +322,47 @@ void check_pools_unused(const Model& model) {
       throw Error(fmt::format("particle {} of fluid emitter {}'s pool is pinned", i, model.emitter_of_particle[i]));
 }
 
+/// For a cluster whose kinematic members fix its rotation: when they are all bound to one frame, that frame and the
+/// fit of their bound offsets (centre and rotation in the frame's coordinates, see ClusterSet::holding_frames);
+/// else -1. The rotation is the polar factor of A = sum_k w_k (l_k - l) (r_k - r)^T by SVD, det-corrected.
+std::pair<std::int32_t, Pose> held_cluster_fit(const Model& model, const std::vector<std::int32_t>& members,
+                                               const std::vector<std::int32_t>& membership_count,
+                                               const std::vector<std::int32_t>& binding_of_particle,
+                                               const Eigen::Vector3d& rest_centre,
+                                               const Eigen::Vector3d& kinematic_rest_mean) {
+  const std::pair<std::int32_t, Pose> not_held{-1, Pose{}};
+  std::int32_t frame = -1;
+  double total = 0.0;
+  Eigen::Vector3d local_centre = Eigen::Vector3d::Zero();
+  for (const std::int32_t p : members) {
+    const auto i = static_cast<std::size_t>(p);
+    if (model.inverse_masses_per_kg[i] != 0.0) continue;
+    const std::int32_t binding = binding_of_particle[i];
+    if (binding < 0) return not_held;  // pinned in place, not bound: held by nothing that moves it
+    const KinematicBinding& bound = model.kinematic_bindings[static_cast<std::size_t>(binding)];
+    if (frame >= 0 && bound.frame != frame) return not_held;  // held by two frames (e.g. across the jaw hinge)
+    frame = bound.frame;
+    const double weight = model.masses_kg[i] / membership_count[i];
+    total += weight;
+    local_centre += weight * bound.local_offset_m;
+  }
+  if (frame < 0 || !(total > 0.0)) return not_held;
+  local_centre /= total;
+  Eigen::Matrix3d a = Eigen::Matrix3d::Zero();
+  for (const std::int32_t p : members) {
+    const auto i = static_cast<std::size_t>(p);
+    if (model.inverse_masses_per_kg[i] != 0.0) continue;
+    const KinematicBinding& bound = model.kinematic_bindings[static_cast<std::size_t>(binding_of_particle[i])];
+    a += (model.masses_kg[i] / membership_count[i]) * (bound.local_offset_m - local_centre) *
+         (model.rest_positions_m[i] - rest_centre - kinematic_rest_mean).transpose();
+  }
+  const Eigen::JacobiSVD<Eigen::Matrix3d> svd(a, Eigen::ComputeFullU | Eigen::ComputeFullV);
+  Eigen::Matrix3d u = svd.matrixU();
+  if ((u * svd.matrixV().transpose()).determinant() < 0.0) u.col(2) = -u.col(2);  // smallest singular value's axis
+  const Eigen::Matrix3d rotation = u * svd.matrixV().transpose();
+  return {frame, Pose{local_centre, Eigen::Quaterniond(rotation).normalized()}};
+}
+
 void compile_clusters(Model& model, const std::vector<std::vector<std::int32_t>>& members,
                       const std::vector<double>& stiffness, const std::vector<std::uint8_t>& mass_weighted) {
   ClusterSet& set = model.clusters;
@@ -327,6 +370,9 @@ void compile_clusters(Model& model, const std::vector<std::vector<std::int32_t>>
   std::vector<std::int32_t> membership_count(n, 0);
   for (const auto& list : members)
     for (const std::int32_t p : list) ++membership_count[static_cast<std::size_t>(p)];
+  std::vector<std::int32_t> binding_of_particle(n, -1);
+  for (std::size_t b = 0; b < model.kinematic_bindings.size(); ++b)
+    binding_of_particle[static_cast<std::size_t>(model.kinematic_bindings[b].particle)] = static_cast<std::int32_t>(b);
   for (std::size_t c = 0; c < members.size(); ++c) {
     double total = 0.0;
     Eigen::Vector3d centre = Eigen::Vector3d::Zero();
@@ -378,6 +424,12 @@ void compile_clusters(Model& model, const std::vector<std::vector<std::int32_t>>
     set.kinematic_total_weights.push_back(kinematic_total);
     set.kinematic_rest_offsets_m.push_back(kinematic_mean);
     set.kinematic_fixes_rotation.push_back(kinematic_fixes_rotation ? 1 : 0);
+    const auto [holding_frame, held_fit] =
+        kinematic_fixes_rotation
+            ? held_cluster_fit(model, members[c], membership_count, binding_of_particle, centre, kinematic_mean)
+            : std::pair<std::int32_t, Pose>{-1, Pose::identity()};
+    set.holding_frames.push_back(holding_frame);
+    set.held_fits.push_back(held_fit);
     Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> eigen(spread, Eigen::EigenvaluesOnly);
     const Eigen::Vector3d values = eigen.eigenvalues();  // ascending
     if (!(values[1] > 1e-12 * values[2]))

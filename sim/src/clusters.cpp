@@ -56,11 +56,6 @@ constexpr std::int64_t kClusterFitWeight = 32;
 /// side and cost differently, so halves of the index range were unequal.
 constexpr std::int64_t kClusterChunk = 8;
 
-struct ClusterFrame {
-  Eigen::Vector3d centre;
-  SolverStatus status;
-};
-
 /// The rotation fit's checks: degenerate (A of rank <= 1: no rotation defined) or inverted; else extracts the rotation.
 SolverStatus rotation_of(const Eigen::Matrix3d& a, bool volumetric, bool newton, Eigen::Quaterniond& rotation) {
   const Eigen::Matrix3d ata = a.transpose() * a;
@@ -78,8 +73,8 @@ constexpr double kKinematicFitWeight = 1e6;
 
 /// Cluster c with kinematic members, which weigh infinitely (see ClusterSet::member_kinematic): the centre is
 /// theirs, and so is the rotation when they span more than a line; so their goals are where they are held.
-ClusterFrame fit_held_cluster(const ClusterSet& set, std::size_t c, const std::vector<Eigen::Vector3d>& p, bool newton,
-                              Eigen::Quaterniond& rotation, std::vector<Eigen::Vector3d>& goals) {
+SolverStatus fit_held_cluster(const ClusterSet& set, std::size_t c, const std::vector<Eigen::Vector3d>& p, bool newton,
+                              Eigen::Quaterniond& rotation, ClusterGoalFrame& goals) {
   const auto begin = static_cast<std::size_t>(set.offsets[c]);
   const auto end = static_cast<std::size_t>(set.offsets[c + 1]);
   Eigen::Vector3d centre = Eigen::Vector3d::Zero();
@@ -96,18 +91,30 @@ ClusterFrame fit_held_cluster(const ClusterSet& set, std::size_t c, const std::v
     a += (weight * (p[static_cast<std::size_t>(set.members[k])] - centre)) *
          (set.member_rest_offsets_m[k] - rest_centre).transpose();
   }
-  ClusterFrame frame{centre, rotation_of(a, set.volumetric[c] != 0 && !kinematic_only, newton, rotation)};
-  if (frame.status == SolverStatus::degenerate_cluster) return frame;
-  const Eigen::Matrix3d r = rotation.toRotationMatrix();
-  for (std::size_t k = begin; k < end; ++k) goals[k] = r * (set.member_rest_offsets_m[k] - rest_centre) + centre;
-  return frame;
+  const SolverStatus status = rotation_of(a, set.volumetric[c] != 0 && !kinematic_only, newton, rotation);
+  goals = {rotation.toRotationMatrix(), centre, rest_centre};
+  return status;
 }
 
-/// Fits cluster c to positions p, writes its goals into `goals` (one per membership slot) and updates its rotation.
-ClusterFrame fit_cluster(const ClusterSet& set, std::size_t c, const std::vector<Eigen::Vector3d>& p, bool newton,
-                         Eigen::Quaterniond& rotation, std::vector<Eigen::Vector3d>& goals) {
+/// Cluster c held by one kinematic frame (ClusterSet::holding_frames): its fit is that frame's pose composed with the
+/// fit made at build.
+SolverStatus fit_frame_held_cluster(const ClusterSet& set, std::size_t c, const Pose& frame,
+                                    Eigen::Quaterniond& rotation, ClusterGoalFrame& goals) {
+  const Pose fit = frame * set.held_fits[c];
+  rotation = fit.orientation;
+  goals = {fit.orientation.toRotationMatrix(), fit.position, set.kinematic_rest_offsets_m[c]};
+  return SolverStatus::ok;
+}
+
+/// Fits cluster c to positions p (kinematic frames at `frames`, where they put their particles), updates its
+/// rotation and writes where its goals are (`goals`; unset for a degenerate cluster).
+SolverStatus fit_cluster(const ClusterSet& set, std::size_t c, const std::vector<Eigen::Vector3d>& p,
+                         const std::vector<Pose>& frames, bool newton, Eigen::Quaterniond& rotation,
+                         ClusterGoalFrame& goals) {
   const auto begin = static_cast<std::size_t>(set.offsets[c]);
   const auto end = static_cast<std::size_t>(set.offsets[c + 1]);
+  if (set.holding_frames[c] >= 0)
+    return fit_frame_held_cluster(set, c, frames[static_cast<std::size_t>(set.holding_frames[c])], rotation, goals);
   if (set.kinematic_total_weights[c] > 0.0) return fit_held_cluster(set, c, p, newton, rotation, goals);
   Eigen::Vector3d centre = Eigen::Vector3d::Zero();
   for (std::size_t k = begin; k < end; ++k)
@@ -142,20 +149,18 @@ ClusterFrame fit_cluster(const ClusterSet& set, std::size_t c, const std::vector
   const double i1 = ata.trace();
   const double i2 = 0.5 * (i1 * i1 - (ata * ata).trace());
   const double rest_spread = set.rest_spreads[c];
-  ClusterFrame frame{centre, SolverStatus::ok};
-  if (!(i1 > 1e-16 * rest_spread * rest_spread) || !(i2 > 1e-16 * i1 * i1) || !std::isfinite(i1)) {
-    frame.status = SolverStatus::degenerate_cluster;
-    return frame;
-  }
-  if (set.volumetric[c] && a.determinant() < -1e-9 * i1 * std::sqrt(i1)) frame.status = SolverStatus::inverted_cluster;
+  if (!(i1 > 1e-16 * rest_spread * rest_spread) || !(i2 > 1e-16 * i1 * i1) || !std::isfinite(i1))
+    return SolverStatus::degenerate_cluster;
+  const SolverStatus status = set.volumetric[c] && a.determinant() < -1e-9 * i1 * std::sqrt(i1)
+                                  ? SolverStatus::inverted_cluster
+                                  : SolverStatus::ok;
   extract_rotation(a, rotation, newton);
-  const Eigen::Matrix3d r = rotation.toRotationMatrix();
-  for (std::size_t k = begin; k < end; ++k) goals[k] = r * set.member_rest_offsets_m[k] + centre;
-  return frame;
+  goals = {rotation.toRotationMatrix(), centre, Eigen::Vector3d::Zero()};
+  return status;
 }
 }  // namespace
 
-PhaseFailure project_clusters(SubstepContext& ctx) {
+PhaseFailure project_clusters(SubstepContext& ctx, bool first_iteration) {
   const ClusterSet& set = ctx.model.clusters;
   Workspace& ws = ctx.ws;
   auto& p = ws.predicted;
@@ -165,10 +170,12 @@ PhaseFailure project_clusters(SubstepContext& ctx) {
   const Parallelism fits = ctx.threads.heavier(kClusterFitWeight);
   parallel_for_interleaved(cluster_count, fits, kClusterChunk, [&](std::int64_t c) {
     const auto index = static_cast<std::size_t>(c);
-    ws.cluster_status[index] =
-        static_cast<std::uint8_t>(fit_cluster(set, index, p, ctx.model.settings.exact_cluster_rotation,
-                                              ctx.state.cluster_rotations[index], ws.member_goals)
-                                      .status);
+    // A cluster whose kinematic members alone fix its fit keeps the goals of the substep's first iteration: they do
+    // not move within a substep (its status stands too).
+    if (set.kinematic_fixes_rotation[index] && !first_iteration) return;
+    ws.cluster_status[index] = static_cast<std::uint8_t>(
+        fit_cluster(set, index, p, ws.substep_end_frames, ctx.model.settings.exact_cluster_rotation,
+                    ctx.state.cluster_rotations[index], ws.cluster_goal_frames[index]));
   });
   const bool recover = ctx.model.settings.inverted_clusters == InvertedClusterPolicy::recover;
   const std::int64_t bad = parallel_first_failure(cluster_count, ctx.threads, [&](std::int64_t c) {
@@ -184,7 +191,16 @@ PhaseFailure project_clusters(SubstepContext& ctx) {
   const auto& w = ctx.model.inverse_masses_per_kg;
   const bool compliant = !set.compliance.empty();
   const double inverse_h2 = 1.0 / (ctx.h * ctx.h);
-  parallel_for(static_cast<std::int64_t>(ws.clustered_particles.size()), ctx.threads, [&](std::int64_t r) {
+  if (ws.blend_split_threads != ctx.threads.threads) {
+    std::vector<std::int64_t> cost_prefix(ws.clustered_particles.size() + 1, 0);
+    for (std::size_t r = 0; r < ws.clustered_particles.size(); ++r) {
+      const auto i = static_cast<std::size_t>(ws.clustered_particles[r]);
+      cost_prefix[r + 1] = cost_prefix[r] + 1 + set.particle_offsets[i + 1] - set.particle_offsets[i];
+    }
+    ws.blend_splits = balanced_splits(cost_prefix, std::max(1, ctx.threads.threads));
+    ws.blend_split_threads = ctx.threads.threads;
+  }
+  parallel_for_ranges(ws.blend_splits, ctx.threads, [&](std::int64_t r) {
     const auto i = static_cast<std::size_t>(ws.clustered_particles[static_cast<std::size_t>(r)]);
     const auto begin = static_cast<std::size_t>(set.particle_offsets[i]);
     const auto end = static_cast<std::size_t>(set.particle_offsets[i + 1]);
@@ -193,17 +209,17 @@ PhaseFailure project_clusters(SubstepContext& ctx) {
     for (std::size_t s = begin; s < end; ++s) {
       const auto slot = static_cast<std::size_t>(set.particle_slots[s]);
       const auto c = static_cast<std::size_t>(set.member_clusters[slot]);
+      const Eigen::Vector3d goal = ws.cluster_goal_frames[c].goal(set.member_rest_offsets_m[slot]);
       if (compliant && set.compliance[c] >= 0.0) {
         // Zero-length XPBD spring to the goal; the particle's mass is split over its `shares` clusters (so with
         // compliance 0 this is the PBD alpha = 1 blend).
         const double alpha_tilde = set.compliance[c] * inverse_h2;
         Eigen::Vector3d& lambda = ws.cluster_lambdas[slot];
-        const Eigen::Vector3d d_lambda =
-            ((ws.member_goals[slot] - p[i]) - alpha_tilde * lambda) / (shares * w[i] + alpha_tilde);
+        const Eigen::Vector3d d_lambda = ((goal - p[i]) - alpha_tilde * lambda) / (shares * w[i] + alpha_tilde);
         lambda += d_lambda;
         correction += (shares * w[i]) * d_lambda;
       } else {
-        correction += set.stiffness[c] * (ws.member_goals[slot] - p[i]);
+        correction += set.stiffness[c] * (goal - p[i]);
       }
     }
     p[i] += correction / shares;
@@ -211,22 +227,24 @@ PhaseFailure project_clusters(SubstepContext& ctx) {
   return {};
 }
 
-void compute_cluster_residuals(const Model& model, State& state, Workspace& ws, const Parallelism& threads) {
+void compute_cluster_residuals(const Model& model, State& state, const Parallelism& threads) {
   const ClusterSet& set = model.clusters;
   auto& out = state.residuals.cluster_max_goal_distance_m;
   out.resize(set.size());
   parallel_for(static_cast<std::int64_t>(set.size()), threads.heavier(kClusterFitWeight), [&](std::int64_t c) {
     const auto index = static_cast<std::size_t>(c);
     Eigen::Quaterniond rotation = state.cluster_rotations[index];  // a copy: residuals never change the state
-    const ClusterFrame frame =
-        fit_cluster(set, index, state.positions_m, model.settings.exact_cluster_rotation, rotation, ws.member_goals);
+    ClusterGoalFrame goals;
+    const SolverStatus status = fit_cluster(set, index, state.positions_m, state.frame_poses,
+                                            model.settings.exact_cluster_rotation, rotation, goals);
     double worst = std::numeric_limits<double>::infinity();  // no fit: unbounded error
-    if (frame.status != SolverStatus::degenerate_cluster) {
+    if (status != SolverStatus::degenerate_cluster) {
       worst = 0.0;
       for (auto k = static_cast<std::size_t>(set.offsets[index]); k < static_cast<std::size_t>(set.offsets[index + 1]);
            ++k)
-        worst =
-            std::max(worst, (ws.member_goals[k] - state.positions_m[static_cast<std::size_t>(set.members[k])]).norm());
+        worst = std::max(worst, (goals.goal(set.member_rest_offsets_m[k]) -
+                                 state.positions_m[static_cast<std::size_t>(set.members[k])])
+                                    .norm());
     }
     out[index] = worst;
   });

@@ -5,6 +5,7 @@
 
 #include <algorithm>
 #include <cstdint>
+#include <vector>
 
 namespace eti::sim::detail {
 /// How loops may split: `threads` workers, and loops shorter than `min_items` run on the calling thread (waking the
@@ -40,6 +41,36 @@ void parallel_for_interleaved(std::int64_t count, const Parallelism& threads, st
   }
 #pragma omp parallel for schedule(static, chunk) num_threads(threads.threads)
   for (std::int64_t i = 0; i < count; ++i) body(i);
+}
+
+/// Boundaries of `parts` contiguous ranges of rows [0, count) with about equal summed cost, where
+/// `cost_prefix[r]` is the cost of the rows before r (size count + 1, ascending): range k is [splits[k], splits[k+1]).
+inline std::vector<std::int64_t> balanced_splits(const std::vector<std::int64_t>& cost_prefix, int parts) {
+  const auto count = static_cast<std::int64_t>(cost_prefix.size()) - 1;
+  std::vector<std::int64_t> splits(static_cast<std::size_t>(parts) + 1, count);
+  splits[0] = 0;
+  for (int k = 1; k < parts; ++k) {
+    const std::int64_t target = cost_prefix.back() * k / parts;
+    splits[static_cast<std::size_t>(k)] =
+        std::lower_bound(cost_prefix.begin(), cost_prefix.end(), target) - cost_prefix.begin();
+  }
+  return splits;
+}
+
+/// parallel_for over contiguous ranges chosen by balanced_splits (one per thread): for loops whose rows cost unequally
+/// but whose data should stay with one thread (contiguous rows, as the other loops over the same particles split).
+template <class Body>
+void parallel_for_ranges(const std::vector<std::int64_t>& splits, const Parallelism& threads, Body&& body) {
+  const std::int64_t count = splits.back();
+  const auto parts = static_cast<int>(splits.size()) - 1;
+  if (threads.serial(count) || parts <= 1) {
+    for (std::int64_t i = 0; i < count; ++i) body(i);
+    return;
+  }
+#pragma omp parallel num_threads(std::min(threads.threads, parts))
+  for (int part = omp_get_thread_num(); part < parts; part += omp_get_num_threads())
+    for (std::int64_t i = splits[static_cast<std::size_t>(part)]; i < splits[static_cast<std::size_t>(part) + 1]; ++i)
+      body(i);
 }
 
 /// Smallest index for which `failed(i)` is true, or -1. Integer min is exact, so the answer is schedule-free.

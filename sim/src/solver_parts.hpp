@@ -60,8 +60,10 @@ double dihedral_angle(const Eigen::Vector3d& wing_a, const Eigen::Vector3d& wing
                       const Eigen::Vector3d& edge_b);
 
 // clusters.cpp: shape matching with blended goals (Jacobi over clusters).
-PhaseFailure project_clusters(SubstepContext& ctx);
-void compute_cluster_residuals(const Model& model, State& state, Workspace& ws, const Parallelism& threads);
+/// Shape matching; only the `first_iteration` of a substep fits the clusters whose kinematic members alone fix their
+/// fit (later iterations keep those goals: kinematic particles do not move within a substep).
+PhaseFailure project_clusters(SubstepContext& ctx, bool first_iteration);
+void compute_cluster_residuals(const Model& model, State& state, const Parallelism& threads);
 
 // particle_contacts.cpp / fluid.cpp: neighbour search and the constraints that use it.
 void find_particle_neighbours(SubstepContext& ctx);

@@ -76,7 +76,7 @@ void prepare(const Model& model, Workspace& ws) {
   if (!model.distances.empty() || !model.particle_attachments.empty() || !model.bendings.empty())
     detail::plan_gauss_seidel(model, ws);
   if (!model.clusters.empty()) {
-    ws.member_goals.resize(model.clusters.members.size());
+    ws.cluster_goal_frames.resize(model.clusters.size());
     ws.cluster_status.resize(model.clusters.size());
     for (std::size_t i = 0; i < n; ++i)
       if (model.clusters.particle_offsets[i + 1] > model.clusters.particle_offsets[i] &&
@@ -195,7 +195,7 @@ SolverStatus step(const Model& model, State& state, const StepInputs& inputs, co
         if (!ws.gauss_seidel.distances.empty() || !ws.gauss_seidel.bendings.empty()) detail::project_gauss_seidel(ctx);
         if (!model.frame_attachments.empty()) detail::project_frame_attachments(ctx);
         if (!model.clusters.empty()) {
-          const detail::PhaseFailure failure = detail::project_clusters(ctx);
+          const detail::PhaseFailure failure = detail::project_clusters(ctx, iteration == 0);
           if (failure.status != SolverStatus::ok)
             return fail(state, failure.status,
                         fmt::format("{} (frame {} substep {})", failure.message, state.frame, s));
@@ -247,7 +247,7 @@ SolverStatus step(const Model& model, State& state, const StepInputs& inputs, co
   state.last_substep_dt_s = h;
   if (options.compute_residuals) {
     detail::compute_constraint_residuals(model, state, threads);
-    if (!model.clusters.empty()) detail::compute_cluster_residuals(model, state, ws, threads);
+    if (!model.clusters.empty()) detail::compute_cluster_residuals(model, state, threads);
     if (model.fluid) detail::compute_fluid_residuals(model, state, ws, threads);
   }
   timing.total_ms = elapsed_ms(frame_started);

@@ -20,6 +20,18 @@ struct ShapeContactSlot {
   double normal_correction_m = 0.0;  // accumulated over the iterations
 };
 
+/// Where a cluster's fit puts its members: goal = rotation (rest offset - rest_shift) + centre (rest_shift: the
+/// kinematic members' mean rest offset for a held cluster, else 0). Kept per cluster, not per member, so the blend
+/// recomputes each goal from read-only rest data instead of reading goals another thread wrote.
+struct ClusterGoalFrame {
+  Eigen::Matrix3d rotation = Eigen::Matrix3d::Identity();
+  Eigen::Vector3d centre = Eigen::Vector3d::Zero();
+  Eigen::Vector3d rest_shift = Eigen::Vector3d::Zero();
+  Eigen::Vector3d goal(const Eigen::Vector3d& rest_offset) const {
+    return rotation * (rest_offset - rest_shift) + centre;
+  }
+};
+
 struct Workspace {
   const Model* prepared_for = nullptr;
   bool lists_stale = true;  // particle activity changed since the active lists were built
@@ -51,11 +63,15 @@ struct Workspace {
   std::vector<Eigen::Vector3d> deltas;
 
   // Clusters (only with clusters).
-  std::vector<Eigen::Vector3d> member_goals;
+  std::vector<ClusterGoalFrame> cluster_goal_frames;
   std::vector<std::uint8_t> cluster_status;  // SolverStatus per cluster for the last projection
   /// Particles in a cluster that can move (inverse mass > 0): pinned ones never do, and left in the list they made
   /// the static halves of the blend loop unequal (the ETI tissue's pinned particles are numbered last).
   std::vector<std::int32_t> clustered_particles;
+  /// The blend rows split between `blend_split_threads` threads at equal membership counts (the tongue's particles,
+  /// numbered together, are in more clusters each).
+  std::vector<std::int64_t> blend_splits;
+  int blend_split_threads = 0;
   std::vector<Eigen::Vector3d> cluster_lambdas;  // XPBD clusters: per membership slot, reset each substep
 
   // Fluid (only with fluid).

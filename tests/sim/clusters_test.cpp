@@ -274,7 +274,8 @@ std::pair<double, double> carry_block_by_its_face(bool kinematic_weighed_by_mass
 TEST(SimClusters, KinematicMembersFixTheClusterFitWhereTheyAreHeld) {
   const auto [worst_goal, worst_follow] = carry_block_by_its_face(false);
   // m: every goal (the held ones included) is where its particle is, and the block is carried rigidly by its held
-  // face, up to the rotation iteration's tolerance (0.9 nm at the plain iteration's cap).
+  // face (held by one frame, the fit is the frame's pose: rounding, 2e-17 m; the general fit's rotation iteration
+  // allowed 0.9 nm at the plain iteration's cap).
   EXPECT_LT(worst_goal, 1e-8);
   EXPECT_LT(worst_follow, 1e-8);
   // Weighed by mass (the opt-out), the fit's centre follows the free particles as they fall: goals leave the pins.
@@ -283,6 +284,53 @@ TEST(SimClusters, KinematicMembersFixTheClusterFitWhereTheyAreHeld) {
               worst_goal, mass_goal, worst_follow, mass_follow);
   EXPECT_GT(mass_goal, 1e-5);
   EXPECT_GT(mass_follow, 1e-5);
+}
+
+// A soft block hanging from its x = 0 face while the face turns and moves; the face bound to one frame, or split over
+// two frames that move together. Returns the positions after 60 frames and the cluster's holding frame.
+std::pair<std::vector<Eigen::Vector3d>, std::int32_t> swing_soft_block_by_its_face(int face_frames) {
+  ModelBuilder builder;
+  const auto block = testing::add_block(builder, {0.0, 0.0, 0.0}, 6, 3, 3, 0.01, 0.01);
+  // Frames start turned and shifted, so the held fit's rotation in frame coordinates is not the identity.
+  Pose start;
+  start.orientation = Eigen::Quaterniond(Eigen::AngleAxisd(0.4, Eigen::Vector3d(1.0, -0.5, 0.3).normalized()));
+  start.position = Eigen::Vector3d(0.02, 0.01, -0.03);
+  std::vector<std::int32_t> frames;
+  for (int f = 0; f < face_frames; ++f) frames.push_back(builder.add_frame(start));
+  std::size_t held = 0;
+  for (const auto i : block)
+    if (builder.position(i).x() < 1e-9) builder.bind_to_frame(i, frames[held++ % frames.size()]);
+  builder.add_cluster(block, 0.3);
+  const Model model = builder.build();
+  State state = initial_state(model);
+  for (int f = 1; f <= 60; ++f) {
+    StepInputs inputs;
+    Pose pose;
+    pose.orientation = Eigen::Quaterniond(Eigen::AngleAxisd(0.03 * f, Eigen::Vector3d(0.3, 1.0, 0.2).normalized()));
+    pose.position = Eigen::Vector3d(0.001 * f, -0.0005 * f, 0.002 * f);
+    inputs.frame_poses.assign(frames.size(), pose * start);
+    EXPECT_EQ(step(model, state, inputs), SolverStatus::ok) << state.failure;
+  }
+  return {state.positions_m, model.clusters.holding_frames[0]};
+}
+
+// A cluster held by one frame takes its fit from the frame's pose (composed with a fit made at build) instead of
+// fitting the held particles each iteration: the same motion as the general fit, which a face split over two frames
+// still takes, to rounding.
+TEST(SimClusters, AClusterHeldByOneFrameMovesAsTheGeneralFitMovesIt) {
+  const auto [one_frame, holding_one] = swing_soft_block_by_its_face(1);
+  const auto [two_frames, holding_two] = swing_soft_block_by_its_face(2);
+  EXPECT_EQ(holding_one, 0);
+  EXPECT_EQ(holding_two, -1);
+  ASSERT_EQ(one_frame.size(), two_frames.size());
+  double worst_m = 0.0, sag_m = 0.0;
+  for (std::size_t i = 0; i < one_frame.size(); ++i) {
+    worst_m = std::max(worst_m, (one_frame[i] - two_frames[i]).norm());
+    sag_m = std::max(sag_m, std::abs(one_frame[i].z() - two_frames[0].z()));
+  }
+  std::printf("soft block held by one frame vs two: %.3g m apart (block spans %.3g m in z)\n", worst_m, sag_m);
+  EXPECT_LT(worst_m, 1e-12);
+  EXPECT_GT(sag_m, 0.03);  // it turned (the block spans 0.02 m in z at rest): not a comparison of resting blocks
 }
 
 // One held particle (a point: it fixes the centre, not the rotation): the fit pivots about it, so its goal is its

@@ -107,6 +107,12 @@ struct ClusterSet {
   std::vector<double> kinematic_total_weights;
   std::vector<Eigen::Vector3d> kinematic_rest_offsets_m;
   std::vector<std::uint8_t> kinematic_fixes_rotation;
+  /// Per cluster: the kinematic frame that all its kinematic members are bound to when they fix its rotation (the
+  /// ETI tissue's clusters held by one bone), else -1. Such a fit is the frame's pose composed with `held_fits[c]`,
+  /// the fit of the members' bound offsets computed once at build: the same centre and rotation as fitting the
+  /// members where the frame put them (up to rounding), without the sums, and the same within a substep's iterations.
+  std::vector<std::int32_t> holding_frames;
+  std::vector<Pose> held_fits;
 
   std::size_t size() const { return stiffness.size(); }
   bool empty() const { return stiffness.empty(); }
