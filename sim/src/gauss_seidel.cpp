@@ -291,7 +291,10 @@ void project_gauss_seidel(SubstepContext& ctx) {
   const BendingKernel kernel = chosen_bending_kernel().load(std::memory_order_relaxed);
   const int blocks = plan.block_count;
   const auto rows = static_cast<std::int64_t>(plan.distances.size() + plan.bendings.size());
-  if (blocks == 1 || ctx.threads.serial(rows)) {
+  // A row is a few dozen flops: the ETI scene's 1,200 tube and spring rows took 8 us serially per sweep and 21 us
+  // on two threads (the team's wake-up and the blocks' cache lines moving between cores), so teams start at 4096.
+  const Parallelism team{ctx.threads.threads, 4 * ctx.threads.min_items};
+  if (blocks == 1 || team.serial(rows)) {
     for (int r = 0; r <= blocks; ++r) run_rows(plan, r, p, inverse_h2, kernel);
     return;
   }

@@ -163,9 +163,11 @@ SolverStatus step(const Model& model, State& state, const StepInputs& inputs, co
         p[i] = x[i];
       }
     });
-    for (const KinematicBinding& binding : model.kinematic_bindings)
+    detail::parallel_for(static_cast<std::int64_t>(model.kinematic_bindings.size()), light, [&](std::int64_t k) {
+      const KinematicBinding& binding = model.kinematic_bindings[static_cast<std::size_t>(k)];
       p[static_cast<std::size_t>(binding.particle)] =
           ws.substep_end_frames[static_cast<std::size_t>(binding.frame)].apply(binding.local_offset_m);
+    });
     const std::int64_t wild = detail::parallel_first_failure(
         n, light, [&](std::int64_t k) { return !p[static_cast<std::size_t>(k)].allFinite(); });
     if (wild >= 0)
