@@ -26,6 +26,8 @@ void SpatialHash::build(const std::vector<std::int32_t>& members, const std::vec
     member_cells_[static_cast<std::size_t>(k)] = cell_of(positions[static_cast<std::size_t>(members[k])]);
   });
   // A dense grid over the members' box when it is small enough (counting sort by cell, stable in member order).
+  cell_low_ = Eigen::Vector3i::Constant(1);
+  cell_high_ = Eigen::Vector3i::Constant(0);
   if (!members.empty()) {
     Eigen::Vector3i low = member_cells_.front();
     Eigen::Vector3i high = low;
@@ -33,6 +35,8 @@ void SpatialHash::build(const std::vector<std::int32_t>& members, const std::vec
       low = low.cwiseMin(cell);
       high = high.cwiseMax(cell);
     }
+    cell_low_ = low;
+    cell_high_ = high;
     // (in double: a wild particle's cell can be 1e9 away)
     const double cells = (static_cast<double>(high.x()) - low.x() + 1.0) *
                          (static_cast<double>(high.y()) - low.y() + 1.0) *

@@ -65,6 +65,10 @@ class SpatialHash {
       }
     }
     auto axis_distance_sq = [&](int axis, int step) { return step < 0 ? below[axis] : step > 0 ? above[axis] : 0.0; };
+    // No member lies beyond the members' cell box: a point more than a cell outside it has nothing near (the rows
+    // of a big body against a small one's hash, e.g. the tissue against the tube's, mostly end here).
+    if ((centre.array() < cell_low_.array() - 1).any() || (centre.array() > cell_high_.array() + 1).any())
+      return true;
     if (dense_) {
       const Eigen::Vector3i local = centre - grid_min_;
       for (int dz = -1; dz <= 1; ++dz) {
@@ -94,6 +98,7 @@ class SpatialHash {
         for (int dx = -1; dx <= 1; ++dx) {
           if (Cull && axis_distance_sq(0, dx) + axis_distance_sq(1, dy) + axis_distance_sq(2, dz) > reach_sq) continue;
           const Eigen::Vector3i cell = centre + Eigen::Vector3i(dx, dy, dz);
+          if ((cell.array() < cell_low_.array()).any() || (cell.array() > cell_high_.array()).any()) continue;
           const std::uint32_t bucket = bucket_of(cell);
           for (std::int32_t k = bucket_starts_[bucket]; k < bucket_starts_[bucket + 1]; ++k)
             if (entry_cells_[static_cast<std::size_t>(k)] == cell &&
@@ -112,6 +117,9 @@ class SpatialHash {
 
   double inverse_cell_size_ = 1.0;
   bool dense_ = false;
+  // The members' cells lie in [cell_low_, cell_high_] (empty: low above high).
+  Eigen::Vector3i cell_low_ = Eigen::Vector3i::Constant(1);
+  Eigen::Vector3i cell_high_ = Eigen::Vector3i::Constant(0);
   Eigen::Vector3i grid_min_ = Eigen::Vector3i::Zero();
   Eigen::Vector3i grid_size_ = Eigen::Vector3i::Zero();
   std::vector<std::int32_t> cell_starts_;  // dense grid: members of cell c are entries [starts[c], starts[c+1])
