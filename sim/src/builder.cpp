@@ -363,6 +363,37 @@ std::pair<std::int32_t, Pose> held_cluster_fit(const Model& model, const std::ve
   return {frame, Pose{local_centre, Eigen::Quaterniond(rotation).normalized()}};
 }
 
+/// ClusterSet::frame_held_rows and the lists it indexes (needs holding_frames, held_fits, stiffness, compliance).
+void compile_frame_held_particles(Model& model) {
+  ClusterSet& set = model.clusters;
+  const std::size_t n = model.particle_count();
+  set.frame_held_rows.assign(n, -1);
+  for (std::size_t i = 0; i < n; ++i) {
+    const auto begin = static_cast<std::size_t>(set.particle_offsets[i]);
+    const auto end = static_cast<std::size_t>(set.particle_offsets[i + 1]);
+    if (begin == end || model.inverse_masses_per_kg[i] == 0.0) continue;
+    std::int32_t frame = -1;
+    bool held = true;
+    Eigen::Vector3d target = Eigen::Vector3d::Zero();
+    double stiffness = 0.0;
+    for (std::size_t s = begin; s < end && held; ++s) {
+      const auto slot = static_cast<std::size_t>(set.particle_slots[s]);
+      const auto c = static_cast<std::size_t>(set.member_clusters[slot]);
+      const bool pbd = set.compliance.empty() || set.compliance[c] < 0.0;
+      held = pbd && set.holding_frames[c] >= 0 && (frame < 0 || set.holding_frames[c] == frame);
+      frame = set.holding_frames[c];
+      target +=
+          set.stiffness[c] * set.held_fits[c].apply(set.member_rest_offsets_m[slot] - set.kinematic_rest_offsets_m[c]);
+      stiffness += set.stiffness[c];
+    }
+    if (!held) continue;
+    set.frame_held_rows[i] = static_cast<std::int32_t>(set.frame_held_frames.size());
+    set.frame_held_frames.push_back(frame);
+    set.frame_held_targets_m.push_back(target);
+    set.frame_held_stiffness.push_back(stiffness);
+  }
+}
+
 void compile_clusters(Model& model, const std::vector<std::vector<std::int32_t>>& members,
                       const std::vector<double>& stiffness, const std::vector<std::uint8_t>& mass_weighted) {
   ClusterSet& set = model.clusters;
@@ -570,6 +601,7 @@ Model ModelBuilder::build() const {
   compile_clusters(model, cluster_members_, cluster_stiffness_, cluster_mass_weighted_);
   if (std::any_of(cluster_compliance_.begin(), cluster_compliance_.end(), [](double c) { return c >= 0.0; }))
     model.clusters.compliance = cluster_compliance_;
+  compile_frame_held_particles(model);
   if (!model.emitters.empty()) {
     model.emitter_of_particle.assign(n, -1);
     for (std::size_t e = 0; e < model.emitters.size(); ++e)

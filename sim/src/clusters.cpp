@@ -195,7 +195,9 @@ PhaseFailure project_clusters(SubstepContext& ctx, bool first_iteration) {
     std::vector<std::int64_t> cost_prefix(ws.clustered_particles.size() + 1, 0);
     for (std::size_t r = 0; r < ws.clustered_particles.size(); ++r) {
       const auto i = static_cast<std::size_t>(ws.clustered_particles[r]);
-      cost_prefix[r + 1] = cost_prefix[r] + 1 + set.particle_offsets[i + 1] - set.particle_offsets[i];
+      const std::int64_t slots =
+          set.frame_held_rows[i] >= 0 ? 1 : set.particle_offsets[i + 1] - set.particle_offsets[i];
+      cost_prefix[r + 1] = cost_prefix[r] + 1 + slots;
     }
     ws.blend_splits = balanced_splits(cost_prefix, std::max(1, ctx.threads.threads));
     ws.blend_split_threads = ctx.threads.threads;
@@ -204,8 +206,15 @@ PhaseFailure project_clusters(SubstepContext& ctx, bool first_iteration) {
     const auto i = static_cast<std::size_t>(ws.clustered_particles[static_cast<std::size_t>(r)]);
     const auto begin = static_cast<std::size_t>(set.particle_offsets[i]);
     const auto end = static_cast<std::size_t>(set.particle_offsets[i + 1]);
-    Eigen::Vector3d correction = Eigen::Vector3d::Zero();
     const auto shares = static_cast<double>(end - begin);
+    if (const std::int32_t held = set.frame_held_rows[i]; held >= 0) {  // all its clusters held by one frame
+      const auto row = static_cast<std::size_t>(held);
+      const Pose& frame = ws.substep_end_frames[static_cast<std::size_t>(set.frame_held_frames[row])];
+      const double stiffness = set.frame_held_stiffness[row];
+      p[i] += (frame.rotate(set.frame_held_targets_m[row]) + stiffness * frame.position - stiffness * p[i]) / shares;
+      return;
+    }
+    Eigen::Vector3d correction = Eigen::Vector3d::Zero();
     for (std::size_t s = begin; s < end; ++s) {
       const auto slot = static_cast<std::size_t>(set.particle_slots[s]);
       const auto c = static_cast<std::size_t>(set.member_clusters[slot]);

@@ -67,8 +67,7 @@ class SpatialHash {
     auto axis_distance_sq = [&](int axis, int step) { return step < 0 ? below[axis] : step > 0 ? above[axis] : 0.0; };
     // No member lies beyond the members' cell box: a point more than a cell outside it has nothing near (the rows
     // of a big body against a small one's hash, e.g. the tissue against the tube's, mostly end here).
-    if ((centre.array() < cell_low_.array() - 1).any() || (centre.array() > cell_high_.array() + 1).any())
-      return true;
+    if ((centre.array() < cell_low_.array() - 1).any() || (centre.array() > cell_high_.array() + 1).any()) return true;
     if (dense_) {
       const Eigen::Vector3i local = centre - grid_min_;
       for (int dz = -1; dz <= 1; ++dz) {

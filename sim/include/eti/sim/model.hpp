@@ -113,6 +113,14 @@ struct ClusterSet {
   /// members where the frame put them (up to rounding), without the sums, and the same within a substep's iterations.
   std::vector<std::int32_t> holding_frames;
   std::vector<Pose> held_fits;
+  /// Particles that can move whose clusters are all PBD clusters held by one frame (tissue beside a bone): the blend
+  /// of their goals is frame.rotation * target + stiffness * frame.position, with target = sum_c alpha_c (the goal of
+  /// cluster c in the frame's coordinates) and stiffness = sum_c alpha_c, so one transform stands in for a goal per
+  /// cluster. Per particle index: its row in the lists below, or -1.
+  std::vector<std::int32_t> frame_held_rows;
+  std::vector<std::int32_t> frame_held_frames;
+  std::vector<Eigen::Vector3d> frame_held_targets_m;
+  std::vector<double> frame_held_stiffness;
 
   std::size_t size() const { return stiffness.size(); }
   bool empty() const { return stiffness.empty(); }
