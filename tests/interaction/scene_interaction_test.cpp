@@ -121,6 +121,35 @@ TEST(SceneInteraction, SoftMeshesRefitOnlyWhenTheTissueMovedBeyondTheTolerance) 
   shift(0.0006);
   EXPECT_EQ(interaction.soft_mesh_refits(), 3 * skinned) << "1.1 mm since the last refit";
 
+  // Turns (the tissue rotated about the tongue's centre, the clusters with it): which meshes refit is what skinning
+  // every mesh and comparing with its vertices at the last refit says, though most updates skip the skinning.
+  Eigen::Vector3d centre = Eigen::Vector3d::Zero();
+  for (const auto& p : state.positions_m) centre += p;
+  centre /= static_cast<double>(state.positions_m.size());
+  std::vector<std::vector<Eigen::Vector3d>> at_refit(scene.meshes.size());
+  for (std::size_t m = 0; m < scene.meshes.size(); ++m) airway::pose_render_mesh(scene, state, m, at_refit[m]);
+  for (const double angle_rad : {0.002, 0.004, 0.008, 0.016}) {
+    const Eigen::Quaterniond turn(Eigen::AngleAxisd(angle_rad, Eigen::Vector3d(0.2, 1.0, 0.3).normalized()));
+    eti::sim::State turned = state;
+    for (Eigen::Vector3d& p : turned.positions_m) p = centre + turn * (p - centre);
+    for (Eigen::Quaterniond& q : turned.cluster_rotations) q = turn * q;
+    std::uint64_t expected = interaction.soft_mesh_refits();
+    for (std::size_t m = 0; m < scene.meshes.size(); ++m) {
+      if (scene.meshes[m].rigid_frame >= 0) continue;
+      std::vector<Eigen::Vector3d> now;
+      airway::pose_render_mesh(scene, turned, m, now);
+      double moved_m = 0.0;
+      for (std::size_t v = 0; v < now.size(); ++v) moved_m = std::max(moved_m, (now[v] - at_refit[m][v]).norm());
+      if (moved_m > settings.soft_refit_tolerance_m) {
+        ++expected;
+        at_refit[m] = now;
+      }
+    }
+    interaction.update(turned, scope, 1.0 / 60.0);
+    EXPECT_EQ(interaction.soft_mesh_refits(), expected) << "turned " << angle_rad << " rad";
+  }
+  EXPECT_GT(interaction.soft_mesh_refits(), 3 * skinned);  // the turns did refit some meshes, not all at once
+
   settings.soft_refit_tolerance_m = 0.0;
   ei::SceneInteraction every_frame(scene, state, settings);
   every_frame.update(state, scope, 1.0 / 60.0);

@@ -1,5 +1,8 @@
 #include "eti/interaction/scene_interaction.hpp"
 
+#include <algorithm>
+#include <cmath>
+
 #include "eti/common/error.hpp"
 
 namespace eti::interaction {
@@ -77,6 +80,23 @@ SceneInteraction::SceneInteraction(const airway::AirwayScene& scene, const eti::
     scene_mesh_of_layer_mesh_.push_back(static_cast<std::int32_t>(m));
   }
   refitted_vertices_.resize(scene_mesh_of_layer_mesh_.size());
+  soft_mesh_clusters_.resize(scene_mesh_of_layer_mesh_.size());
+  for (std::size_t id = 0; id < scene_mesh_of_layer_mesh_.size(); ++id) {
+    const airway::RenderMesh& mesh = scene.meshes[static_cast<std::size_t>(scene_mesh_of_layer_mesh_[id])];
+    if (mesh.rigid_frame >= 0) continue;
+    std::vector<double> reach(scene.model.clusters.size(), -1.0);
+    for (std::size_t v = 0; v < mesh.skinning.vertex_count(); ++v)
+      for (std::uint32_t e = mesh.skinning.offsets[v]; e < mesh.skinning.offsets[v + 1]; ++e) {
+        const auto c = static_cast<std::size_t>(mesh.skinning.clusters[e]);
+        reach[c] = std::max(reach[c], (mesh.rest_mesh.vertices[v] - scene.model.clusters.rest_centers_m[c]).norm());
+      }
+    SoftMeshClusters& followed = soft_mesh_clusters_[id];
+    for (std::size_t c = 0; c < reach.size(); ++c)
+      if (reach[c] >= 0.0) {
+        followed.clusters.push_back(static_cast<std::int32_t>(c));
+        followed.reach_m.push_back(reach[c]);
+      }
+  }
   if (!(settings_.soft_refit_tolerance_m >= 0.0))
     throw eti::Error("scene interaction: the soft-mesh refit tolerance must be >= 0");
   follow_meshes(state);
@@ -94,15 +114,42 @@ void SceneInteraction::follow_meshes(const eti::sim::State& state) {
       layer_.set_static_mesh_pose(static_cast<std::int32_t>(id),
                                   frame_pose(state, scene_, mesh.rigid_frame) * rest.inverse());
     } else if (settings_.follow_soft_tissue) {
-      airway::pose_render_mesh(scene_, state, clusters, m, vertex_scratch_);
       ++soft_updates_;
+      if (!may_need_refit(id, clusters)) continue;
+      airway::pose_render_mesh(scene_, state, clusters, m, vertex_scratch_);
       std::vector<Eigen::Vector3d>& refitted = refitted_vertices_[id];
       if (!needs_refit(refitted, vertex_scratch_, settings_.soft_refit_tolerance_m)) continue;
       layer_.update_static_mesh_vertices(static_cast<std::int32_t>(id), vertex_scratch_);
       refitted = vertex_scratch_;
+      SoftMeshClusters& followed = soft_mesh_clusters_[id];
+      followed.frames_at_refit.resize(followed.clusters.size());
+      for (std::size_t k = 0; k < followed.clusters.size(); ++k)
+        followed.frames_at_refit[k] = clusters[static_cast<std::size_t>(followed.clusters[k])];
       ++soft_refits_;
     }
   }
+}
+
+bool SceneInteraction::may_need_refit(std::size_t id, const std::vector<Pose>& clusters) const {
+  const SoftMeshClusters& followed = soft_mesh_clusters_[id];
+  const double tolerance_m = settings_.soft_refit_tolerance_m;
+  if (refitted_vertices_[id].empty() || followed.frames_at_refit.size() != followed.clusters.size() ||
+      !(tolerance_m > 0.0))
+    return true;
+  // The bound against the tolerance less a margin far above the rounding of skinning (1e-12 m on a 10 cm head), so a
+  // mesh the bound skips is one whose skinned vertices would all have passed needs_refit's own test.
+  const double margin_m = 1e-9;
+  for (std::size_t k = 0; k < followed.clusters.size(); ++k) {
+    const Pose& now = clusters[static_cast<std::size_t>(followed.clusters[k])];
+    const Pose& then = followed.frames_at_refit[k];
+    // |R - R'| (operator norm) = 2 sin(theta / 2) <= 4 sin(theta / 4) = 2 |q - q'| (q' signed to the nearer of
+    // +-q'): from coordinate differences, free of the cancellation in 1 - cos^2.
+    const Eigen::Vector4d q = now.orientation.coeffs(), q_then = then.orientation.coeffs();
+    const double rotation_gap = 2.0 * std::min((q - q_then).norm(), (q + q_then).norm());
+    if (rotation_gap * followed.reach_m[k] + (now.position - then.position).norm() + margin_m > tolerance_m)
+      return true;
+  }
+  return false;
 }
 
 void SceneInteraction::update(const eti::sim::State& state, const Pose& scope_pose, double dt_s) {

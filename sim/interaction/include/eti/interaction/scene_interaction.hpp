@@ -56,6 +56,19 @@ class SceneInteraction {
 
  private:
   void follow_meshes(const eti::sim::State& state);
+  /// Whether skinned mesh `id` may have a vertex more than the tolerance from its last refit: a bound from its
+  /// clusters' motion since then (see SoftMeshClusters), so most frames skip skinning it.
+  bool may_need_refit(std::size_t id, const std::vector<Pose>& clusters) const;
+
+  /// Per skinned layer mesh: the clusters its vertices follow, the farthest rest distance of such a vertex from each
+  /// cluster's rest centre, and the cluster frames at the last refit. A vertex is a convex blend of its clusters'
+  /// motions, so it has moved at most max_c (|R_c - R'_c| reach_c + |x_c - x'_c|) since the refit.
+  struct SoftMeshClusters {
+    std::vector<std::int32_t> clusters;
+    std::vector<double> reach_m;
+    std::vector<Pose> frames_at_refit;
+  };
+  std::vector<SoftMeshClusters> soft_mesh_clusters_;
 
   const eti::airway::AirwayScene& scene_;
   SceneInteractionSettings settings_;
