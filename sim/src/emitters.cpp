@@ -2,6 +2,7 @@
 // sphere takes them. Everything here runs serially in particle order, so it is the same at any thread count.
 #include <fmt/format.h>
 
+#include <algorithm>
 #include <cmath>
 #include <numbers>
 
@@ -37,6 +38,43 @@ void deactivate(const Model& model, State& state, std::size_t i) {
 }
 }  // namespace
 
+namespace {
+/// Which side searches each class pair (see Workspace::partner_searched) and the rows that search.
+void plan_contact_search(const Model& model, Workspace& ws) {
+  const Model::CollisionClasses& classes = model.collision_classes;
+  const auto class_count = static_cast<std::size_t>(classes.count);
+  // Fixed by the model: planned once per workspace.
+  if (ws.class_searched.size() != class_count || ws.partner_searched.size() != classes.partners.size()) {
+    std::vector<std::int64_t> class_sizes(class_count, 0);
+    for (const std::int32_t c : classes.class_of_particle)
+      if (c >= 0) ++class_sizes[static_cast<std::size_t>(c)];
+    ws.partner_searched.assign(classes.partners.size(), 0);
+    ws.class_searched.assign(class_count, 0);
+    for (std::size_t a = 0; a < class_count; ++a)
+      for (auto k = static_cast<std::size_t>(classes.partner_offsets[a]);
+           k < static_cast<std::size_t>(classes.partner_offsets[a + 1]); ++k) {
+        const auto b = static_cast<std::size_t>(classes.partners[k]);
+        const bool searches = a == b || class_sizes[a] < class_sizes[b] || (class_sizes[a] == class_sizes[b] && a < b);
+        ws.partner_searched[k] = searches ? 1 : 0;
+        if (searches) ws.class_searched[b] = 1;
+      }
+  }
+  std::vector<std::uint8_t> class_searches(class_count, 0);
+  for (std::size_t a = 0; a < class_count; ++a)
+    for (auto k = static_cast<std::size_t>(classes.partner_offsets[a]);
+         k < static_cast<std::size_t>(classes.partner_offsets[a + 1]); ++k)
+      if (ws.partner_searched[k]) class_searches[a] = 1;
+  ws.search_particles.clear();
+  for (std::size_t c = 0; c < class_count; ++c)
+    if (class_searches[c])
+      ws.search_particles.insert(ws.search_particles.end(), ws.class_members[c].begin(), ws.class_members[c].end());
+  std::sort(ws.search_particles.begin(), ws.search_particles.end());
+  ws.contact_row_of_particle.assign(model.particle_count(), -1);
+  for (std::size_t r = 0; r < ws.colliding_particles.size(); ++r)
+    ws.contact_row_of_particle[static_cast<std::size_t>(ws.colliding_particles[r])] = static_cast<std::int32_t>(r);
+}
+}  // namespace
+
 void refresh_particle_lists(const Model& model, const State& state, Workspace& ws) {
   const std::size_t n = model.particle_count();
   const auto& active = state.particle_active;
@@ -62,6 +100,7 @@ void refresh_particle_lists(const Model& model, const State& state, Workspace& w
         ws.hashed_particles.push_back(static_cast<std::int32_t>(i));
     }
     ws.deltas.resize(ws.colliding_particles.size());
+    plan_contact_search(model, ws);
   }
   if (model.fluid) {
     ws.fluid_rows.clear();

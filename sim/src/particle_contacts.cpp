@@ -23,6 +23,61 @@ bool may_collide(const Model& model, std::int32_t i, std::int32_t j) {
   return (model.rest_positions_m[static_cast<std::size_t>(i)] - model.rest_positions_m[static_cast<std::size_t>(j)])
              .squaredNorm() >= contact * contact;
 }
+/// The contact rows (one per colliding particle) from the search rows: a particle's own search's neighbours, then,
+/// in search-row order, the particles of other classes whose search found it (its class does not search theirs;
+/// distance and may_collide are symmetric, so the pairs are those of searching from both sides). At most max_kept
+/// per row (the row is then counted capped).
+void join_contact_rows(const Model& model, Workspace& ws, std::size_t max_kept) {
+  const auto& classes = model.collision_classes.class_of_particle;
+  const NeighbourLists& found = ws.search_neighbours;
+  NeighbourLists& rows = ws.contact_neighbours;
+  const std::size_t row_count = ws.colliding_particles.size();
+  ws.own_counts.assign(row_count, 0);
+  ws.mirrored_counts.assign(row_count, 0);
+  auto mirrored = [&](std::int32_t i, std::int32_t j) {
+    return classes[static_cast<std::size_t>(i)] != classes[static_cast<std::size_t>(j)];
+  };
+  for (std::size_t s = 0; s < ws.search_particles.size(); ++s) {
+    const std::int32_t i = ws.search_particles[s];
+    const std::int32_t own_row = ws.contact_row_of_particle[static_cast<std::size_t>(i)];
+    const auto begin = static_cast<std::size_t>(found.offsets[s]);
+    const auto end = static_cast<std::size_t>(found.offsets[s + 1]);
+    if (own_row >= 0) ws.own_counts[static_cast<std::size_t>(own_row)] = static_cast<std::int32_t>(end - begin);
+    for (std::size_t k = begin; k < end; ++k) {
+      const std::int32_t j = found.indices[k];
+      const std::int32_t other_row = ws.contact_row_of_particle[static_cast<std::size_t>(j)];
+      if (other_row >= 0 && mirrored(i, j)) ++ws.mirrored_counts[static_cast<std::size_t>(other_row)];
+    }
+  }
+  rows.offsets.assign(row_count + 1, 0);
+  std::int64_t capped = found.capped_rows;
+  for (std::size_t r = 0; r < row_count; ++r) {
+    const std::size_t wanted = static_cast<std::size_t>(ws.own_counts[r]) + ws.mirrored_counts[r];
+    if (wanted > max_kept) ++capped;
+    rows.offsets[r + 1] = rows.offsets[r] + static_cast<std::int32_t>(std::min(wanted, max_kept));
+  }
+  rows.indices.resize(static_cast<std::size_t>(rows.offsets[row_count]));
+  rows.capped_rows = capped;
+  ws.row_fill.assign(rows.offsets.begin(), rows.offsets.end() - 1);
+  auto append = [&](std::int32_t row, std::int32_t j) {
+    const auto r = static_cast<std::size_t>(row);
+    if (ws.row_fill[r] < rows.offsets[r + 1]) rows.indices[static_cast<std::size_t>(ws.row_fill[r]++)] = j;
+  };
+  for (std::size_t s = 0; s < ws.search_particles.size(); ++s) {  // own neighbours first
+    const std::int32_t own_row = ws.contact_row_of_particle[static_cast<std::size_t>(ws.search_particles[s])];
+    if (own_row < 0) continue;
+    for (auto k = static_cast<std::size_t>(found.offsets[s]); k < static_cast<std::size_t>(found.offsets[s + 1]); ++k)
+      append(own_row, found.indices[k]);
+  }
+  for (std::size_t s = 0; s < ws.search_particles.size(); ++s) {  // then the mirrored ones
+    const std::int32_t i = ws.search_particles[s];
+    for (auto k = static_cast<std::size_t>(found.offsets[s]); k < static_cast<std::size_t>(found.offsets[s + 1]); ++k) {
+      const std::int32_t j = found.indices[k];
+      const std::int32_t other_row = ws.contact_row_of_particle[static_cast<std::size_t>(j)];
+      if (other_row >= 0 && mirrored(i, j)) append(other_row, i);
+    }
+  }
+}
 }  // namespace
 
 void find_particle_neighbours(SubstepContext& ctx) {
@@ -32,23 +87,25 @@ void find_particle_neighbours(SubstepContext& ctx) {
   const double contact_reach = 2.0 * model.settings.particle_radius_m + model.settings.particle_collision_margin_m;
   const double fluid_reach = model.fluid ? model.fluid->kernel_radius_m : 0.0;
   if (model.particle_collisions) {
-    // One hash per collision class; a row searches only the classes its own can touch (in ascending class order,
-    // each in its fixed cell order, so rows are the same at any thread count).
+    // One hash per searched collision class; a search row looks only in the classes its own searches (in ascending
+    // class order, each in its fixed cell order), then the pairs are joined into the contact rows (join_contact_rows):
+    // the same rows at any thread count.
     const Model::CollisionClasses& classes = model.collision_classes;
     for (std::size_t c = 0; c < ws.class_hashes.size(); ++c)
-      if (!ws.class_members[c].empty()) ws.class_hashes[c].build(ws.class_members[c], p, contact_reach, ctx.threads);
+      if (!ws.class_members[c].empty() && ws.class_searched[c])
+        ws.class_hashes[c].build(ws.class_members[c], p, contact_reach, ctx.threads);
     const double reach_sq = contact_reach * contact_reach;
     const double inverse_cell = 1.0 / contact_reach;
     const auto max_kept = static_cast<std::size_t>(model.settings.max_particle_neighbours);
     build_neighbour_rows(
-        ws.colliding_particles, ctx.threads, max_kept, ws.contact_neighbours, [&](std::int32_t i, RowFill& row) {
+        ws.search_particles, ctx.threads, max_kept, ws.search_neighbours, [&](std::int32_t i, RowFill& row) {
           const Eigen::Vector3d& x_i = p[static_cast<std::size_t>(i)];
           const Eigen::Vector3i cell = SpatialHash::cell_at(x_i, inverse_cell);  // once per row
           const auto own = static_cast<std::size_t>(classes.class_of_particle[static_cast<std::size_t>(i)]);
           for (auto k = static_cast<std::size_t>(classes.partner_offsets[own]);
                k < static_cast<std::size_t>(classes.partner_offsets[own + 1]); ++k) {
             const auto partner = static_cast<std::size_t>(classes.partners[k]);
-            if (ws.class_members[partner].empty()) continue;
+            if (!ws.partner_searched[k] || ws.class_members[partner].empty()) continue;
             const bool finished =
                 ws.class_hashes[partner].for_each_near_cell(cell, [&](std::int32_t j, const Eigen::Vector3d& x_j) {
                   if (!row.examine()) return false;
@@ -58,6 +115,7 @@ void find_particle_neighbours(SubstepContext& ctx) {
             if (!finished) break;
           }
         });
+    join_contact_rows(model, ws, max_kept);
   }
   if (model.fluid) {
     // The fluid's own hash over the active fluid particles, with the cell size (and so the row order) it always had.

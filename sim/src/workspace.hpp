@@ -59,7 +59,17 @@ struct Workspace {
   std::vector<SpatialHash> class_hashes;                 // per collision class, cells of the contact reach
   SpatialHash hash;                                      // the active fluid particles, cells of the fluid reach
   NeighbourLists contact_neighbours;                     // one row per colliding particle
-  NeighbourLists fluid_neighbours;                       // one row per fluid particle
+  // Each pair of distinct classes is searched from one side only, the class with fewer particles in the model (the
+  // tube's rows look for tissue; the tissue's rows do not look for the tube), and the pairs found are mirrored into
+  // the other side's rows. Per entry of model.collision_classes.partners: 1 when the row's class searches that
+  // partner (a class searches itself). Per class: whether some class searches its hash.
+  std::vector<std::uint8_t> partner_searched;
+  std::vector<std::uint8_t> class_searched;
+  std::vector<std::int32_t> search_particles;         // active members of classes that search a partner (pinned too)
+  NeighbourLists search_neighbours;                   // one row per search particle
+  std::vector<std::int32_t> contact_row_of_particle;  // row in colliding_particles, or -1
+  std::vector<std::int32_t> own_counts, mirrored_counts, row_fill;  // scratch for joining the two
+  NeighbourLists fluid_neighbours;                                  // one row per fluid particle
   std::vector<Eigen::Vector3d> deltas;
 
   // Clusters (only with clusters).

@@ -2,6 +2,7 @@
 // shapes), plus determinism of the whole engine across thread counts.
 #include <gtest/gtest.h>
 
+#include <cstdio>
 #include <cstring>
 
 #include "eti/geometry/clusters.hpp"
@@ -41,6 +42,50 @@ TEST(SimCollisions, GroupsSelfCollisionAndChannelsFilterParticlePairs) {
   EXPECT_LT(closest_approach(first, same_group), 1e-3);  // one object without self-collision: pass
   Phase self{1, phase_flags::self_collide, 0b01};
   EXPECT_NEAR(closest_approach(self, self), 2 * radius, 1e-9);  // self-collision on: bounce
+}
+
+// A pair of groups is searched from the smaller one and mirrored into the larger one's rows: a small block pressed
+// into a large one pushes both (contacts conserve momentum, so each side got its half of every pair), and a pinned
+// particle of the small group (no contact row of its own) still pushes the large group's particles.
+TEST(SimCollisions, PairsFoundFromTheSmallerGroupPushBothGroups) {
+  ModelBuilder builder;
+  builder.settings().gravity_m_per_s2.setZero();
+  builder.settings().particle_radius_m = radius;
+  // (Channels differ so that the groups are two collision classes; groups that behave alike share one class, which
+  // searches itself.)
+  const auto large = testing::add_block(builder, {0.0, 0.0, 0.0}, 6, 6, 6, 2 * radius, 0.01, Phase{1, 0, 0b11});
+  // 8 particles overlapping the large block's top layer by half a radius, and a pinned one inside its far corner.
+  const auto small = testing::add_block(builder, {0.004, 0.004, 5 * 2 * radius + 1.5 * radius}, 2, 2, 2, 2 * radius,
+                                        0.01, Phase{2, 0, 0b1});
+  const std::int32_t pinned = builder.add_particle({0.1 + 0.5 * radius, 0.1, 0.1}, 0.01, Phase{2, 0, 0b1});
+  builder.pin(pinned);
+  const Model model = builder.build();
+  ASSERT_EQ(model.collision_classes.count, 2);
+  State state = initial_state(model);
+  ASSERT_EQ(step(model, state), SolverStatus::ok) << state.failure;
+  Eigen::Vector3d momentum = Eigen::Vector3d::Zero();
+  double large_moved_m = 0.0, small_moved_m = 0.0;
+  for (const auto i : large) {
+    const auto k = static_cast<std::size_t>(i);
+    if ((model.rest_positions_m[k] - model.rest_positions_m[static_cast<std::size_t>(pinned)]).norm() < 4 * radius)
+      continue;  // the pinned particle's neighbours (it adds momentum)
+    momentum += model.masses_kg[k] * state.velocities_m_per_s[k];
+    if (model.rest_positions_m[k].z() > 0.09)
+      large_moved_m = std::max(large_moved_m, (state.positions_m[k] - model.rest_positions_m[k]).norm());
+  }
+  for (const auto i : small) {
+    const auto k = static_cast<std::size_t>(i);
+    momentum += model.masses_kg[k] * state.velocities_m_per_s[k];
+    small_moved_m = std::max(small_moved_m, (state.positions_m[k] - model.rest_positions_m[k]).norm());
+  }
+  const auto corner = static_cast<std::size_t>(large.back());  // at (0.1, 0.1, 0.1), 0.5 radius from the pin
+  const double corner_moved_m = (state.positions_m[corner] - model.rest_positions_m[corner]).norm();
+  std::printf("small block moved %.3g m, the large block's top %.3g m, momentum %.3g kg m/s; pinned pushed %.3g m\n",
+              small_moved_m, large_moved_m, momentum.norm(), corner_moved_m);
+  EXPECT_GT(small_moved_m, 1e-3);
+  EXPECT_GT(large_moved_m, 1e-3);
+  EXPECT_LT(momentum.norm(), 1e-12);
+  EXPECT_GT(corner_moved_m, 5e-3);
 }
 
 // The group-level table the neighbour search uses: a soft body that does not self-collide never searches its own
