@@ -20,12 +20,15 @@
 #include "eti/common/h5.hpp"
 #include "run_command.hpp"
 #include "trial_log_fixture.hpp"
+#include "xvfb.hpp"
 
 namespace eti {
 namespace {
 namespace fs = std::filesystem;
 using test::run_command;
 using test::shell_quote;
+using test::spawn;
+using test::Xvfb;
 
 #if defined(__SANITIZE_ADDRESS__)
 constexpr bool kSanitized = true;
@@ -37,62 +40,6 @@ constexpr double kSpeed_m_per_s = 0.02;  // recorder/interactive_input.hpp: a he
 constexpr double kHoldForward_s = 8.0;
 // The blade starts with its tip 30 mm outside the mouth on the oral axis (recorder/interactive_input.hpp).
 constexpr double kTipOutside_m = 0.03;
-
-pid_t spawn(const std::vector<std::string>& argv) {
-  const pid_t pid = fork();
-  if (pid == 0) {
-    std::vector<char*> args;
-    for (const std::string& a : argv) args.push_back(const_cast<char*>(a.c_str()));
-    args.push_back(nullptr);
-    const int null = open("/dev/null", O_WRONLY);
-    dup2(null, 1);
-    dup2(null, 2);
-    execvp(args[0], args.data());
-    _exit(127);
-  }
-  return pid;
-}
-
-// A private X server (as tests/replay/rating_window_test.cpp starts one).
-class Xvfb {
- public:
-  // A display nobody holds (no lock file), and a server that answers a client (xdotool) before it counts as ready:
-  // under load, or beside another test's server, the first number may be taken or slow to come up.
-  Xvfb() {
-    if (access("/usr/bin/Xvfb", X_OK) != 0 || access("/usr/bin/xdotool", X_OK) != 0) return;
-    for (int attempt = 0; attempt < 8 && !ready_; ++attempt) {
-      number_ = 500 + (getpid() + 53 * attempt) % 400;
-      if (access(fmt::format("/tmp/.X{}-lock", number_).c_str(), F_OK) == 0) continue;
-      display_ = fmt::format(":{}", number_);
-      pid_ = spawn({"/usr/bin/Xvfb", display_, "-screen", "0", "1280x800x24", "-nolisten", "tcp"});
-      for (int i = 0; i < 100 && alive() && !ready_; ++i) {
-        std::this_thread::sleep_for(std::chrono::milliseconds(100));
-        ready_ = access(fmt::format("/tmp/.X11-unix/X{}", number_).c_str(), F_OK) == 0 &&
-                 test::run_command(fmt::format("DISPLAY={} xdotool getmouselocation", display_)).exit_status == 0;
-      }
-      if (!ready_) stop();
-    }
-  }
-  ~Xvfb() { stop(); }
-  bool ready() const { return ready_; }
-  const std::string& display() const { return display_; }
-
- private:
-  bool alive() {
-    if (pid_ > 0 && waitpid(pid_, nullptr, WNOHANG) != 0) pid_ = -1;  // exited (display taken) and reaped
-    return pid_ > 0;
-  }
-  void stop() {
-    if (pid_ <= 0) return;
-    kill(pid_, SIGTERM);
-    waitpid(pid_, nullptr, 0);
-    pid_ = -1;
-  }
-  pid_t pid_ = -1;
-  int number_ = 0;
-  std::string display_;
-  bool ready_ = false;
-};
 
 std::string eti_command(const std::string& arguments) { return shell_quote(ETI_EXECUTABLE) + " " + arguments; }
 

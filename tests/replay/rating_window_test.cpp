@@ -16,53 +16,13 @@
 #include "eti/replay/rating_session.hpp"
 #include "eti/replay/replay_viewer.hpp"
 #include "trial_log_fixture.hpp"
+#include "xvfb.hpp"
 
 namespace eti::render {
 namespace {
 namespace fs = std::filesystem;
-
-pid_t spawn(const std::vector<std::string>& argv) {
-  const pid_t pid = fork();
-  if (pid == 0) {
-    std::vector<char*> args;
-    for (const std::string& a : argv) args.push_back(const_cast<char*>(a.c_str()));
-    args.push_back(nullptr);
-    const int null = open("/dev/null", O_WRONLY);
-    dup2(null, 1);
-    dup2(null, 2);
-    execvp(args[0], args.data());
-    _exit(127);
-  }
-  return pid;
-}
-
-class Xvfb {
- public:
-  Xvfb() {
-    if (access("/usr/bin/Xvfb", X_OK) != 0 || access("/usr/bin/xdotool", X_OK) != 0) return;
-    number_ = 90 + getpid() % 400;
-    display_ = fmt::format(":{}", number_);
-    pid_ = spawn({"/usr/bin/Xvfb", display_, "-screen", "0", "1280x800x24", "-nolisten", "tcp"});
-    for (int i = 0; i < 50 && !ready(); ++i) std::this_thread::sleep_for(std::chrono::milliseconds(100));
-  }
-  ~Xvfb() {
-    if (pid_ > 0) {
-      kill(pid_, SIGTERM);
-      waitpid(pid_, nullptr, 0);
-    }
-  }
-  bool ready() const {
-    if (pid_ <= 0) return false;
-    const std::string socket = fmt::format("/tmp/.X11-unix/X{}", number_);
-    return access(socket.c_str(), F_OK) == 0;
-  }
-  const std::string& display() const { return display_; }
-
- private:
-  pid_t pid_ = -1;
-  int number_ = 0;
-  std::string display_;
-};
+using test::spawn;
+using test::Xvfb;
 
 TEST(RatingWindow, XdotoolKeysPlaySeekAndRateUnderXvfb) {
   Xvfb xvfb;
