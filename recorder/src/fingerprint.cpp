@@ -18,6 +18,7 @@ std::uint64_t bits(double value) { return std::bit_cast<std::uint64_t>(value); }
 
 std::uint64_t fingerprint_model(const sim::Model& model) {
   std::uint64_t hash = sim::state_hash(sim::initial_state(model));
+  hash = mix(hash, sim::solver_revision);  // another engine revision would not replay the log bit for bit
   for (std::uint64_t count : {model.particle_count(), model.distances.size(), model.particle_attachments.size(),
                               model.bendings.size(), model.frame_attachments.size(), model.kinematic_bindings.size(),
                               model.clusters.size(), model.shapes.size(), model.initial_frame_poses.size()})

@@ -8,6 +8,12 @@
 #include "eti/sim/state.hpp"
 
 namespace eti::sim {
+/// Revision of step()'s arithmetic: raised whenever a change alters any result bit of some model (an order of
+/// summation, a fit). Logs carry it inside their model fingerprint, so a log recorded by another revision is refused
+/// by replay verification with that reason instead of failing at its first frame. 10: session 10's cluster fits held
+/// by frames and its contact rows searched from the smaller class.
+inline constexpr std::uint64_t solver_revision = 10;
+
 /// What the outside world sets for one frame.
 struct StepInputs {
   /// Target pose of every kinematic frame at the end of this frame (empty: frames keep their poses). Frames move
