@@ -36,9 +36,7 @@ void deactivate(const Model& model, State& state, std::size_t i) {
   state.positions_m[i] = model.rest_positions_m[i];  // parked
   state.velocities_m_per_s[i].setZero();
 }
-}  // namespace
 
-namespace {
 /// Which side searches each class pair (see Workspace::partner_searched) and the rows that search.
 void plan_contact_search(const Model& model, Workspace& ws) {
   const Model::CollisionClasses& classes = model.collision_classes;
