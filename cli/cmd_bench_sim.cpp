@@ -31,8 +31,10 @@ struct BenchScene {
 };
 
 /// 64 x 64 cloth held at two corners: rigid distance constraints (XPBD compliance 0, i.e. PBD k = 1) and dihedral
-/// bending, 5 substeps x 1 iteration, dt 5 ms. Error: largest relative stretch of any distance constraint.
-BenchScene cloth_scene() {
+/// bending, 5 substeps x 1 iteration, dt 5 ms. Error: largest relative stretch of any distance constraint. Hung by
+/// the corners of its last row it is the same cloth mirrored, numbered from its free edge: a solver whose sweep
+/// follows the declaration order meets the pins last there.
+BenchScene cloth_scene(bool hung_by_last_row) {
   ModelBuilder builder;
   builder.settings().frame_dt_s = 0.005;
   builder.settings().substeps = 5;
@@ -45,9 +47,10 @@ BenchScene cloth_scene() {
   spec.stretch = Stiffness::rigid();
   spec.bending = Stiffness::xpbd(1.0);
   const ClothIndices cloth = add_cloth(builder, spec);
-  builder.pin(cloth.first_particle);
-  builder.pin(cloth.first_particle + spec.nx - 1);
-  BenchScene scene{"cloth 64x64", builder.build(), "max stretch %", {}};
+  const std::int32_t first_pinned = cloth.first_particle + (hung_by_last_row ? spec.nx * (spec.ny - 1) : 0);
+  builder.pin(first_pinned);
+  builder.pin(first_pinned + spec.nx - 1);
+  BenchScene scene{hung_by_last_row ? "cloth, last row" : "cloth 64x64", builder.build(), "max stretch %", {}};
   scene.error = [](const Model& model, const State& state) {
     double worst = 0.0;
     for (std::size_t c = 0; c < model.distances.size(); ++c)
@@ -448,21 +451,23 @@ Measurement measure(const BenchScene& scene, int threads, int frames) {
 
 void run_bench(const BenchOptions& options) {
   if (options.frames < 1) throw eti::Error("bench sim: --frames must be >= 1");
-  std::cout << fmt::format("{:<18} {:>9} {:>7} {:>10} {:>12}  {}\n", "scene", "particles", "threads", "ms/step",
-                           "error", "(error figure: worst over the run)");
   struct Maker {
     std::string key;
     BenchScene (*make)();
     double (*reference)(const Model&, int frames);
   };
-  const std::vector<Maker> makers{{"cloth", cloth_scene, reference::cloth},
+  const std::vector<Maker> makers{{"cloth", [] { return cloth_scene(false); }, reference::cloth},
+                                  {"cloth-flipped", [] { return cloth_scene(true); }, reference::cloth},
                                   {"block", soft_block_scene, reference::soft_block},
                                   {"dam", dam_break_scene, reference::dam_break}};
   for (const std::string& wanted : options.scenes) {
     bool known = false;
     for (const Maker& maker : makers) known = known || maker.key == wanted;
-    if (!known) throw eti::Error(fmt::format("bench sim: unknown scene '{}' (cloth, block, dam)", wanted));
+    if (!known)
+      throw eti::Error(fmt::format("bench sim: unknown scene '{}' (cloth, cloth-flipped, block, dam)", wanted));
   }
+  std::cout << fmt::format("{:<18} {:>9} {:>7} {:>10} {:>12}  {}\n", "scene", "particles", "threads", "ms/step",
+                           "error", "(error figure: worst over the run)");
   for (const Maker& maker : makers) {
     if (!options.scenes.empty() &&
         std::find(options.scenes.begin(), options.scenes.end(), maker.key) == options.scenes.end())
@@ -486,11 +491,13 @@ void run_bench(const BenchOptions& options) {
       const double reference_error = maker.reference(scene.model, options.frames);
       const double ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - started).count() /
                         options.frames;
-      std::cout << fmt::format(
-          "{:<18} {:>9} {:>7} {:>10.3f} {:>12.4f}  {} of the plain serial reference PBD; "
-          "engine / reference = {:.3f}\n",
-          scene.name, scene.model.particle_count(), "ref", ms, reference_error, scene.error_name,
-          engine_error / reference_error);
+      // A stretch past 100 rest lengths (1e4 %) is a reference that blew up, not a figure to divide by.
+      const bool diverged = !(reference_error < 1e4);
+      std::cout << fmt::format("{:<18} {:>9} {:>7} {:>10.3f} {:>12}  {} of the plain serial reference PBD; {}\n",
+                               scene.name, scene.model.particle_count(), "ref", ms,
+                               diverged ? "diverged" : fmt::format("{:.4f}", reference_error), scene.error_name,
+                               diverged ? fmt::format("it passed {:.3g} %: the engine holds", reference_error)
+                                        : fmt::format("engine / reference = {:.3f}", engine_error / reference_error));
     }
     if (!identical) throw eti::cli::ExitStatus{1};
   }
@@ -503,7 +510,7 @@ const eti::cli::Registration registration("bench sim", [](CLI::App& root) {
       bench.add_subcommand("sim", "Particle engine ms/step (cloth, soft block, dam break) at 1 and 2 threads");
   command->add_option("--frames", options->frames, "frames per measurement (default 200)");
   command->add_option("--threads", options->threads, "thread counts to measure (default 1 2)");
-  command->add_option("--scene", options->scenes, "scenes to run: cloth, block, dam (default all)");
+  command->add_option("--scene", options->scenes, "scenes to run: cloth, cloth-flipped, block, dam (default all)");
   command->add_flag("!--no-reference", options->reference, "skip the plain serial reference PBD");
   command->callback([options] { run_bench(*options); });
 });
