@@ -13,6 +13,7 @@
 #include <utility>
 
 #include "eti/common/error.hpp"
+#include "eti/interaction/segment_triangle.hpp"
 
 namespace eti::recorder {
 namespace {
@@ -50,21 +51,24 @@ constexpr double kTubePullSpeedFactor = 2.0;
 constexpr double kTubeRetryPause_s = 0.5;
 
 // The blade shaft's gap to the gum ridge (surface to surface, < 0 when already inside) and the unit direction from
-// the nearest shaft point toward the ridge's centre line.
+// the nearest shaft point toward the ridge's centre line. Until session 11 the ridge was a sphere about its middle
+// point, so a blade lying across the arch beside that point went a millimetre into it unmeasured.
 std::pair<double, Eigen::Vector3d> shaft_gap_to_gums(const OperatorScene& scene, const Pose& scope) {
   double best_gap = std::numeric_limits<double>::infinity();
   Eigen::Vector3d best_direction = Eigen::Vector3d::UnitZ();
-  const Eigen::Vector3d& gum = scene.landmarks.upper_gum_m;
+  const std::vector<Eigen::Vector3d> middle_point{scene.landmarks.upper_gum_m, scene.landmarks.upper_gum_m};
+  const std::vector<Eigen::Vector3d>& arch = scene.upper_gum_arch_m.size() >= 2 ? scene.upper_gum_arch_m : middle_point;
   for (const OperatorScene::Capsule& capsule : scene.blade_capsules) {
     const Pose placed = scope * capsule.local_pose;
-    const Eigen::Vector3d axis = placed.rotate(Eigen::Vector3d::UnitX());
-    const double along = std::clamp((gum - placed.position).dot(axis), -capsule.half_length_m, capsule.half_length_m);
-    const Eigen::Vector3d nearest = placed.position + along * axis;
-    const Eigen::Vector3d to_gum = gum - nearest;
-    const double gap = to_gum.norm() - capsule.radius_m - scene.upper_gum_radius_m;
-    if (gap < best_gap && to_gum.norm() > 0.0) {
-      best_gap = gap;
-      best_direction = to_gum.normalized();
+    const Eigen::Vector3d half_axis = capsule.half_length_m * placed.rotate(Eigen::Vector3d::UnitX());
+    for (std::size_t k = 0; k + 1 < arch.size(); ++k) {
+      const eti::interaction::SegmentSegmentClosest closest = eti::interaction::closest_segment_segment(
+          placed.position - half_axis, placed.position + half_axis, arch[k], arch[k + 1]);
+      const double gap = closest.distance_m - capsule.radius_m - scene.upper_gum_radius_m;
+      if (gap < best_gap && closest.distance_m > 0.0) {
+        best_gap = gap;
+        best_direction = (closest.on_second - closest.on_first) / closest.distance_m;
+      }
     }
   }
   return {best_gap, best_direction};
@@ -201,6 +205,14 @@ OperatorScene make_operator_scene(const eti::airway::AirwayScene& scene, const O
         {capsules[c].local_pose, capsules[c].capsule.radius_m, capsules[c].capsule.half_length_m});
   out.upper_gum_radius_m =
       std::max(0.0, -scene.anatomy.signed_distance(eti::airway::Part::upper_gums, scene.anatomy.landmarks.upper_gum_m));
+  const auto& gum_mesh = scene.meshes[static_cast<std::size_t>(eti::airway::Part::upper_gums)];
+  if (const auto ridge = scene.anatomy.swept_spheres(eti::airway::Part::upper_gums);
+      ridge && gum_mesh.rigid_frame >= 0) {
+    const auto f = static_cast<std::size_t>(gum_mesh.rigid_frame);
+    const Pose placed = state.frame_poses[f] * scene.rest_frame_poses[f].inverse();
+    for (const Eigen::Vector3d& point : ridge->polyline_m) out.upper_gum_arch_m.push_back(placed.apply(point));
+    out.upper_gum_radius_m = ridge->radius_m;
+  }
   if (scene.description.laryngoscope) out.scope_sensor = scene.description.laryngoscope->sensor;
   if (scene.description.ett) out.ett_sensor = scene.description.ett->sensor;
   return out;
@@ -338,6 +350,11 @@ Pose SyntheticOperator::scope_pose(double t) const {
   Pose pose;
   pose.orientation = rocked;
   pose.position = tip - rocked * scene_.blade_tip_local_m;
+  // How far the shaft is meant to be in the gum ridge (< 0: clear of it). An operator who does not pivot on the gums
+  // keeps the blade clear of them by about three times the hand's tremor (the seed: force goes on the mandible, not
+  // the gums); one who does rests on them.
+  const double clearance_m = 3.0 * skill_.tremor_m * (1.0 - skill_.gum_pivot);
+  double pressed_m = -clearance_m;
   if (pivot != 0.0) {
     // levering: rotate the whole instrument about the upper gums, handle back (tip up)
     const Eigen::Quaterniond lever(Eigen::AngleAxisd(-pivot, lateral));
@@ -348,8 +365,16 @@ Pose SyntheticOperator::scope_pose(double t) const {
     const double press_m = kGumPressMax_m * skill_.gum_pivot * skill_.gum_pivot;
     if (!scene_.blade_capsules.empty() && press_m > 0.0) {
       const auto [gap_m, toward_gums] = shaft_gap_to_gums(scene_, pose);
-      if (std::isfinite(gap_m)) pose.position += progress * std::max(gap_m + press_m, 0.0) * toward_gums;
+      if (std::isfinite(gap_m)) pose.position += progress * std::max(gap_m + press_m - clearance_m, 0.0) * toward_gums;
+      pressed_m = progress * press_m - clearance_m;
     }
+  }
+  // The hand keeps the shaft out of the ridge beyond that: the straight path to the vallecula and the search poses
+  // ran the expert's blade into the gums (term-default: its tremor then loaded them with up to 0.85 N; seen once the
+  // rigid layer's gums were exact).
+  if (!scene_.blade_capsules.empty()) {
+    const auto [gap_m, toward_gums] = shaft_gap_to_gums(scene_, pose);
+    if (std::isfinite(gap_m) && gap_m < -pressed_m) pose.position += (gap_m + pressed_m) * toward_gums;
   }
   return pose;
 }

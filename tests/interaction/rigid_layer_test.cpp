@@ -237,3 +237,107 @@ TEST(RigidLayer, TriangleListsGiveTheContactsOfAFullQueryBitForBit) {
   bad.triangle_cache_slack_m = -1e-3;
   EXPECT_THROW(ei::RigidLayer(laryngoscope_capsules(), bad, Pose::identity()), eti::Error);
 }
+
+namespace {
+// A gum-like ridge along x: a sphere of 2.2 mm swept along a bent polyline (the procedural upper gums' radius).
+const std::vector<Eigen::Vector3d>& ridge_polyline() {
+  static const std::vector<Eigen::Vector3d> points{{-0.02, 0, 0}, {-0.005, 0, 0.002}, {0.01, 0, 0.001}, {0.02, 0, 0}};
+  return points;
+}
+constexpr double ridge_radius_m = 0.0022;
+
+double distance_to_polyline(const Eigen::Vector3d& point, const std::vector<Eigen::Vector3d>& polyline) {
+  double best = 1e9;
+  for (std::size_t k = 0; k + 1 < polyline.size(); ++k) {
+    const Eigen::Vector3d a = polyline[k], ab = polyline[k + 1] - a;
+    const double t = std::clamp((point - a).dot(ab) / ab.squaredNorm(), 0.0, 1.0);
+    best = std::min(best, (point - (a + t * ab)).norm());
+  }
+  return best;
+}
+
+// One thin blade capsule (1 mm radius, 10 mm core) along z, centred at `centre`.
+std::vector<ei::InstrumentCapsule> thin_blade() {
+  ei::InstrumentCapsule blade{Pose::identity(), 0.001, 0.005};
+  blade.local_pose.orientation = Eigen::Quaterniond(Eigen::AngleAxisd(M_PI / 2, Eigen::Vector3d::UnitY()));
+  return {blade};
+}
+}  // namespace
+
+TEST(RigidLayer, ACapsuleChainReportsItsExactSurface) {
+  ei::RigidLayerSettings settings;
+  settings.mode = ei::Coupling::direct;
+  // The blade's core 2.9 mm above the ridge's axis at x = 0.01 (0.3 mm of blade inside the 2.2 mm ridge), then
+  // 3.15 mm (0.05 mm inside).
+  for (const double height_m : {0.0029, 0.00315}) {
+    const Pose pose = pose_at(Eigen::Vector3d(0.01, height_m, 0.001));
+    ei::RigidLayer layer(thin_blade(), settings, pose);
+    const std::int32_t id =
+        layer.add_static_capsules(ridge_polyline(), ridge_radius_m, ei::MeshRole::blocking, "ridge", 7);
+    layer.set_kinematic_target(pose);
+    layer.step(frame_s);
+    ASSERT_FALSE(layer.contacts().empty()) << height_m;
+    const double exact_m = height_m - ridge_radius_m - 0.001;  // the core crosses the segments' joint at x = 0.01
+    double closest_m = 1e9;
+    for (const ei::RigidContact& contact : layer.contacts()) {
+      EXPECT_EQ(contact.mesh, id);
+      EXPECT_EQ(contact.label, 7);
+      EXPECT_GE(contact.triangle, 0);  // the segment
+      EXPECT_LT(contact.triangle, 3);
+      EXPECT_GT(contact.normal.y(), 0.99);
+      closest_m = std::min(closest_m, contact.distance_m);
+    }
+    EXPECT_NEAR(closest_m, exact_m, 2e-6) << height_m;  // float
+    EXPECT_NEAR(layer.max_blocking_penetration_m(), std::max(0.0, -exact_m), 2e-6);
+  }
+  // Ray casts see the chain: straight down onto the ridge at x = -0.005 (its joint at z = 0.002).
+  ei::RigidLayer layer(thin_blade(), settings, pose_at(Eigen::Vector3d(0, 0.05, 0)));
+  const std::int32_t id = layer.add_static_capsules(ridge_polyline(), ridge_radius_m, ei::MeshRole::sensing, "r", 3);
+  const auto hit = layer.ray_cast(Eigen::Vector3d(-0.005, 0.01, 0.002), Eigen::Vector3d(0, -1, 0), 0.05);
+  ASSERT_TRUE(hit.has_value());
+  EXPECT_EQ(hit->mesh, id);
+  EXPECT_EQ(hit->label, 3);
+  EXPECT_NEAR(hit->distance_m, 0.01 - ridge_radius_m, 2e-6);
+  // Placed rigidly like a mesh, and only so.
+  layer.set_static_mesh_pose(id, pose_at(Eigen::Vector3d(0, 0.001, 0)));
+  EXPECT_NEAR(layer.ray_cast(Eigen::Vector3d(-0.005, 0.01, 0.002), Eigen::Vector3d(0, -1, 0), 0.05)->distance_m,
+              0.009 - ridge_radius_m, 2e-6);
+  std::vector<Eigen::Vector3d> vertices(4, Eigen::Vector3d::Zero());
+  EXPECT_THROW(layer.update_static_mesh_vertices(id, vertices), eti::Error);
+  EXPECT_THROW(layer.add_static_capsules({{0, 0, 0}}, 0.001, ei::MeshRole::blocking, "one point", 0), eti::Error);
+  EXPECT_THROW(layer.add_static_capsules(ridge_polyline(), 0.0, ei::MeshRole::blocking, "flat", 0), eti::Error);
+}
+
+// A triangle mesh is a surface: a blade whose core has gone deeper than its radius meets the walls from inside, which
+// hold it in (the hand lifts it to 2.5 mm above the axis; it stays at 0.4 mm). The capsule chain's distance is
+// signed, so it pushes the blade out to rest on the ridge. (Session 11: in the term scene the blade went inside the
+// upper gums' mesh and no gum force was ever measured.)
+TEST(RigidLayer, ABladeInsideARidgeIsPushedOutByItsCapsulesNotByItsMesh) {
+  const Pose inside = pose_at(Eigen::Vector3d(0.01, 0.0005, 0.001));  // core 0.5 mm above the axis: 1.7 mm deep
+  auto settle = [&](bool capsules) {
+    ei::RigidLayer layer(thin_blade(), {}, inside);
+    if (capsules) {
+      layer.add_static_capsules(ridge_polyline(), ridge_radius_m, ei::MeshRole::blocking, "ridge", 1);
+    } else {
+      layer.add_static_mesh(eti::geometry::make_tube_mesh(ridge_polyline(), ridge_radius_m, 48), ei::MeshRole::blocking,
+                            "ridge");
+    }
+    for (int frame = 0; frame < 30; ++frame) {
+      layer.set_kinematic_target(pose_at(Eigen::Vector3d(0.01, 0.0005 + 0.0002 * frame, 0.001)));  // lifting
+      layer.step(frame_s);
+    }
+    // The blade held 2.5 mm above the axis (0.7 mm into the ridge): where is the proxy's core?
+    for (int frame = 0; frame < 30; ++frame) {
+      layer.set_kinematic_target(pose_at(Eigen::Vector3d(0.01, 0.0025, 0.001)));
+      layer.step(frame_s);
+    }
+    return distance_to_polyline(layer.proxy_pose().position, ridge_polyline());
+  };
+  const double with_capsules_m = settle(true);
+  const double with_mesh_m = settle(false);
+  std::cout << "blade core from the ridge axis: capsules " << with_capsules_m * 1e3 << " mm, mesh " << with_mesh_m * 1e3
+            << " mm (surface contact at " << (ridge_radius_m + 0.001) * 1e3 << " mm)\n";
+  EXPECT_NEAR(with_capsules_m, ridge_radius_m + 0.001, 1e-3);  // resting on the ridge (allowed penetration 1 mm)
+  EXPECT_GT(with_capsules_m, ridge_radius_m + 0.0005);
+  EXPECT_LT(with_mesh_m, ridge_radius_m);  // still inside
+}

@@ -299,6 +299,20 @@ double Anatomy::signed_distance(Part part_id, const Vector3d& point_m) const {
 }
 double Anatomy::lumen_signed_distance(const Vector3d& point_m) const { return layout->lumen(point_m); }
 
+std::optional<SweptSpheres> Anatomy::swept_spheres(Part part_id) const {
+  if (layout->replacement(part_id)) return std::nullopt;
+  switch (part_id) {
+    case Part::upper_gums:
+      return SweptSpheres{layout->gum_arch, layout->gum_radius};
+    case Part::mandible:
+      return SweptSpheres{layout->mandible_arch, layout->mandible_radius};
+    case Part::neck:
+      return SweptSpheres{layout->spine, layout->spine_radius};
+    default:
+      return std::nullopt;
+  }
+}
+
 namespace {
 eti::geometry::Aabb points_box(const std::vector<Vector3d>& points, double radius) {
   eti::geometry::Aabb box;

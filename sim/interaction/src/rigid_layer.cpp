@@ -7,6 +7,7 @@
 #include <algorithm>
 #include <cmath>
 #include <numbers>
+#include <optional>
 
 #include "capsule_mesh_algorithm.hpp"
 #include "eti/common/error.hpp"
@@ -36,6 +37,38 @@ bool finite_pose(const Pose& pose) {
   return pose.position.allFinite() && pose.orientation.coeffs().allFinite() &&
          std::abs(pose.orientation.norm() - 1.0) < 1e-6;
 }
+// Where a ray from outside first enters a capsule (segment a-b, radius r): the nearest entry into its cylinder
+// (within the segment's span) or either end sphere; nothing when it misses or starts inside.
+std::optional<double> ray_capsule_entry(const Eigen::Vector3d& origin, const Eigen::Vector3d& direction,
+                                        const Eigen::Vector3d& a, const Eigen::Vector3d& b, double r) {
+  const Eigen::Vector3d ab = b - a, ao = origin - a;
+  const double length_sq = ab.squaredNorm();
+  const double along = std::clamp(ao.dot(ab) / length_sq, 0.0, 1.0);
+  if ((origin - (a + along * ab)).squaredNorm() < r * r) return std::nullopt;  // inside
+  std::optional<double> best;
+  auto keep = [&](double t) {
+    if (t >= 0.0 && (!best || t < *best)) best = t;
+  };
+  // Cylinder: |(o + t d - a) x ab|^2 = r^2 |ab|^2.
+  const double d_ab = direction.dot(ab), ao_ab = ao.dot(ab);
+  const double qa = length_sq - d_ab * d_ab;
+  const double qb = length_sq * direction.dot(ao) - ao_ab * d_ab;
+  const double qc = length_sq * ao.squaredNorm() - ao_ab * ao_ab - r * r * length_sq;
+  if (qa > 1e-12 * length_sq) {
+    const double h = qb * qb - qa * qc;
+    if (h >= 0.0) {
+      const double t = (-qb - std::sqrt(h)) / qa;
+      const double y = ao_ab + t * d_ab;
+      if (y >= 0.0 && y <= length_sq) keep(t);
+    }
+  }
+  for (const Eigen::Vector3d* centre : {&a, &b}) {  // |o + t d - c|^2 = r^2
+    const Eigen::Vector3d oc = origin - *centre;
+    const double half_b = direction.dot(oc), h = half_b * half_b - (oc.squaredNorm() - r * r);
+    if (h >= 0.0) keep(-half_b - std::sqrt(h));
+  }
+  return best;
+}
 // Rotation vector (axis * angle, shortest way) that turns `from` into `to`, in world coordinates.
 Eigen::Vector3d rotation_vector(const Eigen::Quaterniond& from, const Eigen::Quaterniond& to) {
   Eigen::Quaterniond delta = to * from.conjugate();
@@ -62,10 +95,12 @@ struct StaticMesh {
   MeshRole role = MeshRole::blocking;
   std::vector<btScalar> vertices;  // x y z per vertex (Bullet reads them in place)
   std::vector<int> indices;
-  std::vector<std::int32_t> labels;
+  std::vector<std::int32_t> labels;  // per triangle (per capsule of a chain)
   // Declared in dependency order so they are destroyed object -> shape -> interface -> arrays.
   std::unique_ptr<btTriangleIndexVertexArray> mesh_interface;
-  std::unique_ptr<RefittableMeshShape> shape;
+  std::unique_ptr<RefittableMeshShape> shape;  // a triangle mesh, or
+  std::vector<std::unique_ptr<btCapsuleShapeX>> chain_capsules;
+  std::unique_ptr<btCompoundShape> chain;  // a capsule chain (shape stays null)
   std::unique_ptr<btCollisionObject> object;
 };
 
@@ -107,15 +142,19 @@ struct RigidLayer::Impl {
 };
 
 namespace {
+// Ray casts against the triangle meshes (capsule chains are cast in closed form: Bullet's convex ray test stopped
+// 1.3 mm short of a 2.2 mm capsule).
 struct TriangleRayCallback : btCollisionWorld::ClosestRayResultCallback {
-  TriangleRayCallback(const btVector3& from, const btVector3& to, int filter)
-      : ClosestRayResultCallback(from, to), mesh_filter(filter) {}
+  TriangleRayCallback(const btVector3& from, const btVector3& to, int filter,
+                      const std::vector<std::unique_ptr<StaticMesh>>& all_meshes)
+      : ClosestRayResultCallback(from, to), mesh_filter(filter), meshes(all_meshes) {}
   int mesh_filter;
+  const std::vector<std::unique_ptr<StaticMesh>>& meshes;
   int triangle = -1;
   bool needsCollision(btBroadphaseProxy* proxy) const override {
     const auto* object = static_cast<const btCollisionObject*>(proxy->m_clientObject);
     const int id = object->getUserIndex();
-    return id >= 0 && (mesh_filter < 0 || id == mesh_filter);
+    return id >= 0 && (mesh_filter < 0 || id == mesh_filter) && meshes[static_cast<std::size_t>(id)]->shape;
   }
   btScalar addSingleResult(btCollisionWorld::LocalRayResult& result, bool normal_in_world) override {
     triangle = result.m_localShapeInfo ? result.m_localShapeInfo->m_triangleIndex : -1;
@@ -338,6 +377,44 @@ std::int32_t RigidLayer::add_static_mesh(const eti::geometry::MeshData& data, Me
   return id;
 }
 
+std::int32_t RigidLayer::add_static_capsules(const std::vector<Eigen::Vector3d>& polyline_m, double radius_m,
+                                             MeshRole role, std::string name, std::int32_t label) {
+  if (polyline_m.size() < 2) throw eti::Error(fmt::format("rigid layer: capsule chain '{}' needs two points", name));
+  if (!(radius_m > 0.0) || !std::isfinite(radius_m))
+    throw eti::Error(fmt::format("rigid layer: capsule chain '{}' needs a positive finite radius", name));
+  auto body = std::make_unique<StaticMesh>();
+  body->name = std::move(name);
+  body->role = role;
+  body->chain = std::make_unique<btCompoundShape>();
+  for (std::size_t k = 0; k + 1 < polyline_m.size(); ++k) {
+    const Eigen::Vector3d& a = polyline_m[k];
+    const Eigen::Vector3d& b = polyline_m[k + 1];
+    if (!a.allFinite() || !b.allFinite())
+      throw eti::Error(fmt::format("rigid layer: capsule chain '{}' has a non-finite point", body->name));
+    const double length_m = (b - a).norm();
+    if (!(length_m > 0.0))
+      throw eti::Error(fmt::format("rigid layer: capsule chain '{}' repeats point {}", body->name, k + 1));
+    Pose segment;
+    segment.position = 0.5 * (a + b);
+    segment.orientation = Eigen::Quaterniond::FromTwoVectors(Eigen::Vector3d::UnitX(), (b - a) / length_m);
+    auto capsule = std::make_unique<btCapsuleShapeX>(static_cast<btScalar>(radius_m), static_cast<btScalar>(length_m));
+    body->chain->addChildShape(to_bt(segment), capsule.get());
+    body->chain_capsules.push_back(std::move(capsule));
+    body->labels.push_back(label);
+  }
+  body->object = std::make_unique<btCollisionObject>();
+  body->object->setCollisionShape(body->chain.get());
+  const std::int32_t id = static_cast<std::int32_t>(impl_->meshes.size());
+  body->object->setUserIndex(id);
+  int flags = btCollisionObject::CF_STATIC_OBJECT;
+  if (role == MeshRole::sensing) flags |= btCollisionObject::CF_NO_CONTACT_RESPONSE;
+  body->object->setCollisionFlags(flags);
+  const int mask = role == MeshRole::sensing ? 0 : btBroadphaseProxy::AllFilter ^ btBroadphaseProxy::StaticFilter;
+  impl_->world->addCollisionObject(body->object.get(), btBroadphaseProxy::StaticFilter, mask);
+  impl_->meshes.push_back(std::move(body));
+  return id;
+}
+
 namespace {
 StaticMesh& mesh_at(std::vector<std::unique_ptr<StaticMesh>>& meshes, std::int32_t id) {
   if (id < 0 || static_cast<std::size_t>(id) >= meshes.size())
@@ -348,6 +425,8 @@ StaticMesh& mesh_at(std::vector<std::unique_ptr<StaticMesh>>& meshes, std::int32
 
 void RigidLayer::update_static_mesh_vertices(std::int32_t id, std::span<const Eigen::Vector3d> vertices_m) {
   StaticMesh& mesh = mesh_at(impl_->meshes, id);
+  if (!mesh.shape)
+    throw eti::Error(fmt::format("rigid layer: '{}' is a capsule chain: it moves by its pose only", mesh.name));
   if (vertices_m.size() * 3 != mesh.vertices.size())
     throw eti::Error(fmt::format("rigid layer: mesh '{}' has {} vertices, update has {}", mesh.name,
                                  mesh.vertices.size() / 3, vertices_m.size()));
@@ -468,19 +547,47 @@ std::optional<RigidRayHit> RigidLayer::ray_cast(const Eigen::Vector3d& origin_m,
     throw eti::Error("rigid layer: ray cast needs a finite origin, a unit direction and a positive length");
   const btVector3 from = to_bt(origin_m);
   const btVector3 to = to_bt(origin_m + max_distance_m * unit_direction);
-  TriangleRayCallback callback(from, to, mesh_filter);
+  TriangleRayCallback callback(from, to, mesh_filter, impl_->meshes);
   impl_->world->rayTest(from, to, callback);
-  if (!callback.hasHit()) return std::nullopt;
-  RigidRayHit hit;
-  hit.mesh = callback.m_collisionObject->getUserIndex();
-  hit.triangle = callback.triangle;
-  const StaticMesh& mesh = *impl_->meshes[static_cast<std::size_t>(hit.mesh)];
-  if (hit.triangle >= 0 && static_cast<std::size_t>(hit.triangle) < mesh.labels.size())
-    hit.label = mesh.labels[static_cast<std::size_t>(hit.triangle)];
-  hit.point_m = to_eigen(callback.m_hitPointWorld);
-  hit.normal = to_eigen(callback.m_hitNormalWorld).normalized();
-  hit.distance_m = callback.m_closestHitFraction * max_distance_m;
-  return hit;
+  std::optional<RigidRayHit> nearest;
+  if (callback.hasHit()) {
+    RigidRayHit hit;
+    hit.mesh = callback.m_collisionObject->getUserIndex();
+    hit.triangle = callback.triangle;
+    const StaticMesh& mesh = *impl_->meshes[static_cast<std::size_t>(hit.mesh)];
+    if (hit.triangle >= 0 && static_cast<std::size_t>(hit.triangle) < mesh.labels.size())
+      hit.label = mesh.labels[static_cast<std::size_t>(hit.triangle)];
+    hit.point_m = to_eigen(callback.m_hitPointWorld);
+    hit.normal = to_eigen(callback.m_hitNormalWorld).normalized();
+    hit.distance_m = callback.m_closestHitFraction * max_distance_m;
+    nearest = hit;
+  }
+  for (std::size_t id = 0; id < impl_->meshes.size(); ++id) {
+    const StaticMesh& chain = *impl_->meshes[id];
+    if (!chain.chain || (mesh_filter >= 0 && static_cast<std::size_t>(mesh_filter) != id)) continue;
+    const btTransform& placed = chain.object->getWorldTransform();
+    for (int k = 0; k < chain.chain->getNumChildShapes(); ++k) {
+      const auto& capsule = static_cast<const btCapsuleShapeX&>(*chain.chain->getChildShape(k));
+      const btTransform segment = placed * chain.chain->getChildTransform(k);
+      const Eigen::Vector3d half_axis = to_eigen(segment.getBasis() * btVector3(capsule.getHalfHeight(), 0, 0));
+      const Eigen::Vector3d centre = to_eigen(segment.getOrigin());
+      const double radius_m = capsule.getRadius();
+      const std::optional<double> t =
+          ray_capsule_entry(origin_m, unit_direction, centre - half_axis, centre + half_axis, radius_m);
+      if (!t || *t > max_distance_m || (nearest && *t >= nearest->distance_m)) continue;
+      RigidRayHit hit;
+      hit.mesh = static_cast<std::int32_t>(id);
+      hit.triangle = k;
+      hit.label = chain.labels[static_cast<std::size_t>(k)];
+      hit.distance_m = *t;
+      hit.point_m = origin_m + *t * unit_direction;
+      const Eigen::Vector3d a = centre - half_axis, ab = 2.0 * half_axis;
+      const double along = std::clamp((hit.point_m - a).dot(ab) / ab.squaredNorm(), 0.0, 1.0);
+      hit.normal = (hit.point_m - (a + along * ab)).normalized();
+      nearest = hit;
+    }
+  }
+  return nearest;
 }
 
 double RigidLayer::simulated_time_s() const {

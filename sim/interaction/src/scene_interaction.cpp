@@ -2,6 +2,8 @@
 
 #include <algorithm>
 #include <cmath>
+#include <optional>
+#include <string>
 
 #include "eti/common/error.hpp"
 
@@ -73,9 +75,13 @@ SceneInteraction::SceneInteraction(const airway::AirwayScene& scene, const eti::
       part_mesh_(static_cast<std::size_t>(airway::kPartCount), -1) {
   for (std::size_t m = 0; m < scene.meshes.size(); ++m) {
     const airway::RenderMesh& mesh = scene.meshes[m];
-    const std::int32_t id =
-        layer_.add_static_mesh(mesh.rest_mesh, blocks_proxy(mesh.part) ? MeshRole::blocking : MeshRole::sensing,
-                               std::string(airway::part_label(mesh.part)));
+    const MeshRole role = blocks_proxy(mesh.part) ? MeshRole::blocking : MeshRole::sensing;
+    std::string name(airway::part_label(mesh.part));
+    const std::optional<airway::SweptSpheres> tube =
+        settings_.capsule_bones && mesh.rigid_frame >= 0 ? scene.anatomy.swept_spheres(mesh.part) : std::nullopt;
+    const std::int32_t id = tube ? layer_.add_static_capsules(tube->polyline_m, tube->radius_m, role, std::move(name),
+                                                              static_cast<std::int32_t>(mesh.part))
+                                 : layer_.add_static_mesh(mesh.rest_mesh, role, std::move(name));
     part_mesh_[static_cast<std::size_t>(mesh.part)] = id;
     scene_mesh_of_layer_mesh_.push_back(static_cast<std::int32_t>(m));
   }

@@ -66,12 +66,15 @@ struct OperatorScene {
   double head_rate_rad_per_s = 0.35, jaw_rate_rad_per_s = 0.35;  // hand-controller rate control (interaction)
   bool saliva = false;
   /// The blade's capsules (proximal and distal blade, not the handle) in the laryngoscope frame, axis on local x, and
-  /// the radius of the gum ridge about upper_gum_m: where the shaft meets the gums when the operator levers on them.
+  /// the gum ridge: a sphere of upper_gum_radius_m swept along upper_gum_arch_m (the procedural gums, placed at the
+  /// operator's head angle), or about upper_gum_m alone when a patient mesh replaced them. Where the shaft meets the
+  /// gums when the operator levers on them.
   struct Capsule {
     eti::geometry::Pose local_pose;
     double radius_m = 0.0, half_length_m = 0.0;
   };
   std::vector<Capsule> blade_capsules;
+  std::vector<Eigen::Vector3d> upper_gum_arch_m;
   double upper_gum_radius_m = 0.0;
   std::string scope_sensor = "scope_tracker", ett_sensor = "ett_tracker", hand_sensor = "hand_controller";
 };

@@ -8,11 +8,12 @@
 #include "eti/sim/state.hpp"
 
 namespace eti::sim {
-/// Revision of step()'s arithmetic: raised whenever a change alters any result bit of some model (an order of
-/// summation, a fit). Logs carry it inside their model fingerprint, so a log recorded by another revision is refused
-/// by replay verification with that reason instead of failing at its first frame. 10: session 10's cluster fits held
-/// by frames and its contact rows searched from the smaller class.
-inline constexpr std::uint64_t solver_revision = 10;
+/// Revision of the simulation's arithmetic (step() and the rigid layer whose proxy a recording feeds to it): raised
+/// whenever a change alters any result bit of some model (an order of summation, a fit, a contact). Logs carry it
+/// inside their model fingerprint, so a log recorded by another revision is refused by replay verification with that
+/// reason instead of failing at its first frame. 10: session 10's cluster fits held by frames and its contact rows
+/// searched from the smaller class. 11: the rigid layer's upper gums, mandible and neck as capsule chains.
+inline constexpr std::uint64_t solver_revision = 11;
 
 /// What the outside world sets for one frame.
 struct StepInputs {

@@ -10,6 +10,7 @@
 #include <Eigen/Core>
 #include <array>
 #include <memory>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -99,6 +100,13 @@ namespace detail {
 struct AnatomyLayout;  // the implicit solids (src/anatomy_layout.hpp)
 }
 
+/// A solid that is the union of a sphere swept along a polyline: a chain of capsules, whose surface the part's mesh
+/// only approximates.
+struct SweptSpheres {
+  std::vector<Eigen::Vector3d> polyline_m;
+  double radius_m = 0.0;
+};
+
 struct Anatomy {
   AnatomyParameters parameters;
   std::shared_ptr<const detail::AnatomyLayout> layout;
@@ -110,6 +118,9 @@ struct Anatomy {
   /// Signed distance of the lumen (mouth, pharynx, larynx, trachea, esophagus): negative inside the open airway.
   double lumen_signed_distance(const Eigen::Vector3d& point_m) const;
   const AnatomyPart& part(Part part) const { return parts[static_cast<std::size_t>(part)]; }
+  /// The exact solid of the procedural upper gums, mandible and neck (swept spheres, rest frame); nothing for other
+  /// parts or one a patient mesh replaced.
+  std::optional<SweptSpheres> swept_spheres(Part part) const;
 };
 
 /// A patient-specific surface in place of a procedural part: a mesh in the anatomy frame (metres), e.g. a

@@ -85,6 +85,12 @@ class RigidLayer {
 
   /// Adds a static mesh (world coordinates); returns its id. Labels follow MeshData::triangle_labels.
   std::int32_t add_static_mesh(const eti::geometry::MeshData& mesh, MeshRole role, std::string name);
+  /// Adds a static chain of capsules (world coordinates): a sphere of `radius_m` swept along `polyline_m`, one
+  /// capsule per segment, every one labelled `label`. It shares the meshes' ids, roles, poses, contacts (`triangle`
+  /// is then the segment) and ray casts; it only moves rigidly (update_static_mesh_vertices refuses it). Capsule
+  /// against capsule is one closed-form contact where a fine mesh of the same solid gives hundreds.
+  std::int32_t add_static_capsules(const std::vector<Eigen::Vector3d>& polyline_m, double radius_m, MeshRole role,
+                                   std::string name, std::int32_t label);
   /// New vertex positions for a mesh (same count and order, e.g. skinned from PBD clusters after a head, jaw or
   /// table move): refits its BVH in place. Throws eti::Error on a count mismatch or non-finite vertex.
   void update_static_mesh_vertices(std::int32_t mesh, std::span<const Eigen::Vector3d> vertices_m);

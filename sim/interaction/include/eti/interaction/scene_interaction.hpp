@@ -27,6 +27,12 @@ struct SceneInteractionSettings {
   /// last refit (a head, jaw or table move always does; the seed refits only then). Refitting a mesh's BVH costs
   /// ~100x skinning it, and between refits the sensing meshes lag the tissue by at most this distance. 0: every frame.
   double soft_refit_tolerance_m = 1e-3;
+  /// The bones that are swept spheres (procedural upper gums, mandible, neck) collide as their exact capsule chains
+  /// rather than their meshes. A mesh is a surface: a blade whose core got inside the 2.2-mm gums was held there by
+  /// the walls and never pushed out (the expert trial measured no gum force at all), and a blade on the gums met
+  /// ~290 of their 0.3-mm triangles per capsule and Bullet step (89 % of the rigid layer's narrowphase). false:
+  /// the meshes (for cross-checks).
+  bool capsule_bones = true;
 };
 
 Structure structure_of_part(eti::airway::Part part);
