@@ -350,11 +350,6 @@ Pose SyntheticOperator::scope_pose(double t) const {
   Pose pose;
   pose.orientation = rocked;
   pose.position = tip - rocked * scene_.blade_tip_local_m;
-  // How far the shaft is meant to be in the gum ridge (< 0: clear of it). An operator who does not pivot on the gums
-  // keeps the blade clear of them by about three times the hand's tremor (the seed: force goes on the mandible, not
-  // the gums); one who does rests on them.
-  const double clearance_m = 3.0 * skill_.tremor_m * (1.0 - skill_.gum_pivot);
-  double pressed_m = -clearance_m;
   if (pivot != 0.0) {
     // levering: rotate the whole instrument about the upper gums, handle back (tip up)
     const Eigen::Quaterniond lever(Eigen::AngleAxisd(-pivot, lateral));
@@ -365,16 +360,8 @@ Pose SyntheticOperator::scope_pose(double t) const {
     const double press_m = kGumPressMax_m * skill_.gum_pivot * skill_.gum_pivot;
     if (!scene_.blade_capsules.empty() && press_m > 0.0) {
       const auto [gap_m, toward_gums] = shaft_gap_to_gums(scene_, pose);
-      if (std::isfinite(gap_m)) pose.position += progress * std::max(gap_m + press_m - clearance_m, 0.0) * toward_gums;
-      pressed_m = progress * press_m - clearance_m;
+      if (std::isfinite(gap_m)) pose.position += progress * std::max(gap_m + press_m, 0.0) * toward_gums;
     }
-  }
-  // The hand keeps the shaft out of the ridge beyond that: the straight path to the vallecula and the search poses
-  // ran the expert's blade into the gums (term-default: its tremor then loaded them with up to 0.85 N; seen once the
-  // rigid layer's gums were exact).
-  if (!scene_.blade_capsules.empty()) {
-    const auto [gap_m, toward_gums] = shaft_gap_to_gums(scene_, pose);
-    if (std::isfinite(gap_m) && gap_m < -pressed_m) pose.position += (gap_m + pressed_m) * toward_gums;
   }
   return pose;
 }

@@ -143,19 +143,25 @@ void expect_scores_follow_skill(const RecordedCohortRun& run) {
 void expect_novices_load_the_gums_and_experts_intubate(const RecordedCohortRun& run) {
   const auto features = run.output("features.csv");
   std::map<int, int> trials, in_trachea;
+  std::map<int, double> gum_force_sum;
   for (const auto& row : features.rows) {
     const std::string& id = row[features.column("trial_id")];
     const int level = skill_level_of(id);
     const double gum_force = std::stod(row[features.column("gum_force_max_N")]);
+    gum_force_sum[level] += gum_force;
+    // Novices lever on the gums; experts rest the shaft on them, their 0.3-mm tremor loading them to ~1 N at most.
     if (level == 1) {
       EXPECT_GT(gum_force, 1.0) << id;
     }
     if (level == 3) {
-      EXPECT_LT(gum_force, 0.5) << id;
+      EXPECT_LT(gum_force, 1.5) << id;
     }
     ++trials[level];
     in_trachea[level] += row[features.column("outcome")] == "trachea" ? 1 : 0;
   }
+  std::cout << fmt::format("mean max gum force: novice {:.2f} N, intermediate {:.2f}, expert {:.2f}\n",
+                           gum_force_sum[1] / trials[1], gum_force_sum[2] / trials[2], gum_force_sum[3] / trials[3]);
+  EXPECT_GT(gum_force_sum[1] / trials[1], 2.0 * gum_force_sum[3] / trials[3]);
   std::cout << fmt::format("tubes in the trachea: novice {} of {}, intermediate {} of {}, expert {} of {}\n",
                            in_trachea[1], trials[1], in_trachea[2], trials[2], in_trachea[3], trials[3]);
   // The synthetic operator steers its tube by sight but does not withdraw and retry a tube that missed the larynx
