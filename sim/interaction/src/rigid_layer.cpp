@@ -137,6 +137,25 @@ struct RigidLayer::Impl {
   }
 
   void gather_contacts();
+  /// Puts a static mesh or capsule chain of `shape` into the world under the next id.
+  std::int32_t add_static_object(std::unique_ptr<StaticMesh> body, btCollisionShape* shape) {
+    body->object = std::make_unique<btCollisionObject>();
+    body->object->setCollisionShape(shape);
+    const auto id = static_cast<std::int32_t>(meshes.size());
+    body->object->setUserIndex(id);
+    int flags = btCollisionObject::CF_STATIC_OBJECT;
+    if (body->role == MeshRole::sensing) flags |= btCollisionObject::CF_NO_CONTACT_RESPONSE;
+    body->object->setCollisionFlags(flags);
+    // Sensing meshes take no part in the proxy's dynamics: mask 0 keeps them out of every broadphase pair, so
+    // Bullet's substeps never run their narrowphase (the big soft-tissue meshes around the blade cost most of the
+    // rigid layer); gather_contacts queries them once per step instead. Ray casts filter by user index and still
+    // see them.
+    const int mask =
+        body->role == MeshRole::sensing ? 0 : btBroadphaseProxy::AllFilter ^ btBroadphaseProxy::StaticFilter;
+    world->addCollisionObject(body->object.get(), btBroadphaseProxy::StaticFilter, mask);
+    meshes.push_back(std::move(body));
+    return id;
+  }
   void apply_coupling(const Pose& target, const Eigen::Vector3d& target_velocity,
                       const Eigen::Vector3d& target_angular_velocity);
 };
@@ -361,20 +380,8 @@ std::int32_t RigidLayer::add_static_mesh(const eti::geometry::MeshData& data, Me
   mesh->shape = std::make_unique<RefittableMeshShape>(mesh->mesh_interface.get(), true);
   mesh->shape->setMargin(0.0f);
   mesh->shape->setUserIndex(0);
-  mesh->object = std::make_unique<btCollisionObject>();
-  mesh->object->setCollisionShape(mesh->shape.get());
-  const std::int32_t id = static_cast<std::int32_t>(impl_->meshes.size());
-  mesh->object->setUserIndex(id);
-  int flags = btCollisionObject::CF_STATIC_OBJECT;
-  if (role == MeshRole::sensing) flags |= btCollisionObject::CF_NO_CONTACT_RESPONSE;
-  mesh->object->setCollisionFlags(flags);
-  // Sensing meshes take no part in the proxy's dynamics: mask 0 keeps them out of every broadphase pair, so Bullet's
-  // substeps never run their narrowphase (the big soft-tissue meshes around the blade cost most of the rigid layer);
-  // gather_contacts queries them once per step instead. Ray casts filter by user index and still see them.
-  const int mask = role == MeshRole::sensing ? 0 : btBroadphaseProxy::AllFilter ^ btBroadphaseProxy::StaticFilter;
-  impl_->world->addCollisionObject(mesh->object.get(), btBroadphaseProxy::StaticFilter, mask);
-  impl_->meshes.push_back(std::move(mesh));
-  return id;
+  btCollisionShape* shape = mesh->shape.get();
+  return impl_->add_static_object(std::move(mesh), shape);
 }
 
 std::int32_t RigidLayer::add_static_capsules(const std::vector<Eigen::Vector3d>& polyline_m, double radius_m,
@@ -402,17 +409,8 @@ std::int32_t RigidLayer::add_static_capsules(const std::vector<Eigen::Vector3d>&
     body->chain_capsules.push_back(std::move(capsule));
     body->labels.push_back(label);
   }
-  body->object = std::make_unique<btCollisionObject>();
-  body->object->setCollisionShape(body->chain.get());
-  const std::int32_t id = static_cast<std::int32_t>(impl_->meshes.size());
-  body->object->setUserIndex(id);
-  int flags = btCollisionObject::CF_STATIC_OBJECT;
-  if (role == MeshRole::sensing) flags |= btCollisionObject::CF_NO_CONTACT_RESPONSE;
-  body->object->setCollisionFlags(flags);
-  const int mask = role == MeshRole::sensing ? 0 : btBroadphaseProxy::AllFilter ^ btBroadphaseProxy::StaticFilter;
-  impl_->world->addCollisionObject(body->object.get(), btBroadphaseProxy::StaticFilter, mask);
-  impl_->meshes.push_back(std::move(body));
-  return id;
+  btCollisionShape* shape = body->chain.get();
+  return impl_->add_static_object(std::move(body), shape);
 }
 
 namespace {
