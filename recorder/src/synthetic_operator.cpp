@@ -56,8 +56,7 @@ constexpr double kTubeRetryPause_s = 0.5;
 std::pair<double, Eigen::Vector3d> shaft_gap_to_gums(const OperatorScene& scene, const Pose& scope) {
   double best_gap = std::numeric_limits<double>::infinity();
   Eigen::Vector3d best_direction = Eigen::Vector3d::UnitZ();
-  const std::vector<Eigen::Vector3d> middle_point{scene.landmarks.upper_gum_m, scene.landmarks.upper_gum_m};
-  const std::vector<Eigen::Vector3d>& arch = scene.upper_gum_arch_m.size() >= 2 ? scene.upper_gum_arch_m : middle_point;
+  const std::vector<Eigen::Vector3d>& arch = scene.upper_gum_arch_m;
   for (const OperatorScene::Capsule& capsule : scene.blade_capsules) {
     const Pose placed = scope * capsule.local_pose;
     const Eigen::Vector3d half_axis = capsule.half_length_m * placed.rotate(Eigen::Vector3d::UnitX());
@@ -212,6 +211,8 @@ OperatorScene make_operator_scene(const eti::airway::AirwayScene& scene, const O
     const Pose placed = state.frame_poses[f] * scene.rest_frame_poses[f].inverse();
     for (const Eigen::Vector3d& point : ridge->polyline_m) out.upper_gum_arch_m.push_back(placed.apply(point));
     out.upper_gum_radius_m = ridge->radius_m;
+  } else {
+    out.upper_gum_arch_m.assign(2, out.landmarks.upper_gum_m);  // a patient mesh's gums: the sphere about the middle
   }
   if (scene.description.laryngoscope) out.scope_sensor = scene.description.laryngoscope->sensor;
   if (scene.description.ett) out.ett_sensor = scene.description.ett->sensor;

@@ -11,6 +11,7 @@
 
 #include "capsule_mesh_algorithm.hpp"
 #include "eti/common/error.hpp"
+#include "eti/interaction/segment_triangle.hpp"
 
 namespace eti::interaction {
 namespace {
@@ -41,10 +42,9 @@ bool finite_pose(const Pose& pose) {
 // (within the segment's span) or either end sphere; nothing when it misses or starts inside.
 std::optional<double> ray_capsule_entry(const Eigen::Vector3d& origin, const Eigen::Vector3d& direction,
                                         const Eigen::Vector3d& a, const Eigen::Vector3d& b, double r) {
+  if (closest_segment_segment(origin, origin, a, b).distance_m < r) return std::nullopt;  // inside
   const Eigen::Vector3d ab = b - a, ao = origin - a;
   const double length_sq = ab.squaredNorm();
-  const double along = std::clamp(ao.dot(ab) / length_sq, 0.0, 1.0);
-  if ((origin - (a + along * ab)).squaredNorm() < r * r) return std::nullopt;  // inside
   std::optional<double> best;
   auto keep = [&](double t) {
     if (t >= 0.0 && (!best || t < *best)) best = t;
@@ -96,7 +96,11 @@ struct StaticMesh {
   std::vector<btScalar> vertices;  // x y z per vertex (Bullet reads them in place)
   std::vector<int> indices;
   std::vector<std::int32_t> labels;  // per triangle (per capsule of a chain)
-  // Declared in dependency order so they are destroyed object -> shape -> interface -> arrays.
+  // A capsule chain's polyline and radius in double (its own frame), for closed-form ray casts.
+  std::vector<Eigen::Vector3d> chain_polyline_m;
+  double chain_radius_m = 0.0;
+  // Declared in dependency order so they are destroyed object -> shape (or chain, then its capsules) -> interface
+  // -> arrays.
   std::unique_ptr<btTriangleIndexVertexArray> mesh_interface;
   std::unique_ptr<RefittableMeshShape> shape;  // a triangle mesh, or
   std::vector<std::unique_ptr<btCapsuleShapeX>> chain_capsules;
@@ -393,6 +397,8 @@ std::int32_t RigidLayer::add_static_capsules(const std::vector<Eigen::Vector3d>&
   body->name = std::move(name);
   body->role = role;
   body->chain = std::make_unique<btCompoundShape>();
+  body->chain_polyline_m = polyline_m;
+  body->chain_radius_m = radius_m;
   for (std::size_t k = 0; k + 1 < polyline_m.size(); ++k) {
     const Eigen::Vector3d& a = polyline_m[k];
     const Eigen::Vector3d& b = polyline_m[k + 1];
@@ -563,25 +569,19 @@ std::optional<RigidRayHit> RigidLayer::ray_cast(const Eigen::Vector3d& origin_m,
   for (std::size_t id = 0; id < impl_->meshes.size(); ++id) {
     const StaticMesh& chain = *impl_->meshes[id];
     if (!chain.chain || (mesh_filter >= 0 && static_cast<std::size_t>(mesh_filter) != id)) continue;
-    const btTransform& placed = chain.object->getWorldTransform();
-    for (int k = 0; k < chain.chain->getNumChildShapes(); ++k) {
-      const auto& capsule = static_cast<const btCapsuleShapeX&>(*chain.chain->getChildShape(k));
-      const btTransform segment = placed * chain.chain->getChildTransform(k);
-      const Eigen::Vector3d half_axis = to_eigen(segment.getBasis() * btVector3(capsule.getHalfHeight(), 0, 0));
-      const Eigen::Vector3d centre = to_eigen(segment.getOrigin());
-      const double radius_m = capsule.getRadius();
-      const std::optional<double> t =
-          ray_capsule_entry(origin_m, unit_direction, centre - half_axis, centre + half_axis, radius_m);
+    const Pose placed = to_pose(chain.object->getWorldTransform());
+    for (std::size_t k = 0; k + 1 < chain.chain_polyline_m.size(); ++k) {
+      const Eigen::Vector3d a = placed.apply(chain.chain_polyline_m[k]);
+      const Eigen::Vector3d b = placed.apply(chain.chain_polyline_m[k + 1]);
+      const std::optional<double> t = ray_capsule_entry(origin_m, unit_direction, a, b, chain.chain_radius_m);
       if (!t || *t > max_distance_m || (nearest && *t >= nearest->distance_m)) continue;
       RigidRayHit hit;
       hit.mesh = static_cast<std::int32_t>(id);
-      hit.triangle = k;
-      hit.label = chain.labels[static_cast<std::size_t>(k)];
+      hit.triangle = static_cast<std::int32_t>(k);
+      hit.label = chain.labels[k];
       hit.distance_m = *t;
       hit.point_m = origin_m + *t * unit_direction;
-      const Eigen::Vector3d a = centre - half_axis, ab = 2.0 * half_axis;
-      const double along = std::clamp((hit.point_m - a).dot(ab) / ab.squaredNorm(), 0.0, 1.0);
-      hit.normal = (hit.point_m - (a + along * ab)).normalized();
+      hit.normal = (hit.point_m - closest_segment_segment(hit.point_m, hit.point_m, a, b).on_second).normalized();
       nearest = hit;
     }
   }

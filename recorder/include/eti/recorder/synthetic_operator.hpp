@@ -67,8 +67,8 @@ struct OperatorScene {
   bool saliva = false;
   /// The blade's capsules (proximal and distal blade, not the handle) in the laryngoscope frame, axis on local x, and
   /// the gum ridge: a sphere of upper_gum_radius_m swept along upper_gum_arch_m (the procedural gums, placed at the
-  /// operator's head angle), or about upper_gum_m alone when a patient mesh replaced them. Where the shaft meets the
-  /// gums when the operator levers on them.
+  /// operator's head angle; when a patient mesh replaced them, the arch is upper_gum_m twice: a sphere about it). Where
+  /// the shaft meets the gums when the operator levers on them.
   struct Capsule {
     eti::geometry::Pose local_pose;
     double radius_m = 0.0, half_length_m = 0.0;

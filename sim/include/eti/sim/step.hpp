@@ -12,8 +12,9 @@ namespace eti::sim {
 /// whenever a change alters any result bit of some model (an order of summation, a fit, a contact). Logs carry it
 /// inside their model fingerprint, so a log recorded by another revision is refused by replay verification with that
 /// reason instead of failing at its first frame. 10: session 10's cluster fits held by frames and its contact rows
-/// searched from the smaller class. 11: the rigid layer's upper gums, mandible and neck as capsule chains.
-inline constexpr std::uint64_t solver_revision = 11;
+/// searched from the smaller class. 11: the rigid layer's upper gums, mandible and neck as capsule chains. 12: ray
+/// casts against those chains in double (sight-line hits move by up to 4e-9 m).
+inline constexpr std::uint64_t solver_revision = 12;
 
 /// What the outside world sets for one frame.
 struct StepInputs {
