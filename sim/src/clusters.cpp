@@ -224,6 +224,7 @@ PhaseFailure project_clusters(SubstepContext& ctx, bool first_iteration) {
         // compliance 0 this is the PBD alpha = 1 blend).
         const double alpha_tilde = set.compliance[c] * inverse_h2;
         Eigen::Vector3d& lambda = ws.cluster_lambdas[slot];
+        if (first_iteration) lambda.setZero();  // each substep starts from zero (here, not in a pass of its own)
         const Eigen::Vector3d d_lambda = ((goal - p[i]) - alpha_tilde * lambda) / (shares * w[i] + alpha_tilde);
         lambda += d_lambda;
         correction += (shares * w[i]) * d_lambda;

@@ -97,7 +97,7 @@ void refresh_particle_lists(const Model& model, const State& state, Workspace& w
       if (collides || (model.fluid && (model.phases[i].flags & phase_flags::fluid)))
         ws.hashed_particles.push_back(static_cast<std::int32_t>(i));
     }
-    ws.deltas.resize(ws.colliding_particles.size());
+    ws.touching_rows.clear();  // until the next search
     plan_contact_search(model, ws);
   }
   if (model.fluid) {

@@ -77,6 +77,10 @@ void join_contact_rows(const Model& model, Workspace& ws, std::size_t max_kept) 
       if (other_row >= 0 && mirrored(i, j)) append(other_row, i);
     }
   }
+  ws.touching_rows.clear();
+  for (std::size_t r = 0; r < row_count; ++r)
+    if (rows.offsets[r + 1] > rows.offsets[r]) ws.touching_rows.push_back(static_cast<std::int32_t>(r));
+  ws.deltas.resize(ws.touching_rows.size());
 }
 }  // namespace
 
@@ -142,9 +146,10 @@ void project_particle_contacts(SubstepContext& ctx) {
   const double contact = 2.0 * model.settings.particle_radius_m;
   const double friction = model.settings.particle_friction;
   const double omega = model.settings.collision_relaxation;
-  const auto rows = static_cast<std::int64_t>(ws.colliding_particles.size());
-  parallel_for(rows, ctx.threads, [&](std::int64_t r) {
-    const auto row = static_cast<std::size_t>(r);
+  // Rows without neighbours would add a zero.
+  const auto rows = static_cast<std::int64_t>(ws.touching_rows.size());
+  parallel_for(rows, ctx.threads, [&](std::int64_t t) {
+    const auto row = static_cast<std::size_t>(ws.touching_rows[static_cast<std::size_t>(t)]);
     const auto i = static_cast<std::size_t>(ws.colliding_particles[row]);
     Eigen::Vector3d sum = Eigen::Vector3d::Zero();
     int count = 0;
@@ -170,11 +175,13 @@ void project_particle_contacts(SubstepContext& ctx) {
         ++count;
       }
     }
-    ws.deltas[row] = count > 0 ? Eigen::Vector3d((omega / count) * sum) : Eigen::Vector3d::Zero();
+    ws.deltas[static_cast<std::size_t>(t)] =
+        count > 0 ? Eigen::Vector3d((omega / count) * sum) : Eigen::Vector3d::Zero();
   });
-  parallel_for(rows, ctx.threads, [&](std::int64_t r) {
-    const auto row = static_cast<std::size_t>(r);
-    p[static_cast<std::size_t>(ws.colliding_particles[row])] += ws.deltas[row];
+  parallel_for(rows, ctx.threads, [&](std::int64_t t) {
+    const auto touching = static_cast<std::size_t>(t);
+    p[static_cast<std::size_t>(ws.colliding_particles[static_cast<std::size_t>(ws.touching_rows[touching])])] +=
+        ws.deltas[touching];
   });
 }
 }  // namespace eti::sim::detail

@@ -87,51 +87,58 @@ void detect_shape_contacts(SubstepContext& ctx) {
   const auto& w = model.inverse_masses_per_kg;
   const double radius = model.settings.particle_radius_m;
   const auto capacity = static_cast<std::size_t>(model.settings.max_shape_contacts_per_particle);
-  parallel_for(static_cast<std::int64_t>(model.particle_count()), ctx.threads, [&](std::int64_t index) {
-    const auto i = static_cast<std::size_t>(index);
-    std::size_t count = 0;
-    ShapeContactSlot* slots = &ws.contact_slots[i * capacity];
-    const std::uint32_t channels = model.phases[i].channels;
-    if (w[i] > 0.0 && channels != 0 && ctx.state.particle_active[i]) {
-      // Cheap rejection first (most particles, most substeps): a relative path is at most the particle's own motion
-      // plus the most any point of the shape's box moved.
-      const double own_motion = (p[i] - x[i]).norm();
-      const bool may_sweep = own_motion + ws.largest_shape_motion_m > radius;
-      for (std::size_t s = 0; s < model.shapes.size(); ++s) {
-        const Shape& shape = model.shapes[s];
-        if ((shape.material.channels & channels) == 0) continue;
-        // The path's entry wins over the closest point at the predicted position, which may lie past a thin shape.
-        std::optional<ShapeContactSlot> found =
-            may_sweep && shape.material.swept && own_motion + ws.shape_motion_bounds_m[s] > radius
-                ? swept_contact(shape, ws.shape_begin_poses[s], ws.shape_end_poses[s], ws.shape_boxes[s], x[i], p[i],
-                                radius)
-                : std::nullopt;
-        if (!found && ws.shape_boxes[s].contains(p[i])) {
-          const double reach = radius + shape.material.margin_m;
-          const auto surface = eti::geometry::closest_surface(shape.geometry, ws.shape_end_poses[s], p[i], reach);
-          if (surface && surface->signed_distance_m < reach && surface->normal.allFinite()) {
-            found.emplace();
-            found->point = surface->point;
-            found->normal = surface->normal;
-            found->depth_m = radius - surface->signed_distance_m;
+  // Dealt in runs: the costly lookups (the tongue's, the tube's) are a few blocks of the particle range, which
+  // static halves split unequally (detection 2.0 -> 1.5 ms/frame on term-default at 2 threads).
+  parallel_for_interleaved(
+      static_cast<std::int64_t>(model.particle_count()), ctx.threads, 256, [&](std::int64_t index) {
+        const auto i = static_cast<std::size_t>(index);
+        std::size_t count = 0;
+        ShapeContactSlot* slots = &ws.contact_slots[i * capacity];
+        const std::uint32_t channels = model.phases[i].channels;
+        if (w[i] > 0.0 && channels != 0 && ctx.state.particle_active[i]) {
+          // Cheap rejection first (most particles, most substeps): a relative path is at most the particle's own motion
+          // plus the most any point of the shape's box moved.
+          const double own_motion = (p[i] - x[i]).norm();
+          const bool may_sweep = own_motion + ws.largest_shape_motion_m > radius;
+          for (std::size_t s = 0; s < model.shapes.size(); ++s) {
+            const Shape& shape = model.shapes[s];
+            if ((shape.material.channels & channels) == 0) continue;
+            // The path's entry wins over the closest point at the predicted position, which may lie past a thin shape.
+            std::optional<ShapeContactSlot> found =
+                may_sweep && shape.material.swept && own_motion + ws.shape_motion_bounds_m[s] > radius
+                    ? swept_contact(shape, ws.shape_begin_poses[s], ws.shape_end_poses[s], ws.shape_boxes[s], x[i],
+                                    p[i], radius)
+                    : std::nullopt;
+            if (!found && ws.shape_boxes[s].contains(p[i])) {
+              const double reach = radius + shape.material.margin_m;
+              const auto surface = eti::geometry::closest_surface(shape.geometry, ws.shape_end_poses[s], p[i], reach);
+              if (surface && surface->signed_distance_m < reach && surface->normal.allFinite()) {
+                found.emplace();
+                found->point = surface->point;
+                found->normal = surface->normal;
+                found->depth_m = radius - surface->signed_distance_m;
+              }
+            }
+            if (!found) continue;
+            ShapeContactSlot& contact = *found;
+            contact.shape = static_cast<std::int32_t>(s);
+            contact.shape_displacement =
+                contact.point - ws.shape_begin_poses[s].apply(ws.shape_end_poses[s].inverse_apply(contact.point));
+            if (count < capacity) {
+              slots[count++] = contact;
+            } else {  // keep the deepest contacts
+              ShapeContactSlot* shallowest = std::min_element(
+                  slots, slots + capacity, [](const auto& a, const auto& b) { return a.depth_m < b.depth_m; });
+              if (shallowest->depth_m < contact.depth_m) *shallowest = contact;
+            }
           }
         }
-        if (!found) continue;
-        ShapeContactSlot& contact = *found;
-        contact.shape = static_cast<std::int32_t>(s);
-        contact.shape_displacement =
-            contact.point - ws.shape_begin_poses[s].apply(ws.shape_end_poses[s].inverse_apply(contact.point));
-        if (count < capacity) {
-          slots[count++] = contact;
-        } else {  // keep the deepest contacts
-          ShapeContactSlot* shallowest = std::min_element(
-              slots, slots + capacity, [](const auto& a, const auto& b) { return a.depth_m < b.depth_m; });
-          if (shallowest->depth_m < contact.depth_m) *shallowest = contact;
-        }
-      }
-    }
-    ws.contact_counts[i] = static_cast<std::uint8_t>(count);
-  });
+        ws.contact_counts[i] = static_cast<std::uint8_t>(count);
+      });
+  // The projections visit only these (a few hundred of the ETI scene's 15,000 particles).
+  ws.contacted_particles.clear();
+  for (std::size_t i = 0; i < ws.contact_counts.size(); ++i)
+    if (ws.contact_counts[i] != 0) ws.contacted_particles.push_back(static_cast<std::int32_t>(i));
 }
 
 void project_shape_contacts(SubstepContext& ctx) {
@@ -141,8 +148,8 @@ void project_shape_contacts(SubstepContext& ctx) {
   const auto& x = ctx.state.positions_m;
   const double radius = model.settings.particle_radius_m;
   const auto capacity = static_cast<std::size_t>(model.settings.max_shape_contacts_per_particle);
-  parallel_for(static_cast<std::int64_t>(model.particle_count()), ctx.threads, [&](std::int64_t index) {
-    const auto i = static_cast<std::size_t>(index);
+  parallel_for(static_cast<std::int64_t>(ws.contacted_particles.size()), ctx.threads, [&](std::int64_t index) {
+    const auto i = static_cast<std::size_t>(ws.contacted_particles[static_cast<std::size_t>(index)]);
     for (std::size_t k = 0; k < ws.contact_counts[i]; ++k) {
       ShapeContactSlot& contact = ws.contact_slots[i * capacity + k];
       const double c = contact.normal.dot(p[i] - contact.point) - radius;

@@ -78,6 +78,7 @@ void prepare(const Model& model, Workspace& ws) {
   if (!model.clusters.empty()) {
     ws.cluster_goal_frames.resize(model.clusters.size());
     ws.cluster_status.resize(model.clusters.size());
+    if (!model.clusters.compliance.empty()) ws.cluster_lambdas.resize(model.clusters.members.size());
     for (std::size_t i = 0; i < n; ++i)
       if (model.clusters.particle_offsets[i + 1] > model.clusters.particle_offsets[i] &&
           model.inverse_masses_per_kg[i] > 0.0)
@@ -176,8 +177,6 @@ SolverStatus step(const Model& model, State& state, const StepInputs& inputs, co
           fmt::format("particle {} predicted a non-finite position in frame {} substep {}", wild, state.frame, s));
     reset_lambdas(state);
     detail::reset_gauss_seidel_lambdas(ws);
-    if (!model.clusters.compliance.empty())
-      ws.cluster_lambdas.assign(model.clusters.members.size(), Eigen::Vector3d::Zero());
 
     if (!model.shapes.empty()) {
       detail::update_shape_poses(ctx);

@@ -51,6 +51,7 @@ struct Workspace {
   double largest_shape_motion_m = 0.0;          // the largest of them
   std::vector<ShapeContactSlot> contact_slots;  // max_shape_contacts_per_particle per particle
   std::vector<std::uint8_t> contact_counts;
+  std::vector<std::int32_t> contacted_particles;  // those with a shape contact this substep, ascending
 
   // Particle neighbours (only with particle collisions or fluid).
   std::vector<std::int32_t> hashed_particles;     // active particles in some hash below (the union)
@@ -70,7 +71,10 @@ struct Workspace {
   std::vector<std::int32_t> contact_row_of_particle;  // row in colliding_particles, or -1
   std::vector<std::int32_t> own_counts, mirrored_counts, row_fill;  // scratch for joining the two
   NeighbourLists fluid_neighbours;                                  // one row per fluid particle
-  std::vector<Eigen::Vector3d> deltas;
+  /// Contact rows with at least one neighbour this substep, ascending: a few hundred of the scene's 7,000 rows, and
+  /// the only ones a projection can move.
+  std::vector<std::int32_t> touching_rows;
+  std::vector<Eigen::Vector3d> deltas;  // per touching row
 
   // Clusters (only with clusters).
   std::vector<ClusterGoalFrame> cluster_goal_frames;
@@ -82,7 +86,8 @@ struct Workspace {
   /// numbered together, are in more clusters each).
   std::vector<std::int64_t> blend_splits;
   int blend_split_threads = 0;
-  std::vector<Eigen::Vector3d> cluster_lambdas;  // XPBD clusters: per membership slot, reset each substep
+  std::vector<Eigen::Vector3d>
+      cluster_lambdas;  // XPBD clusters: per membership slot, zeroed by each substep's first blend
 
   // Fluid (only with fluid).
   std::vector<double> fluid_densities;

@@ -81,6 +81,40 @@ TEST(SdfGrid, OutsideTheGridTheValueGrowsWithDistanceToTheBox) {
   EXPECT_NEAR(grid.value(Vector3(1 + 1e-9, 0.3, 0.2)), grid.value(Vector3(1 - 1e-9, 0.3, 0.2)), 1e-8);
 }
 
+TEST(SdfGrid, TheLowerBoundIsNeverAboveTheValueAndWithinACellOfIt) {
+  // A sphere's distance is 1-Lipschitz, so inside the grid the least corner of a point's cell is at most a cell
+  // diagonal (sqrt(3) h) below the interpolated value; outside, the distance to the box comes on top.
+  const double spacing = 0.05;
+  const Vector3 origin = Vector3::Constant(-0.6);
+  const Eigen::Vector3i counts(25, 23, 21);  // unequal: a transposed index would read another cell
+  const SignedDistanceGrid grid(origin, spacing, counts,
+                                sample(origin, spacing, counts, [](const Vector3& p) { return p.norm() - 0.37; }));
+  testing::Random random(44);
+  double widest_gap_inside = 0.0;
+  int outside = 0;
+  for (int s = 0; s < 20000; ++s) {
+    const Vector3 p = random.in_cube(1.2);
+    const double value = grid.value(p);
+    const double bound = grid.lower_bound(p);
+    ASSERT_LE(bound, value) << "at " << p.transpose();
+    if (grid.bounds().contains(p)) {
+      widest_gap_inside = std::max(widest_gap_inside, value - bound);
+    } else {
+      ++outside;
+      const Vector3 clamped = p.cwiseMax(grid.bounds().min).cwiseMin(grid.bounds().max);
+      EXPECT_LE(value - bound, std::sqrt(3.0) * spacing + (p - clamped).norm() + 1e-6);
+    }
+  }
+  EXPECT_GT(outside, 5000);
+  EXPECT_LE(widest_gap_inside, std::sqrt(3.0) * spacing + 1e-6);
+  EXPECT_GT(widest_gap_inside, spacing);  // a bound, not the value
+  // At the nodes the value is the node's own (not a float): the float bound is still below it.
+  for (int k = 0; k < counts.z(); ++k)
+    for (int j = 0; j < counts.y(); ++j)
+      for (int i = 0; i < counts.x(); ++i)
+        ASSERT_LE(grid.lower_bound(origin + spacing * Vector3(i, j, k)), grid.node_value(i, j, k));
+}
+
 TEST(SdfGrid, RejectsBadInput) {
   EXPECT_THROW(SignedDistanceGrid(Vector3::Zero(), 0.1, Eigen::Vector3i(2, 2, 2), std::vector<double>(7)), Error);
   EXPECT_THROW(SignedDistanceGrid(Vector3::Zero(), 0.0, Eigen::Vector3i(2, 2, 2), std::vector<double>(8)), Error);

@@ -102,6 +102,7 @@ std::optional<SurfacePoint> closest_mesh(const TriangleMesh& mesh, const Vector3
 }
 
 std::optional<SurfacePoint> closest_grid(const SignedDistanceGrid& grid, const Vector3& p, double max_distance) {
+  if (grid.lower_bound(p) > max_distance) return std::nullopt;  // the same answer, without the eight corners
   Vector3 gradient;
   const double distance = grid.value_and_gradient(p, gradient);
   if (distance > max_distance) return std::nullopt;

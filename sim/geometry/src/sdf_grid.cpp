@@ -29,17 +29,48 @@ SignedDistanceGrid::SignedDistanceGrid(const Eigen::Vector3d& origin_m, double s
     if (!std::isfinite(values_m_[i])) throw Error("sdf grid: value " + std::to_string(i) + " is not finite");
   bounds_.min = origin_m_;
   bounds_.max = origin_m_ + spacing_m_ * (node_counts_ - Eigen::Vector3i::Ones()).cast<double>();
+  const Eigen::Vector3i cells = node_counts_ - Eigen::Vector3i::Ones();
+  cell_minima_m_.resize(static_cast<std::size_t>(cells.x()) * static_cast<std::size_t>(cells.y()) *
+                        static_cast<std::size_t>(cells.z()));
+  std::size_t cell = 0;
+  for (int k = 0; k < cells.z(); ++k)
+    for (int j = 0; j < cells.y(); ++j)
+      for (int i = 0; i < cells.x(); ++i) {
+        double least = std::numeric_limits<double>::infinity();
+        for (int corner = 0; corner < 8; ++corner)
+          least = std::min(least, node_value(i + (corner & 1), j + ((corner >> 1) & 1), k + ((corner >> 2) & 1)));
+        // The interpolation's rounding can land a few ulps below its least corner: allow far more than that.
+        least -= 1e-12 + 1e-9 * std::abs(least);
+        const auto rounded = static_cast<float>(least);
+        cell_minima_m_[cell++] = static_cast<double>(rounded) > least
+                                     ? std::nextafter(rounded, -std::numeric_limits<float>::infinity())
+                                     : rounded;
+      }
 }
 
-double SignedDistanceGrid::trilinear(const Eigen::Vector3d& inside_point, Eigen::Vector3d* gradient) const {
+void SignedDistanceGrid::locate(const Eigen::Vector3d& inside_point, int base[3], double fraction[3]) const {
   const Eigen::Vector3d cell = (inside_point - origin_m_) / spacing_m_;
-  int base[3];
-  double fraction[3];
   for (int axis = 0; axis < 3; ++axis) {
     const int last_cell = node_counts_[axis] - 2;
     base[axis] = std::clamp(static_cast<int>(std::floor(cell[axis])), 0, last_cell);
     fraction[axis] = std::clamp(cell[axis] - base[axis], 0.0, 1.0);
   }
+}
+
+double SignedDistanceGrid::lower_bound(const Eigen::Vector3d& local_point) const {
+  int base[3];
+  double fraction[3];
+  locate(local_point.cwiseMax(bounds_.min).cwiseMin(bounds_.max), base, fraction);
+  const auto cells_x = static_cast<std::size_t>(node_counts_.x() - 1);
+  const auto cells_y = static_cast<std::size_t>(node_counts_.y() - 1);
+  return cell_minima_m_[static_cast<std::size_t>(base[0]) +
+                        cells_x * (static_cast<std::size_t>(base[1]) + cells_y * static_cast<std::size_t>(base[2]))];
+}
+
+double SignedDistanceGrid::trilinear(const Eigen::Vector3d& inside_point, Eigen::Vector3d* gradient) const {
+  int base[3];
+  double fraction[3];
+  locate(inside_point, base, fraction);
   double corner[2][2][2];
   for (int dz = 0; dz < 2; ++dz)
     for (int dy = 0; dy < 2; ++dy)

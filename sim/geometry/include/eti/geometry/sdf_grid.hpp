@@ -30,6 +30,10 @@ class SignedDistanceGrid {
   double value(const Eigen::Vector3d& local_point) const;
   /// Value and the gradient of the same function (exact derivative of the trilinear interpolant inside the grid).
   double value_and_gradient(const Eigen::Vector3d& local_point, Eigen::Vector3d& gradient) const;
+  /// A number never above value(local_point), from one read: the least corner of the cell the point (clamped to the
+  /// grid) falls in, since a trilinear value is a convex combination of its cell's corners and the distance to the
+  /// box is never negative. It lets a caller that only wants points within a distance skip the far ones (most).
+  double lower_bound(const Eigen::Vector3d& local_point) const;
 
  private:
   std::size_t index(int i, int j, int k) const {
@@ -37,12 +41,18 @@ class SignedDistanceGrid {
            static_cast<std::size_t>(node_counts_.x()) *
                (static_cast<std::size_t>(j) + static_cast<std::size_t>(node_counts_.y()) * static_cast<std::size_t>(k));
   }
+  /// The cell (its lowest node) whose corners trilinear() interpolates at a point inside the grid box, and the
+  /// point's fractions across it.
+  void locate(const Eigen::Vector3d& inside_point, int base[3], double fraction[3]) const;
   double trilinear(const Eigen::Vector3d& inside_point, Eigen::Vector3d* gradient) const;
 
   Eigen::Vector3d origin_m_;
   double spacing_m_;
   Eigen::Vector3i node_counts_;
   std::vector<double> values_m_;
+  /// Per cell (x fastest, (nx-1)(ny-1)(nz-1) entries): its least corner value less a rounding allowance, in float
+  /// rounded down (half the bytes of a node per cell, so the skip costs one read in a smaller array).
+  std::vector<float> cell_minima_m_;
   Aabb bounds_;
 };
 
