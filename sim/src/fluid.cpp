@@ -48,6 +48,10 @@ Eigen::Vector3d pair_gradient(const Kernels& kernels, const Eigen::Vector3d& del
   return (sign * kernels.spiky_scale * kernels.h2 / direction.norm()) * direction;
 }
 
+/// What a fluid row (a sweep over its 20-40 neighbours) costs in units of a cheap per-particle loop item
+/// (Parallelism::heavier): the ETI scene's few hundred saliva rows ran on one thread.
+constexpr std::int64_t kFluidRowWeight = 8;
+
 template <class Visit>
 void for_each_fluid_neighbour(const Workspace& ws, std::size_t row, Visit&& visit) {
   for (auto k = static_cast<std::size_t>(ws.fluid_neighbours.offsets[row]);
@@ -85,9 +89,10 @@ void project_fluid_density(SubstepContext& ctx) {
   const int integer_n = fluid.tensile_n == 4.0 ? 4 : 0;  // the usual n = 4 without std::pow in the inner loop
   const auto& offsets = ws.fluid_neighbours.offsets;
   const auto& neighbours = ws.fluid_neighbours.indices;
+  const Parallelism row_sweeps = ctx.threads.heavier(kFluidRowWeight);
   // Pass 1 (one sweep over each row's neighbours): density, lambda, and per pair the spiky gradient and the tensile
   // term, kept for pass 2 (the positions do not change between the passes: Jacobi).
-  parallel_for(rows, ctx.threads, [&](std::int64_t r) {
+  parallel_for(rows, row_sweeps, [&](std::int64_t r) {
     const auto row = static_cast<std::size_t>(r);
     const auto i = static_cast<std::size_t>(ws.fluid_rows[row]);
     double sum = kernels.poly6(0.0);
@@ -123,7 +128,7 @@ void project_fluid_density(SubstepContext& ctx) {
     ws.fluid_lambdas[row] = -c / (sum_sq + epsilon);
   });
   // Pass 2: corrections from the cached pair terms (no square roots, no kernels).
-  parallel_for(rows, ctx.threads, [&](std::int64_t r) {
+  parallel_for(rows, row_sweeps, [&](std::int64_t r) {
     const auto row = static_cast<std::size_t>(r);
     const double lambda_i = ws.fluid_lambdas[row];
     Eigen::Vector3d correction = Eigen::Vector3d::Zero();
@@ -149,15 +154,16 @@ void apply_fluid_velocity_effects(SubstepContext& ctx) {
   const Kernels kernels(fluid.kernel_radius_m);
   const auto rows = static_cast<std::int64_t>(ws.fluid_rows.size());
   const double mass = model.masses_kg[static_cast<std::size_t>(model.fluid_particles.front())];
+  const Parallelism row_sweeps = ctx.threads.heavier(kFluidRowWeight);
   // Densities at the committed positions weight each neighbour by its volume m / rho_j.
-  parallel_for(rows, ctx.threads, [&](std::int64_t r) {
+  parallel_for(rows, row_sweeps, [&](std::int64_t r) {
     ws.fluid_densities[static_cast<std::size_t>(r)] = density_at(model, ws, kernels, x, static_cast<std::size_t>(r));
   });
   auto density_of = [&](std::size_t j) {
     return ws.fluid_densities[static_cast<std::size_t>(ws.fluid_row_of_particle[j])];
   };
   if (fluid.vorticity_epsilon > 0.0) {
-    parallel_for(rows, ctx.threads, [&](std::int64_t r) {
+    parallel_for(rows, row_sweeps, [&](std::int64_t r) {
       const auto row = static_cast<std::size_t>(r);
       const auto i = static_cast<std::size_t>(ws.fluid_rows[row]);
       Eigen::Vector3d omega = Eigen::Vector3d::Zero();
@@ -169,7 +175,7 @@ void apply_fluid_velocity_effects(SubstepContext& ctx) {
       ws.fluid_vorticities[row] = omega;
     });
   }
-  parallel_for(rows, ctx.threads, [&](std::int64_t r) {
+  parallel_for(rows, row_sweeps, [&](std::int64_t r) {
     const auto row = static_cast<std::size_t>(r);
     const auto i = static_cast<std::size_t>(ws.fluid_rows[row]);
     Eigen::Vector3d viscous = Eigen::Vector3d::Zero();

@@ -124,7 +124,9 @@ void find_particle_neighbours(SubstepContext& ctx) {
   if (model.fluid) {
     // The fluid's own hash over the active fluid particles, with the cell size (and so the row order) it always had.
     ws.hash.build(ws.fluid_rows, p, std::max(contact_reach, fluid_reach), ctx.threads);
-    build_neighbour_lists(ws.hash, ws.fluid_rows, p, fluid_reach, ctx.threads,
+    // A row's search (27 cells, a few dozen candidates) weighs like 8 cheap items: the scene's few hundred saliva
+    // rows go parallel too.
+    build_neighbour_lists(ws.hash, ws.fluid_rows, p, fluid_reach, ctx.threads.heavier(8),
                           static_cast<std::size_t>(model.settings.max_fluid_neighbours), ws.fluid_neighbours);
     const std::size_t pairs = ws.fluid_neighbours.indices.size();
     ws.fluid_neighbour_rows.resize(pairs);
