@@ -216,14 +216,13 @@ PhaseFailure project_clusters(SubstepContext& ctx, bool first_iteration) {
     }
     Eigen::Vector3d correction = Eigen::Vector3d::Zero();
     for (std::size_t s = begin; s < end; ++s) {
-      const auto slot = static_cast<std::size_t>(set.particle_slots[s]);
-      const auto c = static_cast<std::size_t>(set.member_clusters[slot]);
-      const Eigen::Vector3d goal = ws.cluster_goal_frames[c].goal(set.member_rest_offsets_m[slot]);
+      const auto c = static_cast<std::size_t>(ws.blend_clusters[s]);
+      const Eigen::Vector3d goal = ws.cluster_goal_frames[c].goal(ws.blend_rest_offsets_m[s]);
       if (compliant && set.compliance[c] >= 0.0) {
         // Zero-length XPBD spring to the goal; the particle's mass is split over its `shares` clusters (so with
         // compliance 0 this is the PBD alpha = 1 blend).
         const double alpha_tilde = set.compliance[c] * inverse_h2;
-        Eigen::Vector3d& lambda = ws.cluster_lambdas[slot];
+        Eigen::Vector3d& lambda = ws.cluster_lambdas[s];
         if (first_iteration) lambda.setZero();  // each substep starts from zero (here, not in a pass of its own)
         const Eigen::Vector3d d_lambda = ((goal - p[i]) - alpha_tilde * lambda) / (shares * w[i] + alpha_tilde);
         lambda += d_lambda;

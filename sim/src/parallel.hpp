@@ -73,6 +73,19 @@ void parallel_for_ranges(const std::vector<std::int64_t>& splits, const Parallel
       body(i);
 }
 
+/// Items that are each a whole job for one thread (`body(i)` runs on a single thread, with whatever it computes
+/// inside serial), dealt as threads come free: for a few unequal, independent jobs, e.g. building several hashes.
+/// Give them in descending cost so the largest start first.
+template <class Body>
+void parallel_jobs(std::int64_t count, const Parallelism& threads, Body&& body) {
+  if (threads.threads <= 1 || count <= 1) {
+    for (std::int64_t i = 0; i < count; ++i) body(i);
+    return;
+  }
+#pragma omp parallel for schedule(dynamic, 1) num_threads(threads.threads)
+  for (std::int64_t i = 0; i < count; ++i) body(i);
+}
+
 /// Smallest index for which `failed(i)` is true, or -1. Integer min is exact, so the answer is schedule-free.
 template <class Predicate>
 std::int64_t parallel_first_failure(std::int64_t count, const Parallelism& threads, Predicate&& failed) {

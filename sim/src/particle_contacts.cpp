@@ -82,6 +82,35 @@ void join_contact_rows(const Model& model, Workspace& ws, std::size_t max_kept) 
     if (rows.offsets[r + 1] > rows.offsets[r]) ws.touching_rows.push_back(static_cast<std::int32_t>(r));
   ws.deltas.resize(ws.touching_rows.size());
 }
+
+/// The searched classes' hashes (cells of the contact reach) and the fluid's own hash over its active particles (with
+/// the cell size, and so the row order, it always had). They are independent, and a build's counting sort is serial:
+/// with several to build each is made whole by one thread, the largest first (the ETI scene's tissue and tongue
+/// hashes side by side). Who builds a hash changes nothing in it.
+void build_hashes(SubstepContext& ctx, double contact_cell_m, double fluid_cell_m) {
+  const Model& model = ctx.model;
+  Workspace& ws = ctx.ws;
+  auto& jobs = ws.hash_builds;
+  jobs.clear();
+  if (model.particle_collisions)
+    for (std::size_t c = 0; c < ws.class_hashes.size(); ++c)
+      if (!ws.class_members[c].empty() && ws.class_searched[c])
+        jobs.push_back({&ws.class_hashes[c], &ws.class_members[c], contact_cell_m});
+  if (model.fluid) jobs.push_back({&ws.hash, &ws.fluid_rows, fluid_cell_m});
+  std::stable_sort(jobs.begin(), jobs.end(),
+                   [](const auto& a, const auto& b) { return a.members->size() > b.members->size(); });
+  std::size_t total = 0;
+  for (const auto& job : jobs) total += job.members->size();
+  if (jobs.size() > 1 && !ctx.threads.serial(static_cast<std::int64_t>(total))) {
+    const Parallelism inside{1, ctx.threads.min_items};
+    parallel_jobs(static_cast<std::int64_t>(jobs.size()), ctx.threads, [&](std::int64_t k) {
+      const auto& job = jobs[static_cast<std::size_t>(k)];
+      job.hash->build(*job.members, ws.predicted, job.cell_m, inside);
+    });
+    return;
+  }
+  for (const auto& job : jobs) job.hash->build(*job.members, ws.predicted, job.cell_m, ctx.threads);
+}
 }  // namespace
 
 void find_particle_neighbours(SubstepContext& ctx) {
@@ -90,14 +119,12 @@ void find_particle_neighbours(SubstepContext& ctx) {
   const auto& p = ws.predicted;
   const double contact_reach = 2.0 * model.settings.particle_radius_m + model.settings.particle_collision_margin_m;
   const double fluid_reach = model.fluid ? model.fluid->kernel_radius_m : 0.0;
+  build_hashes(ctx, contact_reach, std::max(contact_reach, fluid_reach));
   if (model.particle_collisions) {
     // One hash per searched collision class; a search row looks only in the classes its own searches (in ascending
     // class order, each in its fixed cell order), then the pairs are joined into the contact rows (join_contact_rows):
     // the same rows at any thread count.
     const Model::CollisionClasses& classes = model.collision_classes;
-    for (std::size_t c = 0; c < ws.class_hashes.size(); ++c)
-      if (!ws.class_members[c].empty() && ws.class_searched[c])
-        ws.class_hashes[c].build(ws.class_members[c], p, contact_reach, ctx.threads);
     const double reach_sq = contact_reach * contact_reach;
     const double inverse_cell = 1.0 / contact_reach;
     const auto max_kept = static_cast<std::size_t>(model.settings.max_particle_neighbours);
@@ -122,8 +149,6 @@ void find_particle_neighbours(SubstepContext& ctx) {
     join_contact_rows(model, ws, max_kept);
   }
   if (model.fluid) {
-    // The fluid's own hash over the active fluid particles, with the cell size (and so the row order) it always had.
-    ws.hash.build(ws.fluid_rows, p, std::max(contact_reach, fluid_reach), ctx.threads);
     // A row's search (27 cells, a few dozen candidates) weighs like 8 cheap items: the scene's few hundred saliva
     // rows go parallel too.
     build_neighbour_lists(ws.hash, ws.fluid_rows, p, fluid_reach, ctx.threads.heavier(8),

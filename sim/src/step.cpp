@@ -78,7 +78,15 @@ void prepare(const Model& model, Workspace& ws) {
   if (!model.clusters.empty()) {
     ws.cluster_goal_frames.resize(model.clusters.size());
     ws.cluster_status.resize(model.clusters.size());
-    if (!model.clusters.compliance.empty()) ws.cluster_lambdas.resize(model.clusters.members.size());
+    const ClusterSet& set = model.clusters;
+    ws.blend_clusters.resize(set.particle_slots.size());
+    ws.blend_rest_offsets_m.resize(set.particle_slots.size());
+    for (std::size_t s = 0; s < set.particle_slots.size(); ++s) {
+      const auto slot = static_cast<std::size_t>(set.particle_slots[s]);
+      ws.blend_clusters[s] = set.member_clusters[slot];
+      ws.blend_rest_offsets_m[s] = set.member_rest_offsets_m[slot];
+    }
+    if (!set.compliance.empty()) ws.cluster_lambdas.resize(set.particle_slots.size());
     for (std::size_t i = 0; i < n; ++i)
       if (model.clusters.particle_offsets[i + 1] > model.clusters.particle_offsets[i] &&
           model.inverse_masses_per_kg[i] > 0.0)

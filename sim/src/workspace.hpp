@@ -59,7 +59,13 @@ struct Workspace {
   std::vector<std::vector<std::int32_t>> class_members;  // per collision class: its active particles (ascending)
   std::vector<SpatialHash> class_hashes;                 // per collision class, cells of the contact reach
   SpatialHash hash;                                      // the active fluid particles, cells of the fluid reach
-  NeighbourLists contact_neighbours;                     // one row per colliding particle
+  struct HashBuild {
+    SpatialHash* hash;
+    const std::vector<std::int32_t>* members;
+    double cell_m;
+  };
+  std::vector<HashBuild> hash_builds;  // this substep's (scratch of find_particle_neighbours)
+  NeighbourLists contact_neighbours;   // one row per colliding particle
   // Each pair of distinct classes is searched from one side only, the class with fewer particles in the model (the
   // tube's rows look for tissue; the tissue's rows do not look for the tube), and the pairs found are mirrored into
   // the other side's rows. Per entry of model.collision_classes.partners: 1 when the row's class searches that
@@ -86,8 +92,12 @@ struct Workspace {
   /// numbered together, are in more clusters each).
   std::vector<std::int64_t> blend_splits;
   int blend_split_threads = 0;
-  std::vector<Eigen::Vector3d>
-      cluster_lambdas;  // XPBD clusters: per membership slot, zeroed by each substep's first blend
+  /// The blend's view of the memberships, in the order it visits them (ClusterSet::particle_slots: a particle's
+  /// slots side by side), so a row reads three runs instead of three scattered slots: cluster and rest offset per
+  /// entry, copied from the model at preparation.
+  std::vector<std::int32_t> blend_clusters;
+  std::vector<Eigen::Vector3d> blend_rest_offsets_m;
+  std::vector<Eigen::Vector3d> cluster_lambdas;  // XPBD clusters: per blend entry, zeroed by each substep's first blend
 
   // Fluid (only with fluid).
   std::vector<double> fluid_densities;
