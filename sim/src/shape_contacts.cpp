@@ -94,15 +94,15 @@ void detect_shape_contacts(SubstepContext& ctx) {
         const auto i = static_cast<std::size_t>(index);
         std::size_t count = 0;
         ShapeContactSlot* slots = &ws.contact_slots[i * capacity];
-        const std::uint32_t channels = model.phases[i].channels;
-        if (w[i] > 0.0 && channels != 0 && ctx.state.particle_active[i]) {
+        const std::uint8_t list = ws.particle_shape_lists[i];
+        if (w[i] > 0.0 && list != Workspace::no_shapes && ctx.state.particle_active[i]) {
           // Cheap rejection first (most particles, most substeps): a relative path is at most the particle's own motion
           // plus the most any point of the shape's box moved.
           const double own_motion = (p[i] - x[i]).norm();
           const bool may_sweep = own_motion + ws.largest_shape_motion_m > radius;
-          for (std::size_t s = 0; s < model.shapes.size(); ++s) {
+          for (const std::int32_t touched : ws.shape_lists[list]) {
+            const auto s = static_cast<std::size_t>(touched);
             const Shape& shape = model.shapes[s];
-            if ((shape.material.channels & channels) == 0) continue;
             // The path's entry wins over the closest point at the predicted position, which may lie past a thin shape.
             std::optional<ShapeContactSlot> found =
                 may_sweep && shape.material.swept && own_motion + ws.shape_motion_bounds_m[s] > radius

@@ -59,6 +59,29 @@ Pose interpolate(const Pose& from, const Pose& to, double t) {
   return {(1.0 - t) * from.position + t * to.position, from.orientation.slerp(t, to.orientation)};
 }
 
+/// Workspace::shape_lists: which shapes each distinct channel set meets.
+void plan_shape_lists(const Model& model, Workspace& ws) {
+  std::vector<std::uint32_t> list_channels;
+  ws.particle_shape_lists.assign(model.particle_count(), Workspace::no_shapes);
+  for (std::size_t i = 0; i < model.particle_count(); ++i) {
+    const std::uint32_t channels = model.phases[i].channels;
+    if (channels == 0) continue;
+    auto known = std::find(list_channels.begin(), list_channels.end(), channels);
+    if (known == list_channels.end()) {
+      std::vector<std::int32_t> shapes;
+      for (std::size_t s = 0; s < model.shapes.size(); ++s)
+        if (model.shapes[s].material.channels & channels) shapes.push_back(static_cast<std::int32_t>(s));
+      if (shapes.empty()) continue;
+      if (ws.shape_lists.size() == Workspace::no_shapes)
+        throw Error("step: more than 254 distinct collision channel sets among the particles");
+      ws.shape_lists.push_back(std::move(shapes));
+      list_channels.push_back(channels);
+      known = list_channels.end() - 1;
+    }
+    ws.particle_shape_lists[i] = static_cast<std::uint8_t>(known - list_channels.begin());
+  }
+}
+
 void prepare(const Model& model, Workspace& ws) {
   if (ws.prepared_for == &model && ws.predicted.size() == model.particle_count()) return;
   ws = Workspace{};
@@ -72,6 +95,7 @@ void prepare(const Model& model, Workspace& ws) {
     ws.shape_motion_bounds_m.resize(model.shapes.size());
     ws.contact_slots.resize(n * static_cast<std::size_t>(model.settings.max_shape_contacts_per_particle));
     ws.contact_counts.assign(n, 0);
+    plan_shape_lists(model, ws);
   }
   if (!model.distances.empty() || !model.particle_attachments.empty() || !model.bendings.empty())
     detail::plan_gauss_seidel(model, ws);
