@@ -222,6 +222,8 @@ RecordResult record_trial(const std::filesystem::path& path, Simulation& simulat
 
   sim::ExecutionOptions execution;
   execution.threads = options.threads;
+  // The log holds no solver residuals (they are outputs, not state, and nothing here reads them): not computed.
+  execution.compute_residuals = false;
   const double dt_s = simulation.model().settings.frame_dt_s;
   const auto max_frames = static_cast<std::int64_t>(options.max_duration_s / dt_s + 0.5);
   std::vector<std::optional<SensorSample>> latest_values(sensors.size());

@@ -302,6 +302,8 @@ VerifyResult verify_log(const std::filesystem::path& path, const SimulationFacto
 
   sim::ExecutionOptions execution;
   execution.threads = options.threads;
+  // The log holds no solver residuals (they are outputs, not state, and nothing here reads them): not computed.
+  execution.compute_residuals = false;
   const auto replay_start = Clock::now();
   result.setup_wall_s = std::chrono::duration<double>(replay_start - wall_start).count();
   const auto finish_timing = [&] {
