@@ -94,7 +94,7 @@ void detect_shape_contacts(SubstepContext& ctx) {
         const auto i = static_cast<std::size_t>(index);
         std::size_t count = 0;
         ShapeContactSlot* slots = &ws.contact_slots[i * capacity];
-        const std::uint8_t list = ws.particle_shape_lists[i];
+        const std::uint16_t list = ws.particle_shape_lists[i];
         if (w[i] > 0.0 && list != Workspace::no_shapes && ctx.state.particle_active[i]) {
           // Cheap rejection first (most particles, most substeps): a relative path is at most the particle's own motion
           // plus the most any point of the shape's box moved.

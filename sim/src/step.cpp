@@ -73,12 +73,12 @@ void plan_shape_lists(const Model& model, Workspace& ws) {
         if (model.shapes[s].material.channels & channels) shapes.push_back(static_cast<std::int32_t>(s));
       if (shapes.empty()) continue;
       if (ws.shape_lists.size() == Workspace::no_shapes)
-        throw Error("step: more than 254 distinct collision channel sets among the particles");
+        throw Error("step: more than 65,534 distinct collision channel sets among the particles");
       ws.shape_lists.push_back(std::move(shapes));
       list_channels.push_back(channels);
       known = list_channels.end() - 1;
     }
-    ws.particle_shape_lists[i] = static_cast<std::uint8_t>(known - list_channels.begin());
+    ws.particle_shape_lists[i] = static_cast<std::uint16_t>(known - list_channels.begin());
   }
 }
 

@@ -54,9 +54,9 @@ struct Workspace {
   std::vector<std::int32_t> contacted_particles;  // those with a shape contact this substep, ascending
   /// The shapes a particle's channels meet (ascending), one list per distinct channel set, and each particle's list
   /// (no_shapes: none): detection visits those instead of testing every shape's channels per particle.
-  static constexpr std::uint8_t no_shapes = 255;
+  static constexpr std::uint16_t no_shapes = 0xffff;
   std::vector<std::vector<std::int32_t>> shape_lists;
-  std::vector<std::uint8_t> particle_shape_lists;
+  std::vector<std::uint16_t> particle_shape_lists;
 
   // Particle neighbours (only with particle collisions or fluid).
   std::vector<std::int32_t> hashed_particles;     // active particles in some hash below (the union)
