@@ -48,10 +48,6 @@ Eigen::Vector3d pair_gradient(const Kernels& kernels, const Eigen::Vector3d& del
   return (sign * kernels.spiky_scale * kernels.h2 / direction.norm()) * direction;
 }
 
-/// What a fluid row (a sweep over its 20-40 neighbours) costs in units of a cheap per-particle loop item
-/// (Parallelism::heavier): the ETI scene's few hundred saliva rows ran on one thread.
-constexpr std::int64_t kFluidRowWeight = 8;
-
 template <class Visit>
 void for_each_fluid_neighbour(const Workspace& ws, std::size_t row, Visit&& visit) {
   for (auto k = static_cast<std::size_t>(ws.fluid_neighbours.offsets[row]);

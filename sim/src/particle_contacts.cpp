@@ -149,9 +149,7 @@ void find_particle_neighbours(SubstepContext& ctx) {
     join_contact_rows(model, ws, max_kept);
   }
   if (model.fluid) {
-    // A row's search (27 cells, a few dozen candidates) weighs like 8 cheap items: the scene's few hundred saliva
-    // rows go parallel too.
-    build_neighbour_lists(ws.hash, ws.fluid_rows, p, fluid_reach, ctx.threads.heavier(8),
+    build_neighbour_lists(ws.hash, ws.fluid_rows, p, fluid_reach, ctx.threads.heavier(kFluidRowWeight),
                           static_cast<std::size_t>(model.settings.max_fluid_neighbours), ws.fluid_neighbours);
     const std::size_t pairs = ws.fluid_neighbours.indices.size();
     ws.fluid_neighbour_rows.resize(pairs);

@@ -18,6 +18,10 @@ struct SubstepContext {
   Parallelism threads;
 };
 
+/// What a fluid row (a sweep over its 20-40 neighbours, or its search of 27 cells) costs in units of a cheap
+/// per-particle loop item (Parallelism::heavier): the ETI scene's few hundred saliva rows ran on one thread.
+constexpr std::int64_t kFluidRowWeight = 8;
+
 /// A failure found inside a phase (status ok when none).
 struct PhaseFailure {
   SolverStatus status = SolverStatus::ok;
