@@ -86,7 +86,18 @@ void export_meshes(const ExportOptions& options) {
     if (eti::airway::part_is_replaceable(part.part))
       entries.push_back({{"part", label}, {"file", file.string()}, {"units", "mm"}});
   }
-  std::cout << "patient.meshes entries (scene version 1.1) that read the replaceable parts back:\n"
+  // The airway lumen (what the body tissue grows around), at half the parts' cell: a patient lumen registered to it
+  // replaces the tissue's shape.
+  eti::geometry::MeshData lumen_mm =
+      eti::airway::airway_lumen_mesh(scene.anatomy, 0.00075 * scene.anatomy.parameters.layout_scale);
+  lumen_mm.triangle_labels.clear();
+  for (Eigen::Vector3d& v : lumen_mm.vertices) v *= 1e3;
+  const std::string lumen_label(eti::airway::kAirwayLumenLabel);
+  const std::filesystem::path lumen_file = directory / (lumen_label + "." + options.format);
+  eti::write_text_atomically(lumen_file, eti::geometry::write_mesh(lumen_mm, *format));
+  std::cout << fmt::format("{:<12} {:>7} triangles  {}\n", lumen_label, lumen_mm.triangles.size(), lumen_file.string());
+  entries.push_back({{"part", lumen_label}, {"file", lumen_file.string()}, {"units", "mm"}});
+  std::cout << "patient.meshes entries (scene version 1.2) that read the replaceable parts and the airway lumen back:\n"
             << entries.dump(2) << "\n";
 }
 

@@ -202,13 +202,15 @@ PatientLandmarks read_patient_landmarks(ObjectReader& reader) {
   return out;
 }
 
-std::vector<PatientMesh> read_patient_meshes(const json& list, std::string_view origin) {
+std::vector<PatientMesh> read_patient_meshes(const json& list, std::string_view origin, int minor_version) {
   if (!list.is_array()) throw Error(fmt::format("{}: scene key 'patient.meshes' should be a list of meshes", origin));
   std::vector<PatientMesh> meshes;
   for (std::size_t i = 0; i < list.size(); ++i) {
     ObjectReader reader(list[i], fmt::format("patient.meshes[{}]", i), origin);
     PatientMesh mesh;
     mesh.part = reader.text("part", true);
+    if (mesh.part == "airway_lumen" && minor_version < 2)
+      reader.fail(reader.key_path("part"), "'airway_lumen' needs scene version 1.2 or later");
     for (const PatientMesh& earlier : meshes)
       if (earlier.part == mesh.part)
         reader.fail(reader.key_path("part"), fmt::format("'{}' is given twice", mesh.part));
@@ -276,7 +278,7 @@ SceneDescription parse_scene(std::string_view json_text, std::string_view origin
   scene.patient_mass_kg = patient.number("mass_kg", scene.patient_preset == "term" ? 3.5 : 1.5, 0.4, 6.0);
   if (patient.has("meshes")) {
     if (version.minor < 1) patient.fail("patient.meshes", "needs scene version 1.1 or later");
-    scene.patient_meshes = read_patient_meshes(patient.value("meshes", true), origin);
+    scene.patient_meshes = read_patient_meshes(patient.value("meshes", true), origin, version.minor);
   }
   if (patient.has("landmarks_mm")) {
     if (version.minor < 1) patient.fail("patient.landmarks_mm", "needs scene version 1.1 or later");

@@ -5,6 +5,7 @@
 #include <string>
 
 #include "eti/airway/scene.hpp"
+#include "eti/geometry/mesh_io.hpp"
 #include "eti/schema/scene.hpp"
 #include "eti/sim/step.hpp"
 
@@ -24,6 +25,47 @@ inline schema::SceneDescription shipped_scene(const std::string& name) {
 /// scenes/term-coarse.json: the term scene on a 2 mm lattice (about a third of the particles), for the dynamic tests.
 inline const AirwayScene& coarse_term_scene() {
   static const AirwayScene scene = build_airway_scene(shipped_scene("term-coarse"));
+  return scene;
+}
+
+/// A mesh in the anatomy frame (m) as a patient's file holds it: in mm, scaled about its centroid, shifted by
+/// `file_offset_mm` (which the registration undoes), unlabelled.
+inline schema::PatientMesh as_patient_file(const geometry::MeshData& mesh_m, const std::string& label,
+                                           geometry::MeshFormat format, const Eigen::Vector3d& file_offset_mm,
+                                           double scale_about_centroid = 1.0) {
+  geometry::MeshData file = mesh_m;
+  Eigen::Vector3d centroid = Eigen::Vector3d::Zero();
+  for (const Eigen::Vector3d& v : file.vertices) centroid += v;
+  centroid /= static_cast<double>(file.vertices.size());
+  for (Eigen::Vector3d& v : file.vertices)
+    v = 1e3 * (centroid + scale_about_centroid * (v - centroid)) - file_offset_mm;
+  file.triangle_labels.clear();
+  schema::PatientMesh patient;
+  patient.part = label;
+  patient.file_name = label + "." + std::string(geometry::mesh_format_name(format));
+  patient.format = std::string(geometry::mesh_format_name(format));
+  patient.bytes = geometry::write_mesh(file, format);
+  patient.metres_per_unit = 1e-3;
+  patient.registration[3] = file_offset_mm.x();
+  patient.registration[7] = file_offset_mm.y();
+  patient.registration[11] = file_offset_mm.z();
+  return patient;
+}
+inline schema::PatientMesh as_patient_file(const geometry::MeshData& mesh_m, Part part, geometry::MeshFormat format,
+                                           const Eigen::Vector3d& file_offset_mm, double scale_about_centroid = 1.0) {
+  return as_patient_file(mesh_m, std::string(part_label(part)), format, file_offset_mm, scale_about_centroid);
+}
+
+/// term-coarse with its own airway lumen (exported at 0.75 mm, read back from a binary STL in mm) as a patient's.
+inline const AirwayScene& coarse_term_lumen_scene() {
+  static const AirwayScene scene = [] {
+    schema::SceneDescription description = shipped_scene("term-coarse");
+    const geometry::MeshData lumen = airway_lumen_mesh(coarse_term_scene().anatomy, 0.00075);
+    description.version = "1.2";
+    description.patient_meshes = {
+        as_patient_file(lumen, std::string(kAirwayLumenLabel), geometry::MeshFormat::stl, {-4.0, 2.0, 7.0})};
+    return build_airway_scene(description);
+  }();
   return scene;
 }
 

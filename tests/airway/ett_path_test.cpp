@@ -145,6 +145,23 @@ TEST(AirwayEtt, PushedAlongTheEsophagealPathTheTubeEndsInTheEsophagus) {
   EXPECT_LT(result.tip_to_target_m, 0.004);
   EXPECT_LT(result.worst_strain, 0.05);
 }
+
+// Around a patient's airway lumen (here the preset's own, exported and read back) the tube finds the same ways.
+TEST(AirwayEtt, InAPatientLumensTissueTheTubeEndsInTheTracheaOrTheEsophagus) {
+  const PushResult airway = push_ett_toward(testing::coarse_term_lumen_scene(), true);
+  const PushResult esophageal = push_ett_toward(testing::coarse_term_lumen_scene(), false);
+  ASSERT_TRUE(airway.solver_ok);
+  ASSERT_TRUE(esophageal.solver_ok);
+  print("patient lumen, airway", airway);
+  print("patient lumen, esophageal", esophageal);
+  EXPECT_EQ(airway.outcome, TubeOutcome::airway);
+  EXPECT_LT(airway.tip_to_target_m, 0.004);
+  EXPECT_GT(airway.tip_below_glottis_m, 0.005);
+  EXPECT_EQ(esophageal.outcome, TubeOutcome::esophagus);
+  EXPECT_LT(esophageal.tip_to_target_m, 0.004);
+  EXPECT_LT(std::max(airway.worst_strain, esophageal.worst_strain), 0.05);
+}
+
 // At a novice's head angle (6 degrees) a tube pushed straight toward the esophagus stops on the posterior
 // pharyngeal wall; through the esophageal entrance (the synthetic operator's path for an esophageal miss below the
 // sniffing position) it arrives. Measured at 6 / 12 / 18 degrees: straight 18.5 / 11.8 / 7.7 mm short, through the

@@ -13,29 +13,9 @@
 namespace eti::airway {
 namespace {
 using Eigen::Vector3d;
+using testing::as_patient_file;
 using testing::coarse_term_scene;
 using testing::shipped_scene;
-
-/// The part's procedural mesh as a file would hold it: in mm, shifted by `file_offset_mm` (undone by the registration).
-schema::PatientMesh as_patient_file(const geometry::MeshData& mesh_m, Part part, geometry::MeshFormat format,
-                                    const Vector3d& file_offset_mm, double scale_about_centroid = 1.0) {
-  geometry::MeshData file = mesh_m;
-  Vector3d centroid = Vector3d::Zero();
-  for (const Vector3d& v : file.vertices) centroid += v;
-  centroid /= static_cast<double>(file.vertices.size());
-  for (Vector3d& v : file.vertices) v = 1e3 * (centroid + scale_about_centroid * (v - centroid)) - file_offset_mm;
-  file.triangle_labels.clear();
-  schema::PatientMesh patient;
-  patient.part = std::string(part_label(part));
-  patient.file_name = std::string(part_label(part)) + "." + std::string(geometry::mesh_format_name(format));
-  patient.format = std::string(geometry::mesh_format_name(format));
-  patient.bytes = geometry::write_mesh(file, format);
-  patient.metres_per_unit = 1e-3;
-  patient.registration[3] = file_offset_mm.x();
-  patient.registration[7] = file_offset_mm.y();
-  patient.registration[11] = file_offset_mm.z();
-  return patient;
-}
 
 std::string build_error(const schema::PatientMesh& mesh) {
   schema::SceneDescription description = shipped_scene("term-coarse");
@@ -163,7 +143,7 @@ TEST(PatientMesh, BrokenMeshesAndUnreplaceablePartsFailNamingTheFile) {
   EXPECT_NE(build_error(tissue).find("the part 'body_tissue' cannot be replaced by a mesh"), std::string::npos);
   schema::PatientMesh spleen = file;
   spleen.part = "spleen";
-  EXPECT_EQ(build_error(spleen), "tongue.obj: 'spleen' is not a part label");
+  EXPECT_EQ(build_error(spleen), "tongue.obj: 'spleen' is not a part label (nor airway_lumen)");
   schema::PatientMesh garbage = file;
   garbage.bytes = "this is no mesh";
   EXPECT_NE(build_error(garbage).find("tongue.obj: not a readable obj mesh"), std::string::npos);

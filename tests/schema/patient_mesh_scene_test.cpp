@@ -132,6 +132,20 @@ TEST(PatientMeshScene, MalformedEntriesAreOneLineErrors) {
             std::string::npos);
   EXPECT_NE(with_registration({{1, 0, 0}, {0, 1, 0}, {0, 0, 1}}).find("should be a 4x4 matrix"), std::string::npos);
 }
+TEST(PatientMeshScene, AnAirwayLumenNeedsSceneVersion1_2) {
+  const json embedded = {{"format", "stl"}, {"file_name", "lumen.stl"}, {"base64", base64_encode("solid x\n")}};
+  json scene = scene_with_meshes(json::array({{{"part", "airway_lumen"}, {"embedded", embedded}}}));
+  EXPECT_EQ(parse_error(scene),
+            "s.json: scene key 'patient.meshes[0].part' 'airway_lumen' needs scene version 1.2 or later");
+  scene["version"] = "1.2";
+  const schema::SceneDescription description = schema::parse_scene(scene.dump(), "s.json");
+  ASSERT_EQ(description.patient_meshes.size(), 1u);
+  EXPECT_EQ(description.patient_meshes[0].part, "airway_lumen");
+  EXPECT_EQ(description.patient_meshes[0].bytes, "solid x\n");
+  scene["version"] = "1.3";  // a later minor version of the same major is read
+  EXPECT_EQ(schema::parse_scene(scene.dump(), "s.json").patient_meshes.size(), 1u);
+}
+
 TEST(PatientMeshScene, LandmarksAreReadInMillimetresAndChecked) {
   json scene = json::parse(schema::builtin_scene_text("term-default"));
   scene["version"] = "1.1";

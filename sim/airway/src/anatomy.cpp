@@ -131,6 +131,7 @@ AnatomyLayout make_layout(const AnatomyParameters& p) {
                      p.esophagus_inner_radius_m,
                      0.7 * p.wall_thickness_m});
   l.tubes.push_back({{at(0.0075, 0.0, 0.0185), at(0.0025, 0.0, 0.0175)}, 0.0022 * s, 0.6 * p.wall_thickness_m});
+  l.distal_ends_m = {l.tubes[l.esophagus_tube].centreline_m.back(), l.tubes[l.trachea_tube].centreline_m.back()};
 
   // Tongue: an ellipsoid on the caudal side (the mouth floor) of the oral lumen, long axis along the oral axis.
   const double t = p.tongue_scale;
@@ -186,17 +187,34 @@ AnatomyLayout make_layout(const AnatomyParameters& p) {
   return l;
 }
 
-double AnatomyLayout::lumen(const Vector3d& p) const {
+double AnatomyLayout::tube_lumen(const Vector3d& p) const {
   double d = std::numeric_limits<double>::infinity();
   for (const Tube& tube : tubes)
     d = implicit::unite(d, implicit::swept_sphere(tube.centreline_m, tube.lumen_radius_m, p));
   return d;
 }
 
-double AnatomyLayout::tissue(const Vector3d& p) const {
+double AnatomyLayout::tube_walls(const Vector3d& p) const {
   double walls = std::numeric_limits<double>::infinity();
   for (const Tube& tube : tubes)
     walls = implicit::unite(walls, implicit::swept_sphere(tube.centreline_m, tube.lumen_radius_m + tube.wall_m, p));
+  return walls;
+}
+
+double AnatomyLayout::lumen(const Vector3d& p) const {
+  return patient_lumen ? patient_lumen->distance(p) : tube_lumen(p);
+}
+
+double AnatomyLayout::wall_outer(const Vector3d& p) const {
+  if (!patient_lumen) return tube_walls(p);
+  // The preset's thickness field: tube_walls - tube_lumen lies between minus the thickest and minus the thinnest tube
+  // wall, and is exactly minus a tube's wall where that tube alone is nearest; so the patient's own lumen gives the
+  // tubes' walls back.
+  return patient_lumen->distance(p) + (tube_walls(p) - tube_lumen(p));
+}
+
+double AnatomyLayout::tissue(const Vector3d& p) const {
+  double walls = wall_outer(p);
   walls = implicit::unite(walls, mouth_floor.distance(p));
   // The face ends at the lips: a plane through them, normal pointing out of the mouth.
   walls = implicit::intersect(walls, implicit::half_space(lips, -oral_direction, p));
@@ -206,7 +224,11 @@ double AnatomyLayout::tissue(const Vector3d& p) const {
   return walls;
 }
 
-double ReplacedSolid::distance(const Vector3d& p) const { return grid->value(p); }
+double ReplacedSolid::distance(const Vector3d& p) const {
+  const double sampled = grid->value(p);
+  if (surface && std::abs(sampled) < exact_band_m) return surface->signed_distance(p);
+  return sampled;
+}
 
 double AnatomyLayout::tongue_solid(const Vector3d& p) const {
   if (const ReplacedSolid* solid = replacement(Part::tongue)) return solid->distance(p);
@@ -221,8 +243,12 @@ double AnatomyLayout::epiglottis_solid(const Vector3d& p) const {
 double AnatomyLayout::skull(const Vector3d& p) const {
   if (const ReplacedSolid* solid = replacement(Part::skull)) return solid->distance(p);
   double d = cranium.distance(p);
-  for (const Tube& tube : tubes)
-    d = implicit::subtract(d, implicit::swept_sphere(tube.centreline_m, tube.lumen_radius_m + tube.wall_m + 0.0008, p));
+  if (patient_lumen)
+    d = implicit::subtract(d, wall_outer(p) - 0.0008);
+  else
+    for (const Tube& tube : tubes)
+      d = implicit::subtract(d,
+                             implicit::swept_sphere(tube.centreline_m, tube.lumen_radius_m + tube.wall_m + 0.0008, p));
   d = implicit::subtract(d, mouth_floor.distance(p) - 0.0008);
   d = implicit::subtract(d, tongue_solid(p) - 0.002);
   d = implicit::subtract(d, neck(p) - 0.002);
@@ -250,6 +276,12 @@ double AnatomyLayout::part(Part part_id, const Vector3d& p) const {
     const double outer = implicit::swept_sphere(tube.centreline_m, tube.lumen_radius_m + tube.wall_m, p);
     return implicit::subtract(outer, implicit::swept_sphere(tube.centreline_m, tube.lumen_radius_m, p));
   };
+  // Around a patient lumen: the walls below the cut, the trachea's where its centreline is the nearer one.
+  const auto patient_wall = [&](const Tube& own, const Tube& other) {
+    const double nearer =
+        0.5 * (implicit::swept_sphere(own.centreline_m, 0.0, p) - implicit::swept_sphere(other.centreline_m, 0.0, p));
+    return implicit::intersect(implicit::subtract(wall_outer(p), lumen(p)), nearer);
+  };
   if (part_id != Part::body_tissue)
     if (const ReplacedSolid* solid = replacement(part_id)) return solid->distance(p);
   switch (part_id) {
@@ -275,8 +307,10 @@ double AnatomyLayout::part(Part part_id, const Vector3d& p) const {
       return implicit::unite(implicit::swept_sphere({glottis_points[0], glottis_points[1]}, vocal_fold_radius, p),
                              implicit::swept_sphere({glottis_points[0], glottis_points[2]}, vocal_fold_radius, p));
     case Part::trachea:
+      if (patient_lumen) return cut(patient_wall(tubes[trachea_tube], tubes[esophagus_tube]), false);
       return cut(implicit::subtract(shell(tubes[trachea_tube]), lumen(p)), false);
     case Part::esophagus:
+      if (patient_lumen) return cut(patient_wall(tubes[esophagus_tube], tubes[trachea_tube]), false);
       return cut(implicit::subtract(shell(tubes[esophagus_tube]), lumen(p)), false);
     case Part::count:
       break;
@@ -332,6 +366,20 @@ eti::geometry::Aabb part_box(const AnatomyLayout& l, Part part) {
   for (const detail::Tube& tube : l.tubes)
     walls.expand(points_box(tube.centreline_m, tube.lumen_radius_m + tube.wall_m));
   walls.expand(ellipsoid_box(l.mouth_floor));
+  if (l.patient_lumen) {
+    // The walls around the patient's lumen, with the corner on the preset's lattice (the tissue's particles are the
+    // lattice points of this box inside the walls): the preset's own lumen gives the preset's particles back.
+    eti::geometry::Aabb around = l.patient_lumen->mesh_bounds.inflated(thickest_wall(l));
+    around.expand(ellipsoid_box(l.mouth_floor));
+    const double h = l.parameters.particle_spacing_m;
+    const Eigen::Vector3d steps = ((walls.min - around.min) / h).array().ceil();
+    around.min = walls.min - h * steps;
+    walls = around;
+  }
+  if (l.patient_lumen && (part == Part::trachea || part == Part::esophagus)) {
+    walls.max.x() = std::min(walls.max.x(), l.tissue_cut_x + 0.001);
+    return walls;
+  }
   switch (part) {
     case Part::skull:
       return ellipsoid_box(l.cranium);
@@ -367,7 +415,14 @@ eti::geometry::Aabb part_box(const AnatomyLayout& l, Part part) {
   return walls;
 }
 
+double thickest_wall(const AnatomyLayout& layout) {
+  double wall = 0.0;
+  for (const Tube& tube : layout.tubes) wall = std::max(wall, tube.wall_m);
+  return wall;
+}
+
 double local_wall(const AnatomyLayout& layout, const Vector3d& p) {
+  if (layout.patient_lumen) return layout.tube_lumen(p) - layout.tube_walls(p);
   double best = std::numeric_limits<double>::infinity();
   double wall = layout.parameters.wall_thickness_m;
   for (const Tube& tube : layout.tubes) {
@@ -502,9 +557,15 @@ detail::EllipsoidSolid leaf_frame(const geometry::MeshData& mesh, const Vector3d
 // grid at the particle spacing (as the body SDFs are; finer for a thin part), padded by three spacings: the
 // pinned-to-bone reach is two, and farther out the distance only ranks which bone is nearest (the grid's over-estimate
 // there gave the same particles as the mesh's exact distance on term-coarse with every part replaced).
+//
+// An airway lumen is sampled finer (at most 1 mm: the trachea is 2.3-2.8 mm in radius) and padded by the thickest wall
+// as well: the walls' outer surface, the pinned layer and the skull's carving are all read from it.
 std::shared_ptr<const detail::ReplacedSolid> replaced_solid(PartReplacement& replacement,
-                                                            const AnatomyParameters& parameters) {
-  const std::string what = fmt::format("{}: the {} mesh", replacement.source, part_label(replacement.part));
+                                                            const detail::AnatomyLayout& layout) {
+  const AnatomyParameters& parameters = layout.parameters;
+  const std::string what = replacement.airway_lumen
+                               ? fmt::format("{}: the {} mesh", replacement.source, kAirwayLumenLabel)
+                               : fmt::format("{}: the {} mesh", replacement.source, part_label(replacement.part));
   geometry::MeshData& mesh = replacement.mesh;
   if (replacement.part == Part::tongue && parameters.tongue_scale != 1.0) {
     const Vector3d centroid = vertex_mean(mesh);
@@ -533,19 +594,55 @@ std::shared_ptr<const detail::ReplacedSolid> replaced_solid(PartReplacement& rep
                             extent_m));
   mesh.triangle_labels.assign(mesh.triangles.size(), static_cast<std::int32_t>(replacement.part));
   auto solid = std::make_shared<detail::ReplacedSolid>();
-  const geometry::TriangleMesh surface(mesh);
-  solid->mesh_bounds = surface.bounds();
+  const auto surface = std::make_shared<const geometry::TriangleMesh>(mesh);
+  solid->mesh_bounds = surface->bounds();
   geometry::SdfBuildOptions options;
   // A thin part (an epiglottis leaf 1.5 mm thick) would vanish between nodes a spacing apart: at least four nodes
   // across its thinnest extent.
   const double thinnest_m = 2.0 * leaf_frame(mesh, Vector3d::UnitX()).semi_axes_m.minCoeff();
   options.spacing_m = std::min(parameters.particle_spacing_m, 0.25 * thinnest_m);
   options.padding_m = 3.0 * parameters.particle_spacing_m;
+  if (replacement.airway_lumen) {
+    options.spacing_m = std::min(options.spacing_m, 0.001);
+    options.padding_m += detail::thickest_wall(layout);
+  }
   options.threads = 2;  // the values do not depend on it
-  solid->grid = geometry::build_signed_distance_grid(surface, options);
+  solid->grid = geometry::build_signed_distance_grid(*surface, options);
+  if (replacement.airway_lumen) {
+    solid->surface = surface;
+    solid->exact_band_m = options.spacing_m;
+  }
   return solid;
 }
 }  // namespace
+
+// The centre of a patient lumen's distal end along a tube (trachea or esophagus): the mean of the vertices below the
+// tissue cut, nearer that tube's centreline than the other's, within 1 mm of the farthest along the tube.
+Vector3d end_cap_centre(const detail::AnatomyLayout& layout, const geometry::MeshData& lumen, std::size_t own,
+                        std::size_t other) {
+  const detail::Tube& tube = layout.tubes[own];
+  const Vector3d start = tube.centreline_m.front();
+  const Vector3d along = (tube.centreline_m.back() - start).normalized();
+  std::vector<const Vector3d*> candidates;
+  double farthest = -std::numeric_limits<double>::infinity();
+  for (const Vector3d& v : lumen.vertices) {
+    if (v.x() > layout.tissue_cut_x) continue;
+    if (implicit::swept_sphere(tube.centreline_m, 0.0, v) >
+        implicit::swept_sphere(layout.tubes[other].centreline_m, 0.0, v))
+      continue;
+    candidates.push_back(&v);
+    farthest = std::max(farthest, (v - start).dot(along));
+  }
+  if (candidates.empty()) return tube.centreline_m.back();  // check_patient_lumen then names what is missing
+  Vector3d sum = Vector3d::Zero();
+  int count = 0;
+  for (const Vector3d* v : candidates)
+    if ((*v - start).dot(along) > farthest - 0.001) {
+      sum += *v;
+      ++count;
+    }
+  return sum / count;
+}
 
 Anatomy build_anatomy(const AnatomyParameters& parameters, double mesh_cell_m,
                       std::vector<PartReplacement> replacements) {
@@ -555,15 +652,24 @@ Anatomy build_anatomy(const AnatomyParameters& parameters, double mesh_cell_m,
   auto layout = std::make_shared<detail::AnatomyLayout>(detail::make_layout(parameters));
   std::array<std::optional<geometry::MeshData>, kPartCount> replaced_meshes;
   for (PartReplacement& replacement : replacements) {
+    if (replacement.airway_lumen) {
+      if (layout->patient_lumen)
+        throw Error(fmt::format("{}: the {} is given twice", replacement.source, kAirwayLumenLabel));
+      layout->patient_lumen = replaced_solid(replacement, *layout);
+      layout->patient_lumen_source = replacement.source;
+      layout->distal_ends_m = {end_cap_centre(*layout, replacement.mesh, layout->esophagus_tube, layout->trachea_tube),
+                               end_cap_centre(*layout, replacement.mesh, layout->trachea_tube, layout->esophagus_tube)};
+      continue;
+    }
     if (!part_is_replaceable(replacement.part))
       throw Error(
           fmt::format("{}: the part '{}' cannot be replaced by a mesh (replaceable: skull, upper_gums, mandible, "
-                      "neck, tongue, vallecula, uvula, glottis, trachea, esophagus)",
-                      replacement.source, part_label(replacement.part)));
+                      "neck, tongue, vallecula, uvula, glottis, trachea, esophagus; the tissue follows an {} mesh)",
+                      replacement.source, part_label(replacement.part), kAirwayLumenLabel));
     const auto index = static_cast<std::size_t>(replacement.part);
     if (layout->replaced[index])
       throw Error(fmt::format("{}: the part '{}' is replaced twice", replacement.source, part_label(replacement.part)));
-    layout->replaced[index] = replaced_solid(replacement, parameters);
+    layout->replaced[index] = replaced_solid(replacement, *layout);
     if (replacement.part == Part::epiglottis)
       layout->epiglottis = leaf_frame(replacement.mesh, layout->epiglottis.axes.col(0));
     replaced_meshes[index] = std::move(replacement.mesh);
@@ -589,5 +695,40 @@ Anatomy build_anatomy(const AnatomyParameters& parameters, double mesh_cell_m,
   }
   anatomy.landmarks = make_landmarks(*layout);
   return anatomy;
+}
+
+geometry::MeshData airway_lumen_mesh(const Anatomy& anatomy, double cell_m) {
+  if (!(cell_m > 0.0)) throw Error("anatomy: mesh cell size must be > 0");
+  const detail::AnatomyLayout& layout = *anatomy.layout;
+  geometry::Aabb box;
+  if (layout.patient_lumen) {
+    box = layout.patient_lumen->mesh_bounds;
+  } else {
+    for (const detail::Tube& tube : layout.tubes) box.expand(points_box(tube.centreline_m, tube.lumen_radius_m));
+  }
+  return implicit::marching_tetrahedra([&](const Vector3d& p) { return layout.lumen(p); }, box, cell_m,
+                                       static_cast<std::int32_t>(Part::body_tissue));
+}
+
+void check_patient_lumen(const Anatomy& anatomy, bool with_saliva) {
+  const detail::AnatomyLayout& layout = *anatomy.layout;
+  if (!layout.patient_lumen) return;
+  const Landmarks& marks = anatomy.landmarks;
+  std::vector<std::pair<std::string, Vector3d>> inside{{"the mouth entry", marks.mouth_entry_m},
+                                                       {"the glottis centre", marks.glottis_center_m},
+                                                       {"the airway box centre", marks.airway_box.pose.position},
+                                                       {"the esophagus box centre", marks.esophagus_box.pose.position}};
+  if (with_saliva)
+    for (std::size_t g = 0; g < marks.salivary_glands_m.size(); ++g)
+      inside.emplace_back(fmt::format("salivary duct {}", g + 1), marks.salivary_glands_m[g]);
+  for (const auto& [name, point] : inside) {
+    const double d = layout.lumen(point);
+    if (d < 0.0) continue;
+    throw Error(fmt::format(
+        "{}: the {} mesh leaves out {} ({:.1f}, {:.1f}, {:.1f} mm; {:.1f} mm outside it): register it to the preset's "
+        "frame (eti scene export-meshes writes the preset's lumen) or give patient.landmarks_mm",
+        layout.patient_lumen_source, kAirwayLumenLabel, name, 1e3 * point.x(), 1e3 * point.y(), 1e3 * point.z(),
+        1e3 * d));
+  }
 }
 }  // namespace eti::airway

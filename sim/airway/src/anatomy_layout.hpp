@@ -3,10 +3,12 @@
 #include <Eigen/Core>
 #include <array>
 #include <memory>
+#include <string>
 #include <vector>
 
 #include "eti/airway/anatomy.hpp"
 #include "eti/geometry/sdf_grid.hpp"
+#include "eti/geometry/triangle_mesh.hpp"
 
 namespace eti::airway::detail {
 struct Tube {
@@ -28,6 +30,11 @@ struct EllipsoidSolid {
 struct ReplacedSolid {
   std::shared_ptr<const eti::geometry::SignedDistanceGrid> grid;
   eti::geometry::Aabb mesh_bounds;
+  /// Within `exact_band_m` of the surface (by the grid) the mesh's own signed distance, when `surface` is kept: an
+  /// airway lumen's lattice rows that lie on its surface fall on the side the mesh puts them (the grid's interpolation
+  /// moves a 3-mm tube's surface by ~0.04 mm).
+  std::shared_ptr<const eti::geometry::TriangleMesh> surface;
+  double exact_band_m = 0.0;
   double distance(const Eigen::Vector3d& p) const;
 };
 
@@ -41,6 +48,9 @@ struct AnatomyLayout {
   // Lumen tubes: oral, pharynx, larynx (vestibule), trachea, esophagus, vallecula.
   std::vector<Tube> tubes;
   std::size_t trachea_tube = 0, esophagus_tube = 0;
+  /// The distal ends of the esophagus' and the trachea's lumens (in that order), where saliva leaves the scene: the
+  /// tubes' last centreline points, or the centres of a patient lumen's end caps.
+  std::array<Eigen::Vector3d, 2> distal_ends_m;
   /// The epiglottis' frame is its leaf's: axis 0 from base to tip, axis 2 the leaf's normal (a patient epiglottis: the
   /// principal axes of its mesh, axis 0 pointing as the preset's; its semi-axes half the mesh's extents).
   EllipsoidSolid tongue, epiglottis, mouth_floor, cranium, uvula, vallecula_patch;
@@ -52,8 +62,18 @@ struct AnatomyLayout {
   /// Patient meshes in place of parts (null: the procedural solid). Every solid function below consults it.
   std::array<std::shared_ptr<const ReplacedSolid>, kPartCount> replaced{};
   const ReplacedSolid* replacement(Part part) const { return replaced[static_cast<std::size_t>(part)].get(); }
+  /// A patient's airway lumen in place of the tubes' (null: the tubes). The walls then grow outward from it at the
+  /// preset's thickness field (tube_walls - tube_lumen, which is minus one tube's wall where that tube is alone).
+  std::shared_ptr<const ReplacedSolid> patient_lumen;
+  std::string patient_lumen_source;  // its file, for messages
 
+  /// The open airway: the patient lumen's solid, else the tubes'.
   double lumen(const Eigen::Vector3d& p) const;
+  /// The procedural tubes' lumen and their outer wall surfaces (union of swept spheres).
+  double tube_lumen(const Eigen::Vector3d& p) const;
+  double tube_walls(const Eigen::Vector3d& p) const;
+  /// The outer surface of the walls around the lumen (negative inside it, lumen included).
+  double wall_outer(const Eigen::Vector3d& p) const;
   double tongue_solid(const Eigen::Vector3d& p) const;
   double epiglottis_solid(const Eigen::Vector3d& p) const;
   /// All soft tissue walls (what the tissue particles fill and the body SDF is made of), without the tongue bed.
@@ -72,7 +92,10 @@ AnatomyLayout make_layout(const AnatomyParameters& parameters);
 eti::geometry::Aabb part_box(const AnatomyLayout& layout, Part part);
 /// Bounds of all tissue walls.
 inline eti::geometry::Aabb tissue_bounds(const AnatomyLayout& layout) { return part_box(layout, Part::body_tissue); }
-/// Wall thickness of the tube nearest to p.
+/// The thickest wall of the tubes.
+double thickest_wall(const AnatomyLayout& layout);
+/// Wall thickness at p: of the tube nearest to p; around a patient lumen, the thickness field (tube_lumen -
+/// tube_walls, between the thinnest and the thickest tube wall).
 double local_wall(const AnatomyLayout& layout, const Eigen::Vector3d& p);
 /// Where `carrier`'s bone is the nearest (negative there): half the difference of the distances to the bones.
 double carrier_region(const AnatomyLayout& layout, Carrier carrier, const Eigen::Vector3d& p);

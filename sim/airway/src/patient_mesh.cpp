@@ -12,12 +12,15 @@ namespace eti::airway {
 PartReplacement read_patient_mesh(const schema::PatientMesh& patient_mesh) {
   const std::string source =
       patient_mesh.file_name.empty() ? "patient mesh of '" + patient_mesh.part + "'" : patient_mesh.file_name;
-  const std::optional<Part> part = part_from_label(patient_mesh.part);
-  if (!part) throw Error(fmt::format("{}: '{}' is not a part label", source, patient_mesh.part));
+  const bool airway_lumen = patient_mesh.part == kAirwayLumenLabel;
+  const std::optional<Part> part = airway_lumen ? Part::body_tissue : part_from_label(patient_mesh.part);
+  if (!part)
+    throw Error(fmt::format("{}: '{}' is not a part label (nor {})", source, patient_mesh.part, kAirwayLumenLabel));
   const std::optional<geometry::MeshFormat> format = geometry::mesh_format_from_name(patient_mesh.format);
   if (!format) throw Error(fmt::format("{}: unknown mesh format '{}'", source, patient_mesh.format));
   PartReplacement replacement;
   replacement.part = *part;
+  replacement.airway_lumen = airway_lumen;
   replacement.source = source;
   replacement.mesh = geometry::read_mesh(patient_mesh.bytes, *format, source);
   const auto& m = patient_mesh.registration;

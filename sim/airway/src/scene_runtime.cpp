@@ -60,10 +60,11 @@ sim::StepInputs make_step_inputs(const AirwayScene& scene, const sim::State& sta
     // (or aspirated) and returns to the pool, instead of running out of the lumen and falling forever.
     const detail::AnatomyLayout& layout = *scene.anatomy.layout;
     const Pose& table = inputs.frame_poses[static_cast<std::size_t>(scene.frames.table)];
-    for (const std::size_t tube : {layout.esophagus_tube, layout.trachea_tube}) {
-      const detail::Tube& lumen = layout.tubes[tube];
+    const std::array<std::size_t, 2> tubes{layout.esophagus_tube, layout.trachea_tube};
+    for (std::size_t end = 0; end < tubes.size(); ++end) {
+      const detail::Tube& lumen = layout.tubes[tubes[end]];
       inputs.fluid_removals.push_back(
-          {table.apply(lumen.centreline_m.back()), kLumenEndSinkRadiusFactor * (lumen.lumen_radius_m + lumen.wall_m)});
+          {table.apply(layout.distal_ends_m[end]), kLumenEndSinkRadiusFactor * (lumen.lumen_radius_m + lumen.wall_m)});
     }
   }
   if (tools.suction_on && scene.suction && scene.bodies.saliva.count > 0) {

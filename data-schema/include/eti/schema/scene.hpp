@@ -11,7 +11,7 @@
 namespace eti::schema {
 
 inline constexpr int kSceneMajor = 1;
-inline constexpr int kSceneMinor = 1;  // 1.1: patient.meshes
+inline constexpr int kSceneMinor = 2;  // 1.1: patient.meshes; 1.2: the airway_lumen patient mesh
 
 struct SolverSettings {
   double dt_s = 1.0 / 60.0;
@@ -80,7 +80,7 @@ struct Recording {
 /// A patient-specific surface mesh in place of one procedural part (scene-v1.md, "Patient meshes"). In a scene read
 /// by parse_scene the file's bytes are embedded in the text (load_scene_text does that), so a log's scene is whole.
 struct PatientMesh {
-  std::string part;               // a part label: "tongue", "mandible", ... (checked when the anatomy is built)
+  std::string part;               // a part label ("tongue", "mandible", ...) or "airway_lumen" (checked at build)
   std::string file_name;          // the file it came from (messages only)
   std::string format;             // obj | stl | ply
   std::string bytes;              // the file's content

@@ -12,6 +12,7 @@
 #include <memory>
 #include <optional>
 #include <string>
+#include <string_view>
 #include <vector>
 
 #include "eti/airway/parts.hpp"
@@ -125,16 +126,34 @@ struct Anatomy {
 
 /// A patient-specific surface in place of a procedural part: a mesh in the anatomy frame (metres), e.g. a
 /// segmentation (read_patient_mesh in patient_mesh.hpp turns a scene's file into one).
+///
+/// With `airway_lumen` set (part body_tissue) the mesh is the patient's airway lumen instead: the air space of the
+/// mouth, pharynx, larynx, trachea and esophagus, closed beyond the lips and at the distal ends (what a CT
+/// segmentation gives by thresholding the air). The body tissue is then grown around it at the preset's wall
+/// thickness field, and the trachea and esophagus walls below the glottis are split by the nearer preset centreline.
 struct PartReplacement {
   Part part = Part::tongue;
   eti::geometry::MeshData mesh;
-  std::string source;  // names it in messages (the file name)
+  std::string source;         // names it in messages (the file name)
+  bool airway_lumen = false;  // the mesh is the airway lumen the body tissue surrounds (part: body_tissue)
 };
 
+/// A scene's label of the airway lumen mesh (not a part: nothing renders it; it shapes the body tissue).
+inline constexpr std::string_view kAirwayLumenLabel = "airway_lumen";
+
 /// The parts a mesh can replace: the bones (skull, upper_gums, mandible, neck), the tongue, the epiglottis, and the
-/// labelled surfaces skinned to the tissue (vallecula, uvula, glottis, trachea, esophagus). Not (yet) body_tissue,
-/// whose pinned outer layer and lumen are defined by the procedural tubes.
+/// labelled surfaces skinned to the tissue (vallecula, uvula, glottis, trachea, esophagus). body_tissue is not: its
+/// shape follows from an airway lumen mesh (PartReplacement::airway_lumen).
 bool part_is_replaceable(Part part);
+
+/// The closed, outward surface of the anatomy's airway lumen (the patient's where one was given), marched at
+/// `cell_m`, in the anatomy frame; what a patient lumen is registered against.
+eti::geometry::MeshData airway_lumen_mesh(const Anatomy& anatomy, double cell_m);
+
+/// Throws eti::Error naming the lumen's file when a patient airway lumen leaves out a landmark that must lie in the
+/// open airway: the mouth entry, the glottis centre, the centres of the outcome boxes, the salivary ducts (with
+/// saliva). Does nothing for the procedural lumen.
+void check_patient_lumen(const Anatomy& anatomy, bool with_saliva);
 
 /// Builds the anatomy. `mesh_cell_m` is the marching-tetrahedra cell (smaller: finer meshes); > 0. Each replacement's
 /// mesh becomes that part's render mesh and its solid (particles, SDFs, bone distances); the tongue's is scaled about
