@@ -79,6 +79,23 @@ inline double max_displacement(const sim::State& state, const std::vector<Eigen:
   return worst;
 }
 
+/// Active saliva particles more than a lattice spacing outside the lumen (in the head's rest frame for the mouth, in
+/// the table's for the rest: the nearer of the two); `deepest_m`, when given, rises to the largest such distance.
+inline int saliva_outside_lumen(const AirwayScene& scene, const sim::State& state, double* deepest_m = nullptr) {
+  const Pose& head = state.frame_poses[static_cast<std::size_t>(scene.frames.head)];
+  const Pose& table = state.frame_poses[static_cast<std::size_t>(scene.frames.table)];
+  int outside = 0;
+  for (std::int32_t i = scene.bodies.saliva.first; i < scene.bodies.saliva.end(); ++i) {
+    const auto k = static_cast<std::size_t>(i);
+    if (!state.particle_active[k]) continue;
+    const double d = std::min(scene.anatomy.lumen_signed_distance(head.inverse_apply(state.positions_m[k])),
+                              scene.anatomy.lumen_signed_distance(table.inverse_apply(state.positions_m[k])));
+    if (deepest_m != nullptr) *deepest_m = std::max(*deepest_m, d);
+    if (d > scene.anatomy.parameters.particle_spacing_m) ++outside;
+  }
+  return outside;
+}
+
 /// Steps `frames` frames with the tools and controls `drive(frame)` returns; fails the test on a solver failure.
 inline bool run(const AirwayScene& scene, sim::State& state, int frames,
                 const std::function<std::pair<Controls, InstrumentPoses>(int)>& drive,

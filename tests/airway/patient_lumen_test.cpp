@@ -235,12 +235,43 @@ TEST(PatientLumen, ANarrowerTracheaMovesItsWallInward) {
   EXPECT_NEAR(static_cast<double>(narrow_radii.size()) / preset_radii.size(), area_ratio, 0.1);
 }
 
-TEST(PatientLumen, SalivaLeavesAtThePatientLumensDistalEnds) {
+// A patient with a narrower oral cavity (0.6 of the preset's radius from outside the lips to 1 cm short of the
+// oropharynx, blended back over the next centimetre): the preset's salivary ducts, 2-2.5 mm inside the preset's oral
+// wall, are outside it and move to 1 mm inside it; saliva leaves at the lumen's distal end caps, and what is emitted
+// stays in the lumen.
+TEST(PatientLumen, SalivaIsEmittedInsideAPatientsNarrowerMouthAndLeavesAtItsEnds) {
+  const AirwayScene& procedural_dry = coarse_term_scene();
+  const Landmarks& marks = procedural_dry.anatomy.landmarks;
+  const Vector3d lips = marks.oral_axis.pivot_m, along = marks.oral_axis.direction;
+  const double oral_length_m = (marks.pharyngeal_axis.pivot_m - lips).dot(along);
+  geometry::MeshData lumen = airway_lumen_mesh(procedural_dry.anatomy, kExportCell_m);
+  for (Vector3d& v : lumen.vertices) {
+    const double s = (v - lips).dot(along);
+    const double blend = std::clamp((s - (oral_length_m - 0.02)) / 0.01, 0.0, 1.0);
+    const double factor = 0.6 + 0.4 * blend;
+    const Vector3d axis_point = lips + s * along;
+    v = axis_point + factor * (v - axis_point);
+  }
+  ASSERT_TRUE(geometry::check_mesh(lumen).watertight());
   schema::SceneDescription procedural_description = shipped_scene("term-coarse");
   procedural_description.difficulty.saliva = true;
   const AirwayScene procedural = build_airway_scene(procedural_description);
-  const AirwayScene patient =
-      build_airway_scene(with_lumen(airway_lumen_mesh(coarse_term_scene().anatomy, kExportCell_m), true));
+  const AirwayScene patient = build_airway_scene(with_lumen(lumen, true));
+
+  const auto& preset_ducts = procedural.anatomy.landmarks.salivary_glands_m;
+  const auto& patient_ducts = patient.anatomy.landmarks.salivary_glands_m;
+  ASSERT_EQ(patient_ducts.size(), preset_ducts.size());
+  for (std::size_t g = 0; g < preset_ducts.size(); ++g) {
+    const double before_m = patient.anatomy.lumen_signed_distance(preset_ducts[g]);
+    const double after_m = patient.anatomy.lumen_signed_distance(patient_ducts[g]);
+    const double moved_m = (patient_ducts[g] - preset_ducts[g]).norm();
+    std::printf("duct %zu: %.2f mm outside the patient's lumen, moved %.2f mm to %.2f mm inside\n", g, 1e3 * before_m,
+                1e3 * moved_m, -1e3 * after_m);
+    EXPECT_GT(before_m, 0.0) << "the narrower mouth leaves the preset's duct out";
+    EXPECT_NEAR(after_m, -0.001, 0.1e-3);
+    EXPECT_NEAR(moved_m, before_m + 0.001, 0.2e-3) << "straight in along the distance's gradient";
+  }
+
   const auto sinks = [](const AirwayScene& scene) {
     const sim::State state = sim::initial_state(scene.model);
     return make_step_inputs(scene, state, scene.initial_controls, InstrumentPoses{}).fluid_removals;
@@ -255,6 +286,23 @@ TEST(PatientLumen, SalivaLeavesAtThePatientLumensDistalEnds) {
     EXPECT_LT(apart_m, 0.003);
     EXPECT_EQ(patient_sinks[s].radius_m, preset_sinks[s].radius_m);
   }
+
+  sim::State state = sim::initial_state(patient.model);
+  const int frames = 180;
+  int worst_outside = 0;
+  ASSERT_TRUE(testing::run(
+      patient, state, frames,
+      [](int) {
+        return std::pair{Controls{}, InstrumentPoses{}};
+      },
+      [&](const sim::State& s) { worst_outside = std::max(worst_outside, testing::saliva_outside_lumen(patient, s)); }))
+      << state.failure;
+  std::int64_t active = 0;
+  for (const auto& counters : state.emitter_counters) active += counters.active;
+  std::printf("saliva in the narrower mouth: %lld active after %d frames, at most %d outside the lumen\n",
+              static_cast<long long>(active), frames, worst_outside);
+  EXPECT_GT(active, 80);
+  EXPECT_EQ(worst_outside, 0);
 }
 
 TEST(PatientLumen, ALumenThatLeavesOutALandmarkOrIsGivenTwiceIsRefused) {

@@ -24,17 +24,7 @@ TEST(AirwaySaliva, StaysInsideTheLumen) {
         return std::pair{Controls{}, InstrumentPoses{}};
       },
       [&](const sim::State& s) {
-        const Pose& head = s.frame_poses[static_cast<std::size_t>(scene.frames.head)];
-        int outside = 0;
-        for (std::int32_t i = scene.bodies.saliva.first; i < scene.bodies.saliva.end(); ++i) {
-          const auto k = static_cast<std::size_t>(i);
-          if (!s.particle_active[k]) continue;
-          const double d = std::min(scene.anatomy.lumen_signed_distance(head.inverse_apply(s.positions_m[k])),
-                                    scene.anatomy.lumen_signed_distance(s.positions_m[k]));
-          worst_depth_m = std::max(worst_depth_m, d);
-          if (d > scene.anatomy.parameters.particle_spacing_m) ++outside;
-        }
-        worst_outside = std::max(worst_outside, outside);
+        worst_outside = std::max(worst_outside, testing::saliva_outside_lumen(scene, s, &worst_depth_m));
       }))
       << state.failure;
   std::int64_t active = 0;
@@ -68,20 +58,7 @@ TEST(AirwaySaliva, StaysInsideTheLumenWhileTheHeadRisesAtFullResolution) {
         controls.head_elevation_rad = ramp * 0.5 * scene.limits.head_elevation.max_rad;
         return std::pair{controls, InstrumentPoses{}};
       },
-      [&](const sim::State& s) {
-        // The lumen is built in the head's rest frame for the mouth and in the table's for the rest.
-        const Pose& head = s.frame_poses[static_cast<std::size_t>(scene.frames.head)];
-        const Pose& table = s.frame_poses[static_cast<std::size_t>(scene.frames.table)];
-        int outside = 0;
-        for (std::int32_t i = scene.bodies.saliva.first; i < scene.bodies.saliva.end(); ++i) {
-          const auto k = static_cast<std::size_t>(i);
-          if (!s.particle_active[k]) continue;
-          const double d = std::min(scene.anatomy.lumen_signed_distance(head.inverse_apply(s.positions_m[k])),
-                                    scene.anatomy.lumen_signed_distance(table.inverse_apply(s.positions_m[k])));
-          if (d > scene.anatomy.parameters.particle_spacing_m) ++outside;
-        }
-        worst_outside = std::max(worst_outside, outside);
-      }))
+      [&](const sim::State& s) { worst_outside = std::max(worst_outside, testing::saliva_outside_lumen(scene, s)); }))
       << state.failure;
   std::int64_t active = 0;
   for (const auto& counters : state.emitter_counters) active += counters.active;

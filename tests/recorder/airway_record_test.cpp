@@ -80,9 +80,9 @@ TEST(AirwayRecord, VirtualCouplingTrialLogsEveryProbeAndReplaysBitForBit) {
   EXPECT_EQ(from_time.frames_checked, 24);
 }
 
-// A patient mesh is part of the log: recorded from a scene file naming a mesh file, the trial verifies bit for bit
-// after the file is gone.
-TEST(AirwayRecord, APatientMeshTravelsInTheLogAndReplaysWithoutItsFile) {
+// Patient meshes are part of the log: recorded from a scene file naming mesh files (a mandible and the airway lumen the
+// tissue grows around), the trial verifies bit for bit after the files are gone.
+TEST(AirwayRecord, PatientMeshesTravelInTheLogAndReplayWithoutTheirFiles) {
   test::TempDir dir;
   const airway::AirwayScene procedural =
       airway::build_airway_scene(schema::parse_scene(coarse_scene_text(), "term-coarse"));
@@ -92,9 +92,14 @@ TEST(AirwayRecord, APatientMeshTravelsInTheLogAndReplaysWithoutItsFile) {
   std::filesystem::create_directories(dir / "segmentation");
   write_text_atomically(dir / "segmentation" / "mandible.stl",
                         geometry::write_mesh(mandible_mm, geometry::MeshFormat::stl));
+  geometry::MeshData lumen_mm = airway::airway_lumen_mesh(procedural.anatomy, 0.001);
+  for (Eigen::Vector3d& v : lumen_mm.vertices) v *= 1e3;
+  lumen_mm.triangle_labels.clear();
+  write_text_atomically(dir / "segmentation" / "lumen.ply", geometry::write_mesh(lumen_mm, geometry::MeshFormat::ply));
   nlohmann::json scene = nlohmann::json::parse(coarse_scene_text());
-  scene["version"] = "1.1";
-  scene["patient"]["meshes"] = {{{"part", "mandible"}, {"file", "segmentation/mandible.stl"}, {"units", "mm"}}};
+  scene["version"] = "1.2";
+  scene["patient"]["meshes"] = {{{"part", "mandible"}, {"file", "segmentation/mandible.stl"}, {"units", "mm"}},
+                                {{"part", "airway_lumen"}, {"file", "segmentation/lumen.ply"}, {"units", "mm"}}};
   write_text_atomically(dir / "patient.json", scene.dump(2));
 
   const std::string text = schema::load_scene_text((dir / "patient.json").string());
@@ -106,9 +111,19 @@ TEST(AirwayRecord, APatientMeshTravelsInTheLogAndReplaysWithoutItsFile) {
   EXPECT_EQ(verified.frames_checked, 12);
   h5::Handle file = schema::open_trial_log(result.path);
   const auto logged = schema::parse_scene(h5::read_string_dataset(file.get(), "scene/text"), "log");
-  ASSERT_EQ(logged.patient_meshes.size(), 1u);
+  ASSERT_EQ(logged.patient_meshes.size(), 2u);
   EXPECT_EQ(logged.patient_meshes[0].file_name, "mandible.stl");
   EXPECT_EQ(logged.patient_meshes[0].bytes.size(), 84 + 50 * mandible_mm.triangles.size()) << "binary STL, whole";
+  EXPECT_EQ(logged.patient_meshes[1].part, "airway_lumen");
+  EXPECT_EQ(logged.patient_meshes[1].bytes, geometry::write_mesh(lumen_mm, geometry::MeshFormat::ply));
+  // The logged scene's lumen is the mesh's (its distance at the glottis is the 1-mm grid's, not the tubes').
+  const airway::AirwayScene patient = airway::build_airway_scene(logged);
+  const Eigen::Vector3d glottis = procedural.anatomy.landmarks.glottis_center_m;
+  const double mesh_m = patient.anatomy.lumen_signed_distance(glottis);
+  const double tubes_m = procedural.anatomy.lumen_signed_distance(glottis);
+  EXPECT_LT(mesh_m, 0.0);
+  EXPECT_GT(std::abs(mesh_m - tubes_m), 1e-6) << mesh_m << " vs " << tubes_m;
+  EXPECT_LT(std::abs(mesh_m - tubes_m), 1e-3);
 }
 
 TEST(AirwayRecord, DirectCouplingTrialReplaysFromASnapshot) {

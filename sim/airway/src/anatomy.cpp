@@ -644,6 +644,24 @@ Vector3d end_cap_centre(const detail::AnatomyLayout& layout, const geometry::Mes
   return sum / count;
 }
 
+// `point` moved along the lumen's distance gradient until it is at least `depth_m` inside (Newton steps on the
+// signed distance, whose gradient is unit; a point already that deep stays where it is).
+Vector3d into_lumen(const detail::AnatomyLayout& layout, Vector3d point, double depth_m) {
+  constexpr double kStep_m = 1e-4;
+  for (int iteration = 0; iteration < 8; ++iteration) {
+    const double d = layout.lumen(point);
+    if (d <= -depth_m) break;
+    Vector3d gradient;
+    for (int axis = 0; axis < 3; ++axis) {
+      const Vector3d offset = kStep_m * Vector3d::Unit(axis);
+      gradient[axis] = (layout.lumen(point + offset) - layout.lumen(point - offset)) / (2.0 * kStep_m);
+    }
+    if (!(gradient.norm() > 0.1)) break;  // a flat spot (the far field): check_patient_lumen names the duct
+    point -= (d + depth_m + 1e-5) * gradient.normalized();
+  }
+  return point;
+}
+
 Anatomy build_anatomy(const AnatomyParameters& parameters, double mesh_cell_m,
                       std::vector<PartReplacement> replacements) {
   if (!(mesh_cell_m > 0.0)) throw Error("anatomy: mesh cell size must be > 0");
@@ -694,6 +712,10 @@ Anatomy build_anatomy(const AnatomyParameters& parameters, double mesh_cell_m,
     anatomy.parts.push_back(std::move(piece));
   }
   anatomy.landmarks = make_landmarks(*layout);
+  // The preset's salivary ducts open on the preset's lumen wall; a patient's wall is elsewhere, and a duct outside
+  // the lumen would emit into the tissue: each is moved to 1 mm inside the lumen's nearest surface.
+  if (layout->patient_lumen)
+    for (Vector3d& duct : anatomy.landmarks.salivary_glands_m) duct = into_lumen(*layout, duct, 0.001);
   return anatomy;
 }
 
@@ -710,7 +732,7 @@ geometry::MeshData airway_lumen_mesh(const Anatomy& anatomy, double cell_m) {
                                        static_cast<std::int32_t>(Part::body_tissue));
 }
 
-void check_patient_lumen(const Anatomy& anatomy, bool with_saliva) {
+void check_patient_lumen(const Anatomy& anatomy) {
   const detail::AnatomyLayout& layout = *anatomy.layout;
   if (!layout.patient_lumen) return;
   const Landmarks& marks = anatomy.landmarks;
@@ -718,9 +740,8 @@ void check_patient_lumen(const Anatomy& anatomy, bool with_saliva) {
                                                        {"the glottis centre", marks.glottis_center_m},
                                                        {"the airway box centre", marks.airway_box.pose.position},
                                                        {"the esophagus box centre", marks.esophagus_box.pose.position}};
-  if (with_saliva)
-    for (std::size_t g = 0; g < marks.salivary_glands_m.size(); ++g)
-      inside.emplace_back(fmt::format("salivary duct {}", g + 1), marks.salivary_glands_m[g]);
+  for (std::size_t g = 0; g < marks.salivary_glands_m.size(); ++g)
+    inside.emplace_back(fmt::format("salivary duct {}", g + 1), marks.salivary_glands_m[g]);
   for (const auto& [name, point] : inside) {
     const double d = layout.lumen(point);
     if (d < 0.0) continue;

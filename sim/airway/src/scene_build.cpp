@@ -140,7 +140,7 @@ AirwayScene build_airway_scene(const schema::SceneDescription& description, cons
   for (const schema::PatientMesh& mesh : description.patient_meshes) replacements.push_back(read_patient_mesh(mesh));
   scene.anatomy = build_anatomy(parameters, 0.0015 * parameters.layout_scale, std::move(replacements));
   apply_patient_landmarks(scene.anatomy.landmarks, description.patient_landmarks);
-  check_patient_lumen(scene.anatomy, description.difficulty.saliva);
+  check_patient_lumen(scene.anatomy);
   const detail::AnatomyLayout& layout = *scene.anatomy.layout;
   const double h = parameters.particle_spacing_m;
   const double particle_mass = kTissueDensity_kg_per_m3 * h * h * h;

@@ -151,16 +151,17 @@ bool part_is_replaceable(Part part);
 eti::geometry::MeshData airway_lumen_mesh(const Anatomy& anatomy, double cell_m);
 
 /// Throws eti::Error naming the lumen's file when a patient airway lumen leaves out a landmark that must lie in the
-/// open airway: the mouth entry, the glottis centre, the centres of the outcome boxes, the salivary ducts (with
-/// saliva). Does nothing for the procedural lumen.
-void check_patient_lumen(const Anatomy& anatomy, bool with_saliva);
+/// open airway: the mouth entry, the glottis centre, the centres of the outcome boxes, the salivary ducts (which
+/// build_anatomy has moved to 1 mm inside a patient lumen). Does nothing for the procedural lumen.
+void check_patient_lumen(const Anatomy& anatomy);
 
 /// Builds the anatomy. `mesh_cell_m` is the marching-tetrahedra cell (smaller: finer meshes); > 0. Each replacement's
 /// mesh becomes that part's render mesh and its solid (particles, SDFs, bone distances); the tongue's is scaled about
 /// its centroid by parameters.tongue_scale; the epiglottis' leaf frame (and so its tip landmark) becomes its mesh's
-/// principal axes. The other landmarks and the outcome boxes stay the preset's. Throws eti::Error naming
-/// the source for a part that cannot be replaced or is given twice, and for a mesh that is open, non-manifold,
-/// inconsistently wound, inward, has degenerate triangles, or is not 1 mm - 30 cm across.
+/// principal axes. The other landmarks and the outcome boxes stay the preset's, but for the salivary ducts, which move
+/// to 1 mm inside a patient airway lumen. Throws eti::Error naming the source for a part that cannot be replaced or
+/// is given twice, and for a mesh that is open, non-manifold, inconsistently wound, inward, has degenerate triangles,
+/// or is not 1 mm - 30 cm across.
 Anatomy build_anatomy(const AnatomyParameters& parameters, double mesh_cell_m = 0.0015,
                       std::vector<PartReplacement> replacements = {});
 }  // namespace eti::airway
