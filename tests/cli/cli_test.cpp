@@ -3,10 +3,12 @@
 
 #include <fstream>
 #include <iterator>
+#include <nlohmann/json.hpp>
 #include <sstream>
 #include <vector>
 
 #include "eti/common/h5.hpp"
+#include "eti/schema/scene.hpp"
 #include "run_command.hpp"
 #include "trial_log_fixture.hpp"
 
@@ -170,6 +172,45 @@ TEST(Cli, SceneTimeGivesTheSameStateAtOneAndTwoThreads) {
   ASSERT_EQ(hashes.size(), 2u) << result.stdout_text;
   EXPECT_EQ(hashes[0], hashes[1]);
   EXPECT_FALSE(hashes[0].empty());
+}
+
+// A patient's airway lumen through the command line: `eti scene export-meshes` writes the preset's lumen, a scene file
+// naming it (version 1.2) checks and builds, the same entry under version 1.1 or registered 20 mm off is one line.
+TEST(Cli, AnExportedAirwayLumenReadsBackThroughASceneFile) {
+  test::TempDir dir;
+  const auto exported =
+      run_command(eti_command("scene export-meshes term-coarse " + shell_quote((dir / "parts").string())));
+  ASSERT_EQ(exported.exit_status, 0) << exported.stderr_text;
+  ASSERT_TRUE(std::filesystem::exists(dir / "parts" / "airway_lumen.stl"));
+  EXPECT_NE(exported.stdout_text.find("\"part\": \"airway_lumen\""), std::string::npos) << exported.stdout_text;
+  nlohmann::json scene = nlohmann::json::parse(schema::builtin_scene_text("term-default"));
+  scene["version"] = "1.2";
+  scene["resolution"] = {{"particle_spacing_mm", 2.0}};
+  scene["patient"]["meshes"] = {{{"part", "airway_lumen"}, {"file", "parts/airway_lumen.stl"}, {"units", "mm"}}};
+  const auto write = [&](const std::string& name, const nlohmann::json& text) {
+    std::ofstream(dir / name) << text.dump(2);
+    return shell_quote((dir / name).string());
+  };
+  const auto good = run_command(eti_command("scene check " + write("lumen.json", scene)));
+  EXPECT_EQ(good.exit_status, 0) << good.stderr_text;
+  EXPECT_NE(good.stdout_text.find(": ok (scene 'term-default'"), std::string::npos) << good.stdout_text;
+
+  nlohmann::json old = scene;
+  old["version"] = "1.1";
+  const auto too_old = run_command(eti_command("scene check " + write("old.json", old)));
+  EXPECT_EQ(too_old.exit_status, 1);
+  EXPECT_NE(too_old.stderr_text.find("'airway_lumen' needs scene version 1.2 or later"), std::string::npos)
+      << too_old.stderr_text;
+  EXPECT_EQ(line_count(too_old.stderr_text), 1u) << too_old.stderr_text;
+
+  nlohmann::json shifted = scene;
+  shifted["patient"]["meshes"][0]["registration"] = {{1, 0, 0, 0}, {0, 1, 0, 0}, {0, 0, 1, 20}, {0, 0, 0, 1}};
+  const auto off = run_command(eti_command("scene check " + write("shifted.json", shifted)));
+  EXPECT_EQ(off.exit_status, 1);
+  EXPECT_NE(off.stderr_text.find("airway_lumen.stl: the airway_lumen mesh leaves "), std::string::npos)
+      << off.stderr_text;
+  EXPECT_NE(off.stderr_text.find("register it to the preset's frame"), std::string::npos) << off.stderr_text;
+  EXPECT_EQ(line_count(off.stderr_text), 1u) << off.stderr_text;
 }
 }  // namespace
 }  // namespace eti

@@ -707,8 +707,17 @@ Anatomy build_anatomy(const AnatomyParameters& parameters, double mesh_cell_m,
     AnatomyPart piece;
     piece.part = part;
     piece.carrier = part_carrier(part);
-    piece.mesh = implicit::marching_tetrahedra([&](const Vector3d& p) { return layout->part(part, p); },
-                                               detail::part_box(*layout, part), cell, i);
+    try {
+      piece.mesh = implicit::marching_tetrahedra([&](const Vector3d& p) { return layout->part(part, p); },
+                                                 detail::part_box(*layout, part), cell, i);
+    } catch (const Error&) {
+      if (!layout->patient_lumen) throw;
+      // The walls follow the patient's lumen: one far from the preset's frame leaves a wall without tissue.
+      throw Error(fmt::format("{}: the {} mesh leaves no {} (its walls lie around the lumen, labelled by the preset's "
+                              "centrelines): register it to the preset's frame (eti scene export-meshes writes the "
+                              "preset's lumen)",
+                              layout->patient_lumen_source, kAirwayLumenLabel, part_label(part)));
+    }
     anatomy.parts.push_back(std::move(piece));
   }
   anatomy.landmarks = make_landmarks(*layout);
