@@ -713,10 +713,11 @@ Anatomy build_anatomy(const AnatomyParameters& parameters, double mesh_cell_m,
     } catch (const Error&) {
       if (!layout->patient_lumen) throw;
       // The walls follow the patient's lumen: one far from the preset's frame leaves a wall without tissue.
-      throw Error(fmt::format("{}: the {} mesh leaves no {} (its walls lie around the lumen, labelled by the preset's "
-                              "centrelines): register it to the preset's frame (eti scene export-meshes writes the "
-                              "preset's lumen)",
-                              layout->patient_lumen_source, kAirwayLumenLabel, part_label(part)));
+      throw Error(
+          fmt::format("{}: the {} mesh leaves no {} (its walls lie around the lumen, labelled by the preset's "
+                      "centrelines): register it to the preset's frame (eti scene export-meshes writes the "
+                      "preset's lumen)",
+                      layout->patient_lumen_source, kAirwayLumenLabel, part_label(part)));
     }
     anatomy.parts.push_back(std::move(piece));
   }
