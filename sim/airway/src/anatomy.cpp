@@ -614,7 +614,6 @@ std::shared_ptr<const detail::ReplacedSolid> replaced_solid(PartReplacement& rep
   }
   return solid;
 }
-}  // namespace
 
 // The centre of a patient lumen's distal end along a tube (trachea or esophagus): the mean of the vertices below the
 // tissue cut, nearer that tube's centreline than the other's, within 1 mm of the farthest along the tube.
@@ -662,21 +661,15 @@ Vector3d into_lumen(const detail::AnatomyLayout& layout, Vector3d point, double 
   return point;
 }
 
-Anatomy build_anatomy(const AnatomyParameters& parameters, double mesh_cell_m,
-                      std::vector<PartReplacement> replacements) {
-  if (!(mesh_cell_m > 0.0)) throw Error("anatomy: mesh cell size must be > 0");
-  Anatomy anatomy;
-  anatomy.parameters = parameters;
-  auto layout = std::make_shared<detail::AnatomyLayout>(detail::make_layout(parameters));
-  std::array<std::optional<geometry::MeshData>, kPartCount> replaced_meshes;
-  for (PartReplacement& replacement : replacements) {
+// The list's own errors (a part that cannot be replaced, a part or the lumen given twice), before any distance grid
+// is sampled: a lumen's takes seconds.
+void check_replacement_list(const std::vector<PartReplacement>& replacements) {
+  std::array<bool, kPartCount> replaced{};
+  bool lumen = false;
+  for (const PartReplacement& replacement : replacements) {
     if (replacement.airway_lumen) {
-      if (layout->patient_lumen)
-        throw Error(fmt::format("{}: the {} is given twice", replacement.source, kAirwayLumenLabel));
-      layout->patient_lumen = replaced_solid(replacement, *layout);
-      layout->patient_lumen_source = replacement.source;
-      layout->distal_ends_m = {end_cap_centre(*layout, replacement.mesh, layout->esophagus_tube, layout->trachea_tube),
-                               end_cap_centre(*layout, replacement.mesh, layout->trachea_tube, layout->esophagus_tube)};
+      if (lumen) throw Error(fmt::format("{}: the {} is given twice", replacement.source, kAirwayLumenLabel));
+      lumen = true;
       continue;
     }
     if (!part_is_replaceable(replacement.part))
@@ -684,9 +677,31 @@ Anatomy build_anatomy(const AnatomyParameters& parameters, double mesh_cell_m,
           fmt::format("{}: the part '{}' cannot be replaced by a mesh (replaceable: skull, upper_gums, mandible, "
                       "neck, tongue, vallecula, uvula, glottis, trachea, esophagus; the tissue follows an {} mesh)",
                       replacement.source, part_label(replacement.part), kAirwayLumenLabel));
-    const auto index = static_cast<std::size_t>(replacement.part);
-    if (layout->replaced[index])
+    bool& seen = replaced[static_cast<std::size_t>(replacement.part)];
+    if (seen)
       throw Error(fmt::format("{}: the part '{}' is replaced twice", replacement.source, part_label(replacement.part)));
+    seen = true;
+  }
+}
+}  // namespace
+
+Anatomy build_anatomy(const AnatomyParameters& parameters, double mesh_cell_m,
+                      std::vector<PartReplacement> replacements) {
+  if (!(mesh_cell_m > 0.0)) throw Error("anatomy: mesh cell size must be > 0");
+  Anatomy anatomy;
+  anatomy.parameters = parameters;
+  auto layout = std::make_shared<detail::AnatomyLayout>(detail::make_layout(parameters));
+  check_replacement_list(replacements);
+  std::array<std::optional<geometry::MeshData>, kPartCount> replaced_meshes;
+  for (PartReplacement& replacement : replacements) {
+    if (replacement.airway_lumen) {
+      layout->patient_lumen = replaced_solid(replacement, *layout);
+      layout->patient_lumen_source = replacement.source;
+      layout->distal_ends_m = {end_cap_centre(*layout, replacement.mesh, layout->esophagus_tube, layout->trachea_tube),
+                               end_cap_centre(*layout, replacement.mesh, layout->trachea_tube, layout->esophagus_tube)};
+      continue;
+    }
+    const auto index = static_cast<std::size_t>(replacement.part);
     layout->replaced[index] = replaced_solid(replacement, *layout);
     if (replacement.part == Part::epiglottis)
       layout->epiglottis = leaf_frame(replacement.mesh, layout->epiglottis.axes.col(0));
