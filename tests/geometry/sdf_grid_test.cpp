@@ -149,6 +149,35 @@ TEST(SdfGrid, BuiltFromAnIcosphereWithInwardOffsetIsTheShrunkSphere) {
                    mesh.signed_distance(grid->origin() + spacing * Vector3(3, 7, 11)) + offset);
 }
 
+TEST(SdfGrid, ACappedGridIsExactWithinTheCapAndKeepsTheSideBeyondIt) {
+  // A sphere 0.3 in radius with 0.3 of padding: far nodes inside (within 0.18 of its centre) and outside.
+  const TriangleMesh mesh(make_icosphere(0.3, 3));
+  const SdfBuildOptions exact{.spacing_m = 0.02, .padding_m = 0.3, .threads = 2};
+  SdfBuildOptions capped = exact;
+  capped.max_distance_m = 0.12;
+  const auto reference = build_signed_distance_grid(mesh, exact);
+  const auto grid = build_signed_distance_grid(mesh, capped);
+  ASSERT_EQ(reference->node_counts(), grid->node_counts());
+  int beyond = 0, within = 0, deep = 0;
+  for (std::size_t n = 0; n < reference->values().size(); ++n) {
+    const double d = reference->values()[n];
+    if (std::abs(d) < capped.max_distance_m) {
+      EXPECT_EQ(grid->values()[n], d) << n;  // bit for bit
+      ++within;
+    } else {
+      EXPECT_EQ(grid->values()[n], std::copysign(capped.max_distance_m, d)) << n;
+      ++beyond;
+      if (d < 0.0) ++deep;
+    }
+  }
+  EXPECT_GT(beyond, within);     // the cap is what the test is about
+  EXPECT_GT(deep, 100);          // inside too
+  capped.max_distance_m = 0.04;  // two spacings
+  EXPECT_THROW(build_signed_distance_grid(mesh, capped), Error);
+  capped.max_distance_m = std::nan("");
+  EXPECT_THROW(build_signed_distance_grid(mesh, capped), Error);
+}
+
 TEST(SdfGrid, ThreadCountDoesNotChangeABit) {
   const TriangleMesh mesh(make_capsule_mesh(0.2, 0.3, 24, 6));
   const auto one = build_signed_distance_grid(mesh, {.spacing_m = 0.04, .threads = 1});

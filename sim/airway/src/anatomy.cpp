@@ -559,7 +559,10 @@ detail::EllipsoidSolid leaf_frame(const geometry::MeshData& mesh, const Vector3d
 // there gave the same particles as the mesh's exact distance on term-coarse with every part replaced).
 //
 // An airway lumen is sampled finer (at most 1 mm: the trachea is 2.3-2.8 mm in radius) and padded by the thickest wall
-// as well: the walls' outer surface, the pinned layer and the skull's carving are all read from it.
+// as well: the walls' outer surface, the pinned layer and the skull's carving are all read from it. Its distance is
+// exact to 15 mm (the farthest reader is the saliva's 10-mm lumen shell); beyond, +-15 mm: of a term lumen's 477,000
+// nodes, 59 % lie farther than 12 mm, and theirs were the slow queries.
+constexpr double kPatientLumenExactReach_m = 0.015;
 std::shared_ptr<const detail::ReplacedSolid> replaced_solid(PartReplacement& replacement,
                                                             const detail::AnatomyLayout& layout) {
   const AnatomyParameters& parameters = layout.parameters;
@@ -605,6 +608,7 @@ std::shared_ptr<const detail::ReplacedSolid> replaced_solid(PartReplacement& rep
   if (replacement.airway_lumen) {
     options.spacing_m = std::min(options.spacing_m, 0.001);
     options.padding_m += detail::thickest_wall(layout);
+    options.max_distance_m = kPatientLumenExactReach_m;
   }
   options.threads = 2;  // the values do not depend on it
   solid->grid = geometry::build_signed_distance_grid(*surface, options);

@@ -129,6 +129,9 @@ std::shared_ptr<const SignedDistanceGrid> build_signed_distance_grid(const Trian
   if (!std::isfinite(options.inward_offset_m)) throw Error("sdf grid: inward offset must be finite");
   const double padding = options.padding_m < 0.0 ? 2.0 * options.spacing_m : options.padding_m;
   if (!std::isfinite(padding)) throw Error("sdf grid: padding must be finite");
+  const double cap_m = options.max_distance_m;
+  if (!(cap_m > 2.0 * options.spacing_m))
+    throw Error("sdf grid: the largest exact distance must exceed two spacings, got " + std::to_string(cap_m));
   const Aabb box = mesh.bounds().inflated(padding);
   const Eigen::Vector3d extent = box.extent();
   Eigen::Vector3i counts;
@@ -147,21 +150,29 @@ std::shared_ptr<const SignedDistanceGrid> build_signed_distance_grid(const Trian
   const int slabs = counts.z();
   // Distance is 1-Lipschitz, so the previous node's distance plus one spacing bounds this node's: the bounded BVH
   // query prunes most of the tree. Each row starts unbounded, so a value never depends on how rows are split.
+  // Beyond the cap a node takes the previous node's side: no surface lies between two nodes a spacing apart when
+  // the second is farther than that from it.
   const double reach_factor = 1.0 + 1e-9;
   const auto fill_slabs = [&](int first_slab, int end_slab) {
     for (int k = first_slab; k < end_slab; ++k)
       for (int j = 0; j < counts.y(); ++j) {
         double previous_distance = std::numeric_limits<double>::infinity();
+        bool previous_inside = false;
         for (int i = 0; i < counts.x(); ++i) {
           const Eigen::Vector3d node = origin + options.spacing_m * Eigen::Vector3d(i, j, k);
-          MeshClosestPoint closest;
-          if (const auto near = mesh.closest_point(node, (previous_distance + options.spacing_m) * reach_factor))
-            closest = *near;
-          else
-            closest = *mesh.closest_point(node);  // first node of a row, or rounding defeated the bound
-          const double distance = std::sqrt(closest.squared_distance_m2);
+          const bool first = previous_distance == std::numeric_limits<double>::infinity();
+          const double bound_m = std::min(previous_distance + options.spacing_m, cap_m) * reach_factor;
+          double distance = cap_m;
+          bool inside = previous_inside;
+          std::optional<MeshClosestPoint> closest = first ? std::nullopt : mesh.closest_point(node, bound_m);
+          if (!closest && (first || previous_distance + options.spacing_m <= cap_m))
+            closest = mesh.closest_point(node);  // first node of a row, or rounding defeated the bound
+          if (closest) {
+            distance = std::min(std::sqrt(closest->squared_distance_m2), cap_m);
+            inside = (node - closest->point).dot(mesh.pseudo_normal(*closest)) < 0.0;
+          }
           previous_distance = distance;
-          const bool inside = (node - closest.point).dot(mesh.pseudo_normal(closest)) < 0.0;
+          previous_inside = inside;
           const std::size_t index =
               static_cast<std::size_t>(i) +
               static_cast<std::size_t>(counts.x()) *

@@ -117,6 +117,7 @@ struct Anatomy {
   /// lumen (the lumen itself is outside it); the other parts are their own solids.
   double signed_distance(Part part, const Eigen::Vector3d& point_m) const;
   /// Signed distance of the lumen (mouth, pharynx, larynx, trachea, esophagus): negative inside the open airway.
+  /// A patient's lumen (PartReplacement::airway_lumen): within 15 mm of its surface, +-15 mm farther out.
   double lumen_signed_distance(const Eigen::Vector3d& point_m) const;
   const AnatomyPart& part(Part part) const { return parts[static_cast<std::size_t>(part)]; }
   /// The exact solid of the procedural upper gums, mandible and neck (swept spheres, rest frame); nothing for other

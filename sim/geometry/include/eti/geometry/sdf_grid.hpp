@@ -2,6 +2,7 @@
 // A signed distance field sampled on a regular grid of nodes, with trilinear value and the exact gradient of the
 // trilinear interpolant. Values are in metres, negative inside.
 #include <Eigen/Core>
+#include <limits>
 #include <memory>
 #include <vector>
 
@@ -61,10 +62,14 @@ struct SdfBuildOptions {
   double padding_m = -1.0;       // margin around the mesh bounds; negative means 2 spacings
   double inward_offset_m = 0.0;  // move the surface inward by this much (the seed's offset body shape, 5.5)
   unsigned threads = 1;          // node rows are split among threads; results do not depend on this number
+  /// Nodes farther than this from the surface hold +-max_distance_m (with the right sign) instead of their distance:
+  /// a far node's exact distance is the costly query (many triangles nearly as near). Must exceed two spacings.
+  double max_distance_m = std::numeric_limits<double>::infinity();
 };
 
 /// Samples the closed mesh's signed distance (BVH + pseudo-normal sign) at every node, plus `inward_offset_m`
-/// (so the zero level set is the body shrunk by that amount). Throws eti::Error for an open mesh or bad options.
+/// (so the zero level set is the body shrunk by that amount); exact where the distance is below
+/// `max_distance_m`. Throws eti::Error for an open mesh or bad options.
 std::shared_ptr<const SignedDistanceGrid> build_signed_distance_grid(const TriangleMesh& mesh,
                                                                      const SdfBuildOptions& options);
 }  // namespace eti::geometry
