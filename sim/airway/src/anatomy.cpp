@@ -560,8 +560,8 @@ detail::EllipsoidSolid leaf_frame(const geometry::MeshData& mesh, const Vector3d
 //
 // An airway lumen is sampled finer (at most 1 mm: the trachea is 2.3-2.8 mm in radius) and padded by the thickest wall
 // as well: the walls' outer surface, the pinned layer and the skull's carving are all read from it. Its distance is
-// exact to 15 mm (the farthest reader is the saliva's 10-mm lumen shell); beyond, +-15 mm: of a term lumen's 477,000
-// nodes, 59 % lie farther than 12 mm, and theirs were the slow queries.
+// exact to 15 mm (the farthest reader is the saliva's 10-mm lumen shell); beyond, +-15 mm: of the 477,000 nodes of
+// term-coarse's own lumen, 59 % lie farther than 12 mm, and theirs were the slow queries.
 constexpr double kPatientLumenExactReach_m = 0.015;
 std::shared_ptr<const detail::ReplacedSolid> replaced_solid(PartReplacement& replacement,
                                                             const detail::AnatomyLayout& layout) {

@@ -160,7 +160,7 @@ std::shared_ptr<const SignedDistanceGrid> build_signed_distance_grid(const Trian
         bool previous_inside = false;
         for (int i = 0; i < counts.x(); ++i) {
           const Eigen::Vector3d node = origin + options.spacing_m * Eigen::Vector3d(i, j, k);
-          const bool first = previous_distance == std::numeric_limits<double>::infinity();
+          const bool first = i == 0;
           const double bound_m = std::min(previous_distance + options.spacing_m, cap_m) * reach_factor;
           double distance = cap_m;
           bool inside = previous_inside;
