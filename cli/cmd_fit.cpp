@@ -15,9 +15,11 @@
 
 namespace {
 struct FitCommandOptions {
-  std::string features, ratings, output, report, rater, covariance = "CR0", missing = "error", only;
+  std::string features, ratings, output, report, rater, covariance = "CR0", reference = "normal", missing = "error",
+                                                        only;
   int scale = 0;
   bool allow_single = false;
+  bool allow_empty = false;
   eti::scoring::PipelineOptions pipeline;
 };
 
@@ -28,6 +30,51 @@ std::vector<std::string> split_list(const std::string& text) {
   while (std::getline(in, item, ','))
     if (!item.empty()) items.push_back(item);
   return items;
+}
+
+void write_report(const FitCommandOptions& o, const eti::scoring::PipelineResult& result,
+                  const eti::scoring::TrainingData& data, const eti::scoring::ScoringModel& model, bool model_written) {
+  using namespace eti::scoring;
+  const std::filesystem::path report_path(o.report);
+  ReportInputs inputs{o.features, o.ratings, o.output, "", model_written};
+  if (!result.kept.empty()) {
+    const std::filesystem::path image = report_path.parent_path() / (report_path.stem().string() + "-tree.png");
+    write_tree_png(result.tree, image);
+    // The process ends soon: free cairo's and fontconfig's caches so leak checkers see only real leaks.
+    eti::features::release_plot_caches();
+    inputs.tree_image = image.filename().string();
+  }
+  eti::write_text_atomically(report_path, render_report(result, data, model, o.pipeline, inputs));
+}
+
+void print_warnings(const eti::scoring::PipelineResult& result, const eti::scoring::TrainingData& data) {
+  for (const std::string& w : result.warnings) std::cerr << "eti: warning: " << w << "\n";
+  for (std::size_t k = 0; k < result.models.size(); ++k) {
+    const auto& failures = result.models[k].failed_folds;
+    if (failures.empty()) continue;
+    int trials = 0;
+    for (const auto& f : failures) trials += f.trials;
+    std::cerr << fmt::format(
+        "eti: warning: model {} ({} terms): {} of {} LOSO folds failed, their {} trials count as wrong (first: "
+        "subject {}: {})\n",
+        k, result.models[k].terms.size(), failures.size(), data.subjects(), trials,
+        data.subject_names[static_cast<std::size_t>(failures.front().subject)], failures.front().reason);
+  }
+}
+
+void print_summary(const FitCommandOptions& o, const eti::scoring::TrainingData& data,
+                   const eti::scoring::PipelineResult& result, const eti::scoring::ScoringModel& model) {
+  using namespace eti::scoring;
+  if (!result.empty_reason.empty()) std::cerr << "eti: warning: intercept-only model: " << result.empty_reason << "\n";
+  std::cout << fmt::format("{} trials, {} subjects; kept {} feature(s), {} candidate terms, {} model(s) in S\n",
+                           data.trials(), data.subjects(), result.kept.size(), result.candidates.size(),
+                           result.models.size());
+  std::cout << fmt::format("chosen model: {} term(s), LOSO accuracy {:.1f} %\n", model.terms.size(),
+                           100 * model.training.loocv_accuracy.value_or(0));
+  for (const ModelTerm& t : model.terms)
+    std::cout << fmt::format("  {:+.4g} (SE {:.3g}, p {:.3g})  {}\n", t.coefficient.estimate,
+                             t.coefficient.se.value_or(0), t.coefficient.p.value_or(1), t.term.name());
+  std::cout << "wrote " << o.output << (o.report.empty() ? "" : " and " + o.report) << "\n";
 }
 
 void run_fit(FitCommandOptions& o) {
@@ -46,6 +93,7 @@ void run_fit(FitCommandOptions& o) {
   training.allow_single_trial_subjects = o.allow_single;
   if (!o.only.empty()) training.features = split_list(o.only);
   o.pipeline.covariance = parse_covariance(o.covariance);
+  o.pipeline.reference = parse_reference(o.reference);
   if (!(o.pipeline.screening_alpha > 0 && o.pipeline.screening_alpha <= 1) ||
       !(o.pipeline.entry_alpha > 0 && o.pipeline.entry_alpha <= 1))
     throw eti::Error("--alpha and --entry-alpha must be in (0, 1]");
@@ -57,30 +105,15 @@ void run_fit(FitCommandOptions& o) {
   const ScoringModel model =
       model_from_pipeline(result, data, o.pipeline, training.rater.value_or(""),
                           fmt::format("eti fit --features {} --ratings {}", o.features, o.ratings));
+  const bool refused = !result.empty_reason.empty() && !o.allow_empty;
   // Everything is computed before anything is written; each file is written atomically.
-  if (!o.report.empty()) {
-    const std::filesystem::path report_path(o.report);
-    ReportInputs inputs{o.features, o.ratings, o.output, ""};
-    if (!result.kept.empty()) {
-      const std::filesystem::path image = report_path.parent_path() / (report_path.stem().string() + "-tree.png");
-      write_tree_png(result.tree, image);
-      // The process ends soon: free cairo's and fontconfig's caches so leak checkers see only real leaks.
-      eti::features::release_plot_caches();
-      inputs.tree_image = image.filename().string();
-    }
-    eti::write_text_atomically(report_path, render_report(result, data, model, o.pipeline, inputs));
-  }
+  if (!o.report.empty()) write_report(o, result, data, model, !refused);
+  print_warnings(result, data);
+  if (refused)
+    throw eti::Error(fmt::format("{}; {} not written (--allow-empty writes the intercept-only model)",
+                                 result.empty_reason, o.output));
   save_model(o.output, model);
-  for (const std::string& w : result.warnings) std::cerr << "eti: warning: " << w << "\n";
-  std::cout << fmt::format("{} trials, {} subjects; kept {} feature(s), {} candidate terms, {} model(s) in S\n",
-                           data.trials(), data.subjects(), result.kept.size(), result.candidates.size(),
-                           result.models.size());
-  std::cout << fmt::format("chosen model: {} term(s), LOSO accuracy {:.1f} %\n", model.terms.size(),
-                           100 * model.training.loocv_accuracy.value_or(0));
-  for (const ModelTerm& t : model.terms)
-    std::cout << fmt::format("  {:+.4g} (SE {:.3g}, p {:.3g})  {}\n", t.coefficient.estimate,
-                             t.coefficient.se.value_or(0), t.coefficient.p.value_or(1), t.term.name());
-  std::cout << "wrote " << o.output << (o.report.empty() ? "" : " and " + o.report) << "\n";
+  print_summary(o, data, result, model);
 }
 
 const eti::cli::Registration registration("fit", [](CLI::App& root) {
@@ -101,7 +134,13 @@ const eti::cli::Registration registration("fit", [](CLI::App& root) {
   c->add_option("--entry-alpha", o->pipeline.entry_alpha, "forward selection: stop when the best p > this")
       ->capture_default_str();
   c->add_option("--max-corr", o->pipeline.max_correlation, "collinearity: drop when |r| > this")->capture_default_str();
-  c->add_option("--covariance", o->covariance, "sandwich: CR0 (default), CR1 or CR2")->capture_default_str();
+  c->add_option("--covariance", o->covariance, "sandwich: CR0 (default), CR1 or CR2")
+      ->check(CLI::IsMember({"CR0", "CR1", "CR2"}, CLI::ignore_case))
+      ->capture_default_str();
+  c->add_option("--reference", o->reference,
+                "Wald p-values: normal (default) or t (t with subjects-1 df; small-sample correction with CR1/CR2)")
+      ->check(CLI::IsMember({"normal", "t"}, CLI::ignore_case))
+      ->capture_default_str();
   c->add_option("--max-terms", o->pipeline.max_terms, "forward selection: at most this many terms (0: no limit)")
       ->capture_default_str();
   c->add_option("--tie-tolerance", o->pipeline.tie_tolerance, "CV prediction ties")->capture_default_str();
@@ -110,6 +149,8 @@ const eti::cli::Registration registration("fit", [](CLI::App& root) {
   c->add_option("--missing", o->missing, "NA features: error (default), drop-trial or drop-feature")
       ->capture_default_str();
   c->add_flag("--allow-single-trial-subjects", o->allow_single, "accept subjects with a single trial (warned)");
+  c->add_flag("--allow-empty", o->allow_empty,
+              "write the intercept-only model when no term is selected (otherwise exit 1 without a model)");
   c->callback([o] { run_fit(*o); });
 });
 }  // namespace

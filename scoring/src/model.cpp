@@ -128,6 +128,8 @@ json model_to_json(const ScoringModel& model) {
                 {"loocv_accuracy", optional_number(model.training.loocv_accuracy)},
                 {"cv", "leave-one-subject-out"},
                 {"covariance", model.training.covariance},
+                {"reference", model.training.reference},
+                {"warnings", model.training.warnings},
                 {"rater", model.training.rater},
                 {"source", model.training.source}}},
               {"pipeline_options", model.pipeline_options},
@@ -196,6 +198,10 @@ ScoringModel model_from_json(const json& j, const std::string& source) {
     if (t.contains("source") && t["source"].is_string()) model.training.source = t["source"];
     if (t.contains("rater") && t["rater"].is_string()) model.training.rater = t["rater"];
     if (t.contains("covariance") && t["covariance"].is_string()) model.training.covariance = t["covariance"];
+    if (t.contains("reference") && t["reference"].is_string()) model.training.reference = t["reference"];
+    if (t.contains("warnings") && t["warnings"].is_array())
+      for (const json& w : t["warnings"])
+        if (w.is_string()) model.training.warnings.push_back(w.get<std::string>());
   }
   if (j.contains("pipeline_options")) model.pipeline_options = j["pipeline_options"];
   if (j.contains("tool") && j["tool"].is_object()) {
@@ -211,7 +217,7 @@ ScoringModel load_model(const std::filesystem::path& path) {
   json parsed;
   try {
     parsed = json::parse(content);
-  } catch (const json::parse_error& error) {
+  } catch (const json::exception& error) {  // a syntax error, or a number such as 1e309 out of range
     throw Error(fmt::format("{}: not valid JSON ({})", path.string(), error.what()));
   }
   return model_from_json(parsed, path.string());

@@ -6,6 +6,7 @@
 #include <algorithm>
 #include <cctype>
 #include <cmath>
+#include <functional>
 #include <limits>
 #include <memory>
 
@@ -180,7 +181,8 @@ void derivatives(const Problem& pr, const VectorXd& theta, VectorXd* gradient, M
     block.setZero();
     block.selfadjointView<Eigen::Lower>().rankUpdate(root_weighted.transpose());
     block.triangularView<Eigen::StrictlyUpper>() = block.transpose();
-    information->bottomLeftCorner(p, k1).noalias() = pr.z().transpose() * u;
+    // One matrix-vector product per threshold: a product with a K-1 column matrix would pack the whole design.
+    for (int j = 0; j < k1; ++j) information->block(k1, j, p, 1).noalias() = pr.z().transpose() * u.col(j);
     information->topRightCorner(k1, p) = information->bottomLeftCorner(p, k1).transpose();
   }
 }
@@ -240,26 +242,22 @@ MatrixXd expected_information(const Problem& pr, const MatrixXd& probs, const Ma
     auto block = info.bottomRightCorner(p, p);
     block.selfadjointView<Eigen::Lower>().rankUpdate(root_weighted.transpose());
     block.triangularView<Eigen::StrictlyUpper>() = block.transpose();
-    info.bottomLeftCorner(p, k1).noalias() = pr.z().transpose() * t;
+    for (int j = 0; j < k1; ++j) info.block(k1, j, p, 1).noalias() = pr.z().transpose() * t.col(j);
     info.topRightCorner(k1, p) = info.bottomLeftCorner(p, k1).transpose();
   }
   return info;
 }
 
-// Cluster-summed scores (G x q) at theta.
-MatrixXd cluster_scores(const Problem& pr, const VectorXd& theta) {
+// Cluster-summed scores (G x q) at the point of the last evaluate(), from its per-row CDFs (no further exp).
+MatrixXd cluster_scores(const Problem& pr) {
   const int k1 = pr.levels - 1;
   const Index n = pr.n(), p = pr.p();
-  const VectorXd eta = p ? VectorXd(pr.z() * theta.tail(p)) : VectorXd::Zero(n);
   MatrixXd scores = MatrixXd::Zero(pr.clusters, pr.q());
   for (Index i = 0; i < n; ++i) {
     const int c = (*pr.category)[static_cast<std::size_t>(i)];
     const int g = (*pr.cluster)[static_cast<std::size_t>(i)];
-    double cdf_hi, comp_hi, cdf_lo, comp_lo;
-    logistic_pair(c < k1 ? theta[c] + eta[i] : kInf, &cdf_hi, &comp_hi);
-    logistic_pair(c > 0 ? theta[c - 1] + eta[i] : -kInf, &cdf_lo, &comp_lo);
-    const double f_hi = cdf_hi * comp_hi, f_lo = cdf_lo * comp_lo;
-    const double prob = cdf_lo > 0.5 ? comp_lo - comp_hi : cdf_hi - cdf_lo;
+    const double f_hi = pr.f_hi[i] * pr.c_hi[i], f_lo = pr.f_lo[i] * pr.c_lo[i];  // densities
+    const double prob = pr.prob[i];
     if (c < k1) scores(g, c) += f_hi / prob;
     if (c > 0) scores(g, c - 1) -= f_lo / prob;
     if (p) scores.row(g).tail(p) += ((f_hi - f_lo) / prob) * pr.z().row(i);
@@ -348,7 +346,26 @@ Covariance parse_covariance(std::string_view text) {
   throw Error(fmt::format("unknown covariance '{}' (use CR0, CR1 or CR2)", text));
 }
 
+Reference parse_reference(std::string_view text) {
+  std::string lower(text);
+  for (char& c : lower) c = static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
+  if (lower == "normal") return Reference::normal;
+  if (lower == "t") return Reference::t;
+  throw Error(fmt::format("unknown reference '{}' (use normal or t)", text));
+}
+
 double chi2_upper_tail(double chi2, double df) { return gsl_cdf_chisq_Q(chi2, df); }
+
+namespace {
+// Two-sided p of a Wald chi-square: chi-square(1), or F(1, df) = the square of a t with df.
+double wald_p(double chi2, int reference_df) {
+  return reference_df > 0 ? gsl_cdf_fdist_Q(chi2, 1.0, reference_df) : chi2_upper_tail(chi2, 1);
+}
+}  // namespace
+
+std::string OrdinalFit::reference_name() const {
+  return reference_df > 0 ? fmt::format("t({})", reference_df) : "normal";
+}
 
 Eigen::VectorXd OrdinalFit::parameters() const {
   VectorXd all(parameter_count());
@@ -364,10 +381,10 @@ double OrdinalFit::coefficient_chi2(int k) const {
   const double se = coefficient_se(k);
   return coefficients[k] * coefficients[k] / (se * se);
 }
-double OrdinalFit::coefficient_p(int k) const { return chi2_upper_tail(coefficient_chi2(k), 1); }
+double OrdinalFit::coefficient_p(int k) const { return wald_p(coefficient_chi2(k), reference_df); }
 double OrdinalFit::threshold_p(int j) const {
   const double t = thresholds[j] / threshold_se(j);
-  return chi2_upper_tail(t * t, 1);
+  return wald_p(t * t, reference_df);
 }
 
 void category_probabilities(const Eigen::VectorXd& thresholds, double linear_predictor, double* probabilities) {
@@ -523,6 +540,10 @@ OrdinalFit fit_ordinal(const Eigen::MatrixXd& x, const std::vector<int>& categor
   fit.iterations = iterations;
   fit.log_likelihood = ll;
   fit.covariance = options.covariance;
+  if (options.reference == Reference::t) {
+    if (pr.clusters < 2) throw FitError("a t reference needs at least two clusters");
+    fit.reference_df = pr.clusters - 1;
+  }
   const VectorXd original = to_original(pr, theta);
   if (!original.allFinite()) throw FitError("non-finite estimate");
   fit.thresholds = original.head(k1);
@@ -540,7 +561,7 @@ OrdinalFit fit_ordinal(const Eigen::MatrixXd& x, const std::vector<int>& categor
     if (options.covariance == Covariance::cr2) {
       meat = cr2_meat(pr, probs, dens, a_inverse);
     } else {
-      const MatrixXd scores = cluster_scores(pr, theta);
+      const MatrixXd scores = cluster_scores(pr);  // newton() evaluated theta last
       meat = scores.transpose() * scores;
       if (options.covariance == Covariance::cr1) {
         if (pr.clusters < 2 || n <= pr.q())
@@ -559,99 +580,234 @@ OrdinalFit fit_ordinal(const Eigen::MatrixXd& x, const std::vector<int>& categor
   return fit;
 }
 
-std::vector<std::optional<Eigen::VectorXd>> leave_one_cluster_out(const Eigen::MatrixXd& x,
-                                                                  const std::vector<int>& category, int levels,
-                                                                  const std::vector<int>& cluster,
-                                                                  const OrdinalFit& full_fit) {
-  std::vector<int> counts;
-  Problem pr = checked_problem(x, category, levels, cluster, &counts);
+namespace {
+// The full-data problem at its estimate, shared read-only by every leave-one-cluster-out fold.
+struct LosoBase {
+  Problem pr;
+  std::vector<int> counts;                  // observations per level
+  std::vector<std::vector<Index>> members;  // rows of each cluster
+  VectorXd theta;                           // full-data estimate, standardized
+  double ll = 0;
+  VectorXd gradient;     // ~0 at the estimate
+  MatrixXd information;  // observed
+  std::string failure;   // non-empty: no usable starting point, so no fold can be refitted
+};
+
+// One cluster's share of the log-likelihood, gradient and observed information at theta, from its own rows.
+struct ClusterShare {
+  double ll = 0;
+  VectorXd gradient;
+  MatrixXd information;
+};
+
+ClusterShare cluster_share(const LosoBase& base, const std::vector<Index>& rows, const VectorXd& theta) {
+  Problem held;
+  held.levels = base.pr.levels;
+  held.clusters = 1;
+  std::vector<int> held_category, held_cluster(rows.size(), 0);
+  MatrixXd held_z(static_cast<Index>(rows.size()), base.pr.p());
+  for (std::size_t r = 0; r < rows.size(); ++r) {
+    held_category.push_back((*base.pr.category)[static_cast<std::size_t>(rows[r])]);
+    held_z.row(static_cast<Index>(r)) = base.pr.z().row(rows[r]);
+  }
+  held.z_data = std::make_shared<const MatrixXd>(std::move(held_z));
+  held.category = &held_category;
+  held.cluster = &held_cluster;
+  ClusterShare share;
+  share.ll = evaluate(held, theta);
+  derivatives(held, theta, &share.gradient, &share.information);
+  return share;
+}
+
+LosoBase loso_base(const Eigen::MatrixXd& x, const std::vector<int>& category, int levels,
+                   const std::vector<int>& cluster, const OrdinalFit& full_fit) {
+  LosoBase base;
+  base.pr = checked_problem(x, category, levels, cluster, &base.counts);
   FitOptions options;
   const VectorXd start = full_fit.parameters();
   options.start = &start;
-  VectorXd theta_full = prepare(pr, x, counts, options);
-  double ll = 0;
-  newton(pr, theta_full, &ll, options);  // polishes the warm start (usually zero or one step)
-  const Index n = pr.n(), q = pr.q();
-  // Full-data gradient (~0), observed information and log-likelihood at the full-data estimate.
-  VectorXd gradient_full;
-  MatrixXd info_full;
-  const double ll_full = evaluate(pr, theta_full);
-  derivatives(pr, theta_full, &gradient_full, &info_full);
-  std::vector<std::optional<VectorXd>> estimates(static_cast<std::size_t>(pr.clusters));
-  std::vector<std::vector<Index>> members(static_cast<std::size_t>(pr.clusters));
-  for (Index i = 0; i < n; ++i) members[static_cast<std::size_t>(cluster[static_cast<std::size_t>(i)])].push_back(i);
-
-    // Folds are independent; each writes only its own slot, so the result does not depend on the schedule.
-#pragma omp parallel for schedule(dynamic)
-  for (int g = 0; g < pr.clusters; ++g) {
-    const auto& held_out = members[static_cast<std::size_t>(g)];
-    std::vector<int> fold_counts = counts;
-    for (Index i : held_out) --fold_counts[static_cast<std::size_t>(category[static_cast<std::size_t>(i)])];
-    bool all_levels = true;
-    for (int c : fold_counts) all_levels = all_levels && c > 0;
-    if (!all_levels) continue;  // the caller refits such folds on the levels present
-    bool converged = false;
-    VectorXd theta = theta_full;
-    Problem fold = pr;  // shares the standardized design; own workspace
-    VectorXd weights = VectorXd::Ones(n);
-    for (Index i : held_out) weights[i] = 0;
-    fold.weights = &weights;
-    try {
-      // The held-out cluster's share of the gradient, information and log-likelihood, from its own rows only:
-      // the fold's quantities at the full estimate are the full ones minus this share, so the first chord step
-      // costs no pass over the data.
-      Problem held;
-      held.levels = levels;
-      held.clusters = 1;
-      std::vector<int> held_category, held_cluster(held_out.size(), 0);
-      MatrixXd held_z(static_cast<Index>(held_out.size()), pr.p());
-      for (std::size_t r = 0; r < held_out.size(); ++r) {
-        held_category.push_back(category[static_cast<std::size_t>(held_out[r])]);
-        held_z.row(static_cast<Index>(r)) = pr.z().row(held_out[r]);
-      }
-      held.z_data = std::make_shared<const MatrixXd>(std::move(held_z));
-      held.category = &held_category;
-      held.cluster = &held_cluster;
-      VectorXd gradient_held;
-      MatrixXd info_held;
-      const double ll_held = evaluate(held, theta_full);
-      derivatives(held, theta_full, &gradient_held, &info_held);
-      VectorXd fold_gradient = gradient_full - gradient_held;
-      double fold_ll = ll_full - ll_held;
-      // Chord iterations with the fold's information at the full estimate: the same fixed point as Newton,
-      // contracting by about the cluster's share of the information per step; Newton takes over if it stalls.
-      Eigen::LLT<MatrixXd> llt(info_full - info_held);
-      if (std::isfinite(fold_ll) && llt.info() == Eigen::Success && llt.rcond() > 1e-13) {
-        for (int it = 0; it < 50; ++it) {
-          const VectorXd step = llt.solve(fold_gradient);
-          if (step.cwiseAbs().maxCoeff() < options.step_tolerance) {
-            theta += step;
-            converged = true;
-            break;
-          }
-          const VectorXd candidate = theta + step;
-          const double ll_new = evaluate(fold, candidate);
-          if (!(ll_new >= fold_ll - 1e-12 * (1 + std::fabs(fold_ll)))) break;
-          theta = candidate;
-          fold_ll = ll_new;
-          derivatives(fold, theta, &fold_gradient, nullptr);
-        }
-      }
-      if (!converged) {
-        double ll_fold = 0;
-        FitOptions plain;
-        newton(fold, theta, &ll_fold, plain);
-        converged = true;
-      }
-    } catch (const FitError&) {
-      converged = false;
-    }
-    if (converged && theta.allFinite())
-      estimates[static_cast<std::size_t>(g)] = to_original(fold, theta);
-    else
-      estimates[static_cast<std::size_t>(g)] = std::nullopt;
+  base.theta = prepare(base.pr, x, base.counts, options);
+  try {
+    double ll = 0;
+    newton(base.pr, base.theta, &ll, options);  // polishes the warm start (usually zero or one step)
+  } catch (const FitError&) {
+    // Keep the start: each fold's iterations use that fold's exact gradient, so they need no polished start.
+    base.theta = prepare(base.pr, x, base.counts, options);
   }
-  (void)q;
-  return estimates;
+  base.ll = evaluate(base.pr, base.theta);
+  if (!std::isfinite(base.ll)) {
+    base.failure = "non-finite log-likelihood at the full-data estimate";
+    return base;
+  }
+  derivatives(base.pr, base.theta, &base.gradient, &base.information);
+  base.members.resize(static_cast<std::size_t>(base.pr.clusters));
+  for (Index i = 0; i < base.pr.n(); ++i)
+    base.members[static_cast<std::size_t>(cluster[static_cast<std::size_t>(i)])].push_back(i);
+  return base;
+}
+
+bool every_level_left(const LosoBase& base, const std::vector<Index>& held_out) {
+  std::vector<int> fold_counts = base.counts;
+  for (Index i : held_out) --fold_counts[static_cast<std::size_t>((*base.pr.category)[static_cast<std::size_t>(i)])];
+  return std::all_of(fold_counts.begin(), fold_counts.end(), [](int c) { return c > 0; });
+}
+
+// Chord iterations with the fold's information at the full estimate: the same fixed point as Newton, contracting
+// by about the cluster's share of the information per step. The fold's quantities at the full estimate are the
+// full ones minus the cluster's share, so the first step costs no pass over the data. False when it stalls.
+bool chord_iterations(const LosoBase& base, const Problem& fold, const ClusterShare& share, VectorXd& theta) {
+  const double step_tolerance = FitOptions{}.step_tolerance;
+  VectorXd fold_gradient = base.gradient - share.gradient;
+  double fold_ll = base.ll - share.ll;
+  Eigen::LLT<MatrixXd> llt(base.information - share.information);
+  if (!std::isfinite(fold_ll) || llt.info() != Eigen::Success || llt.rcond() <= 1e-13) return false;
+  for (int it = 0; it < 50; ++it) {
+    const VectorXd step = llt.solve(fold_gradient);
+    if (step.cwiseAbs().maxCoeff() < step_tolerance) {
+      theta += step;
+      return true;
+    }
+    const VectorXd candidate = theta + step;
+    const double ll_new = evaluate(fold, candidate);
+    if (!(ll_new >= fold_ll - 1e-12 * (1 + std::fabs(fold_ll)))) return false;
+    theta = candidate;
+    fold_ll = ll_new;
+    derivatives(fold, theta, &fold_gradient, nullptr);
+  }
+  return false;
+}
+
+ClusterRefit refit_cluster(const LosoBase& base, int g, VectorXd* standardized = nullptr) {
+  ClusterRefit refit;
+  const auto& held_out = base.members[static_cast<std::size_t>(g)];
+  if (!every_level_left(base, held_out)) {
+    refit.levels_missing = true;  // the caller refits such folds on the levels present
+    return refit;
+  }
+  VectorXd theta = base.theta;
+  Problem fold = base.pr;  // shares the standardized design; own workspace
+  VectorXd weights = VectorXd::Ones(base.pr.n());
+  for (Index i : held_out) weights[i] = 0;
+  fold.weights = &weights;
+  try {
+    if (!chord_iterations(base, fold, cluster_share(base, held_out, base.theta), theta)) {
+      double ll_fold = 0;
+      newton(fold, theta, &ll_fold, FitOptions{});
+    }
+    if (!theta.allFinite()) throw FitError("non-finite estimate");
+    refit.parameters = to_original(fold, theta);
+    if (standardized) *standardized = theta;
+  } catch (const FitError& error) {
+    refit.failure = error.what();
+  }
+  return refit;
+}
+
+// One Newton step from the full estimate with the fold's exact gradient and information there (the full ones
+// minus the cluster's share): it costs only the cluster's rows, and its error is O(|step|^2).
+struct FreeStep {
+  VectorXd theta;   // standardized
+  double size = 0;  // largest component of the step
+  bool ok = false;
+};
+
+FreeStep free_newton_step(const LosoBase& base, const std::vector<Index>& rows) {
+  const ClusterShare share = cluster_share(base, rows, base.theta);
+  Eigen::LLT<MatrixXd> llt(base.information - share.information);
+  FreeStep free;
+  if (!std::isfinite(base.ll - share.ll) || llt.info() != Eigen::Success || llt.rcond() <= 1e-13) return free;
+  const VectorXd step = llt.solve(base.gradient - share.gradient);
+  free.theta = base.theta + step;
+  free.size = step.cwiseAbs().maxCoeff();
+  free.ok = free.theta.allFinite();
+  return free;
+}
+
+// Bound on the change of any of the cluster's cumulative logits when theta moves by at most `theta_error` per
+// component (standardized scale): theta_error * (1 + the largest L1 norm of a standardized row).
+double logit_error(const LosoBase& base, const std::vector<Index>& rows, double theta_error) {
+  double widest = 0;
+  for (Index i : rows) widest = std::max(widest, base.pr.z().row(i).lpNorm<1>());
+  return theta_error * (1 + widest);
+}
+
+// The free step's error constant: exact refits of the folds with the largest free steps give
+// |exact - free| / |step|^2; the largest ratio times a safety factor of 10, and at least 1. Those folds keep their
+// exact refits.
+double free_step_error_constant(const LosoBase& base, const std::vector<FreeStep>& steps,
+                                std::vector<ClusterRefit>* refits, std::vector<char>* done) {
+  constexpr int kCalibrationFolds = 8;
+  std::vector<int> order;
+  for (int g = 0; g < base.pr.clusters; ++g)
+    if (steps[static_cast<std::size_t>(g)].ok) order.push_back(g);
+  const std::size_t count = std::min<std::size_t>(order.size(), kCalibrationFolds);
+  std::partial_sort(order.begin(), order.begin() + static_cast<std::ptrdiff_t>(count), order.end(), [&](int a, int b) {
+    const double sa = steps[static_cast<std::size_t>(a)].size, sb = steps[static_cast<std::size_t>(b)].size;
+    return sa != sb ? sa > sb : a < b;
+  });
+  std::vector<double> ratio(count, 0.0);
+#pragma omp parallel for schedule(dynamic) if (base.pr.n() >= kMinParallelTrials)
+  for (std::size_t k = 0; k < count; ++k) {
+    const int g = order[k];
+    ClusterRefit& refit = (*refits)[static_cast<std::size_t>(g)];
+    VectorXd exact;
+    refit = refit_cluster(base, g, &exact);
+    (*done)[static_cast<std::size_t>(g)] = 1;
+    const FreeStep& free = steps[static_cast<std::size_t>(g)];
+    if (!refit.parameters || !(free.size > 0)) continue;
+    ratio[k] = (exact - free.theta).cwiseAbs().maxCoeff() / (free.size * free.size);
+  }
+  double constant = 1;
+  for (double r : ratio) constant = std::max(constant, 10 * r);
+  return constant;
+}
+
+// Folds whose free step is accepted by the check keep it; the others are refitted exactly.
+void screened_refits(const LosoBase& base, const FoldCheck& accept, std::vector<ClusterRefit>* refits) {
+  const int clusters = base.pr.clusters;
+  std::vector<FreeStep> steps(static_cast<std::size_t>(clusters));
+#pragma omp parallel for schedule(dynamic, 64) if (base.pr.n() >= kMinParallelTrials)
+  for (int g = 0; g < clusters; ++g)
+    if (every_level_left(base, base.members[static_cast<std::size_t>(g)]))
+      steps[static_cast<std::size_t>(g)] = free_newton_step(base, base.members[static_cast<std::size_t>(g)]);
+  std::vector<char> done(static_cast<std::size_t>(clusters), 0);
+  const double constant = free_step_error_constant(base, steps, refits, &done);
+#pragma omp parallel for schedule(dynamic, 16) if (base.pr.n() >= kMinParallelTrials)
+  for (int g = 0; g < clusters; ++g) {
+    if (done[static_cast<std::size_t>(g)]) continue;
+    const FreeStep& free = steps[static_cast<std::size_t>(g)];
+    ClusterRefit& refit = (*refits)[static_cast<std::size_t>(g)];
+    if (free.ok) {
+      const double error =
+          logit_error(base, base.members[static_cast<std::size_t>(g)], constant * free.size * free.size);
+      VectorXd parameters = to_original(base.pr, free.theta);
+      if (error < kMaxFreeStepLogitError && accept(g, parameters, error)) {
+        refit.parameters = std::move(parameters);
+        refit.free_step = true;
+        continue;
+      }
+    }
+    refit = refit_cluster(base, g);
+  }
+}
+}  // namespace
+
+std::vector<ClusterRefit> leave_one_cluster_out(const Eigen::MatrixXd& x, const std::vector<int>& category, int levels,
+                                                const std::vector<int>& cluster, const OrdinalFit& full_fit,
+                                                const FoldCheck& accept_free_step) {
+  const LosoBase base = loso_base(x, category, levels, cluster, full_fit);
+  std::vector<ClusterRefit> refits(static_cast<std::size_t>(base.pr.clusters));
+  if (!base.failure.empty()) {
+    for (ClusterRefit& refit : refits) refit.failure = base.failure;
+    return refits;
+  }
+  if (accept_free_step) {
+    screened_refits(base, accept_free_step, &refits);
+    return refits;
+  }
+  // Folds are independent; each writes only its own slot, so the result does not depend on the schedule.
+#pragma omp parallel for schedule(dynamic) if (base.pr.n() >= kMinParallelTrials)
+  for (int g = 0; g < base.pr.clusters; ++g) refits[static_cast<std::size_t>(g)] = refit_cluster(base, g);
+  return refits;
 }
 }  // namespace eti::scoring

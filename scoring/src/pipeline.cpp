@@ -4,8 +4,8 @@
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
 #include <numeric>
-#include <optional>
 
 namespace eti::scoring {
 namespace {
@@ -26,6 +26,49 @@ MatrixXd columns(const MatrixXd& all, const std::vector<int>& which) {
   return out;
 }
 
+// The fits whose robust Wald tests drive screening and selection.
+FitOptions selection_fit_options(const PipelineOptions& options) {
+  FitOptions fit_options;
+  fit_options.covariance = options.covariance;
+  fit_options.reference = options.reference;
+  return fit_options;
+}
+
+std::string small_sample_warning(int subjects, const PipelineOptions& options) {
+  if (subjects >= kFewSubjects) return "";
+  if (options.covariance == Covariance::cr0 && options.reference == Reference::normal)
+    return fmt::format(
+        "only {} subjects: with fewer than {} the cluster-robust (sandwich) SEs are optimistic and the p-values too "
+        "small; --covariance CR1 --reference t (or CR2) applies a small-sample correction",
+        subjects, kFewSubjects);
+  return fmt::format(
+      "only {} subjects: SEs use the small-sample correction {} with a {} reference; with fewer than {} subjects "
+      "they remain approximate",
+      subjects, covariance_name(options.covariance), options.reference == Reference::t ? "t" : "normal", kFewSubjects);
+}
+
+std::string empty_model_reason(const PipelineResult& result, const PipelineOptions& options) {
+  if (!result.models[static_cast<std::size_t>(result.best)].terms.empty()) return "";
+  if (result.significant.empty()) {
+    const ScreeningResult* smallest = nullptr;
+    for (const ScreeningResult& s : result.screening)
+      if (s.fitted && (!smallest || s.p < smallest->p)) smallest = &s;
+    if (!smallest)
+      return result.screening.empty() ? "no feature is significant: there are no features"
+                                      : "no feature is significant: every marginal screening fit failed";
+    return fmt::format("no feature is significant: the smallest marginal screening p is {:.4g} ('{}') > --alpha {}",
+                       smallest->p, smallest->feature, options.screening_alpha);
+  }
+  if (result.models.size() == 1)
+    return fmt::format("no candidate term entered forward selection ({})", result.stop_reason);
+  const CandidateModel* best_with_terms = &result.models[1];
+  for (const CandidateModel& m : result.models)
+    if (!m.terms.empty() && m.correct > best_with_terms->correct) best_with_terms = &m;
+  return fmt::format(
+      "the intercept-only model has the best LOSO accuracy ({:.1f} %; the best model with terms has {:.1f} %)",
+      100 * result.models.front().accuracy, 100 * best_with_terms->accuracy);
+}
+
 // Warm start for a model with one more term: the current estimates and a zero coefficient.
 VectorXd extended_start(const OrdinalFit& current) {
   VectorXd start(current.parameter_count() + 1);
@@ -40,107 +83,142 @@ std::vector<Term> PipelineResult::best_terms() const {
   return terms;
 }
 
-std::pair<int, int> leave_one_subject_out(const MatrixXd& design, const TrainingData& data, const OrdinalFit& full_fit,
-                                          const PipelineOptions& options) {
-  const int levels = data.levels();
-  const int subjects = data.subjects();
-  std::vector<std::vector<int>> members(static_cast<std::size_t>(subjects));
+namespace {
+std::vector<std::vector<int>> subject_members(const TrainingData& data) {
+  std::vector<std::vector<int>> members(static_cast<std::size_t>(data.subjects()));
   for (int i = 0; i < data.trials(); ++i)
     members[static_cast<std::size_t>(data.cluster[static_cast<std::size_t>(i)])].push_back(i);
-  int correct = 0, failed = 0;
-  FitOptions fit_options;
-  fit_options.compute_covariance = false;
-  const VectorXd full_start = full_fit.parameters();
-  std::vector<double> probs(static_cast<std::size_t>(levels));
-  // Folds with every level present: fast exact refits from the full fit.
-  std::vector<int> level_counts(static_cast<std::size_t>(levels), 0);
-  for (int c : data.category) ++level_counts[static_cast<std::size_t>(c)];
-  const std::vector<std::optional<VectorXd>> fast =
-      leave_one_cluster_out(design, data.category, levels, data.cluster, full_fit);
-  for (int g = 0; g < subjects; ++g) {
-    const auto& held_out = members[static_cast<std::size_t>(g)];
-    std::vector<int> fold_counts = level_counts;
-    for (int i : held_out) --fold_counts[static_cast<std::size_t>(data.category[static_cast<std::size_t>(i)])];
-    if (std::all_of(fold_counts.begin(), fold_counts.end(), [](int c) { return c > 0; })) {
-      const auto& estimate = fast[static_cast<std::size_t>(g)];
-      if (!estimate) {
-        ++failed;
-        continue;
-      }
-      const VectorXd thresholds = estimate->head(levels - 1);
-      const VectorXd coefficients = estimate->tail(design.cols());
-      for (int i : held_out) {
-        const double eta = design.cols() ? design.row(i).dot(coefficients) : 0.0;
-        category_probabilities(thresholds, eta, probs.data());
-        if (most_probable(probs.data(), levels, options.tie_tolerance) == data.category[static_cast<std::size_t>(i)])
-          ++correct;
-      }
-      continue;
-    }
-    const int n_train = data.trials() - static_cast<int>(held_out.size());
-    MatrixXd x(n_train, design.cols());
-    std::vector<int> category, cluster;
-    category.reserve(static_cast<std::size_t>(n_train));
-    cluster.reserve(static_cast<std::size_t>(n_train));
-    std::vector<int> counts(static_cast<std::size_t>(levels), 0);
-    int row = 0;
-    for (int i = 0; i < data.trials(); ++i) {
-      const int c = data.cluster[static_cast<std::size_t>(i)];
-      if (c == g) continue;
-      x.row(row++) = design.row(i);
-      category.push_back(data.category[static_cast<std::size_t>(i)]);
-      cluster.push_back(c < g ? c : c - 1);
-      ++counts[static_cast<std::size_t>(category.back())];
-    }
-    // A fold lacking a level is fitted on the levels present; absent levels get probability 0.
-    std::vector<int> present;
-    for (int c = 0; c < levels; ++c)
-      if (counts[static_cast<std::size_t>(c)] > 0) present.push_back(c);
-    const bool all_levels = static_cast<int>(present.size()) == levels;
-    if (!all_levels) {
-      std::vector<int> recode(static_cast<std::size_t>(levels), -1);
-      for (std::size_t k = 0; k < present.size(); ++k)
-        recode[static_cast<std::size_t>(present[k])] = static_cast<int>(k);
-      for (int& c : category) c = recode[static_cast<std::size_t>(c)];
-    }
-    fit_options.start = all_levels ? &full_start : nullptr;
-    try {
-      if (present.size() < 2) throw FitError("fewer than two levels in the fold");
-      const OrdinalFit fit = fit_ordinal(x, category, static_cast<int>(present.size()), cluster, fit_options);
-      std::vector<double> fold_probs(present.size());
-      for (int i : held_out) {
-        const double eta = design.cols() ? design.row(i).dot(fit.coefficients) : 0.0;
-        category_probabilities(fit.thresholds, eta, fold_probs.data());
-        std::fill(probs.begin(), probs.end(), 0.0);
-        for (std::size_t k = 0; k < present.size(); ++k) probs[static_cast<std::size_t>(present[k])] = fold_probs[k];
-        if (most_probable(probs.data(), levels, options.tie_tolerance) == data.category[static_cast<std::size_t>(i)])
-          ++correct;
-      }
-    } catch (const FitError&) {
-      ++failed;  // its trials count as wrong
-    }
-  }
-  return {correct, failed};
+  return members;
 }
 
-PipelineResult run_pipeline(const TrainingData& data, const PipelineOptions& options) {
-  PipelineResult result;
-  result.warnings = data.warnings;
+// Held-out trials whose most probable level is the observed one; `present[k]` is the level of the fold's k-th
+// modelled level (levels absent from the fold get probability 0).
+int correct_predictions(const MatrixXd& design, const TrainingData& data, const std::vector<int>& held_out,
+                        const OrdinalFit& fold_fit, const std::vector<int>& present, double tie_tolerance) {
   const int levels = data.levels();
-  const Index n = data.x.rows();
-  FitOptions fit_options;
-  fit_options.covariance = options.covariance;
+  std::vector<double> probs(static_cast<std::size_t>(levels)), fold_probs(present.size());
+  int correct = 0;
+  for (int i : held_out) {
+    const double eta = design.cols() ? design.row(i).dot(fold_fit.coefficients) : 0.0;
+    category_probabilities(fold_fit.thresholds, eta, fold_probs.data());
+    std::fill(probs.begin(), probs.end(), 0.0);
+    for (std::size_t k = 0; k < present.size(); ++k) probs[static_cast<std::size_t>(present[k])] = fold_probs[k];
+    if (most_probable(probs.data(), levels, tie_tolerance) == data.category[static_cast<std::size_t>(i)]) ++correct;
+  }
+  return correct;
+}
 
-  // 1. Marginal screening.
+// The smallest distance of a comparison in most_probable() from flipping: each p[c] - p[best] - tolerance it
+// tests. Moving every probability by at most d changes no decision when this exceeds 2 d.
+double decision_margin(const double* probabilities, int levels, double tie_tolerance) {
+  int best = 0;
+  double margin = std::numeric_limits<double>::infinity();
+  for (int c = 1; c < levels; ++c) {
+    const double gap = probabilities[c] - probabilities[best] - tie_tolerance;
+    margin = std::min(margin, std::fabs(gap));
+    if (gap > 0) best = c;
+  }
+  return margin;
+}
+
+// A one-step fold estimate may replace the converged one when no held-out prediction can differ: a logistic CDF
+// moves by at most a quarter of its argument's change, so a category probability moves by at most half the logit
+// error and a difference of two by at most the logit error.
+FoldCheck same_predictions(const MatrixXd& design, const TrainingData& data,
+                           const std::vector<std::vector<int>>& members, double tie_tolerance) {
+  return [&design, &data, &members, tie_tolerance](int g, const VectorXd& parameters, double logit_error) {
+    const int levels = data.levels();
+    const VectorXd thresholds = parameters.head(levels - 1);
+    const VectorXd coefficients = parameters.tail(design.cols());
+    std::vector<double> probs(static_cast<std::size_t>(levels));
+    for (int i : members[static_cast<std::size_t>(g)]) {
+      const double eta = design.cols() ? design.row(i).dot(coefficients) : 0.0;
+      category_probabilities(thresholds, eta, probs.data());
+      if (!(decision_margin(probs.data(), levels, tie_tolerance) > logit_error + 1e-12)) return false;
+    }
+    return true;
+  };
+}
+
+// A fold lacking a level is fitted on the levels present (recoded to 0..); returns those levels.
+std::vector<int> refit_on_present_levels(const MatrixXd& design, const TrainingData& data, int g, OrdinalFit* fit) {
+  const int n_train = data.trials() - static_cast<int>(std::count(data.cluster.begin(), data.cluster.end(), g));
+  MatrixXd x(n_train, design.cols());
+  std::vector<int> category, cluster, counts(static_cast<std::size_t>(data.levels()), 0);
+  int row = 0;
+  for (int i = 0; i < data.trials(); ++i) {
+    const int c = data.cluster[static_cast<std::size_t>(i)];
+    if (c == g) continue;
+    x.row(row++) = design.row(i);
+    category.push_back(data.category[static_cast<std::size_t>(i)]);
+    cluster.push_back(c < g ? c : c - 1);
+    ++counts[static_cast<std::size_t>(category.back())];
+  }
+  std::vector<int> present, recode(static_cast<std::size_t>(data.levels()), -1);
+  for (int c = 0; c < data.levels(); ++c)
+    if (counts[static_cast<std::size_t>(c)] > 0) {
+      recode[static_cast<std::size_t>(c)] = static_cast<int>(present.size());
+      present.push_back(c);
+    }
+  if (present.size() < 2) throw FitError("fewer than two score levels in the fold");
+  for (int& c : category) c = recode[static_cast<std::size_t>(c)];
+  FitOptions fit_options;
+  fit_options.compute_covariance = false;
+  *fit = fit_ordinal(x, category, static_cast<int>(present.size()), cluster, fit_options);
+  return present;
+}
+}  // namespace
+
+LosoResult leave_one_subject_out(const MatrixXd& design, const TrainingData& data, const OrdinalFit& full_fit,
+                                 const PipelineOptions& options) {
+  const std::vector<std::vector<int>> members = subject_members(data);
+  LosoResult result;
+  std::vector<ClusterRefit> refits;
+  try {
+    refits = leave_one_cluster_out(design, data.category, data.levels(), data.cluster, full_fit,
+                                   same_predictions(design, data, members, options.tie_tolerance));
+  } catch (const FitError& error) {
+    for (int g = 0; g < data.subjects(); ++g)
+      result.failed_folds.push_back({g, static_cast<int>(members[static_cast<std::size_t>(g)].size()), error.what()});
+    return result;
+  }
+  std::vector<int> all_levels(static_cast<std::size_t>(data.levels()));
+  std::iota(all_levels.begin(), all_levels.end(), 0);
+  for (int g = 0; g < data.subjects(); ++g) {
+    const ClusterRefit& refit = refits[static_cast<std::size_t>(g)];
+    const std::vector<int>& held_out = members[static_cast<std::size_t>(g)];
+    result.exact_refits += !refit.free_step;
+    try {
+      OrdinalFit fold_fit;
+      std::vector<int> present = all_levels;
+      if (refit.levels_missing) {
+        present = refit_on_present_levels(design, data, g, &fold_fit);
+      } else if (refit.parameters) {
+        fold_fit.thresholds = refit.parameters->head(data.levels() - 1);
+        fold_fit.coefficients = refit.parameters->tail(design.cols());
+      } else {
+        throw FitError(refit.failure);
+      }
+      result.correct += correct_predictions(design, data, held_out, fold_fit, present, options.tie_tolerance);
+    } catch (const FitError& error) {
+      result.failed_folds.push_back({g, static_cast<int>(held_out.size()), error.what()});
+    }
+  }
+  return result;
+}
+
+namespace {
+// 1. Marginal screening: intercepts + one feature, robust Wald test.
+void screen_features(const TrainingData& data, const PipelineOptions& options, PipelineResult* result) {
+  FitOptions fit_options = selection_fit_options(options);
   for (std::size_t f = 0; f < data.feature_names.size(); ++f) {
     ScreeningResult row;
     row.feature = data.feature_names[f];
+    const std::vector<std::string> names = {row.feature};
+    fit_options.column_names = &names;
     try {
-      const std::vector<std::string> names = {row.feature};
-      fit_options.column_names = &names;
       const OrdinalFit fit =
-          fit_ordinal(data.x.col(static_cast<Index>(f)), data.category, levels, data.cluster, fit_options);
-      fit_options.column_names = nullptr;
+          fit_ordinal(data.x.col(static_cast<Index>(f)), data.category, data.levels(), data.cluster, fit_options);
       row.fitted = true;
       row.coefficient = fit.coefficients[0];
       row.se = fit.coefficient_se(0);
@@ -148,19 +226,21 @@ PipelineResult run_pipeline(const TrainingData& data, const PipelineOptions& opt
       row.p = fit.coefficient_p(0);
       row.significant = row.p <= options.screening_alpha;
     } catch (const FitError& error) {
-      fit_options.column_names = nullptr;
       row.error = error.what();
     }
-    if (row.significant) result.significant.push_back(row.feature);
-    result.screening.push_back(row);
+    if (row.significant) result->significant.push_back(row.feature);
+    result->screening.push_back(row);
   }
+}
 
-  // 2. Collinearity: visit by descending chi-square (ties: column order).
+// 2. Collinearity: visit the significant features by descending chi-square (ties: column order); returns the kept
+// column indices in column order.
+std::vector<int> drop_collinear(const TrainingData& data, const PipelineOptions& options, PipelineResult* result) {
   std::vector<int> order;
-  for (std::size_t f = 0; f < result.screening.size(); ++f)
-    if (result.screening[f].significant) order.push_back(static_cast<int>(f));
+  for (std::size_t f = 0; f < result->screening.size(); ++f)
+    if (result->screening[f].significant) order.push_back(static_cast<int>(f));
   std::stable_sort(order.begin(), order.end(), [&](int a, int b) {
-    return result.screening[static_cast<std::size_t>(a)].chi2 > result.screening[static_cast<std::size_t>(b)].chi2;
+    return result->screening[static_cast<std::size_t>(a)].chi2 > result->screening[static_cast<std::size_t>(b)].chi2;
   });
   std::vector<int> kept;
   for (int f : order) {
@@ -168,7 +248,7 @@ PipelineResult run_pipeline(const TrainingData& data, const PipelineOptions& opt
     for (int k : kept) {
       const double r = pearson(data.x.col(f), data.x.col(k));
       if (std::fabs(r) > options.max_correlation) {
-        result.collinear_drops.push_back(
+        result->collinear_drops.push_back(
             {data.feature_names[static_cast<std::size_t>(f)], data.feature_names[static_cast<std::size_t>(k)], r});
         keep = false;
         break;
@@ -177,24 +257,28 @@ PipelineResult run_pipeline(const TrainingData& data, const PipelineOptions& opt
     if (keep) kept.push_back(f);
   }
   std::sort(kept.begin(), kept.end());
-  for (int f : kept) result.kept.push_back(data.feature_names[static_cast<std::size_t>(f)]);
+  for (int f : kept) result->kept.push_back(data.feature_names[static_cast<std::size_t>(f)]);
+  return kept;
+}
 
-  // 3. Tree on the kept features (column order).
+// 3-4. Tree on the kept features, then the candidate terms: linear terms of non-tree features, pieces of tree
+// features, their two-way interactions (not two pieces of one feature), constant columns dropped. Returns the
+// candidate columns (trials x candidates).
+MatrixXd candidate_terms(const TrainingData& data, const PipelineOptions& options, const std::vector<int>& kept,
+                         PipelineResult* result) {
   std::vector<std::vector<double>> cuts;
   if (!kept.empty()) {
-    result.tree = grow_tree(columns(data.x, kept), data.category, levels, result.kept, options.tree);
-    result.tree.class_scores = data.level_scores;
-    cuts = result.tree.breakpoints();
+    result->tree = grow_tree(columns(data.x, kept), data.category, data.levels(), result->kept, options.tree);
+    result->tree.class_scores = data.level_scores;
+    cuts = result->tree.breakpoints();
   }
-
-  // 4. Candidate terms.
   std::vector<Term> base;
   for (std::size_t k = 0; k < kept.size(); ++k)
-    if (cuts[k].empty()) base.push_back(Term{{TermFactor{result.kept[k], std::nullopt, std::nullopt}}});
+    if (cuts[k].empty()) base.push_back(Term{{TermFactor{result->kept[k], std::nullopt, std::nullopt}}});
   for (std::size_t k = 0; k < kept.size(); ++k)
     if (!cuts[k].empty()) {
-      result.tree_features.push_back(result.kept[k]);
-      for (Term& piece : piece_terms(result.kept[k], cuts[k])) base.push_back(std::move(piece));
+      result->tree_features.push_back(result->kept[k]);
+      for (Term& piece : piece_terms(result->kept[k], cuts[k])) base.push_back(std::move(piece));
     }
   std::vector<Term> all_terms = base;
   for (std::size_t a = 0; a < base.size(); ++a)
@@ -207,105 +291,131 @@ PipelineResult run_pipeline(const TrainingData& data, const PipelineOptions& opt
   std::vector<VectorXd> candidate_columns;
   for (Term& term : all_terms) {
     VectorXd column = term_column(term, data.x, data.feature_names);
-    if (n == 0 || column.maxCoeff() == column.minCoeff()) {
-      result.constant_candidates.push_back(term.name());
+    if (data.trials() == 0 || column.maxCoeff() == column.minCoeff()) {
+      result->constant_candidates.push_back(term.name());
       continue;
     }
-    result.candidates.push_back(std::move(term));
+    result->candidates.push_back(std::move(term));
     candidate_columns.push_back(std::move(column));
   }
-  const Index m = static_cast<Index>(candidate_columns.size());
-  MatrixXd candidate_matrix(n, m);
-  for (Index k = 0; k < m; ++k) candidate_matrix.col(k) = candidate_columns[static_cast<std::size_t>(k)];
+  MatrixXd matrix(data.trials(), static_cast<Index>(candidate_columns.size()));
+  for (Index k = 0; k < matrix.cols(); ++k) matrix.col(k) = candidate_columns[static_cast<std::size_t>(k)];
+  return matrix;
+}
 
-  // 5. Forward selection from the intercept-only model.
+// One forward-selection step: every unused candidate added to the current model, fitted from the current
+// estimates; the chosen candidate has the largest chi-square of the new term (ties: the first candidate).
+SelectionStep selection_step(const TrainingData& data, const MatrixXd& candidate_matrix, const MatrixXd& design,
+                             const std::vector<bool>& used, const CandidateModel& current, FitOptions fit_options,
+                             OrdinalFit* best_fit) {
+  const Index n = data.x.rows();
+  const VectorXd start = extended_start(current.fit);
+  fit_options.start = &start;
+  std::vector<Index> remaining;
+  for (Index k = 0; k < candidate_matrix.cols(); ++k)
+    if (!used[static_cast<std::size_t>(k)]) remaining.push_back(k);
+  SelectionStep step;
+  step.evaluations.resize(remaining.size());
+  std::vector<OrdinalFit> fits(remaining.size());
+#pragma omp parallel for schedule(dynamic) if (n >= kMinParallelTrials)
+  for (std::size_t r = 0; r < remaining.size(); ++r) {
+    CandidateEvaluation& eval = step.evaluations[r];
+    eval.candidate = static_cast<int>(remaining[r]);
+    MatrixXd trial_design(n, design.cols() + 1);
+    trial_design.leftCols(design.cols()) = design;
+    trial_design.col(design.cols()) = candidate_matrix.col(remaining[r]);
+    try {
+      fits[r] = fit_ordinal(trial_design, data.category, data.levels(), data.cluster, fit_options);
+      const int last = static_cast<int>(fits[r].coefficients.size()) - 1;
+      eval.fitted = true;
+      eval.chi2 = fits[r].coefficient_chi2(last);
+      eval.p = fits[r].coefficient_p(last);
+    } catch (const FitError& error) {
+      eval.error = error.what();
+    }
+  }
+  for (std::size_t r = 0; r < remaining.size(); ++r) {
+    const CandidateEvaluation& eval = step.evaluations[r];
+    if (eval.fitted && (step.chosen < 0 || eval.chi2 > step.chi2)) {
+      step.chosen = eval.candidate;
+      step.chi2 = eval.chi2;
+      step.p = eval.p;
+      *best_fit = std::move(fits[r]);
+    }
+  }
+  return step;
+}
+
+// 5. Forward selection (seed Algorithm 1) from the intercept-only model; fills the candidate set S.
+void forward_selection(const TrainingData& data, const PipelineOptions& options, const MatrixXd& candidate_matrix,
+                       PipelineResult* result) {
+  const Index n = data.x.rows();
+  const FitOptions fit_options = selection_fit_options(options);
   CandidateModel current;
-  current.fit = fit_ordinal(MatrixXd(n, 0), data.category, levels, data.cluster, fit_options);
-  result.models.push_back(current);
-  std::vector<bool> used(static_cast<std::size_t>(m), false);
+  try {
+    current.fit = fit_ordinal(MatrixXd(n, 0), data.category, data.levels(), data.cluster, fit_options);
+  } catch (const FitError& error) {
+    throw FitError(fmt::format("the intercept-only model cannot be fitted: {}", error.what()));
+  }
+  result->models.push_back(current);
+  std::vector<bool> used(static_cast<std::size_t>(candidate_matrix.cols()), false);
   MatrixXd design(n, 0);
   while (true) {
     if (options.max_terms > 0 && static_cast<int>(current.terms.size()) >= options.max_terms) {
-      result.stop_reason = fmt::format("reached --max-terms {}", options.max_terms);
+      result->stop_reason = fmt::format("reached --max-terms {}", options.max_terms);
       break;
     }
-    SelectionStep step;
-    int best = -1;
     OrdinalFit best_fit;
-    const VectorXd start = extended_start(current.fit);
-    fit_options.start = &start;
-    std::vector<Index> remaining;
-    for (Index k = 0; k < m; ++k)
-      if (!used[static_cast<std::size_t>(k)]) remaining.push_back(k);
-    std::vector<CandidateEvaluation> evaluations(remaining.size());
-    std::vector<OrdinalFit> fits(remaining.size());
-#pragma omp parallel for schedule(dynamic)
-    for (std::size_t r = 0; r < remaining.size(); ++r) {
-      const Index k = remaining[r];
-      CandidateEvaluation& eval = evaluations[r];
-      eval.candidate = static_cast<int>(k);
-      MatrixXd trial_design(n, design.cols() + 1);
-      trial_design.leftCols(design.cols()) = design;
-      trial_design.col(design.cols()) = candidate_matrix.col(k);
-      try {
-        fits[r] = fit_ordinal(trial_design, data.category, levels, data.cluster, fit_options);
-        const int last = static_cast<int>(fits[r].coefficients.size()) - 1;
-        eval.fitted = true;
-        eval.chi2 = fits[r].coefficient_chi2(last);
-        eval.p = fits[r].coefficient_p(last);
-      } catch (const FitError& error) {
-        eval.error = error.what();
-      }
-    }
-    // Largest chi-square of the new term; ties go to the first candidate.
-    for (std::size_t r = 0; r < remaining.size(); ++r) {
-      const CandidateEvaluation& eval = evaluations[r];
-      if (eval.fitted && (best < 0 || eval.chi2 > step.chi2)) {
-        best = eval.candidate;
-        step.chi2 = eval.chi2;
-        step.p = eval.p;
-        best_fit = std::move(fits[r]);
-      }
-    }
-    step.evaluations = std::move(evaluations);
-    fit_options.start = nullptr;
-    if (step.evaluations.empty()) {
-      result.stop_reason = "no candidate terms left";
-      result.steps.push_back(step);
+    SelectionStep step = selection_step(data, candidate_matrix, design, used, current, fit_options, &best_fit);
+    const int best = step.chosen;
+    if (step.evaluations.empty())
+      result->stop_reason = "no candidate terms left";
+    else if (best < 0)
+      result->stop_reason = "every candidate fit failed";
+    else if (step.p > options.entry_alpha)
+      result->stop_reason = fmt::format("smallest p {:.4g} > {}", step.p, options.entry_alpha);
+    if (!result->stop_reason.empty()) {
+      step.chosen = -1;
+      result->steps.push_back(std::move(step));
       break;
     }
-    if (best < 0) {
-      result.stop_reason = "every candidate fit failed";
-      result.steps.push_back(step);
-      break;
-    }
-    if (step.p > options.entry_alpha) {
-      result.stop_reason = fmt::format("smallest p {:.4g} > {}", step.p, options.entry_alpha);
-      result.steps.push_back(step);
-      break;
-    }
-    step.chosen = best;
-    result.steps.push_back(step);
+    result->steps.push_back(std::move(step));
     used[static_cast<std::size_t>(best)] = true;
     design.conservativeResize(Eigen::NoChange, design.cols() + 1);
     design.col(design.cols() - 1) = candidate_matrix.col(best);
     current.terms.push_back(best);
     current.fit = std::move(best_fit);
-    result.models.push_back(current);
+    result->models.push_back(current);
   }
+}
 
-  // 6. Leave-one-subject-out CV of every model in S.
-  for (CandidateModel& model : result.models) {
-    const MatrixXd model_design = columns(candidate_matrix, model.terms);
-    const auto [correct, failed] = leave_one_subject_out(model_design, data, model.fit, options);
-    model.correct = correct;
-    model.failed_folds = failed;
-    model.accuracy = n ? static_cast<double>(correct) / static_cast<double>(n) : 0.0;
+// 6. Leave-one-subject-out CV of every model in S; the best has the most correct trials (ties: fewest terms).
+void cross_validate(const TrainingData& data, const PipelineOptions& options, const MatrixXd& candidate_matrix,
+                    PipelineResult* result) {
+  for (CandidateModel& model : result->models) {
+    LosoResult loso = leave_one_subject_out(columns(candidate_matrix, model.terms), data, model.fit, options);
+    model.correct = loso.correct;
+    model.failed_folds = std::move(loso.failed_folds);
+    model.accuracy = data.trials() ? static_cast<double>(model.correct) / data.trials() : 0.0;
   }
-  result.best = 0;
-  for (std::size_t k = 1; k < result.models.size(); ++k)
-    if (result.models[k].correct > result.models[static_cast<std::size_t>(result.best)].correct)
-      result.best = static_cast<int>(k);
+  result->best = 0;
+  for (std::size_t k = 1; k < result->models.size(); ++k)
+    if (result->models[k].correct > result->models[static_cast<std::size_t>(result->best)].correct)
+      result->best = static_cast<int>(k);
+}
+}  // namespace
+
+PipelineResult run_pipeline(const TrainingData& data, const PipelineOptions& options) {
+  PipelineResult result;
+  result.warnings = data.warnings;
+  if (const std::string caution = small_sample_warning(data.subjects(), options); !caution.empty())
+    result.warnings.push_back(caution);
+  screen_features(data, options, &result);
+  const std::vector<int> kept = drop_collinear(data, options, &result);
+  const MatrixXd candidate_matrix = candidate_terms(data, options, kept, &result);
+  forward_selection(data, options, candidate_matrix, &result);
+  cross_validate(data, options, candidate_matrix, &result);
+  result.empty_reason = empty_model_reason(result, options);
   return result;
 }
 }  // namespace eti::scoring

@@ -9,6 +9,30 @@ namespace eti::scoring {
 namespace {
 std::string p_text(double p) { return p < 0.001 ? "<0.001" : fmt::format("{:.3f}", p); }
 std::string num(double v) { return fmt::format("{:.4g}", v); }
+
+std::string model_label(const PipelineResult& result, std::size_t k) {
+  const std::size_t terms = result.models[k].terms.size();
+  return terms ? fmt::format("model {} ({} term{})", k, terms, terms == 1 ? "" : "s")
+               : fmt::format("model {} (intercepts only)", k);
+}
+
+// Every failed fold, by model: the subject, its trials (counted as wrong) and the reason.
+std::string failed_folds_text(const PipelineResult& result, const TrainingData& data) {
+  constexpr std::size_t kListedPerModel = 20;
+  std::string md;
+  for (std::size_t k = 0; k < result.models.size(); ++k) {
+    const auto& failures = result.models[k].failed_folds;
+    if (failures.empty()) continue;
+    if (md.empty()) md = "\nFailed folds (their trials count as wrong predictions):\n\n";
+    for (std::size_t f = 0; f < std::min(failures.size(), kListedPerModel); ++f)
+      md += fmt::format("- {}, subject `{}` ({} trials): {}\n", model_label(result, k),
+                        data.subject_names[static_cast<std::size_t>(failures[f].subject)], failures[f].trials,
+                        failures[f].reason);
+    if (failures.size() > kListedPerModel)
+      md += fmt::format("- {}: {} more failed folds\n", model_label(result, k), failures.size() - kListedPerModel);
+  }
+  return md;
+}
 }  // namespace
 
 std::string render_report(const PipelineResult& result, const TrainingData& data, const ScoringModel& model,
@@ -20,12 +44,17 @@ std::string render_report(const PipelineResult& result, const TrainingData& data
                     data.scale, fmt::join(data.level_scores, ", "));
   md += fmt::format(
       "- rules: screening p <= {}, |r| > {} drops, tree depth {} minsplit {} minbucket {} cp {}, entry p <= {}, "
-      "covariance {} (subjects as clusters), LOSO-CV ties within {} go to the lowest score\n",
+      "covariance {} (subjects as clusters) with a {} reference, LOSO-CV ties within {} go to the lowest score\n",
       options.screening_alpha, options.max_correlation, options.tree.max_depth, options.tree.minsplit,
       options.tree.minbucket, options.tree.cp, options.entry_alpha, covariance_name(options.covariance),
-      options.tie_tolerance);
+      model.training.reference, options.tie_tolerance);
   md += "- convention: " + std::string(kModelConvention) + "\n";
   for (const std::string& w : result.warnings) md += "- **warning**: " + w + "\n";
+  if (!result.empty_reason.empty())
+    md += fmt::format("- **no model with terms**: {}{}\n", result.empty_reason,
+                      inputs.model_written
+                          ? "; the intercept-only model was written (--allow-empty)"
+                          : "; no model file was written (--allow-empty writes the intercept-only model)");
 
   md += "\n## 1. Marginal screening (intercepts + one feature, robust Wald test)\n\n";
   md += "| feature | coefficient | robust SE | chi-square | p | significant |\n|---|---|---|---|---|---|\n";
@@ -95,8 +124,9 @@ std::string render_report(const PipelineResult& result, const TrainingData& data
     const CandidateModel& m = result.models[k];
     md += fmt::format("| {}{} | {} | {:.1f} % | {}/{} | {} |\n", k, static_cast<int>(k) == result.best ? " (best)" : "",
                       m.terms.empty() ? std::string("intercepts only") : fmt::format("{} terms", m.terms.size()),
-                      100 * m.accuracy, m.correct, data.trials(), m.failed_folds);
+                      100 * m.accuracy, m.correct, data.trials(), m.failed_folds.size());
   }
+  md += failed_folds_text(result, data);
 
   md += "\n## 7. Final model (as seed table 6.2)\n\n";
   md += "| term | coefficient | robust SE | p |\n|---|---|---|---|\n";

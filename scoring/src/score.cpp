@@ -171,6 +171,12 @@ ScoringModel model_from_pipeline(const PipelineResult& result, const TrainingDat
   model.training.source = source;
   model.training.rater = rater;
   model.training.covariance = std::string(covariance_name(options.covariance));
+  model.training.reference = best.fit.reference_name();
+  model.training.warnings = result.warnings;
+  if (!result.empty_reason.empty()) model.training.warnings.push_back("intercept-only model: " + result.empty_reason);
+  if (!best.failed_folds.empty())
+    model.training.warnings.push_back(fmt::format("{} of {} LOSO folds failed; their trials count as wrong",
+                                                  best.failed_folds.size(), data.subjects()));
   model.features_version = data.features_version;
   model.tool_version = std::string(tool_version());
   model.tool_git = std::string(git_hash());
@@ -182,6 +188,7 @@ ScoringModel model_from_pipeline(const PipelineResult& result, const TrainingDat
                             {"minbucket", options.tree.minbucket},
                             {"cp", options.tree.cp},
                             {"covariance", std::string(covariance_name(options.covariance))},
+                            {"reference", options.reference == Reference::t ? "t" : "normal"},
                             {"tie_tolerance", options.tie_tolerance},
                             {"max_terms", options.max_terms}};
   return model;

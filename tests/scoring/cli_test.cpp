@@ -18,16 +18,21 @@ using ::testing::HasSubstr;
 
 std::string eti_binary() { return std::string(ETI_BINARY_DIR) + "/bin/eti"; }
 
+// Writes a simulated cohort as f.csv and r.csv into `dir`; returns `eti fit` on them with the report in report.md
+// and the model in m.json.
+std::string fit_command(const eti::test::TempDir& dir, const eti::scoring::SimulatedCohort& cohort) {
+  eti::write_text_atomically(dir / "f.csv", cohort.features_csv);
+  eti::write_text_atomically(dir / "r.csv", cohort.ratings_csv);
+  return eti_binary() + " fit --features " + shell_quote((dir / "f.csv").string()) + " --ratings " +
+         shell_quote((dir / "r.csv").string()) + " --scale 3 --report " + shell_quote((dir / "report.md").string()) +
+         " -o " + shell_quote((dir / "m.json").string());
+}
+
 TEST(EtiFitCli, FitsReportsScoresAndRejectsBadInputWithoutWritingAModel) {
   if (!std::filesystem::exists(eti_binary())) GTEST_SKIP() << "eti binary not built";
   eti::test::TempDir dir;
   const auto cohort = eti::scoring::simulate_cohort(160, 20, 3, 99);
-  eti::write_text_atomically(dir / "f.csv", cohort.features_csv);
-  eti::write_text_atomically(dir / "r.csv", cohort.ratings_csv);
-  const std::string fit = eti_binary() + " fit --features " + shell_quote((dir / "f.csv").string()) + " --ratings " +
-                          shell_quote((dir / "r.csv").string()) + " --scale 3 -o " +
-                          shell_quote((dir / "m.json").string());
-  const auto ok = run_command(fit + " --report " + shell_quote((dir / "report.md").string()));
+  const auto ok = run_command(fit_command(dir, cohort));
   ASSERT_EQ(ok.exit_status, 0) << ok.stderr_text;
   const eti::scoring::ScoringModel model = eti::scoring::load_model(dir / "m.json");
   EXPECT_EQ(model.training.trials, 160);
@@ -64,5 +69,63 @@ TEST(EtiFitCli, FitsReportsScoresAndRejectsBadInputWithoutWritingAModel) {
                                     shell_quote((dir / "new.json").string()));
   EXPECT_EQ(no_model.exit_status, 1);
   EXPECT_FALSE(std::filesystem::exists(dir / "new.json"));
+}
+
+TEST(EtiFitCli, NoSignificantFeatureExitsOneWithTheReasonUnlessAllowEmpty) {
+  if (!std::filesystem::exists(eti_binary())) GTEST_SKIP() << "eti binary not built";
+  eti::test::TempDir dir;
+  const std::string fit = fit_command(dir, eti::scoring::simulate_cohort(81, 20, 3, 81)) + " --alpha 1e-300";
+  const auto refused = run_command(fit);
+  EXPECT_EQ(refused.exit_status, 1);
+  EXPECT_THAT(refused.stderr_text,
+              HasSubstr("eti: error: no feature is significant: the smallest marginal screening p"));
+  EXPECT_THAT(refused.stderr_text, HasSubstr("not written (--allow-empty writes the intercept-only model)"));
+  EXPECT_THAT(refused.stderr_text, HasSubstr("eti: warning: only 20 subjects"));
+  EXPECT_FALSE(std::filesystem::exists(dir / "m.json"));
+  EXPECT_THAT(eti::read_text_file(dir / "report.md"),
+              HasSubstr("- **no model with terms**: no feature is significant: the smallest marginal screening p"));
+
+  const auto allowed = run_command(fit + " --allow-empty");
+  ASSERT_EQ(allowed.exit_status, 0) << allowed.stderr_text;
+  const eti::scoring::ScoringModel model = eti::scoring::load_model(dir / "m.json");
+  EXPECT_TRUE(model.terms.empty());
+  EXPECT_THAT(model.training.warnings,
+              ::testing::Contains(HasSubstr("intercept-only model: no feature is significant")));
+  EXPECT_THAT(model.training.warnings, ::testing::Contains(HasSubstr("SEs are optimistic")));
+  EXPECT_THAT(eti::read_text_file(dir / "report.md"),
+              HasSubstr("the intercept-only model was written (--allow-empty)"));
+}
+
+TEST(EtiFitCli, FailedFoldsOfADeepTreeAreCountedAndReportedNotFatal) {
+  if (!std::filesystem::exists(eti_binary())) GTEST_SKIP() << "eti binary not built";
+  eti::test::TempDir dir;
+  // Leaves of one trial give pieces that separate the scores once a subject is left out; on this cohort the Newton
+  // polish of one model's full-data start for LOSO does not converge either.
+  const auto fit =
+      run_command(fit_command(dir, eti::scoring::simulate_cohort(81, 20, 3, 23)) + " --minsplit 2 --minbucket 1");
+  ASSERT_EQ(fit.exit_status, 0) << fit.stderr_text;
+  EXPECT_THAT(fit.stderr_text, HasSubstr(" LOSO folds failed, their "));
+  EXPECT_THAT(fit.stderr_text, HasSubstr("trials count as wrong (first: subject S"));
+  const std::string report = eti::read_text_file(dir / "report.md");
+  EXPECT_THAT(report, HasSubstr("Failed folds (their trials count as wrong predictions):"));
+  EXPECT_THAT(report,
+              ::testing::ContainsRegex("- model [0-9]+ \\([0-9]+ terms?\\), subject `S[0-9]+` \\([0-9]+ trials\\): "));
+  EXPECT_EQ(eti::scoring::load_model(dir / "m.json").training.trials, 81);
+}
+
+TEST(EtiFitCli, SmallSampleCorrectionIsNamedInTheModelAndUnknownReferencesAreUsageErrors) {
+  if (!std::filesystem::exists(eti_binary())) GTEST_SKIP() << "eti binary not built";
+  eti::test::TempDir dir;
+  const std::string fit = fit_command(dir, eti::scoring::simulate_cohort(160, 20, 3, 99));
+  const auto corrected = run_command(fit + " --covariance CR1 --reference t");
+  ASSERT_EQ(corrected.exit_status, 0) << corrected.stderr_text;
+  const eti::scoring::ScoringModel model = eti::scoring::load_model(dir / "m.json");
+  EXPECT_EQ(model.training.covariance, "CR1");
+  EXPECT_EQ(model.training.reference, "t(19)");
+  EXPECT_THAT(model.training.warnings,
+              ::testing::Contains(HasSubstr("only 20 subjects: SEs use the small-sample correction CR1 with a t")));
+  const auto unknown = run_command(fit + " --reference z");
+  EXPECT_EQ(unknown.exit_status, 2);
+  EXPECT_THAT(unknown.stderr_text, HasSubstr("--reference: z not in {normal,t}"));
 }
 }  // namespace

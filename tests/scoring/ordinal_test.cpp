@@ -107,6 +107,82 @@ TEST(OrdinalFit, Cr1IsCr0TimesTheSmallSampleFactor) {
   EXPECT_NEAR(cr1.robust_covariance(3, 3), factor * cr0.robust_covariance(3, 3), 1e-12);
 }
 
+// Plain R matrix algebra on ordinal::clm's estimates: per-row scores of log P(Y = c), the expected information,
+// the subject-summed score outer products, the CR1 factor and two-sided t p-values with G-1 df; then CR2 from
+// each subject's whitened category-indicator residuals and its leverage block H = D A^-1 D'.
+constexpr const char* kSmallSamplePeer = R"(suppressMessages(library(ordinal))
+d <- read.csv('%s'); d$y <- factor(d$y, ordered = TRUE)
+m <- clm(y ~ x1 + x2 + x3, data = d, control = clm.control(gradTol = 1e-12, relTol = 1e-14, maxIter = 200))
+alpha <- m$alpha; b <- -m$beta
+X <- as.matrix(d[, c('x1', 'x2', 'x3')]); y <- as.integer(d$y); g <- d$g
+K <- length(alpha) + 1; n <- nrow(X); q <- K - 1 + ncol(X); G <- length(unique(g))
+eta <- as.vector(X %*% b)
+cdf <- function(j) if (j < 1) rep(0, n) else if (j > K - 1) rep(1, n) else plogis(alpha[j] + eta)
+den <- function(j) if (j < 1 || j > K - 1) rep(0, n) else dlogis(alpha[j] + eta)
+A <- matrix(0, q, q); U <- matrix(0, n, q)
+for (c in 1:K) {
+  p <- cdf(c) - cdf(c - 1); s <- matrix(0, n, q)
+  if (c <= K - 1) s[, c] <- den(c) / p
+  if (c >= 2) s[, c - 1] <- -den(c - 1) / p
+  s[, K:q] <- ((den(c) - den(c - 1)) / p) * X
+  A <- A + crossprod(s * sqrt(p)); U[y == c, ] <- s[y == c, ]
+}
+Ainv <- solve(A); V <- Ainv %*% crossprod(rowsum(U, g)) %*% Ainv * G / (G - 1) * (n - 1) / (n - q)
+est <- c(alpha, b); se <- sqrt(diag(V))
+cat(sprintf('%.17g', c(est, se, 2 * pt(-abs(est / se), G - 1))), '\n')
+isqrt <- function(M) { e <- eigen(M, symmetric = TRUE); e$vectors %*% diag(1 / sqrt(e$values), nrow(M)) %*% t(e$vectors) }
+meat <- matrix(0, q, q)
+for (h in unique(g)) {
+  Dw <- NULL; ew <- NULL
+  for (i in which(g == h)) {
+    D <- matrix(0, K - 1, q); mu <- numeric(K - 1)
+    for (c in 1:(K - 1)) {
+      mu[c] <- cdf(c)[i] - cdf(c - 1)[i]
+      D[c, c] <- den(c)[i]
+      if (c > 1) D[c, c - 1] <- -den(c - 1)[i]
+      D[c, K:q] <- (den(c)[i] - den(c - 1)[i]) * X[i, ]
+    }
+    W <- isqrt(diag(mu, K - 1) - tcrossprod(mu))
+    Dw <- rbind(Dw, W %*% D); ew <- c(ew, W %*% ((y[i] == 1:(K - 1)) - mu))
+  }
+  s <- t(Dw) %*% isqrt(diag(nrow(Dw)) - Dw %*% Ainv %*% t(Dw)) %*% ew
+  meat <- meat + tcrossprod(s)
+}
+cat(sprintf('%.17g', sqrt(diag(Ainv %*% meat %*% Ainv))), '\n')
+)";
+
+TEST(OrdinalFit, SmallSampleCorrectionsMatchRMatrixAlgebra) {
+  if (!eti::test::r_packages_available({"ordinal"})) GTEST_SKIP() << "Rscript or R package 'ordinal' missing";
+  const auto sim = three_level_sample(21, 8, 10);  // 8 subjects: the small-sample case
+  eti::scoring::FitOptions options;
+  options.covariance = eti::scoring::Covariance::cr1;
+  options.reference = eti::scoring::Reference::t;
+  const OrdinalFit fit = fit_ordinal(sim.x, sim.category, 3, sim.cluster, options);
+  EXPECT_EQ(fit.reference_df, 7);
+  EXPECT_EQ(fit.reference_name(), "t(7)");
+  eti::test::TempDir dir;
+  eti::test::write_design_csv(dir / "d.csv", sim.x, sim.category, sim.cluster);
+  std::string script = kSmallSamplePeer;
+  script.replace(script.find("%s"), 2, (dir / "d.csv").string());
+  std::ofstream(dir / "peer.R") << script;
+  const std::vector<double> r = eti::test::parse_numbers(eti::test::run_r_script(dir / "peer.R"));
+  ASSERT_EQ(r.size(), 20u);
+  const Eigen::VectorXd estimate = fit.parameters();
+  for (int k = 0; k < 5; ++k) {
+    EXPECT_NEAR(estimate[k], r[k], 1e-6 * std::fabs(r[k])) << k;
+    EXPECT_NEAR(std::sqrt(fit.robust_covariance(k, k)), r[5 + k], 1e-6 * r[5 + k]) << k;
+    const double p = k < 2 ? fit.threshold_p(k) : fit.coefficient_p(k - 2);
+    EXPECT_NEAR(p, r[10 + k], 1e-6 * r[10 + k] + 1e-12) << k;
+  }
+  // The t(7) reference is more cautious than the normal one for the same statistic.
+  options.reference = eti::scoring::Reference::normal;
+  const OrdinalFit normal = fit_ordinal(sim.x, sim.category, 3, sim.cluster, options);
+  for (int k = 0; k < 3; ++k) EXPECT_GT(fit.coefficient_p(k), normal.coefficient_p(k)) << k;
+  options.covariance = eti::scoring::Covariance::cr2;
+  const OrdinalFit cr2 = fit_ordinal(sim.x, sim.category, 3, sim.cluster, options);
+  for (int k = 0; k < 5; ++k) EXPECT_NEAR(std::sqrt(cr2.robust_covariance(k, k)), r[15 + k], 1e-6 * r[15 + k]) << k;
+}
+
 TEST(OrdinalFit, Cr2InflatesEveryVarianceModestly) {
   const auto sim = three_level_sample(13);
   eti::scoring::FitOptions options;

@@ -2,7 +2,10 @@
 // round trip.
 #include "eti/scoring/pipeline.hpp"
 
+#include <fmt/format.h>
+#include <gmock/gmock.h>
 #include <gtest/gtest.h>
+#include <omp.h>
 
 #include <cmath>
 #include <memory>
@@ -33,10 +36,117 @@ TEST(LeaveOneClusterOut, EqualsExplicitRefitsOnTheOtherClusters) {
       cluster.push_back(c < g ? c : c - 1);
     }
     const OrdinalFit refit = fit_ordinal(x, category, 3, cluster);
-    ASSERT_TRUE(fast[static_cast<std::size_t>(g)].has_value()) << g;
-    const Eigen::VectorXd diff = *fast[static_cast<std::size_t>(g)] - refit.parameters();
+    const ClusterRefit& fold = fast[static_cast<std::size_t>(g)];
+    ASSERT_TRUE(fold.parameters.has_value()) << g << ": " << fold.failure;
+    EXPECT_TRUE(fold.failure.empty());
+    const Eigen::VectorXd diff = *fold.parameters - refit.parameters();
     EXPECT_LT(diff.cwiseAbs().maxCoeff(), 1e-7) << "fold " << g;
   }
+}
+
+// Ten subjects of six trials whose feature orders the scores perfectly, except subject 0, whose scores run the
+// other way: the full data have a finite estimate, the fold without subject 0 is separated.
+TrainingData separated_without_subject_zero() {
+  TrainingData data;
+  data.feature_names = {"x"};
+  data.level_scores = {1, 2, 3};
+  data.scale = 3;
+  data.x.resize(60, 1);
+  for (int s = 0; s < 10; ++s) {
+    data.subject_names.push_back(fmt::format("S{}", s));
+    for (int t = 0; t < 6; ++t) {
+      const int i = 6 * s + t, c = t % 3;
+      data.trial_ids.push_back(fmt::format("T{}", i));
+      data.cluster.push_back(s);
+      data.category.push_back(c);
+      data.x(i, 0) = (s == 0 ? 2 - c : c) + 0.05 * (s + t % 2);
+    }
+  }
+  return data;
+}
+
+TEST(LeaveOneSubjectOut, AFailedFoldCountsItsTrialsAsWrongAndNamesTheReason) {
+  const TrainingData data = separated_without_subject_zero();
+  const OrdinalFit full = fit_ordinal(data.x, data.category, 3, data.cluster);
+  const LosoResult loso = leave_one_subject_out(data.x, data, full, PipelineOptions{});
+  ASSERT_EQ(loso.failed_folds.size(), 1u);
+  EXPECT_EQ(loso.failed_folds[0].subject, 0);
+  EXPECT_EQ(loso.failed_folds[0].trials, 6);
+  EXPECT_THAT(loso.failed_folds[0].reason, ::testing::HasSubstr("separation"));
+  // The other nine folds keep subject 0's contrary trials, so they predict; at most their 54 trials are right.
+  EXPECT_GT(loso.correct, 0);
+  EXPECT_LE(loso.correct, 54);
+  // The same count from explicit refits of the nine folds that succeed.
+  int correct = 0;
+  for (int g = 1; g < 10; ++g) {
+    Eigen::MatrixXd x(54, 1);
+    std::vector<int> category, cluster;
+    for (int i = 0, row = 0; i < 60; ++i)
+      if (data.cluster[static_cast<std::size_t>(i)] != g) {
+        x(row++, 0) = data.x(i, 0);
+        category.push_back(data.category[static_cast<std::size_t>(i)]);
+        cluster.push_back(data.cluster[static_cast<std::size_t>(i)] < g
+                              ? data.cluster[static_cast<std::size_t>(i)]
+                              : data.cluster[static_cast<std::size_t>(i)] - 1);
+      }
+    const OrdinalFit fold = fit_ordinal(x, category, 3, cluster);
+    for (int i = 6 * g; i < 6 * g + 6; ++i) {
+      double probs[3];
+      category_probabilities(fold.thresholds, data.x(i, 0) * fold.coefficients[0], probs);
+      correct += most_probable(probs, 3) == data.category[static_cast<std::size_t>(i)];
+    }
+  }
+  EXPECT_EQ(loso.correct, correct);
+}
+
+TEST(LeaveOneSubjectOut, OneStepFoldsPredictExactlyLikeConvergedRefits) {
+  Eigen::VectorXd thresholds(2), coefficients(3);
+  thresholds << -0.6, 1.0;
+  coefficients << 0.7, -0.4, 0.2;
+  const auto sim = simulate_ordinal(400, 5, thresholds, coefficients, 0.4, 78);
+  TrainingData data;
+  data.x = sim.x;
+  data.category = sim.category;
+  data.cluster = sim.cluster;
+  data.level_scores = {1, 2, 3};
+  for (int s = 0; s < 400; ++s) data.subject_names.push_back(fmt::format("S{}", s));
+  data.trial_ids.resize(2000);
+  const OrdinalFit full = fit_ordinal(sim.x, sim.category, 3, sim.cluster);
+  const LosoResult loso = leave_one_subject_out(sim.x, data, full, PipelineOptions{});
+  EXPECT_TRUE(loso.failed_folds.empty());
+  EXPECT_GE(loso.exact_refits, 8);   // the folds that measure the one-step error
+  EXPECT_LT(loso.exact_refits, 40);  // most folds take the one-step estimate
+  // Every fold refitted to convergence, predicted the same way.
+  const auto refits = leave_one_cluster_out(sim.x, sim.category, 3, sim.cluster, full);
+  int correct = 0;
+  for (int g = 0; g < 400; ++g) {
+    OrdinalFit fold;
+    fold.thresholds = refits[static_cast<std::size_t>(g)].parameters->head(2);
+    fold.coefficients = refits[static_cast<std::size_t>(g)].parameters->tail(3);
+    for (int i = 5 * g; i < 5 * g + 5; ++i) {
+      double probs[3];
+      category_probabilities(fold.thresholds, sim.x.row(i).dot(fold.coefficients), probs);
+      correct += most_probable(probs, 3) == sim.category[static_cast<std::size_t>(i)];
+    }
+  }
+  EXPECT_EQ(loso.correct, correct);
+}
+
+TEST(Pipeline, NoSignificantFeatureIsAnExplicitEmptyResult) {
+  const TrainingData data = separated_without_subject_zero();
+  PipelineOptions options;
+  options.screening_alpha = 1e-300;
+  const PipelineResult result = run_pipeline(data, options);
+  ASSERT_EQ(result.models.size(), 1u);
+  EXPECT_THAT(result.empty_reason,
+              ::testing::StartsWith("no feature is significant: the smallest marginal screening p"));
+  EXPECT_THAT(result.empty_reason, ::testing::HasSubstr("('x') > --alpha 1e-300"));
+  // Ten subjects: the report and the model carry the small-sample caution.
+  ASSERT_FALSE(result.warnings.empty());
+  EXPECT_THAT(result.warnings.back(), ::testing::HasSubstr("only 10 subjects"));
+  const ScoringModel model = model_from_pipeline(result, data, options, "R1", "test");
+  EXPECT_THAT(model.training.warnings, ::testing::Contains(::testing::HasSubstr("intercept-only model: no feature")));
+  EXPECT_THAT(model.training.warnings, ::testing::Contains(::testing::HasSubstr("SEs are optimistic")));
 }
 
 class PipelineOnSimulatedCohort : public ::testing::Test {
@@ -95,6 +205,32 @@ TEST_F(PipelineOnSimulatedCohort, FindsTheTrueDriversAndObeysEveryRule) {
   // The best model has the highest LOSO accuracy, and beats the intercept-only model on this signal.
   for (const auto& m : r.models) EXPECT_LE(m.correct, r.models[static_cast<std::size_t>(r.best)].correct);
   EXPECT_GT(r.models[static_cast<std::size_t>(r.best)].accuracy, r.models.front().accuracy + 0.05);
+}
+
+TEST(Pipeline, OneAndTwoThreadsGiveTheSameResultBitForBit) {
+  const SimulatedCohort cohort = simulate_cohort(kMinParallelTrials, 400, 3, 4343);  // large enough to run parallel
+  TrainingOptions training;
+  training.scale = 3;
+  const TrainingData data =
+      make_training_data(parse_csv(cohort.features_csv, "f.csv"), parse_csv(cohort.ratings_csv, "r.csv"), training);
+  const int threads = omp_get_max_threads();
+  omp_set_num_threads(1);
+  const PipelineResult one = run_pipeline(data, PipelineOptions{});
+  omp_set_num_threads(2);
+  const PipelineResult two = run_pipeline(data, PipelineOptions{});
+  omp_set_num_threads(threads);
+  ASSERT_EQ(one.models.size(), two.models.size());
+  ASSERT_GE(one.models.size(), 3u);
+  EXPECT_EQ(one.best, two.best);
+  for (std::size_t k = 0; k < one.models.size(); ++k) {
+    EXPECT_EQ(one.models[k].terms, two.models[k].terms) << k;
+    EXPECT_EQ(one.models[k].correct, two.models[k].correct) << k;
+    EXPECT_EQ(one.models[k].fit.parameters(), two.models[k].fit.parameters()) << k;
+    EXPECT_EQ(one.models[k].fit.robust_covariance, two.models[k].fit.robust_covariance) << k;
+  }
+  for (std::size_t s = 0; s < one.steps.size(); ++s)
+    for (std::size_t e = 0; e < one.steps[s].evaluations.size(); ++e)
+      EXPECT_EQ(one.steps[s].evaluations[e].chi2, two.steps[s].evaluations[e].chi2) << s << " " << e;
 }
 
 TEST_F(PipelineOnSimulatedCohort, ModelFileRoundTripsAndScoresTheTrainingDataConsistently) {

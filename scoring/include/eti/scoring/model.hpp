@@ -41,6 +41,8 @@ struct TrainingSummary {
   std::string source;                    // where the model came from
   std::string rater;
   std::string covariance = "CR0";
+  std::string reference = "normal";   // distribution of the Wald statistics: "normal" or "t(G-1)"
+  std::vector<std::string> warnings;  // cautions a user of the model should know (small sample, empty model)
 };
 
 struct ScoringModel {

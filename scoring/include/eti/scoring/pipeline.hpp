@@ -1,5 +1,5 @@
 #pragma once
-// The whole fitting pipeline of seed section 3.9.2 / issue 10, every rule explicit and overridable:
+// The whole fitting pipeline of seed section 3.9.2, every rule explicit and overridable:
 // marginal screening, collinearity filter, classification tree, candidate terms, forward selection (seed
 // Algorithm 1), leave-one-subject-out CV of every model in the candidate set S.
 #include <string>
@@ -18,9 +18,14 @@ struct PipelineOptions {
   double max_correlation = 0.8;   // drop a feature whose |Pearson r| with a kept one exceeds this
   TreeOptions tree;
   Covariance covariance = Covariance::cr0;
-  double tie_tolerance = 1e-7;  // CV prediction: probabilities this close count as tied (lowest level wins)
-  int max_terms = 0;            // 0: no limit on forward-selection steps
+  Reference reference = Reference::normal;  // of the Wald tests; t: G-1 df
+  double tie_tolerance = 1e-7;              // CV prediction: probabilities this close count as tied (lowest level wins)
+  int max_terms = 0;                        // 0: no limit on forward-selection steps
 };
+
+/// Below this many subjects the cluster-robust SEs are optimistic (Cameron & Miller 2015: ~30-50 clusters); the
+/// pipeline warns and names the small-sample correction.
+inline constexpr int kFewSubjects = 30;
 
 struct ScreeningResult {
   std::string feature;
@@ -49,11 +54,18 @@ struct SelectionStep {
   double chi2 = 0, p = 1;
 };
 
+/// A leave-one-subject-out fold whose refit failed: its trials count as wrong predictions.
+struct FoldFailure {
+  int subject = -1;  // index into TrainingData::subject_names
+  int trials = 0;    // held-out trials, all counted as wrong
+  std::string reason;
+};
+
 struct CandidateModel {
   std::vector<int> terms;  // candidate indices in order of entry
   OrdinalFit fit;          // on all trials
   int correct = 0;         // LOSO-CV correctly predicted trials
-  int failed_folds = 0;
+  std::vector<FoldFailure> failed_folds;
   double accuracy = 0;
 };
 
@@ -70,6 +82,7 @@ struct PipelineResult {
   std::string stop_reason;
   std::vector<CandidateModel> models;  // the candidate set S, intercept-only first
   int best = 0;                        // index into models
+  std::string empty_reason;            // why the best model has no terms ("" when it has terms)
   std::vector<std::string> warnings;
 
   std::vector<Term> best_terms() const;
@@ -77,7 +90,14 @@ struct PipelineResult {
 
 PipelineResult run_pipeline(const TrainingData& data, const PipelineOptions& options);
 
-/// LOSO-CV of a model with fixed term columns: returns (correct, failed folds). Exposed for tests.
-std::pair<int, int> leave_one_subject_out(const Eigen::MatrixXd& design, const TrainingData& data,
-                                          const OrdinalFit& full_fit, const PipelineOptions& options);
+struct LosoResult {
+  int correct = 0;  // correctly predicted held-out trials
+  std::vector<FoldFailure> failed_folds;
+  int exact_refits = 0;  // folds refitted to convergence; the others use a one-step estimate whose predictions
+                         // provably equal the converged ones' (see leave_one_cluster_out)
+};
+
+/// LOSO-CV of a model with fixed term columns; a fold that cannot be refitted is a FoldFailure, never an exception.
+LosoResult leave_one_subject_out(const Eigen::MatrixXd& design, const TrainingData& data, const OrdinalFit& full_fit,
+                                 const PipelineOptions& options);
 }  // namespace eti::scoring

@@ -10,7 +10,8 @@ namespace eti::scoring {
 
 struct ReportInputs {
   std::string features_path, ratings_path, model_path;
-  std::string tree_image;  // file name of the tree picture, relative to the report ("" for none)
+  std::string tree_image;     // file name of the tree picture, relative to the report ("" for none)
+  bool model_written = true;  // false when an intercept-only result was refused (no --allow-empty)
 };
 
 /// Every step: screening table, collinear drops, tree (text + image link), candidates, forward-selection path
