@@ -64,18 +64,6 @@ Handle create_file(const std::filesystem::path& path) {
   return Handle(file, H5Fclose);
 }
 
-Handle open_file_read(const std::filesystem::path& path) {
-  silence_library_errors();
-  if (!std::filesystem::exists(path)) throw Error(fmt::format("{}: no such file", path.string()));
-  if (!looks_like_hdf5(path)) throw Error(fmt::format("{}: not an HDF5 file", path.string()));
-  hid_t file = H5Fopen(path.c_str(), H5F_ACC_RDONLY, H5P_DEFAULT);
-  // A recording killed while streaming in SWMR mode keeps its "open for writing" mark; SWMR-read mode opens it
-  // anyway and sees everything flushed before the kill.
-  if (file < 0) file = H5Fopen(path.c_str(), H5F_ACC_RDONLY | H5F_ACC_SWMR_READ, H5P_DEFAULT);
-  if (file < 0) throw Error(fmt::format("{}: cannot open HDF5 file (truncated or corrupt)", path.string()));
-  return Handle(file, H5Fclose);
-}
-
 Handle open_file_write(const std::filesystem::path& path) {
   silence_library_errors();
   hid_t file = H5Fopen(path.c_str(), H5F_ACC_RDWR, H5P_DEFAULT);
@@ -251,6 +239,7 @@ template <class T>
 std::vector<T> read_dataset(hid_t loc, std::string_view path, std::vector<hsize_t>* shape) {
   const std::vector<hsize_t> dims = dataset_shape(loc, path);
   Handle dataset = open_dataset(loc, path);
+  check_stored_size(dataset.get(), std::string(path));
   std::vector<T> data(element_count(dims));
   if (!data.empty() && H5Dread(dataset.get(), native_type<T>(), H5S_ALL, H5S_ALL, H5P_DEFAULT, data.data()) < 0)
     throw Error(fmt::format("cannot read dataset '{}'", path));
@@ -334,6 +323,7 @@ std::vector<std::string> read_string_list(hid_t loc, std::string_view path) {
   Handle file_type(H5Dget_type(dataset.get()), H5Tclose);
   if (H5Tget_class(file_type.get()) != H5T_STRING) throw Error(fmt::format("dataset '{}' is not text", path));
   const std::vector<hsize_t> dims = dataset_shape(loc, path);
+  check_stored_size(dataset.get(), std::string(path));
   const size_t count = dims.empty() ? 1 : element_count(dims);
   std::vector<std::string> values;
   values.reserve(count);

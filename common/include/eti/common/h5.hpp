@@ -3,6 +3,7 @@
 // Errors become eti::Error with the file/object path in the message; HDF5's own stack printing is silenced.
 #include <hdf5.h>
 
+#include <chrono>
 #include <cstdint>
 #include <filesystem>
 #include <optional>
@@ -39,7 +40,24 @@ void silence_library_errors();
 bool looks_like_hdf5(const std::filesystem::path& path);
 
 Handle create_file(const std::filesystem::path& path);  // truncates
+/// Opens an outside file for reading, guarded: the superblock is looked at first, then the whole file is read once
+/// in a child process with a time limit (check_readable), so that a file on which the library crashes or hangs
+/// ends in "PATH: unreadable HDF5 (...)" instead of taking the command down.
 Handle open_file_read(const std::filesystem::path& path);
+/// Reads every object, attribute and data row of the file in a child process; throws eti::Error naming the file
+/// when the library fails, crashes or does not finish. Remembered per file (path, size, modification time).
+/// `limit` replaces the default time limit (20 s + 1 s per 16 MiB).
+void check_readable(const std::filesystem::path& path, std::optional<std::chrono::milliseconds> limit = std::nullopt);
+/// Whether the superblock still carries the "open for writing" mark of a writer that never closed the file (a
+/// writer killed outside SWMR streaming); the library refuses to open such a file.
+bool marked_open_for_writing(const std::filesystem::path& path);
+/// Clears that mark in place, as `h5clear -s` does (use it on a copy: recordings are never modified). Throws when
+/// the superblock's checksum is wrong before the change.
+void clear_open_for_writing_mark(const std::filesystem::path& path);
+/// Forgets which files check_readable has read (benchmarks measure the check itself).
+void forget_checked_files();
+/// Refuses a dataset that declares more data than the file can hold (checked before anything is allocated).
+void check_stored_size(hid_t dataset, const std::string& where);
 Handle open_file_write(const std::filesystem::path& path);
 void flush(hid_t file);
 
