@@ -9,6 +9,7 @@
 #include <cmath>
 #include <cstdio>
 #include <iostream>
+#include <limits>
 #include <thread>
 
 #include "eti/airway/scene.hpp"
@@ -45,6 +46,7 @@ struct Options {
   std::string backend = "auto";
   double fps = 30;
   double max_minutes = 30;
+  bool force = false;
 };
 
 std::string scene_text_for(const std::string& scene) {
@@ -206,8 +208,13 @@ eti::recorder::RecordResult record_interactive(const Options& options, const std
 }
 
 void run(const Options& options) {
+  if (options.output.empty()) throw CLI::ValidationError("-o,--output", "the trial log needs a file name");
   const std::string scene_text = scene_text_for(options.scene);
   auto simulation = eti::recorder::make_simulation(scene_text);
+  const double dt_s = simulation->model().settings.frame_dt_s;
+  if (options.duration_s > 0 && options.duration_s < dt_s)
+    throw CLI::ValidationError(
+        "--duration", fmt::format("{:g} s is shorter than one frame of the scene ({:g} s)", options.duration_s, dt_s));
   const bool test_scene = eti::recorder::is_capsule_pusher_scene(scene_text);
   const bool interactive = options.input == "interactive";
   if (interactive && test_scene) throw eti::Error("--input interactive needs an airway scene, not capsule-pusher");
@@ -221,6 +228,7 @@ void run(const Options& options) {
   record.condition = options.condition.empty() ? simulation->scene_name() : options.condition;
   record.seed = options.seed;
   record.threads = options.threads;
+  record.move_aside_abandoned_partial = options.force;
   if (options.duration_s > 0) record.max_duration_s = options.duration_s;
   const bool terminal = isatty(STDERR_FILENO) != 0 && !interactive;
   const auto start = std::chrono::steady_clock::now();
@@ -252,14 +260,18 @@ const eti::cli::Registration registration("record", [](CLI::App& root) {
                    "instruments, see replay/INTERACTIVE.md)")
       ->required();
   command->add_option("-o,--output", options->output, "trial log to write (never overwritten)")->required();
-  command->add_option("--seed", options->seed, "random seed of the scene and synthetic operator");
+  command->add_option("--seed", options->seed, "random seed of the scene and synthetic operator")
+      ->check(eti::cli::whole_number_in(0, std::numeric_limits<long long>::max()));
   command->add_option("--subject", options->subject, "subject id");
   command->add_option("--trial", options->trial, "trial id (default: the output's name)");
   command->add_option("--session", options->session, "session id");
   command->add_option("--condition", options->condition, "condition label (default: the scene name)");
   command->add_option("--threads", options->threads, "simulation threads (results are identical at any count)")
       ->check(CLI::Range(1, 256));
-  command->add_option("--duration", options->duration_s, "stop after this many seconds of trial time");
+  command->add_option("--duration", options->duration_s, "stop after this many seconds of trial time")
+      ->check(eti::cli::finite_in(0.0, 86'400.0, "s"));
+  command->add_flag("--force", options->force,
+                    "move an interrupted recording's .partial aside (kept as .partial.N) instead of refusing");
   command->add_option("--sensor-map", options->sensor_map,
                       "IGTL device names to sensors: DEVICE=SENSOR[,DEVICE=SENSOR...] (default: same names)");
   command->add_option("--size", options->size, "interactive: the view's WxH (a key panel is added at its right)")

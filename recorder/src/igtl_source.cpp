@@ -2,12 +2,9 @@
 
 #include <fmt/format.h>
 #include <igtlClientSocket.h>
-#include <igtlMessageHeader.h>
 #include <igtlPositionMessage.h>
 #include <igtlServerSocket.h>
-#include <igtlTransformMessage.h>
 
-#include <Eigen/Geometry>
 #include <atomic>
 #include <chrono>
 #include <condition_variable>
@@ -18,6 +15,7 @@
 #include <thread>
 
 #include "eti/common/error.hpp"
+#include "eti/recorder/igtl_decode.hpp"
 
 namespace eti::recorder {
 namespace {
@@ -41,6 +39,17 @@ std::pair<std::string, int> parse_url(const std::string& url) {
   if (port < 1 || port > 65535) throw Error(fmt::format("'{}': port {} is out of range", url, port));
   return {rest.substr(0, colon), port};
 }
+
+// The client connection as an IGTL byte source; a skipped body is not waited for in full (skipFully = 0).
+class SocketBytes final : public IgtlByteSource {
+ public:
+  explicit SocketBytes(igtl::Socket& socket) : socket_(socket) {}
+  int receive(void* data, int size) override { return socket_.Receive(data, size); }
+  void skip(int size) override { socket_.Skip(size, 0); }
+
+ private:
+  igtl::Socket& socket_;
+};
 
 class IgtlSource final : public InputSource {
  public:
@@ -95,59 +104,18 @@ class IgtlSource final : public InputSource {
 
  private:
   void receive_loop() {
+    SocketBytes bytes(*socket_);
     while (!stopping_) {
-      igtl::MessageHeader::Pointer header = igtl::MessageHeader::New();
-      header->InitPack();
-      const int received = socket_->Receive(header->GetPackPointer(), header->GetPackSize());
-      if (received <= 0 || received != header->GetPackSize()) break;  // closed, or a broken header
-      header->Unpack();
-      igtl::TimeStamp::Pointer stamp = igtl::TimeStamp::New();
-      header->GetTimeStamp(stamp);
-      const std::string type = header->GetDeviceType();
-      const auto found = device_to_sensor_.find(header->GetDeviceName());
+      IgtlPose pose;
+      const IgtlRead read = read_igtl_message(bytes, pose);
+      if (read == IgtlRead::end) break;
+      const auto found = device_to_sensor_.find(pose.device_name);
+      if (read != IgtlRead::pose || found == device_to_sensor_.end()) continue;  // another message, or unmapped
       SensorSample sample;
-      bool have_sample = false;
-      if (type == "TRANSFORM") {
-        igtl::TransformMessage::Pointer message = igtl::TransformMessage::New();
-        message->SetMessageHeader(header);
-        message->AllocatePack();
-        if (socket_->Receive(message->GetPackBodyPointer(), message->GetPackBodySize()) != message->GetPackBodySize())
-          break;
-        if (message->Unpack(1) & igtl::MessageHeader::UNPACK_BODY) {
-          igtl::Matrix4x4 matrix;
-          message->GetMatrix(matrix);
-          Eigen::Matrix3d rotation;
-          for (int r = 0; r < 3; ++r)
-            for (int c = 0; c < 3; ++c) rotation(r, c) = matrix[r][c];
-          const Eigen::Quaterniond q(rotation);
-          sample.position_m = {matrix[0][3] * kMillimetre_m, matrix[1][3] * kMillimetre_m,
-                               matrix[2][3] * kMillimetre_m};
-          sample.orientation_wxyz = {q.w(), q.x(), q.y(), q.z()};
-          have_sample = true;
-        }
-      } else if (type == "POSITION") {
-        igtl::PositionMessage::Pointer message = igtl::PositionMessage::New();
-        message->SetMessageHeader(header);
-        message->AllocatePack();
-        if (socket_->Receive(message->GetPackBodyPointer(), message->GetPackBodySize()) != message->GetPackBodySize())
-          break;
-        if (message->Unpack(1) & igtl::MessageHeader::UNPACK_BODY) {
-          float position[3], quaternion[4];  // quaternion as x, y, z, w
-          message->GetPosition(position);
-          message->GetQuaternion(quaternion);
-          sample.position_m = {position[0] * kMillimetre_m, position[1] * kMillimetre_m, position[2] * kMillimetre_m};
-          const double norm = std::sqrt(double(quaternion[0]) * quaternion[0] + double(quaternion[1]) * quaternion[1] +
-                                        double(quaternion[2]) * quaternion[2] + double(quaternion[3]) * quaternion[3]);
-          sample.orientation_wxyz = {quaternion[3] / norm, quaternion[0] / norm, quaternion[1] / norm,
-                                     quaternion[2] / norm};
-          have_sample = norm > 0;
-        }
-      } else {
-        socket_->Skip(header->GetBodySizeToRead(), 0);
-      }
-      if (!have_sample || found == device_to_sensor_.end()) continue;  // another message, or an unmapped device
       sample.sensor = found->second;
-      sample.device_time_s = stamp->GetTimeStamp();
+      sample.device_time_s = pose.device_time_s;
+      sample.position_m = pose.position_m;
+      sample.orientation_wxyz = pose.orientation_wxyz;
       std::lock_guard lock(mutex_);
       sample.receive_time_s = std::chrono::duration<double>(Clock::now() - start_).count();
       queue_.push_back(std::move(sample));

@@ -1,12 +1,17 @@
 #include "eti/recorder/log_tools.hpp"
 
 #include <fmt/format.h>
+#include <unistd.h>
 
+#include <algorithm>
 #include <map>
+#include <optional>
 
 #include "eti/common/atomic_file.hpp"
 #include "eti/common/error.hpp"
+#include "eti/common/file_claim.hpp"
 #include "eti/common/h5.hpp"
+#include "eti/recorder/trial_log_writer.hpp"
 #include "eti/schema/trial_log.hpp"
 
 namespace eti::recorder {
@@ -20,6 +25,11 @@ std::string first_error(const schema::ValidationReport& report) {
   for (const auto& issue : report.issues)
     if (issue.severity == schema::ValidationIssue::Severity::error) return issue.message;
   return "";
+}
+
+// "PATH: message", unless the message names the file already (errors of the guarded open do).
+std::string naming_file(const fs::path& path, const std::string& message) {
+  return message.starts_with(path.string() + ":") ? message : fmt::format("{}: {}", path.string(), message);
 }
 
 // Copies every attribute of `source` onto `target` (numbers of any native type and text).
@@ -98,7 +108,7 @@ void copy_group(hid_t source, hid_t target, const std::string& path,
 
 LogSummary summarize_log(const fs::path& path) {
   const schema::ValidationReport report = schema::validate_trial_log(path);
-  if (!report.ok()) throw Error(fmt::format("{}: {}", path.string(), first_error(report)));
+  if (!report.ok()) throw Error(naming_file(path, first_error(report)));
   h5::Handle file = schema::open_trial_log(path);
   const hid_t root = file.get();
   LogSummary summary;
@@ -171,13 +181,71 @@ std::string format_summary(const LogSummary& s) {
   return text;
 }
 
+namespace {
+// The outcome a recording logged as its last events before it was killed while closing; "aborted" at the last
+// complete frame when it logged none.
+Outcome logged_outcome(hid_t log, const schema::ValidationReport& report) {
+  Outcome outcome{"aborted", 0.0, std::nullopt};
+  if (report.frame_count > 0)
+    outcome.end_time_s = h5::read_dataset<double>(log, "frames/time_s").at(report.frame_count - 1);
+  const auto kinds = h5::read_dataset<std::int32_t>(log, "events/kind");
+  const auto values = h5::read_dataset<double>(log, "events/value");
+  const auto times = h5::read_dataset<double>(log, "events/time_s");
+  const std::size_t events = std::min({kinds.size(), values.size(), times.size()});
+  const nlohmann::json& enums = schema::trial_log_schema().at("enums");
+  for (std::size_t i = 0; i < events; ++i) {
+    const std::string kind = enums.at("event_kind").value(std::to_string(kinds[i]), "");
+    if (kind == "ett_placed" && !outcome.placement_time_s) outcome.placement_time_s = times[i];
+    const std::string code = fmt::format("{}", static_cast<long long>(values[i]));
+    if (kind == "outcome" && enums.at("outcome").contains(code)) {
+      outcome.result = enums.at("outcome").at(code).get<std::string>();
+      outcome.end_time_s = times[i];
+    }
+  }
+  if (outcome.result == "aborted") outcome.placement_time_s.reset();
+  return outcome;
+}
+}  // namespace
+
+namespace {
+// A copy of a file whose writer was killed outside SWMR streaming, with the superblock's "open for writing" mark
+// cleared so that the library opens it; removed with the object. The recording itself is never modified.
+class UnmarkedCopy {
+ public:
+  UnmarkedCopy(const fs::path& input, const fs::path& output)
+      : path_((output.has_parent_path() ? output.parent_path() : fs::path(".")) /
+              fmt::format(".{}.unmarked-{}", input.filename().string(), ::getpid())) {
+    fs::copy_file(input, path_, fs::copy_options::overwrite_existing);
+    h5::clear_open_for_writing_mark(path_);
+  }
+  UnmarkedCopy(const UnmarkedCopy&) = delete;
+  UnmarkedCopy& operator=(const UnmarkedCopy&) = delete;
+  ~UnmarkedCopy() {
+    std::error_code ignored;
+    fs::remove(path_, ignored);
+  }
+  const fs::path& path() const { return path_; }
+
+ private:
+  fs::path path_;
+};
+}  // namespace
+
 void recover_log(const fs::path& input, const fs::path& output, bool hdf5_1_8_format) {
-  const schema::ValidationReport report = schema::validate_trial_log(input);
-  if (!report.ok()) throw Error(fmt::format("{}: cannot recover: {}", input.string(), first_error(report)));
-  h5::Handle source = schema::open_trial_log(input);
+  if (is_claimed(input))
+    throw Error(fmt::format("{}: is being recorded now (an `eti record` holds it); recover it after that ends",
+                            input.string()));
+  schema::ValidationReport report = schema::validate_trial_log(input);
+  std::optional<UnmarkedCopy> unmarked;
+  if (!report.ok() && h5::marked_open_for_writing(input)) {
+    unmarked.emplace(input, output);
+    report = schema::validate_trial_log(unmarked->path());
+  }
+  if (!report.ok()) throw Error(fmt::format("cannot recover: {}", naming_file(input, first_error(report))));
+  h5::Handle source = schema::open_trial_log(unmarked ? unmarked->path() : input);
   if (h5::exists(source.get(), "outcome"))
     throw Error(fmt::format("{}: is a finished log (it has an outcome); nothing to recover", input.string()));
-  write_file_atomically(output, [&](const fs::path& temp_path) {
+  write_new_file_atomically(output, [&](const fs::path& temp_path) {
     h5::Handle access(H5Pcreate(H5P_FILE_ACCESS), H5Pclose);
     if (hdf5_1_8_format) H5Pset_libver_bounds(access.get(), H5F_LIBVER_EARLIEST, H5F_LIBVER_V18);
     hid_t created = H5Fcreate(temp_path.c_str(), H5F_ACC_TRUNC, H5P_DEFAULT, access.get());
@@ -187,14 +255,12 @@ void recover_log(const fs::path& input, const fs::path& output, bool hdf5_1_8_fo
     std::map<std::string, long long> complete_rows(report.rows_beyond_complete.begin(),
                                                    report.rows_beyond_complete.end());
     copy_group(source.get(), target.get(), "", complete_rows);
-    const hid_t target_root = target.get();
-    double end_time_s = 0;
-    if (report.frame_count > 0)
-      end_time_s = h5::read_dataset<double>(target_root, "frames/time_s").at(report.frame_count - 1);
-    h5::Handle outcome = h5::require_group(target_root, "outcome");
-    h5::write_attribute(outcome.get(), "result", "aborted");
-    h5::write_attribute(outcome.get(), "end_time_s", end_time_s);
-    h5::write_attribute(outcome.get(), "recovered", std::int64_t{1});
+    const Outcome outcome = logged_outcome(target.get(), report);
+    h5::Handle group = h5::require_group(target.get(), "outcome");
+    h5::write_attribute(group.get(), "result", outcome.result);
+    h5::write_attribute(group.get(), "end_time_s", outcome.end_time_s);
+    if (outcome.placement_time_s) h5::write_attribute(group.get(), "placement_time_s", *outcome.placement_time_s);
+    h5::write_attribute(group.get(), "recovered", std::int64_t{1});
   });
   const schema::ValidationReport recovered = schema::validate_trial_log(output);
   if (!recovered.ok())

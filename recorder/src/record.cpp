@@ -206,20 +206,13 @@ Attributes meta_attributes(const Simulation& simulation, const InputSource& sour
           {"scene_name", simulation.scene_name()},
           {"model_fingerprint", fmt::format("{:016x}", simulation.model_fingerprint())}};
 }
-}  // namespace
 
-RecordResult record_trial(const std::filesystem::path& path, Simulation& simulation, InputSource& source,
-                          const RecordOptions& options) {
-  if (options.snapshot_every_frames < 1 || options.flush_every_frames < 1)
-    throw Error("snapshot and flush intervals must be at least one frame");
-  if (simulation.state().frame != 0) throw Error("record_trial needs a simulation at its initial state");
+// The frames of a trial, from the first poll of the source to the outcome, streamed through `writer`.
+RecordResult record_frames(TrialLogWriter& writer, Simulation& simulation, InputSource& source,
+                           const RecordOptions& options, Clock::time_point wall_start) {
   const std::vector<SensorInfo>& sensors = source.sensors();
-  simulation.bind_sensors(sensors);
-  const auto wall_start = Clock::now();
-  TrialLogWriter writer(path, meta_attributes(simulation, source, options), options.scene_text);
   LogLayout layout(writer, simulation, sensors);
   writer.start();
-
   sim::ExecutionOptions execution;
   execution.threads = options.threads;
   // The log holds no solver residuals (they are outputs, not state, and nothing here reads them): not computed.
@@ -281,5 +274,25 @@ RecordResult record_trial(const std::filesystem::path& path, Simulation& simulat
   result.flush_wall_s += seconds_since(flush_start);
   result.wall_s = seconds_since(wall_start);
   return result;
+}
+}  // namespace
+
+RecordResult record_trial(const std::filesystem::path& path, Simulation& simulation, InputSource& source,
+                          const RecordOptions& options) {
+  if (options.snapshot_every_frames < 1 || options.flush_every_frames < 1)
+    throw Error("snapshot and flush intervals must be at least one frame");
+  if (simulation.state().frame != 0) throw Error("record_trial needs a simulation at its initial state");
+  const std::vector<SensorInfo>& sensors = source.sensors();
+  simulation.bind_sensors(sensors);
+  const auto wall_start = Clock::now();
+  TrialLogWriter writer(path, meta_attributes(simulation, source, options), options.scene_text,
+                        {.move_aside_abandoned_partial = options.move_aside_abandoned_partial});
+  try {
+    return record_frames(writer, simulation, source, options, wall_start);
+  } catch (...) {
+    // A recording that failed before its first frame holds no trial: its empty `.partial` is removed.
+    if (!writer.has_streamed_rows()) writer.discard();
+    throw;
+  }
 }
 }  // namespace eti::recorder

@@ -2,8 +2,11 @@
 
 #include <fmt/format.h>
 
+#include <algorithm>
+#include <cstdio>
 #include <cstring>
 
+#include "eti/common/atomic_file.hpp"
 #include "eti/common/error.hpp"
 #include "eti/schema/trial_log.hpp"
 
@@ -13,8 +16,8 @@ namespace {
 constexpr hsize_t kChunkRows = 256;
 
 void write_attributes(hid_t object, const Attributes& attributes) {
-  for (const auto& [name, value] : attributes)
-    std::visit([&](const auto& v) { h5::write_attribute(object, name, v); }, value);
+  for (const auto& attribute : attributes)
+    std::visit([&](const auto& v) { h5::write_attribute(object, attribute.first, v); }, attribute.second);
 }
 
 template <class T>
@@ -48,14 +51,50 @@ hid_t native_type_of(const std::string& dtype) {
   if (dtype == "u8") return H5T_NATIVE_UINT8;
   throw Error(fmt::format("trial-log writer: dtype {} cannot be streamed", dtype));
 }
+
+// The first free `<partial>.N`: where an abandoned partial is moved aside.
+fs::path aside_path_for(const fs::path& partial) {
+  for (int n = 1;; ++n) {
+    fs::path aside(fmt::format("{}.{}", partial.string(), n));
+    if (!fs::exists(aside)) return aside;
+  }
+}
+
+FileClaim claim_partial(const fs::path& final_path, const fs::path& partial, const WriterOptions& options) {
+  FileClaim::Refusal refusal = FileClaim::Refusal::none;
+  FileClaim claim = FileClaim::create(partial, refusal);
+  if (refusal == FileClaim::Refusal::exists_abandoned && options.move_aside_abandoned_partial) {
+    const fs::path aside = aside_path_for(partial);
+    fs::rename(partial, aside);
+    std::fprintf(stderr, "eti: moved the interrupted recording %s aside to %s\n", partial.c_str(), aside.c_str());
+    claim = FileClaim::create(partial, refusal);
+  }
+  switch (refusal) {
+    case FileClaim::Refusal::exists_live:
+      throw Error(fmt::format("{}: another `eti record` is recording {} now; choose another -o", partial.string(),
+                              final_path.string()));
+    case FileClaim::Refusal::exists_abandoned:
+      throw Error(fmt::format(
+          "{}: an interrupted recording of {} is kept there; `eti log recover {}` closes it as a log, or --force "
+          "moves it aside and records anew",
+          partial.string(), final_path.string(), partial.string()));
+    case FileClaim::Refusal::none:
+      break;
+  }
+  if (!claim.held()) throw Error(fmt::format("cannot create {}", partial.string()));
+  return claim;
+}
 }  // namespace
 
 fs::path partial_path_for(const fs::path& final_path) { return fs::path(final_path.string() + ".partial"); }
 
-TrialLogWriter::TrialLogWriter(fs::path final_path, const Attributes& meta, std::string_view scene_text)
+TrialLogWriter::TrialLogWriter(fs::path final_path, const Attributes& meta, std::string_view scene_text,
+                               const WriterOptions& options)
     : final_path_(std::move(final_path)), partial_path_(partial_path_for(final_path_)) {
+  if (final_path_.empty()) throw Error("the trial log needs a file name (-o)");
   if (fs::exists(final_path_))
     throw Error(fmt::format("{} exists already; a recording never overwrites a log", final_path_.string()));
+  claim_ = claim_partial(final_path_, partial_path_, options);
   h5::silence_library_errors();
   // SWMR needs the latest file format.
   h5::Handle access(H5Pcreate(H5P_FILE_ACCESS), H5Pclose);
@@ -241,19 +280,34 @@ fs::path TrialLogWriter::finish(const Outcome& outcome) {
   for (Column& column : columns_) column.dataset.reset();
   file_.reset();
   finished_ = true;
-  // SWMR forbids new objects, so the outcome is written after the streaming session is closed.
-  {
-    h5::Handle file = h5::open_file_write(partial_path_);
+  // SWMR forbids new objects, so the outcome goes into a copy of the closed streaming file; the copy takes the
+  // final name only if it is free. A kill before that leaves the `.partial` whole (its events hold the outcome).
+  write_new_file_atomically(final_path_, [&](const fs::path& temp_path) {
+    fs::copy_file(partial_path_, temp_path);
+    h5::Handle file = h5::open_file_write(temp_path);
     h5::Handle group = h5::require_group(file.get(), "outcome");
     h5::write_attribute(group.get(), "result", outcome.result);
     h5::write_attribute(group.get(), "end_time_s", outcome.end_time_s);
     if (outcome.placement_time_s.has_value())
       h5::write_attribute(group.get(), "placement_time_s", *outcome.placement_time_s);
-  }
-  if (fs::exists(final_path_))
-    throw Error(
-        fmt::format("{} appeared while recording; the log stays at {}", final_path_.string(), partial_path_.string()));
-  fs::rename(partial_path_, final_path_);
+  });
+  std::error_code ignored;
+  fs::remove(partial_path_, ignored);
+  claim_.release();
   return final_path_;
+}
+
+bool TrialLogWriter::has_streamed_rows() const {
+  return std::any_of(columns_.begin(), columns_.end(),
+                     [](const Column& c) { return c.written_rows + c.pending_rows > 0; });
+}
+
+void TrialLogWriter::discard() {
+  for (Column& column : columns_) column.dataset.reset();
+  file_.reset();
+  finished_ = true;
+  std::error_code ignored;
+  fs::remove(partial_path_, ignored);
+  claim_.release();
 }
 }  // namespace eti::recorder

@@ -34,6 +34,11 @@ std::vector<double> read_as_double(hid_t root, const std::string& path) {
   return out;
 }
 
+struct TableDifference {
+  std::int64_t tick;
+  std::string stream, message;
+};
+
 // The parts of a log a replay needs, in memory.
 struct LoggedTrial {
   std::string scene_text;
@@ -45,9 +50,34 @@ struct LoggedTrial {
   std::vector<std::int64_t> snapshot_ticks;
   std::vector<std::uint64_t> snapshot_offsets, snapshot_sizes, snapshot_hashes;
   std::vector<std::uint8_t> blob;
-  std::string outcome;            // empty when the log has none
-  std::vector<HapticRow> haptic;  // the whole haptic stream (empty without one)
+  std::string outcome;                              // empty when the log has none
+  std::vector<HapticRow> haptic;                    // the whole haptic stream (empty without one)
+  std::optional<TableDifference> table_difference;  // a logged table that contradicts the frames
 };
+
+// The bytes of snapshot `s` when they lie inside the blob (a snapshot written after the last flush does not).
+std::optional<std::span<const std::uint8_t>> snapshot_bytes(const LoggedTrial& log, size_t s) {
+  const std::uint64_t offset = log.snapshot_offsets.at(s), size = log.snapshot_sizes.at(s);
+  if (offset > log.blob.size() || size > log.blob.size() - offset) return std::nullopt;
+  return std::span<const std::uint8_t>(log.blob.data() + offset, size);
+}
+
+// Whether the logged snapshot of `tick` (if there is one) holds the replayed state: its hash and its bytes.
+std::optional<std::string> snapshot_difference(const LoggedTrial& log, size_t& cursor, std::int64_t tick,
+                                               const Simulation& simulation, std::uint64_t replayed_hash) {
+  while (cursor < log.snapshot_ticks.size() && log.snapshot_ticks[cursor] < tick) ++cursor;
+  if (cursor >= log.snapshot_ticks.size() || log.snapshot_ticks[cursor] != tick) return std::nullopt;
+  const size_t s = cursor++;
+  if (log.snapshot_hashes[s] != replayed_hash)
+    return fmt::format("snapshot row {} says {:016x}, replayed {:016x}", s, log.snapshot_hashes[s], replayed_hash);
+  const auto bytes = snapshot_bytes(log, s);
+  if (!bytes) return std::nullopt;  // after the last flush of an incomplete log
+  const std::vector<std::uint8_t> replayed = serialize_state(simulation.state());
+  if (!std::equal(bytes->begin(), bytes->end(), replayed.begin(), replayed.end()))
+    return fmt::format("snapshot row {} ({} bytes) is not the replayed state ({} bytes)", s, bytes->size(),
+                       replayed.size());
+  return std::nullopt;
+}
 
 LoggedTrial read_logged_trial(const std::filesystem::path& path, const Simulation& simulation) {
   h5::Handle file = schema::open_trial_log(path);
@@ -112,6 +142,16 @@ LoggedTrial read_logged_trial(const std::filesystem::path& path, const Simulatio
   const auto event_tick = h5::read_dataset<std::int64_t>(root, "events/tick");
   const auto event_kind = h5::read_dataset<std::int32_t>(root, "events/kind");
   const auto event_value = h5::read_dataset<double>(root, "events/value");
+  const auto event_time = h5::read_dataset<double>(root, "events/time_s");
+  for (size_t i = 0; i < std::min({event_tick.size(), event_time.size()}); ++i) {
+    // Every event is stamped with the time of the frame that produced it.
+    if (log.table_difference || event_tick[i] < 0 || static_cast<size_t>(event_tick[i]) >= frame_count) continue;
+    const double frame_time_s = log.frames[event_tick[i]].time_s;
+    if (!same_bits(event_time[i], frame_time_s))
+      log.table_difference = TableDifference{
+          event_tick[i], "events/time_s",
+          fmt::format("event row {} is at {:.17g} s, its frame at {:.17g} s", i, event_time[i], frame_time_s)};
+  }
   for (size_t i = 0; i < std::min({event_tick.size(), event_kind.size(), event_value.size()}); ++i) {
     // trial_end and outcome are written by the record loop after the last frame, not by the scene
     if (event_kind[i] == 1 || event_kind[i] == 14) continue;
@@ -280,7 +320,7 @@ VerifyResult verify_log(const std::filesystem::path& path, const SimulationFacto
     for (size_t s = 0; s < log.snapshot_ticks.size(); ++s) {
       const std::int64_t tick = log.snapshot_ticks[s];
       if (tick >= target_frame || tick >= result.frame_count) break;
-      if (log.snapshot_offsets[s] + log.snapshot_sizes[s] > log.blob.size()) break;  // written after the last flush
+      if (!snapshot_bytes(log, s)) break;  // written after the last flush
       result.snapshot_tick = tick;
       start = tick + 1;
     }
@@ -288,8 +328,7 @@ VerifyResult verify_log(const std::filesystem::path& path, const SimulationFacto
       const size_t s =
           static_cast<size_t>(std::find(log.snapshot_ticks.begin(), log.snapshot_ticks.end(), result.snapshot_tick) -
                               log.snapshot_ticks.begin());
-      const std::span<const std::uint8_t> bytes(log.blob.data() + log.snapshot_offsets[s], log.snapshot_sizes[s]);
-      sim::State state = deserialize_state(simulation->model(), bytes);
+      sim::State state = deserialize_state(simulation->model(), *snapshot_bytes(log, s));
       const std::uint64_t hash = sim::state_hash(state);
       if (hash != log.snapshot_hashes[s] || hash != log.frames[result.snapshot_tick].state_hash)
         throw Error(fmt::format("{}: snapshot at frame {} hashes to {:016x}, the log says {:016x}", path.string(),
@@ -317,6 +356,7 @@ VerifyResult verify_log(const std::filesystem::path& path, const SimulationFacto
       static_cast<size_t>(std::upper_bound(log.haptic.begin(), log.haptic.end(), start_time_s,
                                            [](double t, const HapticRow& row) { return t < row.time_s; }) -
                           log.haptic.begin());
+  size_t snapshot_cursor = 0;
   for (std::int64_t tick = start; tick < result.frame_count; ++tick) {
     consume(tick);
     FrameRecord replayed = simulation->advance(latest, previous, execution);
@@ -326,6 +366,11 @@ VerifyResult verify_log(const std::filesystem::path& path, const SimulationFacto
     if (!difference && simulation->has_haptics())
       if (auto haptic = haptic_difference(log.haptic, haptic_cursor, replayed.haptic))
         difference = std::pair{std::string("haptic"), *haptic};
+    if (!difference)
+      if (auto snapshot = snapshot_difference(log, snapshot_cursor, tick, *simulation, replayed.state_hash))
+        difference = std::pair{std::string("snapshots"), *snapshot};
+    if (!difference && log.table_difference && log.table_difference->tick == tick)
+      difference = std::pair{log.table_difference->stream, log.table_difference->message};
     if (difference) {
       result.mismatch_frame = tick;
       result.mismatch_stream = difference->first;

@@ -139,3 +139,33 @@ TEST(VerifyLog, RefusesAnotherSceneModel) {
 }
 }  // namespace
 }  // namespace eti
+
+namespace eti {
+namespace {
+// Edits of the event times and of the snapshot tables are differences too, named with their frame.
+TEST(VerifyLog, AnEditedEventTimeIsNamed) {
+  test::TempDir dir;
+  const auto path = record(dir / "trial.h5", 1);
+  tamper<double>(path, "events/time_s", 0, 1.25);
+  const auto result = verify(path, 1);
+  EXPECT_FALSE(result.identical);
+  EXPECT_EQ(result.mismatch_stream, "events/time_s") << result.message;
+  EXPECT_NE(result.message.find("event row 0 is at 1.25 s"), std::string::npos) << result.message;
+}
+
+TEST(VerifyLog, AnEditedSnapshotIsNamed) {
+  test::TempDir dir;
+  for (const std::string dataset : {"snapshots/state_hash", "snapshots/blob"}) {
+    const auto path = record(dir / (dataset.substr(10) + ".h5"), 1);
+    if (dataset == "snapshots/blob")
+      tamper<std::uint8_t>(path, dataset, 200, 0x5a);
+    else
+      tamper<std::uint64_t>(path, dataset, 1, 12345);
+    const auto result = verify(path, 1);
+    EXPECT_FALSE(result.identical) << dataset;
+    EXPECT_EQ(result.mismatch_stream, "snapshots") << dataset << ": " << result.message;
+    EXPECT_EQ(result.mismatch_frame, dataset == "snapshots/blob" ? 39 : 79) << result.message;
+  }
+}
+}  // namespace
+}  // namespace eti

@@ -24,6 +24,8 @@ struct RecordOptions {
   int flush_every_frames = 30;
   double max_duration_s = 600.0;  // a trial ends when its source ends or after this long
   std::string scene_text;         // stored in /scene/text; the Simulation must have been built from it
+  /// Moves an interrupted recording's `.partial` aside instead of refusing (`eti record --force`).
+  bool move_aside_abandoned_partial = false;
   /// Called after every flush (frames so far, trial time); for progress lines.
   std::function<void(std::int64_t frames, double time_s)> on_flush;
   /// Called after every frame is logged, with its record and the simulation at the end of the frame (for a live

@@ -6,6 +6,11 @@
 // later), rows are buffered in memory and written by flush(); after a flush the file on disk is consistent, so a
 // `kill -9` loses only what was appended since the last flush. finish() writes the outcome and renames the file to
 // its final name: a file without the `.partial` suffix is always a finished log.
+//
+// No recording is lost: the writer refuses a final name that exists and a `.partial` that exists (a killed
+// recording, kept for `eti log recover`, or a live one: it holds an exclusive claim on its `.partial`). finish()
+// closes the streaming file first, then writes the outcome into a copy that takes the final name only if that
+// name is free, so a kill at any point leaves the `.partial` complete and openable.
 #include <cstdint>
 #include <filesystem>
 #include <map>
@@ -15,6 +20,7 @@
 #include <variant>
 #include <vector>
 
+#include "eti/common/file_claim.hpp"
 #include "eti/common/h5.hpp"
 
 namespace eti::recorder {
@@ -27,6 +33,12 @@ struct ColumnId {
   size_t index = 0;
 };
 
+struct WriterOptions {
+  /// A `.partial` a killed recording left is moved aside to `<name>.partial.<N>` (never deleted) instead of
+  /// refusing to record.
+  bool move_aside_abandoned_partial = false;
+};
+
 struct Outcome {
   std::string result;  // none | trachea | esophagus | aborted
   double end_time_s = 0;
@@ -37,7 +49,8 @@ class TrialLogWriter {
  public:
   /// Creates `<final_path>.partial` (refusing to overwrite an existing final log), writes the header, the
   /// `meta` attributes and the scene text. `final_path` must not exist.
-  TrialLogWriter(std::filesystem::path final_path, const Attributes& meta, std::string_view scene_text);
+  TrialLogWriter(std::filesystem::path final_path, const Attributes& meta, std::string_view scene_text,
+                 const WriterOptions& options = {});
   TrialLogWriter(const TrialLogWriter&) = delete;
   TrialLogWriter& operator=(const TrialLogWriter&) = delete;
   TrialLogWriter(TrialLogWriter&&) noexcept;
@@ -72,8 +85,12 @@ class TrialLogWriter {
   /// Rows appended to a column so far (buffered or written).
   hsize_t row_count(ColumnId column) const;
 
-  /// Flushes, writes the outcome, closes and renames the file to its final path, which it returns.
+  /// Flushes, closes, writes the outcome and gives the log its final path, which it returns.
   std::filesystem::path finish(const Outcome& outcome);
+  /// Whether any row was appended to any streamed dataset.
+  bool has_streamed_rows() const;
+  /// Closes and removes the `.partial` of a recording that holds no row (it failed before its first frame).
+  void discard();
 
   const std::filesystem::path& partial_path() const { return partial_path_; }
 
@@ -94,6 +111,7 @@ class TrialLogWriter {
 
   std::filesystem::path final_path_;
   std::filesystem::path partial_path_;
+  FileClaim claim_;
   h5::Handle file_;
   std::vector<Column> columns_;
   bool streaming_ = false;
