@@ -226,29 +226,31 @@ CohortSummary merge_cohort(const std::vector<fs::path>& shard_dirs, const Cohort
   for (const fs::path& dir : shard_dirs) {
     const fs::path manifest = dir / "shard.json";
     if (!fs::exists(manifest)) throw Error(fmt::format("{}: no shard.json (not a finished shard)", dir.string()));
-    nlohmann::json shard;
+    // Any nlohmann exception below is a malformed manifest (a missing key, a wrong type): one error naming it.
     try {
-      shard = nlohmann::json::parse(read_text_file(manifest));
+      const nlohmann::json shard = nlohmann::json::parse(read_text_file(manifest));
+      if (!shard.is_object()) throw Error(fmt::format("{}: not a shard", manifest.string()));
+      if (shard.value("schema", "") != "eti-cohort-shard")
+        throw Error(fmt::format("{}: not a shard", manifest.string()));
+      const int of = shard.at("of").get<int>(), index = shard.at("shard").get<int>();
+      if (count >= 0 && of != count)
+        throw Error(fmt::format("{}: shard of {} mixed with shards of {}", dir.string(), of, count));
+      count = of;
+      if (!shards_seen.insert(index).second) throw Error(fmt::format("{}: shard {} given twice", dir.string(), index));
+      std::vector<features::FeatureRow> rows = features::parse_features_csv(read_text_file(dir / "features.csv"));
+      const auto& trials = shard.at("trials");
+      if (trials.size() != rows.size())
+        throw Error(fmt::format("{}: features.csv and shard.json disagree on the number of trials", dir.string()));
+      for (std::size_t k = 0; k < rows.size(); ++k) {
+        Indexed item;
+        item.entry = {trials[k].at("index").get<std::size_t>(), trials[k].at("path").get<std::string>(),
+                      trials[k].at("hash").get<std::string>()};
+        item.row = std::move(rows[k]);
+        item.row.source = item.entry.path;
+        all.push_back(std::move(item));
+      }
     } catch (const nlohmann::json::exception& e) {
       throw Error(fmt::format("{}: {}", manifest.string(), e.what()));
-    }
-    if (shard.value("schema", "") != "eti-cohort-shard") throw Error(fmt::format("{}: not a shard", manifest.string()));
-    const int of = shard.at("of").get<int>(), index = shard.at("shard").get<int>();
-    if (count >= 0 && of != count)
-      throw Error(fmt::format("{}: shard of {} mixed with shards of {}", dir.string(), of, count));
-    count = of;
-    if (!shards_seen.insert(index).second) throw Error(fmt::format("{}: shard {} given twice", dir.string(), index));
-    std::vector<features::FeatureRow> rows = features::parse_features_csv(read_text_file(dir / "features.csv"));
-    const auto& trials = shard.at("trials");
-    if (trials.size() != rows.size())
-      throw Error(fmt::format("{}: features.csv and shard.json disagree on the number of trials", dir.string()));
-    for (std::size_t k = 0; k < rows.size(); ++k) {
-      Indexed item;
-      item.entry = {trials[k].at("index").get<std::size_t>(), trials[k].at("path").get<std::string>(),
-                    trials[k].at("hash").get<std::string>()};
-      item.row = std::move(rows[k]);
-      item.row.source = item.entry.path;
-      all.push_back(std::move(item));
     }
   }
   if (static_cast<int>(shards_seen.size()) != count)

@@ -46,7 +46,7 @@ void add_statistic(std::vector<AgreementRow>& out, std::string statistic, std::s
 std::map<std::string, std::map<std::string, int>> read_ratings(const std::vector<std::string>& files, int scale) {
   std::map<std::string, std::map<std::string, int>> ratings;
   for (const std::string& file : files) {
-    const scoring::CsvTable csv = scoring::read_csv_file(file);
+    const scoring::CsvTable csv = scoring::read_appended_csv_file(file);
     const std::size_t rater_col = csv.column("rater_id"), trial_col = csv.column("trial_id"),
                       score_col = csv.column("score"), scale_col = csv.column("scale");
     for (std::size_t r = 0; r < csv.rows.size(); ++r) {

@@ -242,6 +242,8 @@ SceneDescription parse_scene(std::string_view json_text, std::string_view origin
     document = json::parse(json_text);
   } catch (const json::parse_error& e) {
     throw Error(fmt::format("{}: scene is not valid JSON (byte {})", origin, e.byte));
+  } catch (const json::out_of_range& e) {  // a number such as 1e309
+    throw Error(fmt::format("{}: scene is not valid JSON ({})", origin, e.what()));
   }
   ObjectReader root(document, "", origin);
   if (root.text("format", true) != "eti-scene") root.fail("format", "should be 'eti-scene'");

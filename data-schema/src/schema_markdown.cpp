@@ -59,10 +59,19 @@ std::string trial_log_schema_markdown() {
         std::string meaning = attribute.value("description", "");
         if (attribute.contains("equals")) meaning = "= `" + attribute.at("equals").get<std::string>() + "`";
         if (attribute.contains("one_of")) meaning = "one of " + attribute.at("one_of").dump();
+        if (attribute.contains("range"))
+          meaning += fmt::format("{}in [{}, {}]", meaning.empty() ? "" : "; ", attribute.at("range")[0].get<double>(),
+                                 attribute.at("range")[1].get<double>());
         out += fmt::format("| `{}` | {} | {} | {} |\n", attribute.at("name").get<std::string>(),
                            attribute.at("dtype").get<std::string>(), attribute.value("required", false) ? "yes" : "no",
                            meaning);
       }
+    }
+    if (group.contains("slices")) {
+      const json& slices = group.at("slices");
+      out += fmt::format("\nRule: `{}` + `{}` of every row lie inside `{}` ({}).\n",
+                         slices.at("offset").get<std::string>(), slices.at("size").get<std::string>(),
+                         slices.at("within").get<std::string>(), slices.value("description", ""));
     }
     if (group.contains("datasets")) {
       out += "\n| dataset | dtype | shape | units | required | rules | meaning |\n|---|---|---|---|---|---|---|\n";

@@ -88,7 +88,10 @@ class Validator {
       error(fmt::format("{}: attribute '{}' has dtype {}, expected {}", place, name, actual, expected));
       return;
     }
-    if (expected != "string") return;
+    if (expected != "string") {
+      check_number_attribute(object, place, name, expected, spec);
+      return;
+    }
     const std::string value = h5::read_string_attribute(object, name);
     if (spec.contains("equals") && value != spec.at("equals").get<std::string>())
       error(fmt::format("{}: attribute '{}' is '{}', expected '{}'", place, name, value,
@@ -98,6 +101,40 @@ class Validator {
       for (const json& option : spec.at("one_of")) found = found || option.get<std::string>() == value;
       if (!found)
         error(fmt::format("{}: attribute '{}' is '{}', not one of {}", place, name, value, spec.at("one_of").dump()));
+    }
+  }
+
+  void check_number_attribute(hid_t object, const std::string& place, const std::string& name, const std::string& dtype,
+                              const json& spec) {
+    if (!spec.contains("range")) return;
+    const double value = dtype == "f64" ? h5::read_double_attribute(object, name)
+                                        : static_cast<double>(h5::read_int_attribute(object, name));
+    const double low = spec.at("range")[0];
+    const double high = spec.at("range")[1];
+    if (!std::isfinite(value) || value < low || value > high)
+      error(fmt::format("{}: attribute '{}' is {}, outside [{}, {}]", place, name, value, low, high));
+  }
+
+  // Every slice [offset, offset + size) of a group's slice table lies inside its data (snapshots in the blob),
+  // counting only the complete rows of an incomplete log.
+  void check_slices(hid_t file, const std::string& group, const json& slices) {
+    const std::string offset_path = group + "/" + slices.at("offset").get<std::string>();
+    const std::string size_path = group + "/" + slices.at("size").get<std::string>();
+    const std::string data_path = group + "/" + slices.at("within").get<std::string>();
+    for (const std::string& path : {offset_path, size_path, data_path})
+      if (!h5::is_dataset(file, path) || h5::dataset_shape(file, path).size() != 1) return;  // reported already
+    if (h5::dataset_dtype(file, offset_path) != "u64" || h5::dataset_dtype(file, size_path) != "u64") return;
+    const auto offsets = h5::read_dataset<std::uint64_t>(file, offset_path);
+    const auto sizes = h5::read_dataset<std::uint64_t>(file, size_path);
+    const std::uint64_t data_length = h5::dataset_shape(file, data_path).at(0);
+    const std::size_t rows = std::min(offsets.size(), sizes.size());
+    for (std::size_t i = 0; i < rows; ++i) {
+      if (offsets[i] > data_length || sizes[i] > data_length - offsets[i]) {
+        if (incomplete_ && i + 1 == rows) return;  // the last slice of a killed flush
+        error(fmt::format("'{}' row {}: {} bytes at offset {} do not lie inside '{}' ({} bytes)", size_path, i,
+                          sizes[i], offsets[i], data_path, data_length));
+        return;
+      }
     }
   }
 
@@ -152,6 +189,7 @@ class Validator {
       std::map<std::string, DimensionBinding> group_dimensions;
       for (const json& dataset : spec.value("datasets", json::array()))
         check_dataset(file, path + "/" + dataset.at("name").get<std::string>(), dataset, group_dimensions);
+      if (spec.contains("slices")) check_slices(file, path, spec.at("slices"));
     }
   }
 

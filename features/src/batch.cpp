@@ -12,6 +12,7 @@
 #include <string_view>
 
 #include "eti/common/error.hpp"
+#include "eti/common/posix_io.hpp"
 
 namespace eti::features {
 namespace fs = std::filesystem;
@@ -102,16 +103,6 @@ FeatureRow deserialize_row(std::string_view body, std::uint64_t& index) {
   return row;
 }
 
-bool write_all(int fd, const std::string& data) {
-  std::size_t done = 0;
-  while (done < data.size()) {
-    const ssize_t n = ::write(fd, data.data() + done, data.size() - done);
-    if (n < 0 && errno == EINTR) continue;
-    if (n <= 0) return false;
-    done += static_cast<std::size_t>(n);
-  }
-  return true;
-}
 }  // namespace
 
 // Worker PROCESSES, not threads: Debian's HDF5 1.10 serialises every call in a process behind one global lock,

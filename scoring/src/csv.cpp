@@ -91,6 +91,13 @@ CsvTable parse_csv(std::string_view text, std::string source) {
 
 CsvTable read_csv_file(const std::filesystem::path& path) { return parse_csv(read_text_file(path), path.string()); }
 
+CsvTable read_appended_csv_file(const std::filesystem::path& path) {
+  std::string text = read_text_file(path);
+  const std::size_t last_newline = text.find_last_of('\n');
+  if (!text.empty() && text.back() != '\n' && last_newline != std::string::npos) text.resize(last_newline + 1);
+  return parse_csv(text, path.string());
+}
+
 std::string csv_field(std::string_view text) {
   if (text.find_first_of(",\"\r\n") == std::string_view::npos) return std::string(text);
   std::string quoted = "\"";

@@ -261,6 +261,6 @@ TrainingData make_training_data(const CsvTable& features_csv, const CsvTable& ra
 
 TrainingData load_training_data(const std::filesystem::path& features_csv, const std::filesystem::path& ratings_csv,
                                 const TrainingOptions& options) {
-  return make_training_data(read_csv_file(features_csv), read_csv_file(ratings_csv), options);
+  return make_training_data(read_csv_file(features_csv), read_appended_csv_file(ratings_csv), options);
 }
 }  // namespace eti::scoring

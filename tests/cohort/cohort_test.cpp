@@ -212,3 +212,22 @@ TEST(CohortOptions, ShardParsingAndMissingModel) {
   EXPECT_FALSE(fs::exists(dir / "out" / "run.json"));
 }
 }  // namespace
+
+namespace {
+// A shard manifest with a key missing or of the wrong type is one error naming it, not an internal error.
+TEST(CohortMerge, AMalformedShardManifestIsOneErrorNamingIt) {
+  eti::test::TempDir dir;
+  fs::create_directories(dir / "s0");
+  eti::write_text_atomically(dir / "s0" / "features.csv", "");
+  for (const char* manifest : {R"({"schema": "eti-cohort-shard", "of": "two", "shard": 0})",
+                               R"({"schema": "eti-cohort-shard", "shard": 0})", R"([1, 2])"}) {
+    eti::write_text_atomically(dir / "s0" / "shard.json", manifest);
+    try {
+      eti::cohort::merge_cohort({dir / "s0"}, {});
+      ADD_FAILURE() << manifest << " was merged";
+    } catch (const eti::Error& e) {
+      EXPECT_EQ(std::string(e.what()).rfind((dir / "s0" / "shard.json").string() + ": ", 0), 0U) << e.what();
+    }
+  }
+}
+}  // namespace

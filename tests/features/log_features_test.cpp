@@ -186,7 +186,7 @@ TEST(LogFeatures, BadFilesGiveARowWithTheReason) {
     std::string name, expected;
   };
   for (const Case& c :
-       {Case{"text.h5", "not an HDF5 file"}, Case{"truncated.h5", "truncated or corrupt"},
+       {Case{"text.h5", "not an HDF5 file"}, Case{"truncated.h5", "unreadable HDF5 (the file is"},
         Case{"future.h5", "trial-log schema 2.0 is newer than this tool reads"}, Case{"absent.h5", "no such file"}}) {
     const FeatureRow row = extract_features(dir / c.name);
     EXPECT_NE(row.log_error.find(c.expected), std::string::npos) << c.name << ": " << row.log_error;

@@ -49,6 +49,8 @@ TEST(Scene, UnknownBuiltinIsNamed) {
 
 TEST(Scene, MalformedScenesGiveOneLineErrors) {
   EXPECT_EQ(error_of("{ not json"), "s.json: scene is not valid JSON (byte 4)");
+  EXPECT_NE(error_of("{\"seed\": 1e309}").find("s.json: scene is not valid JSON ("), std::string::npos)
+      << "a number out of range (fuzz/regressions/scene_json/)";
 
   json scene = default_scene();
   scene["solver"]["substeps"] = 0;

@@ -251,3 +251,69 @@ TEST(ValidatorIncompleteLog, LengthMismatchIsAWarningAndShortestWins) {
 }
 }  // namespace
 }  // namespace eti
+
+namespace eti {
+namespace {
+// What the schema's ranges and slice rule refuse: values a hostile or damaged file can hold that no recorder writes.
+class StrictValidatorTest : public ::testing::Test {
+ protected:
+  std::filesystem::path write_log() {
+    const auto path = dir_ / "trial.h5";
+    test::write_minimal_trial_log(path);
+    return path;
+  }
+  test::TempDir dir_;
+};
+
+void set_meta_double(const std::filesystem::path& path, const char* name, double value) {
+  h5::Handle file = h5::open_file_write(path);
+  h5::Handle meta = h5::open_group(file.get(), "meta");
+  ASSERT_GE(H5Adelete(meta.get(), name), 0);
+  h5::write_attribute(meta.get(), name, value);
+}
+
+TEST_F(StrictValidatorTest, AFrameStepThatIsNotAPositiveNumberIsRefused) {
+  for (const double dt_s : {std::nan(""), -0.01, 0.0, 5.0}) {
+    const auto path = write_log();
+    set_meta_double(path, "dt_s", dt_s);
+    const std::string errors = joined_errors(validate_trial_log(path));
+    EXPECT_NE(errors.find("meta: attribute 'dt_s' is "), std::string::npos) << dt_s << ": " << errors;
+    EXPECT_NE(errors.find("outside [1e-06, 1]"), std::string::npos) << errors;
+    std::filesystem::remove(path);
+  }
+}
+
+TEST_F(StrictValidatorTest, NegativeTicksAreRefused) {
+  const auto path = write_log();
+  std::vector<double> ticks(120);
+  for (int i = 0; i < 120; ++i) ticks[i] = i - 5;
+  {
+    h5::Handle file = h5::open_file_write(path);
+    ASSERT_GE(H5Ldelete(file.get(), "frames/tick", H5P_DEFAULT), 0);
+    std::vector<std::int64_t> values(ticks.begin(), ticks.end());
+    h5::write_dataset(file.get(), "frames/tick", values, {120}, "tick");
+  }
+  const std::string errors = joined_errors(validate_trial_log(path));
+  EXPECT_NE(errors.find("'frames/tick' row 0 holds -5, outside [0, "), std::string::npos) << errors;
+}
+
+TEST_F(StrictValidatorTest, ASnapshotBeyondItsBlobIsRefused) {
+  const auto path = write_log();
+  {
+    h5::Handle file = h5::open_file_write(path);
+    h5::Handle group = h5::require_group(file.get(), "snapshots");
+    h5::write_attribute(group.get(), "format", "eti-state-1");
+    const std::uint64_t claimed = std::uint64_t{1} << 50;
+    h5::write_dataset<std::int64_t>(file.get(), "snapshots/tick", {59}, {1}, "tick");
+    h5::write_dataset<std::uint64_t>(file.get(), "snapshots/offset_bytes", {0}, {1}, "byte");
+    h5::write_dataset<std::uint64_t>(file.get(), "snapshots/size_bytes", {claimed}, {1}, "byte");
+    h5::write_dataset<std::uint64_t>(file.get(), "snapshots/state_hash", {7}, {1}, "1");
+    h5::write_dataset<std::uint8_t>(file.get(), "snapshots/blob", std::vector<std::uint8_t>(64, 1), {64}, "byte");
+  }
+  const std::string errors = joined_errors(validate_trial_log(path));
+  EXPECT_EQ(errors,
+            "'snapshots/size_bytes' row 0: 1125899906842624 bytes at offset 0 do not lie inside 'snapshots/blob' (64 "
+            "bytes)\n");
+}
+}  // namespace
+}  // namespace eti

@@ -26,6 +26,9 @@ struct CsvTable {
 /// eti::Error naming `source` and the row.
 CsvTable parse_csv(std::string_view text, std::string source);
 CsvTable read_csv_file(const std::filesystem::path& path);
+/// For files written by appending one row at a time (ratings): a last line without its newline is a write cut
+/// short by a crash, not a row, and is left out (data-schema/ratings-v1.md).
+CsvTable read_appended_csv_file(const std::filesystem::path& path);
 
 /// Quotes a field for CSV output when it needs it.
 std::string csv_field(std::string_view text);
