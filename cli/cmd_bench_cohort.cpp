@@ -9,6 +9,7 @@
 #include "eti/cohort/cohort.hpp"
 #include "eti/cohort/synthetic_cohort.hpp"
 #include "eti/common/atomic_file.hpp"
+#include "eti/common/h5.hpp"
 #include "eti/features/plot.hpp"
 #include "eti/schema/trial_log.hpp"
 #include "registry.hpp"
@@ -21,6 +22,23 @@ struct BenchOptions {
   int trainees = 20, trials_per_trainee = 5, repeats = 2;
   std::string model;  // default: the seed's published model (table 6.2), embedded in the binary
 };
+
+// The cost of reading outside logs guarded (each read whole once in a child process first, see h5::check_readable),
+// which the cold runs above include: the same checks alone, one process, every log.
+void print_guard_cost(const fs::path& logs, double one_worker_run_s) {
+  eti::h5::forget_checked_files();
+  std::size_t count = 0;
+  const auto start = Clock::now();
+  for (const auto& entry : fs::recursive_directory_iterator(logs))
+    if (entry.path().extension() == ".h5") {
+      eti::h5::check_readable(entry.path());
+      ++count;
+    }
+  const double guard_s = std::chrono::duration<double>(Clock::now() - start).count();
+  std::cout << fmt::format("guarded reads: {} logs in {:.3f} s ({:.2f} ms a log) = {:.1f} % of the 1-worker run\n",
+                           count, guard_s, 1e3 * guard_s / static_cast<double>(std::max<std::size_t>(count, 1)),
+                           100.0 * guard_s / one_worker_run_s);
+}
 
 void run(const BenchOptions& o) {
   const fs::path root = fs::temp_directory_path() / fmt::format("eti-bench-cohort-{}", ::getpid());
@@ -47,6 +65,7 @@ void run(const BenchOptions& o) {
       "12-63 s); model {}\n",
       o.trainees, o.trials_per_trainee, trials, o.model.empty() ? "seed table 6.2 (embedded)" : o.model);
   std::cout << fmt::format("{:>8} {:>10} {:>12} {:>14}\n", "workers", "run [s]", "trials/s", "cached run [s]");
+  double one_worker_s = 0;
   for (unsigned workers : {1u, 2u}) {
     double best = 1e300, cached_best = 1e300;
     for (int r = 0; r < o.repeats; ++r) {
@@ -64,7 +83,9 @@ void run(const BenchOptions& o) {
       cached_best = std::min(cached_best, std::chrono::duration<double>(Clock::now() - start).count());
     }
     std::cout << fmt::format("{:>8} {:>10.3f} {:>12.1f} {:>14.3f}\n", workers, best, trials / best, cached_best);
+    if (workers == 1) one_worker_s = best;
   }
+  print_guard_cost(root / "logs", one_worker_s);
   std::cout << "run = find logs + hash + extract features (worker processes) + score + trainee summary + agreement "
                "+ HTML report with PNG charts; best of the repeats; cold cache except the last column.\n";
 }

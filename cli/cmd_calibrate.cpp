@@ -5,13 +5,20 @@
 #include <cmath>
 #include <iostream>
 
+#include "eti/common/error.hpp"
 #include "eti/interaction/calibration.hpp"
 #include "registry.hpp"
 
 namespace {
 void run_calibrate(const std::string& path) {
   const auto pairs = eti::interaction::read_point_pairs_csv(path);
-  const eti::interaction::RigidFit fit = eti::interaction::fit_rigid_transform(pairs);
+  const eti::interaction::RigidFit fit = [&] {
+    try {
+      return eti::interaction::fit_rigid_transform(pairs);
+    } catch (const eti::Error& e) {
+      throw eti::Error(fmt::format("{}: {}", path, e.what()));
+    }
+  }();
   // Round-off below the printed precision is shown as 0 (not -0.000000000000).
   const auto clean = [](double v) { return std::abs(v) < 5e-13 ? 0.0 : v; };
   const Eigen::Matrix3d r = fit.rotation.unaryExpr(clean);

@@ -28,8 +28,10 @@ const eti::cli::Registration registration("render", [](CLI::App& root) {
   CLI::App* app = root.add_subcommand("render", "Render a trial log's views to a video or PNG frames");
   app->add_option("log", command->log, "trial log (.h5)")->required();
   app->add_option("--view", command->view, "free | xsec | scope | split (fig. 5.1)")->capture_default_str();
-  app->add_option("--from", command->from_s, "start time, s (default: the first frame)");
-  app->add_option("--to", command->to_s, "end time, s (default: the last frame)");
+  app->add_option("--from", command->from_s, "start time, s (default: the first frame)")
+      ->check(eti::cli::finite_in(0.0, 1e9, "s"));
+  app->add_option("--to", command->to_s, "end time, s (default: the last frame)")
+      ->check(eti::cli::finite_in(0.0, 1e9, "s"));
   app->add_option("--fps", command->options.fps, "output frames per second")->capture_default_str();
   app->add_option("--size", command->size, "WxH pixels")->capture_default_str();
   app->add_option("--camera", command->options.camera, "free view orbit AZ,EL,DIST[,TX,TY,TZ] (deg, m)");

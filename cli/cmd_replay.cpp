@@ -22,7 +22,8 @@ const eti::cli::Registration registration("replay", [](CLI::App& root) {
   command->add_option("log", options->log, "trial log")->required();
   command->add_flag("--verify", options->verify, "check every frame's hash, poses and probes bit for bit")->required();
   command->add_option("--threads", options->threads, "simulation threads")->check(CLI::Range(1, 256));
-  command->add_option("--from", options->from_s, "start at this trial time (s) through the nearest snapshot");
+  command->add_option("--from", options->from_s, "start at this trial time (s) through the nearest snapshot")
+      ->check(eti::cli::finite_in(0.0, 1e9, "s"));
   command->callback([options] {
     eti::recorder::VerifyOptions verify;
     verify.threads = options->threads;

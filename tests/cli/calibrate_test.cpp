@@ -49,8 +49,20 @@ TEST(CliCalibrate, TooFewOrCollinearPairsAreOneLineErrors) {
     EXPECT_EQ(result.exit_status, 1) << name;
     EXPECT_EQ(result.stderr_text.rfind("eti: error: ", 0), 0u) << name << ": " << result.stderr_text;
     EXPECT_EQ(std::count(result.stderr_text.begin(), result.stderr_text.end(), '\n'), 1) << result.stderr_text;
+    EXPECT_NE(result.stderr_text.find((dir / name).string()), std::string::npos) << "names the file";
     EXPECT_TRUE(result.stdout_text.empty()) << result.stdout_text;
   }
+}
+
+TEST(CliCalibrate, ACoordinateNoTrackerReportsIsRefusedWithItsLine) {
+  test::TempDir dir;
+  write_file(dir / "far.csv", "0,0,0,1,1,1\n0.05,0,0,1.05,1,1\n0,1e308,0,1,1.05,1\n0,0,0.05,1,1,1.05\n");
+  const auto result = run_command(calibrate(dir / "far.csv"));
+  EXPECT_EQ(result.exit_status, 1);
+  EXPECT_NE(result.stderr_text.find((dir / "far.csv").string() + ":3: coordinate 1e+308 m is beyond"),
+            std::string::npos)
+      << result.stderr_text;
+  EXPECT_TRUE(result.stdout_text.empty()) << result.stdout_text;
 }
 }  // namespace
 }  // namespace eti

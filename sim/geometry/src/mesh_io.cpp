@@ -13,8 +13,10 @@
 #include <cctype>
 #include <cstdint>
 #include <map>
+#include <vector>
 
 #include "eti/common/error.hpp"
+#include "mesh_file_checks.hpp"
 
 namespace eti::geometry {
 std::string_view mesh_format_name(MeshFormat format) {
@@ -39,17 +41,57 @@ std::optional<MeshFormat> mesh_format_from_name(std::string_view name_or_file_na
   return std::nullopt;
 }
 
+namespace {
+// Assimp's message may quote the file's bytes: anything but printable ASCII becomes '?', so it stays one line.
+std::string printable(std::string text) {
+  std::replace_if(
+      text.begin(), text.end(), [](char c) { return c < 0x20 || c > 0x7e; }, '?');
+  return text;
+}
+
+// Faces of fewer than three corners (points, lines, or none: Assimp 5.2's PLY loader makes those of a malformed face
+// list and flags the mesh as holding polygons, on which its triangulation aborts) are an error; each mesh's
+// primitive types are set from its faces.
+void check_primitive_types(const aiScene& scene, std::string_view origin) {
+  std::size_t other_primitives = 0;
+  for (unsigned m = 0; m < scene.mNumMeshes; ++m) {
+    aiMesh& part = *scene.mMeshes[m];
+    unsigned types = 0;
+    for (unsigned f = 0; f < part.mNumFaces; ++f) {
+      const unsigned n = part.mFaces[f].mNumIndices;
+      if (n < 3) ++other_primitives;
+      types |= n > 3 ? aiPrimitiveType_POLYGON : aiPrimitiveType_TRIANGLE;
+    }
+    part.mPrimitiveTypes = types;
+  }
+  if (other_primitives > 0)
+    throw Error(
+        fmt::format("{}: {} point or line primitives; a surface mesh has only faces", origin, other_primitives));
+}
+}  // namespace
+
 MeshData read_mesh(std::string_view bytes, MeshFormat format, std::string_view origin) {
   if (bytes.empty()) throw Error(fmt::format("{}: the mesh file is empty", origin));
+  if (format == MeshFormat::ply) check_ply_header(bytes, origin);
+  std::string obj_text;  // an OBJ file without its material library lines
+  if (format == MeshFormat::obj) {
+    obj_text = checked_obj_text(bytes, origin);
+    bytes = obj_text;
+  }
   Assimp::Importer importer;
-  // Triangulate polygons, bake node transforms (OBJ groups, PLY elements) into the vertices; no step that drops or
-  // repairs faces: a broken mesh must be reported, not mended behind the user's back.
-  const aiScene* scene =
-      importer.ReadFileFromMemory(bytes.data(), bytes.size(), aiProcess_Triangulate | aiProcess_PreTransformVertices,
-                                  std::string(mesh_format_name(format)).c_str());
+  // The validation runs first and rejects what later steps would read out of bounds (a face index past the
+  // vertices, in a PLY or OBJ file).
+  const aiScene* scene = importer.ReadFileFromMemory(bytes.data(), bytes.size(), aiProcess_ValidateDataStructure,
+                                                     std::string(mesh_format_name(format)).c_str());
+  if (scene != nullptr) {
+    check_primitive_types(*scene, origin);
+    // Triangulate polygons, bake node transforms (OBJ groups, PLY elements) into the vertices; no step that drops
+    // or repairs faces: a broken mesh must be reported, not mended behind the user's back.
+    scene = importer.ApplyPostProcessing(aiProcess_Triangulate | aiProcess_PreTransformVertices);
+  }
   if (scene == nullptr)
-    throw Error(
-        fmt::format("{}: not a readable {} mesh ({})", origin, mesh_format_name(format), importer.GetErrorString()));
+    throw Error(fmt::format("{}: not a readable {} mesh ({})", origin, mesh_format_name(format),
+                            printable(importer.GetErrorString())));
   MeshData mesh;
   // Weld corners at identical coordinates (exact: a file's shared corner is the same number each time it appears).
   std::map<std::array<double, 3>, std::int32_t> index_of;

@@ -14,6 +14,9 @@ template <class... Handlers>
 struct Overloaded : Handlers... {
   using Handlers::operator()...;
 };
+// Explicit guide: clang 14 (the fuzz preset) lacks C++20's deduction for aggregates.
+template <class... Handlers>
+Overloaded(Handlers...) -> Overloaded<Handlers...>;
 
 using Vector3 = Eigen::Vector3d;
 constexpr double kInfinity = std::numeric_limits<double>::infinity();

@@ -12,6 +12,9 @@ template <class... Handlers>
 struct Overloaded : Handlers... {
   using Handlers::operator()...;
 };
+// Explicit guide: clang 14 (the fuzz preset) lacks C++20's deduction for aggregates.
+template <class... Handlers>
+Overloaded(Handlers...) -> Overloaded<Handlers...>;
 
 void require_positive(double value, const char* what) {
   if (!(value > 0.0) || !std::isfinite(value))

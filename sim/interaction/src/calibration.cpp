@@ -69,6 +69,9 @@ RigidFit fit_rigid_transform(const std::vector<PointPair>& pairs) {
 }
 
 namespace {
+// Far beyond any tracking volume, and small enough that squared distances stay finite.
+constexpr double kMaxCoordinateM = 1e3;
+
 bool parse_number(const std::string& field, double& value) {
   std::size_t begin = field.find_first_not_of(" \t\r");
   std::size_t end = field.find_last_not_of(" \t\r");
@@ -123,6 +126,10 @@ std::vector<PointPair> parse_point_pairs_csv(const std::string& text, const std:
       throw eti::Error(
           fmt::format("{}:{}: expected 6 numbers (device x,y,z, world x,y,z), got '{}'", source, line_number, line));
     }
+    for (double value : values)
+      if (std::abs(value) > kMaxCoordinateM)
+        throw eti::Error(fmt::format("{}:{}: coordinate {:g} m is beyond the +-{:g} m a tracker can report", source,
+                                     line_number, value, kMaxCoordinateM));
     pairs.push_back(
         {Eigen::Vector3d(values[0], values[1], values[2]), Eigen::Vector3d(values[3], values[4], values[5])});
   }
