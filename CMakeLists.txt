@@ -9,6 +9,7 @@ set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
 option(ETI_WERROR "Treat warnings as errors" ON)
 option(ETI_SANITIZE "Build with AddressSanitizer + UndefinedBehaviorSanitizer" OFF)
 option(ETI_BUILD_TESTS "Build the test suite" ON)
+option(ETI_FUZZ "Build the libFuzzer targets of fuzz/ (clang-14; cmake --preset fuzz)" OFF)
 
 list(APPEND CMAKE_MODULE_PATH "${CMAKE_CURRENT_SOURCE_DIR}/cmake")
 include(EtiWarnings)
@@ -30,3 +31,5 @@ if(ETI_BUILD_TESTS)
   enable_testing()
   add_subdirectory(tests)
 endif()
+# After enable_testing(): fuzz/ registers the corpus replay tests (Fuzz.Replay.*).
+add_subdirectory(fuzz)

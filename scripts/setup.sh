@@ -16,6 +16,7 @@
 #   libfmt-dev           formatting of messages and tables
 #   libcairo2-dev        feature plots (PNG)
 #   clang-format         code style
+#   clang-14 libclang-rt-14-dev libomp-14-dev   the fuzz preset: libFuzzer + sanitizer runtimes, OpenMP under clang
 #   python3-numpy python3-h5py python3-scipy python3-pywt   test-time peers (h5py reads our logs;
 #                        SciPy find_peaks and PyWavelets check the feature extractors)
 #   r-base-core r-cran-ordinal r-cran-rpart               test-time peers for the scoring model
@@ -42,6 +43,7 @@ packages=(
   libopencv-dev libosmesa6-dev libegl-dev
   libgtest-dev libgmock-dev libbenchmark-dev
   libcli11-dev nlohmann-json3-dev libfmt-dev libcairo2-dev clang-format
+  clang-14 libclang-rt-14-dev libomp-14-dev
   python3 python3-numpy python3-h5py python3-scipy python3-pywt
   r-base-core r-cran-ordinal r-cran-rpart
   libopenigtlink-dev libassimp-dev
