@@ -247,9 +247,9 @@ void cluster_goals(const ClusterSet& set, std::size_t c, const std::vector<Eigen
 
 /// Soft block: the blended goals of seed eq. 4.21 (Jacobi over clusters: every cluster fits the same positions, then
 /// each particle moves by the mean over its clusters of alpha (goal - p)), then the floor (plane y = 0) with Coulomb
-/// friction. Returns the worst max goal distance (mm). Until session 9 this reference moved each particle fully toward
-/// each of its clusters in turn (Gauss-Seidel, unblended): about as many times stiffer as clusters hold a particle, a
-/// different material, whose smaller goal distance (17.8 against the engine's 30.7 mm) was not the same problem's.
+/// friction. Returns the worst max goal distance (mm). A reference that moves each particle fully toward each of its
+/// clusters in turn (Gauss-Seidel, unblended) is about as many times stiffer as clusters hold a particle, a different
+/// material, whose smaller goal distance (17.8 against the engine's 30.7 mm) is not the same problem's.
 double soft_block(const Model& model, int frames) {
   Body b(model);
   const double h = model.substep_dt_s();

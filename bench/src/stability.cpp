@@ -396,8 +396,8 @@ std::vector<StabilityCase> run_stability(const StabilityOptions& options) {
   cases.push_back(clamped_tube_stretched());
   cases.push_back(cloth_pinned_beyond_rest());
   for (auto& c : bad_clusters()) cases.push_back(std::move(c));
-  // Since session 8 contacts are also found along each substep's path (swept), so a thin obstacle holds the tube
-  // however far it moves per substep, margin or not: all counted.
+  // Contacts are also found along each substep's path (swept), so a thin obstacle holds the tube however far it
+  // moves per substep, margin or not: all counted.
   for (const bool mesh : {false, true})
     for (const auto& [substeps, margin_m] : {std::pair{1, 0.0}, {1, 0.035}, {16, 0.0}, {32, 0.0}})
       cases.push_back(tunnelling(mesh, substeps, margin_m, ""));

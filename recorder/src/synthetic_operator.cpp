@@ -51,8 +51,8 @@ constexpr double kTubePullSpeedFactor = 2.0;
 constexpr double kTubeRetryPause_s = 0.5;
 
 // The blade shaft's gap to the gum ridge (surface to surface, < 0 when already inside) and the unit direction from
-// the nearest shaft point toward the ridge's centre line: the gum arch the rigid layer collides with (until session
-// 11, a sphere about the arch's middle point).
+// the nearest shaft point toward the ridge's centre line: the gum arch the rigid layer collides with (as a
+// capsule chain).
 std::pair<double, Eigen::Vector3d> shaft_gap_to_gums(const OperatorScene& scene, const Pose& scope) {
   double best_gap = std::numeric_limits<double>::infinity();
   Eigen::Vector3d best_direction = Eigen::Vector3d::UnitZ();

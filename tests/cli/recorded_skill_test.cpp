@@ -68,8 +68,8 @@ TEST(RecordedSkill, NoviceMakesMoreAttemptsAndLoadsTheGumsExpertSeesMoreAndScore
   // Steered by sight (the operator follows the tube's observed tip), the expert's tube ends in the trachea.
   EXPECT_EQ(e.outcome, "trachea");
   // The novice levers on the upper gums (gum_pivot 0.8: the shaft pressed 3.8 mm into the ridge), the expert
-  // (0.1: 0.06 mm) rests on them, its 0.3-mm tremor loading them to about 0.85 N at most (since session 11, when the
-  // gums became exact capsules; before, the blade went inside their mesh unmeasured and the expert read 0).
+  // (0.1: 0.06 mm) rests on them, its 0.3-mm tremor loading them to about 0.85 N at most (the gums collide as
+  // their exact capsule chain; as a mesh they would let the blade inside, unmeasured, and the expert would read 0).
   EXPECT_GT(value(n, Feature::gum_force_max_N), 1.0);
   EXPECT_LT(value(e, Feature::gum_force_max_N), 1.5);
   EXPECT_GT(value(n, Feature::gum_force_max_N), 2.0 * value(e, Feature::gum_force_max_N));

@@ -310,8 +310,8 @@ TEST(RigidLayer, ACapsuleChainReportsItsExactSurface) {
 
 // A triangle mesh is a surface: a blade whose core has gone deeper than its radius meets the walls from inside, which
 // hold it in (the hand lifts it to 2.5 mm above the axis; it stays at 0.4 mm). The capsule chain's distance is
-// signed, so it pushes the blade out to rest on the ridge. (Session 11: in the term scene the blade went inside the
-// upper gums' mesh and no gum force was ever measured.)
+// signed, so it pushes the blade out to rest on the ridge. (With the upper gums as a mesh, the term scene's blade goes
+// inside them and no gum force is measured; the rigid layer therefore collides with their capsule chain.)
 TEST(RigidLayer, ABladeInsideARidgeIsPushedOutByItsCapsulesNotByItsMesh) {
   const Pose inside = pose_at(Eigen::Vector3d(0.01, 0.0005, 0.001));  // core 0.5 mm above the axis: 1.7 mm deep
   auto settle = [&](bool capsules) {
