@@ -38,9 +38,9 @@ std::string file_bytes(const fs::path& path) {
 TEST(RecordingSafety, ARerunAfterAKillRefusesAndKeepsThePartialWhole) {
   test::TempDir dir;
   const fs::path log = dir / "trial.h5";
-  const test::KilledRecording killed = test::kill_recording(ETI_EXECUTABLE, record_arguments(log, 60), 0.4);
-  ASSERT_TRUE(killed.killed) << "the recording ended before the kill";
   const fs::path partial = log.string() + ".partial";
+  const test::KilledRecording killed = test::kill_recording(ETI_EXECUTABLE, record_arguments(log, 60), partial, 0.3);
+  ASSERT_TRUE(killed.killed) << "the recording ended before the kill";
   ASSERT_TRUE(fs::exists(partial));
   const std::string before = file_bytes(partial);
   const auto rerun = run_command(eti_command(record_arguments(log, 1)));

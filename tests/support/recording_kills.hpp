@@ -11,8 +11,11 @@ struct KilledRecording {
   double wall_s = 0;
 };
 
-/// Runs `executable arguments` and kills it with SIGKILL after `after_s` seconds.
-KilledRecording kill_recording(const std::string& executable, const std::string& arguments, double after_s);
+/// Runs `executable arguments` and kills it with SIGKILL `after_s` seconds after `partial` (the recording's
+/// `.partial`) appears, so the kill lands at the same point of the recording however slowly the command starts on a
+/// loaded machine. Not killed when the command ends first.
+KilledRecording kill_recording(const std::string& executable, const std::string& arguments,
+                               const std::filesystem::path& partial, double after_s);
 
 struct KillOutcomes {
   int finished = 0;     // a finished log that validates with every frame
@@ -23,8 +26,9 @@ struct KillOutcomes {
   std::string summary() const;
 };
 
-/// Records `count` capsule-pusher trials into `directory`, each killed at a random point between its start and
-/// just after the time a whole recording takes (so some kills land in the close), and sorts the results.
+/// Records `count` capsule-pusher trials into `directory`, each killed at a random point between the moment its
+/// `.partial` appears and just after the time a whole recording takes from then (so some kills land in the close),
+/// and sorts the results.
 KillOutcomes kill_at_random_points(const std::string& executable, const std::filesystem::path& directory, int count,
                                    unsigned seed);
 }  // namespace eti::test
