@@ -13,3 +13,8 @@ add_custom_command(
   VERBATIM)
 eti_module(NAME schema DEPS eti_common)
 target_sources(eti_schema PRIVATE ${generated})
+# The event and outcome codes as C++ enums, generated from the same schema file (eti/schema/log_enums.hpp).
+include(LogEnums)
+eti_generate_log_enums(${CMAKE_CURRENT_SOURCE_DIR}/trial-log-v1.json
+                       ${CMAKE_CURRENT_BINARY_DIR}/generated/include/eti/schema/log_enums.hpp)
+target_include_directories(eti_schema PUBLIC ${CMAKE_CURRENT_BINARY_DIR}/generated/include)

@@ -7,6 +7,7 @@
 #include <numbers>
 
 #include "eti/common/error.hpp"
+#include "eti/schema/log_enums.hpp"
 
 namespace eti::features {
 namespace {
@@ -19,26 +20,22 @@ std::string clean_reason(std::string reason) {
   return reason;
 }
 
-bool has_event(const TrialStreams& trial, std::int32_t kind) {
-  return std::any_of(trial.events.begin(), trial.events.end(), [kind](const TimedEvent& e) { return e.kind == kind; });
+using schema::EventKind;
+
+bool has_event(const TrialStreams& trial, EventKind kind) {
+  return std::any_of(trial.events.begin(), trial.events.end(),
+                     [kind](const TimedEvent& e) { return e.kind == code(kind); });
 }
 
 // A per-frame 0/1 state from its probe, or from its start/stop events when the probe is absent but such events
 // were logged. nullopt (with a reason) when neither exists.
 std::optional<std::vector<std::uint8_t>> state_mask(const TrialStreams& trial, const Stream<std::uint8_t>& probe,
-                                                    std::int32_t start_kind, std::int32_t stop_kind,
-                                                    std::string& reason) {
+                                                    EventKind start_kind, EventKind stop_kind, std::string& reason) {
   if (probe.available()) return probe.values;
   if (has_event(trial, start_kind) || has_event(trial, stop_kind))
-    return mask_from_events(trial.events, start_kind, stop_kind, trial.time_s);
-  reason = fmt::format("{} and no {}/{} events (kinds {}/{})", probe.missing_reason,
-                       start_kind == 2   ? "blade_insertion"
-                       : start_kind == 4 ? "ett_insertion"
-                                         : "epiglottis_contact_start",
-                       start_kind == 2   ? "blade_withdrawal"
-                       : start_kind == 4 ? "ett_withdrawal"
-                                         : "epiglottis_contact_end",
-                       start_kind, stop_kind);
+    return mask_from_events(trial.events, code(start_kind), code(stop_kind), trial.time_s);
+  reason = fmt::format("{} and no {}/{} events (kinds {}/{})", probe.missing_reason, schema::name(start_kind),
+                       schema::name(stop_kind), schema::code(start_kind), schema::code(stop_kind));
   return std::nullopt;
 }
 
@@ -129,9 +126,9 @@ std::vector<std::size_t> slip_frames(const std::vector<std::uint8_t>& contact,
   return slips;
 }
 
-std::optional<double> first_event_time(const TrialStreams& trial, std::int32_t kind) {
+std::optional<double> first_event_time(const TrialStreams& trial, EventKind kind) {
   for (const TimedEvent& e : trial.events)
-    if (e.kind == kind) return e.time_s;
+    if (e.kind == code(kind)) return e.time_s;
   return std::nullopt;
 }
 }  // namespace
@@ -192,7 +189,8 @@ TrialAnalysis analyze_trial(const TrialStreams& trial, const FeatureParameters& 
 
   // Laryngoscope attempts and the laryngoscopy window.
   std::string blade_reason;
-  const auto blade_mask = state_mask(trial, trial.blade_in_mouth, 2, 3, blade_reason);
+  const auto blade_mask =
+      state_mask(trial, trial.blade_in_mouth, EventKind::blade_insertion, EventKind::blade_withdrawal, blade_reason);
   std::optional<std::vector<std::uint8_t>> window;
   std::string window_reason;
   if (blade_mask) {
@@ -224,9 +222,9 @@ TrialAnalysis analyze_trial(const TrialStreams& trial, const FeatureParameters& 
   // Trial time: first blade insertion to ETT placement, or to the end of the trial.
   if (analysis.span) {
     const double start = t[analysis.span->first];
-    std::optional<double> end = first_event_time(trial, 13);
+    std::optional<double> end = first_event_time(trial, EventKind::ett_placed);
     if (!end) end = trial.placement_time_s;
-    if (!end) end = first_event_time(trial, 1);
+    if (!end) end = first_event_time(trial, EventKind::trial_end);
     if (!end) end = trial.end_time_s;
     if (!end) end = t.back();
     if (*end < start)
@@ -240,7 +238,8 @@ TrialAnalysis analyze_trial(const TrialStreams& trial, const FeatureParameters& 
 
   // ETT attempts and the ETT tip velocity while the ETT is in the mouth.
   std::string ett_reason;
-  const auto ett_mask = state_mask(trial, trial.ett_in_mouth, 4, 5, ett_reason);
+  const auto ett_mask =
+      state_mask(trial, trial.ett_in_mouth, EventKind::ett_insertion, EventKind::ett_withdrawal, ett_reason);
   std::optional<std::vector<std::uint8_t>> ett_window;
   std::string ett_window_reason;
   if (ett_mask) {
@@ -271,7 +270,8 @@ TrialAnalysis analyze_trial(const TrialStreams& trial, const FeatureParameters& 
 
   // Blade slips.
   std::string contact_reason;
-  const auto contact_mask = state_mask(trial, trial.blade_on_epiglottis, 11, 12, contact_reason);
+  const auto contact_mask = state_mask(trial, trial.blade_on_epiglottis, EventKind::epiglottis_contact_start,
+                                       EventKind::epiglottis_contact_end, contact_reason);
   if (!contact_mask) {
     row.set_na(Feature::blade_slips, contact_reason);
   } else if (!blade_mask) {

@@ -7,8 +7,10 @@
 #include <algorithm>
 #include <cmath>
 #include <numbers>
+#include <optional>
 
 #include "eti/common/error.hpp"
+#include "eti/schema/log_enums.hpp"
 #include "plot_canvas.hpp"
 
 namespace eti::features {
@@ -17,23 +19,25 @@ namespace {
 constexpr plot::Color kRaw{0.12, 0.47, 0.71}, kDenoised{1.0, 0.50, 0.05}, kPeak{0.84, 0.15, 0.16},
     kForce{0.58, 0.40, 0.74}, kAttempt{0.17, 0.63, 0.17}, kEvent{0.35, 0.35, 0.35};
 
-const char* event_label(std::int32_t kind) {
-  switch (kind) {
-    case 2:
+const char* event_label(std::int32_t logged_code) {
+  const std::optional<schema::EventKind> kind = schema::event_kind_from_code(logged_code);
+  if (!kind) return nullptr;
+  switch (*kind) {
+    case schema::EventKind::blade_insertion:
       return "blade in";
-    case 3:
+    case schema::EventKind::blade_withdrawal:
       return "blade out";
-    case 4:
+    case schema::EventKind::ett_insertion:
       return "ETT in";
-    case 5:
+    case schema::EventKind::ett_withdrawal:
       return "ETT out";
-    case 8:
+    case schema::EventKind::head_adjust:
       return "head";
-    case 11:
+    case schema::EventKind::epiglottis_contact_start:
       return "epiglottis on";
-    case 12:
+    case schema::EventKind::epiglottis_contact_end:
       return "epiglottis off";
-    case 13:
+    case schema::EventKind::ett_placed:
       return "ETT placed";
     default:
       return nullptr;  // trial start/end and the rest would only clutter the plot

@@ -10,10 +10,12 @@
 #include "eti/common/atomic_file.hpp"
 #include "eti/common/error.hpp"
 #include "eti/common/h5.hpp"
+#include "eti/schema/log_enums.hpp"
 #include "eti/schema/trial_log.hpp"
 
 namespace eti::features {
 namespace fs = std::filesystem;
+using schema::EventKind;
 
 void write_trial_log(const fs::path& path, const TrialLogContent& content) {
   const hsize_t frames = content.frame_count;
@@ -168,23 +170,24 @@ TrialLogContent make_synthetic_trial(const SyntheticTrialOptions& options) {
 
   // Events at the frame times where the states change (sorted below).
   auto frame_time = [&](double t) { return std::ceil(t / content.dt_s - 1e-9) * content.dt_s; };
-  content.events = {{0.0, 0, 0.0},
-                    {frame_time(head_at), 8, 0.35},
-                    {frame_time(a1), 2, 0.0},
-                    {frame_time(a1 + 0.1 * T), 11, 0.0},
-                    {frame_time(b1 - kLiftOff_s), 12, 0.0},
-                    {frame_time(b1), 3, 0.0},
-                    {frame_time(a2), 2, 0.0},
-                    {frame_time(a2 + 0.05 * T), 11, 0.0},
-                    {frame_time(slip_from), 12, 0.0},
-                    {frame_time(slip_to), 11, 0.0},
-                    {frame_time(ett_in), 4, 0.0},
-                    {frame_time(placed), 13, 0.0},
-                    {frame_time(b2 - kLiftOff_s), 12, 0.0},
-                    {frame_time(ett_out), 5, 0.0},
-                    {frame_time(b2), 3, 0.0},
-                    {static_cast<double>(n - 1) * content.dt_s, 14, 1.0},
-                    {static_cast<double>(n - 1) * content.dt_s, 1, 0.0}};
+  content.events = {{0.0, code(EventKind::trial_start), 0.0},
+                    {frame_time(head_at), code(EventKind::head_adjust), 0.35},
+                    {frame_time(a1), code(EventKind::blade_insertion), 0.0},
+                    {frame_time(a1 + 0.1 * T), code(EventKind::epiglottis_contact_start), 0.0},
+                    {frame_time(b1 - kLiftOff_s), code(EventKind::epiglottis_contact_end), 0.0},
+                    {frame_time(b1), code(EventKind::blade_withdrawal), 0.0},
+                    {frame_time(a2), code(EventKind::blade_insertion), 0.0},
+                    {frame_time(a2 + 0.05 * T), code(EventKind::epiglottis_contact_start), 0.0},
+                    {frame_time(slip_from), code(EventKind::epiglottis_contact_end), 0.0},
+                    {frame_time(slip_to), code(EventKind::epiglottis_contact_start), 0.0},
+                    {frame_time(ett_in), code(EventKind::ett_insertion), 0.0},
+                    {frame_time(placed), code(EventKind::ett_placed), 0.0},
+                    {frame_time(b2 - kLiftOff_s), code(EventKind::epiglottis_contact_end), 0.0},
+                    {frame_time(ett_out), code(EventKind::ett_withdrawal), 0.0},
+                    {frame_time(b2), code(EventKind::blade_withdrawal), 0.0},
+                    {static_cast<double>(n - 1) * content.dt_s, code(EventKind::outcome),
+                     static_cast<double>(code(schema::Outcome::trachea))},
+                    {static_cast<double>(n - 1) * content.dt_s, code(EventKind::trial_end), 0.0}};
   std::stable_sort(content.events.begin(), content.events.end(),
                    [](const TimedEvent& a, const TimedEvent& b) { return a.time_s < b.time_s; });
   content.outcome_result = "trachea";

@@ -9,6 +9,7 @@
 
 #include "eti/common/error.hpp"
 #include "eti/common/h5.hpp"
+#include "eti/schema/log_enums.hpp"
 #include "eti/schema/trial_log.hpp"
 
 namespace eti::features {
@@ -103,17 +104,11 @@ Stream<T> fit_to_frames(RawStream<T> raw, std::size_t frames, bool incomplete) {
   return std::move(stream);
 }
 
-std::string outcome_name(double code) {
-  switch (static_cast<int>(std::lround(code))) {
-    case 1:
-      return "trachea";
-    case 2:
-      return "esophagus";
-    case 3:
-      return "aborted";
-    default:
-      return "none";
-  }
+// The result an outcome event's value codes; "none" for a value that is no declared code.
+std::string outcome_name(double value) {
+  if (!std::isfinite(value) || std::abs(value) > 1e6) return "none";
+  const std::optional<schema::Outcome> outcome = schema::outcome_from_code(std::lround(value));
+  return outcome ? std::string(schema::name(*outcome)) : "none";
 }
 }  // namespace
 
@@ -198,10 +193,9 @@ TrialStreams read_trial_streams(const std::filesystem::path& path) {
         trial.end_time_s = h5::read_double_attribute(outcome.get(), "end_time_s");
     } else {
       for (const TimedEvent& event : trial.events)
-        if (event.kind == 14) trial.outcome = outcome_name(event.value);
+        if (event.kind == code(schema::EventKind::outcome)) trial.outcome = outcome_name(event.value);
     }
-    if (trial.outcome != "none" && trial.outcome != "trachea" && trial.outcome != "esophagus" &&
-        trial.outcome != "aborted")
+    if (!schema::outcome_from_name(trial.outcome))
       throw Error(fmt::format("outcome/result '{}' is not none, trachea, esophagus or aborted", trial.outcome));
 
     return trial;

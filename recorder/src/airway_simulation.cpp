@@ -14,6 +14,7 @@
 #include "eti/interaction/haptic_loop.hpp"
 #include "eti/interaction/probes.hpp"
 #include "eti/interaction/scene_interaction.hpp"
+#include "eti/schema/log_enums.hpp"
 #include "eti/schema/scene.hpp"
 
 namespace eti::recorder {
@@ -119,18 +120,6 @@ struct RigidPath {
   interaction::PhysicsSnapshot snapshot;  // published at the end of the previous frame
   bool proxy_placed = false;
   Eigen::Vector3d previous_hip_m = Eigen::Vector3d::Zero();
-};
-
-// Trial-log event kinds.
-enum Event : std::int32_t {
-  trial_start = 0,
-  blade_insertion = 2,
-  blade_withdrawal = 3,
-  ett_insertion = 4,
-  ett_withdrawal = 5,
-  epiglottis_start = 11,
-  epiglottis_end = 12,
-  ett_placed = 13
 };
 
 Pose pose_of(const SensorSample& s) {
@@ -323,19 +312,19 @@ class AirwaySimulation final : public Simulation {
 
   static void add_events(FrameRecord& record, const std::vector<interaction::ControlEvent>& control_events,
                          const FrameRecord* previous) {
-    if (previous == nullptr) record.events.push_back({trial_start, 0.0});
-    for (const auto& event : control_events)
-      record.events.push_back({static_cast<std::int32_t>(event.kind), event.value});
-    auto edge = [&](Probe probe, std::int32_t on, std::int32_t off) {
+    using schema::EventKind;
+    if (previous == nullptr) record.events.push_back({code(EventKind::trial_start), 0.0});
+    for (const auto& event : control_events) record.events.push_back({code(event.kind), event.value});
+    auto edge = [&](Probe probe, EventKind on, std::optional<EventKind> off) {
       const double was = previous == nullptr ? 0.0 : previous->probes[probe][0];
       const double now = record.probes[probe][0];
-      if (was == 0.0 && now != 0.0) record.events.push_back({on, 0.0});
-      if (was != 0.0 && now == 0.0 && off >= 0) record.events.push_back({off, 0.0});
+      if (was == 0.0 && now != 0.0) record.events.push_back({code(on), 0.0});
+      if (was != 0.0 && now == 0.0 && off) record.events.push_back({code(*off), 0.0});
     };
-    edge(blade_in_mouth, blade_insertion, blade_withdrawal);
-    edge(ett_in_mouth, ett_insertion, ett_withdrawal);
-    edge(on_epiglottis, epiglottis_start, epiglottis_end);
-    edge(ett_in_airway, ett_placed, -1);
+    edge(blade_in_mouth, EventKind::blade_insertion, EventKind::blade_withdrawal);
+    edge(ett_in_mouth, EventKind::ett_insertion, EventKind::ett_withdrawal);
+    edge(on_epiglottis, EventKind::epiglottis_contact_start, EventKind::epiglottis_contact_end);
+    edge(ett_in_airway, EventKind::ett_placed, std::nullopt);
   }
 
   // After the PBD step of a virtual-coupling scene: the probes from the interaction layer, the logged poses, and the
@@ -405,11 +394,11 @@ class AirwaySimulation final : public Simulation {
   std::string outcome() const override {
     switch (airway::ett_outcome(scene_, state_)) {
       case airway::TubeOutcome::airway:
-        return "trachea";
+        return std::string(schema::name(schema::Outcome::trachea));
       case airway::TubeOutcome::esophagus:
-        return "esophagus";
+        return std::string(schema::name(schema::Outcome::esophagus));
       default:
-        return "none";
+        return std::string(schema::name(schema::Outcome::none));
     }
   }
 

@@ -13,11 +13,13 @@
 #include "eti/common/error.hpp"
 #include "eti/common/h5.hpp"
 #include "eti/common/version.hpp"
+#include "eti/schema/log_enums.hpp"
 #include "eti/schema/scene.hpp"
 #include "eti/schema/trial_log.hpp"
 
 namespace eti::recorder {
 namespace {
+using schema::EventKind;
 constexpr double kPi = std::numbers::pi;
 
 double smoothstep(double x) {
@@ -31,14 +33,14 @@ struct Attempt {
   double end_s;
 };
 
-void write_events(hid_t root, const std::vector<std::tuple<double, int, double>>& events, double dt_s) {
+void write_events(hid_t root, const std::vector<std::tuple<double, EventKind, double>>& events, double dt_s) {
   std::vector<double> time, value;
   std::vector<std::int64_t> tick;
   std::vector<std::int32_t> kind;
   for (const auto& [t, k, v] : events) {
     time.push_back(t);
     tick.push_back(static_cast<std::int64_t>(std::floor(t / dt_s)));
-    kind.push_back(k);
+    kind.push_back(code(k));
     value.push_back(v);
   }
   const hsize_t n = time.size();
@@ -166,21 +168,22 @@ void write_file(const std::filesystem::path& path, const ExampleTrial& trial) {
   h5::write_dataset(root, "probes/ett_in_esophagus", in_esophagus, {n}, "1");
   h5::write_dataset(root, "probes/blade_on_epiglottis", on_epiglottis, {n}, "1");
 
-  std::vector<std::tuple<double, int, double>> events = {{0.0, 0, 0.0}, {0.5, 8, head_angle_rad}};
+  std::vector<std::tuple<double, EventKind, double>> events = {{0.0, EventKind::trial_start, 0.0},
+                                                               {0.5, EventKind::head_adjust, head_angle_rad}};
   for (const Attempt& a : attempts) {
-    events.emplace_back(a.start_s, 2, 0.0);
+    events.emplace_back(a.start_s, EventKind::blade_insertion, 0.0);
     if (&a == &attempts.back()) {
-      events.emplace_back(ett_insert_s, 4, 0.0);
-      events.emplace_back(ett_placed_s, 13, 0.0);
+      events.emplace_back(ett_insert_s, EventKind::ett_insertion, 0.0);
+      events.emplace_back(ett_placed_s, EventKind::ett_placed, 0.0);
     }
-    events.emplace_back(a.end_s, 3, 0.0);
+    events.emplace_back(a.end_s, EventKind::blade_withdrawal, 0.0);
   }
-  events.emplace_back(end_s, 14, 1.0);
-  events.emplace_back(end_s, 1, 0.0);
+  events.emplace_back(end_s, EventKind::outcome, code(schema::Outcome::trachea));
+  events.emplace_back(end_s, EventKind::trial_end, 0.0);
   write_events(root, events, trial.dt_s);
 
   h5::Handle outcome = h5::require_group(root, "outcome");
-  h5::write_attribute(outcome.get(), "result", "trachea");
+  h5::write_attribute(outcome.get(), "result", schema::name(schema::Outcome::trachea));
   h5::write_attribute(outcome.get(), "end_time_s", end_s);
   h5::write_attribute(outcome.get(), "placement_time_s", ett_placed_s);
 }

@@ -4,6 +4,7 @@
 #include <unistd.h>
 
 #include <algorithm>
+#include <cmath>
 #include <map>
 #include <optional>
 
@@ -12,6 +13,7 @@
 #include "eti/common/file_claim.hpp"
 #include "eti/common/h5.hpp"
 #include "eti/recorder/trial_log_writer.hpp"
+#include "eti/schema/log_enums.hpp"
 #include "eti/schema/trial_log.hpp"
 
 namespace eti::recorder {
@@ -192,17 +194,18 @@ Outcome logged_outcome(hid_t log, const schema::ValidationReport& report) {
   const auto values = h5::read_dataset<double>(log, "events/value");
   const auto times = h5::read_dataset<double>(log, "events/time_s");
   const std::size_t events = std::min({kinds.size(), values.size(), times.size()});
-  const nlohmann::json& enums = schema::trial_log_schema().at("enums");
   for (std::size_t i = 0; i < events; ++i) {
-    const std::string kind = enums.at("event_kind").value(std::to_string(kinds[i]), "");
-    if (kind == "ett_placed" && !outcome.placement_time_s) outcome.placement_time_s = times[i];
-    const std::string code = fmt::format("{}", static_cast<long long>(values[i]));
-    if (kind == "outcome" && enums.at("outcome").contains(code)) {
-      outcome.result = enums.at("outcome").at(code).get<std::string>();
+    const std::optional<schema::EventKind> kind = schema::event_kind_from_code(kinds[i]);
+    if (kind == schema::EventKind::ett_placed && !outcome.placement_time_s) outcome.placement_time_s = times[i];
+    const bool whole_code = std::isfinite(values[i]) && std::abs(values[i]) < 1e6 && values[i] == std::trunc(values[i]);
+    const std::optional<schema::Outcome> result =
+        whole_code ? schema::outcome_from_code(static_cast<std::int64_t>(values[i])) : std::nullopt;
+    if (kind == schema::EventKind::outcome && result) {
+      outcome.result = schema::name(*result);
       outcome.end_time_s = times[i];
     }
   }
-  if (outcome.result == "aborted") outcome.placement_time_s.reset();
+  if (outcome.result == schema::name(schema::Outcome::aborted)) outcome.placement_time_s.reset();
   return outcome;
 }
 }  // namespace

@@ -9,6 +9,7 @@
 #include "eti/common/error.hpp"
 #include "eti/common/version.hpp"
 #include "eti/recorder/state_serialization.hpp"
+#include "eti/schema/log_enums.hpp"
 #include "eti/schema/trial_log.hpp"
 
 namespace eti::recorder {
@@ -148,10 +149,10 @@ class LogLayout {
     }
   }
 
-  void event(std::int64_t tick, double time_s, std::int32_t kind, double value) {
+  void event(std::int64_t tick, double time_s, schema::EventKind kind, double value) {
     writer_.append(event_time_, time_s);
     writer_.append(event_tick_, tick);
-    writer_.append(event_kind_, kind);
+    writer_.append(event_kind_, code(kind));
     writer_.append(event_value_, value);
   }
 
@@ -242,7 +243,7 @@ RecordResult record_frames(TrialLogWriter& writer, Simulation& simulation, Input
     FrameRecord record = simulation.advance(latest, previous ? &*previous : nullptr, execution);
     if (record.tick != tick) throw Error(fmt::format("the scene stepped frame {} when {} was due", record.tick, tick));
     for (const FrameEvent& event : record.events)
-      if (event.kind == 13 && !placement_time_s) placement_time_s = record.time_s;  // ett_placed
+      if (event.kind == code(schema::EventKind::ett_placed) && !placement_time_s) placement_time_s = record.time_s;
     layout.frame(record);
     source.observe_frame(record.time_s, probe_names, record.probes);
     ++result.frames;
@@ -263,12 +264,9 @@ RecordResult record_frames(TrialLogWriter& writer, Simulation& simulation, Input
   result.outcome.result = source.ended_by_disconnect() ? "aborted" : simulation.outcome();
   result.outcome.end_time_s = previous->time_s;
   result.outcome.placement_time_s = placement_time_s;
-  const std::int32_t outcome_code = result.outcome.result == "trachea"     ? 1
-                                    : result.outcome.result == "esophagus" ? 2
-                                    : result.outcome.result == "aborted"   ? 3
-                                                                           : 0;
-  layout.event(previous->tick, previous->time_s, 14, outcome_code);  // outcome
-  layout.event(previous->tick, previous->time_s, 1, 0.0);            // trial_end
+  const schema::Outcome outcome = schema::outcome_from_name(result.outcome.result).value_or(schema::Outcome::none);
+  layout.event(previous->tick, previous->time_s, schema::EventKind::outcome, code(outcome));
+  layout.event(previous->tick, previous->time_s, schema::EventKind::trial_end, 0.0);
   const auto flush_start = Clock::now();
   result.path = writer.finish(result.outcome);
   result.flush_wall_s += seconds_since(flush_start);

@@ -12,6 +12,7 @@
 #include "eti/common/h5.hpp"
 #include "eti/recorder/logged_inputs.hpp"
 #include "eti/recorder/state_serialization.hpp"
+#include "eti/schema/log_enums.hpp"
 #include "eti/schema/trial_log.hpp"
 
 namespace eti::recorder {
@@ -154,7 +155,8 @@ LoggedTrial read_logged_trial(const std::filesystem::path& path, const Simulatio
   }
   for (size_t i = 0; i < std::min({event_tick.size(), event_kind.size(), event_value.size()}); ++i) {
     // trial_end and outcome are written by the record loop after the last frame, not by the scene
-    if (event_kind[i] == 1 || event_kind[i] == 14) continue;
+    if (event_kind[i] == code(schema::EventKind::trial_end) || event_kind[i] == code(schema::EventKind::outcome))
+      continue;
     if (event_tick[i] >= 0 && static_cast<size_t>(event_tick[i]) < frame_count)
       log.frames[event_tick[i]].events.push_back({event_kind[i], event_value[i]});
   }

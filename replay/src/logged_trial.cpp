@@ -3,9 +3,11 @@
 #include <fmt/format.h>
 
 #include <algorithm>
+#include <optional>
 
 #include "eti/common/error.hpp"
 #include "eti/common/h5.hpp"
+#include "eti/schema/log_enums.hpp"
 #include "eti/schema/trial_log.hpp"
 
 namespace eti::render {
@@ -101,22 +103,7 @@ LoggedTrial read_logged_trial(const std::filesystem::path& path) {
 }
 
 std::string event_kind_name(int kind) {
-  static const char* const kNames[] = {"trial_start",
-                                       "trial_end",
-                                       "blade_insertion",
-                                       "blade_withdrawal",
-                                       "ett_insertion",
-                                       "ett_withdrawal",
-                                       "suction_start",
-                                       "suction_stop",
-                                       "head_adjust",
-                                       "jaw_adjust",
-                                       "table_adjust",
-                                       "epiglottis_contact_start",
-                                       "epiglottis_contact_end",
-                                       "ett_placed",
-                                       "outcome"};
-  if (kind >= 0 && kind < static_cast<int>(std::size(kNames))) return kNames[kind];
-  return fmt::format("event {}", kind);
+  const std::optional<schema::EventKind> known = schema::event_kind_from_code(kind);
+  return known ? std::string(schema::name(*known)) : fmt::format("event {}", kind);
 }
 }  // namespace eti::render

@@ -7,27 +7,29 @@
 #include <opencv2/imgproc.hpp>
 
 #include "eti/common/error.hpp"
+#include "eti/schema/log_enums.hpp"
 
 namespace eti::render {
 namespace {
 constexpr int kTimelineHeight = 18;
 
 // Event colours on the timeline (BGR-free: RGBA written straight into the image).
-cv::Scalar event_colour(int kind) {
-  switch (kind) {
-    case 2:
-    case 3:
-      return cv::Scalar(80, 200, 255, 255);  // blade insertion / withdrawal
-    case 4:
-    case 5:
-    case 13:
-      return cv::Scalar(255, 255, 255, 255);  // ETT
-    case 6:
-    case 7:
-      return cv::Scalar(120, 255, 120, 255);  // suction
-    case 14:
-    case 1:
-      return cv::Scalar(255, 220, 40, 255);  // outcome, end
+cv::Scalar event_colour(int logged_code) {
+  using schema::EventKind;
+  switch (schema::event_kind_from_code(logged_code).value_or(EventKind::trial_start)) {
+    case EventKind::blade_insertion:
+    case EventKind::blade_withdrawal:
+      return cv::Scalar(80, 200, 255, 255);
+    case EventKind::ett_insertion:
+    case EventKind::ett_withdrawal:
+    case EventKind::ett_placed:
+      return cv::Scalar(255, 255, 255, 255);
+    case EventKind::suction_start:
+    case EventKind::suction_stop:
+      return cv::Scalar(120, 255, 120, 255);
+    case EventKind::outcome:
+    case EventKind::trial_end:
+      return cv::Scalar(255, 220, 40, 255);
     default:
       return cv::Scalar(160, 160, 160, 255);
   }

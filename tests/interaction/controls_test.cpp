@@ -29,7 +29,7 @@ TEST(HandControls, RateControlWithinLimitsAndEventsAtTheEndOfAnAdjustment) {
   EXPECT_NEAR(controls.controls().head_elevation_rad, 0.1, 1e-12);
   const auto events = controls.update(std::vector<double>{0.05, 0, 0, 0}, 0.01);  // inside the dead zone: rest
   ASSERT_EQ(events.size(), 1u);
-  EXPECT_EQ(events[0].kind, ei::ControlEventKind::head_adjust);
+  EXPECT_EQ(events[0].kind, eti::schema::EventKind::head_adjust);
   EXPECT_NEAR(events[0].value, 0.1, 1e-12);
   EXPECT_TRUE(controls.adjustment_ended());
   EXPECT_TRUE(controls.update(std::vector<double>{}, 0.01).empty());
@@ -43,9 +43,9 @@ TEST(HandControls, RateControlWithinLimitsAndEventsAtTheEndOfAnAdjustment) {
   EXPECT_EQ(controls.controls().table_angle_rad, -0.2);
   const auto both = controls.update(std::vector<double>{0, 0, 0, 0}, 0.01);
   ASSERT_EQ(both.size(), 2u);  // jaw and table end together, in that order (head ended when they started)
-  EXPECT_EQ(both[0].kind, ei::ControlEventKind::jaw_adjust);
+  EXPECT_EQ(both[0].kind, eti::schema::EventKind::jaw_adjust);
   EXPECT_EQ(both[0].value, 0.0);
-  EXPECT_EQ(both[1].kind, ei::ControlEventKind::table_adjust);
+  EXPECT_EQ(both[1].kind, eti::schema::EventKind::table_adjust);
   EXPECT_EQ(both[1].value, -0.2);
 }
 
@@ -54,12 +54,12 @@ TEST(HandControls, SuctionTriggerAndBadInput) {
   EXPECT_DOUBLE_EQ(controls.controls().head_elevation_rad, 0.5);  // initial value inside limits kept
   auto events = controls.update(std::vector<double>{0, 0, 0, 0.8}, 0.01);
   ASSERT_EQ(events.size(), 1u);
-  EXPECT_EQ(events[0].kind, ei::ControlEventKind::suction_start);
+  EXPECT_EQ(events[0].kind, eti::schema::EventKind::suction_start);
   EXPECT_TRUE(controls.suction_on());
   EXPECT_TRUE(controls.update(std::vector<double>{0, 0, 0, 0.9}, 0.01).empty());
   events = controls.update(std::vector<double>{0, 0, 0, 0.1}, 0.01);
   ASSERT_EQ(events.size(), 1u);
-  EXPECT_EQ(events[0].kind, ei::ControlEventKind::suction_stop);
+  EXPECT_EQ(events[0].kind, eti::schema::EventKind::suction_stop);
   EXPECT_THROW(controls.update(std::vector<double>{NAN}, 0.01), eti::Error);
   EXPECT_THROW(controls.update(std::vector<double>{}, -1.0), eti::Error);
   eti::airway::ControlLimits bad = seed_limits();

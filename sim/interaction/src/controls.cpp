@@ -36,14 +36,14 @@ std::vector<ControlEvent> HandControls::update(std::span<const double> activatio
     double rate;
     const eti::airway::ControlRange* range;
     double* value;
-    ControlEventKind kind;
+    eti::schema::EventKind kind;
   };
   const Axis axes[3] = {{mapping_.head_axis, mapping_.head_rate_rad_per_s, &limits_.head_elevation,
-                         &controls_.head_elevation_rad, ControlEventKind::head_adjust},
+                         &controls_.head_elevation_rad, eti::schema::EventKind::head_adjust},
                         {mapping_.jaw_axis, mapping_.jaw_rate_rad_per_s, &limits_.jaw_opening,
-                         &controls_.jaw_opening_rad, ControlEventKind::jaw_adjust},
+                         &controls_.jaw_opening_rad, eti::schema::EventKind::jaw_adjust},
                         {mapping_.table_axis, mapping_.table_rate_rad_per_s, &limits_.table_angle,
-                         &controls_.table_angle_rad, ControlEventKind::table_adjust}};
+                         &controls_.table_angle_rad, eti::schema::EventKind::table_adjust}};
   for (int a = 0; a < 3; ++a) {
     const double stick = std::clamp(channel(axes[a].channel), -1.0, 1.0);
     if (std::abs(stick) > mapping_.dead_zone) {
@@ -58,7 +58,7 @@ std::vector<ControlEvent> HandControls::update(std::span<const double> activatio
   const bool trigger = channel(mapping_.suction_trigger) >= mapping_.trigger_on;
   if (trigger != suction_on_) {
     suction_on_ = trigger;
-    events.push_back({trigger ? ControlEventKind::suction_start : ControlEventKind::suction_stop, 0.0});
+    events.push_back({trigger ? eti::schema::EventKind::suction_start : eti::schema::EventKind::suction_stop, 0.0});
   }
   return events;
 }

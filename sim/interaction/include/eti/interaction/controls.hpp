@@ -8,6 +8,7 @@
 #include <vector>
 
 #include "eti/airway/scene.hpp"
+#include "eti/schema/log_enums.hpp"
 
 namespace eti::interaction {
 /// Which activation channel does what, and how fast.
@@ -23,17 +24,9 @@ struct HandControllerMapping {
   double trigger_on = 0.5;
 };
 
-/// Event codes of data-schema/trial-log-v1.json "event_kind".
-enum class ControlEventKind : std::int32_t {
-  suction_start = 6,
-  suction_stop = 7,
-  head_adjust = 8,
-  jaw_adjust = 9,
-  table_adjust = 10
-};
 struct ControlEvent {
-  ControlEventKind kind;
-  double value = 0.0;  // new angle (rad) for adjustments, 0 for suction
+  eti::schema::EventKind kind;  // suction_start | suction_stop | head_adjust | jaw_adjust | table_adjust
+  double value = 0.0;           // new angle (rad) for adjustments, 0 for suction
 };
 
 class HandControls {
