@@ -87,7 +87,7 @@ double scoring_rate(const eti::scoring::SimulatedCohort& cohort, const eti::scor
   std::size_t bytes = 0;
   for (int r = 0; r < score_repeats; ++r) {
     const FeatureTable table =
-        read_feature_table(parse_csv(cohort.features_csv, "features"), model_feature_names(model));
+        read_feature_table(eti::parse_csv(cohort.features_csv, "features"), model_feature_names(model));
     bytes += scores_to_csv(model, score_trials(model, table)).size();
   }
   return bytes ? static_cast<double>(n) * score_repeats / seconds_since(start) : 0.0;
@@ -103,8 +103,8 @@ void run_bench(const BenchOptions& o) {
     const SimulatedCohort cohort = simulate_cohort(n, subjects, 3, 20260101 + static_cast<std::uint64_t>(n));
     TrainingOptions training;
     training.scale = 3;
-    const TrainingData data = make_training_data(parse_csv(cohort.features_csv, "features"),
-                                                 parse_csv(cohort.ratings_csv, "ratings"), training);
+    const TrainingData data = make_training_data(eti::parse_csv(cohort.features_csv, "features"),
+                                                 eti::parse_csv(cohort.ratings_csv, "ratings"), training);
     const int repeats = n >= 50000 ? 1 : o.repeats;
     const PipelineTiming one = time_pipeline(data, 1, repeats);
     const PipelineTiming two = time_pipeline(data, 2, repeats);

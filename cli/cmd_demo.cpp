@@ -8,6 +8,7 @@
 #include <iostream>
 
 #include "eti/common/atomic_file.hpp"
+#include "eti/common/csv.hpp"
 #include "eti/common/error.hpp"
 #include "eti/features/features.hpp"
 #include "eti/features/features_csv.hpp"
@@ -18,7 +19,6 @@
 #include "eti/recorder/verify.hpp"
 #include "eti/schema/scene.hpp"
 #include "eti/schema/trial_log.hpp"
-#include "eti/scoring/csv.hpp"
 #include "eti/scoring/dataset.hpp"
 #include "eti/scoring/model.hpp"
 #include "eti/scoring/score.hpp"
@@ -117,8 +117,8 @@ void run_demo(const DemoOptions& options) {
 
   const auto model = eti::scoring::model_from_json(
       nlohmann::json::parse(eti::schema::embedded_text("seed-table-6.2.json")), "models/seed-table-6.2.json");
-  const auto table = eti::scoring::read_feature_table(eti::scoring::read_csv_file(features_path),
-                                                      eti::scoring::model_feature_names(model));
+  const auto table =
+      eti::scoring::read_feature_table(eti::read_csv_file(features_path), eti::scoring::model_feature_names(model));
   const auto scores = eti::scoring::score_trials(model, table);
   const fs::path scores_path = fs::path(options.output_dir) / "scores.csv";
   eti::write_text_atomically(scores_path, eti::scoring::scores_to_csv(model, scores));

@@ -17,7 +17,7 @@ struct ScoreOptions {
 void run_score(const ScoreOptions& o) {
   using namespace eti::scoring;
   const ScoringModel model = load_model(o.model);
-  const FeatureTable table = read_feature_table(read_csv_file(o.features), model_feature_names(model));
+  const FeatureTable table = read_feature_table(eti::read_csv_file(o.features), model_feature_names(model));
   if (!model.features_version.empty() && !table.features_version.empty() &&
       model.features_version.substr(0, model.features_version.find('.')) !=
           table.features_version.substr(0, table.features_version.find('.')))

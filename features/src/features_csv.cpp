@@ -2,78 +2,20 @@
 
 #include <fmt/format.h>
 
-#include <charconv>
 #include <cmath>
-#include <map>
 
+#include "eti/common/csv.hpp"
 #include "eti/common/error.hpp"
 
 namespace eti::features {
 namespace {
-std::string csv_field(std::string_view field) {
-  if (field.find_first_of(",\"\r\n") == std::string_view::npos) return std::string(field);
-  std::string out = "\"";
-  for (char c : field) {
-    if (c == '"') out += '"';
-    out += c;
-  }
-  return out + '"';
-}
-
 std::string number_text(const std::optional<double>& value) { return value ? fmt::format("{}", *value) : "NA"; }
 
-// RFC 4180 records: fields separated by ',', records by CRLF or LF, quotes doubled inside quoted fields.
-std::vector<std::vector<std::string>> parse_records(std::string_view text) {
-  std::vector<std::vector<std::string>> records;
-  std::vector<std::string> record;
-  std::string field;
-  bool in_quotes = false, field_started = false;
-  std::size_t line = 1;
-  for (std::size_t i = 0; i < text.size(); ++i) {
-    const char c = text[i];
-    if (in_quotes) {
-      if (c == '"' && i + 1 < text.size() && text[i + 1] == '"') {
-        field += '"';
-        ++i;
-      } else if (c == '"') {
-        in_quotes = false;
-      } else {
-        if (c == '\n') ++line;
-        field += c;
-      }
-    } else if (c == '"' && field.empty() && !field_started) {
-      in_quotes = field_started = true;
-    } else if (c == ',') {
-      record.push_back(std::move(field));
-      field.clear();
-      field_started = false;
-    } else if (c == '\n' || c == '\r') {
-      if (c == '\r' && i + 1 < text.size() && text[i + 1] == '\n') ++i;
-      record.push_back(std::move(field));
-      records.push_back(std::move(record));
-      record.clear();
-      field.clear();
-      field_started = false;
-      ++line;
-    } else {
-      field += c;
-      field_started = true;
-    }
-  }
-  if (in_quotes) throw Error(fmt::format("features CSV: unterminated quoted field at line {}", line));
-  if (field_started || !field.empty() || !record.empty()) {
-    record.push_back(std::move(field));
-    records.push_back(std::move(record));
-  }
-  return records;
-}
-
-std::optional<double> parse_number(const std::string& text, std::size_t line, std::string_view column) {
-  if (text == "NA") return std::nullopt;
-  double value = 0.0;
-  auto [end, ec] = std::from_chars(text.data(), text.data() + text.size(), value);
-  if (ec != std::errc() || end != text.data() + text.size() || !std::isfinite(value))
-    throw Error(fmt::format("features CSV line {}: column {}: '{}' is not a number or NA", line, column, text));
+std::optional<double> parse_number(const std::string& text, std::size_t record, std::string_view column) {
+  bool ok = false;
+  const std::optional<double> value = parse_number_or_na(text, &ok);
+  if (!ok || (value && !std::isfinite(*value)))
+    throw Error(fmt::format("features CSV row {}: column {}: '{}' is not a number or NA", record, column, text));
   return value;
 }
 
@@ -121,25 +63,12 @@ std::string features_csv(const std::vector<FeatureRow>& rows) {
 }
 
 std::vector<FeatureRow> parse_features_csv(std::string_view text) {
-  const auto records = parse_records(text);
-  if (records.empty()) throw Error("features CSV: empty (no header)");
-  std::map<std::string, std::size_t> column_of;
-  for (std::size_t c = 0; c < records[0].size(); ++c)
-    if (!column_of.emplace(records[0][c], c).second)
-      throw Error(fmt::format("features CSV: duplicated column '{}'", records[0][c]));
-  auto index = [&](std::string_view name) {
-    auto it = column_of.find(std::string(name));
-    if (it == column_of.end()) throw Error(fmt::format("features CSV: missing column '{}'", name));
-    return it->second;
-  };
+  const CsvTable csv = parse_csv(text, "features CSV");
+  const auto index = [&](std::string_view name) { return csv.column(name); };
   std::vector<FeatureRow> rows;
-  for (std::size_t r = 1; r < records.size(); ++r) {
-    const auto& record = records[r];
-    const std::size_t line = r + 1;
-    if (record.size() == 1 && record[0].empty()) continue;  // blank line
-    if (record.size() != records[0].size())
-      throw Error(
-          fmt::format("features CSV line {}: {} fields, header has {}", line, record.size(), records[0].size()));
+  for (std::size_t r = 0; r < csv.rows.size(); ++r) {
+    const std::vector<std::string>& record = csv.rows[r];
+    const std::size_t number = CsvTable::record_number(r);
     FeatureRow row;
     row.trial_id = record[index("trial_id")];
     row.subject_id = record[index("subject_id")];
@@ -148,7 +77,7 @@ std::vector<FeatureRow> parse_features_csv(std::string_view text) {
     row.outcome = record[index("outcome")];
     row.features_version = record[index("features_version")];
     for (std::size_t i = 0; i < kFeatureCount; ++i)
-      row.values[i] = parse_number(record[index(kFeatureColumns[i].name)], line, kFeatureColumns[i].name);
+      row.values[i] = parse_number(record[index(kFeatureColumns[i].name)], number, kFeatureColumns[i].name);
     parse_reasons(row, record[index("na_reasons")]);
     rows.push_back(std::move(row));
   }

@@ -2,8 +2,8 @@
 // compare) and the scoring table reader (fit, score: RFC 4180 parse_csv, then the contract columns by name).
 #include "eti/features/features_csv.hpp"
 
+#include "eti/common/csv.hpp"
 #include "eti/common/error.hpp"
-#include "eti/scoring/csv.hpp"
 #include "eti/scoring/dataset.hpp"
 #include "fuzz_support.hpp"
 
@@ -15,8 +15,7 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
     // a clear error is the right outcome for a bad file
   }
   try {
-    eti::scoring::read_feature_table(eti::scoring::parse_csv(text, "features.csv"),
-                                     eti::scoring::contract_feature_names());
+    eti::scoring::read_feature_table(eti::parse_csv(text, "features.csv"), eti::scoring::contract_feature_names());
   } catch (const eti::Error&) {
   }
   return 0;

@@ -1,8 +1,8 @@
 // The ratings CSV (data-schema/ratings-v1.md) through both of its readers: `eti fit` (joined to a features table
 // by make_training_data, 5-point scale) and `eti cohort` (cohort::read_ratings, which takes a file).
 #include "eti/cohort/outputs.hpp"
+#include "eti/common/csv.hpp"
 #include "eti/common/error.hpp"
-#include "eti/scoring/csv.hpp"
 #include "eti/scoring/dataset.hpp"
 #include "fuzz_support.hpp"
 
@@ -12,8 +12,8 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
   try {
     eti::scoring::TrainingOptions options;
     options.scale = 5;
-    eti::scoring::make_training_data(eti::scoring::parse_csv(eti::fuzz::sample_features_csv(), "features.csv"),
-                                     eti::scoring::parse_csv(text, "ratings.csv"), options);
+    eti::scoring::make_training_data(eti::parse_csv(eti::fuzz::sample_features_csv(), "features.csv"),
+                                     eti::parse_csv(text, "ratings.csv"), options);
   } catch (const eti::Error&) {
     // a clear error is the right outcome for a bad file
   }

@@ -13,6 +13,8 @@
 #include <set>
 #include <sstream>
 
+#include "eti/common/atomic_file.hpp"
+#include "eti/common/csv.hpp"
 #include "eti/common/error.hpp"
 #include "eti/common/h5.hpp"
 #include "eti/schema/trial_log.hpp"
@@ -21,42 +23,6 @@ namespace eti::render {
 namespace fs = std::filesystem;
 namespace {
 constexpr const char* kHeader = "rater_id,trial_id,score,scale,time_utc,comment";
-
-// Splits CSV text into rows of fields (RFC 4180: quoted fields may hold commas, quotes and newlines). The last
-// row is dropped when the text does not end with a newline (a torn write).
-std::vector<std::vector<std::string>> parse_csv(const std::string& text) {
-  std::vector<std::vector<std::string>> rows;
-  std::vector<std::string> row;
-  std::string field;
-  bool quoted = false;
-  for (size_t i = 0; i < text.size(); ++i) {
-    const char c = text[i];
-    if (quoted) {
-      if (c == '"' && i + 1 < text.size() && text[i + 1] == '"') {
-        field += '"';
-        ++i;
-      } else if (c == '"') {
-        quoted = false;
-      } else {
-        field += c;
-      }
-    } else if (c == '"') {
-      quoted = true;
-    } else if (c == ',') {
-      row.push_back(std::move(field));
-      field.clear();
-    } else if (c == '\n') {
-      if (!field.empty() && field.back() == '\r') field.pop_back();
-      row.push_back(std::move(field));
-      field.clear();
-      rows.push_back(std::move(row));
-      row.clear();
-    } else {
-      field += c;
-    }
-  }
-  return rows;
-}
 
 std::string now_utc() {
   const std::time_t now = std::chrono::system_clock::to_time_t(std::chrono::system_clock::now());
@@ -99,43 +65,32 @@ std::string SessionTrial::display_name(bool blind) const {
   return fmt::format("{}: {} (subject {}, session {})", place, trial_id, subject_id, session_id);
 }
 
-std::string csv_field(const std::string& value) {
-  if (value.find_first_of(",\"\n\r") == std::string::npos) return value;
-  std::string quoted = "\"";
-  for (char c : value) quoted += c == '"' ? std::string("\"\"") : std::string(1, c);
-  return quoted + "\"";
-}
-
 std::vector<GivenRating> read_ratings_csv(const fs::path& path) {
   if (!fs::exists(path)) return {};
-  std::ifstream in(path, std::ios::binary);
-  const std::string text((std::istreambuf_iterator<char>(in)), {});
-  const auto rows = parse_csv(text);
-  if (rows.empty()) return {};
-  std::map<std::string, size_t> column;
-  for (size_t i = 0; i < rows[0].size(); ++i)
-    if (!column.emplace(rows[0][i], i).second)
-      throw Error(fmt::format("{}: column '{}' appears twice", path.string(), rows[0][i]));
+  std::string text = read_text_file(path);
+  if (text.find('\n') == std::string::npos) return {};  // empty, or a header cut short: no rating yet
+  const CsvTable csv = parse_appended_csv(std::move(text), path.string());
   for (const char* name : {"rater_id", "trial_id", "score", "scale"})
-    if (!column.count(name)) throw Error(fmt::format("{}: not a ratings CSV (no '{}' column)", path.string(), name));
+    if (!csv.find_column(name)) throw Error(fmt::format("{}: not a ratings CSV (no '{}' column)", path.string(), name));
   auto get = [&](const std::vector<std::string>& row, const char* name) -> std::string {
-    const auto found = column.find(name);
-    return found != column.end() && found->second < row.size() ? row[found->second] : std::string();
+    const auto column = csv.find_column(name);
+    return column ? row[*column] : std::string();
   };
   std::vector<GivenRating> ratings;
-  for (size_t r = 1; r < rows.size(); ++r) {
-    if (rows[r].size() == 1 && rows[r][0].empty()) continue;
+  for (std::size_t r = 0; r < csv.rows.size(); ++r) {
+    const std::vector<std::string>& row = csv.rows[r];
     GivenRating rating;
-    rating.rater_id = get(rows[r], "rater_id");
-    rating.trial_id = get(rows[r], "trial_id");
+    rating.rater_id = get(row, "rater_id");
+    rating.trial_id = get(row, "trial_id");
     try {
-      rating.score = std::stoi(get(rows[r], "score"));
-      rating.scale = std::stoi(get(rows[r], "scale"));
+      rating.score = std::stoi(get(row, "score"));
+      rating.scale = std::stoi(get(row, "scale"));
     } catch (const std::exception&) {
-      throw Error(fmt::format("{}: row {}: score and scale must be integers", path.string(), r + 1));
+      throw Error(
+          fmt::format("{}: row {}: score and scale must be integers", path.string(), CsvTable::record_number(r)));
     }
-    rating.time_utc = get(rows[r], "time_utc");
-    rating.comment = get(rows[r], "comment");
+    rating.time_utc = get(row, "time_utc");
+    rating.comment = get(row, "comment");
     ratings.push_back(rating);
   }
   return ratings;

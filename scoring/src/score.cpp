@@ -6,9 +6,9 @@
 #include <cmath>
 #include <numeric>
 
+#include "eti/common/csv.hpp"
 #include "eti/common/error.hpp"
 #include "eti/common/version.hpp"
-#include "eti/scoring/csv.hpp"
 #include "eti/scoring/ordinal.hpp"
 
 namespace eti::scoring {

@@ -14,9 +14,9 @@
 #include "eti/cohort/agreement.hpp"
 #include "eti/cohort/synthetic_cohort.hpp"
 #include "eti/common/atomic_file.hpp"
+#include "eti/common/csv.hpp"
 #include "eti/common/error.hpp"
 #include "eti/features/features_csv.hpp"
-#include "eti/scoring/csv.hpp"
 #include "trial_log_fixture.hpp"
 
 namespace {
@@ -75,9 +75,9 @@ TEST_F(CohortRun, ExtractsScoresAndSummarisesEveryTrainee) {
     ASSERT_TRUE(row[eti::features::Feature::trial_time_s]);
     EXPECT_NEAR(*row[eti::features::Feature::trial_time_s], 0.78 * plan->duration_s, 0.1) << row.trial_id;
   }
-  const auto scores = eti::scoring::parse_csv(eti::read_text_file(dir() / "out" / "scores.csv"), "scores");
+  const auto scores = eti::parse_csv(eti::read_text_file(dir() / "out" / "scores.csv"), "scores");
   EXPECT_EQ(scores.rows.size(), 51u);
-  const auto trainees = eti::scoring::parse_csv(eti::read_text_file(dir() / "out" / "trainees.csv"), "trainees");
+  const auto trainees = eti::parse_csv(eti::read_text_file(dir() / "out" / "trainees.csv"), "trainees");
   ASSERT_EQ(trainees.rows.size(), 10u);
   EXPECT_EQ(trainees.rows[0][trainees.column("subject_id")], "S01");
   EXPECT_EQ(trainees.rows[0][trainees.column("trials")], "5");
@@ -130,7 +130,7 @@ TEST_F(CohortRun, RaterAgreementMatchesTheKnownRule) {
   std::vector<int> r1, r2;
   for (const auto& p : plans_) r1.push_back(p.rater_scores[0]), r2.push_back(p.rater_scores[1]);
   const double kappa = eti::cohort::weighted_kappa(r1, r2, 3);
-  const auto agreement = eti::scoring::parse_csv(eti::read_text_file(dir() / "out" / "agreement.csv"), "agreement");
+  const auto agreement = eti::parse_csv(eti::read_text_file(dir() / "out" / "agreement.csv"), "agreement");
   bool found = false;
   for (const auto& row : agreement.rows)
     if (row[0] == "weighted_kappa_quadratic" && row[1] == "R1|R2") {

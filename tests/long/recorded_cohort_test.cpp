@@ -12,7 +12,7 @@
 #include <vector>
 
 #include "eti/common/atomic_file.hpp"
-#include "eti/scoring/csv.hpp"
+#include "eti/common/csv.hpp"
 #include "run_command.hpp"
 #include "trial_log_fixture.hpp"
 
@@ -57,8 +57,8 @@ struct RecordedCohortRun {
   test::TempDir dir;
   test::CommandResult recording, cohort;
   std::string recorded;  // one line per trial
-  scoring::CsvTable output(const std::string& name) const {
-    return scoring::parse_csv(read_text_file(dir / "out" / name), name);
+  eti::CsvTable output(const std::string& name) const {
+    return eti::parse_csv(read_text_file(dir / "out" / name), name);
   }
 };
 

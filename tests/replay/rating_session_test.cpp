@@ -10,6 +10,7 @@
 #include <fstream>
 #include <set>
 
+#include "eti/common/csv.hpp"
 #include "eti/common/error.hpp"
 #include "eti/replay/offscreen_context.hpp"
 #include "eti/replay/replay_viewer.hpp"
@@ -161,7 +162,7 @@ TEST(RatingSession, TornLastLineIsDroppedAndBadInputIsAnError) {
   ratings = read_ratings_csv(cohort.ratings);
   ASSERT_EQ(ratings.size(), 2u);
   EXPECT_EQ(ratings[1].rater_id, "rater-B");
-  EXPECT_EQ(csv_field("a,b"), "\"a,b\"");
+  EXPECT_EQ(eti::csv_field("a,b"), "\"a,b\"");
   RatingSessionOptions options = cohort.options();
   EXPECT_THROW(RatingSession(options).rate(6), Error);
   options.rater_id = "";

@@ -27,7 +27,7 @@ std::string error_of(const std::string& features, const std::string& ratings, Tr
   if (options.scale == 0) options.scale = 3;
   options.features = {"a", "b"};
   try {
-    make_training_data(parse_csv(features, "f.csv"), parse_csv(ratings, "r.csv"), options);
+    make_training_data(eti::parse_csv(features, "f.csv"), eti::parse_csv(ratings, "r.csv"), options);
   } catch (const eti::Error& e) {
     const std::string message = e.what();
     EXPECT_EQ(message.find('\n'), std::string::npos) << "one line: " << message;
@@ -40,8 +40,8 @@ TEST(BadInput, GoodInputIsAccepted) {
   TrainingOptions options;
   options.scale = 3;
   options.features = {"a", "b"};
-  const TrainingData d =
-      make_training_data(parse_csv(features_csv(kRows), "f.csv"), parse_csv(ratings_csv(kRatings), "r.csv"), options);
+  const TrainingData d = make_training_data(eti::parse_csv(features_csv(kRows), "f.csv"),
+                                            eti::parse_csv(ratings_csv(kRatings), "r.csv"), options);
   EXPECT_EQ(d.trials(), 6);
   EXPECT_EQ(d.subjects(), 3);
   EXPECT_EQ(d.levels(), 3);
@@ -102,8 +102,8 @@ TEST(BadInput, NaNAndNaFeaturesNameColumnAndRows) {
   options.features = {"a", "b"};
   options.missing = MissingFeaturePolicy::drop_trial;
   options.allow_single_trial_subjects = true;  // dropping t2 leaves s1 with one trial
-  const TrainingData d =
-      make_training_data(parse_csv(features_csv(rows), "f.csv"), parse_csv(ratings_csv(kRatings), "r.csv"), options);
+  const TrainingData d = make_training_data(eti::parse_csv(features_csv(rows), "f.csv"),
+                                            eti::parse_csv(ratings_csv(kRatings), "r.csv"), options);
   EXPECT_EQ(d.trials(), 5);
   ASSERT_EQ(d.warnings.size(), 2u);
   EXPECT_THAT(d.warnings[0], HasSubstr("1 trial(s) dropped for NA/NaN 'a': 3 (trial 't2')"));
@@ -132,8 +132,8 @@ TEST(BadInput, UnobservedDeclaredLevelIsDroppedWithAWarning) {
   const int scores[6] = {1, 2, 4, 1, 2, 4};
   for (int t = 1; t <= 6; ++t)
     ratings.push_back("R,t" + std::to_string(t) + "," + std::to_string(scores[t - 1]) + ",5,,");
-  const TrainingData d =
-      make_training_data(parse_csv(features_csv(kRows), "f.csv"), parse_csv(ratings_csv(ratings), "r.csv"), options);
+  const TrainingData d = make_training_data(eti::parse_csv(features_csv(kRows), "f.csv"),
+                                            eti::parse_csv(ratings_csv(ratings), "r.csv"), options);
   EXPECT_EQ(d.level_scores, (std::vector<int>{1, 2, 4}));
   EXPECT_EQ(d.category[2], 2);
   ASSERT_EQ(d.warnings.size(), 1u);

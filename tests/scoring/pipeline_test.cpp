@@ -155,8 +155,8 @@ class PipelineOnSimulatedCohort : public ::testing::Test {
     const SimulatedCohort cohort = simulate_cohort(400, 40, 3, 4242);
     TrainingOptions training;
     training.scale = 3;
-    data_ = std::make_unique<TrainingData>(
-        make_training_data(parse_csv(cohort.features_csv, "f.csv"), parse_csv(cohort.ratings_csv, "r.csv"), training));
+    data_ = std::make_unique<TrainingData>(make_training_data(eti::parse_csv(cohort.features_csv, "f.csv"),
+                                                              eti::parse_csv(cohort.ratings_csv, "r.csv"), training));
     result_ = std::make_unique<PipelineResult>(run_pipeline(*data_, PipelineOptions{}));
   }
   static void TearDownTestSuite() {
@@ -211,8 +211,8 @@ TEST(Pipeline, OneAndTwoThreadsGiveTheSameResultBitForBit) {
   const SimulatedCohort cohort = simulate_cohort(kMinParallelTrials, 400, 3, 4343);  // large enough to run parallel
   TrainingOptions training;
   training.scale = 3;
-  const TrainingData data =
-      make_training_data(parse_csv(cohort.features_csv, "f.csv"), parse_csv(cohort.ratings_csv, "r.csv"), training);
+  const TrainingData data = make_training_data(eti::parse_csv(cohort.features_csv, "f.csv"),
+                                               eti::parse_csv(cohort.ratings_csv, "r.csv"), training);
   const int threads = omp_get_max_threads();
   omp_set_num_threads(1);
   const PipelineResult one = run_pipeline(data, PipelineOptions{});

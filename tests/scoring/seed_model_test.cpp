@@ -3,7 +3,7 @@
 
 #include <cmath>
 
-#include "eti/scoring/csv.hpp"
+#include "eti/common/csv.hpp"
 #include "eti/scoring/score.hpp"
 
 namespace {
@@ -21,7 +21,7 @@ TEST(SeedModel, HandComputedProbabilities) {
       "A,s,5,1,60,3,20,30\n"
       "B,s,3,2,50,6,10,20\n"
       "C,s,2,1,80,2,25,40\n";
-  const FeatureTable table = read_feature_table(parse_csv(csv, "hand.csv"), model_feature_names(model));
+  const FeatureTable table = read_feature_table(eti::parse_csv(csv, "hand.csv"), model_feature_names(model));
   const auto scores = score_trials(model, table);
   // A: force 5, attempts 1, glottic 60, yaw rocking 3 (< 4.6), head angle 20 (>= 18), time 30 (24..36):
   //    0.733*5 + 4.055*1 - 0.035*60 + 0.593*30 - 0.029*30*5 = 19.06

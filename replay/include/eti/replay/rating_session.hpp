@@ -81,6 +81,4 @@ void append_csv_row_durably(const std::filesystem::path& path, const std::string
 /// Appends one rating row (columns of data-schema/ratings-v1.md; time_utc now when empty) durably, as
 /// RatingSession::rate does. Throws eti::Error for a score outside 1..scale or an empty rater or trial id.
 void append_rating(const std::filesystem::path& ratings_csv, GivenRating rating);
-/// RFC 4180 quoting of one field.
-std::string csv_field(const std::string& value);
 }  // namespace eti::render

@@ -7,7 +7,7 @@
 #include <string>
 #include <vector>
 
-#include "eti/scoring/csv.hpp"
+#include "eti/common/csv.hpp"
 
 namespace eti::scoring {
 

@@ -1,5 +1,6 @@
 #pragma once
-// Minimal RFC 4180 CSV reading: a header row and data rows of text fields, with columns selected by name.
+// The one CSV reader of the project (RFC 4180): a header row and data rows of text fields, with columns selected by
+// name; and the quoting of a field for writers.
 #include <cstddef>
 #include <filesystem>
 #include <optional>
@@ -7,7 +8,7 @@
 #include <string_view>
 #include <vector>
 
-namespace eti::scoring {
+namespace eti {
 
 /// A parsed CSV file. Row numbers in messages are 1-based file lines of records (the header is row 1).
 struct CsvTable {
@@ -28,6 +29,7 @@ CsvTable parse_csv(std::string_view text, std::string source);
 CsvTable read_csv_file(const std::filesystem::path& path);
 /// For files written by appending one row at a time (ratings): a last line without its newline is a write cut
 /// short by a crash, not a row, and is left out (data-schema/ratings-v1.md).
+CsvTable parse_appended_csv(std::string text, std::string source);
 CsvTable read_appended_csv_file(const std::filesystem::path& path);
 
 /// Quotes a field for CSV output when it needs it.
@@ -36,4 +38,4 @@ std::string csv_field(std::string_view text);
 /// Parses a number as written by the features writer: `NA` gives nullopt; anything else must be a whole
 /// finite or non-finite decimal number (NaN is returned as NaN so the caller can name it).
 std::optional<double> parse_number_or_na(std::string_view text, bool* ok);
-}  // namespace eti::scoring
+}  // namespace eti

@@ -1,4 +1,4 @@
-#include "eti/scoring/csv.hpp"
+#include "eti/common/csv.hpp"
 
 #include <fmt/format.h>
 
@@ -9,7 +9,7 @@
 #include "eti/common/atomic_file.hpp"
 #include "eti/common/error.hpp"
 
-namespace eti::scoring {
+namespace eti {
 
 std::optional<std::size_t> CsvTable::find_column(std::string_view name) const {
   for (std::size_t i = 0; i < header.size(); ++i)
@@ -91,11 +91,14 @@ CsvTable parse_csv(std::string_view text, std::string source) {
 
 CsvTable read_csv_file(const std::filesystem::path& path) { return parse_csv(read_text_file(path), path.string()); }
 
-CsvTable read_appended_csv_file(const std::filesystem::path& path) {
-  std::string text = read_text_file(path);
+CsvTable parse_appended_csv(std::string text, std::string source) {
   const std::size_t last_newline = text.find_last_of('\n');
   if (!text.empty() && text.back() != '\n' && last_newline != std::string::npos) text.resize(last_newline + 1);
-  return parse_csv(text, path.string());
+  return parse_csv(text, std::move(source));
+}
+
+CsvTable read_appended_csv_file(const std::filesystem::path& path) {
+  return parse_appended_csv(read_text_file(path), path.string());
 }
 
 std::string csv_field(std::string_view text) {
@@ -126,4 +129,4 @@ std::optional<double> parse_number_or_na(std::string_view text, bool* ok) {
   }
   return value;
 }
-}  // namespace eti::scoring
+}  // namespace eti
