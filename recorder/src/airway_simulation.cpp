@@ -263,51 +263,41 @@ class AirwaySimulation final : public Simulation {
     const Pose connector = state_.frame_poses[scene_.frames.ett_connector];
     record.instruments = {{scope, std::nullopt}, {connector, std::nullopt}};
 
-    const airway::Landmarks landmarks = airway::current_landmarks(scene_, state_);
-    const Eigen::Vector3d into = landmarks.oral_axis.direction;
-    const Eigen::Vector3d tip = scope.apply(scene_.laryngoscope->tip_m);
-    const double depth = interaction::insertion_depth_m(tip, landmarks.mouth_entry_m, into);
-    const auto angles = interaction::blade_angles_in_head(
-        interaction::operator_view_of_head(state_.frame_poses[scene_.frames.head]), scope);
-    const bool in_mouth = depth > 0.0;
-    double opening = 0.0;
-    if (in_mouth) {
-      const Pose camera = scope * scene_.laryngoscope->tip_camera;
-      const auto& g = landmarks.glottis_points_m;
-      try {
-        opening = interaction::glottic_opening_fraction({g[0], g[1], 0.5 * (g[1] + g[2])}, camera.position,
-                                                        camera.rotate(Eigen::Vector3d::UnitX()));
-      } catch (const Error&) {
-        opening = 0.0;  // degenerate pivots: no opening measurable
-      }
-    }
-    const bool epiglottis = interaction::shapes_touch_particles(
-        state_.contacts, scene_.shapes.blade_capsules, scene_.bodies.epiglottis.first, scene_.bodies.epiglottis.count);
-    const Eigen::Vector3d ett = airway::ett_tip(scene_, state_);
-    Eigen::Vector3d velocity = Eigen::Vector3d::Zero();
-    if (previous != nullptr) {
-      const auto& p = previous->probes[ett_tip];
-      velocity = (ett - Eigen::Vector3d(p[0], p[1], p[2])) / dt;
-    }
-    const airway::TubeOutcome where = airway::ett_outcome(scene_, state_);
-    const bool ett_mouth = interaction::insertion_depth_m(ett, landmarks.mouth_entry_m, into) > 0.0;
-    record.probes.resize(direct_probe_count);
-    record.probes[blade_in_mouth] = {in_mouth ? 1.0 : 0.0};
-    record.probes[insertion_depth] = {depth};
-    record.probes[pitch] = {angles.pitch_rad};
-    record.probes[yaw] = {angles.yaw_rad};
-    record.probes[roll] = {angles.roll_rad};
-    record.probes[blade_tip] = {tip.x(), tip.y(), tip.z()};
-    record.probes[glottic_opening] = {opening};
-    record.probes[on_epiglottis] = {epiglottis ? 1.0 : 0.0};
-    record.probes[ett_tip] = {ett.x(), ett.y(), ett.z()};
-    record.probes[ett_velocity] = {velocity.x(), velocity.y(), velocity.z()};
-    record.probes[ett_in_mouth] = {ett_mouth ? 1.0 : 0.0};
-    record.probes[ett_in_airway] = {where == airway::TubeOutcome::airway ? 1.0 : 0.0};
-    record.probes[ett_in_esophagus] = {where == airway::TubeOutcome::esophagus ? 1.0 : 0.0};
-
+    const interaction::ProbeFrame p = interaction::measure_state_probes(scene_, state_, scope);
+    fill_probes(record, p, previous);
     add_events(record, control_events, previous);
     return record;
+  }
+
+  // The frame's probes in probe_specs() order. The ETT velocity comes from the previous frame's logged tip, so it
+  // does not depend on state kept between calls.
+  void fill_probes(FrameRecord& record, const interaction::ProbeFrame& p, const FrameRecord* previous) const {
+    const double dt = scene_.model.settings.frame_dt_s;
+    Eigen::Vector3d velocity = Eigen::Vector3d::Zero();
+    if (previous != nullptr) {
+      const auto& q = previous->probes[ett_tip];
+      velocity = (p.ett_tip_position_m - Eigen::Vector3d(q[0], q[1], q[2])) / dt;
+    }
+    auto vec = [](const Eigen::Vector3d& v) { return std::vector<double>{v.x(), v.y(), v.z()}; };
+    record.probes.resize(rigid_ ? rigid_probe_count : direct_probe_count);
+    record.probes[blade_in_mouth] = {static_cast<double>(p.blade_in_mouth)};
+    record.probes[insertion_depth] = {p.insertion_depth_m};
+    record.probes[pitch] = {p.blade_pitch_rad};
+    record.probes[yaw] = {p.blade_yaw_rad};
+    record.probes[roll] = {p.blade_roll_rad};
+    record.probes[blade_tip] = vec(p.blade_tip_position_m);
+    record.probes[glottic_opening] = {p.glottic_opening_frac};
+    record.probes[on_epiglottis] = {static_cast<double>(p.blade_on_epiglottis)};
+    record.probes[ett_tip] = vec(p.ett_tip_position_m);
+    record.probes[ett_velocity] = vec(velocity);
+    record.probes[ett_in_mouth] = {static_cast<double>(p.ett_in_mouth)};
+    record.probes[ett_in_airway] = {static_cast<double>(p.ett_in_airway)};
+    record.probes[ett_in_esophagus] = {static_cast<double>(p.ett_in_esophagus)};
+    if (!rigid_) return;
+    record.probes[gum_penetration] = {p.gum_penetration_m};
+    record.probes[gum_force] = {p.gum_force_N};
+    record.probes[sightline_hit] = vec(p.sightline_hit_m);
+    record.probes[sightline_label] = {static_cast<double>(p.sightline_label)};
   }
 
   static void add_events(FrameRecord& record, const std::vector<interaction::ControlEvent>& control_events,
@@ -341,31 +331,7 @@ class AirwaySimulation final : public Simulation {
     record.instruments = {{layer.kinematic_pose(), layer.proxy_pose()},
                           {state_.frame_poses[scene_.frames.ett_connector], std::nullopt}};
     const interaction::ProbeFrame p = r.interaction.measure(state_);
-    record.probes.resize(rigid_probe_count);
-    record.probes[blade_in_mouth] = {static_cast<double>(p.blade_in_mouth)};
-    record.probes[insertion_depth] = {p.insertion_depth_m};
-    record.probes[pitch] = {p.blade_pitch_rad};
-    record.probes[yaw] = {p.blade_yaw_rad};
-    record.probes[roll] = {p.blade_roll_rad};
-    record.probes[blade_tip] = {p.blade_tip_position_m.x(), p.blade_tip_position_m.y(), p.blade_tip_position_m.z()};
-    record.probes[glottic_opening] = {p.glottic_opening_frac};
-    record.probes[on_epiglottis] = {static_cast<double>(p.blade_on_epiglottis)};
-    record.probes[ett_tip] = {p.ett_tip_position_m.x(), p.ett_tip_position_m.y(), p.ett_tip_position_m.z()};
-    // Velocity from the previous frame's logged tip (the same rule as without the rigid layer), so it does not depend
-    // on state kept between calls.
-    Eigen::Vector3d velocity = Eigen::Vector3d::Zero();
-    if (previous != nullptr) {
-      const auto& q = previous->probes[ett_tip];
-      velocity = (p.ett_tip_position_m - Eigen::Vector3d(q[0], q[1], q[2])) / dt;
-    }
-    record.probes[ett_velocity] = {velocity.x(), velocity.y(), velocity.z()};
-    record.probes[ett_in_mouth] = {static_cast<double>(p.ett_in_mouth)};
-    record.probes[ett_in_airway] = {static_cast<double>(p.ett_in_airway)};
-    record.probes[ett_in_esophagus] = {static_cast<double>(p.ett_in_esophagus)};
-    record.probes[gum_penetration] = {p.gum_penetration_m};
-    record.probes[gum_force] = {p.gum_force_N};
-    record.probes[sightline_hit] = {p.sightline_hit_m.x(), p.sightline_hit_m.y(), p.sightline_hit_m.z()};
-    record.probes[sightline_label] = {static_cast<double>(p.sightline_label)};
+    fill_probes(record, p, previous);
     add_events(record, control_events, previous);
 
     if (adjustment_ended) r.soft.reset_rest_positions(state_.positions_m);

@@ -85,6 +85,47 @@ TEST(SceneInteraction, ProbesOfAFrameAreFiniteAndTheProxyFollows) {
   EXPECT_LT(interaction.rigid_layer().max_blocking_penetration_m(), 1e-3);
 }
 
+// Either coupling measures the blade and the tube with the same function: the rigid layer's probes are the state
+// probes at its blade pose plus the gums and the sight line. A blade on the oral axis inside the mouth is in it
+// (the axis is turned to point toward the glottis, whatever sign its fit has), and one in front of the lips is not.
+TEST(SceneInteraction, BothCouplingsMeasureTheStateProbesAlike) {
+  const airway::AirwayScene& scene = term_scene();
+  eti::sim::State state = eti::sim::initial_state(scene.model);
+  ei::SceneInteraction interaction(scene, state);
+  ei::Pose target = interaction.rigid_layer().kinematic_pose();
+  target.position += Eigen::Vector3d(0.0, 0.0, 0.002);
+  for (int i = 0; i < 5; ++i) interaction.update(state, target, 1.0 / 60.0);
+  const ei::ProbeFrame rigid = interaction.measure(state);
+  const ei::ProbeFrame direct = ei::measure_state_probes(scene, state, interaction.blade_pose_for_pbd());
+  EXPECT_EQ(rigid.blade_tip_position_m, direct.blade_tip_position_m);
+  EXPECT_EQ(rigid.insertion_depth_m, direct.insertion_depth_m);
+  EXPECT_EQ(rigid.blade_pitch_rad, direct.blade_pitch_rad);
+  EXPECT_EQ(rigid.blade_yaw_rad, direct.blade_yaw_rad);
+  EXPECT_EQ(rigid.glottic_opening_frac, direct.glottic_opening_frac);
+  EXPECT_EQ(rigid.ett_tip_position_m, direct.ett_tip_position_m);
+  EXPECT_EQ(rigid.ett_in_mouth, direct.ett_in_mouth);
+  EXPECT_TRUE(std::isnan(direct.sightline_hit_m.x()));
+  EXPECT_EQ(direct.gum_force_N, 0.0);
+
+  const airway::Landmarks landmarks = airway::current_landmarks(scene, state);
+  Eigen::Vector3d into = landmarks.oral_axis.direction.normalized();
+  if (into.dot(landmarks.glottis_center_m - landmarks.mouth_entry_m) < 0.0) into = -into;
+  const Eigen::Vector3d tip_offset = scene.laryngoscope->tip_m;
+  auto blade_with_tip_at = [&](const Eigen::Vector3d& tip) {
+    ei::Pose blade = ei::Pose::identity();
+    blade.position = tip - tip_offset;
+    return blade;
+  };
+  const ei::ProbeFrame inside =
+      ei::measure_state_probes(scene, state, blade_with_tip_at(landmarks.mouth_entry_m + 0.01 * into));
+  EXPECT_NEAR(inside.insertion_depth_m, 0.01, 1e-9);
+  EXPECT_EQ(inside.blade_in_mouth, 1);
+  const ei::ProbeFrame outside =
+      ei::measure_state_probes(scene, state, blade_with_tip_at(landmarks.mouth_entry_m - 0.01 * into));
+  EXPECT_EQ(outside.insertion_depth_m, 0.0);
+  EXPECT_EQ(outside.blade_in_mouth, 0);
+}
+
 // The skinned meshes' collision copies are refitted only when the tissue moved more than the tolerance since their
 // last refit (seed 5.5: the static mesh follows head, jaw or table moves), and a refit moves what the ray sees.
 TEST(SceneInteraction, SoftMeshesRefitOnlyWhenTheTissueMovedBeyondTheTolerance) {

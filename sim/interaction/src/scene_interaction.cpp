@@ -170,27 +170,14 @@ std::vector<std::string> SceneInteraction::label_names() {
   return names;
 }
 
-ProbeFrame SceneInteraction::measure(const eti::sim::State& state) {
+ProbeFrame measure_state_probes(const airway::AirwayScene& scene, const eti::sim::State& state, const Pose& blade) {
   ProbeFrame frame;
-  const airway::LaryngoscopeGeometry& scope = *scene_.laryngoscope;
-  const airway::Landmarks landmarks = airway::current_landmarks(scene_, state);
-  const Pose kinematic = layer_.kinematic_pose();
-  const Pose proxy = layer_.proxy_pose();
-  const Pose head = frame_pose(state, scene_, scene_.frames.head);
-  const Pose initial_head = scene_.frames.head >= 0
-                                ? scene_.model.initial_frame_poses[static_cast<std::size_t>(scene_.frames.head)]
-                                : Pose::identity();
+  const airway::LaryngoscopeGeometry& scope = *scene.laryngoscope;
+  const airway::Landmarks landmarks = airway::current_landmarks(scene, state);
+  const Pose head = frame_pose(state, scene, scene.frames.head);
 
-  // Gums: the kinematic blade's penetration where the proxy touches the upper-gum mesh.
-  const GumProbe gum = gum_probe(layer_.contacts(), mesh_of_part(airway::Part::upper_gums), kinematic, proxy,
-                                 scope.tip_m, settings_.gum);
-  frame.gum_penetration_m = gum.penetration_m;
-  frame.gum_force_N = gum.force_N;
-  extras_.gum_colour = gum.colour;
-
-  // The blade the user sees is where the PBD layer puts it: the proxy's last non-colliding pose.
-  const Pose blade = layer_.last_non_colliding_proxy_pose();
   frame.blade_tip_position_m = blade.apply(scope.tip_m);
+  // The oral axis's sign is a fit's: turned to point from the mouth toward the glottis.
   Eigen::Vector3d into_mouth = landmarks.oral_axis.direction.normalized();
   if (into_mouth.dot(landmarks.glottis_center_m - landmarks.mouth_entry_m) < 0.0) into_mouth = -into_mouth;
   frame.insertion_depth_m = insertion_depth_m(frame.blade_tip_position_m, landmarks.mouth_entry_m, into_mouth);
@@ -200,13 +187,10 @@ ProbeFrame SceneInteraction::measure(const eti::sim::State& state) {
   frame.blade_pitch_rad = angles.pitch_rad;
   frame.blade_roll_rad = angles.roll_rad;
 
-  // Sight line from the blade light, and the glottic opening it gives.
+  // Glottic opening seen from the blade light. Long axis: anterior commissure (top: seen last, when the view is
+  // complete) to the midpoint of the vocal processes (bottom: the posterior end, seen first); a vocal process fixes
+  // the plane.
   const Pose light = blade * scope.tip_camera;
-  const SightLine line = sight_line(layer_, light, settings_.sight_line_max_m);
-  frame.sightline_hit_m = line.point_m;
-  frame.sightline_label = line.hit ? line.label : -1;
-  // Long axis: anterior commissure (top: seen last, when the view is complete) to the midpoint of the vocal
-  // processes (bottom: the posterior end, seen first); a vocal process fixes the plane.
   GlottisPivots pivots;
   pivots.top_m = landmarks.glottis_points_m[0];
   pivots.side_m = landmarks.glottis_points_m[1];
@@ -214,22 +198,17 @@ ProbeFrame SceneInteraction::measure(const eti::sim::State& state) {
   frame.glottic_opening_frac =
       glottic_opening_fraction(pivots, light.position, light.rotate(Eigen::Vector3d::UnitX()).normalized());
 
-  if (scene_.shapes.blade_capsules.size() >= 3 && scene_.bodies.epiglottis.count > 0) {
-    const std::int32_t distal = scene_.shapes.blade_capsules[2];
+  if (scene.shapes.blade_capsules.size() >= 3 && scene.bodies.epiglottis.count > 0) {
+    const std::int32_t distal = scene.shapes.blade_capsules[2];
     frame.blade_on_epiglottis = shapes_touch_particles(state.contacts, std::span(&distal, 1),
-                                                       scene_.bodies.epiglottis.first, scene_.bodies.epiglottis.count)
+                                                       scene.bodies.epiglottis.first, scene.bodies.epiglottis.count)
                                     ? 1
                                     : 0;
   }
 
-  if (scene_.ett && scene_.bodies.ett.count > 0) {
-    const Eigen::Vector3d tip = airway::ett_tip(scene_, state);
+  if (scene.ett && scene.bodies.ett.count > 0) {
+    const Eigen::Vector3d tip = airway::ett_tip(scene, state);
     frame.ett_tip_position_m = tip;
-    if (have_previous_tip_ && state.time_s > previous_time_s_)
-      frame.ett_tip_velocity_m_per_s = (tip - previous_tip_m_) / (state.time_s - previous_time_s_);
-    have_previous_tip_ = true;
-    previous_tip_m_ = tip;
-    previous_time_s_ = state.time_s;
     const EttRegions regions{region_of(landmarks.airway_box), region_of(landmarks.esophagus_box)};
     const std::vector<Eigen::Vector3d> tip_point{tip};
     const std::vector<std::int32_t> tip_index{0};
@@ -238,12 +217,49 @@ ProbeFrame SceneInteraction::measure(const eti::sim::State& state) {
     frame.ett_in_esophagus = placement == EttPlacement::esophagus ? 1 : 0;
     frame.ett_in_mouth = insertion_depth_m(tip, landmarks.mouth_entry_m, into_mouth) > 0.0 ? 1 : 0;
   }
+  return frame;
+}
 
+ProbeFrame SceneInteraction::measure(const eti::sim::State& state) {
+  // The blade the user sees is where the PBD layer puts it: the proxy's last non-colliding pose.
+  const Pose blade = layer_.last_non_colliding_proxy_pose();
+  ProbeFrame frame = measure_state_probes(scene_, state, blade);
+  const airway::LaryngoscopeGeometry& scope = *scene_.laryngoscope;
+
+  // Gums: the kinematic blade's penetration where the proxy touches the upper-gum mesh.
+  const GumProbe gum = gum_probe(layer_.contacts(), mesh_of_part(airway::Part::upper_gums), layer_.kinematic_pose(),
+                                 layer_.proxy_pose(), scope.tip_m, settings_.gum);
+  frame.gum_penetration_m = gum.penetration_m;
+  frame.gum_force_N = gum.force_N;
+  extras_.gum_colour = gum.colour;
+
+  // Sight line from the blade light.
+  const SightLine line = sight_line(layer_, blade * scope.tip_camera, settings_.sight_line_max_m);
+  frame.sightline_hit_m = line.point_m;
+  frame.sightline_label = line.hit ? line.label : -1;
+
+  if (scene_.ett && scene_.bodies.ett.count > 0) {
+    const Eigen::Vector3d& tip = frame.ett_tip_position_m;
+    if (have_previous_tip_ && state.time_s > previous_time_s_)
+      frame.ett_tip_velocity_m_per_s = (tip - previous_tip_m_) / (state.time_s - previous_time_s_);
+    have_previous_tip_ = true;
+    previous_tip_m_ = tip;
+    previous_time_s_ = state.time_s;
+  }
+  measure_extras(state);
+  return frame;
+}
+
+void SceneInteraction::measure_extras(const eti::sim::State& state) {
+  const airway::Landmarks landmarks = airway::current_landmarks(scene_, state);
+  const Pose head = frame_pose(state, scene_, scene_.frames.head);
+  const Pose initial_head = scene_.frames.head >= 0
+                                ? scene_.model.initial_frame_poses[static_cast<std::size_t>(scene_.frames.head)]
+                                : Pose::identity();
   extras_.head_angle_rad = head_angle_rad(initial_head, head, Eigen::Vector3d::UnitY());
   extras_.oral_pharyngeal_angle_rad =
       axis_angle_rad(landmarks.oral_axis.direction, landmarks.pharyngeal_axis.direction);
   extras_.pharyngeal_laryngeal_angle_rad =
       axis_angle_rad(landmarks.pharyngeal_axis.direction, landmarks.laryngeal_axis.direction);
-  return frame;
 }
 }  // namespace eti::interaction

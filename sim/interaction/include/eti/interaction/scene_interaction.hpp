@@ -37,6 +37,11 @@ struct SceneInteractionSettings {
 
 Structure structure_of_part(eti::airway::Part part);
 
+/// The probes that follow from the PBD state and the pose of the blade the PBD step used, the same for either
+/// coupling: blade in mouth, insertion depth, blade angles and tip, glottic opening, epiglottis contact, ETT tip and
+/// placement. The rigid layer's probes (gums, sight line) and the tube's velocity are left at their defaults.
+ProbeFrame measure_state_probes(const eti::airway::AirwayScene& scene, const eti::sim::State& state, const Pose& blade);
+
 class SceneInteraction {
  public:
   /// Needs a scene with a laryngoscope; throws eti::Error otherwise. `state` places the meshes initially.
@@ -62,6 +67,7 @@ class SceneInteraction {
 
  private:
   void follow_meshes(const eti::sim::State& state);
+  void measure_extras(const eti::sim::State& state);
   /// Whether skinned mesh `id` may have a vertex more than the tolerance from its last refit: a bound from its
   /// clusters' motion since then (see SoftMeshClusters), so most frames skip skinning it.
   bool may_need_refit(std::size_t id, const std::vector<Pose>& clusters) const;
