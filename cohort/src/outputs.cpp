@@ -8,8 +8,8 @@
 #include <set>
 
 #include "eti/cohort/agreement.hpp"
+#include "eti/common/csv.hpp"
 #include "eti/common/error.hpp"
-#include "eti/scoring/csv.hpp"
 
 namespace eti::cohort {
 namespace {
@@ -46,12 +46,12 @@ void add_statistic(std::vector<AgreementRow>& out, std::string statistic, std::s
 std::map<std::string, std::map<std::string, int>> read_ratings(const std::vector<std::string>& files, int scale) {
   std::map<std::string, std::map<std::string, int>> ratings;
   for (const std::string& file : files) {
-    const scoring::CsvTable csv = scoring::read_appended_csv_file(file);
+    const eti::CsvTable csv = eti::read_appended_csv_file(file);
     const std::size_t rater_col = csv.column("rater_id"), trial_col = csv.column("trial_id"),
                       score_col = csv.column("score"), scale_col = csv.column("scale");
     for (std::size_t r = 0; r < csv.rows.size(); ++r) {
       const auto& row = csv.rows[r];
-      const std::size_t line = scoring::CsvTable::record_number(r);
+      const std::size_t line = eti::CsvTable::record_number(r);
       int score = 0, row_scale = 0;
       try {
         std::size_t used = 0;
@@ -247,9 +247,9 @@ std::string trainees_csv(const CohortAnalysis& analysis) {
     std::string costs;
     for (const auto& [term, logit] : t.top_costs)
       costs += fmt::format("{}{} (+{:.3g} logit)", costs.empty() ? "" : "; ", term, logit);
-    text += fmt::format("{},{},{},{},{},{},{},{},{}\n", scoring::csv_field(t.subject_id), t.trials, t.scored,
+    text += fmt::format("{},{},{},{},{},{},{},{},{}\n", eti::csv_field(t.subject_id), t.trials, t.scored,
                         number(t.success_rate), number(t.mean_score), number(t.first_score), number(t.last_score),
-                        number(t.score_slope_per_trial), scoring::csv_field(costs));
+                        number(t.score_slope_per_trial), eti::csv_field(costs));
   }
   return text;
 }
@@ -257,16 +257,16 @@ std::string trainees_csv(const CohortAnalysis& analysis) {
 std::string flags_csv(const CohortAnalysis& analysis) {
   std::string text = "trial_id,subject_id,flag,detail\n";
   for (const auto& f : analysis.flags)
-    text += fmt::format("{},{},{},{}\n", scoring::csv_field(f.trial_id), scoring::csv_field(f.subject_id), f.kind,
-                        scoring::csv_field(f.detail));
+    text += fmt::format("{},{},{},{}\n", eti::csv_field(f.trial_id), eti::csv_field(f.subject_id), f.kind,
+                        eti::csv_field(f.detail));
   return text;
 }
 
 std::string agreement_csv(const CohortAnalysis& analysis) {
   std::string text = "statistic,raters,items,value,note\n";
   for (const auto& a : analysis.agreement)
-    text += fmt::format("{},{},{},{},{}\n", a.statistic, scoring::csv_field(a.raters), a.items, number(a.value),
-                        scoring::csv_field(a.note));
+    text += fmt::format("{},{},{},{},{}\n", a.statistic, eti::csv_field(a.raters), a.items, number(a.value),
+                        eti::csv_field(a.note));
   return text;
 }
 }  // namespace eti::cohort
