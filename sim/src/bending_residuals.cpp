@@ -24,10 +24,10 @@ template <int N>
 }  // namespace
 
 void compute_bending_residuals(const Model& model, const std::vector<Eigen::Vector3d>& x, std::vector<double>& out,
-                               const Parallelism& threads) {
+                               const Parallelism& threads, BendingKernel bending_kernel) {
   const std::size_t count = model.bendings.size();
   out.resize(count);
-  const bool wide = bending_kernel() == BendingKernel::lanes4;
+  const bool wide = bending_kernel == BendingKernel::lanes4;
   const std::size_t groups = count / 4;
   parallel_for(static_cast<std::int64_t>(groups), threads, [&](std::int64_t g) {
     const std::size_t first = 4 * static_cast<std::size_t>(g);

@@ -4,7 +4,6 @@
 
 #include <algorithm>
 #include <array>
-#include <atomic>
 #include <cmath>
 #include <numbers>
 
@@ -67,9 +66,8 @@ inline void project_distance(const PackedDistance& d, double& lambda, Eigen::Vec
   if (d.w_b > 0.0) p[d.b] -= d.w_b * correction;
 }
 
-/// The dihedral angle's gradient (Bridson et al. 2003, as dihedral_with_gradient) as coefficients on the two
-/// unnormalised triangle normals: g1 = c1 n1, g2 = c2 n2 (|g1|^2 = c1^2 |n1|^2 without forming g1), g3 and g4 as
-/// combinations of n1 and n2.
+/// The dihedral angle's gradient (Bridson et al. 2003) as coefficients on the two unnormalised triangle normals:
+/// g1 = c1 n1, g2 = c2 n2 (|g1|^2 = c1^2 |n1|^2 without forming g1), g3 and g4 as combinations of n1 and n2.
 inline void project_bending(const PackedBending& bc, double& lambda, Eigen::Vector3d* p, double inverse_h2) {
   const Eigen::Vector3d& x1 = p[bc.i1];
   const Eigen::Vector3d& x2 = p[bc.i2];
@@ -157,11 +155,6 @@ BendingKernel widest_bending_kernel() {
   return __builtin_cpu_supports("avx2") ? BendingKernel::lanes4 : BendingKernel::lanes2;
 }
 
-std::atomic<BendingKernel>& chosen_bending_kernel() {
-  static std::atomic<BendingKernel> kernel{widest_bending_kernel()};
-  return kernel;
-}
-
 /// Distances then bendings of one range pair (a block, or the boundary).
 void run_rows(GaussSeidelPlan& plan, int range, Eigen::Vector3d* p, double inverse_h2, BendingKernel kernel) {
   const auto r = static_cast<std::size_t>(range);
@@ -174,6 +167,7 @@ void run_rows(GaussSeidelPlan& plan, int range, Eigen::Vector3d* p, double inver
     case BendingKernel::lanes4:
       run_bendings_avx2(plan, begin, end, p, inverse_h2);
       break;
+    case BendingKernel::widest:  // resolved before the step: never reaches here
     case BendingKernel::lanes2:
       run_bendings<BendingKernel::lanes2>(plan, begin, end, p, inverse_h2);
       break;
@@ -288,7 +282,7 @@ void project_gauss_seidel(SubstepContext& ctx) {
   GaussSeidelPlan& plan = ctx.ws.gauss_seidel;
   Eigen::Vector3d* p = ctx.ws.predicted.data();
   const double inverse_h2 = 1.0 / (ctx.h * ctx.h);
-  const BendingKernel kernel = chosen_bending_kernel().load(std::memory_order_relaxed);
+  const BendingKernel kernel = ctx.bending_kernel;
   const int blocks = plan.block_count;
   const auto rows = static_cast<std::int64_t>(plan.distances.size() + plan.bendings.size());
   // A row is a few dozen flops: the ETI scene's 1,200 tube and spring rows took 8 us serially per sweep and 21 us
@@ -307,12 +301,11 @@ void project_gauss_seidel(SubstepContext& ctx) {
   }
 }
 
-BendingKernel bending_kernel() { return chosen_bending_kernel().load(); }
-
-void set_bending_kernel(BendingKernel kernel) {
-  if (kernel == BendingKernel::lanes4 && widest_bending_kernel() != BendingKernel::lanes4)
+BendingKernel resolve_bending_kernel(BendingKernel requested) {
+  if (requested == BendingKernel::widest) return widest_bending_kernel();
+  if (requested == BendingKernel::lanes4 && widest_bending_kernel() != BendingKernel::lanes4)
     throw eti::Error("the 4-lane bending kernel needs a CPU with AVX2");
-  chosen_bending_kernel().store(kernel);
+  return requested;
 }
 
 void store_gauss_seidel_lambdas(SubstepContext& ctx) {

@@ -16,6 +16,7 @@ struct SubstepContext {
   Workspace& ws;
   double h;  // substep length (s)
   Parallelism threads;
+  BendingKernel bending_kernel;  // resolved: never widest
 };
 
 /// What a fluid row (a sweep over its 20-40 neighbours, or its search of 27 cells) costs in units of a cheap
@@ -28,37 +29,24 @@ struct PhaseFailure {
   std::string message;
 };
 
-// constraints.cpp: distance, particle attachment, bending and frame attachment projections (coloured Gauss-Seidel).
-void project_distances(SubstepContext& ctx);  // coloured (kept for reference; the solver uses the plan below)
-void project_bendings(SubstepContext& ctx);
 /// gauss_seidel.cpp: builds Workspace::gauss_seidel from the model; one iteration over distances, attachments and
 /// bendings; zeroing and storing their multipliers (State's lists) around a substep.
 void plan_gauss_seidel(const Model& model, Workspace& ws);
 void project_gauss_seidel(SubstepContext& ctx);
-/// How project_gauss_seidel runs bending rows: one by one, 2 side by side (SSE2), or 4 (AVX2; the default where
-/// the CPU has it, else 2). Every kernel gives the same bits (bending_lanes.hpp); the setter is for tests and
-/// benchmarks, and refuses the 4-lane kernel on a CPU without AVX2.
-enum class BendingKernel : std::uint8_t { scalar, lanes2, lanes4 };
-BendingKernel bending_kernel();
-void set_bending_kernel(BendingKernel kernel);
+/// The kernel a step runs its bending rows with: `requested`, or for widest the widest the CPU has (never widest).
+/// Every kernel gives the same bits (bending_lanes.hpp); throws eti::Error for lanes4 on a CPU without AVX2.
+BendingKernel resolve_bending_kernel(BendingKernel requested);
 void reset_gauss_seidel_lambdas(Workspace& ws);
 void store_gauss_seidel_lambdas(SubstepContext& ctx);
-/// Dihedral angle and its gradient (shared by the coloured and the planned solver).
-struct DihedralGradient {
-  double angle;
-  Eigen::Vector3d g_wing_a, g_wing_b, g_edge_a, g_edge_b;
-  bool valid;
-};
-DihedralGradient dihedral_with_gradient(const Eigen::Vector3d& x1, const Eigen::Vector3d& x2, const Eigen::Vector3d& x3,
-                                        const Eigen::Vector3d& x4);
 double wrap_angle(double angle);
 /// atan2 within 2 ulp of libm (0 for (0, 0)), the same bits on every machine.
 double fast_atan2(double y, double x);
 void project_frame_attachments(SubstepContext& ctx);
-void compute_constraint_residuals(const Model& model, State& state, const Parallelism& threads);
+void compute_constraint_residuals(const Model& model, State& state, const Parallelism& threads,
+                                  BendingKernel bending_kernel);
 /// bending_residuals.cpp: out[k] = bending k's angle from rest at positions x (rad, wrapped to (-pi, pi]).
 void compute_bending_residuals(const Model& model, const std::vector<Eigen::Vector3d>& x, std::vector<double>& out,
-                               const Parallelism& threads);
+                               const Parallelism& threads, BendingKernel bending_kernel);
 /// Signed dihedral angle of a bending constraint's four points (rad, in (-pi, pi]); exposed for tests.
 double dihedral_angle(const Eigen::Vector3d& wing_a, const Eigen::Vector3d& wing_b, const Eigen::Vector3d& edge_a,
                       const Eigen::Vector3d& edge_b);

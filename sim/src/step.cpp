@@ -163,7 +163,7 @@ SolverStatus step(const Model& model, State& state, const StepInputs& inputs, co
   auto& x = state.positions_m;
   auto& v = state.velocities_m_per_s;
   auto& p = ws.predicted;
-  detail::SubstepContext ctx{model, state, ws, h, threads};
+  detail::SubstepContext ctx{model, state, ws, h, threads, detail::resolve_bending_kernel(options.bending_kernel)};
 
   std::uint64_t capped_rows = 0;
   ws.frame_start = state.frame_poses;
@@ -279,7 +279,7 @@ SolverStatus step(const Model& model, State& state, const StepInputs& inputs, co
   state.time_s = static_cast<double>(state.frame) * settings.frame_dt_s;
   state.last_substep_dt_s = h;
   if (options.compute_residuals) {
-    detail::compute_constraint_residuals(model, state, threads);
+    detail::compute_constraint_residuals(model, state, threads, ctx.bending_kernel);
     if (!model.clusters.empty()) detail::compute_cluster_residuals(model, state, threads);
     if (model.fluid) detail::compute_fluid_residuals(model, state, ws, threads);
   }

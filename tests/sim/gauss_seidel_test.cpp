@@ -109,23 +109,23 @@ TEST(SimGaussSeidel, BendingKernelsGiveTheSameBits) {
   }
   EXPECT_GT(static_cast<double>(grouped), 0.95 * static_cast<double>(ws.gauss_seidel.bendings.size()));
 
-  const detail::BendingKernel widest = detail::bending_kernel();
-  std::vector<detail::BendingKernel> kernels{detail::BendingKernel::scalar, detail::BendingKernel::lanes2};
+  const BendingKernel widest = detail::resolve_bending_kernel(BendingKernel::widest);
+  std::vector<BendingKernel> kernels{BendingKernel::scalar, BendingKernel::lanes2};
   if (__builtin_cpu_supports("avx2")) {
-    kernels.push_back(detail::BendingKernel::lanes4);
-    EXPECT_EQ(widest, detail::BendingKernel::lanes4);
+    kernels.push_back(BendingKernel::lanes4);
+    EXPECT_EQ(widest, BendingKernel::lanes4);
   } else {
-    EXPECT_EQ(widest, detail::BendingKernel::lanes2);
-    EXPECT_THROW(detail::set_bending_kernel(detail::BendingKernel::lanes4), eti::Error);
+    EXPECT_EQ(widest, BendingKernel::lanes2);
+    EXPECT_THROW(detail::resolve_bending_kernel(BendingKernel::lanes4), eti::Error);
   }
   std::vector<State> finals;
-  for (const detail::BendingKernel kernel : kernels) {
-    detail::set_bending_kernel(kernel);
+  for (const BendingKernel kernel : kernels) {
     State state = initial_state(model);
-    ASSERT_EQ(testing::run(model, state, 60, ExecutionOptions{}), SolverStatus::ok) << state.failure;
+    ExecutionOptions options;
+    options.bending_kernel = kernel;
+    ASSERT_EQ(testing::run(model, state, 60, options), SolverStatus::ok) << state.failure;
     finals.push_back(std::move(state));
   }
-  detail::set_bending_kernel(widest);
   for (std::size_t k = 1; k < finals.size(); ++k) {
     EXPECT_EQ(std::memcmp(finals[0].positions_m.data(), finals[k].positions_m.data(),
                           finals[0].positions_m.size() * sizeof(Eigen::Vector3d)),
@@ -134,10 +134,9 @@ TEST(SimGaussSeidel, BendingKernelsGiveTheSameBits) {
     EXPECT_EQ(finals[0].bending_lambdas, finals[k].bending_lambdas) << "kernel " << k;
   }
   // The residuals (4 or 2 lanes) are dihedral_angle's, one by one, to the bit, with either kernel.
-  for (const detail::BendingKernel kernel : kernels) {
-    detail::set_bending_kernel(kernel);
+  for (const BendingKernel kernel : kernels) {
     std::vector<double> residuals;
-    detail::compute_bending_residuals(model, finals[0].positions_m, residuals, detail::Parallelism{});
+    detail::compute_bending_residuals(model, finals[0].positions_m, residuals, detail::Parallelism{}, kernel);
     ASSERT_EQ(residuals.size(), model.bendings.size());
     std::size_t differing = 0;
     for (std::size_t k = 0; k < residuals.size(); ++k) {
@@ -151,7 +150,6 @@ TEST(SimGaussSeidel, BendingKernelsGiveTheSameBits) {
     }
     EXPECT_EQ(differing, 0u);
   }
-  detail::set_bending_kernel(widest);
   // The cloth did bend: the rows were not all at rest.
   double largest_bend = 0.0;
   for (const double angle : finals[0].residuals.bending_rad) largest_bend = std::max(largest_bend, std::abs(angle));

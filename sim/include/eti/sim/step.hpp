@@ -31,10 +31,15 @@ struct StepInputs {
 };
 
 /// How to run (never what is computed: results are bit-identical for every thread count).
+/// How the bending rows run: the widest kernel the CPU has (4 rows side by side with AVX2, else 2), or a chosen one
+/// (tests and benchmarks). Every kernel gives the same bits; lanes4 on a CPU without AVX2 is an eti::Error.
+enum class BendingKernel : std::uint8_t { widest, scalar, lanes2, lanes4 };
+
 struct ExecutionOptions {
   int threads = 1;                         // 0: OpenMP's default (omp_get_max_threads)
   bool compute_residuals = true;           // fill State::residuals after the step
   std::int64_t min_parallel_items = 1024;  // shorter loops run on the calling thread
+  BendingKernel bending_kernel = BendingKernel::widest;
 };
 
 /// Advances `state` by one frame (settings.frame_dt_s, in settings.substeps substeps of settings.iterations
