@@ -7,6 +7,7 @@
 #include "eti/common/error.hpp"
 #include "eti/common/h5.hpp"
 #include "eti/recorder/logged_inputs.hpp"
+#include "eti/recorder/logged_snapshots.hpp"
 #include "eti/recorder/simulation_factory.hpp"
 #include "eti/schema/trial_log.hpp"
 
@@ -26,12 +27,9 @@ class ReplayedStates : public render::StateSource {
   const sim::State& state_at(std::size_t frame) override {
     if (frame >= frame_count_)
       throw Error(fmt::format("{}: frame {} is past the log's {} frames", log_.string(), frame, frame_count_));
-    if (next_frame_ > frame + 1) restart();  // seeking back: from the start (the rigid layer is not in snapshots)
+    start_from_nearest_snapshot(frame);
     while (next_frame_ <= frame) {
-      for (auto& [sensor, sample] : consumed_[next_frame_]) {
-        latest_values_[sensor] = sample;
-        latest_[sensor] = &*latest_values_[sensor];
-      }
+      feed_inputs_of(next_frame_);
       recorder::FrameRecord record = simulation_->advance(latest_, previous_ ? &*previous_ : nullptr, execution_);
       previous_ = std::move(record);
       ++next_frame_;
@@ -40,6 +38,34 @@ class ReplayedStates : public render::StateSource {
   }
 
  private:
+  // Seeking back, or forward past a snapshot: continue from the latest snapshot at or before `frame` (from the first
+  // frame when there is none).
+  void start_from_nearest_snapshot(std::size_t frame) {
+    const std::optional<std::size_t> s =
+        recorder::latest_snapshot_at_or_before(snapshots_, static_cast<std::int64_t>(frame));
+    const std::size_t resume = s ? static_cast<std::size_t>(snapshots_.ticks[*s]) + 1 : 0;
+    const bool going_back = next_frame_ > frame + 1;
+    if (!going_back && resume <= next_frame_) return;
+    if (!s) {
+      restart();
+      return;
+    }
+    // A restore replaces the whole trial state, so the simulation (its scene already built) is reused.
+    simulation_->restore(recorder::read_snapshot_bytes(file_.get(), snapshots_, *s));
+    latest_values_.assign(sensors_.size(), std::nullopt);
+    latest_.assign(sensors_.size(), nullptr);
+    for (std::size_t tick = 0; tick < resume; ++tick) feed_inputs_of(tick);
+    previous_.reset();
+    next_frame_ = resume;
+  }
+
+  void feed_inputs_of(std::size_t tick) {
+    for (auto& [sensor, sample] : consumed_[tick]) {
+      latest_values_[sensor] = sample;
+      latest_[sensor] = &*latest_values_[sensor];
+    }
+  }
+
   void restart() {
     try {
       simulation_ = recorder::make_simulation(scene_text_);
@@ -56,16 +82,19 @@ class ReplayedStates : public render::StateSource {
   // The logged samples, each to the frame that consumed it (the last per sensor and frame), as the verifier feeds
   // them.
   void read_inputs() {
-    h5::Handle file = schema::open_trial_log(log_);
-    const hid_t root = file.get();
+    file_ = schema::open_trial_log(log_);
+    const hid_t root = file_.get();
     scene_text_ = h5::read_string_dataset(root, "scene/text");
     frame_count_ = h5::read_dataset<std::int64_t>(root, "frames/tick").size();
     recorder::LoggedInputs inputs = recorder::read_logged_inputs(root, frame_count_);
     sensors_ = std::move(inputs.sensors);
     consumed_ = std::move(inputs.consumed);
+    snapshots_ = recorder::read_snapshot_index(root);
   }
 
   std::filesystem::path log_;
+  h5::Handle file_;  // kept open: snapshots are read when a seek needs them
+  recorder::LoggedSnapshots snapshots_;
   sim::ExecutionOptions execution_;
   std::string scene_text_;
   std::size_t frame_count_ = 0;

@@ -7,6 +7,7 @@
 #include <ctime>
 #include <optional>
 
+#include "byte_codec.hpp"
 #include "eti/airway/scene.hpp"
 #include "eti/common/error.hpp"
 #include "eti/interaction/controls.hpp"
@@ -14,6 +15,7 @@
 #include "eti/interaction/haptic_loop.hpp"
 #include "eti/interaction/probes.hpp"
 #include "eti/interaction/scene_interaction.hpp"
+#include "eti/recorder/state_serialization.hpp"
 #include "eti/schema/log_enums.hpp"
 #include "eti/schema/scene.hpp"
 
@@ -130,6 +132,131 @@ Pose pose_of(const SensorSample& s) {
   return pose;
 }
 
+// The airway scene's trial part of a snapshot (after the engine part; see airway_simulation.hpp for the layout).
+void write_controls(ByteWriter& w, const interaction::HandControlsState& c) {
+  w.put_doubles({c.controls.head_elevation_rad, c.controls.jaw_opening_rad, c.controls.table_angle_rad});
+  for (bool moving : c.moving) w.put<std::uint8_t>(moving);
+  w.put<std::uint8_t>(c.suction_on);
+}
+interaction::HandControlsState read_controls(ByteReader& r) {
+  interaction::HandControlsState c;
+  c.controls.head_elevation_rad = r.get<double>();
+  c.controls.jaw_opening_rad = r.get<double>();
+  c.controls.table_angle_rad = r.get<double>();
+  for (bool& moving : c.moving) moving = r.get_flag();
+  c.suction_on = r.get_flag();
+  return c;
+}
+
+void write_rigid_layer(ByteWriter& w, const interaction::RigidLayerState& s) {
+  for (float v : s.proxy_transform) w.put(v);
+  for (float v : s.proxy_linear_velocity_m_per_s) w.put(v);
+  for (float v : s.proxy_angular_velocity_rad_per_s) w.put(v);
+  const interaction::RigidLayerTrack& t = s.track;
+  for (const Pose* pose : {&t.kinematic_previous, &t.kinematic_current, &t.kinematic_target, &t.last_non_colliding})
+    w.put_pose(*pose);
+  w.put_vector(t.kinematic_velocity_m_per_s);
+  w.put<std::uint64_t>(t.step_count);
+}
+interaction::RigidLayerState read_rigid_layer(ByteReader& r) {
+  interaction::RigidLayerState s;
+  for (float& v : s.proxy_transform) v = r.get<float>();
+  for (float& v : s.proxy_linear_velocity_m_per_s) v = r.get<float>();
+  for (float& v : s.proxy_angular_velocity_rad_per_s) v = r.get<float>();
+  interaction::RigidLayerTrack& t = s.track;
+  for (Pose* pose : {&t.kinematic_previous, &t.kinematic_current, &t.kinematic_target, &t.last_non_colliding})
+    *pose = r.pose();
+  t.kinematic_velocity_m_per_s = r.vector();
+  t.step_count = r.get<std::uint64_t>();
+  return s;
+}
+
+void write_interaction(ByteWriter& w, const interaction::SceneInteractionState& s) {
+  write_rigid_layer(w, s.rigid);
+  w.put<std::uint64_t>(s.soft_mesh_frames_at_refit.size());
+  for (const std::vector<Pose>& frames : s.soft_mesh_frames_at_refit) {
+    w.put<std::uint64_t>(frames.size());
+    for (const Pose& frame : frames) w.put_pose(frame);
+  }
+  w.put<std::uint8_t>(s.have_previous_tip);
+  w.put_vector(s.previous_tip_m);
+  w.put(s.previous_time_s);
+}
+interaction::SceneInteractionState read_interaction(ByteReader& r) {
+  constexpr std::size_t pose_bytes = 7 * sizeof(double);
+  interaction::SceneInteractionState s;
+  s.rigid = read_rigid_layer(r);
+  s.soft_mesh_frames_at_refit.resize(r.bounded_count(sizeof(std::uint64_t), "collision meshes"));
+  for (std::vector<Pose>& frames : s.soft_mesh_frames_at_refit) {
+    frames.resize(r.bounded_count(pose_bytes, "cluster frames"));
+    for (Pose& frame : frames) frame = r.pose();
+  }
+  s.have_previous_tip = r.get_flag();
+  s.previous_tip_m = r.vector();
+  s.previous_time_s = r.get<double>();
+  return s;
+}
+
+void write_physics_snapshot(ByteWriter& w, const interaction::PhysicsSnapshot& s) {
+  w.put<std::uint64_t>(s.frame);
+  w.put(s.time_s);
+  w.put_vector(s.proxy_position_m);
+  w.put_vector(s.proxy_velocity_m_per_s);
+  w.put_vector(s.soft_force_N);
+  w.put<std::uint8_t>(s.valid);
+}
+interaction::PhysicsSnapshot read_physics_snapshot(ByteReader& r) {
+  interaction::PhysicsSnapshot s;
+  s.frame = r.get<std::uint64_t>();
+  s.time_s = r.get<double>();
+  s.proxy_position_m = r.vector();
+  s.proxy_velocity_m_per_s = r.vector();
+  s.soft_force_N = r.vector();
+  s.valid = r.get_flag();
+  return s;
+}
+
+// A RigidPath's changing part, read whole before any of it is applied.
+struct RigidPathState {
+  bool proxy_placed = false;
+  Eigen::Vector3d previous_hip_m = Eigen::Vector3d::Zero();
+  std::uint64_t next_haptic_tick = 1;
+  interaction::PhysicsSnapshot snapshot;
+  std::vector<Eigen::Vector3d> soft_rest_positions_m;
+  interaction::SceneInteractionState interaction;
+};
+
+void write_rigid_path(ByteWriter& w, const RigidPath& path) {
+  w.put<std::uint8_t>(path.proxy_placed);
+  w.put_vector(path.previous_hip_m);
+  w.put<std::uint64_t>(path.haptics.ticks());
+  write_physics_snapshot(w, path.snapshot);
+  w.put_vectors(path.soft.rest_positions());
+  write_interaction(w, path.interaction.state());
+}
+RigidPathState read_rigid_path(ByteReader& r) {
+  RigidPathState s;
+  s.proxy_placed = r.get_flag();
+  s.previous_hip_m = r.vector();
+  s.next_haptic_tick = r.get<std::uint64_t>();
+  s.snapshot = read_physics_snapshot(r);
+  s.soft_rest_positions_m.resize(r.bounded_count(3 * sizeof(double), "rest positions"));
+  for (Eigen::Vector3d& p : s.soft_rest_positions_m) p = r.vector();
+  s.interaction = read_interaction(r);
+  return s;
+}
+// Restores in place: the Bullet world and the meshes' BVHs are caches that follow from the state (rigid_layer.hpp),
+// so the path continues as a new one would, without rebuilding its meshes.
+void apply_rigid_path(const RigidPathState& s, RigidPath& path) {
+  path.soft.reset_rest_positions(s.soft_rest_positions_m);
+  path.interaction.restore(s.interaction);
+  path.proxy_placed = s.proxy_placed;
+  path.previous_hip_m = s.previous_hip_m;
+  path.haptics.restore_next_tick(s.next_haptic_tick);
+  path.snapshot = s.snapshot;
+  path.device.rows.clear();
+}
+
 class AirwaySimulation final : public Simulation {
  public:
   explicit AirwaySimulation(std::string_view scene_text)
@@ -146,16 +273,33 @@ class AirwaySimulation final : public Simulation {
   std::uint64_t model_fingerprint() const override { return fingerprint_; }
   const sim::Model& model() const override { return scene_.model; }
   const sim::State& state() const override { return state_; }
-  void set_state(sim::State state) override {
-    state_ = std::move(state);
-    controls_.reset();               // rebuilt from the previous frame's controls at the next advance
-    ett_placed_ = state_.frame > 0;  // a snapshot of a trial under way holds the tube where the hand put it
+  std::vector<std::uint8_t> snapshot() const override {
+    ByteWriter w;
+    write_controls(w, controls_->state());
+    w.put<std::uint8_t>(ett_placed_);
+    w.put<std::uint8_t>(rigid_ != nullptr);
+    if (rigid_) write_rigid_path(w, *rigid_);
+    return pack_trial_state(state_, w.out);
+  }
+  void restore(std::span<const std::uint8_t> bytes) override {
+    TrialStateParts parts = unpack_trial_state(scene_.model, bytes);
+    ByteReader r(parts.trial_part, kTrialStateFormat);
+    const interaction::HandControlsState controls = read_controls(r);
+    const bool ett_placed = r.get_flag();
+    if (r.get_flag() != (rigid_ != nullptr))
+      throw Error(fmt::format("{} snapshot: its laryngoscope coupling is not this scene's", kTrialStateFormat));
+    std::optional<RigidPathState> rigid;
+    if (rigid_) rigid = read_rigid_path(r);
+    if (!r.at_end()) throw Error(fmt::format("{} snapshot has trailing bytes", kTrialStateFormat));
+    if (rigid) apply_rigid_path(*rigid, *rigid_);
+    state_ = std::move(parts.engine);
+    controls_->restore(controls);
+    ett_placed_ = ett_placed;
   }
   std::vector<InstrumentSpec> instruments() const override {
     return {{"laryngoscope", rigid_ != nullptr}, {"ett", false}};
   }
   bool has_haptics() const override { return rigid_ != nullptr && scene_.description.haptics.has_value(); }
-  bool snapshots_restore_everything() const override { return rigid_ == nullptr; }
   std::vector<std::string> probe_labels() const override {
     return rigid_ ? interaction::SceneInteraction::label_names() : std::vector<std::string>{};
   }
@@ -196,12 +340,6 @@ class AirwaySimulation final : public Simulation {
     const double dt = scene_.model.settings.frame_dt_s;
     FrameRecord record;
     record.tick = static_cast<std::int64_t>(state_.frame);
-    if (!controls_) {
-      airway::Controls initial = scene_.initial_controls;
-      if (previous != nullptr && previous->controls_rad)
-        initial = {(*previous->controls_rad)[0], (*previous->controls_rad)[1], (*previous->controls_rad)[2]};
-      controls_.emplace(scene_.limits, initial);
-    }
     std::vector<interaction::ControlEvent> control_events;
     if (hand_ >= 0 && latest[hand_] != nullptr) control_events = controls_->update(latest[hand_]->activation, dt);
     airway::InstrumentPoses tools;
@@ -372,7 +510,7 @@ class AirwaySimulation final : public Simulation {
   airway::AirwayScene scene_;
   sim::State state_;
   std::uint64_t fingerprint_ = 0;
-  std::optional<interaction::HandControls> controls_;
+  std::optional<interaction::HandControls> controls_;  // always set (optional: constructed in the body)
   bool ett_placed_ = false;
   std::unique_ptr<RigidPath> rigid_;  // scenes with a virtual-coupling laryngoscope
   int scope_ = -1, ett_ = -1, hand_ = -1;

@@ -7,6 +7,7 @@
 
 #include "eti/common/error.hpp"
 #include "eti/recorder/device_stream_csv.hpp"
+#include "eti/recorder/state_serialization.hpp"
 #include "eti/sim/builder.hpp"
 
 namespace eti::recorder {
@@ -57,7 +58,14 @@ class CapsulePusher final : public Simulation {
   std::uint64_t model_fingerprint() const override { return fingerprint_; }
   const sim::Model& model() const override { return model_; }
   const sim::State& state() const override { return state_; }
-  void set_state(sim::State state) override { state_ = std::move(state); }
+  // The engine's State is the whole trial: the trial part is empty.
+  std::vector<std::uint8_t> snapshot() const override { return pack_trial_state(state_, {}); }
+  void restore(std::span<const std::uint8_t> bytes) override {
+    TrialStateParts parts = unpack_trial_state(model_, bytes);
+    if (!parts.trial_part.empty())
+      throw Error(fmt::format("{} snapshot: the capsule-pusher scene has no trial part", kTrialStateFormat));
+    state_ = std::move(parts.engine);
+  }
   std::vector<InstrumentSpec> instruments() const override { return {{"laryngoscope", false}}; }
   bool has_controls() const override { return false; }
   std::vector<ProbeSpec> probe_specs() const override {

@@ -86,7 +86,7 @@ class LogLayout {
     event_tick_ = writer.declare("events/tick");
     event_kind_ = writer.declare("events/kind");
     event_value_ = writer.declare("events/value");
-    writer.add_group("snapshots", {{"format", std::string(kStateFormat)}});
+    writer.add_group("snapshots", {{"format", std::string(kTrialStateFormat)}});
     snapshot_tick_ = writer.declare("snapshots/tick");
     snapshot_offset_ = writer.declare("snapshots/offset_bytes");
     snapshot_size_ = writer.declare("snapshots/size_bytes");
@@ -249,7 +249,7 @@ RecordResult record_frames(TrialLogWriter& writer, Simulation& simulation, Input
     ++result.frames;
     if (options.on_frame) options.on_frame(record, simulation);
     if ((tick + 1) % options.snapshot_every_frames == 0) {
-      layout.snapshot(tick, record.state_hash, serialize_state(simulation.state()));
+      layout.snapshot(tick, record.state_hash, simulation.snapshot());
       ++result.snapshots;
     }
     if ((tick + 1) % options.flush_every_frames == 0) {

@@ -2,78 +2,19 @@
 
 #include <fmt/format.h>
 
-#include <bit>
 #include <cstring>
 
+#include "byte_codec.hpp"
 #include "eti/common/error.hpp"
 
 namespace eti::recorder {
 namespace {
-static_assert(std::endian::native == std::endian::little, "eti-state-1 is little-endian; add byte swapping");
 constexpr char kMagic[12] = "eti-state-1";
-
-class Writer {
- public:
-  template <class T>
-  void put(T value) {
-    const auto* bytes = reinterpret_cast<const std::uint8_t*>(&value);
-    out.insert(out.end(), bytes, bytes + sizeof(T));
-  }
-  void put_vectors(const std::vector<Eigen::Vector3d>& values) {
-    put<std::uint64_t>(values.size());
-    for (const auto& v : values) put_doubles({v.x(), v.y(), v.z()});
-  }
-  void put_quaternion(const Eigen::Quaterniond& q) { put_doubles({q.w(), q.x(), q.y(), q.z()}); }
-  void put_doubles(std::initializer_list<double> values) {
-    for (double v : values) put(v);
-  }
-  void put_list(const std::vector<double>& values) {
-    put<std::uint64_t>(values.size());
-    for (double v : values) put(v);
-  }
-  std::vector<std::uint8_t> out;
-};
-
-class Reader {
- public:
-  explicit Reader(std::span<const std::uint8_t> bytes) : bytes_(bytes) {}
-  template <class T>
-  T get() {
-    if (bytes_.size() - offset_ < sizeof(T))
-      throw Error(fmt::format("eti-state-1 snapshot is truncated at byte {} of {}", offset_, bytes_.size()));
-    T value;
-    std::memcpy(&value, bytes_.data() + offset_, sizeof(T));
-    offset_ += sizeof(T);
-    return value;
-  }
-  std::uint64_t count(std::uint64_t expected, const char* what) {
-    const auto n = get<std::uint64_t>();
-    if (n != expected) throw Error(fmt::format("eti-state-1 snapshot has {} {}, the model {}", n, what, expected));
-    return n;
-  }
-  Eigen::Vector3d vector() {
-    const double x = get<double>(), y = get<double>(), z = get<double>();
-    return {x, y, z};
-  }
-  Eigen::Quaterniond quaternion() {
-    const double w = get<double>(), x = get<double>(), y = get<double>(), z = get<double>();
-    return Eigen::Quaterniond(w, x, y, z);
-  }
-  void list(std::vector<double>& values, std::uint64_t expected, const char* what) {
-    values.resize(count(expected, what));
-    for (double& v : values) v = get<double>();
-  }
-  bool at_end() const { return offset_ == bytes_.size(); }
-  size_t offset() const { return offset_; }
-
- private:
-  std::span<const std::uint8_t> bytes_;
-  size_t offset_ = 0;
-};
+constexpr char kTrialMagic[18] = "eti-trial-state-1";
 }  // namespace
 
 std::vector<std::uint8_t> serialize_state(const sim::State& state) {
-  Writer w;
+  ByteWriter w;
   w.out.insert(w.out.end(), kMagic, kMagic + sizeof kMagic);
   w.put(state.time_s);
   w.put<std::uint64_t>(state.frame);
@@ -82,10 +23,7 @@ std::vector<std::uint8_t> serialize_state(const sim::State& state) {
   w.put_vectors(state.positions_m);
   w.put_vectors(state.velocities_m_per_s);
   w.put<std::uint64_t>(state.frame_poses.size());
-  for (const auto& pose : state.frame_poses) {
-    w.put_doubles({pose.position.x(), pose.position.y(), pose.position.z()});
-    w.put_quaternion(pose.orientation);
-  }
+  for (const auto& pose : state.frame_poses) w.put_pose(pose);
   w.put<std::uint64_t>(state.cluster_rotations.size());
   for (const auto& q : state.cluster_rotations) w.put_quaternion(q);
   w.put_list(state.distance_lambdas);
@@ -111,7 +49,7 @@ std::vector<std::uint8_t> serialize_state(const sim::State& state) {
 sim::State deserialize_state(const sim::Model& model, std::span<const std::uint8_t> bytes) {
   if (bytes.size() < sizeof kMagic || std::memcmp(bytes.data(), kMagic, sizeof kMagic) != 0)
     throw Error("snapshot is not in the eti-state-1 format");
-  Reader r(bytes.subspan(sizeof kMagic));
+  ByteReader r(bytes.subspan(sizeof kMagic), kStateFormat);
   sim::State state = sim::initial_state(model);
   state.time_s = r.get<double>();
   state.frame = r.get<std::uint64_t>();
@@ -126,10 +64,7 @@ sim::State deserialize_state(const sim::Model& model, std::span<const std::uint8
   state.velocities_m_per_s.resize(r.count(particles, "velocities"));
   for (auto& v : state.velocities_m_per_s) v = r.vector();
   state.frame_poses.resize(r.count(model.initial_frame_poses.size(), "frame poses"));
-  for (auto& pose : state.frame_poses) {
-    pose.position = r.vector();
-    pose.orientation = r.quaternion();
-  }
+  for (auto& pose : state.frame_poses) pose = r.pose();
   state.cluster_rotations.resize(r.count(model.clusters.size(), "cluster rotations"));
   for (auto& q : state.cluster_rotations) q = r.quaternion();
   r.list(state.distance_lambdas, model.distances.size(), "distance multipliers");
@@ -153,5 +88,24 @@ sim::State deserialize_state(const sim::Model& model, std::span<const std::uint8
   for (char& c : state.failure) c = static_cast<char>(r.get<std::uint8_t>());
   if (!r.at_end()) throw Error("eti-state-1 snapshot has trailing bytes");
   return state;
+}
+
+std::vector<std::uint8_t> pack_trial_state(const sim::State& engine, std::span<const std::uint8_t> trial_part) {
+  ByteWriter w;
+  w.out.insert(w.out.end(), kTrialMagic, kTrialMagic + sizeof kTrialMagic);
+  const std::vector<std::uint8_t> engine_bytes = serialize_state(engine);
+  w.put<std::uint64_t>(engine_bytes.size());
+  w.put_bytes(engine_bytes);
+  w.put_bytes(trial_part);
+  return std::move(w.out);
+}
+
+TrialStateParts unpack_trial_state(const sim::Model& model, std::span<const std::uint8_t> bytes) {
+  if (bytes.size() < sizeof kTrialMagic || std::memcmp(bytes.data(), kTrialMagic, sizeof kTrialMagic) != 0)
+    throw Error(fmt::format("snapshot is not in the {} format", kTrialStateFormat));
+  ByteReader r(bytes.subspan(sizeof kTrialMagic), kTrialStateFormat);
+  const auto engine_size = r.get<std::uint64_t>();
+  const std::span<const std::uint8_t> engine = r.get_bytes(engine_size);
+  return {deserialize_state(model, engine), r.rest()};
 }
 }  // namespace eti::recorder

@@ -73,7 +73,7 @@ std::optional<std::string> snapshot_difference(const LoggedTrial& log, size_t& c
     return fmt::format("snapshot row {} says {:016x}, replayed {:016x}", s, log.snapshot_hashes[s], replayed_hash);
   const auto bytes = snapshot_bytes(log, s);
   if (!bytes) return std::nullopt;  // after the last flush of an incomplete log
-  const std::vector<std::uint8_t> replayed = serialize_state(simulation.state());
+  const std::vector<std::uint8_t> replayed = simulation.snapshot();
   if (!std::equal(bytes->begin(), bytes->end(), replayed.begin(), replayed.end()))
     return fmt::format("snapshot row {} ({} bytes) is not the replayed state ({} bytes)", s, bytes->size(),
                        replayed.size());
@@ -313,8 +313,7 @@ VerifyResult verify_log(const std::filesystem::path& path, const SimulationFacto
   };
 
   std::int64_t start = 0;
-  // A simulation whose state is not all in sim::State (the rigid layer) replays from the first frame.
-  const bool from_snapshot = options.from_s.has_value() && simulation->snapshots_restore_everything();
+  const bool from_snapshot = options.from_s.has_value();
   if (from_snapshot) {
     const auto target = std::lower_bound(log.frames.begin(), log.frames.end(), *options.from_s,
                                          [](const FrameRecord& f, double t) { return f.time_s < t; });
@@ -330,12 +329,12 @@ VerifyResult verify_log(const std::filesystem::path& path, const SimulationFacto
       const size_t s =
           static_cast<size_t>(std::find(log.snapshot_ticks.begin(), log.snapshot_ticks.end(), result.snapshot_tick) -
                               log.snapshot_ticks.begin());
-      sim::State state = deserialize_state(simulation->model(), *snapshot_bytes(log, s));
-      const std::uint64_t hash = sim::state_hash(state);
+      const std::span<const std::uint8_t> bytes = *snapshot_bytes(log, s);
+      const std::uint64_t hash = sim::state_hash(unpack_trial_state(simulation->model(), bytes).engine);
       if (hash != log.snapshot_hashes[s] || hash != log.frames[result.snapshot_tick].state_hash)
         throw Error(fmt::format("{}: snapshot at frame {} hashes to {:016x}, the log says {:016x}", path.string(),
                                 result.snapshot_tick, hash, log.frames[result.snapshot_tick].state_hash));
-      simulation->set_state(std::move(state));
+      simulation->restore(bytes);
       for (std::int64_t tick = 0; tick <= result.snapshot_tick; ++tick) consume(tick);
     }
   }
@@ -396,9 +395,8 @@ VerifyResult verify_log(const std::filesystem::path& path, const SimulationFacto
   } else {
     result.identical = true;
     result.message = fmt::format(
-        "{} frames identical (frames {}..{}{}{}, {} threads)", result.frames_checked, start, result.frame_count - 1,
+        "{} frames identical (frames {}..{}{}, {} threads)", result.frames_checked, start, result.frame_count - 1,
         result.snapshot_tick >= 0 ? fmt::format(", from the snapshot at frame {}", result.snapshot_tick) : "",
-        options.from_s && !from_snapshot ? ", from the start: the rigid layer is not in the snapshots" : "",
         options.threads);
     if (simulation->has_haptics()) result.message += fmt::format(", {} haptic ticks", haptic_cursor);
   }

@@ -1,5 +1,6 @@
 // `eti render` re-simulates a recorded trial to draw its state (cli/replay_states.cpp): the same log and options
 // give byte-identical frames, and they differ from the log-only drawing (`--from-log`: rest tissue, straight tube).
+#include <fmt/format.h>
 #include <gtest/gtest.h>
 
 #include <filesystem>
@@ -54,6 +55,27 @@ TEST(RenderReplayed, SameLogSameFramesAndTheStateIsDrawn) {
   EXPECT_EQ(frames, 5);  // 0.5 s at 10 fps
   // Every frame draws the re-simulated tube and tissue, not the log-only rest anatomy.
   EXPECT_EQ(differ_from_log, frames);
+}
+// A render that starts late begins at the nearest snapshot (frame 119 here) and draws what a render that stepped
+// there from the start draws, byte for byte.
+TEST(RenderReplayed, ALateStartFromASnapshotDrawsTheSameFrames) {
+  test::TempDir dir;
+  const std::filesystem::path log = dir.path() / "trial.h5";
+  const auto recorded = run_command(eti_command(
+      "record --scene term-coarse --input synthetic:expert --seed 3 --duration 2.5 -o " + shell_quote(log.string())));
+  ASSERT_EQ(recorded.exit_status, 0) << recorded.stderr_text;
+  const std::string options = " --view xsec --fps 10 --size 160x120 --overlays none -o ";
+  const auto early = run_command(render_command(shell_quote(log.string()) + " --from 0.45 --to 2.25" + options +
+                                                shell_quote((dir.path() / "early/").string())));
+  ASSERT_EQ(early.exit_status, 0) << early.stderr_text;
+  const auto late = run_command(render_command(shell_quote(log.string()) + " --from 2.05 --to 2.25" + options +
+                                               shell_quote((dir.path() / "late/").string())));
+  ASSERT_EQ(late.exit_status, 0) << late.stderr_text;
+  for (int k = 0; k < 3; ++k) {
+    const std::string late_frame = file_bytes(dir.path() / "late" / fmt::format("frame_{:06d}.png", k));
+    ASSERT_FALSE(late_frame.empty()) << k;
+    EXPECT_EQ(late_frame, file_bytes(dir.path() / "early" / fmt::format("frame_{:06d}.png", k + 16))) << k;
+  }
 }
 }  // namespace
 }  // namespace eti

@@ -1,7 +1,7 @@
 // The ETI scene recorded with the synthetic operator on the coarse term airway (scenes/term-coarse.json): short
 // trials replay bit for bit. With the virtual-coupling laryngoscope (the shipped scenes) the log carries the proxy
-// pose, the rigid layer's probes and the 1 kHz lock-step haptic stream, and a replay runs from the first frame; with
-// a direct-coupling blade a replay can start from a snapshot.
+// pose, the rigid layer's probes and the 1 kHz lock-step haptic stream; with either coupling a replay can start from
+// any snapshot, which holds the whole trial state.
 #include <gtest/gtest.h>
 
 #include <cmath>
@@ -25,7 +25,8 @@ std::string coarse_scene_text() {
   return schema::load_scene_text(std::string(ETI_SOURCE_DIR) + "/scenes/term-coarse.json");
 }
 
-recorder::RecordResult record_expert(const std::filesystem::path& path, const std::string& scene_text, int frames) {
+recorder::RecordResult record_expert(const std::filesystem::path& path, const std::string& scene_text, int frames,
+                                     int snapshot_every_frames = 8) {
   auto simulation = recorder::make_simulation(scene_text);
   const auto skill = recorder::operator_preset("expert");
   const airway::AirwayScene scene = airway::build_airway_scene(schema::parse_scene(scene_text, "scene"));
@@ -33,7 +34,7 @@ recorder::RecordResult record_expert(const std::filesystem::path& path, const st
   recorder::RecordOptions options;
   options.scene_text = scene_text;
   options.max_duration_s = frames / 60.0;
-  options.snapshot_every_frames = 8;
+  options.snapshot_every_frames = snapshot_every_frames;
   return recorder::record_trial(path, *simulation, source, options);
 }
 
@@ -73,11 +74,44 @@ TEST(AirwayRecord, VirtualCouplingTrialLogsEveryProbeAndReplaysBitForBit) {
   EXPECT_TRUE(from_start.identical) << from_start.message;
   EXPECT_EQ(from_start.frames_checked, 24);
   EXPECT_NE(from_start.message.find("400 haptic ticks"), std::string::npos) << from_start.message;
-  // The Bullet state is not in the snapshots: --from replays from the first frame, at 2 threads here.
+  // The snapshots hold the whole trial (proxy, haptics, controls): --from starts at the nearest, at 2 threads here.
   const auto from_time = recorder::verify_log(result.path, recorder::make_simulation, {2, 20.0 / 60.0});
   EXPECT_TRUE(from_time.identical) << from_time.message;
-  EXPECT_EQ(from_time.snapshot_tick, -1);
-  EXPECT_EQ(from_time.frames_checked, 24);
+  EXPECT_EQ(from_time.snapshot_tick, 15);
+  EXPECT_EQ(from_time.frames_checked, 8);
+}
+
+// With the blade in the mouth (proxy, contacts, soft force and haptics all under way), a restore of a snapshot gives
+// back the same bytes and a replay from it is the recording's, haptic ticks included.
+TEST(AirwayRecord, AVirtualCouplingTrialContinuesFromASnapshotWithTheBladeInTheMouth) {
+  test::TempDir dir;
+  const std::string scene_text = coarse_scene_text();
+  const auto result = record_expert(dir / "expert.h5", scene_text, 420, 60);
+  ASSERT_EQ(result.frames, 420);
+  h5::Handle file = schema::open_trial_log(result.path);
+  const auto in_mouth = h5::read_dataset<double>(file.get(), "probes/blade_in_mouth");
+  const auto proxy = h5::read_dataset<double>(file.get(), "frames/instruments/laryngoscope/proxy_position_m");
+  const auto kinematic = h5::read_dataset<double>(file.get(), "frames/instruments/laryngoscope/kinematic_position_m");
+  ASSERT_EQ(in_mouth.at(359), 1.0) << "the expert's blade is in the mouth at the snapshot";
+  const std::size_t at = 3 * 359;
+  EXPECT_GT(std::hypot(proxy[at] - kinematic[at], proxy[at + 1] - kinematic[at + 1], proxy[at + 2] - kinematic[at + 2]),
+            0.0)
+      << "the proxy is not a copy of the sensor there";
+
+  const auto blob = h5::read_dataset<std::uint8_t>(file.get(), "snapshots/blob");
+  const auto offsets = h5::read_dataset<std::uint64_t>(file.get(), "snapshots/offset_bytes");
+  const auto sizes = h5::read_dataset<std::uint64_t>(file.get(), "snapshots/size_bytes");
+  ASSERT_EQ(offsets.size(), 7u);
+  const std::span<const std::uint8_t> bytes(blob.data() + offsets[5], sizes[5]);
+  auto restored = recorder::make_simulation(scene_text);
+  restored->restore(bytes);
+  const std::vector<std::uint8_t> again = restored->snapshot();
+  EXPECT_TRUE(std::equal(bytes.begin(), bytes.end(), again.begin(), again.end())) << "restore, then snapshot";
+
+  const auto from_snapshot = recorder::verify_log(result.path, recorder::make_simulation, {1, 6.05});
+  EXPECT_TRUE(from_snapshot.identical) << from_snapshot.message;
+  EXPECT_EQ(from_snapshot.snapshot_tick, 359);
+  EXPECT_EQ(from_snapshot.frames_checked, 60);
 }
 
 // Patient meshes are part of the log: recorded from a scene file naming mesh files (a mandible and the airway lumen the

@@ -22,9 +22,10 @@ TEST(StateSerialization, RoundTripKeepsTheHashAndTheFuture) {
   const std::vector<std::uint8_t> bytes = serialize_state(original->state());
   auto restored = recorder::make_capsule_pusher(recorder::capsule_pusher_scene_text(6, 4, 3));
   restored->bind_sensors({{"pusher", "em_tracker", 120.0, {}}});
-  restored->set_state(deserialize_state(restored->model(), bytes));
+  restored->restore(original->snapshot());
   EXPECT_EQ(sim::state_hash(restored->state()), sim::state_hash(original->state()));
   EXPECT_EQ(serialize_state(restored->state()), bytes);
+  EXPECT_EQ(restored->snapshot(), original->snapshot());
 
   recorder::FrameRecord previous_restored = previous;
   for (int frame = 0; frame < 60; ++frame) {

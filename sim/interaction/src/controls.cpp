@@ -22,6 +22,15 @@ HandControls::HandControls(const eti::airway::ControlLimits& limits, const eti::
   controls_.table_angle_rad = limits.table_angle.clamp(initial.table_angle_rad);
 }
 
+void HandControls::restore(const HandControlsState& state) {
+  controls_.head_elevation_rad = limits_.head_elevation.clamp(state.controls.head_elevation_rad);
+  controls_.jaw_opening_rad = limits_.jaw_opening.clamp(state.controls.jaw_opening_rad);
+  controls_.table_angle_rad = limits_.table_angle.clamp(state.controls.table_angle_rad);
+  for (std::size_t a = 0; a < 3; ++a) moving_[a] = state.moving[a];
+  suction_on_ = state.suction_on;
+  adjustment_ended_ = false;
+}
+
 std::vector<ControlEvent> HandControls::update(std::span<const double> activations, double dt_s) {
   if (!(dt_s >= 0.0) || !std::isfinite(dt_s)) throw eti::Error("hand controls: dt must be finite and >= 0");
   for (std::size_t i = 0; i < activations.size(); ++i)

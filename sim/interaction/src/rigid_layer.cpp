@@ -108,6 +108,15 @@ struct StaticMesh {
   std::unique_ptr<btCollisionObject> object;
 };
 
+namespace {
+// Sensing meshes take no part in the proxy's dynamics: mask 0 keeps them out of every broadphase pair, so Bullet's
+// substeps never run their narrowphase (the big soft-tissue meshes around the blade cost most of the rigid layer);
+// gather_contacts queries them once per step instead. Ray casts filter by user index and still see them.
+int collision_mask(MeshRole role) {
+  return role == MeshRole::sensing ? 0 : btBroadphaseProxy::AllFilter ^ btBroadphaseProxy::StaticFilter;
+}
+}  // namespace
+
 struct RigidLayer::Impl {
   RigidLayerSettings settings;
   std::vector<InstrumentCapsule> capsules;
@@ -125,11 +134,7 @@ struct RigidLayer::Impl {
   std::unique_ptr<btRigidBody> proxy;
   std::vector<std::unique_ptr<StaticMesh>> meshes;
 
-  Pose kinematic_previous;
-  Pose kinematic_current;
-  Pose kinematic_target;
-  Eigen::Vector3d kinematic_velocity = Eigen::Vector3d::Zero();
-  Pose last_non_colliding;
+  RigidLayerTrack track;
   std::vector<RigidContact> contacts;
   std::function<void(const RigidContact&)> callback;
   std::uint64_t step_count = 0;
@@ -141,6 +146,7 @@ struct RigidLayer::Impl {
   }
 
   void gather_contacts();
+  void rebuild_collision_world();
   /// Puts a static mesh or capsule chain of `shape` into the world under the next id.
   std::int32_t add_static_object(std::unique_ptr<StaticMesh> body, btCollisionShape* shape) {
     body->object = std::make_unique<btCollisionObject>();
@@ -150,13 +156,7 @@ struct RigidLayer::Impl {
     int flags = btCollisionObject::CF_STATIC_OBJECT;
     if (body->role == MeshRole::sensing) flags |= btCollisionObject::CF_NO_CONTACT_RESPONSE;
     body->object->setCollisionFlags(flags);
-    // Sensing meshes take no part in the proxy's dynamics: mask 0 keeps them out of every broadphase pair, so
-    // Bullet's substeps never run their narrowphase (the big soft-tissue meshes around the blade cost most of the
-    // rigid layer); gather_contacts queries them once per step instead. Ray casts filter by user index and still
-    // see them.
-    const int mask =
-        body->role == MeshRole::sensing ? 0 : btBroadphaseProxy::AllFilter ^ btBroadphaseProxy::StaticFilter;
-    world->addCollisionObject(body->object.get(), btBroadphaseProxy::StaticFilter, mask);
+    world->addCollisionObject(body->object.get(), btBroadphaseProxy::StaticFilter, collision_mask(body->role));
     meshes.push_back(std::move(body));
     return id;
   }
@@ -273,6 +273,31 @@ void RigidLayer::Impl::gather_contacts() {
     for (const RigidContact& contact : contacts) callback(contact);
 }
 
+// The collision world from scratch: a new broadphase with the proxy and then every static object inserted in id
+// order (the constructor's order), no pairs, manifolds or triangle caches, and the proxy's derived quantities
+// (interpolation transform, world inertia) recomputed from its transform. What follows is then a function of the
+// RigidLayerState and the meshes alone, whatever the world went through before. A handful of objects: microseconds.
+void RigidLayer::Impl::rebuild_collision_world() {
+  for (auto& mesh : meshes) world->removeCollisionObject(mesh->object.get());
+  world->removeRigidBody(proxy.get());
+  auto fresh = std::make_unique<btDbvtBroadphase>();
+  world->setBroadphase(fresh.get());
+  broadphase = std::move(fresh);
+  const btTransform transform = proxy->getWorldTransform();
+  const btVector3 linear = proxy->getLinearVelocity(), angular = proxy->getAngularVelocity();
+  proxy->setCenterOfMassTransform(transform);
+  motion_state->setWorldTransform(transform);
+  proxy->setLinearVelocity(linear);
+  proxy->setAngularVelocity(angular);
+  proxy->setPushVelocity(btVector3(0, 0, 0));
+  proxy->setTurnVelocity(btVector3(0, 0, 0));
+  proxy->clearForces();
+  world->addRigidBody(proxy.get());
+  for (auto& mesh : meshes) {
+    world->addCollisionObject(mesh->object.get(), btBroadphaseProxy::StaticFilter, collision_mask(mesh->role));
+  }
+}
+
 void RigidLayer::Impl::apply_coupling(const Pose& target, const Eigen::Vector3d& target_velocity,
                                       const Eigen::Vector3d& target_angular_velocity) {
   const double omega = 2.0 * std::numbers::pi * settings.coupling.frequency_Hz;
@@ -351,8 +376,8 @@ RigidLayer::RigidLayer(std::vector<InstrumentCapsule> capsules, const RigidLayer
   m.proxy->setCcdSweptSphereRadius(static_cast<btScalar>(0.5 * smallest_radius));
   m.world->addRigidBody(m.proxy.get());
 
-  m.kinematic_previous = m.kinematic_current = m.kinematic_target = initial_pose;
-  m.last_non_colliding = initial_pose;
+  m.track.kinematic_previous = m.track.kinematic_current = m.track.kinematic_target = initial_pose;
+  m.track.last_non_colliding = initial_pose;
 }
 
 RigidLayer::~RigidLayer() = default;
@@ -463,7 +488,7 @@ const std::string& RigidLayer::static_mesh_name(std::int32_t id) const { return 
 
 void RigidLayer::set_kinematic_target(const Pose& pose) {
   if (!finite_pose(pose)) throw eti::Error("rigid layer: kinematic pose is not finite");
-  impl_->kinematic_target = pose;
+  impl_->track.kinematic_target = pose;
 }
 
 void RigidLayer::step(double dt_s) {
@@ -472,8 +497,9 @@ void RigidLayer::step(double dt_s) {
   const int substeps = std::max(1, static_cast<int>(std::lround(dt_s / m.settings.fixed_step_s)));
   const double h = m.settings.fixed_step_s;
   const double span_s = substeps * h;
-  const Pose from = m.kinematic_current;
-  const Pose to = m.kinematic_target;
+  m.rebuild_collision_world();
+  const Pose from = m.track.kinematic_current;
+  const Pose to = m.track.kinematic_target;
   const Eigen::Vector3d velocity = (to.position - from.position) / span_s;
   const Eigen::Vector3d angular_velocity = rotation_vector(from.orientation, to.orientation) / span_s;
   for (int i = 1; i <= substeps; ++i) {
@@ -491,12 +517,12 @@ void RigidLayer::step(double dt_s) {
       m.world->stepSimulation(static_cast<btScalar>(h), 0, static_cast<btScalar>(h));
     }
   }
-  m.kinematic_previous = from;
-  m.kinematic_current = to;
-  m.kinematic_velocity = velocity;
-  m.step_count += static_cast<std::uint64_t>(substeps);
+  m.track.kinematic_previous = from;
+  m.track.kinematic_current = to;
+  m.track.kinematic_velocity_m_per_s = velocity;
+  m.track.step_count += static_cast<std::uint64_t>(substeps);
   m.gather_contacts();
-  if (max_blocking_penetration_m() <= m.settings.allowed_penetration_m) m.last_non_colliding = proxy_pose();
+  if (max_blocking_penetration_m() <= m.settings.allowed_penetration_m) m.track.last_non_colliding = proxy_pose();
 }
 
 void RigidLayer::reset_proxy(const Pose& pose) {
@@ -507,14 +533,49 @@ void RigidLayer::reset_proxy(const Pose& pose) {
   m.proxy->setLinearVelocity(btVector3(0, 0, 0));
   m.proxy->setAngularVelocity(btVector3(0, 0, 0));
   m.proxy->clearForces();
-  m.kinematic_previous = m.kinematic_current = m.kinematic_target = pose;
-  m.kinematic_velocity.setZero();
-  m.last_non_colliding = pose;
+  m.track.kinematic_previous = m.track.kinematic_current = m.track.kinematic_target = pose;
+  m.track.kinematic_velocity_m_per_s.setZero();
+  m.track.last_non_colliding = pose;
   m.gather_contacts();
 }
 
-const Pose& RigidLayer::kinematic_pose() const { return impl_->kinematic_current; }
-Eigen::Vector3d RigidLayer::kinematic_linear_velocity_m_per_s() const { return impl_->kinematic_velocity; }
+RigidLayerState RigidLayer::state() const {
+  const Impl& m = *impl_;
+  RigidLayerState state;
+  const btTransform& transform = m.proxy->getWorldTransform();
+  for (int r = 0; r < 3; ++r)
+    for (int c = 0; c < 3; ++c) state.proxy_transform[static_cast<std::size_t>(3 * r + c)] = transform.getBasis()[r][c];
+  for (int k = 0; k < 3; ++k) {
+    state.proxy_transform[static_cast<std::size_t>(9 + k)] = transform.getOrigin()[k];
+    state.proxy_linear_velocity_m_per_s[static_cast<std::size_t>(k)] = m.proxy->getLinearVelocity()[k];
+    state.proxy_angular_velocity_rad_per_s[static_cast<std::size_t>(k)] = m.proxy->getAngularVelocity()[k];
+  }
+  state.track = m.track;
+  return state;
+}
+
+void RigidLayer::restore(const RigidLayerState& state) {
+  Impl& m = *impl_;
+  const auto& t = state.proxy_transform;
+  const btMatrix3x3 basis(t[0], t[1], t[2], t[3], t[4], t[5], t[6], t[7], t[8]);
+  const btTransform transform(basis, btVector3(t[9], t[10], t[11]));
+  const auto& v = state.proxy_linear_velocity_m_per_s;
+  const auto& w = state.proxy_angular_velocity_rad_per_s;
+  for (float value : t)
+    if (!std::isfinite(value)) throw eti::Error("rigid layer: the restored proxy transform is not finite");
+  m.proxy->setWorldTransform(transform);
+  m.motion_state->setWorldTransform(transform);
+  m.proxy->setLinearVelocity(btVector3(v[0], v[1], v[2]));
+  m.proxy->setAngularVelocity(btVector3(w[0], w[1], w[2]));
+  m.proxy->clearForces();
+  m.track = state.track;
+  m.contacts.clear();
+}
+
+const Pose& RigidLayer::kinematic_pose() const { return impl_->track.kinematic_current; }
+Eigen::Vector3d RigidLayer::kinematic_linear_velocity_m_per_s() const {
+  return impl_->track.kinematic_velocity_m_per_s;
+}
 Pose RigidLayer::proxy_pose() const { return to_pose(impl_->proxy->getWorldTransform()); }
 Eigen::Vector3d RigidLayer::proxy_linear_velocity_m_per_s() const {
   return to_eigen(impl_->proxy->getLinearVelocity());
@@ -522,7 +583,7 @@ Eigen::Vector3d RigidLayer::proxy_linear_velocity_m_per_s() const {
 Eigen::Vector3d RigidLayer::proxy_angular_velocity_rad_per_s() const {
   return to_eigen(impl_->proxy->getAngularVelocity());
 }
-const Pose& RigidLayer::last_non_colliding_proxy_pose() const { return impl_->last_non_colliding; }
+const Pose& RigidLayer::last_non_colliding_proxy_pose() const { return impl_->track.last_non_colliding; }
 
 std::vector<InstrumentCapsule> RigidLayer::capsules_at(const Pose& instrument_pose) const {
   std::vector<InstrumentCapsule> placed = impl_->capsules;
@@ -589,7 +650,7 @@ std::optional<RigidRayHit> RigidLayer::ray_cast(const Eigen::Vector3d& origin_m,
 }
 
 double RigidLayer::simulated_time_s() const {
-  return static_cast<double>(impl_->step_count) * impl_->settings.fixed_step_s;
+  return static_cast<double>(impl_->track.step_count) * impl_->settings.fixed_step_s;
 }
 const RigidLayerSettings& RigidLayer::settings() const { return impl_->settings; }
 }  // namespace eti::interaction

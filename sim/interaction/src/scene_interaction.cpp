@@ -1,11 +1,14 @@
 #include "eti/interaction/scene_interaction.hpp"
 
+#include <fmt/format.h>
+
 #include <algorithm>
 #include <cmath>
 #include <optional>
 #include <string>
 
 #include "eti/common/error.hpp"
+#include "eti/geometry/skinning.hpp"
 
 namespace eti::interaction {
 namespace airway = eti::airway;
@@ -156,6 +159,48 @@ bool SceneInteraction::may_need_refit(std::size_t id, const std::vector<Pose>& c
       return true;
   }
   return false;
+}
+
+SceneInteractionState SceneInteraction::state() const {
+  SceneInteractionState state;
+  state.rigid = layer_.state();
+  for (const SoftMeshClusters& followed : soft_mesh_clusters_)
+    state.soft_mesh_frames_at_refit.push_back(followed.frames_at_refit);
+  state.have_previous_tip = have_previous_tip_;
+  state.previous_tip_m = previous_tip_m_;
+  state.previous_time_s = previous_time_s_;
+  return state;
+}
+
+void SceneInteraction::restore(const SceneInteractionState& state) {
+  if (state.soft_mesh_frames_at_refit.size() != soft_mesh_clusters_.size())
+    throw eti::Error(fmt::format("scene interaction: the state has {} collision meshes, the scene {}",
+                                 state.soft_mesh_frames_at_refit.size(), soft_mesh_clusters_.size()));
+  std::vector<Pose> clusters(scene_.model.clusters.size(), Pose::identity());
+  for (std::size_t id = 0; id < soft_mesh_clusters_.size(); ++id) {
+    SoftMeshClusters& followed = soft_mesh_clusters_[id];
+    const std::vector<Pose>& frames = state.soft_mesh_frames_at_refit[id];
+    if (frames.empty()) {
+      followed.frames_at_refit.clear();
+      refitted_vertices_[id].clear();
+      continue;
+    }
+    if (frames.size() != followed.clusters.size())
+      throw eti::Error(fmt::format("scene interaction: collision mesh {} follows {} clusters, the state has {}", id,
+                                   followed.clusters.size(), frames.size()));
+    for (std::size_t k = 0; k < frames.size(); ++k)
+      clusters[static_cast<std::size_t>(followed.clusters[k])] = frames[k];
+    const airway::RenderMesh& mesh = scene_.meshes[static_cast<std::size_t>(scene_mesh_of_layer_mesh_[id])];
+    refitted_vertices_[id].resize(mesh.rest_mesh.vertices.size());
+    eti::geometry::apply_skinning(mesh.skinning, mesh.rest_mesh.vertices, scene_.model.clusters.rest_centers_m,
+                                  clusters, refitted_vertices_[id]);
+    layer_.update_static_mesh_vertices(static_cast<std::int32_t>(id), refitted_vertices_[id]);
+    followed.frames_at_refit = frames;
+  }
+  layer_.restore(state.rigid);
+  have_previous_tip_ = state.have_previous_tip;
+  previous_tip_m_ = state.previous_tip_m;
+  previous_time_s_ = state.previous_time_s;
 }
 
 void SceneInteraction::update(const eti::sim::State& state, const Pose& scope_pose, double dt_s) {

@@ -71,17 +71,17 @@ class Simulation {
   virtual std::uint64_t model_fingerprint() const = 0;
   virtual const sim::Model& model() const = 0;
   virtual const sim::State& state() const = 0;
-  virtual void set_state(sim::State state) = 0;
+  /// The whole trial state at the end of the last frame (format eti-trial-state-1, state_serialization.hpp): the
+  /// engine's State and everything else a frame reads and changes. restore() of these bytes on a simulation of the
+  /// same scene continues exactly as this one does. Throws eti::Error when the bytes do not fit the scene.
+  virtual std::vector<std::uint8_t> snapshot() const = 0;
+  virtual void restore(std::span<const std::uint8_t> bytes) = 0;
 
   virtual std::vector<InstrumentSpec> instruments() const = 0;
   virtual bool has_controls() const = 0;  // frames/controls
   virtual std::vector<ProbeSpec> probe_specs() const = 0;
   virtual std::vector<std::string> probe_labels() const { return {}; }  // probes/labels
   virtual bool has_haptics() const { return false; }                    // the haptic group
-  /// False when part of the simulation's state lives outside sim::State (the Bullet rigid layer's proxy velocity and
-  /// contact caches), so a replay cannot start from a snapshot and must run from the first frame.
-  virtual bool snapshots_restore_everything() const { return true; }
-
   /// Checks the input's sensors against what the scene needs; throws eti::Error naming a missing sensor.
   virtual void bind_sensors(const std::vector<SensorInfo>& sensors) = 0;
   /// Steps one frame. `latest[i]` is the newest sample of sensor i so far (nullptr before its first), `previous`

@@ -9,12 +9,11 @@
 
 namespace eti::sim {
 /// Revision of the simulation's arithmetic (step() and the rigid layer whose proxy a recording feeds to it): raised
-/// whenever a change alters any result bit of some model (an order of summation, a fit, a contact). Logs carry it
-/// inside their model fingerprint, so a log recorded by another revision is refused by replay verification with that
-/// reason instead of failing at its first frame. 10: cluster fits held by the frames that hold their clusters, and
-/// contact rows searched from the smaller collision class. 11: the rigid layer's upper gums, mandible and neck as
-/// capsule chains. 12: ray casts against those chains in double (sight-line hits move by up to 4e-9 m).
-inline constexpr std::uint64_t solver_revision = 12;
+/// whenever a change alters any result bit of some model (an order of summation, a fit, a contact, the rigid layer's
+/// collision world being rebuilt from its state every frame). Logs carry it inside their model fingerprint, so a log
+/// recorded by another revision is refused by replay verification with that reason instead of failing at its first
+/// frame; git log of this line says what each revision changed.
+inline constexpr std::uint64_t solver_revision = 13;
 
 /// What the outside world sets for one frame.
 struct StepInputs {

@@ -3,6 +3,7 @@
 // angle (rate control: a stick deflection moves the angle at a set rate, clamped to the scene's limits) and the
 // suction trigger. An adjustment ends when its stick returns to rest; that ends-of-adjustment event is when the
 // soft-force rest positions are reset (seed 5.6) and what the trial log records.
+#include <array>
 #include <cstdint>
 #include <span>
 #include <vector>
@@ -29,6 +30,13 @@ struct ControlEvent {
   double value = 0.0;           // new angle (rad) for adjustments, 0 for suction
 };
 
+/// What of the hand controls changes over a trial: the angles and which sticks are deflected and the trigger held.
+struct HandControlsState {
+  eti::airway::Controls controls;
+  std::array<bool, 3> moving{};  // head, jaw, table
+  bool suction_on = false;
+};
+
 class HandControls {
  public:
   /// Throws eti::Error for negative rates or channel indices, or limits with min > max.
@@ -41,6 +49,9 @@ class HandControls {
   bool suction_on() const { return suction_on_; }
   /// True when the last update ended an adjustment (reset the soft-force rest positions now).
   bool adjustment_ended() const { return adjustment_ended_; }
+  HandControlsState state() const { return {controls_, {moving_[0], moving_[1], moving_[2]}, suction_on_}; }
+  /// Continues from state() (angles clamped to the limits, as a new controller's would be).
+  void restore(const HandControlsState& state);
 
  private:
   eti::airway::ControlLimits limits_;

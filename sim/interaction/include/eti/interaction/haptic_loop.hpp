@@ -87,6 +87,8 @@ class LockstepHaptics {
   /// Runs every tick with time <= `time_s` using `snapshot`; returns how many ran.
   std::size_t run_until(double time_s, const PhysicsSnapshot& snapshot);
   std::uint64_t ticks() const { return next_tick_; }
+  /// Continues a restored trial: the next tick to run is `next_tick` (a ticks() value).
+  void restore_next_tick(std::uint64_t next_tick) { next_tick_ = next_tick; }
 
  private:
   HapticDevice& device_;

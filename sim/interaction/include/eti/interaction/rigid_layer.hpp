@@ -7,6 +7,8 @@
 // Bullet is single precision; poses and points cross the boundary in double and are rounded to float inside.
 // Created only when a scene asks for it (construct one); every Bullet object is owned here.
 #include <Eigen/Core>
+#include <array>
+#include <cstdint>
 #include <functional>
 #include <memory>
 #include <optional>
@@ -66,6 +68,22 @@ struct RigidContact {
   double distance_m = 0.0;                           // signed separation (< 0 penetrating)
 };
 
+/// Everything of the layer that changes over a trial: the proxy body as Bullet holds it (single precision, so a
+/// restore gives the same bits) and the kinematic instrument. The collision world itself (broadphase pairs, contact
+/// manifolds, triangle caches) is a cache: every step() rebuilds it from this state and the static meshes, so a layer
+/// restored from a RigidLayerState continues exactly as the one it was taken from.
+struct RigidLayerTrack {
+  Pose kinematic_previous, kinematic_current, kinematic_target, last_non_colliding;
+  Eigen::Vector3d kinematic_velocity_m_per_s = Eigen::Vector3d::Zero();
+  std::uint64_t step_count = 0;
+};
+struct RigidLayerState {
+  std::array<float, 12> proxy_transform{};  // basis row-major (9), then origin (3)
+  std::array<float, 3> proxy_linear_velocity_m_per_s{};
+  std::array<float, 3> proxy_angular_velocity_rad_per_s{};
+  RigidLayerTrack track;  // the kinematic instrument and the proxy's last non-colliding pose
+};
+
 struct RigidRayHit {
   std::int32_t mesh = -1;
   std::int32_t triangle = -1;
@@ -106,6 +124,10 @@ class RigidLayer {
   void step(double dt_s);
   /// Places the proxy at `pose` with zero velocity (e.g. at the start of a trial).
   void reset_proxy(const Pose& pose);
+  /// The layer's changing state (see RigidLayerState) and its restore; contacts() are those of the last step and are
+  /// not part of it (the next step recomputes them).
+  RigidLayerState state() const;
+  void restore(const RigidLayerState& state);
 
   const Pose& kinematic_pose() const;
   Eigen::Vector3d kinematic_linear_velocity_m_per_s() const;

@@ -42,6 +42,17 @@ Structure structure_of_part(eti::airway::Part part);
 /// placement. The rigid layer's probes (gums, sight line) and the tube's velocity are left at their defaults.
 ProbeFrame measure_state_probes(const eti::airway::AirwayScene& scene, const eti::sim::State& state, const Pose& blade);
 
+/// What of the interaction layer changes over a trial: the rigid layer's state, the cluster frames each skinned
+/// collision mesh was last refitted at (per layer mesh; empty for rigid parts), and the ETT tip of the last measure().
+/// The meshes' vertices and BVHs follow from these.
+struct SceneInteractionState {
+  RigidLayerState rigid;
+  std::vector<std::vector<Pose>> soft_mesh_frames_at_refit;
+  bool have_previous_tip = false;
+  Eigen::Vector3d previous_tip_m = Eigen::Vector3d::Zero();
+  double previous_time_s = 0.0;
+};
+
 class SceneInteraction {
  public:
   /// Needs a scene with a laryngoscope; throws eti::Error otherwise. `state` places the meshes initially.
@@ -55,6 +66,10 @@ class SceneInteraction {
   /// Step 3 above: the probes of the frame (ETT velocity by finite difference between calls).
   ProbeFrame measure(const eti::sim::State& state);
   const ProbeExtras& extras() const { return extras_; }
+  SceneInteractionState state() const;
+  /// Continues from state(): re-skins and refits every skinned mesh at its saved frames. Throws eti::Error when the
+  /// state does not fit this scene (mesh or cluster counts).
+  void restore(const SceneInteractionState& state);
   /// probes/labels: the anatomy label names, indexed by ProbeFrame::sightline_label.
   static std::vector<std::string> label_names();
 
