@@ -11,6 +11,7 @@
 #include "eti/common/error.hpp"
 #include "eti/common/h5.hpp"
 #include "eti/recorder/logged_inputs.hpp"
+#include "eti/recorder/logged_snapshots.hpp"
 #include "eti/recorder/state_serialization.hpp"
 #include "eti/schema/log_enums.hpp"
 #include "eti/schema/trial_log.hpp"
@@ -48,26 +49,27 @@ struct LoggedTrial {
   // Per frame, the last sample of each sensor consumed by that frame.
   std::vector<std::vector<std::pair<std::size_t, SensorSample>>> consumed;
   std::vector<FrameRecord> frames;
-  std::vector<std::int64_t> snapshot_ticks;
-  std::vector<std::uint64_t> snapshot_offsets, snapshot_sizes, snapshot_hashes;
-  std::vector<std::uint8_t> blob;
+  h5::Handle file;  // kept open: each snapshot's bytes are read when the replay reaches it
+  LoggedSnapshots snapshots;
+  std::vector<std::uint64_t> snapshot_hashes;
   std::string outcome;                              // empty when the log has none
   std::vector<HapticRow> haptic;                    // the whole haptic stream (empty without one)
   std::optional<TableDifference> table_difference;  // a logged table that contradicts the frames
 };
 
 // The bytes of snapshot `s` when they lie inside the blob (a snapshot written after the last flush does not).
-std::optional<std::span<const std::uint8_t>> snapshot_bytes(const LoggedTrial& log, size_t s) {
-  const std::uint64_t offset = log.snapshot_offsets.at(s), size = log.snapshot_sizes.at(s);
-  if (offset > log.blob.size() || size > log.blob.size() - offset) return std::nullopt;
-  return std::span<const std::uint8_t>(log.blob.data() + offset, size);
+std::optional<std::vector<std::uint8_t>> snapshot_bytes(const LoggedTrial& log, size_t s) {
+  const std::uint64_t offset = log.snapshots.offsets_bytes.at(s), size = log.snapshots.sizes_bytes.at(s);
+  if (offset > log.snapshots.blob_bytes || size > log.snapshots.blob_bytes - offset) return std::nullopt;
+  return read_snapshot_bytes(log.file.get(), log.snapshots, s);
 }
 
 // Whether the logged snapshot of `tick` (if there is one) holds the replayed state: its hash and its bytes.
 std::optional<std::string> snapshot_difference(const LoggedTrial& log, size_t& cursor, std::int64_t tick,
                                                const Simulation& simulation, std::uint64_t replayed_hash) {
-  while (cursor < log.snapshot_ticks.size() && log.snapshot_ticks[cursor] < tick) ++cursor;
-  if (cursor >= log.snapshot_ticks.size() || log.snapshot_ticks[cursor] != tick) return std::nullopt;
+  const std::vector<std::int64_t>& ticks = log.snapshots.ticks;
+  while (cursor < ticks.size() && ticks[cursor] < tick) ++cursor;
+  if (cursor >= ticks.size() || ticks[cursor] != tick) return std::nullopt;
   const size_t s = cursor++;
   if (log.snapshot_hashes[s] != replayed_hash)
     return fmt::format("snapshot row {} says {:016x}, replayed {:016x}", s, log.snapshot_hashes[s], replayed_hash);
@@ -81,9 +83,9 @@ std::optional<std::string> snapshot_difference(const LoggedTrial& log, size_t& c
 }
 
 LoggedTrial read_logged_trial(const std::filesystem::path& path, const Simulation& simulation) {
-  h5::Handle file = schema::open_trial_log(path);
-  const hid_t root = file.get();
   LoggedTrial log;
+  log.file = schema::open_trial_log(path);
+  const hid_t root = log.file.get();
   log.scene_text = h5::read_string_dataset(root, "scene/text");
   h5::Handle meta = h5::open_group(root, "meta");
   if (h5::has_attribute(meta.get(), "model_fingerprint"))
@@ -175,11 +177,10 @@ LoggedTrial read_logged_trial(const std::filesystem::path& path, const Simulatio
     }
   }
   if (h5::is_group(root, "snapshots")) {
-    log.snapshot_ticks = h5::read_dataset<std::int64_t>(root, "snapshots/tick");
-    log.snapshot_offsets = h5::read_dataset<std::uint64_t>(root, "snapshots/offset_bytes");
-    log.snapshot_sizes = h5::read_dataset<std::uint64_t>(root, "snapshots/size_bytes");
+    log.snapshots = read_snapshot_index(root);
     log.snapshot_hashes = h5::read_dataset<std::uint64_t>(root, "snapshots/state_hash");
-    log.blob = h5::read_dataset<std::uint8_t>(root, "snapshots/blob");
+    if (log.snapshot_hashes.size() != log.snapshots.ticks.size())
+      throw Error(fmt::format("{}: snapshots/state_hash and snapshots/tick differ in length", path.string()));
   }
   if (h5::is_group(root, "outcome")) {
     h5::Handle outcome = h5::open_group(root, "outcome");
@@ -318,20 +319,14 @@ VerifyResult verify_log(const std::filesystem::path& path, const SimulationFacto
     const auto target = std::lower_bound(log.frames.begin(), log.frames.end(), *options.from_s,
                                          [](const FrameRecord& f, double t) { return f.time_s < t; });
     const auto target_frame = static_cast<std::int64_t>(target - log.frames.begin());
-    for (size_t s = 0; s < log.snapshot_ticks.size(); ++s) {
-      const std::int64_t tick = log.snapshot_ticks[s];
-      if (tick >= target_frame || tick >= result.frame_count) break;
-      if (!snapshot_bytes(log, s)) break;  // written after the last flush
-      result.snapshot_tick = tick;
-      start = tick + 1;
-    }
-    if (result.snapshot_tick >= 0) {
-      const size_t s =
-          static_cast<size_t>(std::find(log.snapshot_ticks.begin(), log.snapshot_ticks.end(), result.snapshot_tick) -
-                              log.snapshot_ticks.begin());
-      const std::span<const std::uint8_t> bytes = *snapshot_bytes(log, s);
+    // The latest flushed snapshot before the target frame (a snapshot of the target frame itself has nothing left to
+    // check before it).
+    if (const auto s = latest_snapshot_at_or_before(log.snapshots, std::min(target_frame, result.frame_count) - 1)) {
+      result.snapshot_tick = log.snapshots.ticks[*s];
+      start = result.snapshot_tick + 1;
+      const std::vector<std::uint8_t> bytes = read_snapshot_bytes(log.file.get(), log.snapshots, *s);
       const std::uint64_t hash = sim::state_hash(unpack_trial_state(simulation->model(), bytes).engine);
-      if (hash != log.snapshot_hashes[s] || hash != log.frames[result.snapshot_tick].state_hash)
+      if (hash != log.snapshot_hashes[*s] || hash != log.frames[result.snapshot_tick].state_hash)
         throw Error(fmt::format("{}: snapshot at frame {} hashes to {:016x}, the log says {:016x}", path.string(),
                                 result.snapshot_tick, hash, log.frames[result.snapshot_tick].state_hash));
       simulation->restore(bytes);
