@@ -6,6 +6,7 @@
 
 #include "eti/common/error.hpp"
 #include "eti/common/h5.hpp"
+#include "eti/recorder/latest_samples.hpp"
 #include "eti/recorder/logged_inputs.hpp"
 #include "eti/recorder/logged_snapshots.hpp"
 #include "eti/recorder/simulation_factory.hpp"
@@ -21,6 +22,7 @@ class ReplayedStates : public render::StateSource {
   ReplayedStates(const std::filesystem::path& log, int threads) : log_(log) {
     execution_.threads = threads;
     read_inputs();
+    latest_.emplace(sensors_.size());
     restart();
   }
 
@@ -30,7 +32,8 @@ class ReplayedStates : public render::StateSource {
     start_from_nearest_snapshot(frame);
     while (next_frame_ <= frame) {
       feed_inputs_of(next_frame_);
-      recorder::FrameRecord record = simulation_->advance(latest_, previous_ ? &*previous_ : nullptr, execution_);
+      recorder::FrameRecord record =
+          simulation_->advance(latest_->latest(), previous_ ? &*previous_ : nullptr, execution_);
       previous_ = std::move(record);
       ++next_frame_;
     }
@@ -52,19 +55,13 @@ class ReplayedStates : public render::StateSource {
     }
     // A restore replaces the whole trial state, so the simulation (its scene already built) is reused.
     simulation_->restore(recorder::read_snapshot_bytes(file_.get(), snapshots_, *s));
-    latest_values_.assign(sensors_.size(), std::nullopt);
-    latest_.assign(sensors_.size(), nullptr);
+    latest_->clear();
     for (std::size_t tick = 0; tick < resume; ++tick) feed_inputs_of(tick);
     previous_.reset();
     next_frame_ = resume;
   }
 
-  void feed_inputs_of(std::size_t tick) {
-    for (auto& [sensor, sample] : consumed_[tick]) {
-      latest_values_[sensor] = sample;
-      latest_[sensor] = &*latest_values_[sensor];
-    }
-  }
+  void feed_inputs_of(std::size_t tick) { latest_->take_frame(consumed_[tick]); }
 
   void restart() {
     try {
@@ -73,8 +70,7 @@ class ReplayedStates : public render::StateSource {
       throw Error(fmt::format("{}: cannot re-simulate its scene: {}", log_.string(), error.what()));
     }
     simulation_->bind_sensors(sensors_);
-    latest_values_.assign(sensors_.size(), std::nullopt);
-    latest_.assign(sensors_.size(), nullptr);
+    latest_->clear();
     previous_.reset();
     next_frame_ = 0;
   }
@@ -101,8 +97,7 @@ class ReplayedStates : public render::StateSource {
   std::vector<SensorInfo> sensors_;
   std::vector<std::vector<std::pair<std::size_t, SensorSample>>> consumed_;
   std::unique_ptr<recorder::Simulation> simulation_;
-  std::vector<std::optional<SensorSample>> latest_values_;
-  std::vector<const SensorSample*> latest_;
+  std::optional<recorder::LatestSamples> latest_;  // sized once the sensors are read
   std::optional<recorder::FrameRecord> previous_;
   std::size_t next_frame_ = 0;
 };

@@ -8,6 +8,7 @@
 
 #include "eti/common/error.hpp"
 #include "eti/common/version.hpp"
+#include "eti/recorder/latest_samples.hpp"
 #include "eti/recorder/state_serialization.hpp"
 #include "eti/schema/log_enums.hpp"
 #include "eti/schema/trial_log.hpp"
@@ -220,8 +221,7 @@ RecordResult record_frames(TrialLogWriter& writer, Simulation& simulation, Input
   execution.compute_residuals = false;
   const double dt_s = simulation.model().settings.frame_dt_s;
   const auto max_frames = static_cast<std::int64_t>(options.max_duration_s / dt_s + 0.5);
-  std::vector<std::optional<SensorSample>> latest_values(sensors.size());
-  std::vector<const SensorSample*> latest(sensors.size(), nullptr);
+  LatestSamples latest(sensors.size());
   std::vector<SensorSample> batch;
   std::optional<FrameRecord> previous;
   RecordResult result;
@@ -236,11 +236,10 @@ RecordResult record_frames(TrialLogWriter& writer, Simulation& simulation, Input
       if (sample.sensor >= sensors.size()) throw Error(fmt::format("input sample of unknown sensor {}", sample.sensor));
       sample.sim_tick = tick;
       layout.sample(sample);
-      latest_values[sample.sensor] = std::move(sample);
-      latest[sample.sensor] = &*latest_values[sample.sensor];
+      latest.take(std::move(sample));
     }
     result.samples += static_cast<std::int64_t>(batch.size());
-    FrameRecord record = simulation.advance(latest, previous ? &*previous : nullptr, execution);
+    FrameRecord record = simulation.advance(latest.latest(), previous ? &*previous : nullptr, execution);
     if (record.tick != tick) throw Error(fmt::format("the scene stepped frame {} when {} was due", record.tick, tick));
     for (const FrameEvent& event : record.events)
       if (event.kind == code(schema::EventKind::ett_placed) && !placement_time_s) placement_time_s = record.time_s;

@@ -10,6 +10,7 @@
 
 #include "eti/common/error.hpp"
 #include "eti/common/h5.hpp"
+#include "eti/recorder/latest_samples.hpp"
 #include "eti/recorder/logged_inputs.hpp"
 #include "eti/recorder/logged_snapshots.hpp"
 #include "eti/recorder/state_serialization.hpp"
@@ -304,14 +305,8 @@ VerifyResult verify_log(const std::filesystem::path& path, const SimulationFacto
 
   VerifyResult result;
   result.frame_count = static_cast<std::int64_t>(log.frames.size());
-  std::vector<std::optional<SensorSample>> latest_values(log.sensors.size());
-  std::vector<const SensorSample*> latest(log.sensors.size(), nullptr);
-  auto consume = [&](std::int64_t tick) {
-    for (auto& [sensor, sample] : log.consumed[tick]) {
-      latest_values[sensor] = sample;
-      latest[sensor] = &*latest_values[sensor];
-    }
-  };
+  LatestSamples latest(log.sensors.size());
+  auto consume = [&](std::int64_t tick) { latest.take_frame(log.consumed[tick]); };
 
   std::int64_t start = 0;
   const bool from_snapshot = options.from_s.has_value();
@@ -355,7 +350,7 @@ VerifyResult verify_log(const std::filesystem::path& path, const SimulationFacto
   size_t snapshot_cursor = 0;
   for (std::int64_t tick = start; tick < result.frame_count; ++tick) {
     consume(tick);
-    FrameRecord replayed = simulation->advance(latest, previous, execution);
+    FrameRecord replayed = simulation->advance(latest.latest(), previous, execution);
     ++result.frames_checked;
     const FrameRecord& logged = log.frames[tick];
     auto difference = first_difference(*simulation, logged, replayed);
