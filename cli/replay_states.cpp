@@ -32,9 +32,7 @@ class ReplayedStates : public render::StateSource {
     start_from_nearest_snapshot(frame);
     while (next_frame_ <= frame) {
       feed_inputs_of(next_frame_);
-      recorder::FrameRecord record =
-          simulation_->advance(latest_->latest(), previous_ ? &*previous_ : nullptr, execution_);
-      previous_ = std::move(record);
+      simulation_->advance(latest_->latest(), execution_);
       ++next_frame_;
     }
     return simulation_->state();
@@ -57,7 +55,6 @@ class ReplayedStates : public render::StateSource {
     simulation_->restore(recorder::read_snapshot_bytes(file_.get(), snapshots_, *s));
     latest_->clear();
     for (std::size_t tick = 0; tick < resume; ++tick) feed_inputs_of(tick);
-    previous_.reset();
     next_frame_ = resume;
   }
 
@@ -71,7 +68,6 @@ class ReplayedStates : public render::StateSource {
     }
     simulation_->bind_sensors(sensors_);
     latest_->clear();
-    previous_.reset();
     next_frame_ = 0;
   }
 
@@ -98,7 +94,6 @@ class ReplayedStates : public render::StateSource {
   std::vector<std::vector<std::pair<std::size_t, SensorSample>>> consumed_;
   std::unique_ptr<recorder::Simulation> simulation_;
   std::optional<recorder::LatestSamples> latest_;  // sized once the sensors are read
-  std::optional<recorder::FrameRecord> previous_;
   std::size_t next_frame_ = 0;
 };
 }  // namespace

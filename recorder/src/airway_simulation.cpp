@@ -277,6 +277,7 @@ class AirwaySimulation final : public Simulation {
     ByteWriter w;
     write_controls(w, controls_->state());
     w.put<std::uint8_t>(ett_placed_);
+    w.put_lists(previous_probes_);
     w.put<std::uint8_t>(rigid_ != nullptr);
     if (rigid_) write_rigid_path(w, *rigid_);
     return pack_trial_state(state_, w.out);
@@ -286,6 +287,8 @@ class AirwaySimulation final : public Simulation {
     ByteReader r(parts.trial_part, kTrialStateFormat);
     const interaction::HandControlsState controls = read_controls(r);
     const bool ett_placed = r.get_flag();
+    std::vector<std::vector<double>> previous_probes = r.lists();
+    check_probe_shapes(previous_probes);
     if (r.get_flag() != (rigid_ != nullptr))
       throw Error(fmt::format("{} snapshot: its laryngoscope coupling is not this scene's", kTrialStateFormat));
     std::optional<RigidPathState> rigid;
@@ -295,6 +298,7 @@ class AirwaySimulation final : public Simulation {
     state_ = std::move(parts.engine);
     controls_->restore(controls);
     ett_placed_ = ett_placed;
+    previous_probes_ = std::move(previous_probes);
   }
   std::vector<InstrumentSpec> instruments() const override {
     return {{"laryngoscope", rigid_ != nullptr}, {"ett", false}};
@@ -335,8 +339,7 @@ class AirwaySimulation final : public Simulation {
           fmt::format("scene '{}' needs the ETT sensor '{}'", scene_.description.name, scene_.description.ett->sensor));
   }
 
-  FrameRecord advance(std::span<const SensorSample* const> latest, const FrameRecord* previous,
-                      const sim::ExecutionOptions& options) override {
+  FrameRecord advance(std::span<const SensorSample* const> latest, const sim::ExecutionOptions& options) override {
     const double dt = scene_.model.settings.frame_dt_s;
     FrameRecord record;
     record.tick = static_cast<std::int64_t>(state_.frame);
@@ -388,7 +391,8 @@ class AirwaySimulation final : public Simulation {
     if (!state_.ok()) throw Error(fmt::format("simulation failed at frame {}: {}", record.tick, state_.failure));
     if (rigid_) {
       const auto probe_start = Clock::now();
-      advance_rigid(record, control_events, controls_->adjustment_ended(), previous);
+      advance_rigid(record, control_events, controls_->adjustment_ended());
+      previous_probes_ = record.probes;
       cost_.probes_s += seconds_since(probe_start);
       return record;
     }
@@ -402,18 +406,29 @@ class AirwaySimulation final : public Simulation {
     record.instruments = {{scope, std::nullopt}, {connector, std::nullopt}};
 
     const interaction::ProbeFrame p = interaction::measure_state_probes(scene_, state_, scope);
-    fill_probes(record, p, previous);
-    add_events(record, control_events, previous);
+    fill_probes(record, p);
+    add_events(record, control_events);
+    previous_probes_ = record.probes;
     return record;
   }
 
-  // The frame's probes in probe_specs() order. The ETT velocity comes from the previous frame's logged tip, so it
-  // does not depend on state kept between calls.
-  void fill_probes(FrameRecord& record, const interaction::ProbeFrame& p, const FrameRecord* previous) const {
+  // A snapshot's previous-frame probes: none (before the first frame) or every probe at its width.
+  void check_probe_shapes(const std::vector<std::vector<double>>& probes) const {
+    if (probes.empty()) return;
+    const std::vector<ProbeSpec> specs = probe_specs();
+    bool fits = probes.size() == specs.size();
+    for (std::size_t i = 0; fits && i < specs.size(); ++i)
+      fits = probes[i].size() == static_cast<std::size_t>(specs[i].width);
+    if (!fits)
+      throw Error(fmt::format("{} snapshot: its previous frame's probes do not fit the scene", kTrialStateFormat));
+  }
+
+  // The frame's probes in probe_specs() order. The ETT velocity is the tip's motion since the previous frame's probe.
+  void fill_probes(FrameRecord& record, const interaction::ProbeFrame& p) const {
     const double dt = scene_.model.settings.frame_dt_s;
     Eigen::Vector3d velocity = Eigen::Vector3d::Zero();
-    if (previous != nullptr) {
-      const auto& q = previous->probes[ett_tip];
+    if (!previous_probes_.empty()) {
+      const auto& q = previous_probes_[ett_tip];
       velocity = (p.ett_tip_position_m - Eigen::Vector3d(q[0], q[1], q[2])) / dt;
     }
     auto vec = [](const Eigen::Vector3d& v) { return std::vector<double>{v.x(), v.y(), v.z()}; };
@@ -438,13 +453,12 @@ class AirwaySimulation final : public Simulation {
     record.probes[sightline_label] = {static_cast<double>(p.sightline_label)};
   }
 
-  static void add_events(FrameRecord& record, const std::vector<interaction::ControlEvent>& control_events,
-                         const FrameRecord* previous) {
+  void add_events(FrameRecord& record, const std::vector<interaction::ControlEvent>& control_events) const {
     using schema::EventKind;
-    if (previous == nullptr) record.events.push_back({code(EventKind::trial_start), 0.0});
+    if (previous_probes_.empty()) record.events.push_back({code(EventKind::trial_start), 0.0});
     for (const auto& event : control_events) record.events.push_back({code(event.kind), event.value});
     auto edge = [&](Probe probe, EventKind on, std::optional<EventKind> off) {
-      const double was = previous == nullptr ? 0.0 : previous->probes[probe][0];
+      const double was = previous_probes_.empty() ? 0.0 : previous_probes_[probe][0];
       const double now = record.probes[probe][0];
       if (was == 0.0 && now != 0.0) record.events.push_back({code(on), 0.0});
       if (was != 0.0 && now == 0.0 && off) record.events.push_back({code(*off), 0.0});
@@ -458,7 +472,7 @@ class AirwaySimulation final : public Simulation {
   // After the PBD step of a virtual-coupling scene: the probes from the interaction layer, the logged poses, and the
   // snapshot the next frame's haptic ticks read.
   void advance_rigid(FrameRecord& record, const std::vector<interaction::ControlEvent>& control_events,
-                     bool adjustment_ended, const FrameRecord* previous) {
+                     bool adjustment_ended) {
     RigidPath& r = *rigid_;
     const double dt = scene_.model.settings.frame_dt_s;
     record.time_s = static_cast<double>(record.tick + 1) * dt;
@@ -469,8 +483,8 @@ class AirwaySimulation final : public Simulation {
     record.instruments = {{layer.kinematic_pose(), layer.proxy_pose()},
                           {state_.frame_poses[scene_.frames.ett_connector], std::nullopt}};
     const interaction::ProbeFrame p = r.interaction.measure(state_);
-    fill_probes(record, p, previous);
-    add_events(record, control_events, previous);
+    fill_probes(record, p);
+    add_events(record, control_events);
 
     if (adjustment_ended) r.soft.reset_rest_positions(state_.positions_m);
     const Eigen::Vector3d soft_force = r.soft.force_N(state_.contacts, state_.positions_m);
@@ -512,7 +526,8 @@ class AirwaySimulation final : public Simulation {
   std::uint64_t fingerprint_ = 0;
   std::optional<interaction::HandControls> controls_;  // always set (optional: constructed in the body)
   bool ett_placed_ = false;
-  std::unique_ptr<RigidPath> rigid_;  // scenes with a virtual-coupling laryngoscope
+  std::vector<std::vector<double>> previous_probes_;  // the last frame's (empty before the first frame)
+  std::unique_ptr<RigidPath> rigid_;                  // scenes with a virtual-coupling laryngoscope
   int scope_ = -1, ett_ = -1, hand_ = -1;
   struct Cost {
     double step_s = 0.0, rigid_s = 0.0, probes_s = 0.0;  // wall time (never feeds back into the simulation)

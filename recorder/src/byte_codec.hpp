@@ -42,6 +42,11 @@ class ByteWriter {
     put<std::uint64_t>(values.size());
     for (double v : values) put(v);
   }
+  /// Lists of lists (a frame's probes): the outer count, then each list as put_list.
+  void put_lists(const std::vector<std::vector<double>>& lists) {
+    put<std::uint64_t>(lists.size());
+    for (const auto& values : lists) put_list(values);
+  }
   std::vector<std::uint8_t> out;
 };
 
@@ -95,6 +100,14 @@ class ByteReader {
   void list(std::vector<double>& values, std::uint64_t expected, const char* what) {
     values.resize(count(expected, what));
     for (double& v : values) v = get<double>();
+  }
+  std::vector<std::vector<double>> lists() {
+    std::vector<std::vector<double>> lists(bounded_count(sizeof(std::uint64_t), "lists"));
+    for (auto& values : lists) {
+      values.resize(bounded_count(sizeof(double), "list"));
+      for (double& v : values) v = get<double>();
+    }
+    return lists;
   }
   bool at_end() const { return offset_ == bytes_.size(); }
   std::span<const std::uint8_t> rest() const { return bytes_.subspan(offset_); }

@@ -4,10 +4,12 @@
 
 #include <cmath>
 #include <nlohmann/json.hpp>
+#include <optional>
 
 #include "eti/common/error.hpp"
 #include "eti/recorder/device_stream_csv.hpp"
 #include "eti/recorder/state_serialization.hpp"
+#include "eti/schema/log_enums.hpp"
 #include "eti/sim/builder.hpp"
 
 namespace eti::recorder {
@@ -58,12 +60,17 @@ class CapsulePusher final : public Simulation {
   std::uint64_t model_fingerprint() const override { return fingerprint_; }
   const sim::Model& model() const override { return model_; }
   const sim::State& state() const override { return state_; }
-  // The engine's State is the whole trial: the trial part is empty.
-  std::vector<std::uint8_t> snapshot() const override { return pack_trial_state(state_, {}); }
+  // The trial part: whether the blade touched the block in the last frame (u8: 0 no, 1 yes, 2 before any frame).
+  std::vector<std::uint8_t> snapshot() const override {
+    const std::uint8_t contact = was_in_contact_ ? static_cast<std::uint8_t>(*was_in_contact_) : 2;
+    return pack_trial_state(state_, std::span(&contact, 1));
+  }
   void restore(std::span<const std::uint8_t> bytes) override {
     TrialStateParts parts = unpack_trial_state(model_, bytes);
-    if (!parts.trial_part.empty())
-      throw Error(fmt::format("{} snapshot: the capsule-pusher scene has no trial part", kTrialStateFormat));
+    if (parts.trial_part.size() != 1 || parts.trial_part[0] > 2)
+      throw Error(
+          fmt::format("{} snapshot: the capsule-pusher scene's trial part is one byte 0, 1 or 2", kTrialStateFormat));
+    was_in_contact_ = parts.trial_part[0] == 2 ? std::nullopt : std::optional<bool>(parts.trial_part[0] == 1);
     state_ = std::move(parts.engine);
   }
   std::vector<InstrumentSpec> instruments() const override { return {{"laryngoscope", false}}; }
@@ -80,8 +87,7 @@ class CapsulePusher final : public Simulation {
       throw Error(fmt::format("the capsule-pusher scene needs a sensor named '{}'", kCapsulePusherSensor));
   }
 
-  FrameRecord advance(std::span<const SensorSample* const> latest, const FrameRecord* previous,
-                      const sim::ExecutionOptions& options) override {
+  FrameRecord advance(std::span<const SensorSample* const> latest, const sim::ExecutionOptions& options) override {
     sim::StepInputs inputs;
     if (sensor_ >= 0 && static_cast<size_t>(sensor_) < latest.size() && latest[sensor_] != nullptr) {
       const SensorSample& s = *latest[sensor_];
@@ -104,10 +110,13 @@ class CapsulePusher final : public Simulation {
     for (const sim::Contact& contact : state_.contacts)
       if (contact.shape == capsule_shape_) force_N += contact.normal_force_N;
     record.probes = {{pose.position.x(), pose.position.y(), pose.position.z()}, {force_N}, {force_N > 0 ? 1.0 : 0.0}};
-    const double was_in = previous == nullptr ? 0.0 : previous->probes[in_contact][0];
-    if (previous == nullptr) record.events.push_back({0, 0.0});
-    if (was_in == 0.0 && record.probes[in_contact][0] == 1.0) record.events.push_back({2, 0.0});
-    if (was_in == 1.0 && record.probes[in_contact][0] == 0.0) record.events.push_back({3, 0.0});
+    // The blade's contact with the block stands in for its insertion into a mouth.
+    using schema::EventKind;
+    const bool was_in = was_in_contact_.value_or(false), is_in = record.probes[in_contact][0] == 1.0;
+    if (!was_in_contact_) record.events.push_back({code(EventKind::trial_start), 0.0});
+    if (!was_in && is_in) record.events.push_back({code(EventKind::blade_insertion), 0.0});
+    if (was_in && !is_in) record.events.push_back({code(EventKind::blade_withdrawal), 0.0});
+    was_in_contact_ = is_in;
     return record;
   }
 
@@ -118,6 +127,7 @@ class CapsulePusher final : public Simulation {
   std::int32_t capsule_shape_ = -1;
   std::uint64_t fingerprint_ = 0;
   int sensor_ = -1;
+  std::optional<bool> was_in_contact_;  // the last frame's contact (none before the first frame)
 };
 }  // namespace
 

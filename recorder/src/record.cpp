@@ -223,7 +223,7 @@ RecordResult record_frames(TrialLogWriter& writer, Simulation& simulation, Input
   const auto max_frames = static_cast<std::int64_t>(options.max_duration_s / dt_s + 0.5);
   LatestSamples latest(sensors.size());
   std::vector<SensorSample> batch;
-  std::optional<FrameRecord> previous;
+  std::optional<FrameRecord> last;  // the last frame recorded
   RecordResult result;
   std::optional<double> placement_time_s;
   bool source_open = true;
@@ -239,7 +239,7 @@ RecordResult record_frames(TrialLogWriter& writer, Simulation& simulation, Input
       latest.take(std::move(sample));
     }
     result.samples += static_cast<std::int64_t>(batch.size());
-    FrameRecord record = simulation.advance(latest.latest(), previous ? &*previous : nullptr, execution);
+    FrameRecord record = simulation.advance(latest.latest(), execution);
     if (record.tick != tick) throw Error(fmt::format("the scene stepped frame {} when {} was due", record.tick, tick));
     for (const FrameEvent& event : record.events)
       if (event.kind == code(schema::EventKind::ett_placed) && !placement_time_s) placement_time_s = record.time_s;
@@ -257,15 +257,15 @@ RecordResult record_frames(TrialLogWriter& writer, Simulation& simulation, Input
       result.flush_wall_s += seconds_since(flush_start);
       if (options.on_flush) options.on_flush(result.frames, record.time_s);
     }
-    previous = std::move(record);
+    last = std::move(record);
   }
-  if (!previous) throw Error("the input source ended before the first frame");
+  if (!last) throw Error("the input source ended before the first frame");
   result.outcome.result = source.ended_by_disconnect() ? "aborted" : simulation.outcome();
-  result.outcome.end_time_s = previous->time_s;
+  result.outcome.end_time_s = last->time_s;
   result.outcome.placement_time_s = placement_time_s;
   const schema::Outcome outcome = schema::outcome_from_name(result.outcome.result).value_or(schema::Outcome::none);
-  layout.event(previous->tick, previous->time_s, schema::EventKind::outcome, code(outcome));
-  layout.event(previous->tick, previous->time_s, schema::EventKind::trial_end, 0.0);
+  layout.event(last->tick, last->time_s, schema::EventKind::outcome, code(outcome));
+  layout.event(last->tick, last->time_s, schema::EventKind::trial_end, 0.0);
   const auto flush_start = Clock::now();
   result.path = writer.finish(result.outcome);
   result.flush_wall_s += seconds_since(flush_start);

@@ -340,8 +340,6 @@ VerifyResult verify_log(const std::filesystem::path& path, const SimulationFacto
     result.wall_s = std::chrono::duration<double>(Clock::now() - wall_start).count();
     result.replay_wall_s = std::chrono::duration<double>(Clock::now() - replay_start).count();
   };
-  const FrameRecord* previous = start > 0 ? &log.frames[start - 1] : nullptr;
-  std::optional<FrameRecord> replayed_previous;
   const double start_time_s = start > 0 ? log.frames[start - 1].time_s : 0.0;
   size_t haptic_cursor =
       static_cast<size_t>(std::upper_bound(log.haptic.begin(), log.haptic.end(), start_time_s,
@@ -350,7 +348,7 @@ VerifyResult verify_log(const std::filesystem::path& path, const SimulationFacto
   size_t snapshot_cursor = 0;
   for (std::int64_t tick = start; tick < result.frame_count; ++tick) {
     consume(tick);
-    FrameRecord replayed = simulation->advance(latest.latest(), previous, execution);
+    FrameRecord replayed = simulation->advance(latest.latest(), execution);
     ++result.frames_checked;
     const FrameRecord& logged = log.frames[tick];
     auto difference = first_difference(*simulation, logged, replayed);
@@ -370,8 +368,6 @@ VerifyResult verify_log(const std::filesystem::path& path, const SimulationFacto
       finish_timing();
       return result;
     }
-    replayed_previous = std::move(replayed);
-    previous = &*replayed_previous;
   }
   if (!log.outcome.empty() && simulation->has_haptics() && haptic_cursor != log.haptic.size()) {
     result.mismatch_frame = result.frame_count - 1;

@@ -23,13 +23,12 @@ inline recorder::DeviceStream pusher_stream(double duration_s, double rate_hz = 
 }
 
 /// Advances `simulation` one frame with the script's sample at the frame's end time.
-inline recorder::FrameRecord advance_scripted(recorder::Simulation& simulation, const recorder::FrameRecord* previous,
-                                              int threads = 1) {
+inline recorder::FrameRecord advance_scripted(recorder::Simulation& simulation, int threads = 1) {
   const double t = (simulation.state().frame + 1) * simulation.model().settings.frame_dt_s;
   const recorder::SensorSample sample = pusher_sample(t);
   const recorder::SensorSample* latest[1] = {&sample};
   sim::ExecutionOptions options;
   options.threads = threads;
-  return simulation.advance(latest, previous, options);
+  return simulation.advance(latest, options);
 }
 }  // namespace eti::test

@@ -16,7 +16,7 @@ TEST(StateSerialization, RoundTripKeepsTheHashAndTheFuture) {
   auto original = recorder::make_capsule_pusher(recorder::capsule_pusher_scene_text(6, 4, 3));
   original->bind_sensors({{"pusher", "em_tracker", 120.0, {}}});
   recorder::FrameRecord previous;
-  for (int frame = 0; frame < 90; ++frame) previous = test::advance_scripted(*original, frame ? &previous : nullptr);
+  for (int frame = 0; frame < 90; ++frame) previous = test::advance_scripted(*original);
   ASSERT_GT(previous.probes[1][0], 0.0) << "the capsule touches the block by frame 90, so the state is non-trivial";
 
   const std::vector<std::uint8_t> bytes = serialize_state(original->state());
@@ -29,8 +29,8 @@ TEST(StateSerialization, RoundTripKeepsTheHashAndTheFuture) {
 
   recorder::FrameRecord previous_restored = previous;
   for (int frame = 0; frame < 60; ++frame) {
-    previous = test::advance_scripted(*original, &previous);
-    previous_restored = test::advance_scripted(*restored, &previous_restored);
+    previous = test::advance_scripted(*original);
+    previous_restored = test::advance_scripted(*restored);
     ASSERT_EQ(previous_restored.state_hash, previous.state_hash) << "frame " << previous.tick;
     ASSERT_EQ(previous_restored.probes, previous.probes) << "frame " << previous.tick;
   }

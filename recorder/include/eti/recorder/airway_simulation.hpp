@@ -14,7 +14,8 @@
 // the PBD state and the landmarks (no gum force, sight line or haptics).
 //
 // A snapshot's trial part (after the engine part, state_serialization.hpp), little-endian: hand controls (head, jaw,
-// table angles f64; head, jaw, table stick moving u8; suction on u8), ETT placed (u8), virtual coupling (u8), and
+// table angles f64; head, jaw, table stick moving u8; suction on u8), ETT placed (u8), the previous frame's probes (u64
+// count, then per probe a u64 width and its f64 values; count 0 before the first frame), virtual coupling (u8), and
 // with virtual coupling: proxy placed (u8), previous haptic interface point (3 f64), next haptic tick (u64), the
 // haptic loop's physics snapshot (frame u64, time f64, proxy position, proxy velocity, soft force 3 f64 each, valid
 // u8), soft-force rest positions (u64 count, 3 f64 each), the rigid layer (proxy transform 12 f32: basis row-major

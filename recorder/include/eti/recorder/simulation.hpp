@@ -1,9 +1,9 @@
 #pragma once
 // What the record loop and the replay verifier drive: a scene's Model and State plus the per-frame mapping from
 // sensor samples to StepInputs and from the stepped State to the logged outputs (instrument poses, controls,
-// probes, events). Everything a frame computes depends only on the latest sample of every sensor, the State and
-// the previous frame's record, all of which the log holds, so a replay (from the start or from a snapshot)
-// reproduces the recording bit for bit.
+// probes, events). Everything a frame computes depends only on the latest sample of every sensor and the trial
+// state (the engine's State and the rest, snapshot()), both of which the log holds, so a replay (from the start or
+// from a snapshot) reproduces the recording bit for bit.
 #include <array>
 #include <cstdint>
 #include <functional>
@@ -84,10 +84,8 @@ class Simulation {
   virtual bool has_haptics() const { return false; }                    // the haptic group
   /// Checks the input's sensors against what the scene needs; throws eti::Error naming a missing sensor.
   virtual void bind_sensors(const std::vector<SensorInfo>& sensors) = 0;
-  /// Steps one frame. `latest[i]` is the newest sample of sensor i so far (nullptr before its first), `previous`
-  /// the previous frame's record (nullptr on the first frame).
-  virtual FrameRecord advance(std::span<const SensorSample* const> latest, const FrameRecord* previous,
-                              const sim::ExecutionOptions& options) = 0;
+  /// Steps one frame. `latest[i]` is the newest sample of sensor i so far (nullptr before its first).
+  virtual FrameRecord advance(std::span<const SensorSample* const> latest, const sim::ExecutionOptions& options) = 0;
   /// The trial's outcome after the last frame: none | trachea | esophagus.
   virtual std::string outcome() const { return "none"; }
   /// One line of where the frames' wall time went and work counters, for benchmarks (empty: nothing to say).
