@@ -138,8 +138,164 @@ SolverStatus fail(State& state, SolverStatus status, std::string message) {
 void reset_lambdas(State& state) {
   std::fill(state.frame_attachment_lambdas.begin(), state.frame_attachment_lambdas.end(), 0.0);
 }
+
+// The frames' poses at the start and end of substep s (of the frame's substeps), interpolated toward the targets.
+void interpolate_substep_frames(Workspace& ws, const std::vector<Pose>& targets, int s, int substeps) {
+  const double t0 = static_cast<double>(s) / substeps;
+  const double t1 = static_cast<double>(s + 1) / substeps;
+  for (std::size_t f = 0; f < targets.size(); ++f) {
+    ws.substep_begin_frames[f] = interpolate(ws.frame_start[f], targets[f], t0);
+    ws.substep_end_frames[f] = interpolate(ws.frame_start[f], targets[f], t1);
+  }
+}
+
+// What the phases of one substep share besides the solver context.
+struct Substep {
+  detail::SubstepContext& ctx;
+  detail::Parallelism light;  // for loops of a few flops per particle
+  int index = 0;
+};
+
+// Prediction (semi-implicit Euler): v += h g, p = x + h v; pinned and inactive particles stay, kinematic ones follow
+// frames. Fails on a non-finite prediction.
+SolverStatus predict(const Substep& sub) {
+  const Model& model = sub.ctx.model;
+  State& state = sub.ctx.state;
+  Workspace& ws = sub.ctx.ws;
+  const double h = sub.ctx.h;
+  const auto n = static_cast<std::int64_t>(model.particle_count());
+  const auto& w = model.inverse_masses_per_kg;
+  const auto& x = state.positions_m;
+  auto& v = state.velocities_m_per_s;
+  auto& p = ws.predicted;
+  const auto& active = state.particle_active;
+  detail::parallel_for(n, sub.light, [&](std::int64_t k) {
+    const auto i = static_cast<std::size_t>(k);
+    if (w[i] > 0.0 && active[i]) {
+      v[i] += h * model.settings.gravity_m_per_s2;
+      p[i] = x[i] + h * v[i];
+    } else {
+      p[i] = x[i];
+    }
+  });
+  detail::parallel_for(static_cast<std::int64_t>(model.kinematic_bindings.size()), sub.light, [&](std::int64_t k) {
+    const KinematicBinding& binding = model.kinematic_bindings[static_cast<std::size_t>(k)];
+    p[static_cast<std::size_t>(binding.particle)] =
+        ws.substep_end_frames[static_cast<std::size_t>(binding.frame)].apply(binding.local_offset_m);
+  });
+  const std::int64_t wild = detail::parallel_first_failure(
+      n, sub.light, [&](std::int64_t k) { return !p[static_cast<std::size_t>(k)].allFinite(); });
+  if (wild >= 0)
+    return fail(state, SolverStatus::non_finite,
+                fmt::format("particle {} predicted a non-finite position in frame {} substep {}", wild, state.frame,
+                            sub.index));
+  return SolverStatus::ok;
+}
+
+// Shape contacts and particle neighbours at the predicted positions; adds the neighbour rows that hit their cap.
+void detect_collisions(const Substep& sub, std::uint64_t& capped_rows) {
+  const Model& model = sub.ctx.model;
+  Workspace& ws = sub.ctx.ws;
+  if (!model.shapes.empty()) {
+    detail::update_shape_poses(sub.ctx);
+    detail::detect_shape_contacts(sub.ctx);
+  }
+  if (!ws.hashed_particles.empty()) {
+    detail::find_particle_neighbours(sub.ctx);
+    capped_rows += static_cast<std::uint64_t>(ws.contact_neighbours.capped_rows + ws.fluid_neighbours.capped_rows);
+  }
+}
+
+// The constraint sweeps: distances and bendings (Gauss-Seidel), frame attachments, clusters, fluid density, particle
+// and shape contacts. Fails when a cluster fit does.
+SolverStatus project_constraints(const Substep& sub) {
+  const Model& model = sub.ctx.model;
+  const SolverSettings& settings = model.settings;
+  Workspace& ws = sub.ctx.ws;
+  const int fluid_iterations = model.fluid ? settings.fluid_iteration_count() : 0;
+  const int sweeps = std::max(settings.iterations, fluid_iterations);
+  for (int iteration = 0; iteration < sweeps; ++iteration) {
+    if (iteration < settings.iterations) {
+      if (!ws.gauss_seidel.distances.empty() || !ws.gauss_seidel.bendings.empty())
+        detail::project_gauss_seidel(sub.ctx);
+      if (!model.frame_attachments.empty()) detail::project_frame_attachments(sub.ctx);
+      if (!model.clusters.empty()) {
+        const detail::PhaseFailure failure = detail::project_clusters(sub.ctx, iteration == 0);
+        if (failure.status != SolverStatus::ok)
+          return fail(sub.ctx.state, failure.status,
+                      fmt::format("{} (frame {} substep {})", failure.message, sub.ctx.state.frame, sub.index));
+      }
+    }
+    if (iteration < fluid_iterations) detail::project_fluid_density(sub.ctx);
+    if (model.particle_collisions) detail::project_particle_contacts(sub.ctx);
+    if (!model.shapes.empty()) detail::project_shape_contacts(sub.ctx);
+  }
+  if (sub.index + 1 == settings.substeps) detail::store_gauss_seidel_lambdas(sub.ctx);  // State keeps the last's
+  return SolverStatus::ok;
+}
+
+// Velocity update v = damping (p - x) / h, x = p; nothing is committed if any particle went non-finite or too fast.
+SolverStatus update_velocities(const Substep& sub) {
+  const Model& model = sub.ctx.model;
+  const SolverSettings& settings = model.settings;
+  State& state = sub.ctx.state;
+  const double h = sub.ctx.h;
+  const double damping = std::exp(-settings.damping_per_s * h);
+  const auto n = static_cast<std::int64_t>(model.particle_count());
+  const auto& w = model.inverse_masses_per_kg;
+  auto& x = state.positions_m;
+  auto& v = state.velocities_m_per_s;
+  const auto& p = sub.ctx.ws.predicted;
+  const double max_speed_sq = settings.max_speed_m_per_s * settings.max_speed_m_per_s;
+  const std::int64_t bad = detail::parallel_first_failure(n, sub.light, [&](std::int64_t k) {
+    const auto i = static_cast<std::size_t>(k);
+    const Eigen::Vector3d velocity = (p[i] - x[i]) / h;
+    return !p[i].allFinite() || !velocity.allFinite() || velocity.squaredNorm() > max_speed_sq;
+  });
+  if (bad >= 0) {
+    const auto i = static_cast<std::size_t>(bad);
+    const Eigen::Vector3d velocity = (p[i] - x[i]) / h;
+    if (!p[i].allFinite() || !velocity.allFinite())
+      return fail(
+          state, SolverStatus::non_finite,
+          fmt::format("particle {} reached a non-finite position in frame {} substep {}", bad, state.frame, sub.index));
+    return fail(state, SolverStatus::exploding,
+                fmt::format("particle {} reached {:.3g} m/s (limit {:.3g} m/s) in frame {} substep {}", bad,
+                            velocity.norm(), settings.max_speed_m_per_s, state.frame, sub.index));
+  }
+  detail::parallel_for(n, sub.light, [&](std::int64_t k) {
+    const auto i = static_cast<std::size_t>(k);
+    v[i] = w[i] > 0.0 ? Eigen::Vector3d(damping * (p[i] - x[i]) / h) : Eigen::Vector3d((p[i] - x[i]) / h);
+    x[i] = p[i];
+  });
+  if (model.fluid) detail::apply_fluid_velocity_effects(sub.ctx);
+  state.frame_poses = sub.ctx.ws.substep_end_frames;
+  return SolverStatus::ok;
+}
+
+// After the last substep: the contacts, counters and time of the frame, and the residuals when asked for.
+void finish_frame(detail::SubstepContext& ctx, const ExecutionOptions& options, std::uint64_t capped_rows) {
+  const Model& model = ctx.model;
+  State& state = ctx.state;
+  if (!model.shapes.empty()) {
+    detail::export_shape_contacts(ctx);
+  } else {
+    state.contacts.clear();
+  }
+  state.neighbour_capped_rows = capped_rows;
+  ++state.frame;
+  state.time_s = static_cast<double>(state.frame) * model.settings.frame_dt_s;
+  state.last_substep_dt_s = ctx.h;
+  if (options.compute_residuals) {
+    detail::compute_constraint_residuals(model, state, ctx.threads, ctx.bending_kernel);
+    if (!model.clusters.empty()) detail::compute_cluster_residuals(model, state, ctx.threads);
+    if (model.fluid) detail::compute_fluid_residuals(model, state, ctx.ws, ctx.threads);
+  }
+}
 }  // namespace
 
+// A frame is its substeps, each a list of phases: frames interpolated, fluid emitted and lists refreshed, prediction,
+// collision detection, constraint projection, velocity update; then the frame's contacts and counters.
 SolverStatus step(const Model& model, State& state, const StepInputs& inputs, const ExecutionOptions& options) {
   check_state_fits(model, state);
   const std::vector<Pose> targets = checked_targets(model, state, inputs);
@@ -155,134 +311,38 @@ SolverStatus step(const Model& model, State& state, const StepInputs& inputs, co
   // items (term-default's 13,400 particles: velocities 0.70 -> 0.41 ms/frame at 2 threads; 32768 kept them serial).
   const detail::Parallelism light{threads.threads, 4 * options.min_parallel_items};
   if (detail::remove_fluid(model, state, inputs.fluid_removals)) ws.lists_stale = true;
-  const SolverSettings& settings = model.settings;
-  const double h = model.substep_dt_s();
-  const double damping = std::exp(-settings.damping_per_s * h);
-  const auto n = static_cast<std::int64_t>(model.particle_count());
-  const auto& w = model.inverse_masses_per_kg;
-  auto& x = state.positions_m;
-  auto& v = state.velocities_m_per_s;
-  auto& p = ws.predicted;
-  detail::SubstepContext ctx{model, state, ws, h, threads, detail::resolve_bending_kernel(options.bending_kernel)};
+  detail::SubstepContext ctx{
+      model, state, ws, model.substep_dt_s(), threads, detail::resolve_bending_kernel(options.bending_kernel)};
 
   std::uint64_t capped_rows = 0;
   ws.frame_start = state.frame_poses;
   ws.substep_begin_frames.resize(targets.size());
   ws.substep_end_frames.resize(targets.size());
-  for (int s = 0; s < settings.substeps; ++s) {
-    const double t0 = static_cast<double>(s) / settings.substeps;
-    const double t1 = static_cast<double>(s + 1) / settings.substeps;
-    for (std::size_t f = 0; f < targets.size(); ++f) {
-      ws.substep_begin_frames[f] = interpolate(ws.frame_start[f], targets[f], t0);
-      ws.substep_end_frames[f] = interpolate(ws.frame_start[f], targets[f], t1);
-    }
-
+  for (int s = 0; s < model.settings.substeps; ++s) {
+    const Substep sub{ctx, light, s};
+    interpolate_substep_frames(ws, targets, s, model.settings.substeps);
     if (!model.emitters.empty() && detail::emit_fluid(ctx, s)) ws.lists_stale = true;
     if (ws.lists_stale) {
       detail::refresh_particle_lists(model, state, ws);
       ws.lists_stale = false;
     }
 
-    // Prediction (semi-implicit Euler): v += h g, p = x + h v; pinned and inactive particles stay, kinematic ones
-    // follow frames.
     auto phase_started = Clock::now();
-    const auto& active = state.particle_active;
-    detail::parallel_for(n, light, [&](std::int64_t k) {
-      const auto i = static_cast<std::size_t>(k);
-      if (w[i] > 0.0 && active[i]) {
-        v[i] += h * settings.gravity_m_per_s2;
-        p[i] = x[i] + h * v[i];
-      } else {
-        p[i] = x[i];
-      }
-    });
-    detail::parallel_for(static_cast<std::int64_t>(model.kinematic_bindings.size()), light, [&](std::int64_t k) {
-      const KinematicBinding& binding = model.kinematic_bindings[static_cast<std::size_t>(k)];
-      p[static_cast<std::size_t>(binding.particle)] =
-          ws.substep_end_frames[static_cast<std::size_t>(binding.frame)].apply(binding.local_offset_m);
-    });
-    const std::int64_t wild = detail::parallel_first_failure(
-        n, light, [&](std::int64_t k) { return !p[static_cast<std::size_t>(k)].allFinite(); });
-    if (wild >= 0)
-      return fail(
-          state, SolverStatus::non_finite,
-          fmt::format("particle {} predicted a non-finite position in frame {} substep {}", wild, state.frame, s));
+    if (predict(sub) != SolverStatus::ok) return state.status;
     reset_lambdas(state);
     detail::reset_gauss_seidel_lambdas(ws);
-
-    if (!model.shapes.empty()) {
-      detail::update_shape_poses(ctx);
-      detail::detect_shape_contacts(ctx);
-    }
-    if (!ws.hashed_particles.empty()) {
-      detail::find_particle_neighbours(ctx);
-      capped_rows += static_cast<std::uint64_t>(ws.contact_neighbours.capped_rows + ws.fluid_neighbours.capped_rows);
-    }
+    detect_collisions(sub, capped_rows);
     timing.collision_detection_ms += elapsed_ms(phase_started);
 
     phase_started = Clock::now();
-    const int fluid_iterations = model.fluid ? settings.fluid_iteration_count() : 0;
-    const int sweeps = std::max(settings.iterations, fluid_iterations);
-    for (int iteration = 0; iteration < sweeps; ++iteration) {
-      if (iteration < settings.iterations) {
-        if (!ws.gauss_seidel.distances.empty() || !ws.gauss_seidel.bendings.empty()) detail::project_gauss_seidel(ctx);
-        if (!model.frame_attachments.empty()) detail::project_frame_attachments(ctx);
-        if (!model.clusters.empty()) {
-          const detail::PhaseFailure failure = detail::project_clusters(ctx, iteration == 0);
-          if (failure.status != SolverStatus::ok)
-            return fail(state, failure.status,
-                        fmt::format("{} (frame {} substep {})", failure.message, state.frame, s));
-        }
-      }
-      if (iteration < fluid_iterations) detail::project_fluid_density(ctx);
-      if (model.particle_collisions) detail::project_particle_contacts(ctx);
-      if (!model.shapes.empty()) detail::project_shape_contacts(ctx);
-    }
-    if (s + 1 == settings.substeps) detail::store_gauss_seidel_lambdas(ctx);  // State keeps the last substep's
+    if (project_constraints(sub) != SolverStatus::ok) return state.status;
     timing.constraints_ms += elapsed_ms(phase_started);
 
-    // Velocity update; nothing is committed if any particle went non-finite or too fast.
     phase_started = Clock::now();
-    const double max_speed_sq = settings.max_speed_m_per_s * settings.max_speed_m_per_s;
-    const std::int64_t bad = detail::parallel_first_failure(n, light, [&](std::int64_t k) {
-      const auto i = static_cast<std::size_t>(k);
-      const Eigen::Vector3d velocity = (p[i] - x[i]) / h;
-      return !p[i].allFinite() || !velocity.allFinite() || velocity.squaredNorm() > max_speed_sq;
-    });
-    if (bad >= 0) {
-      const auto i = static_cast<std::size_t>(bad);
-      const Eigen::Vector3d velocity = (p[i] - x[i]) / h;
-      if (!p[i].allFinite() || !velocity.allFinite())
-        return fail(
-            state, SolverStatus::non_finite,
-            fmt::format("particle {} reached a non-finite position in frame {} substep {}", bad, state.frame, s));
-      return fail(state, SolverStatus::exploding,
-                  fmt::format("particle {} reached {:.3g} m/s (limit {:.3g} m/s) in frame {} substep {}", bad,
-                              velocity.norm(), settings.max_speed_m_per_s, state.frame, s));
-    }
-    detail::parallel_for(n, light, [&](std::int64_t k) {
-      const auto i = static_cast<std::size_t>(k);
-      v[i] = w[i] > 0.0 ? Eigen::Vector3d(damping * (p[i] - x[i]) / h) : Eigen::Vector3d((p[i] - x[i]) / h);
-      x[i] = p[i];
-    });
-    if (model.fluid) detail::apply_fluid_velocity_effects(ctx);
-    state.frame_poses = ws.substep_end_frames;
+    if (update_velocities(sub) != SolverStatus::ok) return state.status;
     timing.velocity_update_ms += elapsed_ms(phase_started);
   }
-  if (!model.shapes.empty()) {
-    detail::export_shape_contacts(ctx);
-  } else {
-    state.contacts.clear();
-  }
-  state.neighbour_capped_rows = capped_rows;
-  ++state.frame;
-  state.time_s = static_cast<double>(state.frame) * settings.frame_dt_s;
-  state.last_substep_dt_s = h;
-  if (options.compute_residuals) {
-    detail::compute_constraint_residuals(model, state, threads, ctx.bending_kernel);
-    if (!model.clusters.empty()) detail::compute_cluster_residuals(model, state, threads);
-    if (model.fluid) detail::compute_fluid_residuals(model, state, ws, threads);
-  }
+  finish_frame(ctx, options, capped_rows);
   timing.total_ms = elapsed_ms(frame_started);
   state.timing = timing;
   return state.status;
