@@ -83,15 +83,8 @@ std::optional<std::string> snapshot_difference(const LoggedTrial& log, size_t& c
   return std::nullopt;
 }
 
-LoggedTrial read_logged_trial(const std::filesystem::path& path, const Simulation& simulation) {
-  LoggedTrial log;
-  log.file = schema::open_trial_log(path);
-  const hid_t root = log.file.get();
-  log.scene_text = h5::read_string_dataset(root, "scene/text");
-  h5::Handle meta = h5::open_group(root, "meta");
-  if (h5::has_attribute(meta.get(), "model_fingerprint"))
-    log.fingerprint = h5::read_string_attribute(meta.get(), "model_fingerprint");
-
+// frames/tick, time_s and state_hash: the frame records the rest is filled into.
+void read_frame_rows(hid_t root, const std::filesystem::path& path, LoggedTrial& log) {
   const auto ticks = h5::read_dataset<std::int64_t>(root, "frames/tick");
   const auto times = h5::read_dataset<double>(root, "frames/time_s");
   const auto hashes = h5::read_dataset<std::uint64_t>(root, "frames/state_hash");
@@ -104,37 +97,45 @@ LoggedTrial read_logged_trial(const std::filesystem::path& path, const Simulatio
     log.frames[i].time_s = times[i];
     log.frames[i].state_hash = hashes[i];
   }
+}
 
-  LoggedInputs inputs = read_logged_inputs(root, frame_count);
-  log.sensors = std::move(inputs.sensors);
-  log.consumed = std::move(inputs.consumed);
+void read_controls(hid_t root, LoggedTrial& log) {
+  const auto head = h5::read_dataset<double>(root, "frames/controls/head_angle_rad");
+  const auto jaw = h5::read_dataset<double>(root, "frames/controls/jaw_angle_rad");
+  const auto table = h5::read_dataset<double>(root, "frames/controls/table_angle_rad");
+  for (size_t i = 0; i < log.frames.size(); ++i)
+    log.frames[i].controls_rad = std::array<double, 3>{head.at(i), jaw.at(i), table.at(i)};
+}
 
-  if (simulation.has_controls()) {
-    const auto head = h5::read_dataset<double>(root, "frames/controls/head_angle_rad");
-    const auto jaw = h5::read_dataset<double>(root, "frames/controls/jaw_angle_rad");
-    const auto table = h5::read_dataset<double>(root, "frames/controls/table_angle_rad");
-    for (size_t i = 0; i < frame_count; ++i)
-      log.frames[i].controls_rad = std::array<double, 3>{head.at(i), jaw.at(i), table.at(i)};
+std::vector<sim::Pose> read_poses(hid_t root, const std::string& position_path, const std::string& orientation_path,
+                                  size_t frame_count) {
+  const auto p = h5::read_dataset<double>(root, position_path);
+  const auto q = h5::read_dataset<double>(root, orientation_path);
+  std::vector<sim::Pose> poses(frame_count);
+  for (size_t i = 0; i < frame_count; ++i) {
+    poses[i].position = {p.at(3 * i), p.at(3 * i + 1), p.at(3 * i + 2)};
+    poses[i].orientation = Eigen::Quaterniond(q.at(4 * i), q.at(4 * i + 1), q.at(4 * i + 2), q.at(4 * i + 3));
   }
+  return poses;
+}
+
+void read_instruments(hid_t root, const Simulation& simulation, LoggedTrial& log) {
+  const size_t frame_count = log.frames.size();
   for (const InstrumentSpec& instrument : simulation.instruments()) {
     const std::string group = "frames/instruments/" + instrument.name;
-    auto read_poses = [&](const std::string& position_path, const std::string& orientation_path) {
-      const auto p = h5::read_dataset<double>(root, position_path);
-      const auto q = h5::read_dataset<double>(root, orientation_path);
-      std::vector<sim::Pose> poses(frame_count);
-      for (size_t i = 0; i < frame_count; ++i) {
-        poses[i].position = {p.at(3 * i), p.at(3 * i + 1), p.at(3 * i + 2)};
-        poses[i].orientation = Eigen::Quaterniond(q.at(4 * i), q.at(4 * i + 1), q.at(4 * i + 2), q.at(4 * i + 3));
-      }
-      return poses;
-    };
-    const auto kinematic = read_poses(group + "/kinematic_position_m", group + "/kinematic_orientation_wxyz");
+    const auto kinematic =
+        read_poses(root, group + "/kinematic_position_m", group + "/kinematic_orientation_wxyz", frame_count);
     std::vector<sim::Pose> proxy;
-    if (instrument.has_proxy) proxy = read_poses(group + "/proxy_position_m", group + "/proxy_orientation_wxyz");
+    if (instrument.has_proxy)
+      proxy = read_poses(root, group + "/proxy_position_m", group + "/proxy_orientation_wxyz", frame_count);
     for (size_t i = 0; i < frame_count; ++i)
       log.frames[i].instruments.push_back(
           {kinematic[i], instrument.has_proxy ? std::optional<sim::Pose>(proxy[i]) : std::nullopt});
   }
+}
+
+void read_probes(hid_t root, const std::filesystem::path& path, const Simulation& simulation, LoggedTrial& log) {
+  const size_t frame_count = log.frames.size();
   for (const ProbeSpec& probe : simulation.probe_specs()) {
     const auto values = read_as_double(root, "probes/" + probe.name);
     const auto width = static_cast<size_t>(probe.width);
@@ -143,12 +144,16 @@ LoggedTrial read_logged_trial(const std::filesystem::path& path, const Simulatio
     for (size_t i = 0; i < frame_count; ++i)
       log.frames[i].probes.emplace_back(values.begin() + width * i, values.begin() + width * (i + 1));
   }
+}
+
+// The scene's events into their frames; an event not stamped with its frame's time is the log's table difference.
+void read_events(hid_t root, LoggedTrial& log) {
+  const size_t frame_count = log.frames.size();
   const auto event_tick = h5::read_dataset<std::int64_t>(root, "events/tick");
   const auto event_kind = h5::read_dataset<std::int32_t>(root, "events/kind");
   const auto event_value = h5::read_dataset<double>(root, "events/value");
   const auto event_time = h5::read_dataset<double>(root, "events/time_s");
   for (size_t i = 0; i < std::min({event_tick.size(), event_time.size()}); ++i) {
-    // Every event is stamped with the time of the frame that produced it.
     if (log.table_difference || event_tick[i] < 0 || static_cast<size_t>(event_tick[i]) >= frame_count) continue;
     const double frame_time_s = log.frames[event_tick[i]].time_s;
     if (!same_bits(event_time[i], frame_time_s))
@@ -163,20 +168,40 @@ LoggedTrial read_logged_trial(const std::filesystem::path& path, const Simulatio
     if (event_tick[i] >= 0 && static_cast<size_t>(event_tick[i]) < frame_count)
       log.frames[event_tick[i]].events.push_back({event_kind[i], event_value[i]});
   }
-  if (simulation.has_haptics() && h5::is_group(root, "haptic")) {
-    const auto time = h5::read_dataset<double>(root, "haptic/time_s");
-    const auto force = h5::read_dataset<double>(root, "haptic/force_N");
-    const auto rigid = h5::read_dataset<double>(root, "haptic/force_rigid_N");
-    const auto soft = h5::read_dataset<double>(root, "haptic/force_soft_N");
-    const size_t rows = std::min({time.size(), force.size() / 3, rigid.size() / 3, soft.size() / 3});
-    log.haptic.resize(rows);
-    for (size_t i = 0; i < rows; ++i) {
-      log.haptic[i].time_s = time[i];
-      std::copy_n(force.begin() + 3 * i, 3, log.haptic[i].force_N.begin());
-      std::copy_n(rigid.begin() + 3 * i, 3, log.haptic[i].force_rigid_N.begin());
-      std::copy_n(soft.begin() + 3 * i, 3, log.haptic[i].force_soft_N.begin());
-    }
+}
+
+void read_haptics(hid_t root, LoggedTrial& log) {
+  const auto time = h5::read_dataset<double>(root, "haptic/time_s");
+  const auto force = h5::read_dataset<double>(root, "haptic/force_N");
+  const auto rigid = h5::read_dataset<double>(root, "haptic/force_rigid_N");
+  const auto soft = h5::read_dataset<double>(root, "haptic/force_soft_N");
+  const size_t rows = std::min({time.size(), force.size() / 3, rigid.size() / 3, soft.size() / 3});
+  log.haptic.resize(rows);
+  for (size_t i = 0; i < rows; ++i) {
+    log.haptic[i].time_s = time[i];
+    std::copy_n(force.begin() + 3 * i, 3, log.haptic[i].force_N.begin());
+    std::copy_n(rigid.begin() + 3 * i, 3, log.haptic[i].force_rigid_N.begin());
+    std::copy_n(soft.begin() + 3 * i, 3, log.haptic[i].force_soft_N.begin());
   }
+}
+
+LoggedTrial read_logged_trial(const std::filesystem::path& path, const Simulation& simulation) {
+  LoggedTrial log;
+  log.file = schema::open_trial_log(path);
+  const hid_t root = log.file.get();
+  log.scene_text = h5::read_string_dataset(root, "scene/text");
+  h5::Handle meta = h5::open_group(root, "meta");
+  if (h5::has_attribute(meta.get(), "model_fingerprint"))
+    log.fingerprint = h5::read_string_attribute(meta.get(), "model_fingerprint");
+  read_frame_rows(root, path, log);
+  LoggedInputs inputs = read_logged_inputs(root, log.frames.size());
+  log.sensors = std::move(inputs.sensors);
+  log.consumed = std::move(inputs.consumed);
+  if (simulation.has_controls()) read_controls(root, log);
+  read_instruments(root, simulation, log);
+  read_probes(root, path, simulation, log);
+  read_events(root, log);
+  if (simulation.has_haptics() && h5::is_group(root, "haptic")) read_haptics(root, log);
   if (h5::is_group(root, "snapshots")) {
     log.snapshots = read_snapshot_index(root);
     log.snapshot_hashes = h5::read_dataset<std::uint64_t>(root, "snapshots/state_hash");
@@ -278,115 +303,135 @@ std::optional<std::string> haptic_difference(const std::vector<HapticRow>& logge
   }
   return std::nullopt;
 }
-}  // namespace
 
-VerifyResult verify_log(const std::filesystem::path& path, const SimulationFactory& factory,
-                        const VerifyOptions& options) {
-  const auto wall_start = Clock::now();
+// The log's simulation, rebuilt from its scene text; refused when the scene or its model differs from the log's.
+std::unique_ptr<Simulation> rebuild_simulation(const std::filesystem::path& path, const SimulationFactory& factory) {
   std::string scene_text;
   {
     h5::Handle file = schema::open_trial_log(path);
     scene_text = h5::read_string_dataset(file.get(), "scene/text");
   }
-  std::unique_ptr<Simulation> simulation;
   try {
-    simulation = factory(scene_text);
+    return factory(scene_text);
   } catch (const Error& e) {
     throw Error(fmt::format("refusing to verify {}: its scene cannot be rebuilt here: {}", path.string(), e.what()));
   }
-  LoggedTrial log = read_logged_trial(path, *simulation);
-  const std::string rebuilt = fmt::format("{:016x}", simulation->model_fingerprint());
+}
+
+void check_fingerprint(const std::filesystem::path& path, const LoggedTrial& log, const Simulation& simulation) {
+  const std::string rebuilt = fmt::format("{:016x}", simulation.model_fingerprint());
   if (!log.fingerprint.empty() && log.fingerprint != rebuilt)
     throw Error(fmt::format(
         "refusing to verify {}: it was recorded with scene model {}, this tool builds {} from its scene text (a "
         "different scene version or engine)",
         path.string(), log.fingerprint, rebuilt));
-  simulation->bind_sensors(log.sensors);
+}
 
-  VerifyResult result;
-  result.frame_count = static_cast<std::int64_t>(log.frames.size());
-  LatestSamples latest(log.sensors.size());
-  auto consume = [&](std::int64_t tick) { latest.take_frame(log.consumed[tick]); };
+// With --from: restores the latest flushed snapshot before the target frame (a snapshot of the target frame itself has
+// nothing left to check before it) after checking its hash, and feeds the inputs up to it. Returns the first frame to
+// replay (0 without a usable snapshot).
+std::int64_t start_from_snapshot(const std::filesystem::path& path, const LoggedTrial& log, double from_s,
+                                 Simulation& simulation, LatestSamples& latest, VerifyResult& result) {
+  const auto target = std::lower_bound(log.frames.begin(), log.frames.end(), from_s,
+                                       [](const FrameRecord& f, double t) { return f.time_s < t; });
+  const auto target_frame = static_cast<std::int64_t>(target - log.frames.begin());
+  const auto s = latest_snapshot_at_or_before(log.snapshots, std::min(target_frame, result.frame_count) - 1);
+  if (!s) return 0;
+  result.snapshot_tick = log.snapshots.ticks[*s];
+  const std::vector<std::uint8_t> bytes = read_snapshot_bytes(log.file.get(), log.snapshots, *s);
+  const std::uint64_t hash = sim::state_hash(unpack_trial_state(simulation.model(), bytes).engine);
+  if (hash != log.snapshot_hashes[*s] || hash != log.frames[result.snapshot_tick].state_hash)
+    throw Error(fmt::format("{}: snapshot at frame {} hashes to {:016x}, the log says {:016x}", path.string(),
+                            result.snapshot_tick, hash, log.frames[result.snapshot_tick].state_hash));
+  simulation.restore(bytes);
+  for (std::int64_t tick = 0; tick <= result.snapshot_tick; ++tick) latest.take_frame(log.consumed[tick]);
+  return result.snapshot_tick + 1;
+}
 
-  std::int64_t start = 0;
-  const bool from_snapshot = options.from_s.has_value();
-  if (from_snapshot) {
-    const auto target = std::lower_bound(log.frames.begin(), log.frames.end(), *options.from_s,
-                                         [](const FrameRecord& f, double t) { return f.time_s < t; });
-    const auto target_frame = static_cast<std::int64_t>(target - log.frames.begin());
-    // The latest flushed snapshot before the target frame (a snapshot of the target frame itself has nothing left to
-    // check before it).
-    if (const auto s = latest_snapshot_at_or_before(log.snapshots, std::min(target_frame, result.frame_count) - 1)) {
-      result.snapshot_tick = log.snapshots.ticks[*s];
-      start = result.snapshot_tick + 1;
-      const std::vector<std::uint8_t> bytes = read_snapshot_bytes(log.file.get(), log.snapshots, *s);
-      const std::uint64_t hash = sim::state_hash(unpack_trial_state(simulation->model(), bytes).engine);
-      if (hash != log.snapshot_hashes[*s] || hash != log.frames[result.snapshot_tick].state_hash)
-        throw Error(fmt::format("{}: snapshot at frame {} hashes to {:016x}, the log says {:016x}", path.string(),
-                                result.snapshot_tick, hash, log.frames[result.snapshot_tick].state_hash));
-      simulation->restore(bytes);
-      for (std::int64_t tick = 0; tick <= result.snapshot_tick; ++tick) consume(tick);
-    }
-  }
-  result.first_frame = start;
-
+// Where replaying frames `start`.. first departs from the log: (stream, what differs) at result.mismatch_frame.
+std::optional<std::pair<std::string, std::string>> replay_frames(const LoggedTrial& log, std::int64_t start,
+                                                                 int threads, Simulation& simulation,
+                                                                 LatestSamples& latest, VerifyResult& result,
+                                                                 size_t& haptic_cursor) {
   sim::ExecutionOptions execution;
-  execution.threads = options.threads;
+  execution.threads = threads;
   // The log holds no solver residuals (they are outputs, not state, and nothing here reads them): not computed.
   execution.compute_residuals = false;
-  const auto replay_start = Clock::now();
-  result.setup_wall_s = std::chrono::duration<double>(replay_start - wall_start).count();
-  const auto finish_timing = [&] {
-    result.wall_s = std::chrono::duration<double>(Clock::now() - wall_start).count();
-    result.replay_wall_s = std::chrono::duration<double>(Clock::now() - replay_start).count();
-  };
   const double start_time_s = start > 0 ? log.frames[start - 1].time_s : 0.0;
-  size_t haptic_cursor =
-      static_cast<size_t>(std::upper_bound(log.haptic.begin(), log.haptic.end(), start_time_s,
-                                           [](double t, const HapticRow& row) { return t < row.time_s; }) -
-                          log.haptic.begin());
+  haptic_cursor = static_cast<size_t>(std::upper_bound(log.haptic.begin(), log.haptic.end(), start_time_s,
+                                                       [](double t, const HapticRow& row) { return t < row.time_s; }) -
+                                      log.haptic.begin());
   size_t snapshot_cursor = 0;
   for (std::int64_t tick = start; tick < result.frame_count; ++tick) {
-    consume(tick);
-    FrameRecord replayed = simulation->advance(latest.latest(), execution);
+    latest.take_frame(log.consumed[tick]);
+    FrameRecord replayed = simulation.advance(latest.latest(), execution);
     ++result.frames_checked;
-    const FrameRecord& logged = log.frames[tick];
-    auto difference = first_difference(*simulation, logged, replayed);
-    if (!difference && simulation->has_haptics())
+    auto difference = first_difference(simulation, log.frames[tick], replayed);
+    if (!difference && simulation.has_haptics())
       if (auto haptic = haptic_difference(log.haptic, haptic_cursor, replayed.haptic))
         difference = std::pair{std::string("haptic"), *haptic};
     if (!difference)
-      if (auto snapshot = snapshot_difference(log, snapshot_cursor, tick, *simulation, replayed.state_hash))
+      if (auto snapshot = snapshot_difference(log, snapshot_cursor, tick, simulation, replayed.state_hash))
         difference = std::pair{std::string("snapshots"), *snapshot};
     if (!difference && log.table_difference && log.table_difference->tick == tick)
       difference = std::pair{log.table_difference->stream, log.table_difference->message};
     if (difference) {
       result.mismatch_frame = tick;
-      result.mismatch_stream = difference->first;
-      result.message = fmt::format("frame {} (t = {:.4f} s): {} differs: {}", tick, logged.time_s, difference->first,
-                                   difference->second);
-      finish_timing();
-      return result;
+      return difference;
     }
   }
-  if (!log.outcome.empty() && simulation->has_haptics() && haptic_cursor != log.haptic.size()) {
+  return std::nullopt;
+}
+
+// After every frame matched: the whole haptic stream and the outcome, then the summary line.
+void check_trial_end(const LoggedTrial& log, const Simulation& simulation, std::int64_t start, int threads,
+                     size_t haptic_cursor, VerifyResult& result) {
+  if (!log.outcome.empty() && simulation.has_haptics() && haptic_cursor != log.haptic.size()) {
     result.mismatch_frame = result.frame_count - 1;
     result.mismatch_stream = "haptic";
     result.message =
         fmt::format("haptic stream differs: logged {} ticks, replayed {}", log.haptic.size(), haptic_cursor);
-  } else if (!log.outcome.empty() && log.outcome != "aborted" && simulation->outcome() != log.outcome) {
+  } else if (!log.outcome.empty() && log.outcome != "aborted" && simulation.outcome() != log.outcome) {
     result.mismatch_frame = result.frame_count - 1;
     result.mismatch_stream = "outcome";
-    result.message = fmt::format("outcome differs: logged {}, replayed {}", log.outcome, simulation->outcome());
+    result.message = fmt::format("outcome differs: logged {}, replayed {}", log.outcome, simulation.outcome());
   } else {
     result.identical = true;
     result.message = fmt::format(
         "{} frames identical (frames {}..{}{}, {} threads)", result.frames_checked, start, result.frame_count - 1,
-        result.snapshot_tick >= 0 ? fmt::format(", from the snapshot at frame {}", result.snapshot_tick) : "",
-        options.threads);
-    if (simulation->has_haptics()) result.message += fmt::format(", {} haptic ticks", haptic_cursor);
+        result.snapshot_tick >= 0 ? fmt::format(", from the snapshot at frame {}", result.snapshot_tick) : "", threads);
+    if (simulation.has_haptics()) result.message += fmt::format(", {} haptic ticks", haptic_cursor);
   }
-  finish_timing();
+}
+}  // namespace
+
+VerifyResult verify_log(const std::filesystem::path& path, const SimulationFactory& factory,
+                        const VerifyOptions& options) {
+  const auto wall_start = Clock::now();
+  std::unique_ptr<Simulation> simulation = rebuild_simulation(path, factory);
+  LoggedTrial log = read_logged_trial(path, *simulation);
+  check_fingerprint(path, log, *simulation);
+  simulation->bind_sensors(log.sensors);
+
+  VerifyResult result;
+  result.frame_count = static_cast<std::int64_t>(log.frames.size());
+  LatestSamples latest(log.sensors.size());
+  const std::int64_t start =
+      options.from_s ? start_from_snapshot(path, log, *options.from_s, *simulation, latest, result) : 0;
+  result.first_frame = start;
+
+  const auto replay_start = Clock::now();
+  result.setup_wall_s = std::chrono::duration<double>(replay_start - wall_start).count();
+  size_t haptic_cursor = 0;
+  if (const auto difference = replay_frames(log, start, options.threads, *simulation, latest, result, haptic_cursor)) {
+    result.mismatch_stream = difference->first;
+    result.message = fmt::format("frame {} (t = {:.4f} s): {} differs: {}", result.mismatch_frame,
+                                 log.frames[result.mismatch_frame].time_s, difference->first, difference->second);
+  } else {
+    check_trial_end(log, *simulation, start, options.threads, haptic_cursor, result);
+  }
+  result.wall_s = std::chrono::duration<double>(Clock::now() - wall_start).count();
+  result.replay_wall_s = std::chrono::duration<double>(Clock::now() - replay_start).count();
   return result;
 }
 }  // namespace eti::recorder
