@@ -50,15 +50,7 @@ void write_events(hid_t root, const std::vector<std::tuple<double, EventKind, do
   h5::write_dataset(root, "events/value", value, {n}, "1");
 }
 
-void write_file(const std::filesystem::path& path, const ExampleTrial& trial) {
-  const schema::SceneDescription scene = schema::parse_scene(trial.scene_text, "example scene");
-  std::mt19937_64 rng(trial.seed);
-  std::normal_distribution<double> noise(0.0, 1.0);
-  const double skill = std::clamp(trial.skill, 0.0, 1.0);
-
-  h5::Handle file = h5::create_file(path);
-  const hid_t root = file.get();
-  schema::write_trial_log_header(root);
+void write_meta(hid_t root, const ExampleTrial& trial, const schema::SceneDescription& scene) {
   h5::Handle meta = h5::require_group(root, "meta");
   const auto now = std::chrono::floor<std::chrono::seconds>(std::chrono::system_clock::now());
   h5::write_attribute(meta.get(), "trial_id", trial.trial_id);
@@ -80,112 +72,178 @@ void write_file(const std::filesystem::path& path, const ExampleTrial& trial) {
   h5::write_attribute(scene_group.get(), "format", "json");
   h5::write_string_dataset(root, "scene/text", trial.scene_text);
   h5::require_group(root, "inputs");
+}
 
-  const auto frame_count = static_cast<hsize_t>(std::llround(trial.duration_s / trial.dt_s));
-  if (frame_count < 60) throw Error("example trial must last at least 60 frames");
-  // Timeline: a novice needs a second attempt and more time; an expert one quick attempt.
-  const double end_s = frame_count * trial.dt_s;
+// The trial's timeline: a novice needs a second attempt and more time; an expert one quick attempt.
+struct Timeline {
+  double end_s = 0.0;
   std::vector<Attempt> attempts;
+  double ett_insert_s = 0.0, ett_placed_s = 0.0;
+  double head_angle_rad = 0.0, rocking_deg = 0.0;
+};
+
+Timeline plan_timeline(double end_s, double skill) {
+  Timeline plan;
+  plan.end_s = end_s;
   const double first_start = 1.5;
   if (skill < 0.5) {
-    attempts.push_back({first_start, first_start + 0.3 * end_s});
-    attempts.push_back({attempts[0].end_s + 2.0, end_s - 2.0});
+    plan.attempts.push_back({first_start, first_start + 0.3 * end_s});
+    plan.attempts.push_back({plan.attempts[0].end_s + 2.0, end_s - 2.0});
   } else {
-    attempts.push_back({first_start, end_s - 2.0});
+    plan.attempts.push_back({first_start, end_s - 2.0});
   }
-  const double ett_insert_s = attempts.back().start_s + 0.55 * (attempts.back().end_s - attempts.back().start_s);
-  const double ett_placed_s = ett_insert_s + 0.25 * (attempts.back().end_s - ett_insert_s);
-  const double head_angle_rad = (12.0 + 10.0 * skill) * kPi / 180.0;
-  const double rocking_deg = 1.0 + 4.0 * (1.0 - skill);
+  const Attempt& last = plan.attempts.back();
+  plan.ett_insert_s = last.start_s + 0.55 * (last.end_s - last.start_s);
+  plan.ett_placed_s = plan.ett_insert_s + 0.25 * (last.end_s - plan.ett_insert_s);
+  plan.head_angle_rad = (12.0 + 10.0 * skill) * kPi / 180.0;
+  plan.rocking_deg = 1.0 + 4.0 * (1.0 - skill);
+  return plan;
+}
 
-  std::vector<std::int64_t> tick(frame_count);
-  std::vector<double> time(frame_count), head(frame_count), jaw(frame_count), table(frame_count, 0.0);
-  std::vector<double> depth(frame_count), gum_force(frame_count), gum_pen(frame_count), pitch(frame_count),
-      yaw(frame_count), roll(frame_count), glottic(frame_count), ett_pos(3 * frame_count), ett_vel(3 * frame_count),
-      blade_pos(3 * frame_count), blade_quat(4 * frame_count);
-  std::vector<std::uint8_t> in_mouth(frame_count), ett_in_mouth(frame_count), in_airway(frame_count),
-      in_esophagus(frame_count, 0), on_epiglottis(frame_count);
-  std::vector<std::uint64_t> hash(frame_count);
+// Every frame's values, in the log's layout (vectors row-major).
+struct ExampleFrames {
+  explicit ExampleFrames(hsize_t n)
+      : tick(n),
+        time(n),
+        head(n),
+        jaw(n),
+        table(n, 0.0),
+        depth(n),
+        gum_force(n),
+        gum_pen(n),
+        pitch(n),
+        yaw(n),
+        roll(n),
+        glottic(n),
+        ett_pos(3 * n),
+        ett_vel(3 * n),
+        blade_pos(3 * n),
+        blade_quat(4 * n),
+        in_mouth(n),
+        ett_in_mouth(n),
+        in_airway(n),
+        in_esophagus(n, 0),
+        on_epiglottis(n),
+        hash(n) {}
+  std::vector<std::int64_t> tick;
+  std::vector<double> time, head, jaw, table;
+  std::vector<double> depth, gum_force, gum_pen, pitch, yaw, roll, glottic, ett_pos, ett_vel, blade_pos, blade_quat;
+  std::vector<std::uint8_t> in_mouth, ett_in_mouth, in_airway, in_esophagus, on_epiglottis;
+  std::vector<std::uint64_t> hash;
+};
+
+// The blade's probes of frame i while an attempt is under way (`u` through it).
+// One noise source for the whole trial: the distribution keeps the second of each pair it draws.
+struct Noise {
+  explicit Noise(std::uint64_t seed) : rng(seed) {}
+  double operator()() { return normal(rng); }
+  std::mt19937_64 rng;
+  std::normal_distribution<double> normal{0.0, 1.0};
+};
+
+void fill_blade(ExampleFrames& f, hsize_t i, double t, double u, double skill, double rocking_deg, Noise& noise) {
+  const double reach = smoothstep(u / 0.3) * (1.0 - smoothstep((u - 0.9) / 0.1));
+  f.depth[i] = (0.045 + 0.02 * reach) * (u < 0.97 ? 1.0 : 0.5) * std::min(1.0, u / 0.05);
+  f.gum_pen[i] = std::max(0.0, 0.0015 * reach * (1.0 - skill) * (1 + 0.3 * std::sin(2.3 * t)));
+  f.gum_force[i] = std::max(0.0, (0.5 + 4.0 * (1.0 - skill)) * reach * (1 + 0.2 * std::sin(1.7 * t)) + 0.05 * noise());
+  f.pitch[i] = (25.0 + rocking_deg * std::sin(2 * kPi * 0.35 * t) + 0.3 * noise()) * kPi / 180.0 * reach;
+  f.yaw[i] = (rocking_deg * 0.8 * std::sin(2 * kPi * 0.27 * t + 1.0) + 0.3 * noise()) * kPi / 180.0 * reach;
+  f.roll[i] = 0.02 * std::sin(0.5 * t);
+  f.glottic[i] = std::clamp(reach * (0.45 + 0.45 * skill + 0.08 * std::sin(0.9 * t)), 0.0, 1.0);
+  f.on_epiglottis[i] = reach > 0.5 ? 1 : 0;
+}
+
+ExampleFrames make_frames(hsize_t frame_count, const Timeline& plan, const ExampleTrial& trial, double skill) {
+  Noise noise(trial.seed);
+  ExampleFrames f(frame_count);
   std::uint64_t running_hash = 0xcbf29ce484222325ULL ^ trial.seed;
+  const Attempt& last = plan.attempts.back();
   for (hsize_t i = 0; i < frame_count; ++i) {
     const double t = (i + 1) * trial.dt_s;
-    tick[i] = static_cast<std::int64_t>(i);
-    time[i] = t;
-    head[i] = head_angle_rad * smoothstep(t / 1.0);
-    jaw[i] = (20.0 * kPi / 180.0) * smoothstep((t - 0.5) / 1.0);
+    f.tick[i] = static_cast<std::int64_t>(i);
+    f.time[i] = t;
+    f.head[i] = plan.head_angle_rad * smoothstep(t / 1.0);
+    f.jaw[i] = (20.0 * kPi / 180.0) * smoothstep((t - 0.5) / 1.0);
     const Attempt* active = nullptr;
-    for (const Attempt& a : attempts)
+    for (const Attempt& a : plan.attempts)
       if (t >= a.start_s && t <= a.end_s) active = &a;
-    in_mouth[i] = active != nullptr;
-    if (active != nullptr) {
-      const double u = (t - active->start_s) / (active->end_s - active->start_s);
-      const double reach = smoothstep(u / 0.3) * (1.0 - smoothstep((u - 0.9) / 0.1));
-      depth[i] = (0.045 + 0.02 * reach) * (u < 0.97 ? 1.0 : 0.5) * std::min(1.0, u / 0.05);
-      gum_pen[i] = std::max(0.0, 0.0015 * reach * (1.0 - skill) * (1 + 0.3 * std::sin(2.3 * t)));
-      gum_force[i] =
-          std::max(0.0, (0.5 + 4.0 * (1.0 - skill)) * reach * (1 + 0.2 * std::sin(1.7 * t)) + 0.05 * noise(rng));
-      pitch[i] = (25.0 + rocking_deg * std::sin(2 * kPi * 0.35 * t) + 0.3 * noise(rng)) * kPi / 180.0 * reach;
-      yaw[i] = (rocking_deg * 0.8 * std::sin(2 * kPi * 0.27 * t + 1.0) + 0.3 * noise(rng)) * kPi / 180.0 * reach;
-      roll[i] = 0.02 * std::sin(0.5 * t);
-      glottic[i] = std::clamp(reach * (0.45 + 0.45 * skill + 0.08 * std::sin(0.9 * t)), 0.0, 1.0);
-      on_epiglottis[i] = reach > 0.5 ? 1 : 0;
-    }
-    const double ett_u = (t - ett_insert_s) / (ett_placed_s - ett_insert_s);
-    ett_in_mouth[i] = t >= ett_insert_s && t <= attempts.back().end_s;
-    const double ett_speed_m_per_s = ett_in_mouth[i] && ett_u <= 1.0 ? 0.08 * std::sin(kPi * ett_u) : 0.0;
-    in_airway[i] = t >= ett_placed_s;
-    ett_vel[3 * i] = ett_speed_m_per_s;
-    ett_pos[3 * i] = 0.02 + 0.07 * smoothstep(ett_u);
-    blade_pos[3 * i] = depth[i];
-    blade_pos[3 * i + 2] = 0.01 * std::sin(pitch[i]);
-    blade_quat[4 * i] = std::cos(pitch[i] / 2);
-    blade_quat[4 * i + 2] = std::sin(pitch[i] / 2);
+    f.in_mouth[i] = active != nullptr;
+    if (active != nullptr)
+      fill_blade(f, i, t, (t - active->start_s) / (active->end_s - active->start_s), skill, plan.rocking_deg, noise);
+    const double ett_u = (t - plan.ett_insert_s) / (plan.ett_placed_s - plan.ett_insert_s);
+    f.ett_in_mouth[i] = t >= plan.ett_insert_s && t <= last.end_s;
+    f.in_airway[i] = t >= plan.ett_placed_s;
+    f.ett_vel[3 * i] = f.ett_in_mouth[i] && ett_u <= 1.0 ? 0.08 * std::sin(kPi * ett_u) : 0.0;
+    f.ett_pos[3 * i] = 0.02 + 0.07 * smoothstep(ett_u);
+    f.blade_pos[3 * i] = f.depth[i];
+    f.blade_pos[3 * i + 2] = 0.01 * std::sin(f.pitch[i]);
+    f.blade_quat[4 * i] = std::cos(f.pitch[i] / 2);
+    f.blade_quat[4 * i + 2] = std::sin(f.pitch[i] / 2);
     // A stand-in for the simulator's state hash: a running FNV-style mix of the frame's values.
-    running_hash = (running_hash ^ std::hash<double>{}(depth[i] + pitch[i])) * 0x100000001b3ULL;
-    hash[i] = running_hash;
+    running_hash = (running_hash ^ std::hash<double>{}(f.depth[i] + f.pitch[i])) * 0x100000001b3ULL;
+    f.hash[i] = running_hash;
   }
-  const hsize_t n = frame_count;
-  h5::write_dataset(root, "frames/tick", tick, {n}, "tick");
-  h5::write_dataset(root, "frames/time_s", time, {n}, "s");
-  h5::write_dataset(root, "frames/state_hash", hash, {n}, "1");
-  h5::write_dataset(root, "frames/controls/head_angle_rad", head, {n}, "rad");
-  h5::write_dataset(root, "frames/controls/jaw_angle_rad", jaw, {n}, "rad");
-  h5::write_dataset(root, "frames/controls/table_angle_rad", table, {n}, "rad");
-  h5::write_dataset(root, "frames/instruments/laryngoscope/kinematic_position_m", blade_pos, {n, 3}, "m");
-  h5::write_dataset(root, "frames/instruments/laryngoscope/kinematic_orientation_wxyz", blade_quat, {n, 4}, "1");
-  h5::write_dataset(root, "probes/blade_in_mouth", in_mouth, {n}, "1");
-  h5::write_dataset(root, "probes/gum_penetration_m", gum_pen, {n}, "m");
-  h5::write_dataset(root, "probes/gum_force_N", gum_force, {n}, "N");
-  h5::write_dataset(root, "probes/insertion_depth_m", depth, {n}, "m");
-  h5::write_dataset(root, "probes/blade_pitch_rad", pitch, {n}, "rad");
-  h5::write_dataset(root, "probes/blade_yaw_rad", yaw, {n}, "rad");
-  h5::write_dataset(root, "probes/blade_roll_rad", roll, {n}, "rad");
-  h5::write_dataset(root, "probes/glottic_opening_frac", glottic, {n}, "1");
-  h5::write_dataset(root, "probes/ett_tip_position_m", ett_pos, {n, 3}, "m");
-  h5::write_dataset(root, "probes/ett_tip_velocity_m_per_s", ett_vel, {n, 3}, "m/s");
-  h5::write_dataset(root, "probes/ett_in_mouth", ett_in_mouth, {n}, "1");
-  h5::write_dataset(root, "probes/ett_in_airway", in_airway, {n}, "1");
-  h5::write_dataset(root, "probes/ett_in_esophagus", in_esophagus, {n}, "1");
-  h5::write_dataset(root, "probes/blade_on_epiglottis", on_epiglottis, {n}, "1");
+  return f;
+}
 
+void write_frames(hid_t root, const ExampleFrames& f) {
+  const hsize_t n = f.tick.size();
+  h5::write_dataset(root, "frames/tick", f.tick, {n}, "tick");
+  h5::write_dataset(root, "frames/time_s", f.time, {n}, "s");
+  h5::write_dataset(root, "frames/state_hash", f.hash, {n}, "1");
+  h5::write_dataset(root, "frames/controls/head_angle_rad", f.head, {n}, "rad");
+  h5::write_dataset(root, "frames/controls/jaw_angle_rad", f.jaw, {n}, "rad");
+  h5::write_dataset(root, "frames/controls/table_angle_rad", f.table, {n}, "rad");
+  h5::write_dataset(root, "frames/instruments/laryngoscope/kinematic_position_m", f.blade_pos, {n, 3}, "m");
+  h5::write_dataset(root, "frames/instruments/laryngoscope/kinematic_orientation_wxyz", f.blade_quat, {n, 4}, "1");
+  h5::write_dataset(root, "probes/blade_in_mouth", f.in_mouth, {n}, "1");
+  h5::write_dataset(root, "probes/gum_penetration_m", f.gum_pen, {n}, "m");
+  h5::write_dataset(root, "probes/gum_force_N", f.gum_force, {n}, "N");
+  h5::write_dataset(root, "probes/insertion_depth_m", f.depth, {n}, "m");
+  h5::write_dataset(root, "probes/blade_pitch_rad", f.pitch, {n}, "rad");
+  h5::write_dataset(root, "probes/blade_yaw_rad", f.yaw, {n}, "rad");
+  h5::write_dataset(root, "probes/blade_roll_rad", f.roll, {n}, "rad");
+  h5::write_dataset(root, "probes/glottic_opening_frac", f.glottic, {n}, "1");
+  h5::write_dataset(root, "probes/ett_tip_position_m", f.ett_pos, {n, 3}, "m");
+  h5::write_dataset(root, "probes/ett_tip_velocity_m_per_s", f.ett_vel, {n, 3}, "m/s");
+  h5::write_dataset(root, "probes/ett_in_mouth", f.ett_in_mouth, {n}, "1");
+  h5::write_dataset(root, "probes/ett_in_airway", f.in_airway, {n}, "1");
+  h5::write_dataset(root, "probes/ett_in_esophagus", f.in_esophagus, {n}, "1");
+  h5::write_dataset(root, "probes/blade_on_epiglottis", f.on_epiglottis, {n}, "1");
+}
+
+void write_timeline_events(hid_t root, const Timeline& plan, double dt_s) {
   std::vector<std::tuple<double, EventKind, double>> events = {{0.0, EventKind::trial_start, 0.0},
-                                                               {0.5, EventKind::head_adjust, head_angle_rad}};
-  for (const Attempt& a : attempts) {
+                                                               {0.5, EventKind::head_adjust, plan.head_angle_rad}};
+  for (const Attempt& a : plan.attempts) {
     events.emplace_back(a.start_s, EventKind::blade_insertion, 0.0);
-    if (&a == &attempts.back()) {
-      events.emplace_back(ett_insert_s, EventKind::ett_insertion, 0.0);
-      events.emplace_back(ett_placed_s, EventKind::ett_placed, 0.0);
+    if (&a == &plan.attempts.back()) {
+      events.emplace_back(plan.ett_insert_s, EventKind::ett_insertion, 0.0);
+      events.emplace_back(plan.ett_placed_s, EventKind::ett_placed, 0.0);
     }
     events.emplace_back(a.end_s, EventKind::blade_withdrawal, 0.0);
   }
-  events.emplace_back(end_s, EventKind::outcome, code(schema::Outcome::trachea));
-  events.emplace_back(end_s, EventKind::trial_end, 0.0);
-  write_events(root, events, trial.dt_s);
-
+  events.emplace_back(plan.end_s, EventKind::outcome, code(schema::Outcome::trachea));
+  events.emplace_back(plan.end_s, EventKind::trial_end, 0.0);
+  write_events(root, events, dt_s);
   h5::Handle outcome = h5::require_group(root, "outcome");
   h5::write_attribute(outcome.get(), "result", schema::name(schema::Outcome::trachea));
-  h5::write_attribute(outcome.get(), "end_time_s", end_s);
-  h5::write_attribute(outcome.get(), "placement_time_s", ett_placed_s);
+  h5::write_attribute(outcome.get(), "end_time_s", plan.end_s);
+  h5::write_attribute(outcome.get(), "placement_time_s", plan.ett_placed_s);
+}
+
+void write_file(const std::filesystem::path& path, const ExampleTrial& trial) {
+  const schema::SceneDescription scene = schema::parse_scene(trial.scene_text, "example scene");
+  const double skill = std::clamp(trial.skill, 0.0, 1.0);
+  const auto frame_count = static_cast<hsize_t>(std::llround(trial.duration_s / trial.dt_s));
+  if (frame_count < 60) throw Error("example trial must last at least 60 frames");
+  h5::Handle file = h5::create_file(path);
+  const hid_t root = file.get();
+  schema::write_trial_log_header(root);
+  write_meta(root, trial, scene);
+  const Timeline plan = plan_timeline(frame_count * trial.dt_s, skill);
+  write_frames(root, make_frames(frame_count, plan, trial, skill));
+  write_timeline_events(root, plan, trial.dt_s);
 }
 }  // namespace
 
