@@ -51,9 +51,10 @@ double ConvexHull::plane_distance(const Eigen::Vector3d& point, std::size_t* pla
   return best;
 }
 
-std::shared_ptr<const ConvexHull> ConvexHull::build(std::span<const Eigen::Vector3d> input, double tolerance_m) {
-  if (input.size() < 4) throw Error("convex hull: needs at least 4 points, got " + std::to_string(input.size()));
-  std::vector<Eigen::Vector3d> points(input.begin(), input.end());
+namespace {
+// The points, checked finite, and the hull's tolerance (1e-9 of their extent unless given).
+double checked_tolerance(std::span<const Eigen::Vector3d> points, double tolerance_m) {
+  if (points.size() < 4) throw Error("convex hull: needs at least 4 points, got " + std::to_string(points.size()));
   Aabb box;
   for (std::size_t i = 0; i < points.size(); ++i) {
     if (!points[i].allFinite()) throw Error("convex hull: point " + std::to_string(i) + " is not finite");
@@ -62,9 +63,29 @@ std::shared_ptr<const ConvexHull> ConvexHull::build(std::span<const Eigen::Vecto
   const double size = box.extent().maxCoeff();
   const double tolerance = tolerance_m >= 0.0 ? tolerance_m : 1e-9 * size;
   if (!(size > tolerance)) throw Error("convex hull: all points coincide");
+  return tolerance;
+}
 
-  // Initial tetrahedron: the farthest pair among the axis extremes, then the farthest from their line, then the
-  // farthest from their plane.
+// The point farthest by `distance` (the first of equals) and that distance.
+template <typename Distance>
+std::pair<std::size_t, double> farthest(const std::vector<Eigen::Vector3d>& points, std::size_t fallback,
+                                        Distance distance) {
+  std::size_t best_index = fallback;
+  double best = -1.0;
+  for (std::size_t i = 0; i < points.size(); ++i) {
+    const double d = distance(points[i]);
+    if (d > best) {
+      best = d;
+      best_index = i;
+    }
+  }
+  return {best_index, best};
+}
+
+// The initial tetrahedron: the farthest pair among the axis extremes, then the farthest from their line, then the
+// farthest from their plane; its four faces outward.
+std::pair<std::array<std::size_t, 4>, std::vector<HullFace>> initial_tetrahedron(
+    const std::vector<Eigen::Vector3d>& points, double tolerance) {
   std::array<std::size_t, 6> extremes{};
   for (std::size_t i = 0; i < points.size(); ++i)
     for (int axis = 0; axis < 3; ++axis) {
@@ -79,27 +100,13 @@ std::shared_ptr<const ConvexHull> ConvexHull::build(std::span<const Eigen::Vecto
         i1 = extremes[b];
       }
   const Eigen::Vector3d axis_direction = (points[i1] - points[i0]).normalized();
-  std::size_t i2 = i0;
-  double best = -1.0;
-  for (std::size_t i = 0; i < points.size(); ++i) {
-    const double distance = (points[i] - points[i0]).cross(axis_direction).norm();
-    if (distance > best) {
-      best = distance;
-      i2 = i;
-    }
-  }
-  if (best <= tolerance) throw Error("convex hull: all points are collinear");
+  const auto [i2, line_gap] =
+      farthest(points, i0, [&](const Eigen::Vector3d& q) { return (q - points[i0]).cross(axis_direction).norm(); });
+  if (line_gap <= tolerance) throw Error("convex hull: all points are collinear");
   const Eigen::Vector3d base_normal = (points[i1] - points[i0]).cross(points[i2] - points[i0]).normalized();
-  std::size_t i3 = i0;
-  best = -1.0;
-  for (std::size_t i = 0; i < points.size(); ++i) {
-    const double distance = std::abs(base_normal.dot(points[i] - points[i0]));
-    if (distance > best) {
-      best = distance;
-      i3 = i;
-    }
-  }
-  if (best <= tolerance) throw Error("convex hull: all points are coplanar");
+  const auto [i3, plane_gap] =
+      farthest(points, i0, [&](const Eigen::Vector3d& q) { return std::abs(base_normal.dot(q - points[i0])); });
+  if (plane_gap <= tolerance) throw Error("convex hull: all points are coplanar");
 
   const auto a = static_cast<std::int32_t>(i0), b = static_cast<std::int32_t>(i1), c = static_cast<std::int32_t>(i2),
              d = static_cast<std::int32_t>(i3);
@@ -111,31 +118,40 @@ std::shared_ptr<const ConvexHull> ConvexHull::build(std::span<const Eigen::Vecto
     faces = {make_face(points, a, c, b), make_face(points, a, b, d), make_face(points, b, c, d),
              make_face(points, c, a, d)};
   }
+  return {{i0, i1, i2, i3}, std::move(faces)};
+}
 
-  std::map<std::pair<std::int32_t, std::int32_t>, int> visible_edges;
+// Adds point p: the faces it sees go, and the horizon (directed edges of visible faces whose reverse is not on a
+// visible face) is joined to it.
+void add_to_hull(const std::vector<Eigen::Vector3d>& points, std::size_t p, double tolerance,
+                 std::vector<HullFace>& faces) {
   std::vector<std::size_t> visible;
-  for (std::size_t p = 0; p < points.size(); ++p) {
-    if (p == i0 || p == i1 || p == i2 || p == i3) continue;
-    visible.clear();
-    for (std::size_t f = 0; f < faces.size(); ++f)
-      if (faces[f].alive && faces[f].normal.dot(points[p]) - faces[f].offset > tolerance) visible.push_back(f);
-    if (visible.empty()) continue;  // inside or on the current hull
-    // Horizon: directed edges of visible faces whose reverse is not on a visible face.
-    visible_edges.clear();
-    for (std::size_t f : visible)
-      for (int e = 0; e < 3; ++e) ++visible_edges[{faces[f].v[e], faces[f].v[(e + 1) % 3]}];
-    std::vector<std::pair<std::int32_t, std::int32_t>> horizon;
-    for (std::size_t f : visible) {
-      faces[f].alive = false;
-      for (int e = 0; e < 3; ++e) {
-        const std::int32_t from = faces[f].v[e];
-        const std::int32_t to = faces[f].v[(e + 1) % 3];
-        if (!visible_edges.contains({to, from})) horizon.emplace_back(from, to);
-      }
+  for (std::size_t f = 0; f < faces.size(); ++f)
+    if (faces[f].alive && faces[f].normal.dot(points[p]) - faces[f].offset > tolerance) visible.push_back(f);
+  if (visible.empty()) return;  // inside or on the current hull
+  std::map<std::pair<std::int32_t, std::int32_t>, int> visible_edges;
+  for (std::size_t f : visible)
+    for (int e = 0; e < 3; ++e) ++visible_edges[{faces[f].v[e], faces[f].v[(e + 1) % 3]}];
+  std::vector<std::pair<std::int32_t, std::int32_t>> horizon;
+  for (std::size_t f : visible) {
+    faces[f].alive = false;
+    for (int e = 0; e < 3; ++e) {
+      const std::int32_t from = faces[f].v[e];
+      const std::int32_t to = faces[f].v[(e + 1) % 3];
+      if (!visible_edges.contains({to, from})) horizon.emplace_back(from, to);
     }
-    for (const auto& [from, to] : horizon) faces.push_back(make_face(points, from, to, static_cast<std::int32_t>(p)));
-    std::erase_if(faces, [](const HullFace& face) { return !face.alive; });
   }
+  for (const auto& [from, to] : horizon) faces.push_back(make_face(points, from, to, static_cast<std::int32_t>(p)));
+  std::erase_if(faces, [](const HullFace& face) { return !face.alive; });
+}
+}  // namespace
+
+std::shared_ptr<const ConvexHull> ConvexHull::build(std::span<const Eigen::Vector3d> input, double tolerance_m) {
+  const double tolerance = checked_tolerance(input, tolerance_m);
+  const std::vector<Eigen::Vector3d> points(input.begin(), input.end());
+  auto [corners, faces] = initial_tetrahedron(points, tolerance);
+  for (std::size_t p = 0; p < points.size(); ++p)
+    if (std::find(corners.begin(), corners.end(), p) == corners.end()) add_to_hull(points, p, tolerance, faces);
 
   // Compact the vertex set and deduplicate coplanar face planes.
   std::vector<std::int32_t> remap(points.size(), -1);
