@@ -47,62 +47,74 @@ double ray_box_entry(const Aabb& box, const Eigen::Vector3d& origin, const Eigen
 }
 }  // namespace
 
-TriangleMesh::TriangleMesh(MeshData data) : data_(std::move(data)) {
-  const auto vertex_count = static_cast<std::int64_t>(data_.vertices.size());
-  if (data_.triangles.empty()) throw Error("triangle mesh: no triangles");
-  if (!data_.triangle_labels.empty() && data_.triangle_labels.size() != data_.triangles.size())
-    throw Error("triangle mesh: " + std::to_string(data_.triangle_labels.size()) + " labels for " +
-                std::to_string(data_.triangles.size()) + " triangles");
-  for (std::size_t v = 0; v < data_.vertices.size(); ++v)
-    if (!data_.vertices[v].allFinite()) throw Error("triangle mesh: vertex " + std::to_string(v) + " is not finite");
-  for (std::size_t t = 0; t < data_.triangles.size(); ++t)
+namespace {
+void check_mesh_data(const MeshData& data) {
+  const auto vertex_count = static_cast<std::int64_t>(data.vertices.size());
+  if (data.triangles.empty()) throw Error("triangle mesh: no triangles");
+  if (!data.triangle_labels.empty() && data.triangle_labels.size() != data.triangles.size())
+    throw Error("triangle mesh: " + std::to_string(data.triangle_labels.size()) + " labels for " +
+                std::to_string(data.triangles.size()) + " triangles");
+  for (std::size_t v = 0; v < data.vertices.size(); ++v)
+    if (!data.vertices[v].allFinite()) throw Error("triangle mesh: vertex " + std::to_string(v) + " is not finite");
+  for (std::size_t t = 0; t < data.triangles.size(); ++t)
     for (int corner = 0; corner < 3; ++corner)
-      if (data_.triangles[t][corner] < 0 || data_.triangles[t][corner] >= vertex_count)
+      if (data.triangles[t][corner] < 0 || data.triangles[t][corner] >= vertex_count)
         throw Error("triangle mesh: triangle " + std::to_string(t) + " has vertex index " +
-                    std::to_string(data_.triangles[t][corner]) + " outside [0, " + std::to_string(vertex_count) + ")");
+                    std::to_string(data.triangles[t][corner]) + " outside [0, " + std::to_string(vertex_count) + ")");
+}
 
-  // Face normals; degenerate (zero-area) triangles get a zero normal and are left out of queries.
-  const std::size_t triangle_count = data_.triangles.size();
-  face_normals_.resize(triangle_count);
+// Face normals; degenerate (zero-area) triangles get a zero normal and are left out of queries. Returns the usable
+// triangles.
+std::vector<std::int32_t> compute_face_normals(const MeshData& data, std::vector<Eigen::Vector3d>& normals) {
+  const std::size_t triangle_count = data.triangles.size();
+  normals.resize(triangle_count);
   std::vector<std::int32_t> usable;
   usable.reserve(triangle_count);
   for (std::size_t t = 0; t < triangle_count; ++t) {
-    const Eigen::Vector3i& tri = data_.triangles[t];
-    const Eigen::Vector3d& a = data_.vertices[static_cast<std::size_t>(tri[0])];
-    const Eigen::Vector3d& b = data_.vertices[static_cast<std::size_t>(tri[1])];
-    const Eigen::Vector3d& c = data_.vertices[static_cast<std::size_t>(tri[2])];
+    const Eigen::Vector3i& tri = data.triangles[t];
+    const Eigen::Vector3d& a = data.vertices[static_cast<std::size_t>(tri[0])];
+    const Eigen::Vector3d& b = data.vertices[static_cast<std::size_t>(tri[1])];
+    const Eigen::Vector3d& c = data.vertices[static_cast<std::size_t>(tri[2])];
     const Eigen::Vector3d cross = (b - a).cross(c - a);
     const double length = cross.norm();
     const double scale = std::max({(b - a).squaredNorm(), (c - a).squaredNorm(), (c - b).squaredNorm()});
     if (length > 1e-14 * scale && tri[0] != tri[1] && tri[1] != tri[2] && tri[0] != tri[2]) {
-      face_normals_[t] = cross / length;
+      normals[t] = cross / length;
       usable.push_back(static_cast<std::int32_t>(t));
     } else {
-      face_normals_[t] = Eigen::Vector3d::Zero();
+      normals[t] = Eigen::Vector3d::Zero();
     }
   }
   if (usable.empty()) throw Error("triangle mesh: every triangle is degenerate (zero area)");
+  return usable;
+}
 
-  // Angle-weighted vertex pseudo-normals.
-  vertex_pseudo_normals_.assign(data_.vertices.size(), Eigen::Vector3d::Zero());
+// Angle-weighted vertex pseudo-normals.
+std::vector<Eigen::Vector3d> compute_vertex_pseudo_normals(const MeshData& data,
+                                                           const std::vector<Eigen::Vector3d>& face_normals,
+                                                           const std::vector<std::int32_t>& usable) {
+  std::vector<Eigen::Vector3d> normals(data.vertices.size(), Eigen::Vector3d::Zero());
   for (std::int32_t t : usable) {
-    const Eigen::Vector3i& tri = data_.triangles[static_cast<std::size_t>(t)];
+    const Eigen::Vector3i& tri = data.triangles[static_cast<std::size_t>(t)];
     for (int corner = 0; corner < 3; ++corner) {
       const auto at = static_cast<std::size_t>(tri[corner]);
       const auto next = static_cast<std::size_t>(tri[(corner + 1) % 3]);
       const auto prev = static_cast<std::size_t>(tri[(corner + 2) % 3]);
-      vertex_pseudo_normals_[at] += triangle_angle(data_.vertices[at], data_.vertices[next], data_.vertices[prev]) *
-                                    face_normals_[static_cast<std::size_t>(t)];
+      normals[at] += triangle_angle(data.vertices[at], data.vertices[next], data.vertices[prev]) *
+                     face_normals[static_cast<std::size_t>(t)];
     }
   }
-  for (Eigen::Vector3d& normal : vertex_pseudo_normals_)
+  for (Eigen::Vector3d& normal : normals)
     if (normal.squaredNorm() > 0.0) normal.normalize();
+  return normals;
+}
 
-  // Edges: closedness and edge pseudo-normals (sum of the two adjacent face normals).
+// Every triangle edge, sorted so the two sides of a shared edge are neighbours.
+std::vector<DirectedEdge> sorted_edges(const MeshData& data) {
   std::vector<DirectedEdge> edges;
-  edges.reserve(3 * triangle_count);
-  for (std::size_t t = 0; t < triangle_count; ++t) {
-    const Eigen::Vector3i& tri = data_.triangles[t];
+  edges.reserve(3 * data.triangles.size());
+  for (std::size_t t = 0; t < data.triangles.size(); ++t) {
+    const Eigen::Vector3i& tri = data.triangles[t];
     for (int e = 0; e < 3; ++e) {
       const std::int32_t from = tri[e];
       const std::int32_t to = tri[(e + 1) % 3];
@@ -113,30 +125,47 @@ TriangleMesh::TriangleMesh(MeshData data) : data_(std::move(data)) {
   std::sort(edges.begin(), edges.end(), [](const DirectedEdge& x, const DirectedEdge& y) {
     return std::tie(x.low, x.high, x.triangle, x.local_edge) < std::tie(y.low, y.high, y.triangle, y.local_edge);
   });
-  edge_pseudo_normals_.resize(triangle_count);
-  for (std::size_t t = 0; t < triangle_count; ++t) edge_pseudo_normals_[t].fill(face_normals_[t]);
-  closed_ = true;
+  return edges;
+}
+
+// Edge pseudo-normals (the sum of the two adjacent face normals; a triangle's own normal on an open edge). Returns
+// whether the mesh is closed: every edge shared by exactly two triangles running it in opposite directions.
+bool compute_edge_pseudo_normals(const MeshData& data, const std::vector<Eigen::Vector3d>& face_normals,
+                                 std::vector<std::array<Eigen::Vector3d, 3>>& normals) {
+  const std::vector<DirectedEdge> edges = sorted_edges(data);
+  normals.resize(data.triangles.size());
+  for (std::size_t t = 0; t < data.triangles.size(); ++t) normals[t].fill(face_normals[t]);
+  bool closed = true;
   for (std::size_t first = 0; first < edges.size();) {
     std::size_t last = first + 1;
     while (last < edges.size() && edges[last].low == edges[first].low && edges[last].high == edges[first].high) ++last;
     if (last - first != 2 || edges[first].forward == edges[first + 1].forward ||
         edges[first].low == edges[first].high) {
-      closed_ = false;
+      closed = false;
     } else {
       const DirectedEdge& x = edges[first];
       const DirectedEdge& y = edges[first + 1];
       Eigen::Vector3d sum =
-          face_normals_[static_cast<std::size_t>(x.triangle)] + face_normals_[static_cast<std::size_t>(y.triangle)];
+          face_normals[static_cast<std::size_t>(x.triangle)] + face_normals[static_cast<std::size_t>(y.triangle)];
       if (sum.squaredNorm() > 0.0) sum.normalize();
-      edge_pseudo_normals_[static_cast<std::size_t>(x.triangle)][static_cast<std::size_t>(x.local_edge)] = sum;
-      edge_pseudo_normals_[static_cast<std::size_t>(y.triangle)][static_cast<std::size_t>(y.local_edge)] = sum;
+      normals[static_cast<std::size_t>(x.triangle)][static_cast<std::size_t>(x.local_edge)] = sum;
+      normals[static_cast<std::size_t>(y.triangle)][static_cast<std::size_t>(y.local_edge)] = sum;
     }
     first = last;
   }
+  return closed;
+}
+}  // namespace
+
+TriangleMesh::TriangleMesh(MeshData data) : data_(std::move(data)) {
+  check_mesh_data(data_);
+  std::vector<std::int32_t> usable = compute_face_normals(data_, face_normals_);
+  vertex_pseudo_normals_ = compute_vertex_pseudo_normals(data_, face_normals_, usable);
+  closed_ = compute_edge_pseudo_normals(data_, face_normals_, edge_pseudo_normals_);
 
   // BVH over the usable triangles.
   triangle_order_ = std::move(usable);
-  std::vector<Eigen::Vector3d> centroids(triangle_count, Eigen::Vector3d::Zero());
+  std::vector<Eigen::Vector3d> centroids(data_.triangles.size(), Eigen::Vector3d::Zero());
   for (std::int32_t t : triangle_order_) {
     const Eigen::Vector3i& tri = data_.triangles[static_cast<std::size_t>(t)];
     centroids[static_cast<std::size_t>(t)] =
