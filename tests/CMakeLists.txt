@@ -52,3 +52,12 @@ if(ETI_CLANG_FORMAT)
   add_test(NAME style.clang_format COMMAND ${PROJECT_SOURCE_DIR}/scripts/check-format.sh)
   set_tests_properties(style.clang_format PROPERTIES LABELS style)
 endif()
+
+# Function length: no production function over 80 lines unless scripts/function-length-exceptions.txt names it.
+find_package(Python3 COMPONENTS Interpreter QUIET)
+if(Python3_Interpreter_FOUND)
+  add_test(NAME style.function_lengths
+           COMMAND Python3::Interpreter ${PROJECT_SOURCE_DIR}/scripts/function-lengths.py
+                   --allow ${PROJECT_SOURCE_DIR}/scripts/function-length-exceptions.txt)
+  set_tests_properties(style.function_lengths PROPERTIES LABELS style)
+endif()
