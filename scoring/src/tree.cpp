@@ -95,97 +95,132 @@ struct Grower {
     return split;
   }
 
-  // rpart's partition(): returns the number of splits kept below this node and its subtree risk.
-  // The node's complexity bound (complexity_[index]) was set by its parent, as in rpart.
-  int partition(int index, const std::vector<int>& members, double* subtree_risk) {
-    TreeNode& self = nodes[static_cast<std::size_t>(index)];
-    double tempcp = self.risk;
-    if (self.number > 1 && tempcp > complexity_[static_cast<std::size_t>(index)])
-      tempcp = complexity_[static_cast<std::size_t>(index)];
-    auto make_leaf = [&] {
-      TreeNode& me = nodes[static_cast<std::size_t>(index)];
-      me.leaf = true;
-      me.left = me.right = -1;
-      *subtree_risk = me.risk;
-      return 0;
-    };
-    if (self.trials < options.minsplit || tempcp <= alpha || self.number > max_node) {
-      complexity_[static_cast<std::size_t>(index)] = alpha;
-      return make_leaf();
-    }
+  // The feature and cut with the largest improvement over the node's trials (feature -1: none improves).
+  struct ChosenSplit {
+    int feature = -1;
+    Split split;
+  };
+  ChosenSplit choose_split(const std::vector<int>& members, int node_trials) const {
     std::vector<char> in_node(category.size(), 0);
     for (int i : members) in_node[static_cast<std::size_t>(i)] = 1;
-    int best_feature = -1;
-    Split best;
+    ChosenSplit best;
     for (Index f = 0; f < x.cols(); ++f) {
-      const Split s = best_split(static_cast<int>(f), in_node, self.trials);
-      if (s.improvement > 0 && (best_feature < 0 || s.improvement > best.improvement)) {
-        best = s;
-        best_feature = static_cast<int>(f);
+      const Split s = best_split(static_cast<int>(f), in_node, node_trials);
+      if (s.improvement > 0 && (best.feature < 0 || s.improvement > best.split.improvement)) {
+        best.split = s;
+        best.feature = static_cast<int>(f);
       }
     }
-    if (best_feature < 0) {
-      complexity_[static_cast<std::size_t>(index)] = alpha;
-      return make_leaf();
-    }
-    std::vector<int> left_members, right_members;
-    for (int i : members) {
-      const bool below = x(i, best_feature) < best.cut;
-      (below == best.left_is_below ? left_members : right_members).push_back(i);
-    }
-    const double my_risk = self.risk;
+    return best;
+  }
+
+  // Makes the node internal with the chosen split and adds its children; returns their indices.
+  std::pair<int, int> split_node(int index, const ChosenSplit& chosen, const std::vector<int>& left_members,
+                                 const std::vector<int>& right_members) {
+    TreeNode& self = nodes[static_cast<std::size_t>(index)];
     self.leaf = false;
-    self.feature = best_feature;
-    self.cut = best.cut;
-    self.left_is_below = best.left_is_below;
-    self.improvement = best.improvement;
+    self.feature = chosen.feature;
+    self.cut = chosen.split.cut;
+    self.left_is_below = chosen.split.left_is_below;
+    self.improvement = chosen.split.improvement;
     const int number = self.number, depth = self.depth;
-    const int left = add_node(2 * number, depth + 1, left_members);
+    const int left = add_node(2 * number, depth + 1, left_members);  // invalidates `self`
     const int right = add_node(2 * number + 1, depth + 1, right_members);
     nodes[static_cast<std::size_t>(index)].left = left;
     nodes[static_cast<std::size_t>(index)].right = right;
-    const double my_bound = complexity_[static_cast<std::size_t>(index)];
+    return {left, right};
+  }
 
+  int make_leaf(int index, double* subtree_risk) {
+    TreeNode& me = nodes[static_cast<std::size_t>(index)];
+    me.leaf = true;
+    me.left = me.right = -1;
+    *subtree_risk = me.risk;
+    return 0;
+  }
+
+  // The subtree risks and split counts of a node's two children.
+  struct ChildCosts {
     double left_risk = 0, right_risk = 0;
+    int left_split = 0, right_split = 0;
+  };
+
+  // Grows both children, bounding each one's complexity as rpart does (the right's by what the left achieved).
+  ChildCosts grow_children(std::pair<int, int> children, const std::vector<int>& left_members,
+                           const std::vector<int>& right_members, double tempcp, double my_risk, double my_bound) {
+    const auto [left, right] = children;
+    ChildCosts c;
     complexity_[static_cast<std::size_t>(left)] = tempcp - alpha;
-    int left_split = partition(left, left_members, &left_risk);
-    tempcp = (my_risk - left_risk) / (left_split + 1);
+    c.left_split = partition(left, left_members, &c.left_risk);
+    tempcp = (my_risk - c.left_risk) / (c.left_split + 1);
     const double tempcp2 = my_risk - nodes[static_cast<std::size_t>(left)].risk;
     if (tempcp < tempcp2) tempcp = tempcp2;
     if (tempcp > my_bound) tempcp = my_bound;
     complexity_[static_cast<std::size_t>(right)] = tempcp - alpha;
-    int right_split = partition(right, right_members, &right_risk);
+    c.right_split = partition(right, right_members, &c.right_risk);
+    return c;
+  }
 
+  // rpart: in the parent's cost, a child subtree that does not pay for itself at the parent's complexity counts as
+  // a leaf (the cheaper child first).
+  void collapse_unpaid_children(std::pair<int, int> children, double my_risk, ChildCosts& c) const {
+    const auto [left, right] = children;
     const double left_cp = complexity_[static_cast<std::size_t>(left)];
     const double right_cp = complexity_[static_cast<std::size_t>(right)];
-    tempcp = (my_risk - (left_risk + right_risk)) / (left_split + right_split + 1);
+    double tempcp = (my_risk - (c.left_risk + c.right_risk)) / (c.left_split + c.right_split + 1);
     if (right_cp > left_cp) {
       if (tempcp > left_cp) {
-        left_risk = nodes[static_cast<std::size_t>(left)].risk;
-        left_split = 0;
-        tempcp = (my_risk - (left_risk + right_risk)) / (left_split + right_split + 1);
+        c.left_risk = nodes[static_cast<std::size_t>(left)].risk;
+        c.left_split = 0;
+        tempcp = (my_risk - (c.left_risk + c.right_risk)) / (c.left_split + c.right_split + 1);
         if (tempcp > right_cp) {
-          right_risk = nodes[static_cast<std::size_t>(right)].risk;
-          right_split = 0;
+          c.right_risk = nodes[static_cast<std::size_t>(right)].risk;
+          c.right_split = 0;
         }
       }
     } else if (tempcp > right_cp) {
-      right_split = 0;
-      right_risk = nodes[static_cast<std::size_t>(right)].risk;
-      tempcp = (my_risk - (left_risk + right_risk)) / (left_split + right_split + 1);
+      c.right_split = 0;
+      c.right_risk = nodes[static_cast<std::size_t>(right)].risk;
+      tempcp = (my_risk - (c.left_risk + c.right_risk)) / (c.left_split + c.right_split + 1);
       if (tempcp > left_cp) {
-        left_risk = nodes[static_cast<std::size_t>(left)].risk;
-        left_split = 0;
+        c.left_risk = nodes[static_cast<std::size_t>(left)].risk;
+        c.left_split = 0;
       }
     }
-    const double my_cp = (my_risk - (left_risk + right_risk)) / (left_split + right_split + 1);
+  }
+
+  // rpart's partition(): returns the number of splits kept below this node and its subtree risk.
+  // The node's complexity bound (complexity_[index]) was set by its parent, as in rpart.
+  int partition(int index, const std::vector<int>& members, double* subtree_risk) {
+    const TreeNode& self = nodes[static_cast<std::size_t>(index)];
+    double tempcp = self.risk;
+    if (self.number > 1 && tempcp > complexity_[static_cast<std::size_t>(index)])
+      tempcp = complexity_[static_cast<std::size_t>(index)];
+    const ChosenSplit chosen = self.trials < options.minsplit || tempcp <= alpha || self.number > max_node
+                                   ? ChosenSplit{}
+                                   : choose_split(members, self.trials);
+    if (chosen.feature < 0) {
+      complexity_[static_cast<std::size_t>(index)] = alpha;
+      return make_leaf(index, subtree_risk);
+    }
+    std::vector<int> left_members, right_members;
+    for (int i : members) {
+      const bool below = x(i, chosen.feature) < chosen.split.cut;
+      (below == chosen.split.left_is_below ? left_members : right_members).push_back(i);
+    }
+    const double my_risk = self.risk;
+    const std::pair<int, int> children = split_node(index, chosen, left_members, right_members);
+    const double my_bound = complexity_[static_cast<std::size_t>(index)];
+    ChildCosts costs = grow_children(children, left_members, right_members, tempcp, my_risk, my_bound);
+    collapse_unpaid_children(children, my_risk, costs);
+    const double my_cp = (my_risk - (costs.left_risk + costs.right_risk)) / (costs.left_split + costs.right_split + 1);
     complexity_[static_cast<std::size_t>(index)] = my_cp;
     if (my_cp <= alpha) {
       nodes[static_cast<std::size_t>(index)].feature = -1;
-      return make_leaf();  // children stay in `nodes` but are unlinked; compacted at the end
+      return make_leaf(index, subtree_risk);  // children stay in `nodes` but are unlinked; compacted at the end
     }
-    *subtree_risk = left_risk + right_risk;
-    return left_split + right_split + 1;
+    *subtree_risk = costs.left_risk + costs.right_risk;
+    return costs.left_split + costs.right_split + 1;
   }
 
   int add_node(int number, int depth, const std::vector<int>& members) {
