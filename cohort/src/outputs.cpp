@@ -75,11 +75,12 @@ std::map<std::string, std::map<std::string, int>> read_ratings(const std::vector
   return ratings;
 }
 
-CohortAnalysis analyse_cohort(const std::vector<features::FeatureRow>& rows, const scoring::ScoringModel& model,
-                              const std::map<std::string, std::map<std::string, int>>& ratings,
-                              double gum_force_limit_N, const std::optional<CompareOptions>& compare) {
-  CohortAnalysis out;
-  // Scoring: readable rows only (an unreadable log has no ids to join on).
+namespace {
+using Ratings = std::map<std::string, std::map<std::string, int>>;
+
+// Scoring: readable rows only (an unreadable log has no ids to join on).
+void score_readable_rows(const std::vector<features::FeatureRow>& rows, const scoring::ScoringModel& model,
+                         CohortAnalysis* out) {
   scoring::FeatureTable table;
   table.source = "features.csv";
   for (const auto& column : features::kFeatureColumns) table.feature_names.emplace_back(column.name);
@@ -101,20 +102,21 @@ CohortAnalysis analyse_cohort(const std::vector<features::FeatureRow>& rows, con
       table.values(static_cast<Eigen::Index>(r), static_cast<Eigen::Index>(f)) = row.values[f] ? *row.values[f] : kNaN;
   }
   const std::vector<scoring::TrialScore> scored = scoring::score_trials(model, table, true);
-  out.scores.resize(rows.size());
+  out->scores.resize(rows.size());
   for (std::size_t i = 0; i < rows.size(); ++i) {
-    out.scores[i].trial_id = rows[i].trial_id;
-    out.scores[i].subject_id = rows[i].subject_id;
-    if (!rows[i].log_error.empty()) out.scores[i].warnings.push_back("log unreadable: " + rows[i].log_error);
+    out->scores[i].trial_id = rows[i].trial_id;
+    out->scores[i].subject_id = rows[i].subject_id;
+    if (!rows[i].log_error.empty()) out->scores[i].warnings.push_back("log unreadable: " + rows[i].log_error);
   }
-  for (std::size_t r = 0; r < readable.size(); ++r) out.scores[readable[r]] = scored[r];
+  for (std::size_t r = 0; r < readable.size(); ++r) out->scores[readable[r]] = scored[r];
+}
 
-  // Flags.
+void flag_trials(const std::vector<features::FeatureRow>& rows, double gum_force_limit_N, CohortAnalysis* out) {
   const auto gum = static_cast<std::size_t>(features::Feature::gum_force_max_N);
   for (std::size_t i = 0; i < rows.size(); ++i) {
     const auto& row = rows[i];
     auto flag = [&](std::string kind, std::string detail) {
-      out.flags.push_back({i, row.trial_id, row.subject_id, std::move(kind), std::move(detail)});
+      out->flags.push_back({i, row.trial_id, row.subject_id, std::move(kind), std::move(detail)});
     };
     if (!row.log_error.empty()) {
       flag("unreadable_log", row.log_error);
@@ -124,11 +126,46 @@ CohortAnalysis analyse_cohort(const std::vector<features::FeatureRow>& rows, con
     if (row.values[gum] && *row.values[gum] > gum_force_limit_N)
       flag("excessive_gum_force",
            fmt::format("gum_force_max_N = {:.3g} N > {:g} N", *row.values[gum], gum_force_limit_N));
-    for (const std::string& warning : out.scores[i].warnings)
+    for (const std::string& warning : out->scores[i].warnings)
       flag(warning.find("outside the training range") != std::string::npos ? "extrapolated" : "not_scored", warning);
   }
+}
 
-  // Trainees (sorted by id); trial order = the order of the rows (sorted log paths).
+// Counts, success rate, score trend and the terms that cost most over one trainee's trials (t.rows filled).
+void summarise_trainee(const std::vector<features::FeatureRow>& rows, const scoring::ScoringModel& model,
+                       const std::vector<scoring::TrialScore>& scores, TraineeSummary& t) {
+  std::vector<double> x, y;
+  std::vector<double> cost(model.terms.size(), 0.0);
+  for (int i : t.rows) {
+    ++t.trials;
+    t.successes += rows[static_cast<std::size_t>(i)].outcome == "trachea";
+    const auto& s = scores[static_cast<std::size_t>(i)];
+    if (!s.scored) continue;
+    ++t.scored;
+    x.push_back(static_cast<double>(t.trials));
+    y.push_back(s.predicted_score);
+    for (std::size_t k = 0; k < cost.size() && k < s.contributions.size(); ++k) cost[k] += s.contributions[k];
+  }
+  t.success_rate = t.trials ? static_cast<double>(t.successes) / t.trials : 0.0;
+  if (!y.empty()) {
+    double sum = 0;
+    for (double v : y) sum += v;
+    t.mean_score = sum / static_cast<double>(y.size());
+    t.first_score = y.front();
+    t.last_score = y.back();
+  }
+  if (y.size() >= 2) t.score_slope_per_trial = least_squares_slope(x, y);
+  std::vector<std::pair<std::string, double>> costs;
+  for (std::size_t k = 0; k < cost.size(); ++k)
+    if (t.scored && cost[k] / t.scored > 0) costs.emplace_back(model.terms[k].term.name(), cost[k] / t.scored);
+  std::stable_sort(costs.begin(), costs.end(), [](const auto& a, const auto& b) { return a.second > b.second; });
+  if (costs.size() > 3) costs.resize(3);
+  t.top_costs = std::move(costs);
+}
+
+// Trainees (sorted by id); trial order = the order of the rows (sorted log paths).
+void summarise_trainees(const std::vector<features::FeatureRow>& rows, const scoring::ScoringModel& model,
+                        CohortAnalysis* out) {
   std::map<std::string, TraineeSummary> by_subject;
   for (std::size_t i = 0; i < rows.size(); ++i) {
     if (!rows[i].log_error.empty()) continue;
@@ -137,100 +174,102 @@ CohortAnalysis analyse_cohort(const std::vector<features::FeatureRow>& rows, con
     t.rows.push_back(static_cast<int>(i));
   }
   for (auto& [id, t] : by_subject) {
-    std::vector<double> x, y;
-    std::vector<double> cost(model.terms.size(), 0.0);
-    for (int i : t.rows) {
-      ++t.trials;
-      t.successes += rows[static_cast<std::size_t>(i)].outcome == "trachea";
-      const auto& s = out.scores[static_cast<std::size_t>(i)];
-      if (!s.scored) continue;
-      ++t.scored;
-      x.push_back(static_cast<double>(t.trials));
-      y.push_back(s.predicted_score);
-      for (std::size_t k = 0; k < cost.size() && k < s.contributions.size(); ++k) cost[k] += s.contributions[k];
-    }
-    t.success_rate = t.trials ? static_cast<double>(t.successes) / t.trials : 0.0;
-    if (!y.empty()) {
-      double sum = 0;
-      for (double v : y) sum += v;
-      t.mean_score = sum / static_cast<double>(y.size());
-      t.first_score = y.front();
-      t.last_score = y.back();
-    }
-    if (y.size() >= 2) t.score_slope_per_trial = least_squares_slope(x, y);
-    std::vector<std::pair<std::string, double>> costs;
-    for (std::size_t k = 0; k < cost.size(); ++k)
-      if (t.scored && cost[k] / t.scored > 0) costs.emplace_back(model.terms[k].term.name(), cost[k] / t.scored);
-    std::stable_sort(costs.begin(), costs.end(), [](const auto& a, const auto& b) { return a.second > b.second; });
-    if (costs.size() > 3) costs.resize(3);
-    t.top_costs = std::move(costs);
-    out.trainees.push_back(t);
+    summarise_trainee(rows, model, out->scores, t);
+    out->trainees.push_back(t);
   }
+}
 
-  // Raters: inter-rater reliability over the trials in this cohort, and automated score vs each rater.
+// One rater's score of each readable row that rater rated, by row index.
+std::map<std::size_t, int> scores_of(const std::string& rater, const std::vector<features::FeatureRow>& rows,
+                                     const Ratings& ratings) {
+  std::map<std::size_t, int> s;
+  for (std::size_t i = 0; i < rows.size(); ++i) {
+    if (!rows[i].log_error.empty()) continue;
+    auto it = ratings.find(rows[i].trial_id);
+    if (it == ratings.end()) continue;
+    auto r = it->second.find(rater);
+    if (r != it->second.end()) s[i] = r->second;
+  }
+  return s;
+}
+
+void agreement_between_pairs(const std::vector<features::FeatureRow>& rows, const Ratings& ratings, int scale,
+                             CohortAnalysis* out) {
+  for (std::size_t a = 0; a < out->raters.size(); ++a)
+    for (std::size_t b = a + 1; b < out->raters.size(); ++b) {
+      const auto sa = scores_of(out->raters[a], rows, ratings), sb = scores_of(out->raters[b], rows, ratings);
+      std::vector<int> va, vb;
+      for (const auto& [i, s] : sa)
+        if (auto it = sb.find(i); it != sb.end()) va.push_back(s), vb.push_back(it->second);
+      const std::string pair = out->raters[a] + "|" + out->raters[b];
+      add_statistic(out->agreement, "weighted_kappa_quadratic", pair, static_cast<int>(va.size()),
+                    [&] { return weighted_kappa(va, vb, scale); });
+      add_statistic(out->agreement, "exact_agreement", pair, static_cast<int>(va.size()),
+                    [&] { return exact_agreement(va, vb); });
+    }
+}
+
+// ICC(2,1) over the trials every rater rated; Krippendorff's alpha over every rated trial.
+void agreement_among_all(const std::vector<features::FeatureRow>& rows, const Ratings& ratings, CohortAnalysis* out) {
+  std::vector<std::vector<std::optional<double>>> table_alpha;
+  std::vector<std::vector<double>> table_icc;
+  for (std::size_t i = 0; i < rows.size(); ++i) {
+    if (!rows[i].log_error.empty()) continue;
+    auto it = ratings.find(rows[i].trial_id);
+    if (it == ratings.end()) continue;
+    std::vector<std::optional<double>> item;
+    std::vector<double> complete;
+    for (const auto& rater : out->raters) {
+      auto r = it->second.find(rater);
+      item.push_back(r == it->second.end() ? std::nullopt : std::optional<double>(r->second));
+      if (r != it->second.end()) complete.push_back(r->second);
+    }
+    if (complete.size() == out->raters.size()) table_icc.push_back(complete);
+    table_alpha.push_back(std::move(item));
+  }
+  std::string all;
+  for (const auto& r : out->raters) all += (all.empty() ? "" : "|") + r;
+  add_statistic(out->agreement, "icc_2_1", all, static_cast<int>(table_icc.size()), [&] { return icc_2_1(table_icc); });
+  add_statistic(out->agreement, "krippendorff_alpha_interval", all, static_cast<int>(table_alpha.size()),
+                [&] { return krippendorff_alpha_interval(table_alpha); });
+}
+
+void agreement_with_automated(const std::vector<features::FeatureRow>& rows, const Ratings& ratings, int scale,
+                              CohortAnalysis* out) {
+  for (const auto& rater : out->raters) {
+    std::vector<int> automated, human;
+    for (const auto& [i, s] : scores_of(rater, rows, ratings))
+      if (out->scores[i].scored) automated.push_back(out->scores[i].predicted_score), human.push_back(s);
+    const std::string pair = "automated|" + rater;
+    add_statistic(out->agreement, "weighted_kappa_quadratic", pair, static_cast<int>(automated.size()),
+                  [&] { return weighted_kappa(automated, human, scale); });
+    add_statistic(out->agreement, "exact_agreement", pair, static_cast<int>(automated.size()),
+                  [&] { return exact_agreement(automated, human); });
+  }
+}
+
+// Raters: inter-rater reliability over the trials in this cohort, and automated score vs each rater.
+void rater_agreement(const std::vector<features::FeatureRow>& rows, const Ratings& ratings, int scale,
+                     CohortAnalysis* out) {
   std::set<std::string> raters;
   for (const auto& row : rows)
     if (auto it = ratings.find(row.trial_id); row.log_error.empty() && it != ratings.end())
       for (const auto& [rater, score] : it->second) raters.insert(rater);
-  out.raters.assign(raters.begin(), raters.end());
-  const int scale = model.scale;
-  auto scores_of = [&](const std::string& rater) {
-    std::map<std::size_t, int> s;
-    for (std::size_t i = 0; i < rows.size(); ++i) {
-      if (!rows[i].log_error.empty()) continue;
-      auto it = ratings.find(rows[i].trial_id);
-      if (it == ratings.end()) continue;
-      auto r = it->second.find(rater);
-      if (r != it->second.end()) s[i] = r->second;
-    }
-    return s;
-  };
-  for (std::size_t a = 0; a < out.raters.size(); ++a)
-    for (std::size_t b = a + 1; b < out.raters.size(); ++b) {
-      const auto sa = scores_of(out.raters[a]), sb = scores_of(out.raters[b]);
-      std::vector<int> va, vb;
-      for (const auto& [i, s] : sa)
-        if (auto it = sb.find(i); it != sb.end()) va.push_back(s), vb.push_back(it->second);
-      const std::string pair = out.raters[a] + "|" + out.raters[b];
-      add_statistic(out.agreement, "weighted_kappa_quadratic", pair, static_cast<int>(va.size()),
-                    [&] { return weighted_kappa(va, vb, scale); });
-      add_statistic(out.agreement, "exact_agreement", pair, static_cast<int>(va.size()),
-                    [&] { return exact_agreement(va, vb); });
-    }
-  if (out.raters.size() >= 2) {
-    std::vector<std::vector<std::optional<double>>> table_alpha;
-    std::vector<std::vector<double>> table_icc;
-    for (std::size_t i = 0; i < rows.size(); ++i) {
-      if (!rows[i].log_error.empty()) continue;
-      auto it = ratings.find(rows[i].trial_id);
-      if (it == ratings.end()) continue;
-      std::vector<std::optional<double>> item;
-      std::vector<double> complete;
-      for (const auto& rater : out.raters) {
-        auto r = it->second.find(rater);
-        item.push_back(r == it->second.end() ? std::nullopt : std::optional<double>(r->second));
-        if (r != it->second.end()) complete.push_back(r->second);
-      }
-      if (complete.size() == out.raters.size()) table_icc.push_back(complete);
-      table_alpha.push_back(std::move(item));
-    }
-    std::string all;
-    for (const auto& r : out.raters) all += (all.empty() ? "" : "|") + r;
-    add_statistic(out.agreement, "icc_2_1", all, static_cast<int>(table_icc.size()),
-                  [&] { return icc_2_1(table_icc); });
-    add_statistic(out.agreement, "krippendorff_alpha_interval", all, static_cast<int>(table_alpha.size()),
-                  [&] { return krippendorff_alpha_interval(table_alpha); });
-  }
-  for (const auto& rater : out.raters) {
-    std::vector<int> automated, human;
-    for (const auto& [i, s] : scores_of(rater))
-      if (out.scores[i].scored) automated.push_back(out.scores[i].predicted_score), human.push_back(s);
-    const std::string pair = "automated|" + rater;
-    add_statistic(out.agreement, "weighted_kappa_quadratic", pair, static_cast<int>(automated.size()),
-                  [&] { return weighted_kappa(automated, human, scale); });
-    add_statistic(out.agreement, "exact_agreement", pair, static_cast<int>(automated.size()),
-                  [&] { return exact_agreement(automated, human); });
-  }
+  out->raters.assign(raters.begin(), raters.end());
+  agreement_between_pairs(rows, ratings, scale, out);
+  if (out->raters.size() >= 2) agreement_among_all(rows, ratings, out);
+  agreement_with_automated(rows, ratings, scale, out);
+}
+}  // namespace
+
+CohortAnalysis analyse_cohort(const std::vector<features::FeatureRow>& rows, const scoring::ScoringModel& model,
+                              const std::map<std::string, std::map<std::string, int>>& ratings,
+                              double gum_force_limit_N, const std::optional<CompareOptions>& compare) {
+  CohortAnalysis out;
+  score_readable_rows(rows, model, &out);
+  flag_trials(rows, gum_force_limit_N, &out);
+  summarise_trainees(rows, model, &out);
+  rater_agreement(rows, ratings, model.scale, &out);
   if (compare) {
     std::vector<features::FeatureRow> readable_rows;
     for (const auto& row : rows)

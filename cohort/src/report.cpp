@@ -65,10 +65,8 @@ constexpr const char* kStyle = R"(body{font-family:sans-serif;margin:2em;color:#
 table{border-collapse:collapse;margin:0.5em 0 1.5em}td,th{border:1px solid #bbb;padding:3px 8px;text-align:right}
 th{background:#eef}td.l,th.l{text-align:left}.chart{display:block;margin:0.5em 0;border:1px solid #ddd}
 .trainee{margin-bottom:2em}.flag{color:#a00}.small{font-size:90%;color:#555})";
-}  // namespace
-
-std::string html_report(const std::vector<features::FeatureRow>& rows, const scoring::ScoringModel& model,
-                        const CohortAnalysis& analysis, const CohortOptions& options) {
+std::string header(const std::vector<features::FeatureRow>& rows, const scoring::ScoringModel& model,
+                   const CohortAnalysis& analysis, const CohortOptions& options) {
   std::string h;
   h += "<!DOCTYPE html>\n<html lang=\"en\"><head><meta charset=\"utf-8\"><title>ETI cohort report</title>\n";
   h += fmt::format("<style>{}</style></head><body>\n", kStyle);
@@ -80,11 +78,14 @@ std::string html_report(const std::vector<features::FeatureRow>& rows, const sco
       "version {}.</p>\n",
       rows.size(), analysis.trainees.size(), scored, escape(fs::path(options.model).filename().string()),
       model.terms.size(), model.scale, escape(std::string(features::kFeaturesVersion)));
+  return h;
+}
 
-  // Overview.
-  h += "<h2>Overview</h2>\n<table id=\"overview\"><tr><th class=\"l\">trainee</th><th>trials</th><th>scored</th>"
-       "<th>success rate</th><th>mean score</th><th>first</th><th>last</th><th>trend (score/trial)</th>"
-       "<th class=\"l\">terms that cost most (mean logit toward lower scores)</th></tr>\n";
+std::string overview(const CohortAnalysis& analysis) {
+  std::string h =
+      "<h2>Overview</h2>\n<table id=\"overview\"><tr><th class=\"l\">trainee</th><th>trials</th><th>scored</th>"
+      "<th>success rate</th><th>mean score</th><th>first</th><th>last</th><th>trend (score/trial)</th>"
+      "<th class=\"l\">terms that cost most (mean logit toward lower scores)</th></tr>\n";
   for (const auto& t : analysis.trainees) {
     std::string costs;
     for (const auto& [term, logit] : t.top_costs)
@@ -96,23 +97,32 @@ std::string html_report(const std::vector<features::FeatureRow>& rows, const sco
         num(t.last_score), num(t.score_slope_per_trial), costs);
   }
   h += "</table>\n";
+  return h;
+}
 
-  // Score distribution.
-  h += "<h2>Score distribution</h2>\n";
-  {
-    std::vector<std::string> labels;
-    std::vector<double> counts;
-    for (int level : model.level_scores) {
-      labels.push_back(fmt::format("score {}", level));
-      double c = 0;
-      for (const auto& s : analysis.scores) c += s.scored && s.predicted_score == level;
-      counts.push_back(c);
-    }
-    h += image(bar_chart_png("Predicted scores", labels, counts, "trials"), "score distribution");
+std::string score_distribution(const scoring::ScoringModel& model, const CohortAnalysis& analysis) {
+  std::vector<std::string> labels;
+  std::vector<double> counts;
+  for (int level : model.level_scores) {
+    labels.push_back(fmt::format("score {}", level));
+    double c = 0;
+    for (const auto& s : analysis.scores) c += s.scored && s.predicted_score == level;
+    counts.push_back(c);
   }
+  return "<h2>Score distribution</h2>\n" +
+         image(bar_chart_png("Predicted scores", labels, counts, "trials"), "score distribution");
+}
 
-  // Cohort feature statistics (mean and SD over readable trials).
-  std::vector<double> mean(features::kFeatureCount, 0), sd(features::kFeatureCount, 0);
+// Mean and SD of each feature over the readable trials of the cohort (NaN when no trial has it).
+struct CohortFeatureStats {
+  std::vector<double> mean = std::vector<double>(features::kFeatureCount, 0);
+  std::vector<double> sd = std::vector<double>(features::kFeatureCount, 0);
+};
+
+CohortFeatureStats cohort_feature_stats(const std::vector<features::FeatureRow>& rows) {
+  CohortFeatureStats stats;
+  std::vector<double>& mean = stats.mean;
+  std::vector<double>& sd = stats.sd;
   for (std::size_t f = 0; f < features::kFeatureCount; ++f) {
     std::vector<double> v;
     for (const auto& r : rows)
@@ -125,111 +135,151 @@ std::string html_report(const std::vector<features::FeatureRow>& rows, const sco
     for (double x : v) sd[f] += (x - mean[f]) * (x - mean[f]);
     sd[f] = v.size() > 1 ? std::sqrt(sd[f] / static_cast<double>(v.size() - 1)) : NAN;
   }
+  return stats;
+}
 
-  // Per trainee: learning curve and features against the cohort.
-  h += "<h2>Trainees</h2>\n";
-  const double y_min = model.level_scores.empty() ? 0 : model.level_scores.front();
-  const double y_max = model.level_scores.empty() ? 1 : model.level_scores.back();
-  for (const auto& t : analysis.trainees) {
-    h += fmt::format("<div class=\"trainee\" id=\"trainee-{0}\"><h3>{0}</h3>\n", escape(t.subject_id));
-    Series predicted{"predicted", {}, {}, false}, expected{"expected", {}, {}, true};
-    int number = 0;
-    for (int i : t.rows) {
-      ++number;
-      const auto& s = analysis.scores[static_cast<std::size_t>(i)];
-      if (!s.scored) continue;
-      double e = 0;
-      for (std::size_t k = 0; k < s.probabilities.size() && k < model.level_scores.size(); ++k)
-        e += s.probabilities[k] * model.level_scores[k];
-      predicted.x.push_back(number);
-      predicted.y.push_back(s.predicted_score);
-      expected.x.push_back(number);
-      expected.y.push_back(e);
-    }
-    if (!predicted.x.empty())
-      h += image(line_chart_png(fmt::format("Learning curve: {}", t.subject_id), {predicted, expected}, y_min,
-                                y_max > y_min ? y_max : y_min + 1, "trial number", "score"),
-                 "learning curve " + t.subject_id);
-    std::vector<std::string> labels;
-    std::vector<double> z;
-    std::string table =
-        "<table class=\"features\"><tr><th class=\"l\">feature</th><th>trainee mean</th>"
-        "<th>cohort mean ± SD</th><th>z</th></tr>\n";
-    for (std::size_t f = 0; f < features::kFeatureCount; ++f) {
-      double sum = 0;
-      int count = 0;
-      for (int i : t.rows)
-        if (const auto& v = rows[static_cast<std::size_t>(i)].values[f]) sum += *v, ++count;
-      const double m = count ? sum / count : NAN;
-      const double zf = (count && sd[f] > 0) ? (m - mean[f]) / sd[f] : NAN;
-      labels.emplace_back(features::kFeatureColumns[f].name);
-      z.push_back(zf);
-      table += fmt::format("<tr><td class=\"l\">{}</td><td>{}</td><td>{} ± {}</td><td>{}</td></tr>\n",
-                           features::kFeatureColumns[f].name, num(count ? std::optional<double>(m) : std::nullopt),
-                           num(mean[f]), num(sd[f]), num(zf));
-    }
-    h += image(diverging_bars_png(fmt::format("{}: features against the cohort (z)", t.subject_id), labels, z, 3.0),
-               "features vs cohort " + t.subject_id);
-    h += "<details><summary>feature table</summary>" + table + "</table></details>\n";
-    std::string views;
+// What the trainee sections read besides the trainee itself.
+struct TraineeContext {
+  const std::vector<features::FeatureRow>& rows;
+  const scoring::ScoringModel& model;
+  const CohortAnalysis& analysis;
+  CohortFeatureStats stats;
+};
+
+// Predicted and expected (probability-weighted) score of each scored trial, in trial order.
+std::string learning_curve(const TraineeSummary& t, const TraineeContext& context) {
+  const std::vector<int>& levels = context.model.level_scores;
+  const double y_min = levels.empty() ? 0 : levels.front();
+  const double y_max = levels.empty() ? 1 : levels.back();
+  Series predicted{"predicted", {}, {}, false}, expected{"expected", {}, {}, true};
+  int number = 0;
+  for (int i : t.rows) {
+    ++number;
+    const auto& s = context.analysis.scores[static_cast<std::size_t>(i)];
+    if (!s.scored) continue;
+    double e = 0;
+    for (std::size_t k = 0; k < s.probabilities.size() && k < levels.size(); ++k) e += s.probabilities[k] * levels[k];
+    predicted.x.push_back(number);
+    predicted.y.push_back(s.predicted_score);
+    expected.x.push_back(number);
+    expected.y.push_back(e);
+  }
+  if (predicted.x.empty()) return {};
+  return image(line_chart_png(fmt::format("Learning curve: {}", t.subject_id), {predicted, expected}, y_min,
+                              y_max > y_min ? y_max : y_min + 1, "trial number", "score"),
+               "learning curve " + t.subject_id);
+}
+
+// The trainee's mean of each feature as a z score against the cohort: a chart and a table.
+std::string features_against_cohort(const TraineeSummary& t, const TraineeContext& context) {
+  const CohortFeatureStats& stats = context.stats;
+  std::vector<std::string> labels;
+  std::vector<double> z;
+  std::string table =
+      "<table class=\"features\"><tr><th class=\"l\">feature</th><th>trainee mean</th>"
+      "<th>cohort mean ± SD</th><th>z</th></tr>\n";
+  for (std::size_t f = 0; f < features::kFeatureCount; ++f) {
+    double sum = 0;
+    int count = 0;
     for (int i : t.rows)
-      for (const fs::path& v : rendered_views(rows[static_cast<std::size_t>(i)].source))
-        views += fmt::format("<li>{}: <a href=\"{}\">{}</a></li>", escape(rows[static_cast<std::size_t>(i)].trial_id),
-                             escape(fs::absolute(v).string()), escape(v.filename().string()));
-    if (!views.empty()) h += "<p>Rendered views:</p><ul>" + views + "</ul>\n";
+      if (const auto& v = context.rows[static_cast<std::size_t>(i)].values[f]) sum += *v, ++count;
+    const double m = count ? sum / count : NAN;
+    const double zf = (count && stats.sd[f] > 0) ? (m - stats.mean[f]) / stats.sd[f] : NAN;
+    labels.emplace_back(features::kFeatureColumns[f].name);
+    z.push_back(zf);
+    table += fmt::format("<tr><td class=\"l\">{}</td><td>{}</td><td>{} ± {}</td><td>{}</td></tr>\n",
+                         features::kFeatureColumns[f].name, num(count ? std::optional<double>(m) : std::nullopt),
+                         num(stats.mean[f]), num(stats.sd[f]), num(zf));
+  }
+  return image(diverging_bars_png(fmt::format("{}: features against the cohort (z)", t.subject_id), labels, z, 3.0),
+               "features vs cohort " + t.subject_id) +
+         "<details><summary>feature table</summary>" + table + "</table></details>\n";
+}
+
+std::string rendered_view_links(const TraineeSummary& t, const std::vector<features::FeatureRow>& rows) {
+  std::string views;
+  for (int i : t.rows)
+    for (const fs::path& v : rendered_views(rows[static_cast<std::size_t>(i)].source))
+      views += fmt::format("<li>{}: <a href=\"{}\">{}</a></li>", escape(rows[static_cast<std::size_t>(i)].trial_id),
+                           escape(fs::absolute(v).string()), escape(v.filename().string()));
+  return views.empty() ? std::string() : "<p>Rendered views:</p><ul>" + views + "</ul>\n";
+}
+
+// Per trainee: learning curve and features against the cohort.
+std::string trainees(const TraineeContext& context) {
+  std::string h = "<h2>Trainees</h2>\n";
+  for (const auto& t : context.analysis.trainees) {
+    h += fmt::format("<div class=\"trainee\" id=\"trainee-{0}\"><h3>{0}</h3>\n", escape(t.subject_id));
+    h += learning_curve(t, context);
+    h += features_against_cohort(t, context);
+    h += rendered_view_links(t, context.rows);
     h += "</div>\n";
   }
+  return h;
+}
 
-  // Flags.
-  h += "<h2>Flagged trials</h2>\n";
-  if (analysis.flags.empty()) {
-    h += "<p>None.</p>\n";
-  } else {
-    h += "<table id=\"flags\"><tr><th class=\"l\">trial</th><th class=\"l\">trainee</th><th class=\"l\">flag</th>"
-         "<th class=\"l\">detail</th></tr>\n";
-    for (const auto& f : analysis.flags)
-      h += fmt::format(
-          "<tr><td class=\"l\">{}</td><td class=\"l\">{}</td><td class=\"l flag\">{}</td><td "
-          "class=\"l\">{}</td></tr>\n",
-          escape(f.trial_id), escape(f.subject_id), escape(f.kind), escape(f.detail));
-    h += "</table>\n";
-  }
-
-  // Raters.
-  h += "<h2>Rater agreement</h2>\n";
-  if (analysis.agreement.empty()) {
-    h += "<p>No ratings given.</p>\n";
-  } else {
-    h += "<table id=\"agreement\"><tr><th class=\"l\">statistic</th><th class=\"l\">raters</th><th>items</th>"
-         "<th>value</th></tr>\n";
-    for (const auto& a : analysis.agreement)
-      h += fmt::format("<tr><td class=\"l\">{}</td><td class=\"l\">{}</td><td>{}</td><td>{}</td></tr>\n",
-                       escape(a.statistic), escape(a.raters), a.items,
-                       a.value ? num(a.value) : escape("NA (" + a.note + ")"));
-    h += "</table>\n";
-  }
-
-  if (analysis.comparison && options.compare) {
-    const CompareOptions& c = *options.compare;
-    h += fmt::format("<h2>Conditions: {} = {} vs {}</h2>\n", escape(c.by), escape(c.level_a), escape(c.level_b));
+std::string flagged_trials(const CohortAnalysis& analysis) {
+  std::string h = "<h2>Flagged trials</h2>\n";
+  if (analysis.flags.empty()) return h + "<p>None.</p>\n";
+  h += "<table id=\"flags\"><tr><th class=\"l\">trial</th><th class=\"l\">trainee</th><th class=\"l\">flag</th>"
+       "<th class=\"l\">detail</th></tr>\n";
+  for (const auto& f : analysis.flags)
     h += fmt::format(
-        "<p class=\"small\">Mean ± SD over trials; p: two-sided bootstrap paired mean test over subjects (per-subject "
-        "means), {} resamples, seed {} + feature index.</p>\n",
-        c.resamples, c.seed);
-    h += fmt::format(
-        "<table id=\"compare\"><tr><th class=\"l\">feature</th><th>{}</th><th>{}</th><th>subjects</th>"
-        "<th>p</th></tr>\n",
-        escape(c.level_a), escape(c.level_b));
-    for (const auto& r : *analysis.comparison)
-      h += fmt::format("<tr><td class=\"l\">{}</td><td>{} ± {}</td><td>{} ± {}</td><td>{}</td><td>{}</td></tr>\n",
-                       escape(r.feature), num(r.mean_a), num(r.sd_a), num(r.mean_b), num(r.sd_b), r.paired_subjects,
-                       r.p ? (*r.p < 0.001 ? std::string("&lt;0.001") : fmt::format("{:.3f}", *r.p)) : "NA");
-    h += "</table>\n";
-  }
-  // Marks the page once every chart has decoded (read by the headless-browser test; harmless elsewhere).
-  h += "<script>window.addEventListener('load',function(){var ok=Array.prototype.every.call(document.images,"
-       "function(i){return i.complete&&i.naturalWidth>0;});document.body.setAttribute('data-images-ok',ok?'true':"
-       "'false');});</script>\n";
+        "<tr><td class=\"l\">{}</td><td class=\"l\">{}</td><td class=\"l flag\">{}</td><td "
+        "class=\"l\">{}</td></tr>\n",
+        escape(f.trial_id), escape(f.subject_id), escape(f.kind), escape(f.detail));
+  return h + "</table>\n";
+}
+
+std::string rater_agreement(const CohortAnalysis& analysis) {
+  std::string h = "<h2>Rater agreement</h2>\n";
+  if (analysis.agreement.empty()) return h + "<p>No ratings given.</p>\n";
+  h += "<table id=\"agreement\"><tr><th class=\"l\">statistic</th><th class=\"l\">raters</th><th>items</th>"
+       "<th>value</th></tr>\n";
+  for (const auto& a : analysis.agreement)
+    h += fmt::format("<tr><td class=\"l\">{}</td><td class=\"l\">{}</td><td>{}</td><td>{}</td></tr>\n",
+                     escape(a.statistic), escape(a.raters), a.items,
+                     a.value ? num(a.value) : escape("NA (" + a.note + ")"));
+  return h + "</table>\n";
+}
+
+std::string conditions(const CohortAnalysis& analysis, const CohortOptions& options) {
+  if (!analysis.comparison || !options.compare) return {};
+  const CompareOptions& c = *options.compare;
+  std::string h =
+      fmt::format("<h2>Conditions: {} = {} vs {}</h2>\n", escape(c.by), escape(c.level_a), escape(c.level_b));
+  h += fmt::format(
+      "<p class=\"small\">Mean ± SD over trials; p: two-sided bootstrap paired mean test over subjects (per-subject "
+      "means), {} resamples, seed {} + feature index.</p>\n",
+      c.resamples, c.seed);
+  h += fmt::format(
+      "<table id=\"compare\"><tr><th class=\"l\">feature</th><th>{}</th><th>{}</th><th>subjects</th>"
+      "<th>p</th></tr>\n",
+      escape(c.level_a), escape(c.level_b));
+  for (const auto& r : *analysis.comparison)
+    h += fmt::format("<tr><td class=\"l\">{}</td><td>{} ± {}</td><td>{} ± {}</td><td>{}</td><td>{}</td></tr>\n",
+                     escape(r.feature), num(r.mean_a), num(r.sd_a), num(r.mean_b), num(r.sd_b), r.paired_subjects,
+                     r.p ? (*r.p < 0.001 ? std::string("&lt;0.001") : fmt::format("{:.3f}", *r.p)) : "NA");
+  return h + "</table>\n";
+}
+
+// Marks the page once every chart has decoded (read by the headless-browser test; harmless elsewhere).
+constexpr const char* kImagesLoadedScript =
+    "<script>window.addEventListener('load',function(){var ok=Array.prototype.every.call(document.images,"
+    "function(i){return i.complete&&i.naturalWidth>0;});document.body.setAttribute('data-images-ok',ok?'true':"
+    "'false');});</script>\n";
+}  // namespace
+
+std::string html_report(const std::vector<features::FeatureRow>& rows, const scoring::ScoringModel& model,
+                        const CohortAnalysis& analysis, const CohortOptions& options) {
+  std::string h = header(rows, model, analysis, options);
+  h += overview(analysis);
+  h += score_distribution(model, analysis);
+  h += trainees(TraineeContext{rows, model, analysis, cohort_feature_stats(rows)});
+  h += flagged_trials(analysis);
+  h += rater_agreement(analysis);
+  h += conditions(analysis, options);
+  h += kImagesLoadedScript;
   h += "</body></html>\n";
   return h;
 }
