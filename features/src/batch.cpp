@@ -103,32 +103,29 @@ FeatureRow deserialize_row(std::string_view body, std::uint64_t& index) {
   return row;
 }
 
-}  // namespace
+struct Worker {
+  pid_t pid = -1;
+  int fd = -1;
+  std::string buffer;
+};
 
-// Worker PROCESSES, not threads: Debian's HDF5 1.10 serialises every call in a process behind one global lock,
-// so threads cannot read two logs at once. Each worker takes every k-th log and streams its rows back.
-std::vector<FeatureRow> extract_batch(const std::vector<fs::path>& logs, const FeatureParameters& params,
-                                      const BatchOptions& options) {
-  std::vector<FeatureRow> rows(logs.size());
-  const unsigned workers =
-      std::clamp<unsigned>(options.threads, 1, static_cast<unsigned>(std::max<std::size_t>(1, logs.size())));
+// The rows being filled, which of them a worker has sent, and the progress callback's count.
+struct BatchRows {
+  const std::vector<fs::path>& logs;
+  const BatchOptions& options;
+  std::vector<FeatureRow> rows = std::vector<FeatureRow>(logs.size());
+  std::vector<bool> received = std::vector<bool>(logs.size(), false);
   std::size_t finished = 0;
-  auto report_progress = [&] {
+
+  void report_progress() {
     ++finished;
     if (options.progress) options.progress(finished, logs.size());
-  };
-  if (workers == 1) {
-    for (std::size_t i = 0; i < logs.size(); ++i) {
-      rows[i] = extract_features(logs[i], params);
-      report_progress();
-    }
-    return rows;
   }
-  struct Worker {
-    pid_t pid = -1;
-    int fd = -1;
-    std::string buffer;
-  };
+};
+
+// Forks the workers; worker w extracts logs w, w + workers, ... and writes each row to its pipe.
+std::vector<Worker> start_workers(const std::vector<fs::path>& logs, const FeatureParameters& params,
+                                  unsigned workers) {
   std::vector<Worker> pool(workers);
   for (unsigned w = 0; w < workers; ++w) {
     int fds[2];
@@ -149,7 +146,28 @@ std::vector<FeatureRow> extract_batch(const std::vector<fs::path>& logs, const F
     pool[w].pid = pid;
     pool[w].fd = fds[0];
   }
-  std::vector<bool> received(logs.size(), false);
+  return pool;
+}
+
+// Takes every complete row message off the front of a worker's buffer.
+void take_complete_rows(Worker& worker, BatchRows& batch) {
+  while (worker.buffer.size() >= sizeof(std::uint64_t)) {
+    std::uint64_t size = 0;
+    std::memcpy(&size, worker.buffer.data(), sizeof size);
+    if (worker.buffer.size() < sizeof size + size) break;
+    std::uint64_t index = 0;
+    FeatureRow row = deserialize_row(std::string_view(worker.buffer).substr(sizeof size, size), index);
+    worker.buffer.erase(0, sizeof size + size);
+    if (index >= batch.logs.size()) throw Error("features batch: a worker sent an unknown row");
+    row.source = batch.logs[index].string();
+    batch.rows[index] = std::move(row);
+    batch.received[index] = true;
+    batch.report_progress();
+  }
+}
+
+// Reads the workers' pipes until every one has closed.
+void receive_rows(std::vector<Worker>& pool, BatchRows& batch) {
   std::size_t open_pipes = pool.size();
   std::vector<char> chunk(1 << 16);
   while (open_pipes > 0) {
@@ -174,31 +192,46 @@ std::vector<FeatureRow> extract_batch(const std::vector<fs::path>& logs, const F
         continue;
       }
       worker.buffer.append(chunk.data(), static_cast<std::size_t>(n));
-      while (worker.buffer.size() >= sizeof(std::uint64_t)) {
-        std::uint64_t size = 0;
-        std::memcpy(&size, worker.buffer.data(), sizeof size);
-        if (worker.buffer.size() < sizeof size + size) break;
-        std::uint64_t index = 0;
-        FeatureRow row = deserialize_row(std::string_view(worker.buffer).substr(sizeof size, size), index);
-        worker.buffer.erase(0, sizeof size + size);
-        if (index >= logs.size()) throw Error("features batch: a worker sent an unknown row");
-        row.source = logs[index].string();
-        rows[index] = std::move(row);
-        received[index] = true;
-        report_progress();
-      }
+      take_complete_rows(worker, batch);
     }
   }
-  for (Worker& worker : pool) {
+}
+
+void reap_workers(const std::vector<Worker>& pool) {
+  for (const Worker& worker : pool) {
     int status = 0;
     waitpid(worker.pid, &status, 0);
   }
-  // A worker that died (killed, out of memory) leaves its remaining logs: do them here.
-  for (std::size_t i = 0; i < logs.size(); ++i) {
-    if (received[i]) continue;
-    rows[i] = extract_features(logs[i], params);
-    report_progress();
+}
+
+// A worker that died (killed, out of memory) leaves its remaining logs: do them here.
+void extract_unreceived(const FeatureParameters& params, BatchRows& batch) {
+  for (std::size_t i = 0; i < batch.logs.size(); ++i) {
+    if (batch.received[i]) continue;
+    batch.rows[i] = extract_features(batch.logs[i], params);
+    batch.report_progress();
   }
-  return rows;
+}
+}  // namespace
+
+// Worker PROCESSES, not threads: Debian's HDF5 1.10 serialises every call in a process behind one global lock,
+// so threads cannot read two logs at once. Each worker takes every k-th log and streams its rows back.
+std::vector<FeatureRow> extract_batch(const std::vector<fs::path>& logs, const FeatureParameters& params,
+                                      const BatchOptions& options) {
+  BatchRows batch{logs, options};
+  const unsigned workers =
+      std::clamp<unsigned>(options.threads, 1, static_cast<unsigned>(std::max<std::size_t>(1, logs.size())));
+  if (workers == 1) {
+    for (std::size_t i = 0; i < logs.size(); ++i) {
+      batch.rows[i] = extract_features(logs[i], params);
+      batch.report_progress();
+    }
+    return std::move(batch.rows);
+  }
+  std::vector<Worker> pool = start_workers(logs, params, workers);
+  receive_rows(pool, batch);
+  reap_workers(pool);
+  extract_unreceived(params, batch);
+  return std::move(batch.rows);
 }
 }  // namespace eti::features

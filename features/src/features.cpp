@@ -176,88 +176,102 @@ FeatureRow unreadable_row(const std::filesystem::path& source, std::string error
   return row;
 }
 
-TrialAnalysis analyze_trial(const TrialStreams& trial, const FeatureParameters& params) {
-  TrialAnalysis analysis;
-  FeatureRow& row = analysis.row;
-  row.trial_id = trial.trial_id;
-  row.subject_id = trial.subject_id;
-  row.session_id = trial.session_id;
-  row.condition = trial.condition;
-  row.outcome = trial.outcome;
-  const std::vector<double>& t = trial.time_s;
-  const std::size_t n = trial.frame_count();
+namespace {
+using FrameMask = std::vector<std::uint8_t>;
 
-  // Laryngoscope attempts and the laryngoscopy window.
-  std::string blade_reason;
-  const auto blade_mask =
-      state_mask(trial, trial.blade_in_mouth, EventKind::blade_insertion, EventKind::blade_withdrawal, blade_reason);
-  std::optional<std::vector<std::uint8_t>> window;
+// Where a probe (blade or ETT in the mouth) is: its state mask, the debounced attempts' frames, and why either is
+// missing.
+struct AttemptWindow {
+  std::optional<FrameMask> mask;
+  std::string mask_reason;
+  std::optional<FrameMask> window;
   std::string window_reason;
-  if (blade_mask) {
-    analysis.attempts =
-        debounce(runs_of(*blade_mask), t, trial.dt_s, params.attempt_min_duration_s, params.attempt_min_gap_s);
-    row.set(Feature::attempts, static_cast<double>(analysis.attempts.size()));
+  const FrameMask* window_or_null() const { return window ? &*window : nullptr; }
+};
+
+// Laryngoscope attempts and the laryngoscopy window.
+AttemptWindow laryngoscopy_window(const TrialStreams& trial, const FeatureParameters& params, TrialAnalysis& analysis) {
+  AttemptWindow blade;
+  blade.mask = state_mask(trial, trial.blade_in_mouth, EventKind::blade_insertion, EventKind::blade_withdrawal,
+                          blade.mask_reason);
+  if (blade.mask) {
+    analysis.attempts = debounce(runs_of(*blade.mask), trial.time_s, trial.dt_s, params.attempt_min_duration_s,
+                                 params.attempt_min_gap_s);
+    analysis.row.set(Feature::attempts, static_cast<double>(analysis.attempts.size()));
     if (analysis.attempts.empty()) {
-      window_reason = "blade never in the mouth (no laryngoscope attempt)";
+      blade.window_reason = "blade never in the mouth (no laryngoscope attempt)";
     } else {
-      window = mask_of_runs(analysis.attempts, n);
+      blade.window = mask_of_runs(analysis.attempts, trial.frame_count());
       analysis.span = FrameRun{analysis.attempts.front().first, analysis.attempts.back().last};
     }
   } else {
-    row.set_na(Feature::attempts, blade_reason);
-    window_reason = "no laryngoscopy window: " + blade_reason;
+    analysis.row.set_na(Feature::attempts, blade.mask_reason);
+    blade.window_reason = "no laryngoscopy window: " + blade.mask_reason;
   }
+  return blade;
+}
 
-  window_feature(row, Feature::gum_force_max_N, Feature::gum_force_mean_N, trial.gum_force_N, 1,
-                 window ? &*window : nullptr, window_reason, 1.0);
-  window_feature(row, Feature::depth_max_cm, Feature::depth_mean_cm, trial.insertion_depth_m, 1,
-                 window ? &*window : nullptr, window_reason, 100.0);
+void laryngoscopy_features(const TrialStreams& trial, const FeatureParameters& params, const AttemptWindow& blade,
+                           TrialAnalysis& analysis) {
+  FeatureRow& row = analysis.row;
+  window_feature(row, Feature::gum_force_max_N, Feature::gum_force_mean_N, trial.gum_force_N, 1, blade.window_or_null(),
+                 blade.window_reason, 1.0);
+  window_feature(row, Feature::depth_max_cm, Feature::depth_mean_cm, trial.insertion_depth_m, 1, blade.window_or_null(),
+                 blade.window_reason, 100.0);
   window_feature(row, Feature::glottic_open_max_pct, Feature::glottic_open_mean_pct, trial.glottic_opening_frac, 1,
-                 window ? &*window : nullptr, window_reason, 100.0);
+                 blade.window_or_null(), blade.window_reason, 100.0);
   angle_features(row, analysis.pitch, Feature::pitch_peaks, Feature::pitch_rocking_deg, trial.blade_pitch_rad,
-                 analysis.span, window_reason, params);
+                 analysis.span, blade.window_reason, params);
   angle_features(row, analysis.yaw, Feature::yaw_peaks, Feature::yaw_rocking_deg, trial.blade_yaw_rad, analysis.span,
-                 window_reason, params);
+                 blade.window_reason, params);
+}
 
-  // Trial time: first blade insertion to ETT placement, or to the end of the trial.
-  if (analysis.span) {
-    const double start = t[analysis.span->first];
-    std::optional<double> end = first_event_time(trial, EventKind::ett_placed);
-    if (!end) end = trial.placement_time_s;
-    if (!end) end = first_event_time(trial, EventKind::trial_end);
-    if (!end) end = trial.end_time_s;
-    if (!end) end = t.back();
-    if (*end < start)
-      row.set_na(Feature::trial_time_s,
-                 fmt::format("trial ends ({} s) before the first blade insertion ({} s)", *end, start));
-    else
-      row.set(Feature::trial_time_s, *end - start);
-  } else {
-    row.set_na(Feature::trial_time_s, window_reason);
+// Trial time: first blade insertion to ETT placement, or to the end of the trial.
+void trial_time(const TrialStreams& trial, const AttemptWindow& blade, TrialAnalysis& analysis) {
+  FeatureRow& row = analysis.row;
+  if (!analysis.span) {
+    row.set_na(Feature::trial_time_s, blade.window_reason);
+    return;
   }
+  const std::vector<double>& t = trial.time_s;
+  const double start = t[analysis.span->first];
+  std::optional<double> end = first_event_time(trial, EventKind::ett_placed);
+  if (!end) end = trial.placement_time_s;
+  if (!end) end = first_event_time(trial, EventKind::trial_end);
+  if (!end) end = trial.end_time_s;
+  if (!end) end = t.back();
+  if (*end < start)
+    row.set_na(Feature::trial_time_s,
+               fmt::format("trial ends ({} s) before the first blade insertion ({} s)", *end, start));
+  else
+    row.set(Feature::trial_time_s, *end - start);
+}
 
-  // ETT attempts and the ETT tip velocity while the ETT is in the mouth.
-  std::string ett_reason;
-  const auto ett_mask =
-      state_mask(trial, trial.ett_in_mouth, EventKind::ett_insertion, EventKind::ett_withdrawal, ett_reason);
-  std::optional<std::vector<std::uint8_t>> ett_window;
-  std::string ett_window_reason;
-  if (ett_mask) {
-    analysis.ett_attempts =
-        debounce(runs_of(*ett_mask), t, trial.dt_s, params.ett_attempt_min_duration_s, params.ett_attempt_min_gap_s);
+// ETT attempts and the ETT tip velocity while the ETT is in the mouth.
+void ett_features(const TrialStreams& trial, const FeatureParameters& params, TrialAnalysis& analysis) {
+  FeatureRow& row = analysis.row;
+  AttemptWindow ett;
+  ett.mask =
+      state_mask(trial, trial.ett_in_mouth, EventKind::ett_insertion, EventKind::ett_withdrawal, ett.mask_reason);
+  if (ett.mask) {
+    analysis.ett_attempts = debounce(runs_of(*ett.mask), trial.time_s, trial.dt_s, params.ett_attempt_min_duration_s,
+                                     params.ett_attempt_min_gap_s);
     row.set(Feature::ett_attempts, static_cast<double>(analysis.ett_attempts.size()));
     if (analysis.ett_attempts.empty())
-      ett_window_reason = "ETT never in the mouth (no ETT attempt)";
+      ett.window_reason = "ETT never in the mouth (no ETT attempt)";
     else
-      ett_window = mask_of_runs(analysis.ett_attempts, n);
+      ett.window = mask_of_runs(analysis.ett_attempts, trial.frame_count());
   } else {
-    row.set_na(Feature::ett_attempts, ett_reason);
-    ett_window_reason = "no ETT window: " + ett_reason;
+    row.set_na(Feature::ett_attempts, ett.mask_reason);
+    ett.window_reason = "no ETT window: " + ett.mask_reason;
   }
   window_feature(row, Feature::ett_velocity_max_cm_per_s, Feature::ett_velocity_mean_cm_per_s,
-                 trial.ett_tip_velocity_m_per_s, 3, ett_window ? &*ett_window : nullptr, ett_window_reason, 100.0);
+                 trial.ett_tip_velocity_m_per_s, 3, ett.window_or_null(), ett.window_reason, 100.0);
+}
 
-  // Head angle at the first ETT insertion (else at the end of the last laryngoscope attempt).
+// Head angle at the first ETT insertion (else at the end of the last laryngoscope attempt).
+void head_angle(const TrialStreams& trial, TrialAnalysis& analysis) {
+  FeatureRow& row = analysis.row;
   if (!trial.head_angle_rad.available()) {
     row.set_na(Feature::head_angle_deg, trial.head_angle_rad.missing_reason);
   } else if (!analysis.ett_attempts.empty()) {
@@ -267,19 +281,39 @@ TrialAnalysis analyze_trial(const TrialStreams& trial, const FeatureParameters& 
   } else {
     row.set_na(Feature::head_angle_deg, "neither an ETT nor a laryngoscope attempt");
   }
+}
 
-  // Blade slips.
+void blade_slips(const TrialStreams& trial, const FeatureParameters& params, const AttemptWindow& blade,
+                 TrialAnalysis& analysis) {
+  FeatureRow& row = analysis.row;
   std::string contact_reason;
   const auto contact_mask = state_mask(trial, trial.blade_on_epiglottis, EventKind::epiglottis_contact_start,
                                        EventKind::epiglottis_contact_end, contact_reason);
   if (!contact_mask) {
     row.set_na(Feature::blade_slips, contact_reason);
-  } else if (!blade_mask) {
-    row.set_na(Feature::blade_slips, blade_reason);
+  } else if (!blade.mask) {
+    row.set_na(Feature::blade_slips, blade.mask_reason);
   } else {
-    analysis.slip_frames = slip_frames(*contact_mask, *blade_mask, t, trial.dt_s, params.slip_debounce_s);
+    analysis.slip_frames = slip_frames(*contact_mask, *blade.mask, trial.time_s, trial.dt_s, params.slip_debounce_s);
     row.set(Feature::blade_slips, static_cast<double>(analysis.slip_frames.size()));
   }
+}
+}  // namespace
+
+TrialAnalysis analyze_trial(const TrialStreams& trial, const FeatureParameters& params) {
+  TrialAnalysis analysis;
+  FeatureRow& row = analysis.row;
+  row.trial_id = trial.trial_id;
+  row.subject_id = trial.subject_id;
+  row.session_id = trial.session_id;
+  row.condition = trial.condition;
+  row.outcome = trial.outcome;
+  const AttemptWindow blade = laryngoscopy_window(trial, params, analysis);
+  laryngoscopy_features(trial, params, blade, analysis);
+  trial_time(trial, blade, analysis);
+  ett_features(trial, params, analysis);
+  head_angle(trial, analysis);
+  blade_slips(trial, params, blade, analysis);
   return analysis;
 }
 

@@ -17,116 +17,122 @@ namespace eti::features {
 namespace fs = std::filesystem;
 using schema::EventKind;
 
-void write_trial_log(const fs::path& path, const TrialLogContent& content) {
-  const hsize_t frames = content.frame_count;
-  if (frames == 0) throw Error("write_trial_log: no frames");
-  write_file_atomically(path, [&](const fs::path& temp) {
-    h5::Handle file = h5::create_file(temp);
-    const hid_t root = file.get();
-    schema::write_trial_log_header(root);
-    h5::Handle meta = h5::require_group(root, "meta");
-    const std::map<std::string, std::string> text = {{"trial_id", content.trial_id},
-                                                     {"subject_id", content.subject_id},
-                                                     {"session_id", content.session_id},
-                                                     {"condition", content.condition},
-                                                     {"tool_version", "features-synthetic"},
-                                                     {"git_hash", "none"},
-                                                     {"build_flags", "none"},
-                                                     {"start_utc", "2026-01-01T00:00:00Z"},
-                                                     {"input_source", "synthetic:features"},
-                                                     {"scene_name", "synthetic"}};
-    for (const auto& [name, value] : text) h5::write_attribute(meta.get(), name, value);
-    h5::write_attribute(meta.get(), "seed", std::int64_t{1});
-    h5::write_attribute(meta.get(), "dt_s", content.dt_s);
-    h5::write_attribute(meta.get(), "substeps", std::int64_t{1});
-    h5::write_attribute(meta.get(), "iterations", std::int64_t{1});
-    h5::write_attribute(meta.get(), "threads", std::int64_t{1});
-    h5::Handle scene = h5::require_group(root, "scene");
-    h5::write_attribute(scene.get(), "format", "json");
-    h5::write_string_dataset(root, "scene/text", R"({"name": "synthetic"})");
-    h5::require_group(root, "inputs");
-
-    std::vector<std::int64_t> tick(frames);
-    std::vector<double> time(frames);
-    std::vector<std::uint64_t> hash(frames);
-    for (hsize_t i = 0; i < frames; ++i) {
-      tick[i] = static_cast<std::int64_t>(i);
-      time[i] = static_cast<double>(i) * content.dt_s;
-      hash[i] = 0x9e3779b97f4a7c15ULL * (i + 1);
-    }
-    h5::write_dataset(root, "frames/tick", tick, {frames}, "tick");
-    h5::write_dataset(root, "frames/time_s", time, {frames}, "s");
-    h5::write_dataset(root, "frames/state_hash", hash, {frames}, "1");
-    auto check_length = [&](const std::string& name, std::size_t size, std::size_t width) {
-      if (size != frames * width)
-        throw Error(fmt::format("write_trial_log: {} has {} values for {} frames x {}", name, size, frames, width));
-    };
-    if (content.head_angle_rad) {
-      check_length("head_angle_rad", content.head_angle_rad->size(), 1);
-      const std::vector<double> zeros(frames, 0.0);
-      h5::write_dataset(root, "frames/controls/head_angle_rad", *content.head_angle_rad, {frames}, "rad");
-      h5::write_dataset(root, "frames/controls/jaw_angle_rad", zeros, {frames}, "rad");
-      h5::write_dataset(root, "frames/controls/table_angle_rad", zeros, {frames}, "rad");
-    }
-    auto units_of = [](const std::string& name) -> std::string {
-      if (name.ends_with("_m_per_s")) return "m/s";
-      if (name.ends_with("_rad")) return "rad";
-      if (name.ends_with("_N")) return "N";
-      if (name.ends_with("_m")) return "m";
-      return "1";
-    };
-    for (const auto& [name, values] : content.probes_f64) {
-      check_length(name, values.size(), 1);
-      h5::write_dataset(root, "probes/" + name, values, {frames}, units_of(name));
-    }
-    for (const auto& [name, values] : content.probes_u8) {
-      check_length(name, values.size(), 1);
-      h5::write_dataset(root, "probes/" + name, values, {frames}, "1");
-    }
-    for (const auto& [name, values] : content.probes_vec3) {
-      check_length(name, values.size(), 3);
-      h5::write_dataset(root, "probes/" + name, values, {frames, 3}, units_of(name));
-    }
-
-    std::vector<double> event_time, event_value;
-    std::vector<std::int64_t> event_tick;
-    std::vector<std::int32_t> event_kind;
-    for (const TimedEvent& event : content.events) {
-      event_time.push_back(event.time_s);
-      event_tick.push_back(static_cast<std::int64_t>(std::floor(event.time_s / content.dt_s + 1e-9)));
-      event_kind.push_back(event.kind);
-      event_value.push_back(event.value);
-    }
-    const hsize_t events = content.events.size();
-    h5::write_dataset(root, "events/time_s", event_time, {events}, "s");
-    h5::write_dataset(root, "events/tick", event_tick, {events}, "tick");
-    h5::write_dataset(root, "events/kind", event_kind, {events}, "1");
-    h5::write_dataset(root, "events/value", event_value, {events}, "1");
-
-    if (content.outcome_result) {
-      h5::Handle outcome = h5::require_group(root, "outcome");
-      h5::write_attribute(outcome.get(), "result", *content.outcome_result);
-      h5::write_attribute(outcome.get(), "end_time_s", time.back());
-      if (content.placement_time_s) h5::write_attribute(outcome.get(), "placement_time_s", *content.placement_time_s);
-    }
-  });
+namespace {
+void write_meta(hid_t root, const TrialLogContent& content) {
+  h5::Handle meta = h5::require_group(root, "meta");
+  const std::map<std::string, std::string> text = {
+      {"trial_id", content.trial_id},   {"subject_id", content.subject_id},     {"session_id", content.session_id},
+      {"condition", content.condition}, {"tool_version", "features-synthetic"}, {"git_hash", "none"},
+      {"build_flags", "none"},          {"start_utc", "2026-01-01T00:00:00Z"},  {"input_source", "synthetic:features"},
+      {"scene_name", "synthetic"}};
+  for (const auto& [name, value] : text) h5::write_attribute(meta.get(), name, value);
+  h5::write_attribute(meta.get(), "seed", std::int64_t{1});
+  h5::write_attribute(meta.get(), "dt_s", content.dt_s);
+  h5::write_attribute(meta.get(), "substeps", std::int64_t{1});
+  h5::write_attribute(meta.get(), "iterations", std::int64_t{1});
+  h5::write_attribute(meta.get(), "threads", std::int64_t{1});
+  h5::Handle scene = h5::require_group(root, "scene");
+  h5::write_attribute(scene.get(), "format", "json");
+  h5::write_string_dataset(root, "scene/text", R"({"name": "synthetic"})");
+  h5::require_group(root, "inputs");
 }
 
-TrialLogContent make_synthetic_trial(const SyntheticTrialOptions& options) {
-  if (!(options.duration_s >= 10.0) || !(options.frame_rate_hz > 0))
-    throw Error("synthetic trial: duration must be >= 10 s and the frame rate > 0");
-  TrialLogContent content;
-  content.dt_s = 1.0 / options.frame_rate_hz;
-  content.frame_count = static_cast<std::size_t>(std::llround(options.duration_s * options.frame_rate_hz));
-  const std::size_t n = content.frame_count;
-  const double T = options.duration_s;
-  // Timeline as fractions of the trial.
-  const double a1 = 0.05 * T, b1 = 0.40 * T, a2 = 0.46 * T, b2 = 0.90 * T;  // laryngoscope attempts
-  const double ett_in = 0.66 * T, ett_out = 0.86 * T, placed = 0.83 * T;    // ETT attempt
-  const double slip_from = 0.60 * T, slip_to = 0.62 * T;                    // contact lost, blade stays in
-  const double head_at = 0.03 * T;
-  constexpr double kLiftOff_s = 0.1;  // the blade leaves the epiglottis as it is withdrawn: not a slip
+// Writes the frames' tick, time and state hash; returns the last frame's time.
+double write_frame_clock(hid_t root, const TrialLogContent& content) {
+  const hsize_t frames = content.frame_count;
+  std::vector<std::int64_t> tick(frames);
+  std::vector<double> time(frames);
+  std::vector<std::uint64_t> hash(frames);
+  for (hsize_t i = 0; i < frames; ++i) {
+    tick[i] = static_cast<std::int64_t>(i);
+    time[i] = static_cast<double>(i) * content.dt_s;
+    hash[i] = 0x9e3779b97f4a7c15ULL * (i + 1);
+  }
+  h5::write_dataset(root, "frames/tick", tick, {frames}, "tick");
+  h5::write_dataset(root, "frames/time_s", time, {frames}, "s");
+  h5::write_dataset(root, "frames/state_hash", hash, {frames}, "1");
+  return time.back();
+}
 
+void check_length(const std::string& name, std::size_t size, hsize_t frames, std::size_t width) {
+  if (size != frames * width)
+    throw Error(fmt::format("write_trial_log: {} has {} values for {} frames x {}", name, size, frames, width));
+}
+
+std::string units_of(const std::string& name) {
+  if (name.ends_with("_m_per_s")) return "m/s";
+  if (name.ends_with("_rad")) return "rad";
+  if (name.ends_with("_N")) return "N";
+  if (name.ends_with("_m")) return "m";
+  return "1";
+}
+
+// The head-angle controls (jaw and table at zero) and every probe stream.
+void write_controls_and_probes(hid_t root, const TrialLogContent& content) {
+  const hsize_t frames = content.frame_count;
+  if (content.head_angle_rad) {
+    check_length("head_angle_rad", content.head_angle_rad->size(), frames, 1);
+    const std::vector<double> zeros(frames, 0.0);
+    h5::write_dataset(root, "frames/controls/head_angle_rad", *content.head_angle_rad, {frames}, "rad");
+    h5::write_dataset(root, "frames/controls/jaw_angle_rad", zeros, {frames}, "rad");
+    h5::write_dataset(root, "frames/controls/table_angle_rad", zeros, {frames}, "rad");
+  }
+  for (const auto& [name, values] : content.probes_f64) {
+    check_length(name, values.size(), frames, 1);
+    h5::write_dataset(root, "probes/" + name, values, {frames}, units_of(name));
+  }
+  for (const auto& [name, values] : content.probes_u8) {
+    check_length(name, values.size(), frames, 1);
+    h5::write_dataset(root, "probes/" + name, values, {frames}, "1");
+  }
+  for (const auto& [name, values] : content.probes_vec3) {
+    check_length(name, values.size(), frames, 3);
+    h5::write_dataset(root, "probes/" + name, values, {frames, 3}, units_of(name));
+  }
+}
+
+void write_events(hid_t root, const TrialLogContent& content) {
+  std::vector<double> event_time, event_value;
+  std::vector<std::int64_t> event_tick;
+  std::vector<std::int32_t> event_kind;
+  for (const TimedEvent& event : content.events) {
+    event_time.push_back(event.time_s);
+    event_tick.push_back(static_cast<std::int64_t>(std::floor(event.time_s / content.dt_s + 1e-9)));
+    event_kind.push_back(event.kind);
+    event_value.push_back(event.value);
+  }
+  const hsize_t events = content.events.size();
+  h5::write_dataset(root, "events/time_s", event_time, {events}, "s");
+  h5::write_dataset(root, "events/tick", event_tick, {events}, "tick");
+  h5::write_dataset(root, "events/kind", event_kind, {events}, "1");
+  h5::write_dataset(root, "events/value", event_value, {events}, "1");
+}
+
+void write_outcome(hid_t root, const TrialLogContent& content, double end_time_s) {
+  if (!content.outcome_result) return;
+  h5::Handle outcome = h5::require_group(root, "outcome");
+  h5::write_attribute(outcome.get(), "result", *content.outcome_result);
+  h5::write_attribute(outcome.get(), "end_time_s", end_time_s);
+  if (content.placement_time_s) h5::write_attribute(outcome.get(), "placement_time_s", *content.placement_time_s);
+}
+
+// When things happen in the synthetic trial, as fractions of its duration T.
+struct SyntheticTimeline {
+  explicit SyntheticTimeline(double duration_s) : T(duration_s) {}
+  double T;
+  double a1 = 0.05 * T, b1 = 0.40 * T, a2 = 0.46 * T, b2 = 0.90 * T;  // laryngoscope attempts
+  double ett_in = 0.66 * T, ett_out = 0.86 * T, placed = 0.83 * T;    // ETT attempt
+  double slip_from = 0.60 * T, slip_to = 0.62 * T;                    // contact lost, blade stays in
+  double head_at = 0.03 * T;
+  static constexpr double kLiftOff_s = 0.1;  // the blade leaves the epiglottis as it is withdrawn: not a slip
+};
+
+// The probe streams and head angle of every frame, with seeded noise.
+void fill_probes(const SyntheticTrialOptions& options, const SyntheticTimeline& when, TrialLogContent& content) {
+  const std::size_t n = content.frame_count;
+  const double T = when.T;
+  const double a1 = when.a1, b1 = when.b1, a2 = when.a2, b2 = when.b2, ett_in = when.ett_in, ett_out = when.ett_out;
+  constexpr double kLiftOff_s = SyntheticTimeline::kLiftOff_s;
   std::mt19937_64 rng(options.seed);
   std::normal_distribution<double> noise(0.0, 1.0);
   constexpr double kRadPerDeg = std::numbers::pi / 180.0;
@@ -156,8 +162,8 @@ TrialLogContent make_synthetic_trial(const SyntheticTrialOptions& options) {
       velocity[3 * i + 2] = 0.02 * std::cos(std::numbers::pi * (t - ett_in) / (ett_out - ett_in));
     }
     contact[i] = ((t >= a1 + 0.1 * T && t < b1 - kLiftOff_s) || (t >= a2 + 0.05 * T && t < b2 - kLiftOff_s)) &&
-                 !(t >= slip_from && t < slip_to);
-    head[i] = t >= head_at ? 0.35 : 0.0;
+                 !(t >= when.slip_from && t < when.slip_to);
+    head[i] = t >= when.head_at ? 0.35 : 0.0;
   }
   content.probes_u8 = {{"blade_in_mouth", in_mouth}, {"ett_in_mouth", ett}, {"blade_on_epiglottis", contact}};
   content.probes_f64 = {{"blade_pitch_rad", pitch},
@@ -167,31 +173,61 @@ TrialLogContent make_synthetic_trial(const SyntheticTrialOptions& options) {
                         {"glottic_opening_frac", glottic}};
   content.probes_vec3 = {{"ett_tip_velocity_m_per_s", velocity}};
   content.head_angle_rad = head;
+}
 
-  // Events at the frame times where the states change (sorted below).
+// Events at the frame times where the states change, in time order.
+void fill_events(const SyntheticTimeline& when, TrialLogContent& content) {
+  const double T = when.T;
+  constexpr double kLiftOff_s = SyntheticTimeline::kLiftOff_s;
+  const double end_s = static_cast<double>(content.frame_count - 1) * content.dt_s;
   auto frame_time = [&](double t) { return std::ceil(t / content.dt_s - 1e-9) * content.dt_s; };
   content.events = {{0.0, code(EventKind::trial_start), 0.0},
-                    {frame_time(head_at), code(EventKind::head_adjust), 0.35},
-                    {frame_time(a1), code(EventKind::blade_insertion), 0.0},
-                    {frame_time(a1 + 0.1 * T), code(EventKind::epiglottis_contact_start), 0.0},
-                    {frame_time(b1 - kLiftOff_s), code(EventKind::epiglottis_contact_end), 0.0},
-                    {frame_time(b1), code(EventKind::blade_withdrawal), 0.0},
-                    {frame_time(a2), code(EventKind::blade_insertion), 0.0},
-                    {frame_time(a2 + 0.05 * T), code(EventKind::epiglottis_contact_start), 0.0},
-                    {frame_time(slip_from), code(EventKind::epiglottis_contact_end), 0.0},
-                    {frame_time(slip_to), code(EventKind::epiglottis_contact_start), 0.0},
-                    {frame_time(ett_in), code(EventKind::ett_insertion), 0.0},
-                    {frame_time(placed), code(EventKind::ett_placed), 0.0},
-                    {frame_time(b2 - kLiftOff_s), code(EventKind::epiglottis_contact_end), 0.0},
-                    {frame_time(ett_out), code(EventKind::ett_withdrawal), 0.0},
-                    {frame_time(b2), code(EventKind::blade_withdrawal), 0.0},
-                    {static_cast<double>(n - 1) * content.dt_s, code(EventKind::outcome),
-                     static_cast<double>(code(schema::Outcome::trachea))},
-                    {static_cast<double>(n - 1) * content.dt_s, code(EventKind::trial_end), 0.0}};
+                    {frame_time(when.head_at), code(EventKind::head_adjust), 0.35},
+                    {frame_time(when.a1), code(EventKind::blade_insertion), 0.0},
+                    {frame_time(when.a1 + 0.1 * T), code(EventKind::epiglottis_contact_start), 0.0},
+                    {frame_time(when.b1 - kLiftOff_s), code(EventKind::epiglottis_contact_end), 0.0},
+                    {frame_time(when.b1), code(EventKind::blade_withdrawal), 0.0},
+                    {frame_time(when.a2), code(EventKind::blade_insertion), 0.0},
+                    {frame_time(when.a2 + 0.05 * T), code(EventKind::epiglottis_contact_start), 0.0},
+                    {frame_time(when.slip_from), code(EventKind::epiglottis_contact_end), 0.0},
+                    {frame_time(when.slip_to), code(EventKind::epiglottis_contact_start), 0.0},
+                    {frame_time(when.ett_in), code(EventKind::ett_insertion), 0.0},
+                    {frame_time(when.placed), code(EventKind::ett_placed), 0.0},
+                    {frame_time(when.b2 - kLiftOff_s), code(EventKind::epiglottis_contact_end), 0.0},
+                    {frame_time(when.ett_out), code(EventKind::ett_withdrawal), 0.0},
+                    {frame_time(when.b2), code(EventKind::blade_withdrawal), 0.0},
+                    {end_s, code(EventKind::outcome), static_cast<double>(code(schema::Outcome::trachea))},
+                    {end_s, code(EventKind::trial_end), 0.0}};
   std::stable_sort(content.events.begin(), content.events.end(),
                    [](const TimedEvent& a, const TimedEvent& b) { return a.time_s < b.time_s; });
+  content.placement_time_s = frame_time(when.placed);
+}
+}  // namespace
+
+void write_trial_log(const fs::path& path, const TrialLogContent& content) {
+  if (content.frame_count == 0) throw Error("write_trial_log: no frames");
+  write_file_atomically(path, [&](const fs::path& temp) {
+    h5::Handle file = h5::create_file(temp);
+    const hid_t root = file.get();
+    schema::write_trial_log_header(root);
+    write_meta(root, content);
+    const double end_time_s = write_frame_clock(root, content);
+    write_controls_and_probes(root, content);
+    write_events(root, content);
+    write_outcome(root, content, end_time_s);
+  });
+}
+
+TrialLogContent make_synthetic_trial(const SyntheticTrialOptions& options) {
+  if (!(options.duration_s >= 10.0) || !(options.frame_rate_hz > 0))
+    throw Error("synthetic trial: duration must be >= 10 s and the frame rate > 0");
+  TrialLogContent content;
+  content.dt_s = 1.0 / options.frame_rate_hz;
+  content.frame_count = static_cast<std::size_t>(std::llround(options.duration_s * options.frame_rate_hz));
+  const SyntheticTimeline when(options.duration_s);
+  fill_probes(options, when, content);
+  fill_events(when, content);
   content.outcome_result = "trachea";
-  content.placement_time_s = frame_time(placed);
   return content;
 }
 }  // namespace eti::features
