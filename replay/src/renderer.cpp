@@ -2,6 +2,7 @@
 
 #include <fmt/format.h>
 
+#include <array>
 #include <cmath>
 #include <fstream>
 #include <opencv2/imgcodecs.hpp>
@@ -139,6 +140,63 @@ std::vector<float> flatten(const std::vector<Eigen::Vector3d>& points) {
   for (const Eigen::Vector3d& p : points)
     for (int i = 0; i < 3; ++i) out.push_back(static_cast<float>(p[i]));
   return out;
+}
+// Whether the clip plane passes through a mesh's visible box: a mesh the plane does not cut has even parity
+// everywhere, so no cap.
+bool plane_cuts_box(const Eigen::Vector4d& clip_plane, const Eigen::Affine3d& world_from_mesh,
+                    const Eigen::AlignedBox3f& box) {
+  const Eigen::Vector4f plane = (world_from_mesh.matrix().transpose() * clip_plane).cast<float>();
+  const Eigen::Vector3f n = plane.head<3>();
+  const Eigen::Vector3f nearest = (n.array() >= 0).select(box.min(), box.max());
+  return n.dot(nearest) + plane[3] <= 0;
+}
+
+// The unit cap quad's placement on the clip plane: centred on the camera target's foot on the plane, reaching past
+// the far plane.
+Eigen::Matrix4d cap_quad_to_world(const Eigen::Vector4d& clip_plane, const Camera& camera) {
+  const Eigen::Vector3d normal = clip_plane.head<3>();
+  const double scale = 1.0 / normal.norm();
+  const Eigen::Vector3d n = normal * scale;
+  const double offset_m = clip_plane[3] * scale;
+  const Eigen::Vector3d centre = camera.target_m - (n.dot(camera.target_m) + offset_m) * n;
+  const Eigen::Vector3d u = n.unitOrthogonal();
+  const Eigen::Vector3d v = n.cross(u);
+  const double half_size_m = 2.0 * camera.far_m;
+  Eigen::Matrix4d quad_to_world = Eigen::Matrix4d::Identity();
+  quad_to_world.block<3, 1>(0, 0) = u * half_size_m;
+  quad_to_world.block<3, 1>(0, 1) = v * half_size_m;
+  quad_to_world.block<3, 1>(0, 2) = n;
+  quad_to_world.block<3, 1>(0, 3) = centre;
+  return quad_to_world;
+}
+
+// The pixels (x, y, width, height) of the pane the box can cover on screen; the whole pane when a corner is behind
+// the eye.
+std::array<GLint, 4> screen_footprint(const Eigen::AlignedBox3f& box, const Eigen::Matrix4f& model_view_projection,
+                                      const GLint (&pane)[4]) {
+  std::array<GLint, 4> footprint = {pane[0], pane[1], pane[2], pane[3]};
+  Eigen::Vector2f lower(1, 1), upper(-1, -1);
+  bool in_front = true;
+  for (int corner = 0; corner < 8 && in_front; ++corner) {
+    const Eigen::Vector3f p = box.corner(static_cast<Eigen::AlignedBox3f::CornerType>(corner));
+    const Eigen::Vector4f clip = model_view_projection * p.homogeneous();
+    in_front = clip.w() > 1e-6f;
+    const Eigen::Vector2f ndc = clip.head<2>() / clip.w();
+    lower = lower.cwiseMin(ndc);
+    upper = upper.cwiseMax(ndc);
+  }
+  if (!in_front) return footprint;
+  lower = lower.cwiseMax(-1.0f);
+  upper = upper.cwiseMin(1.0f);
+  const GLint x0 = pane[0] + static_cast<GLint>(std::floor((lower.x() + 1) * 0.5f * pane[2])) - 1;
+  const GLint y0 = pane[1] + static_cast<GLint>(std::floor((lower.y() + 1) * 0.5f * pane[3])) - 1;
+  const GLint x1 = pane[0] + static_cast<GLint>(std::ceil((upper.x() + 1) * 0.5f * pane[2])) + 1;
+  const GLint y1 = pane[1] + static_cast<GLint>(std::ceil((upper.y() + 1) * 0.5f * pane[3])) + 1;
+  footprint[0] = std::max(x0, pane[0]);
+  footprint[1] = std::max(y0, pane[1]);
+  footprint[2] = std::max(0, std::min(x1, pane[0] + pane[2]) - footprint[0]);
+  footprint[3] = std::max(0, std::min(y1, pane[1] + pane[3]) - footprint[1]);
+  return footprint;
 }
 }  // namespace
 
@@ -417,14 +475,7 @@ void Renderer::draw_cap(MeshHandle handle, const Eigen::Affine3d& world_from_mes
   const GpuMesh& gpu = meshes_.at(handle.index);
   const Eigen::Matrix4f model_view_projection = projection_ * view_ * world_from_mesh.matrix().cast<float>();
   const VisibleRuns visible = visible_runs(gpu, model_view_projection, world_from_mesh);
-  if (visible.runs.empty()) return;
-  {
-    // A mesh the plane does not cut has even parity everywhere: no cap.
-    const Eigen::Vector4f plane = (world_from_mesh.matrix().transpose() * *clip_plane_).cast<float>();
-    const Eigen::Vector3f n = plane.head<3>();
-    const Eigen::Vector3f nearest = (n.array() >= 0).select(visible.box.min(), visible.box.max());
-    if (n.dot(nearest) + plane[3] > 0) return;
-  }
+  if (visible.runs.empty() || !plane_cuts_box(*clip_plane_, world_from_mesh, visible.box)) return;
   // 1. Parity of the clipped mesh's surfaces along each pixel's ray: odd where the plane is inside the solid
   //    (every crossing of the kept surface lies on one side of the plane point, the eye is outside the solid).
   set_material_uniforms(view_ * world_from_mesh.matrix().cast<float>(), Material{}, true);
@@ -444,50 +495,12 @@ void Renderer::draw_cap(MeshHandle handle, const Eigen::Affine3d& world_from_mes
   gl_.StencilFunc(GL_EQUAL, 1, 1);
   gl_.StencilOp(GL_ZERO, GL_ZERO, GL_ZERO);
   gl_.Disable(GL_CLIP_DISTANCE0);
-  const Eigen::Vector3d normal = clip_plane_->head<3>();
-  const double scale = 1.0 / normal.norm();
-  const Eigen::Vector3d n = normal * scale;
-  const double offset_m = (*clip_plane_)[3] * scale;
-  // The quad is centred on the camera target's foot on the plane and reaches past the far plane.
-  const Eigen::Vector3d centre = camera_.target_m - (n.dot(camera_.target_m) + offset_m) * n;
-  const Eigen::Vector3d u = n.unitOrthogonal();
-  const Eigen::Vector3d v = n.cross(u);
-  const double half_size_m = 2.0 * camera_.far_m;
-  Eigen::Matrix4d quad_to_world = Eigen::Matrix4d::Identity();
-  quad_to_world.block<3, 1>(0, 0) = u * half_size_m;
-  quad_to_world.block<3, 1>(0, 1) = v * half_size_m;
-  quad_to_world.block<3, 1>(0, 2) = n;
-  quad_to_world.block<3, 1>(0, 3) = centre;
   Material flat;
   flat.diffuse_rgb = cap_rgb;
-  set_material_uniforms(view_ * quad_to_world.cast<float>(), flat, true);
+  set_material_uniforms(view_ * cap_quad_to_world(*clip_plane_, camera_).cast<float>(), flat, true);
   // Odd parity can only be inside the visible chunks' screen bounds: fill the quad there only (small tissues then
   // cost a few pixels instead of the whole pane).
-  GLint footprint[4] = {pane_[0], pane_[1], pane_[2], pane_[3]};
-  {
-    Eigen::Vector2f lower(1, 1), upper(-1, -1);
-    bool in_front = true;
-    for (int corner = 0; corner < 8 && in_front; ++corner) {
-      const Eigen::Vector3f p = visible.box.corner(static_cast<Eigen::AlignedBox3f::CornerType>(corner));
-      const Eigen::Vector4f clip = model_view_projection * p.homogeneous();
-      in_front = clip.w() > 1e-6f;
-      const Eigen::Vector2f ndc = clip.head<2>() / clip.w();
-      lower = lower.cwiseMin(ndc);
-      upper = upper.cwiseMax(ndc);
-    }
-    if (in_front) {
-      lower = lower.cwiseMax(-1.0f);
-      upper = upper.cwiseMin(1.0f);
-      const GLint x0 = pane_[0] + static_cast<GLint>(std::floor((lower.x() + 1) * 0.5f * pane_[2])) - 1;
-      const GLint y0 = pane_[1] + static_cast<GLint>(std::floor((lower.y() + 1) * 0.5f * pane_[3])) - 1;
-      const GLint x1 = pane_[0] + static_cast<GLint>(std::ceil((upper.x() + 1) * 0.5f * pane_[2])) + 1;
-      const GLint y1 = pane_[1] + static_cast<GLint>(std::ceil((upper.y() + 1) * 0.5f * pane_[3])) + 1;
-      footprint[0] = std::max(x0, pane_[0]);
-      footprint[1] = std::max(y0, pane_[1]);
-      footprint[2] = std::max(0, std::min(x1, pane_[0] + pane_[2]) - footprint[0]);
-      footprint[3] = std::max(0, std::min(y1, pane_[1] + pane_[3]) - footprint[1]);
-    }
-  }
+  const std::array<GLint, 4> footprint = screen_footprint(visible.box, model_view_projection, pane_);
   gl_.Scissor(footprint[0], footprint[1], footprint[2], footprint[3]);
   const GpuMesh& quad = meshes_.at(cap_quad_.index);
   gl_.BindVertexArray(quad.vertex_array);
