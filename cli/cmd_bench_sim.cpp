@@ -302,37 +302,56 @@ double soft_block(const Model& model, int frames) {
   return 1000.0 * worst;
 }
 
-/// Dam break: plain Jacobi PBF with the unilateral density constraint, spiky gradients, the same relaxation and
-/// tensile term, XSPH, and the box walls as clamps. Returns the worst max compression (%).
-double dam_break(const Model& model, int frames) {
-  Body b(model);
-  const FluidSettings& fl = *model.fluid;
-  const double h = model.substep_dt_s(), kh = fl.kernel_radius_m, rho0 = fl.rest_density_kg_per_m3;
-  const double mass = model.masses_kg.front(), volume = mass / rho0, radius = model.settings.particle_radius_m;
-  const double poly6 = 315.0 / (64.0 * std::numbers::pi * std::pow(kh, 9)),
-               spiky = -45.0 / (std::numbers::pi * std::pow(kh, 6));
-  auto w_poly6 = [&](double r2) { return r2 < kh * kh ? poly6 * std::pow(kh * kh - r2, 3) : 0.0; };
-  auto grad_spiky = [&](const Eigen::Vector3d& d) {
+/// The plain PBF's kernels, constants and per-particle scratch, shared by the stages of a substep.
+struct ReferenceFluid {
+  const FluidSettings& fl;
+  double h, kh, rho0, mass, volume, radius, poly6, spiky;
+  double epsilon = 0.0, tensile = 0.0, w_dq = 0.0;
+  std::vector<std::vector<std::int32_t>> near;
+  std::vector<double> lambda, density;
+  std::vector<Eigen::Vector3d> delta, v_new;
+
+  ReferenceFluid(const Model& model, std::size_t n)
+      : fl(*model.fluid),
+        h(model.substep_dt_s()),
+        kh(fl.kernel_radius_m),
+        rho0(fl.rest_density_kg_per_m3),
+        mass(model.masses_kg.front()),
+        volume(mass / rho0),
+        radius(model.settings.particle_radius_m),
+        poly6(315.0 / (64.0 * std::numbers::pi * std::pow(kh, 9))),
+        spiky(-45.0 / (std::numbers::pi * std::pow(kh, 6))),
+        near(n),
+        lambda(n),
+        density(n),
+        delta(n),
+        v_new(n) {
+    // G: sum_j |grad_j C|^2 inside a lattice at the rest spacing (what relaxation and tensile_k are relative to).
+    const double spacing = std::cbrt(volume);
+    double g_scale = 0.0;
+    for (int k = -3; k <= 3; ++k)
+      for (int j = -3; j <= 3; ++j)
+        for (int i = -3; i <= 3; ++i)
+          g_scale += (volume * grad_spiky(spacing * Eigen::Vector3d(i, j, k))).squaredNorm();
+    // The tensile push per substep (FluidSettings::tensile_reference_substep_s): shared over the iterations, scaled
+    // by (h / h_ref)^2 below the reference substep.
+    const double h_ratio = std::min(1.0, h / fl.tensile_reference_substep_s);
+    const int sweeps = model.settings.fluid_iteration_count();
+    epsilon = fl.relaxation * g_scale;
+    tensile = fl.tensile_k / g_scale * h_ratio * h_ratio / sweeps;
+    w_dq = w_poly6(std::pow(fl.tensile_dq_ratio * kh, 2));
+  }
+
+  double w_poly6(double r2) const { return r2 < kh * kh ? poly6 * std::pow(kh * kh - r2, 3) : 0.0; }
+
+  Eigen::Vector3d grad_spiky(const Eigen::Vector3d& d) const {
     const double r = d.norm();
     return (r < kh && r > 1e-9) ? Eigen::Vector3d(spiky * (kh - r) * (kh - r) / r * d) : Eigen::Vector3d::Zero();
-  };
-  // G: sum_j |grad_j C|^2 inside a lattice at the rest spacing (what relaxation and tensile_k are relative to).
-  const double spacing = std::cbrt(volume);
-  double g_scale = 0.0;
-  for (int k = -3; k <= 3; ++k)
-    for (int j = -3; j <= 3; ++j)
-      for (int i = -3; i <= 3; ++i) g_scale += (volume * grad_spiky(spacing * Eigen::Vector3d(i, j, k))).squaredNorm();
-  // The tensile push per substep (FluidSettings::tensile_reference_substep_s): shared over the iterations, scaled by
-  // (h / h_ref)^2 below the reference substep.
-  const double h_ratio = std::min(1.0, h / fl.tensile_reference_substep_s);
-  const int sweeps = model.settings.fluid_iteration_count();
-  const double epsilon = fl.relaxation * g_scale, tensile = fl.tensile_k / g_scale * h_ratio * h_ratio / sweeps;
-  const double w_dq = w_poly6(std::pow(fl.tensile_dq_ratio * kh, 2));
-  const std::size_t n = b.x.size();
-  std::vector<std::vector<std::int32_t>> near(n);
-  std::vector<double> lambda(n), density(n);
-  std::vector<Eigen::Vector3d> delta(n), v_new(n);
-  auto neighbours = [&](const std::vector<Eigen::Vector3d>& q) {
+  }
+
+  // Every particle's neighbours within the kernel radius, by a hashed grid of kernel-sized cells.
+  void find_neighbours(const std::vector<Eigen::Vector3d>& q) {
+    const std::size_t n = q.size();
     std::unordered_map<std::int64_t, std::vector<std::int32_t>> grid;
     auto key = [&](int x, int y, int z) {
       return (std::int64_t(x) * 73856093) ^ (std::int64_t(y) * 19349663) ^ (std::int64_t(z) * 83492791);
@@ -357,61 +376,79 @@ double dam_break(const Model& model, int frames) {
                 near[i].push_back(j);
           }
     }
-  };
-  auto density_of = [&](const std::vector<Eigen::Vector3d>& q, std::size_t i) {
+  }
+
+  double density_of(const std::vector<Eigen::Vector3d>& q, std::size_t i) const {
     double sum = w_poly6(0.0);
     for (const std::int32_t j : near[i]) sum += w_poly6((q[i] - q[static_cast<std::size_t>(j)]).squaredNorm());
     return mass * sum;
-  };
+  }
+
+  // One Jacobi iteration of the unilateral density constraint with the tensile term, then the box walls as clamps.
+  void project_density(Body& b) {
+    const std::size_t n = b.p.size();
+    for (std::size_t i = 0; i < n; ++i) {
+      const double c = density_of(b.p, i) / rho0 - 1.0;
+      lambda[i] = 0.0;
+      if (c <= 0.0) continue;
+      Eigen::Vector3d gi = Eigen::Vector3d::Zero();
+      double sum = 0.0;
+      for (const std::int32_t j : near[i]) {
+        const Eigen::Vector3d g = volume * grad_spiky(b.p[i] - b.p[static_cast<std::size_t>(j)]);
+        gi += g;
+        sum += g.squaredNorm();
+      }
+      lambda[i] = -c / (sum + gi.squaredNorm() + epsilon);
+    }
+    for (std::size_t i = 0; i < n; ++i) {
+      delta[i].setZero();
+      for (const std::int32_t j : near[i]) {
+        const Eigen::Vector3d d = b.p[i] - b.p[static_cast<std::size_t>(j)];
+        const double s_corr = -tensile * std::pow(w_poly6(d.squaredNorm()) / w_dq, fl.tensile_n);
+        delta[i] += (lambda[i] + lambda[static_cast<std::size_t>(j)] + s_corr) * grad_spiky(d);
+      }
+      delta[i] *= volume;
+    }
+    for (std::size_t i = 0; i < n; ++i) {
+      b.p[i] += delta[i];
+      b.p[i].y() = std::max(b.p[i].y(), radius);  // the box of the bench scene: floor, x in [0, 0.8], z in [0, 0.3]
+      b.p[i].x() = std::clamp(b.p[i].x(), radius, 0.8 - radius);
+      b.p[i].z() = std::clamp(b.p[i].z(), radius, 0.3 - radius);
+    }
+  }
+
+  // XSPH viscosity on the committed velocities.
+  void apply_xsph(Body& b) {
+    const std::size_t n = b.x.size();
+    for (std::size_t i = 0; i < n; ++i) density[i] = density_of(b.x, i);
+    for (std::size_t i = 0; i < n; ++i) {
+      Eigen::Vector3d sum = Eigen::Vector3d::Zero();
+      for (const std::int32_t j : near[i]) {
+        const auto jj = static_cast<std::size_t>(j);
+        sum += (mass / density[jj]) * w_poly6((b.x[i] - b.x[jj]).squaredNorm()) * (b.v[jj] - b.v[i]);
+      }
+      v_new[i] = b.v[i] + fl.xsph_viscosity * sum;
+    }
+    b.v = v_new;
+  }
+};
+
+/// Dam break: plain Jacobi PBF with the unilateral density constraint, spiky gradients, the same relaxation and
+/// tensile term, XSPH, and the box walls as clamps. Returns the worst max compression (%).
+double dam_break(const Model& model, int frames) {
+  Body b(model);
+  ReferenceFluid fluid(model, b.x.size());
   double worst = 0.0;
   for (int f = 0; f < frames; ++f) {
     for (int s = 0; s < model.settings.substeps; ++s) {
-      b.predict(model, h);
-      neighbours(b.p);
-      for (int it = 0; it < model.settings.iterations; ++it) {
-        for (std::size_t i = 0; i < n; ++i) {
-          const double c = density_of(b.p, i) / rho0 - 1.0;
-          lambda[i] = 0.0;
-          if (c <= 0.0) continue;
-          Eigen::Vector3d gi = Eigen::Vector3d::Zero();
-          double sum = 0.0;
-          for (const std::int32_t j : near[i]) {
-            const Eigen::Vector3d g = volume * grad_spiky(b.p[i] - b.p[static_cast<std::size_t>(j)]);
-            gi += g;
-            sum += g.squaredNorm();
-          }
-          lambda[i] = -c / (sum + gi.squaredNorm() + epsilon);
-        }
-        for (std::size_t i = 0; i < n; ++i) {
-          delta[i].setZero();
-          for (const std::int32_t j : near[i]) {
-            const Eigen::Vector3d d = b.p[i] - b.p[static_cast<std::size_t>(j)];
-            const double s_corr = -tensile * std::pow(w_poly6(d.squaredNorm()) / w_dq, fl.tensile_n);
-            delta[i] += (lambda[i] + lambda[static_cast<std::size_t>(j)] + s_corr) * grad_spiky(d);
-          }
-          delta[i] *= volume;
-        }
-        for (std::size_t i = 0; i < n; ++i) {
-          b.p[i] += delta[i];
-          b.p[i].y() = std::max(b.p[i].y(), radius);  // the box of the bench scene: floor, x in [0, 0.8], z in [0, 0.3]
-          b.p[i].x() = std::clamp(b.p[i].x(), radius, 0.8 - radius);
-          b.p[i].z() = std::clamp(b.p[i].z(), radius, 0.3 - radius);
-        }
-      }
-      b.commit(h);
-      for (std::size_t i = 0; i < n; ++i) density[i] = density_of(b.x, i);
-      for (std::size_t i = 0; i < n; ++i) {
-        Eigen::Vector3d sum = Eigen::Vector3d::Zero();
-        for (const std::int32_t j : near[i]) {
-          const auto jj = static_cast<std::size_t>(j);
-          sum += (mass / density[jj]) * w_poly6((b.x[i] - b.x[jj]).squaredNorm()) * (b.v[jj] - b.v[i]);
-        }
-        v_new[i] = b.v[i] + fl.xsph_viscosity * sum;
-      }
-      b.v = v_new;
+      b.predict(model, fluid.h);
+      fluid.find_neighbours(b.p);
+      for (int it = 0; it < model.settings.iterations; ++it) fluid.project_density(b);
+      b.commit(fluid.h);
+      fluid.apply_xsph(b);
     }
-    neighbours(b.x);
-    for (std::size_t i = 0; i < n; ++i) worst = std::max(worst, density_of(b.x, i) / rho0 - 1.0);
+    fluid.find_neighbours(b.x);
+    for (std::size_t i = 0; i < b.x.size(); ++i) worst = std::max(worst, fluid.density_of(b.x, i) / fluid.rho0 - 1.0);
   }
   return 100.0 * worst;
 }
