@@ -280,9 +280,9 @@ def main():
             unexpected.append(name)
     stale = allowed - {(f, n) for _, f, _, n in long_functions}
     for file_name, name in sorted(stale):
-        print(f"note: {file_name} {name} is in the exceptions but within {args.limit} lines")
+        print(f"{file_name} {name} is in the exceptions but within {args.limit} lines: delete its line")
     print(f"{len(long_functions)} functions over {args.limit} lines, {len(unexpected)} not in exceptions")
-    return 1 if unexpected else 0
+    return 1 if unexpected or stale else 0
 
 
 if __name__ == "__main__":

@@ -394,6 +394,55 @@ void compile_frame_held_particles(Model& model) {
   }
 }
 
+// A cluster's kinematic members (mass-weighted clusters have none): their weighted mean rest offset from the cluster's
+// centre and whether they span more than a line (then they fix the cluster's rotation). Appends each member's flag to
+// `member_kinematic`.
+struct KinematicMembers {
+  double total_weight = 0.0;
+  Eigen::Vector3d mean_offset_m = Eigen::Vector3d::Zero();
+  bool fixes_rotation = false;
+};
+
+KinematicMembers kinematic_members(const Model& model, const std::vector<std::int32_t>& cluster_members,
+                                   const std::vector<std::int32_t>& membership_count, const Eigen::Vector3d& centre,
+                                   bool mass_weighted, std::vector<std::uint8_t>& member_kinematic) {
+  KinematicMembers kinematic;
+  for (const std::int32_t p : cluster_members) {
+    const auto i = static_cast<std::size_t>(p);
+    const bool is_kinematic = model.inverse_masses_per_kg[i] == 0.0 && !mass_weighted;
+    member_kinematic.push_back(is_kinematic ? 1 : 0);
+    if (!is_kinematic) continue;
+    const double weight = model.masses_kg[i] / membership_count[i];
+    kinematic.total_weight += weight;
+    kinematic.mean_offset_m += weight * (model.rest_positions_m[i] - centre);
+  }
+  if (!(kinematic.total_weight > 0.0)) return kinematic;
+  kinematic.mean_offset_m /= kinematic.total_weight;
+  Eigen::Matrix3d spread = Eigen::Matrix3d::Zero();
+  for (const std::int32_t p : cluster_members) {
+    const auto i = static_cast<std::size_t>(p);
+    if (model.inverse_masses_per_kg[i] != 0.0) continue;  // (the total is 0 when mass weighted)
+    const Eigen::Vector3d offset = model.rest_positions_m[i] - centre - kinematic.mean_offset_m;
+    spread += (model.masses_kg[i] / membership_count[i]) * offset * offset.transpose();
+  }
+  const Eigen::Vector3d values =
+      Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d>(spread, Eigen::EigenvaluesOnly).eigenvalues();
+  kinematic.fixes_rotation = values[2] > 0.0 && values[1] > 1e-12 * values[2];
+  return kinematic;
+}
+
+// Per particle, its slots in ascending cluster order.
+void index_particle_slots(ClusterSet& set, std::size_t n) {
+  set.particle_offsets.assign(n + 1, 0);
+  for (const std::int32_t p : set.members) ++set.particle_offsets[static_cast<std::size_t>(p) + 1];
+  for (std::size_t i = 0; i < n; ++i) set.particle_offsets[i + 1] += set.particle_offsets[i];
+  set.particle_slots.resize(set.members.size());
+  std::vector<std::int32_t> fill(set.particle_offsets.begin(), set.particle_offsets.end() - 1);
+  for (std::size_t slot = 0; slot < set.members.size(); ++slot)
+    set.particle_slots[static_cast<std::size_t>(fill[static_cast<std::size_t>(set.members[slot])]++)] =
+        static_cast<std::int32_t>(slot);
+}
+
 void compile_clusters(Model& model, const std::vector<std::vector<std::int32_t>>& members,
                       const std::vector<double>& stiffness, const std::vector<std::uint8_t>& mass_weighted) {
   ClusterSet& set = model.clusters;
@@ -426,32 +475,11 @@ void compile_clusters(Model& model, const std::vector<std::vector<std::int32_t>>
       set.member_weights.push_back(weight);
       set.member_rest_offsets_m.push_back(offset);
     }
-    // Kinematic members: their weighted mean rest offset and whether they span more than a line.
-    double kinematic_total = 0.0;
-    Eigen::Vector3d kinematic_mean = Eigen::Vector3d::Zero();
-    for (const std::int32_t p : members[c]) {
-      const auto i = static_cast<std::size_t>(p);
-      const bool kinematic = model.inverse_masses_per_kg[i] == 0.0 && !mass_weighted[c];
-      set.member_kinematic.push_back(kinematic ? 1 : 0);
-      if (!kinematic) continue;
-      const double weight = model.masses_kg[i] / membership_count[i];
-      kinematic_total += weight;
-      kinematic_mean += weight * (model.rest_positions_m[i] - centre);
-    }
-    bool kinematic_fixes_rotation = false;
-    if (kinematic_total > 0.0) {
-      kinematic_mean /= kinematic_total;
-      Eigen::Matrix3d kinematic_spread = Eigen::Matrix3d::Zero();
-      for (const std::int32_t p : members[c]) {
-        const auto i = static_cast<std::size_t>(p);
-        if (model.inverse_masses_per_kg[i] != 0.0) continue;  // (kinematic_total is 0 when mass_weighted[c])
-        const Eigen::Vector3d offset = model.rest_positions_m[i] - centre - kinematic_mean;
-        kinematic_spread += (model.masses_kg[i] / membership_count[i]) * offset * offset.transpose();
-      }
-      const Eigen::Vector3d kinematic_values =
-          Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d>(kinematic_spread, Eigen::EigenvaluesOnly).eigenvalues();
-      kinematic_fixes_rotation = kinematic_values[2] > 0.0 && kinematic_values[1] > 1e-12 * kinematic_values[2];
-    }
+    const KinematicMembers kinematic =
+        kinematic_members(model, members[c], membership_count, centre, mass_weighted[c] != 0, set.member_kinematic);
+    const double kinematic_total = kinematic.total_weight;
+    const Eigen::Vector3d kinematic_mean = kinematic.mean_offset_m;
+    const bool kinematic_fixes_rotation = kinematic.fixes_rotation;
     set.kinematic_total_weights.push_back(kinematic_total);
     set.kinematic_rest_offsets_m.push_back(kinematic_mean);
     set.kinematic_fixes_rotation.push_back(kinematic_fixes_rotation ? 1 : 0);
@@ -472,15 +500,7 @@ void compile_clusters(Model& model, const std::vector<std::vector<std::int32_t>>
     set.total_weights.push_back(total);
     set.rest_spreads.push_back(spread.trace());
   }
-  // Per particle, its slots in ascending cluster order.
-  set.particle_offsets.assign(n + 1, 0);
-  for (const std::int32_t p : set.members) ++set.particle_offsets[static_cast<std::size_t>(p) + 1];
-  for (std::size_t i = 0; i < n; ++i) set.particle_offsets[i + 1] += set.particle_offsets[i];
-  set.particle_slots.resize(set.members.size());
-  std::vector<std::int32_t> fill(set.particle_offsets.begin(), set.particle_offsets.end() - 1);
-  for (std::size_t slot = 0; slot < set.members.size(); ++slot)
-    set.particle_slots[static_cast<std::size_t>(fill[static_cast<std::size_t>(set.members[slot])]++)] =
-        static_cast<std::int32_t>(slot);
+  index_particle_slots(set, n);
 }
 
 /// The collision classes and which pairs of them can touch; see Model::CollisionClasses. Conservative: the solver

@@ -178,21 +178,20 @@ void run_rows(GaussSeidelPlan& plan, int range, Eigen::Vector3d* p, double inver
 }
 }  // namespace
 
-void plan_gauss_seidel(const Model& model, Workspace& ws) {
-  GaussSeidelPlan& plan = ws.gauss_seidel;
-  plan = GaussSeidelPlan{};
-  const std::size_t n = model.particle_count();
-  const int blocks = block_count_for(n);
-  plan.block_count = blocks;
-  const auto& w = model.inverse_masses_per_kg;
-  auto block_of = [&](std::int32_t particle) {
-    return static_cast<int>(static_cast<std::int64_t>(particle) * blocks / static_cast<std::int64_t>(n));
-  };
-  // The block holding every movable particle of a row, or `blocks` (boundary); -1 when nothing can move.
-  auto range_of = [&](std::initializer_list<std::int32_t> particles) {
+namespace {
+// Which block of the plan a row belongs to: the block holding every movable particle of the row, `blocks` when they
+// span blocks (the boundary range), -1 when nothing can move.
+struct RowBlocks {
+  const std::vector<double>& inverse_masses;
+  std::size_t particles;
+  int blocks;
+  int block_of(std::int32_t particle) const {
+    return static_cast<int>(static_cast<std::int64_t>(particle) * blocks / static_cast<std::int64_t>(particles));
+  }
+  int range_of(std::initializer_list<std::int32_t> row) const {
     int range = -1;
-    for (const std::int32_t particle : particles) {
-      if (w[static_cast<std::size_t>(particle)] == 0.0) continue;
+    for (const std::int32_t particle : row) {
+      if (inverse_masses[static_cast<std::size_t>(particle)] == 0.0) continue;
       const int b = block_of(particle);
       if (range == -1) {
         range = b;
@@ -201,35 +200,89 @@ void plan_gauss_seidel(const Model& model, Workspace& ws) {
       }
     }
     return range;
-  };
-  std::vector<std::vector<PackedDistance>> distance_ranges(static_cast<std::size_t>(blocks) + 1);
-  std::vector<std::vector<PackedBending>> bending_ranges(static_cast<std::size_t>(blocks) + 1);
-  auto add_distances = [&](const std::vector<DistanceConstraint>& list, std::uint8_t which) {
-    const auto& order = which == 0 ? model.distance_colouring.order : model.attachment_colouring.order;
-    for (std::size_t kk = 0; kk < list.size(); ++kk) {
-      const auto k = static_cast<std::size_t>(order[kk]);
-      const DistanceConstraint& d = list[k];
-      const int range = range_of({d.a, d.b});
-      if (range < 0) continue;
-      distance_ranges[static_cast<std::size_t>(range)].push_back(
-          {d.a, d.b, w[static_cast<std::size_t>(d.a)], w[static_cast<std::size_t>(d.b)], d.rest_length_m,
-           d.stretch.value, d.compress.value, static_cast<std::uint8_t>(d.stretch.kind == Stiffness::Kind::pbd),
-           static_cast<std::uint8_t>(d.compress.kind == Stiffness::Kind::pbd), which, static_cast<std::int32_t>(k)});
-    }
-  };
-  add_distances(model.distances, 0);
-  add_distances(model.particle_attachments, 1);
+  }
+};
+
+// The distance (which 0) or attachment (1) rows in colouring order, each into its block's range.
+void pack_distances(const Model& model, const RowBlocks& rows, const std::vector<DistanceConstraint>& list,
+                    std::uint8_t which, std::vector<std::vector<PackedDistance>>& ranges) {
+  const auto& w = model.inverse_masses_per_kg;
+  const auto& order = which == 0 ? model.distance_colouring.order : model.attachment_colouring.order;
+  for (std::size_t kk = 0; kk < list.size(); ++kk) {
+    const auto k = static_cast<std::size_t>(order[kk]);
+    const DistanceConstraint& d = list[k];
+    const int range = rows.range_of({d.a, d.b});
+    if (range < 0) continue;
+    ranges[static_cast<std::size_t>(range)].push_back(
+        {d.a, d.b, w[static_cast<std::size_t>(d.a)], w[static_cast<std::size_t>(d.b)], d.rest_length_m, d.stretch.value,
+         d.compress.value, static_cast<std::uint8_t>(d.stretch.kind == Stiffness::Kind::pbd),
+         static_cast<std::uint8_t>(d.compress.kind == Stiffness::Kind::pbd), which, static_cast<std::int32_t>(k)});
+  }
+}
+
+void pack_bendings(const Model& model, const RowBlocks& rows, std::vector<std::vector<PackedBending>>& ranges) {
+  const auto& w = model.inverse_masses_per_kg;
   for (std::size_t kk = 0; kk < model.bendings.size(); ++kk) {
     const auto k = static_cast<std::size_t>(model.bending_colouring.order[kk]);
     const BendingConstraint& b = model.bendings[k];
-    const int range = range_of({b.wing_a, b.wing_b, b.edge_a, b.edge_b});
+    const int range = rows.range_of({b.wing_a, b.wing_b, b.edge_a, b.edge_b});
     if (range < 0) continue;
-    bending_ranges[static_cast<std::size_t>(range)].push_back(
+    ranges[static_cast<std::size_t>(range)].push_back(
         {b.wing_a, b.wing_b, b.edge_a, b.edge_b, w[static_cast<std::size_t>(b.wing_a)],
          w[static_cast<std::size_t>(b.wing_b)], w[static_cast<std::size_t>(b.edge_a)],
          w[static_cast<std::size_t>(b.edge_b)], b.rest_angle_rad, b.stiffness.value,
          static_cast<std::uint8_t>(b.stiffness.kind == Stiffness::Kind::pbd), static_cast<std::int32_t>(k)});
   }
+}
+
+// Whether bending rows first..first+count share no movable particle.
+bool independent_bendings(const GaussSeidelPlan& plan, const std::vector<double>& w, std::size_t first,
+                          std::size_t count) {
+  for (std::size_t a = first; a < first + count; ++a)
+    for (std::size_t b = a + 1; b < first + count; ++b) {
+      const PackedBending& row_a = plan.bendings[a];
+      const PackedBending& row_b = plan.bendings[b];
+      for (const std::int32_t i : {row_a.i1, row_a.i2, row_a.i3, row_a.i4}) {
+        if (w[static_cast<std::size_t>(i)] == 0.0) continue;
+        for (const std::int32_t j : {row_b.i1, row_b.i2, row_b.i3, row_b.i4})
+          if (i == j) return false;
+      }
+    }
+  return true;
+}
+
+// Groups of 4 (else 2) consecutive bending rows of one range that share no movable particle, taken greedily from the
+// range's start: projected side by side (bending_lanes.hpp).
+void group_bending_lanes(GaussSeidelPlan& plan, const std::vector<double>& w) {
+  plan.bending_lanes.assign(plan.bendings.size(), 1);
+  for (int r = 0; r <= plan.block_count; ++r) {
+    const auto end = static_cast<std::size_t>(plan.bending_starts[static_cast<std::size_t>(r) + 1]);
+    for (auto k = static_cast<std::size_t>(plan.bending_starts[static_cast<std::size_t>(r)]); k < end;) {
+      std::uint8_t lanes = 1;
+      if (k + 4 <= end && independent_bendings(plan, w, k, 4)) {
+        lanes = 4;
+      } else if (k + 2 <= end && independent_bendings(plan, w, k, 2)) {
+        lanes = 2;
+      }
+      plan.bending_lanes[k] = lanes;
+      k += lanes;
+    }
+  }
+}
+}  // namespace
+
+void plan_gauss_seidel(const Model& model, Workspace& ws) {
+  GaussSeidelPlan& plan = ws.gauss_seidel;
+  plan = GaussSeidelPlan{};
+  const std::size_t n = model.particle_count();
+  const int blocks = block_count_for(n);
+  plan.block_count = blocks;
+  const RowBlocks rows{model.inverse_masses_per_kg, n, blocks};
+  std::vector<std::vector<PackedDistance>> distance_ranges(static_cast<std::size_t>(blocks) + 1);
+  std::vector<std::vector<PackedBending>> bending_ranges(static_cast<std::size_t>(blocks) + 1);
+  pack_distances(model, rows, model.distances, 0, distance_ranges);
+  pack_distances(model, rows, model.particle_attachments, 1, distance_ranges);
+  pack_bendings(model, rows, bending_ranges);
   plan.distance_starts.push_back(0);
   plan.bending_starts.push_back(0);
   for (int r = 0; r <= blocks; ++r) {
@@ -240,35 +293,7 @@ void plan_gauss_seidel(const Model& model, Workspace& ws) {
     plan.distance_starts.push_back(static_cast<std::int32_t>(plan.distances.size()));
     plan.bending_starts.push_back(static_cast<std::int32_t>(plan.bendings.size()));
   }
-  // Groups of 4 (else 2) consecutive bending rows of one range that share no movable particle, taken greedily from
-  // the range's start: projected side by side (bending_lanes.hpp).
-  plan.bending_lanes.assign(plan.bendings.size(), 1);
-  auto independent = [&](std::size_t first, std::size_t count) {
-    for (std::size_t a = first; a < first + count; ++a)
-      for (std::size_t b = a + 1; b < first + count; ++b) {
-        const PackedBending& row_a = plan.bendings[a];
-        const PackedBending& row_b = plan.bendings[b];
-        for (const std::int32_t i : {row_a.i1, row_a.i2, row_a.i3, row_a.i4}) {
-          if (w[static_cast<std::size_t>(i)] == 0.0) continue;
-          for (const std::int32_t j : {row_b.i1, row_b.i2, row_b.i3, row_b.i4})
-            if (i == j) return false;
-        }
-      }
-    return true;
-  };
-  for (int r = 0; r <= blocks; ++r) {
-    const auto end = static_cast<std::size_t>(plan.bending_starts[static_cast<std::size_t>(r) + 1]);
-    for (auto k = static_cast<std::size_t>(plan.bending_starts[static_cast<std::size_t>(r)]); k < end;) {
-      std::uint8_t lanes = 1;
-      if (k + 4 <= end && independent(k, 4)) {
-        lanes = 4;
-      } else if (k + 2 <= end && independent(k, 2)) {
-        lanes = 2;
-      }
-      plan.bending_lanes[k] = lanes;
-      k += lanes;
-    }
-  }
+  group_bending_lanes(plan, model.inverse_masses_per_kg);
   plan.distance_lambdas.assign(plan.distances.size(), 0.0);
   plan.bending_lambdas.assign(plan.bendings.size(), 0.0);
 }

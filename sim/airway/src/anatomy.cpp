@@ -102,21 +102,17 @@ Eigen::Matrix3d frame_from(const Vector3d& first_axis, const Vector3d& second_hi
 }
 }  // namespace
 
-AnatomyLayout make_layout(const AnatomyParameters& p) {
-  AnatomyLayout l;
-  l.parameters = p;
+namespace {
+// Layout points are given for the term neonate and scaled by the preset's layout scale.
+Vector3d scaled(const AnatomyParameters& p, double x, double y, double z) {
   const double s = p.layout_scale;
-  const auto at = [s](double x, double y, double z) { return Vector3d(s * x, s * y, s * z); };
-  l.lips = at(0.030, 0.0, 0.050);
-  l.oropharynx = at(0.016, 0.0, 0.014);
-  l.hypopharynx = at(-0.014, 0.0, 0.004);
-  l.glottis = at(-0.016, 0.0, 0.0145);
-  l.jaw_hinge = at(0.022, 0.0, 0.004);
-  l.oral_direction = (l.oropharynx - l.lips).normalized();
-  l.oral_caudal = Vector3d(l.oral_direction.z(), 0.0, -l.oral_direction.x());
-  if (l.oral_caudal.x() > 0) l.oral_caudal = -l.oral_caudal;
-  l.tissue_cut_x = l.glottis.x() - 0.002 * s;
+  return Vector3d(s * x, s * y, s * z);
+}
 
+// The airway's centrelines: mouth, pharynx, larynx inlet, trachea, esophagus, and the vallecula's pocket.
+void place_airway_tubes(const AnatomyParameters& p, AnatomyLayout& l) {
+  const double s = p.layout_scale;
+  const auto at = [&p](double x, double y, double z) { return scaled(p, x, y, z); };
   const Vector3d outside_lips = l.lips - 0.015 * s * l.oral_direction;
   const Vector3d larynx_inlet = at(0.001, 0.0, 0.0105);
   l.tubes.push_back({{outside_lips, l.lips, l.oropharynx}, p.oral_cavity_radius_m, p.wall_thickness_m + 0.0005});
@@ -132,8 +128,12 @@ AnatomyLayout make_layout(const AnatomyParameters& p) {
                      0.7 * p.wall_thickness_m});
   l.tubes.push_back({{at(0.0075, 0.0, 0.0185), at(0.0025, 0.0, 0.0175)}, 0.0022 * s, 0.6 * p.wall_thickness_m});
   l.distal_ends_m = {l.tubes[l.esophagus_tube].centreline_m.back(), l.tubes[l.trachea_tube].centreline_m.back()};
+}
 
-  // Tongue: an ellipsoid on the caudal side (the mouth floor) of the oral lumen, long axis along the oral axis.
+// Tongue: an ellipsoid on the caudal side (the mouth floor) of the oral lumen, long axis along the oral axis.
+// Epiglottis: a thin leaf from its base (under the tongue base) up into the pharynx.
+void place_tongue_and_epiglottis(const AnatomyParameters& p, AnatomyLayout& l) {
+  const double s = p.layout_scale;
   const double t = p.tongue_scale;
   const Vector3d oral_middle = 0.5 * (l.lips + l.oropharynx) + 0.003 * s * l.oral_direction;
   l.tongue.semi_axes_m = 0.5 * t * Vector3d(p.tongue_length_m, p.tongue_width_m, p.tongue_thickness_m);
@@ -143,14 +143,16 @@ AnatomyLayout make_layout(const AnatomyParameters& p) {
   l.tongue.center_m = oral_middle + (l.tongue.semi_axes_m.z() - 0.0015 * s) * l.oral_caudal;
   l.tongue_gap = p.particle_spacing_m;
 
-  // Epiglottis: a thin leaf from its base (under the tongue base) up into the pharynx.
-  const Vector3d epiglottis_base = at(-0.003, 0.0, 0.0168);
+  const Vector3d epiglottis_base = scaled(p, -0.003, 0.0, 0.0168);
   const Vector3d epiglottis_tip_direction = Vector3d(0.009, 0.0, -0.004).normalized();
   l.epiglottis.center_m = epiglottis_base + 0.5 * p.epiglottis_length_m * epiglottis_tip_direction;
   l.epiglottis.axes = frame_from(epiglottis_tip_direction, Vector3d::UnitY());
   l.epiglottis.semi_axes_m =
       Vector3d(0.5 * p.epiglottis_length_m, 0.5 * p.epiglottis_width_m, 0.5 * p.epiglottis_thickness_m);
+}
 
+void place_soft_landmarks(const AnatomyParameters& p, AnatomyLayout& l) {
+  const auto at = [&p](double x, double y, double z) { return scaled(p, x, y, z); };
   l.mouth_floor.center_m = at(0.008, 0.0, 0.035);
   l.mouth_floor.semi_axes_m = at(0.0065, 0.017, 0.012);
   l.cranium.center_m = at(0.058, 0.0, -0.002);
@@ -160,8 +162,12 @@ AnatomyLayout make_layout(const AnatomyParameters& p) {
   l.uvula.semi_axes_m = at(0.004, 0.0019, 0.0017);
   l.vallecula_patch.center_m = at(0.0045, 0.0, 0.0196);
   l.vallecula_patch.semi_axes_m = at(0.0035, 0.004, 0.0009);
+}
 
-  // Upper gums: a horseshoe on the palate side of the oral lumen just inside the lips.
+// Upper gums: a horseshoe on the palate side of the oral lumen just inside the lips; the mandible's arch; the spine.
+void place_bones(const AnatomyParameters& p, AnatomyLayout& l) {
+  const double s = p.layout_scale;
+  const auto at = [&p](double x, double y, double z) { return scaled(p, x, y, z); };
   const double arch_radius = 0.011 * s;
   const Vector3d palate_side = -l.oral_caudal;
   for (int i = -6; i <= 6; ++i) {
@@ -177,6 +183,27 @@ AnatomyLayout make_layout(const AnatomyParameters& p) {
   l.mandible_radius = 0.003 * s;
   l.spine = {at(-0.075, 0.0, -0.0125), at(-0.004, 0.0, -0.0125)};
   l.spine_radius = 0.0055 * s;
+}
+}  // namespace
+
+AnatomyLayout make_layout(const AnatomyParameters& p) {
+  AnatomyLayout l;
+  l.parameters = p;
+  const double s = p.layout_scale;
+  const auto at = [&p](double x, double y, double z) { return scaled(p, x, y, z); };
+  l.lips = at(0.030, 0.0, 0.050);
+  l.oropharynx = at(0.016, 0.0, 0.014);
+  l.hypopharynx = at(-0.014, 0.0, 0.004);
+  l.glottis = at(-0.016, 0.0, 0.0145);
+  l.jaw_hinge = at(0.022, 0.0, 0.004);
+  l.oral_direction = (l.oropharynx - l.lips).normalized();
+  l.oral_caudal = Vector3d(l.oral_direction.z(), 0.0, -l.oral_direction.x());
+  if (l.oral_caudal.x() > 0) l.oral_caudal = -l.oral_caudal;
+  l.tissue_cut_x = l.glottis.x() - 0.002 * s;
+  place_airway_tubes(p, l);
+  place_tongue_and_epiglottis(p, l);
+  place_soft_landmarks(p, l);
+  place_bones(p, l);
 
   // Glottis pivot points (seed fig. 5.14): anterior commissure and the two vocal processes.
   const double half_length = 0.5 * p.glottis_length_m;
