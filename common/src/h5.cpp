@@ -2,6 +2,7 @@
 
 #include <fmt/format.h>
 
+#include <algorithm>
 #include <array>
 #include <fstream>
 
@@ -211,28 +212,62 @@ hsize_t element_count(const std::vector<hsize_t>& shape) {
 }
 }  // namespace
 
+Handle compressed_rows_creation(const std::vector<hsize_t>& row_shape, size_t element_size) {
+  // Deflate's window is 32 KiB, so larger chunks pack barely tighter (snapshot bytes: 2.96:1 at 32 KiB, 2.99:1 at
+  // 1 MiB), while a streaming writer compresses its partial last chunk again at every flush. Level 4 packs as
+  // tight as 9 on these data in 60 % of the time.
+  constexpr hsize_t kChunkBytes = hsize_t{32} << 10;
+  constexpr unsigned kDeflateLevel = 4;
+  hsize_t row_bytes = element_size;
+  for (hsize_t d : row_shape) row_bytes *= d;
+  std::vector<hsize_t> chunk = {std::max<hsize_t>(1, kChunkBytes / std::max<hsize_t>(1, row_bytes))};
+  chunk.insert(chunk.end(), row_shape.begin(), row_shape.end());
+  Handle create(H5Pcreate(H5P_DATASET_CREATE), H5Pclose);
+  check(H5Pset_chunk(create.get(), static_cast<int>(chunk.size()), chunk.data()), "set chunk");
+  // Shuffle groups the bytes of multi-byte values by significance; on one-byte values it does nothing.
+  if (element_size > 1) check(H5Pset_shuffle(create.get()), "set shuffle");
+  check(H5Pset_deflate(create.get(), kDeflateLevel), "set deflate");
+  return create;
+}
+
+namespace {
+template <class T>
+void write_dataset_with(hid_t loc, std::string_view path, const std::vector<T>& data, const std::vector<hsize_t>& shape,
+                        std::string_view units, hid_t create, bool extendable) {
+  if (element_count(shape) != data.size())
+    throw Error(fmt::format("dataset '{}': {} values do not fill the shape", path, data.size()));
+  Handle space = make_dataspace(shape, extendable);
+  Handle link_props(H5Pcreate(H5P_LINK_CREATE), H5Pclose);
+  H5Pset_create_intermediate_group(link_props.get(), 1);
+  Handle dataset(
+      H5Dcreate2(loc, to_string(path).c_str(), native_type<T>(), space.get(), link_props.get(), create, H5P_DEFAULT),
+      H5Dclose);
+  if (!dataset.valid()) throw Error(fmt::format("cannot create dataset '{}'", path));
+  if (!data.empty())
+    check(H5Dwrite(dataset.get(), native_type<T>(), H5S_ALL, H5S_ALL, H5P_DEFAULT, data.data()),
+          fmt::format("write '{}'", path));
+  write_attribute(dataset.get(), "units", units);
+}
+}  // namespace
+
 template <class T>
 void write_dataset(hid_t loc, std::string_view path, const std::vector<T>& data, const std::vector<hsize_t>& shape,
                    std::string_view units, hsize_t chunk_rows) {
-  if (element_count(shape) != data.size())
-    throw Error(fmt::format("dataset '{}': {} values do not fill the shape", path, data.size()));
-  Handle space = make_dataspace(shape, chunk_rows > 0);
   Handle props(H5Pcreate(H5P_DATASET_CREATE), H5Pclose);
   if (chunk_rows > 0) {
     std::vector<hsize_t> chunk = shape;
     chunk[0] = chunk_rows;
     check(H5Pset_chunk(props.get(), static_cast<int>(chunk.size()), chunk.data()), "set chunk");
   }
-  Handle link_props(H5Pcreate(H5P_LINK_CREATE), H5Pclose);
-  H5Pset_create_intermediate_group(link_props.get(), 1);
-  Handle dataset(H5Dcreate2(loc, to_string(path).c_str(), native_type<T>(), space.get(), link_props.get(), props.get(),
-                            H5P_DEFAULT),
-                 H5Dclose);
-  if (!dataset.valid()) throw Error(fmt::format("cannot create dataset '{}'", path));
-  if (!data.empty())
-    check(H5Dwrite(dataset.get(), native_type<T>(), H5S_ALL, H5S_ALL, H5P_DEFAULT, data.data()),
-          fmt::format("write '{}'", path));
-  write_attribute(dataset.get(), "units", units);
+  write_dataset_with(loc, path, data, shape, units, props.get(), chunk_rows > 0);
+}
+
+template <class T>
+void write_compressed_rows(hid_t loc, std::string_view path, const std::vector<T>& data,
+                           const std::vector<hsize_t>& shape, std::string_view units) {
+  if (shape.empty()) throw Error(fmt::format("dataset '{}': a scalar has no rows", path));
+  Handle props = compressed_rows_creation(std::vector<hsize_t>(shape.begin() + 1, shape.end()), sizeof(T));
+  write_dataset_with(loc, path, data, shape, units, props.get(), true);
 }
 
 template <class T>
@@ -273,10 +308,12 @@ void append_rows(hid_t loc, std::string_view path, const std::vector<T>& data) {
         fmt::format("append '{}'", path));
 }
 
-#define ETI_H5_INSTANTIATE(T)                                                                                 \
-  template void write_dataset<T>(hid_t, std::string_view, const std::vector<T>&, const std::vector<hsize_t>&, \
-                                 std::string_view, hsize_t);                                                  \
-  template std::vector<T> read_dataset<T>(hid_t, std::string_view, std::vector<hsize_t>*);                    \
+#define ETI_H5_INSTANTIATE(T)                                                                                         \
+  template void write_dataset<T>(hid_t, std::string_view, const std::vector<T>&, const std::vector<hsize_t>&,         \
+                                 std::string_view, hsize_t);                                                          \
+  template void write_compressed_rows<T>(hid_t, std::string_view, const std::vector<T>&, const std::vector<hsize_t>&, \
+                                         std::string_view);                                                           \
+  template std::vector<T> read_dataset<T>(hid_t, std::string_view, std::vector<hsize_t>*);                            \
   template void append_rows<T>(hid_t, std::string_view, const std::vector<T>&);
 ETI_H5_INSTANTIATE(double)
 ETI_H5_INSTANTIATE(float)
@@ -424,6 +461,29 @@ std::int64_t read_int_attribute(hid_t object, std::string_view name) {
   std::int64_t value = 0;
   check(H5Aread(attribute.get(), H5T_NATIVE_INT64, &value), fmt::format("read attribute '{}'", name));
   return value;
+}
+
+void copy_attributes(hid_t source, hid_t target) {
+  auto copy_one = [](hid_t location, const char* name, const H5A_info_t*, void* destination) -> herr_t {
+    const hid_t target_object = *static_cast<hid_t*>(destination);
+    Handle attribute(H5Aopen(location, name, H5P_DEFAULT), H5Aclose);
+    Handle type(H5Aget_type(attribute.get()), H5Tclose);
+    Handle space(H5Aget_space(attribute.get()), H5Sclose);
+    if (H5Tget_class(type.get()) == H5T_STRING) {
+      write_attribute(target_object, name, read_string_attribute(location, name));
+      return 0;
+    }
+    Handle memory_type(H5Tget_native_type(type.get(), H5T_DIR_ASCEND), H5Tclose);
+    const hssize_t points = std::max<hssize_t>(1, H5Sget_simple_extent_npoints(space.get()));
+    std::vector<unsigned char> buffer(H5Tget_size(memory_type.get()) * static_cast<size_t>(points));
+    if (H5Aread(attribute.get(), memory_type.get(), buffer.data()) < 0) return -1;
+    Handle copy(H5Acreate2(target_object, name, memory_type.get(), space.get(), H5P_DEFAULT, H5P_DEFAULT), H5Aclose);
+    return H5Awrite(copy.get(), memory_type.get(), buffer.data());
+  };
+  hsize_t index = 0;
+  hid_t destination = target;
+  if (H5Aiterate2(source, H5_INDEX_NAME, H5_ITER_INC, &index, copy_one, &destination) < 0)
+    throw Error(fmt::format("cannot copy the attributes of '{}'", object_name(source)));
 }
 
 std::string object_name(hid_t object) {

@@ -34,31 +34,6 @@ std::string naming_file(const fs::path& path, const std::string& message) {
   return message.starts_with(path.string() + ":") ? message : fmt::format("{}: {}", path.string(), message);
 }
 
-// Copies every attribute of `source` onto `target` (numbers of any native type and text).
-void copy_attributes(hid_t source, hid_t target) {
-  auto copy_one = [](hid_t location, const char* name, const H5A_info_t*, void* destination) -> herr_t {
-    const hid_t target_object = *static_cast<hid_t*>(destination);
-    h5::Handle attribute(H5Aopen(location, name, H5P_DEFAULT), H5Aclose);
-    h5::Handle type(H5Aget_type(attribute.get()), H5Tclose);
-    h5::Handle space(H5Aget_space(attribute.get()), H5Sclose);
-    if (H5Tget_class(type.get()) == H5T_STRING) {
-      h5::write_attribute(target_object, name, h5::read_string_attribute(location, name));
-      return 0;
-    }
-    h5::Handle memory_type(H5Tget_native_type(type.get(), H5T_DIR_ASCEND), H5Tclose);
-    const hssize_t points = std::max<hssize_t>(1, H5Sget_simple_extent_npoints(space.get()));
-    std::vector<unsigned char> buffer(H5Tget_size(memory_type.get()) * static_cast<size_t>(points));
-    if (H5Aread(attribute.get(), memory_type.get(), buffer.data()) < 0) return -1;
-    h5::Handle copy(H5Acreate2(target_object, name, memory_type.get(), space.get(), H5P_DEFAULT, H5P_DEFAULT),
-                    H5Aclose);
-    return H5Awrite(copy.get(), memory_type.get(), buffer.data());
-  };
-  hsize_t index = 0;
-  hid_t destination = target;
-  if (H5Aiterate2(source, H5_INDEX_NAME, H5_ITER_INC, &index, copy_one, &destination) < 0)
-    throw Error(fmt::format("cannot copy the attributes of '{}'", h5::object_name(source)));
-}
-
 template <class T>
 void copy_numeric_dataset(hid_t source, hid_t target, const std::string& path, long long keep_rows) {
   std::vector<hsize_t> shape;
@@ -69,7 +44,11 @@ void copy_numeric_dataset(hid_t source, hid_t target, const std::string& path, l
     values.resize(row * shape[0]);
   }
   h5::Handle dataset = h5::open_dataset(source, path);
-  h5::write_dataset(target, path, values, shape, h5::read_string_attribute(dataset.get(), "units"));
+  const std::string units = h5::read_string_attribute(dataset.get(), "units");
+  if (shape.empty())
+    h5::write_dataset(target, path, values, shape, units);
+  else
+    h5::write_compressed_rows(target, path, values, shape, units);
 }
 
 // Rewrites every object below `path` into the target file, cutting datasets listed in `complete_rows`.
@@ -82,7 +61,7 @@ void copy_group(hid_t source, hid_t target, const std::string& path,
     if (h5::is_group(source, child_path)) {
       h5::Handle source_group = h5::open_group(source, child_path);
       h5::Handle target_group = h5::require_group(target, child_path);
-      copy_attributes(source_group.get(), target_group.get());
+      h5::copy_attributes(source_group.get(), target_group.get());
       copy_group(source, target, child_path, complete_rows);
       continue;
     }
@@ -254,7 +233,7 @@ void recover_log(const fs::path& input, const fs::path& output, bool hdf5_1_8_fo
     hid_t created = H5Fcreate(temp_path.c_str(), H5F_ACC_TRUNC, H5P_DEFAULT, access.get());
     if (created < 0) throw Error(fmt::format("cannot create {}", output.string()));
     h5::Handle target(created, H5Fclose);
-    copy_attributes(source.get(), target.get());
+    h5::copy_attributes(source.get(), target.get());
     std::map<std::string, long long> complete_rows(report.rows_beyond_complete.begin(),
                                                    report.rows_beyond_complete.end());
     copy_group(source.get(), target.get(), "", complete_rows);

@@ -82,11 +82,20 @@ std::vector<hsize_t> dataset_shape(hid_t loc, std::string_view path);
 template <class T>
 hid_t native_type();
 
+/// Creation properties of an appendable dataset whose rows have `row_shape` (the dimensions after the first) of
+/// `element_size`-byte values: chunks of about 32 KiB of whole rows, shuffled (values of more than one byte) and
+/// deflated. Only filters every HDF5 build ships, so h5py and MATLAB read such datasets without plugins.
+Handle compressed_rows_creation(const std::vector<hsize_t>& row_shape, size_t element_size);
+
 /// Writes a dataset with the given shape (row-major); `units` becomes its "units" attribute (SI, or "1").
 /// `chunk_rows` > 0 makes the first dimension unlimited and chunked so the dataset can be appended to.
 template <class T>
 void write_dataset(hid_t loc, std::string_view path, const std::vector<T>& data, const std::vector<hsize_t>& shape,
                    std::string_view units, hsize_t chunk_rows = 0);
+/// Writes rows into an extendible dataset made by compressed_rows_creation (`shape` has at least one dimension).
+template <class T>
+void write_compressed_rows(hid_t loc, std::string_view path, const std::vector<T>& data,
+                           const std::vector<hsize_t>& shape, std::string_view units);
 template <class T>
 std::vector<T> read_dataset(hid_t loc, std::string_view path, std::vector<hsize_t>* shape = nullptr);
 /// Appends rows to a chunked dataset created with chunk_rows > 0; `data` holds whole rows.
@@ -107,6 +116,9 @@ void write_attribute(hid_t object, std::string_view name, std::int64_t value);
 std::string read_string_attribute(hid_t object, std::string_view name);
 double read_double_attribute(hid_t object, std::string_view name);
 std::int64_t read_int_attribute(hid_t object, std::string_view name);
+
+/// Copies every attribute of `source` onto `target` (numbers of any native type and text).
+void copy_attributes(hid_t source, hid_t target);
 
 /// Name of an object for messages ("/probes/gum_force_N").
 std::string object_name(hid_t object);
