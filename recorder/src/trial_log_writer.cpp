@@ -13,8 +13,6 @@
 namespace eti::recorder {
 namespace fs = std::filesystem;
 namespace {
-constexpr hsize_t kChunkRows = 256;
-
 void write_attributes(hid_t object, const Attributes& attributes) {
   for (const auto& attribute : attributes)
     std::visit([&](const auto& v) { h5::write_attribute(object, attribute.first, v); }, attribute.second);
@@ -83,6 +81,45 @@ FileClaim claim_partial(const fs::path& final_path, const fs::path& partial, con
   }
   if (!claim.held()) throw Error(fmt::format("cannot create {}", partial.string()));
   return claim;
+}
+
+// Copies the datasets below `path` with H5Ocopy, groups and attributes one by one (HDF5 1.10's H5Ocopy crashes on
+// a group whose many text attributes are stored densely, as /meta's are).
+void copy_objects(hid_t source, hid_t target, const std::string& path, hid_t copy_properties) {
+  h5::Handle group = h5::open_group(source, path);
+  for (const std::string& child : h5::list_children(group.get())) {
+    const std::string child_path = path == "/" ? child : path + "/" + child;
+    if (h5::is_group(source, child_path)) {
+      h5::Handle target_group = h5::require_group(target, child_path);
+      h5::copy_attributes(h5::open_group(source, child_path).get(), target_group.get());
+      copy_objects(source, target, child_path, copy_properties);
+      continue;
+    }
+    if (H5Ocopy(source, child_path.c_str(), target, child_path.c_str(), copy_properties, H5P_DEFAULT) < 0)
+      throw Error(fmt::format("cannot copy '{}'", child_path));
+    h5::copy_attributes(h5::open_dataset(source, child_path).get(), h5::open_dataset(target, child_path).get());
+  }
+}
+
+// A copy of the closed streaming file, object by object. SWMR writing never reuses file space (a reader may still
+// look at it), so the space of every partial last chunk that a flush compressed again stays behind as garbage;
+// H5Ocopy takes only the chunks in use, still compressed, so the copy costs about a read of the log.
+h5::Handle copy_compacted(const fs::path& source_path, const fs::path& target_path) {
+  h5::Handle source(H5Fopen(source_path.c_str(), H5F_ACC_RDONLY, H5P_DEFAULT), H5Fclose);
+  if (!source.valid()) throw Error(fmt::format("cannot open {}", source_path.string()));
+  h5::Handle access(H5Pcreate(H5P_FILE_ACCESS), H5Pclose);
+  H5Pset_libver_bounds(access.get(), H5F_LIBVER_LATEST, H5F_LIBVER_LATEST);
+  h5::Handle target(H5Fcreate(target_path.c_str(), H5F_ACC_EXCL, H5P_DEFAULT, access.get()), H5Fclose);
+  if (!target.valid()) throw Error(fmt::format("cannot create {}", target_path.string()));
+  h5::Handle copy_properties(H5Pcreate(H5P_OBJECT_COPY), H5Pclose);
+  H5Pset_copy_object(copy_properties.get(), H5O_COPY_WITHOUT_ATTR_FLAG);
+  h5::copy_attributes(source.get(), target.get());
+  try {
+    copy_objects(source.get(), target.get(), "/", copy_properties.get());
+  } catch (const Error& e) {
+    throw Error(fmt::format("{}: {}", source_path.string(), e.what()));
+  }
+  return target;
 }
 }  // namespace
 
@@ -159,15 +196,12 @@ ColumnId TrialLogWriter::declare(const std::string& path, std::optional<hsize_t>
 
   std::vector<hsize_t> dims = {0};
   std::vector<hsize_t> max_dims = {H5S_UNLIMITED};
-  std::vector<hsize_t> chunk = {kChunkRows};
   for (hsize_t d : column.row_shape) {
     dims.push_back(d);
     max_dims.push_back(d);
-    chunk.push_back(d);
   }
   h5::Handle space(H5Screate_simple(static_cast<int>(dims.size()), dims.data(), max_dims.data()), H5Sclose);
-  h5::Handle create(H5Pcreate(H5P_DATASET_CREATE), H5Pclose);
-  H5Pset_chunk(create.get(), static_cast<int>(chunk.size()), chunk.data());
+  h5::Handle create = h5::compressed_rows_creation(column.row_shape, column.element_size);
   h5::Handle link(H5Pcreate(H5P_LINK_CREATE), H5Pclose);
   H5Pset_create_intermediate_group(link.get(), 1);
   hid_t dataset = H5Dcreate2(file_.get(), path.c_str(), native_type_of(column.dtype), space.get(), link.get(),
@@ -283,8 +317,7 @@ fs::path TrialLogWriter::finish(const Outcome& outcome) {
   // SWMR forbids new objects, so the outcome goes into a copy of the closed streaming file; the copy takes the
   // final name only if it is free. A kill before that leaves the `.partial` whole (its events hold the outcome).
   write_new_file_atomically(final_path_, [&](const fs::path& temp_path) {
-    fs::copy_file(partial_path_, temp_path);
-    h5::Handle file = h5::open_file_write(temp_path);
+    h5::Handle file = copy_compacted(partial_path_, temp_path);
     h5::Handle group = h5::require_group(file.get(), "outcome");
     h5::write_attribute(group.get(), "result", outcome.result);
     h5::write_attribute(group.get(), "end_time_s", outcome.end_time_s);

@@ -69,6 +69,12 @@ TEST(AirwayRecord, VirtualCouplingTrialLogsEveryProbeAndReplaysBitForBit) {
                                                  kinematic[i + 2] - proxy[i + 2]));
     EXPECT_GT(max_gap_m, 0.0) << "the proxy is a dynamic body, not a copy of the sensor";
     EXPECT_LT(max_gap_m, 1e-3);
+    // Snapshot bytes deflate to about a third, and the finished log is a compacted copy: no space left behind by
+    // the chunks each flush compressed again.
+    h5::Handle blob = h5::open_dataset(root, "snapshots/blob");
+    const double blob_bytes = static_cast<double>(h5::dataset_shape(root, "snapshots/blob").at(0));
+    EXPECT_LT(static_cast<double>(H5Dget_storage_size(blob.get())), 0.4 * blob_bytes);
+    EXPECT_LT(static_cast<double>(std::filesystem::file_size(result.path)), 0.5 * blob_bytes);
   }
   const auto from_start = recorder::verify_log(result.path, recorder::make_simulation, {1, std::nullopt});
   EXPECT_TRUE(from_start.identical) << from_start.message;

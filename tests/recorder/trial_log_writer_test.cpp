@@ -7,6 +7,8 @@
 #include <sys/wait.h>
 #include <unistd.h>
 
+#include <array>
+#include <cmath>
 #include <random>
 #include <thread>
 
@@ -106,6 +108,66 @@ TEST(TrialLogWriter, FinishedLogValidatesWithEveryRow) {
   h5::Handle outcome = h5::open_group(file.get(), "outcome");
   EXPECT_EQ(h5::read_string_attribute(outcome.get(), "result"), "trachea");
   EXPECT_EQ(h5::read_double_attribute(outcome.get(), "placement_time_s"), 3.0);
+}
+
+// The filters of a dataset's pipeline, in order.
+std::vector<H5Z_filter_t> filters_of(hid_t file, const char* path) {
+  h5::Handle dataset = h5::open_dataset(file, path);
+  h5::Handle create(H5Dget_create_plist(dataset.get()), H5Pclose);
+  std::vector<H5Z_filter_t> filters;
+  for (int i = 0; i < H5Pget_nfilters(create.get()); ++i) {
+    unsigned flags = 0;
+    size_t values = 0;
+    unsigned config = 0;
+    filters.push_back(
+        H5Pget_filter2(create.get(), static_cast<unsigned>(i), &flags, &values, nullptr, 0, nullptr, &config));
+  }
+  return filters;
+}
+
+hsize_t chunk_bytes_of(hid_t file, const char* path) {
+  h5::Handle dataset = h5::open_dataset(file, path);
+  h5::Handle create(H5Dget_create_plist(dataset.get()), H5Pclose);
+  h5::Handle type(H5Dget_type(dataset.get()), H5Tclose);
+  std::array<hsize_t, 4> chunk{};
+  const int rank = H5Pget_chunk(create.get(), static_cast<int>(chunk.size()), chunk.data());
+  hsize_t bytes = H5Tget_size(type.get());
+  for (int axis = 0; axis < rank; ++axis) bytes *= chunk[static_cast<size_t>(axis)];
+  return bytes;
+}
+
+TEST(TrialLogWriter, StreamsShuffledDeflatedChunksOfTensOfKiB) {
+  test::TempDir dir;
+  const auto path = dir / "trial.h5";
+  // Snapshot-like bytes: positions beside velocities and multipliers that are zero at rest.
+  std::vector<std::uint8_t> bytes;
+  for (int i = 0; i < 40'000; ++i) {
+    const double value = i % 2 == 0 ? 0.01 * std::sin(0.001 * i) + 1e-9 * (i % 7) : 0.0;
+    const auto* b = reinterpret_cast<const std::uint8_t*>(&value);
+    bytes.insert(bytes.end(), b, b + sizeof value);
+  }
+  {
+    TrialLogWriter writer(path, test_meta(), R"({"name":"test"})");
+    writer.add_group("snapshots", {{"format", std::string("test")}});
+    const auto blob = writer.declare("snapshots/blob");
+    FrameStreamer streamer(writer);
+    writer.append_rows(blob, std::span<const std::uint8_t>(bytes));
+    streamer.stream(600, 30, [](int) {});
+    writer.finish({"none", 10.0, std::nullopt});
+  }
+  h5::Handle file = schema::open_trial_log(path);
+  using Filters = std::vector<H5Z_filter_t>;
+  EXPECT_EQ(filters_of(file.get(), "frames/time_s"), (Filters{H5Z_FILTER_SHUFFLE, H5Z_FILTER_DEFLATE}));
+  EXPECT_EQ(filters_of(file.get(), "events/kind"), (Filters{H5Z_FILTER_SHUFFLE, H5Z_FILTER_DEFLATE}));
+  EXPECT_EQ(filters_of(file.get(), "snapshots/blob"), (Filters{H5Z_FILTER_DEFLATE})) << "shuffle is a no-op on u8";
+  EXPECT_EQ(filters_of(file.get(), "scene/text"), Filters{}) << "written once, small";
+  for (const char* dataset : {"frames/time_s", "events/kind", "snapshots/blob"}) {
+    EXPECT_LE(chunk_bytes_of(file.get(), dataset), hsize_t{32} << 10) << dataset;
+    EXPECT_GE(chunk_bytes_of(file.get(), dataset), hsize_t{16} << 10) << dataset;
+  }
+  EXPECT_EQ(h5::read_dataset<std::uint8_t>(file.get(), "snapshots/blob"), bytes);
+  h5::Handle blob = h5::open_dataset(file.get(), "snapshots/blob");
+  EXPECT_LT(H5Dget_storage_size(blob.get()), bytes.size() / 2) << "the zeros pack";
 }
 
 TEST(TrialLogWriter, MisuseIsAnError) {

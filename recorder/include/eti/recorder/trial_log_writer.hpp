@@ -2,15 +2,17 @@
 // Streams a trial log to disk while the trial runs (data-schema/trial-log-v1.json).
 //
 // Crash safety: the file is written as `<path>.partial` in HDF5 SWMR mode (single writer, multiple readers)
-// with chunked, extendible datasets. Every object is created before streaming starts (SWMR forbids new objects
-// later), rows are buffered in memory and written by flush(); after a flush the file on disk is consistent, so a
-// `kill -9` loses only what was appended since the last flush. finish() writes the outcome and renames the file to
-// its final name: a file without the `.partial` suffix is always a finished log.
+// with chunked, extendible, deflated datasets (h5::compressed_rows_creation). Every object is created before streaming
+// starts (SWMR forbids new objects later), rows are buffered in memory and written by flush(); after a flush the file
+// on disk is consistent, so a `kill -9` loses only what was appended since the last flush. finish() writes the outcome
+// and renames the file to its final name: a file without the `.partial` suffix is always a finished log.
 //
 // No recording is lost: the writer refuses a final name that exists and a `.partial` that exists (a killed
 // recording, kept for `eti log recover`, or a live one: it holds an exclusive claim on its `.partial`). finish()
 // closes the streaming file first, then writes the outcome into a copy that takes the final name only if that
-// name is free, so a kill at any point leaves the `.partial` complete and openable.
+// name is free, so a kill at any point leaves the `.partial` complete and openable. The copy is made object by
+// object: SWMR writing never reuses file space, so the `.partial` holds every flush's superseded copy of each
+// compressed partial last chunk (it ends about as large as an uncompressed log), which the copy leaves behind.
 #include <cstdint>
 #include <filesystem>
 #include <map>
