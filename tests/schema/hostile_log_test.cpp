@@ -1,6 +1,6 @@
 // Corrupt and hostile trial logs: a file on which the HDF5 library crashes, one it retries for a minute, one cut
-// short and one that declares more data than it holds each end in one error naming the file, quickly, and the
-// sound file they were made from still validates.
+// short and ones that declare more data than they hold (or than deflate can pack into them) each end in one error
+// naming the file, quickly, and the sound file they were made from still validates.
 #include <gtest/gtest.h>
 
 #include <chrono>
@@ -77,6 +77,36 @@ TEST(HostileLogs, ASizeBeyondTheFileIsRefusedBeforeAnythingIsAllocated) {
     h5::Handle dataset = h5::open_dataset(file.get(), "frames/time_s");
     const hsize_t frames = hsize_t{1} << 40;
     ASSERT_GE(H5Dset_extent(dataset.get(), &frames), 0);
+  }
+  const auto report = schema::validate_trial_log(path);
+  ASSERT_FALSE(report.ok());
+  EXPECT_NE(first_error(report).find("dataset 'frames/time_s' declares 8796093022208 bytes of data in a file of"),
+            std::string::npos)
+      << first_error(report);
+}
+
+// A deflated dataset may hold about 1,000 times the bytes it occupies, no more: one that declares 2^40 frames in a
+// file of kilobytes is refused as a decompression bomb.
+TEST(HostileLogs, ADeflatedSizeBeyondWhatDeflateCanPackIsRefused) {
+  test::TempDir dir;
+  const fs::path path = dir / "trial.h5";
+  test::write_minimal_trial_log(path);
+  {
+    h5::Handle file = h5::open_file_write(path);
+    ASSERT_GE(H5Ldelete(file.get(), "frames/time_s", H5P_DEFAULT), 0);
+    const hsize_t frames = hsize_t{1} << 40;
+    const hsize_t unlimited = H5S_UNLIMITED;
+    const hsize_t chunk = 4096;
+    h5::Handle space(H5Screate_simple(1, &frames, &unlimited), H5Sclose);
+    h5::Handle create(H5Pcreate(H5P_DATASET_CREATE), H5Pclose);
+    ASSERT_GE(H5Pset_chunk(create.get(), 1, &chunk), 0);
+    ASSERT_GE(H5Pset_shuffle(create.get()), 0);
+    ASSERT_GE(H5Pset_deflate(create.get(), 9), 0);
+    h5::Handle dataset(
+        H5Dcreate2(file.get(), "frames/time_s", H5T_NATIVE_DOUBLE, space.get(), H5P_DEFAULT, create.get(), H5P_DEFAULT),
+        H5Dclose);
+    ASSERT_TRUE(dataset.valid());
+    h5::write_attribute(dataset.get(), "units", "s");
   }
   const auto report = schema::validate_trial_log(path);
   ASSERT_FALSE(report.ok());
