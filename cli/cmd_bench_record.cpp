@@ -65,8 +65,9 @@ void run(const Options& options) {
     std::cout << fmt::format(
         "scene {}, synthetic operator '{}' (seed 1), the trial up to {:.1f} s (the whole trial when it ends sooner)\n",
         options.scene, options.preset, options.duration_s);
-  std::cout << "threads  trial s  outcome    record frames/s  x real time  CPU s/trial s  flush ms/flush  flush share  "
-               "log MiB/min  verify frames/s  x real time  CPU s/trial s  verify setup s\n";
+  std::cout
+      << "threads  trial s  outcome    record frames/s  x real time  CPU s/trial s  flush ms/flush  flush ms/trial s  "
+         "flush share  log MiB/min  verify frames/s  x real time  CPU s/trial s  verify setup s\n";
   try {
     for (int threads : options.threads) {
       auto simulation = eti::recorder::make_simulation(scene);
@@ -87,12 +88,13 @@ void run(const Options& options) {
       const double verify_cpu_s = process_cpu_s() - verify_cpu_start;
       if (!verify.identical) throw eti::Error("replay differs: " + verify.message);
       std::cout << fmt::format(
-          "{:>7}  {:>7.2f}  {:<9}  {:>15.1f}  {:>11.2f}  {:>13.2f}  {:>14.3f}  {:>10.2f}%  {:>11.2f}  {:>15.1f}  "
+          "{:>7}  {:>7.2f}  {:<9}  {:>15.1f}  {:>11.2f}  {:>13.2f}  {:>14.3f}  {:>16.2f}  {:>10.2f}%  {:>11.2f}  "
+          "{:>15.1f}  "
           "{:>11.2f}  {:>13.2f}  {:>14.2f}\n",
           threads, trial_s, result.outcome.result, result.frames / result.wall_s, trial_s / result.wall_s,
-          record_cpu_s / trial_s, 1e3 * result.flush_wall_s / flushes, 100.0 * result.flush_wall_s / result.wall_s,
-          mib_per_min, verify.frames_checked / verify.replay_wall_s, trial_s / verify.replay_wall_s,
-          verify_cpu_s / trial_s, verify.setup_wall_s);
+          record_cpu_s / trial_s, 1e3 * result.flush_wall_s / flushes, 1e3 * result.flush_wall_s / trial_s,
+          100.0 * result.flush_wall_s / result.wall_s, mib_per_min, verify.frames_checked / verify.replay_wall_s,
+          trial_s / verify.replay_wall_s, verify_cpu_s / trial_s, verify.setup_wall_s);
       const std::string cost = simulation->cost_summary();
       if (!cost.empty()) std::cout << fmt::format("         recording: {}\n", cost);
     }
