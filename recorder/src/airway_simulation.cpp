@@ -226,22 +226,23 @@ struct RigidPathState {
   interaction::SceneInteractionState interaction;
 };
 
-void write_rigid_path(ByteWriter& w, const RigidPath& path) {
+// The rest positions are written against the state's current ones (put_xor_vectors): most tissue is near where it
+// rested.
+void write_rigid_path(ByteWriter& w, const RigidPath& path, const std::vector<Eigen::Vector3d>& positions_m) {
   w.put<std::uint8_t>(path.proxy_placed);
   w.put_vector(path.previous_hip_m);
   w.put<std::uint64_t>(path.haptics.ticks());
   write_physics_snapshot(w, path.snapshot);
-  w.put_vectors(path.soft.rest_positions());
+  w.put_xor_vectors(path.soft.rest_positions(), positions_m);
   write_interaction(w, path.interaction.state());
 }
-RigidPathState read_rigid_path(ByteReader& r) {
+RigidPathState read_rigid_path(ByteReader& r, const std::vector<Eigen::Vector3d>& positions_m) {
   RigidPathState s;
   s.proxy_placed = r.get_flag();
   s.previous_hip_m = r.vector();
   s.next_haptic_tick = r.get<std::uint64_t>();
   s.snapshot = read_physics_snapshot(r);
-  s.soft_rest_positions_m.resize(r.bounded_count(3 * sizeof(double), "rest positions"));
-  for (Eigen::Vector3d& p : s.soft_rest_positions_m) p = r.vector();
+  s.soft_rest_positions_m = r.xor_vectors(positions_m, "rest positions");
   s.interaction = read_interaction(r);
   return s;
 }
@@ -279,8 +280,8 @@ class AirwaySimulation final : public Simulation {
     w.put<std::uint8_t>(ett_placed_);
     w.put_lists(previous_probes_);
     w.put<std::uint8_t>(rigid_ != nullptr);
-    if (rigid_) write_rigid_path(w, *rigid_);
-    return pack_trial_state(state_, w.out);
+    if (rigid_) write_rigid_path(w, *rigid_, state_.positions_m);
+    return pack_trial_state(scene_.model, state_, w.out);
   }
   void restore(std::span<const std::uint8_t> bytes) override {
     TrialStateParts parts = unpack_trial_state(scene_.model, bytes);
@@ -292,7 +293,7 @@ class AirwaySimulation final : public Simulation {
     if (r.get_flag() != (rigid_ != nullptr))
       throw Error(fmt::format("{} snapshot: its laryngoscope coupling is not this scene's", kTrialStateFormat));
     std::optional<RigidPathState> rigid;
-    if (rigid_) rigid = read_rigid_path(r);
+    if (rigid_) rigid = read_rigid_path(r, parts.engine.positions_m);
     if (!r.at_end()) throw Error(fmt::format("{} snapshot has trailing bytes", kTrialStateFormat));
     if (rigid) apply_rigid_path(*rigid, *rigid_);
     state_ = std::move(parts.engine);

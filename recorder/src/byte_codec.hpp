@@ -33,6 +33,15 @@ class ByteWriter {
     put<std::uint64_t>(values.size());
     for (const auto& v : values) put_vector(v);
   }
+  /// Vectors as the bit patterns of their coordinates XOR those of `reference` (same count): values close to the
+  /// reference share their sign, exponent and leading mantissa bits, so the bytes are mostly zero and deflate packs
+  /// them several times tighter than the values; exact both ways.
+  void put_xor_vectors(const std::vector<Eigen::Vector3d>& values, const std::vector<Eigen::Vector3d>& reference) {
+    put<std::uint64_t>(values.size());
+    for (std::size_t i = 0; i < values.size(); ++i)
+      for (int k = 0; k < 3; ++k)
+        put(std::bit_cast<std::uint64_t>(values[i][k]) ^ std::bit_cast<std::uint64_t>(reference[i][k]));
+  }
   void put_quaternion(const Eigen::Quaterniond& q) { put_doubles({q.w(), q.x(), q.y(), q.z()}); }
   void put_pose(const geometry::Pose& pose) {
     put_vector(pose.position);
@@ -86,6 +95,14 @@ class ByteReader {
   Eigen::Vector3d vector() {
     const double x = get<double>(), y = get<double>(), z = get<double>();
     return {x, y, z};
+  }
+  /// put_xor_vectors() values: as many as `reference` holds (checked against the count).
+  std::vector<Eigen::Vector3d> xor_vectors(const std::vector<Eigen::Vector3d>& reference, const char* what) {
+    std::vector<Eigen::Vector3d> values(count(reference.size(), what));
+    for (std::size_t i = 0; i < values.size(); ++i)
+      for (int k = 0; k < 3; ++k)
+        values[i][k] = std::bit_cast<double>(get<std::uint64_t>() ^ std::bit_cast<std::uint64_t>(reference[i][k]));
+    return values;
   }
   Eigen::Quaterniond quaternion() {
     const double w = get<double>(), x = get<double>(), y = get<double>(), z = get<double>();

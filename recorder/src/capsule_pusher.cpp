@@ -63,7 +63,7 @@ class CapsulePusher final : public Simulation {
   // The trial part: whether the blade touched the block in the last frame (u8: 0 no, 1 yes, 2 before any frame).
   std::vector<std::uint8_t> snapshot() const override {
     const std::uint8_t contact = was_in_contact_ ? static_cast<std::uint8_t>(*was_in_contact_) : 2;
-    return pack_trial_state(state_, std::span(&contact, 1));
+    return pack_trial_state(model_, state_, std::span(&contact, 1));
   }
   void restore(std::span<const std::uint8_t> bytes) override {
     TrialStateParts parts = unpack_trial_state(model_, bytes);

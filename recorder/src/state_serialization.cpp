@@ -9,18 +9,21 @@
 
 namespace eti::recorder {
 namespace {
-constexpr char kMagic[12] = "eti-state-1";
+constexpr char kMagic[12] = "eti-state-2";
 constexpr char kTrialMagic[18] = "eti-trial-state-1";
 }  // namespace
 
-std::vector<std::uint8_t> serialize_state(const sim::State& state) {
+std::vector<std::uint8_t> serialize_state(const sim::Model& model, const sim::State& state) {
   ByteWriter w;
   w.out.insert(w.out.end(), kMagic, kMagic + sizeof kMagic);
   w.put(state.time_s);
   w.put<std::uint64_t>(state.frame);
   w.put<std::uint64_t>(state.rng_state);
   w.put(static_cast<std::uint8_t>(state.status));
-  w.put_vectors(state.positions_m);
+  if (state.positions_m.size() != model.particle_count())
+    throw Error(fmt::format("{}: the state has {} particles, the model {}", kStateFormat, state.positions_m.size(),
+                            model.particle_count()));
+  w.put_xor_vectors(state.positions_m, model.rest_positions_m);
   w.put_vectors(state.velocities_m_per_s);
   w.put<std::uint64_t>(state.frame_poses.size());
   for (const auto& pose : state.frame_poses) w.put_pose(pose);
@@ -59,8 +62,7 @@ sim::State deserialize_state(const sim::Model& model, std::span<const std::uint8
     throw Error(fmt::format("eti-state-1 snapshot has an unknown solver status {}", status));
   state.status = static_cast<sim::SolverStatus>(status);
   const size_t particles = model.particle_count();
-  state.positions_m.resize(r.count(particles, "positions"));
-  for (auto& p : state.positions_m) p = r.vector();
+  state.positions_m = r.xor_vectors(model.rest_positions_m, "positions");
   state.velocities_m_per_s.resize(r.count(particles, "velocities"));
   for (auto& v : state.velocities_m_per_s) v = r.vector();
   state.frame_poses.resize(r.count(model.initial_frame_poses.size(), "frame poses"));
@@ -90,10 +92,11 @@ sim::State deserialize_state(const sim::Model& model, std::span<const std::uint8
   return state;
 }
 
-std::vector<std::uint8_t> pack_trial_state(const sim::State& engine, std::span<const std::uint8_t> trial_part) {
+std::vector<std::uint8_t> pack_trial_state(const sim::Model& model, const sim::State& engine,
+                                           std::span<const std::uint8_t> trial_part) {
   ByteWriter w;
   w.out.insert(w.out.end(), kTrialMagic, kTrialMagic + sizeof kTrialMagic);
-  const std::vector<std::uint8_t> engine_bytes = serialize_state(engine);
+  const std::vector<std::uint8_t> engine_bytes = serialize_state(model, engine);
   w.put<std::uint64_t>(engine_bytes.size());
   w.put_bytes(engine_bytes);
   w.put_bytes(trial_part);

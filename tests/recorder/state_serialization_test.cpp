@@ -1,4 +1,4 @@
-// eti-state-1 snapshots: a round trip reproduces state_hash bit for bit, and a run continued from the restored
+// eti-state-2 snapshots: a round trip reproduces state_hash bit for bit, and a run continued from the restored
 // state stays identical to the original run frame by frame. Bad bytes are errors.
 #include "eti/recorder/state_serialization.hpp"
 
@@ -19,12 +19,12 @@ TEST(StateSerialization, RoundTripKeepsTheHashAndTheFuture) {
   for (int frame = 0; frame < 90; ++frame) previous = test::advance_scripted(*original);
   ASSERT_GT(previous.probes[1][0], 0.0) << "the capsule touches the block by frame 90, so the state is non-trivial";
 
-  const std::vector<std::uint8_t> bytes = serialize_state(original->state());
+  const std::vector<std::uint8_t> bytes = serialize_state(original->model(), original->state());
   auto restored = recorder::make_capsule_pusher(recorder::capsule_pusher_scene_text(6, 4, 3));
   restored->bind_sensors({{"pusher", "em_tracker", 120.0, {}}});
   restored->restore(original->snapshot());
   EXPECT_EQ(sim::state_hash(restored->state()), sim::state_hash(original->state()));
-  EXPECT_EQ(serialize_state(restored->state()), bytes);
+  EXPECT_EQ(serialize_state(restored->model(), restored->state()), bytes);
   EXPECT_EQ(restored->snapshot(), original->snapshot());
 
   recorder::FrameRecord previous_restored = previous;
@@ -39,12 +39,12 @@ TEST(StateSerialization, RoundTripKeepsTheHashAndTheFuture) {
 TEST(StateSerialization, RejectsBytesThatDoNotFit) {
   auto small = recorder::make_capsule_pusher(recorder::capsule_pusher_scene_text(2, 2, 1));
   auto large = recorder::make_capsule_pusher(recorder::capsule_pusher_scene_text(3, 2, 1));
-  const auto bytes = serialize_state(small->state());
+  const auto bytes = serialize_state(small->model(), small->state());
   try {
     deserialize_state(large->model(), bytes);
     FAIL() << "a 4-particle snapshot fitted a 6-particle model";
   } catch (const Error& e) {
-    EXPECT_STREQ(e.what(), "eti-state-1 snapshot has 4 positions, the model 6");
+    EXPECT_STREQ(e.what(), "eti-state-2 snapshot has 4 positions, the model 6");
   }
   const std::span<const std::uint8_t> truncated(bytes.data(), bytes.size() - 5);
   EXPECT_THROW(deserialize_state(small->model(), truncated), Error);

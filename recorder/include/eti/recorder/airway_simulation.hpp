@@ -18,7 +18,8 @@
 // count, then per probe a u64 width and its f64 values; count 0 before the first frame), virtual coupling (u8), and
 // with virtual coupling: proxy placed (u8), previous haptic interface point (3 f64), next haptic tick (u64), the
 // haptic loop's physics snapshot (frame u64, time f64, proxy position, proxy velocity, soft force 3 f64 each, valid
-// u8), soft-force rest positions (u64 count, 3 f64 each), the rigid layer (proxy transform 12 f32: basis row-major
+// u8), soft-force rest positions (u64 count, then per coordinate its f64 bits XOR those of the engine part's
+// position, u64), the rigid layer (proxy transform 12 f32: basis row-major
 // then origin; linear and angular velocity 3 f32 each; kinematic previous, current, target and last non-colliding
 // poses, each position 3 f64 + quaternion w,x,y,z 4 f64; kinematic velocity 3 f64; Bullet steps u64), the skinned
 // collision meshes' cluster frames at their last refit (u64 mesh count; per mesh u64 count, poses as above), and the
