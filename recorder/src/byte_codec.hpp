@@ -61,7 +61,7 @@ class ByteWriter {
 
 class ByteReader {
  public:
-  /// `format` names the bytes in errors ("eti-state-1 snapshot ...").
+  /// `format` names the bytes in errors ("eti-state-2 snapshot ...").
   ByteReader(std::span<const std::uint8_t> bytes, std::string_view format) : bytes_(bytes), format_(format) {}
   template <class T>
   T get() {

@@ -51,7 +51,7 @@ std::vector<std::uint8_t> serialize_state(const sim::Model& model, const sim::St
 
 sim::State deserialize_state(const sim::Model& model, std::span<const std::uint8_t> bytes) {
   if (bytes.size() < sizeof kMagic || std::memcmp(bytes.data(), kMagic, sizeof kMagic) != 0)
-    throw Error("snapshot is not in the eti-state-1 format");
+    throw Error("snapshot is not in the eti-state-2 format");
   ByteReader r(bytes.subspan(sizeof kMagic), kStateFormat);
   sim::State state = sim::initial_state(model);
   state.time_s = r.get<double>();
@@ -59,7 +59,7 @@ sim::State deserialize_state(const sim::Model& model, std::span<const std::uint8
   state.rng_state = r.get<std::uint64_t>();
   const auto status = r.get<std::uint8_t>();
   if (status > static_cast<std::uint8_t>(sim::SolverStatus::inverted_cluster))
-    throw Error(fmt::format("eti-state-1 snapshot has an unknown solver status {}", status));
+    throw Error(fmt::format("eti-state-2 snapshot has an unknown solver status {}", status));
   state.status = static_cast<sim::SolverStatus>(status);
   const size_t particles = model.particle_count();
   state.positions_m = r.xor_vectors(model.rest_positions_m, "positions");
@@ -85,10 +85,10 @@ sim::State deserialize_state(const sim::Model& model, std::span<const std::uint8
   }
   state.removed_fluid_particles = r.get<std::uint64_t>();
   const auto failure_size = r.get<std::uint64_t>();
-  if (failure_size > bytes.size()) throw Error("eti-state-1 snapshot is truncated in its failure text");
+  if (failure_size > bytes.size()) throw Error("eti-state-2 snapshot is truncated in its failure text");
   state.failure.resize(failure_size);
   for (char& c : state.failure) c = static_cast<char>(r.get<std::uint8_t>());
-  if (!r.at_end()) throw Error("eti-state-1 snapshot has trailing bytes");
+  if (!r.at_end()) throw Error("eti-state-2 snapshot has trailing bytes");
   return state;
 }
 
