@@ -20,20 +20,23 @@ LoggedSnapshots read_snapshot_index(hid_t root) {
   return snapshots;
 }
 
+bool snapshot_flushed(const LoggedSnapshots& snapshots, std::size_t s) {
+  const std::uint64_t offset = snapshots.offsets_bytes.at(s), size = snapshots.sizes_bytes.at(s);
+  return offset <= snapshots.blob_bytes && size <= snapshots.blob_bytes - offset;
+}
+
 std::optional<std::size_t> latest_snapshot_at_or_before(const LoggedSnapshots& snapshots, std::int64_t frame) {
   std::optional<std::size_t> latest;
   for (std::size_t s = 0; s < snapshots.ticks.size() && snapshots.ticks[s] <= frame; ++s) {
-    const std::uint64_t offset = snapshots.offsets_bytes[s], size = snapshots.sizes_bytes[s];
-    if (offset > snapshots.blob_bytes || size > snapshots.blob_bytes - offset) break;  // written after the last flush
+    if (!snapshot_flushed(snapshots, s)) break;
     latest = s;
   }
   return latest;
 }
 
 std::vector<std::uint8_t> read_snapshot_bytes(hid_t root, const LoggedSnapshots& snapshots, std::size_t s) {
-  const std::uint64_t offset = snapshots.offsets_bytes.at(s), size = snapshots.sizes_bytes.at(s);
-  if (offset > snapshots.blob_bytes || size > snapshots.blob_bytes - offset)
-    throw Error(fmt::format("snapshot {} lies outside snapshots/blob", s));
+  if (!snapshot_flushed(snapshots, s)) throw Error(fmt::format("snapshot {} lies outside snapshots/blob", s));
+  const std::uint64_t offset = snapshots.offsets_bytes[s], size = snapshots.sizes_bytes[s];
   std::vector<std::uint8_t> bytes(size);
   if (size == 0) return bytes;
   h5::Handle dataset = h5::open_dataset(root, "snapshots/blob");

@@ -60,8 +60,7 @@ struct LoggedTrial {
 
 // The bytes of snapshot `s` when they lie inside the blob (a snapshot written after the last flush does not).
 std::optional<std::vector<std::uint8_t>> snapshot_bytes(const LoggedTrial& log, size_t s) {
-  const std::uint64_t offset = log.snapshots.offsets_bytes.at(s), size = log.snapshots.sizes_bytes.at(s);
-  if (offset > log.snapshots.blob_bytes || size > log.snapshots.blob_bytes - offset) return std::nullopt;
+  if (!snapshot_flushed(log.snapshots, s)) return std::nullopt;
   return read_snapshot_bytes(log.file.get(), log.snapshots, s);
 }
 

@@ -22,16 +22,17 @@ class LatestSamples {
   /// Keeps `sample` as its sensor's newest; throws eti::Error for a sensor index out of range.
   void take(SensorSample sample) {
     const std::size_t sensor = sample.sensor;
-    if (sensor >= values_.size()) throw Error(fmt::format("input sample of unknown sensor {}", sensor));
+    check_sensor(sensor);
     values_[sensor] = std::move(sample);
     latest_[sensor] = &*values_[sensor];
   }
   /// The samples one logged frame consumed (sensor index, sample).
   void take_frame(const std::vector<std::pair<std::size_t, SensorSample>>& consumed) {
     for (const auto& [sensor, sample] : consumed) {
-      SensorSample copy = sample;
-      copy.sensor = sensor;
-      take(std::move(copy));
+      check_sensor(sensor);
+      values_[sensor] = sample;  // copied once, then labelled with its sensor
+      values_[sensor]->sensor = sensor;
+      latest_[sensor] = &*values_[sensor];
     }
   }
   /// Back to no sample of any sensor (a replay restarting at the first frame).
@@ -45,6 +46,9 @@ class LatestSamples {
   std::span<const SensorSample* const> latest() const { return latest_; }
 
  private:
+  void check_sensor(std::size_t sensor) const {
+    if (sensor >= values_.size()) throw Error(fmt::format("input sample of unknown sensor {}", sensor));
+  }
   std::vector<std::optional<SensorSample>> values_;
   std::vector<const SensorSample*> latest_;
 };

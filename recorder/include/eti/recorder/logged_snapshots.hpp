@@ -18,6 +18,8 @@ struct LoggedSnapshots {
 /// Reads the /snapshots index of an open trial log; empty when the log has none. Throws eti::Error when its columns
 /// disagree in length.
 LoggedSnapshots read_snapshot_index(hid_t root);
+/// Whether snapshot `s`'s bytes lie inside the blob (one written after the last flush does not).
+bool snapshot_flushed(const LoggedSnapshots& snapshots, std::size_t s);
 /// The latest snapshot whose bytes are in the blob and whose tick is at most `frame`.
 std::optional<std::size_t> latest_snapshot_at_or_before(const LoggedSnapshots& snapshots, std::int64_t frame);
 /// Snapshot `s`'s bytes (a hyperslab of the blob: the rest is not read).
