@@ -199,7 +199,7 @@ PhaseFailure project_clusters(SubstepContext& ctx, bool first_iteration) {
           set.frame_held_rows[i] >= 0 ? 1 : set.particle_offsets[i + 1] - set.particle_offsets[i];
       cost_prefix[r + 1] = cost_prefix[r] + 1 + slots;
     }
-    ws.blend_splits = balanced_splits(cost_prefix, std::max(1, ctx.threads.threads));
+    ws.blend_splits = balanced_chunks(cost_prefix, std::max(1, ctx.threads.threads));
     ws.blend_split_threads = ctx.threads.threads;
   }
   parallel_for_ranges(ws.blend_splits, ctx.threads, [&](std::int64_t r) {

@@ -1,6 +1,5 @@
 // Block Gauss-Seidel over distance, particle-attachment and bending constraints (see gauss_seidel.hpp): packed rows,
 // no per-constraint indirection, one parallel region and two barriers per iteration.
-#include <omp.h>
 
 #include <algorithm>
 #include <array>
@@ -312,18 +311,14 @@ void project_gauss_seidel(SubstepContext& ctx) {
   const auto rows = static_cast<std::int64_t>(plan.distances.size() + plan.bendings.size());
   // A row is a few dozen flops: the ETI scene's 1,200 tube and spring rows took 8 us serially per sweep and 21 us
   // on two threads (the team's wake-up and the blocks' cache lines moving between cores), so teams start at 4096.
-  const Parallelism team{ctx.threads.threads, 4 * ctx.threads.min_items};
+  const Parallelism team{ctx.threads.threads, 4 * ctx.threads.min_items, ctx.threads.policy};
   if (blocks == 1 || team.serial(rows)) {
     for (int r = 0; r <= blocks; ++r) run_rows(plan, r, p, inverse_h2, kernel);
     return;
   }
-#pragma omp parallel num_threads(std::min(ctx.threads.threads, blocks))
-  {
-#pragma omp for schedule(static)
-    for (int b = 0; b < blocks; ++b) run_rows(plan, b, p, inverse_h2, kernel);
-#pragma omp single
-    run_rows(plan, blocks, p, inverse_h2, kernel);
-  }
+  auto block = [&](std::int64_t b) { run_rows(plan, static_cast<int>(b), p, inverse_h2, kernel); };
+  run_chunks(blocks, ctx.threads, block);
+  run_rows(plan, blocks, p, inverse_h2, kernel);  // the boundary rows, after every block
 }
 
 BendingKernel resolve_bending_kernel(BendingKernel requested) {

@@ -102,7 +102,7 @@ void build_hashes(SubstepContext& ctx, double contact_cell_m, double fluid_cell_
   std::size_t total = 0;
   for (const auto& job : jobs) total += job.members->size();
   if (jobs.size() > 1 && !ctx.threads.serial(static_cast<std::int64_t>(total))) {
-    const Parallelism inside{1, ctx.threads.min_items};
+    const Parallelism inside{1, ctx.threads.min_items, ctx.threads.policy};
     parallel_jobs(static_cast<std::int64_t>(jobs.size()), ctx.threads, [&](std::int64_t k) {
       const auto& job = jobs[static_cast<std::size_t>(k)];
       job.hash->build(*job.members, ws.predicted, job.cell_m, inside);

@@ -136,9 +136,9 @@ class SpatialHash {
 struct NeighbourLists {
   std::vector<std::int32_t> offsets;
   std::vector<std::int32_t> indices;
-  std::vector<std::vector<std::int32_t>> thread_buffers;
-  std::vector<std::int32_t> thread_totals;
-  std::vector<std::int64_t> thread_capped;
+  std::vector<std::vector<std::int32_t>> chunk_buffers;  // per chunk of rows, concatenated in row order
+  std::vector<std::int32_t> chunk_totals;
+  std::vector<std::int64_t> chunk_capped;
   std::int64_t capped_rows = 0;  // rows of the last build that hit the cap
 };
 

@@ -3,7 +3,6 @@
 #include "eti/sim/step.hpp"
 
 #include <fmt/format.h>
-#include <omp.h>
 
 #include <algorithm>
 #include <chrono>
@@ -305,11 +304,11 @@ SolverStatus step(const Model& model, State& state, const StepInputs& inputs, co
 
   Workspace& ws = state.scratch.get();
   prepare(model, ws);
-  const detail::Parallelism threads{options.threads > 0 ? options.threads : omp_get_max_threads(),
-                                    options.min_parallel_items};
+  const detail::Parallelism threads{options.threads > 0 ? options.threads : eti::free_cores(),
+                                    options.min_parallel_items, options.team_policy};
   // Loops of a few flops per particle (prediction, checks, velocity update) only pay for a team when long: 4096
   // items (term-default's 13,400 particles: velocities 0.70 -> 0.41 ms/frame at 2 threads; 32768 kept them serial).
-  const detail::Parallelism light{threads.threads, 4 * options.min_parallel_items};
+  const detail::Parallelism light{threads.threads, 4 * options.min_parallel_items, options.team_policy};
   if (detail::remove_fluid(model, state, inputs.fluid_removals)) ws.lists_stale = true;
   detail::SubstepContext ctx{
       model, state, ws, model.substep_dt_s(), threads, detail::resolve_bending_kernel(options.bending_kernel)};

@@ -241,7 +241,8 @@ TEST(SimDeterminism, BitIdenticalAfter500StepsAtOneAndTwoThreads) {
     State state = initial_state(model);
     ExecutionOptions options;
     options.threads = threads;
-    options.min_parallel_items = 8;  // every loop splits, however short
+    options.min_parallel_items = 8;                               // every loop splits, however short
+    options.team_policy = eti::WorkerTeamPolicy::always_share();  // shared even on a busy machine
     for (int f = 0; f < 500; ++f) {
       StepInputs inputs;
       Pose pose;

@@ -170,6 +170,7 @@ TEST(SimEmitters, BitIdenticalAtOneAndTwoThreadsWithEmissionAndRemoval) {
     ExecutionOptions options;
     options.threads = threads;
     options.min_parallel_items = 8;
+    options.team_policy = eti::WorkerTeamPolicy::always_share();  // shared even on a busy machine
     for (int f = 0; f < 150; ++f) {
       StepInputs inputs;
       Pose pose;

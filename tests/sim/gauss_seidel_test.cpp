@@ -53,6 +53,7 @@ TEST(SimGaussSeidel, BlockedClothIsBitIdenticalAtOneAndTwoThreads) {
     ExecutionOptions options;
     options.threads = threads;
     options.min_parallel_items = 8;
+    options.team_policy = eti::WorkerTeamPolicy::always_share();  // shared even on a busy machine
     ASSERT_EQ(testing::run(model, state, 40, options), SolverStatus::ok) << state.failure;
     finals.push_back(std::move(state));
   }

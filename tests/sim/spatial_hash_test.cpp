@@ -38,7 +38,7 @@ HashCase thin_line(std::mt19937_64& generator) {  // 200 members over 0.3 m: far
 
 void expect_matches_brute_force(const HashCase& c, double cell_m, std::mt19937_64& generator) {
   SpatialHash hash;
-  hash.build(c.members, c.positions, cell_m, Parallelism{1, 1024});
+  hash.build(c.members, c.positions, cell_m, Parallelism{1, 1024, {}});
   Eigen::Vector3d low = c.positions[static_cast<std::size_t>(c.members.front())];
   Eigen::Vector3d high = low;
   for (const auto m : c.members) {

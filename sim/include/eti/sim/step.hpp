@@ -4,6 +4,7 @@
 #include <cstdint>
 #include <vector>
 
+#include "eti/common/worker_team.hpp"
 #include "eti/sim/model.hpp"
 #include "eti/sim/state.hpp"
 
@@ -35,10 +36,13 @@ struct StepInputs {
 enum class BendingKernel : std::uint8_t { widest, scalar, lanes2, lanes4 };
 
 struct ExecutionOptions {
-  int threads = 1;                         // 0: OpenMP's default (omp_get_max_threads)
+  int threads = 1;                         // 0: the cores free when the step starts (eti::free_cores)
   bool compute_residuals = true;           // fill State::residuals after the step
   std::int64_t min_parallel_items = 1024;  // shorter loops run on the calling thread
   BendingKernel bending_kernel = BendingKernel::widest;
+  // When loops stay on the calling thread (a busy machine, sharing that does not pay); tests of thread-count
+  // invariance use WorkerTeamPolicy::always_share().
+  eti::WorkerTeamPolicy team_policy;
 };
 
 /// Advances `state` by one frame (settings.frame_dt_s, in settings.substeps substeps of settings.iterations
