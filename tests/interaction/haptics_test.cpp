@@ -26,9 +26,9 @@ TEST(HapticForce, RigidForceIsEquation31) {
   const Eigen::Vector3d f =
       ei::rigid_force_N(gains, Eigen::Vector3d(0.010, 0.002, -0.004), Eigen::Vector3d(0.004, 0.002, 0.0),
                         Eigen::Vector3d(0.1, 0.0, 0.0), Eigen::Vector3d(0.0, 0.3, 0.0));
-  // 250 * (0.006, 0, -0.004) - 2 * (0.1, -0.3, 0)
-  EXPECT_NEAR(f.x(), 1.5 - 0.2, 1e-12);
-  EXPECT_NEAR(f.y(), 0.6, 1e-12);
+  // The force on the device: 250 * (0.006, 0, -0.004) + 2 * (0.1, -0.3, 0)
+  EXPECT_NEAR(f.x(), 1.5 + 0.2, 1e-12);
+  EXPECT_NEAR(f.y(), -0.6, 1e-12);
   EXPECT_NEAR(f.z(), -1.0, 1e-12);
 }
 
@@ -131,16 +131,16 @@ TEST(Haptics, OfflineStreamIsBitIdenticalAcrossRuns) {
     return p;
   }();
   // Tick 6 (t = 6 ms) sees the initial snapshot: proxy at rest at the HIP's start, HIP 0.3 mm lower moving down at
-  // 5 cm/s: f = 300 * 0.0003 - 1 * 0.05 = 0.04 N upwards (world), no soft force yet.
+  // 5 cm/s: the spring and the damper both resist the HIP's motion, f = 300 * 0.0003 + 1 * 0.05 = 0.14 N upwards
+  // (world), no soft force yet.
   const Eigen::Vector3d early_world = device_to_world.rotate(first[5].force_N);
-  EXPECT_NEAR(early_world.y(), 0.04, 1e-5);
+  EXPECT_NEAR(early_world.y(), 0.14, 1e-5);
   EXPECT_NEAR(early_world.x(), 0.0, 1e-5);
   EXPECT_EQ(first[5].force_soft_N, Eigen::Vector3d::Zero());
-  // Later the proxy, held on the bone while the HIP sinks to 3 cm below the surface, pulls back up: about
-  // k_s * 3 cm upwards.
+  // Later the proxy rests on the bone (its origin 4 mm above the surface, the blade's radius, sunk by at most the
+  // allowed 1 mm) while the HIP sinks to 3 cm below it at 5 cm/s: f = k_s * 3.4 cm + k_d * 5 cm/s upwards.
   const Eigen::Vector3d final_rigid_world = device_to_world.rotate(first.back().force_rigid_N);
-  EXPECT_GT(final_rigid_world.y(), 0.9 * 300.0 * 0.026);
-  EXPECT_LT(final_rigid_world.y(), 1.1 * 300.0 * 0.031);
+  EXPECT_NEAR(final_rigid_world.y(), 300.0 * 0.034 + 1.0 * 0.05, 300.0 * 0.001);
   // Frame 59's soft force (0.59 N along world x) reaches the last ticks.
   EXPECT_NEAR(device_to_world.rotate(first.back().force_soft_N).x(), 0.59, 1e-12);
   for (const auto& tick : first) EXPECT_EQ(tick.force_N, tick.force_rigid_N + tick.force_soft_N);

@@ -11,7 +11,7 @@ namespace eti::interaction {
 Eigen::Vector3d rigid_force_N(const RigidForceGains& gains, const Eigen::Vector3d& proxy_position_m,
                               const Eigen::Vector3d& hip_position_m, const Eigen::Vector3d& proxy_velocity_m_per_s,
                               const Eigen::Vector3d& hip_velocity_m_per_s) {
-  return gains.stiffness_N_per_m * (proxy_position_m - hip_position_m) -
+  return gains.stiffness_N_per_m * (proxy_position_m - hip_position_m) +
          gains.damping_N_s_per_m * (proxy_velocity_m_per_s - hip_velocity_m_per_s);
 }
 

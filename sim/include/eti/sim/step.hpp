@@ -9,12 +9,13 @@
 #include "eti/sim/state.hpp"
 
 namespace eti::sim {
-/// Revision of the simulation's arithmetic (step() and the rigid layer whose proxy a recording feeds to it): raised
-/// whenever a change alters any result bit of some model (an order of summation, a fit, a contact, the rigid layer's
-/// collision world being rebuilt from its state every frame). Logs carry it inside their model fingerprint, so a log
-/// recorded by another revision is refused by replay verification with that reason instead of failing at its first
-/// frame; git log of this line says what each revision changed.
-inline constexpr std::uint64_t solver_revision = 13;
+/// Revision of the simulation's arithmetic (step(), the rigid layer whose proxy a recording feeds to it, and the
+/// haptic force the recording logs): raised whenever a change alters any result bit of some model (an order of
+/// summation, a fit, a contact, the rigid layer's collision world being rebuilt from its state every frame, a sign of
+/// the haptic coupling). Logs carry it inside their model fingerprint, so a log recorded by another revision is
+/// refused by replay verification with that reason instead of failing at its first frame; git log of this line says
+/// what each revision changed.
+inline constexpr std::uint64_t solver_revision = 14;
 
 /// What the outside world sets for one frame.
 struct StepInputs {

@@ -15,7 +15,13 @@ struct RigidForceGains {
   double damping_N_s_per_m = 1.0;    // k_d
 };
 
-/// Eq. 3.1: f = k_s (p_proxy - p_HIP) - k_d (v_proxy - v_HIP). All in the device workspace.
+/// Eq. 3.1, the virtual coupling as a passive spring-damper. With e = p_proxy - p_HIP, the force on the device (the
+/// one rendered to the user, and the one this returns) is f = k_s e + k_d de/dt; the proxy feels -f. The coupling's
+/// energy V = k_s |e|^2 / 2 changes at dV/dt = P - k_d |de/dt|^2, where P = f . (v_proxy - v_HIP) is the power the
+/// proxy and the device deliver to it, so the damper only removes energy. The seed prints the damper as -k_d de/dt,
+/// which gives dV/dt = P + k_d |de/dt|^2: energy fed in whenever e changes, e.g. while the HIP moves and the proxy is
+/// held against a wall. The rigid layer pulls its proxy toward the kinematic instrument with the same signs
+/// (CouplingGains). All in the device workspace.
 Eigen::Vector3d rigid_force_N(const RigidForceGains& gains, const Eigen::Vector3d& proxy_position_m,
                               const Eigen::Vector3d& hip_position_m, const Eigen::Vector3d& proxy_velocity_m_per_s,
                               const Eigen::Vector3d& hip_velocity_m_per_s);
