@@ -345,6 +345,9 @@ SceneDescription parse_scene(std::string_view json_text, std::string_view origin
       mu.body_N_per_m = stiffness.number("body", mu.body_N_per_m, 0.0, 1e5);
       mu.tongue_N_per_m = stiffness.number("tongue", mu.tongue_N_per_m, 0.0, 1e5);
       mu.epiglottis_N_per_m = stiffness.number("epiglottis", mu.epiglottis_N_per_m, 0.0, 1e5);
+      if (stiffness.has("gum") && version.minor < 3)
+        stiffness.fail(stiffness.key_path("gum"), "needs scene version 1.3 or later");
+      mu.gum_N_per_m = stiffness.number("gum", mu.gum_N_per_m, 0.0, 1e5);
       stiffness.finish();
     }
     reader.finish();

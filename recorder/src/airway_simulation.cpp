@@ -6,6 +6,7 @@
 #include <chrono>
 #include <ctime>
 #include <optional>
+#include <span>
 
 #include "byte_codec.hpp"
 #include "eti/airway/scene.hpp"
@@ -47,11 +48,11 @@ enum Probe {
   rigid_probe_count
 };
 
-// Soft-tissue stiffness mu of eq. 3.2 per tissue type (N/m), in particle_tissues' order: body tissue, tongue,
-// epiglottis; from the scene's haptics block (its defaults when the scene has none).
+// Soft-tissue stiffness mu of eq. 3.2 per particle tissue type (N/m), in particle_tissues' order: body tissue,
+// tongue, epiglottis; the scene's (schema::tissue_stiffness). The gums' stiffness reaches the soft force through the
+// gum-force probe (SceneInteraction::gum_force_on_blade_N).
 std::vector<double> tissue_stiffness_N_per_m(const schema::SceneDescription& description) {
-  const schema::TissueStiffness mu =
-      description.haptics ? description.haptics->tissue_stiffness : schema::TissueStiffness{};
+  const schema::TissueStiffness mu = schema::tissue_stiffness(description);
   return {mu.body_N_per_m, mu.tongue_N_per_m, mu.epiglottis_N_per_m};
 }
 
@@ -488,7 +489,12 @@ class AirwaySimulation final : public Simulation {
     add_events(record, control_events);
 
     if (adjustment_ended) r.soft.reset_rest_positions(state_.positions_m);
-    const Eigen::Vector3d soft_force = r.soft.force_N(state_.contacts, state_.positions_m);
+    // The gums are one more tissue in contact, with the force the gum-force probe measured.
+    const Eigen::Vector3d gum_force = r.interaction.gum_force_on_blade_N();
+    const Eigen::Vector3d soft_force =
+        r.soft.force_N(state_.contacts, state_.positions_m,
+                       r.interaction.gums_in_contact() ? std::span<const Eigen::Vector3d>(&gum_force, 1)
+                                                       : std::span<const Eigen::Vector3d>());
     r.snapshot = interaction::make_snapshot(static_cast<std::uint64_t>(record.tick), record.time_s, layer, soft_force,
                                             Pose::identity());
     record.haptic = std::move(r.device.rows);

@@ -184,7 +184,7 @@ TEST(Cli, AnExportedAirwayLumenReadsBackThroughASceneFile) {
   ASSERT_TRUE(std::filesystem::exists(dir / "parts" / "airway_lumen.stl"));
   EXPECT_NE(exported.stdout_text.find("\"part\": \"airway_lumen\""), std::string::npos) << exported.stdout_text;
   nlohmann::json scene = nlohmann::json::parse(schema::builtin_scene_text("term-default"));
-  scene["version"] = "1.2";
+  scene["version"] = "1.3";
   scene["resolution"] = {{"particle_spacing_mm", 2.0}};
   scene["patient"]["meshes"] = {{{"part", "airway_lumen"}, {"file", "parts/airway_lumen.stl"}, {"units", "mm"}}};
   const auto write = [&](const std::string& name, const nlohmann::json& text) {

@@ -55,6 +55,13 @@ TEST(HapticForce, SoftForceAveragesPerTissueThenOverTissues) {
   // One tissue alone is not averaged with absent ones.
   const std::vector<eti::sim::Contact> tongue_only = {contact(0, 3)};
   EXPECT_NEAR(soft.force_N(tongue_only, now).x(), 0.1, 1e-12);
+  // A tissue measured elsewhere (the gums: 0.9 N along z) is a third term of the average, and alone it is the force.
+  const std::vector<Eigen::Vector3d> gums = {Eigen::Vector3d(0, 0, 0.9)};
+  const Eigen::Vector3d with_gums = soft.force_N(contacts, now, gums);
+  EXPECT_NEAR(with_gums.x(), 0.2 / 3.0, 1e-12);
+  EXPECT_NEAR(with_gums.y(), 0.2 / 3.0, 1e-12);
+  EXPECT_NEAR(with_gums.z(), 0.3, 1e-12);
+  EXPECT_EQ(soft.force_N({}, now, gums), gums[0]);
   // After a head / jaw / table adjustment the current positions become the rest positions: no force.
   soft.reset_rest_positions(now);
   EXPECT_EQ(soft.force_N(contacts, now), Eigen::Vector3d::Zero());

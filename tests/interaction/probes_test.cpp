@@ -16,6 +16,8 @@ using ei::testing::pose_at;
 namespace {
 // Blade tip of the fixture's laryngoscope: the distal capsule's far end.
 const Eigen::Vector3d blade_tip_local(0.04, 0.001, 0.0);
+// The built-in scenes' gum stiffness.
+const ei::GumStiffness gum_1000{1000.0};
 }  // namespace
 
 TEST(Probes, GumForceRisesMonotonicallyWithPenetration) {
@@ -32,11 +34,14 @@ TEST(Probes, GumForceRisesMonotonicallyWithPenetration) {
     }
     previous_height = height;
     const ei::GumProbe probe =
-        ei::gum_probe(layer.contacts(), gums, layer.kinematic_pose(), layer.proxy_pose(), blade_tip_local);
+        ei::gum_probe(layer.contacts(), gums, layer.kinematic_pose(), layer.proxy_pose(), blade_tip_local, gum_1000);
     if (depth_mm > 0.0) {
       EXPECT_GT(probe.contacts, 0);
       EXPECT_NEAR(probe.penetration_m, 0.001 * depth_mm, 1e-4) << depth_mm << " mm";
       EXPECT_NEAR(probe.force_N, 1000.0 * probe.penetration_m, 1e-12);
+      // The gums push the blade back out of their top face (+y), as hard as the probe says.
+      EXPECT_NEAR(probe.force_on_blade_N.y(), probe.force_N, 1e-3 * probe.force_N);
+      EXPECT_NEAR(probe.force_on_blade_N.norm(), probe.force_N, 1e-12 * probe.force_N);
     } else {
       EXPECT_LT(probe.penetration_m, 1e-4);
     }
@@ -48,9 +53,10 @@ TEST(Probes, GumForceRisesMonotonicallyWithPenetration) {
   }
   // No gum contacts: nothing.
   EXPECT_EQ(
-      ei::gum_probe(layer.contacts(), gums + 1, layer.kinematic_pose(), layer.proxy_pose(), blade_tip_local).force_N,
+      ei::gum_probe(layer.contacts(), gums + 1, layer.kinematic_pose(), layer.proxy_pose(), blade_tip_local, gum_1000)
+          .force_N,
       0.0);
-  EXPECT_EQ(ei::gum_colour(100.0), 1.0);
+  EXPECT_EQ(ei::gum_colour(100.0, gum_1000), 1.0);
   EXPECT_EQ(ei::gum_colour_rgb(0.0), Eigen::Vector3d(0, 1, 0));
   EXPECT_EQ(ei::gum_colour_rgb(1.0), Eigen::Vector3d(1, 0, 0));
   EXPECT_EQ(ei::gum_colour_rgb(0.5), Eigen::Vector3d(1, 1, 0));
@@ -66,10 +72,17 @@ TEST(Probes, GumPenetrationByHandConstructedContact) {
   const Pose proxy = pose_at(Eigen::Vector3d(0, 0.004, 0));
   const Pose kinematic = pose_at(Eigen::Vector3d(0, 0.001, 0));
   const std::vector<ei::RigidContact> contacts{contact};
-  EXPECT_NEAR(ei::gum_probe(contacts, 2, kinematic, proxy, blade_tip_local).penetration_m, 0.003, 1e-15);
+  const ei::GumProbe probe = ei::gum_probe(contacts, 2, kinematic, proxy, blade_tip_local, ei::GumStiffness{2500.0});
+  EXPECT_NEAR(probe.penetration_m, 0.003, 1e-15);
+  // The stiffness it is given, and nothing else, scales the force: 2500 N/m x 3 mm along the contact normal.
+  EXPECT_NEAR(probe.force_N, 7.5, 1e-12);
+  EXPECT_NEAR(probe.force_on_blade_N.y(), 7.5, 1e-12);
+  EXPECT_EQ(probe.force_on_blade_N.x(), 0.0);
   // Kinematic above the proxy (held back elsewhere): aligning the tips leaves no penetration.
-  EXPECT_EQ(ei::gum_probe(contacts, 2, pose_at(Eigen::Vector3d(0, 0.01, 0)), proxy, blade_tip_local).penetration_m,
-            0.0);
+  const ei::GumProbe above =
+      ei::gum_probe(contacts, 2, pose_at(Eigen::Vector3d(0, 0.01, 0)), proxy, blade_tip_local, gum_1000);
+  EXPECT_EQ(above.penetration_m, 0.0);
+  EXPECT_EQ(above.force_on_blade_N, Eigen::Vector3d::Zero());
 }
 
 namespace {

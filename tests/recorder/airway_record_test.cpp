@@ -137,7 +137,7 @@ TEST(AirwayRecord, PatientMeshesTravelInTheLogAndReplayWithoutTheirFiles) {
   lumen_mm.triangle_labels.clear();
   write_text_atomically(dir / "segmentation" / "lumen.ply", geometry::write_mesh(lumen_mm, geometry::MeshFormat::ply));
   nlohmann::json scene = nlohmann::json::parse(coarse_scene_text());
-  scene["version"] = "1.2";
+  scene["version"] = "1.3";
   scene["patient"]["meshes"] = {{{"part", "mandible"}, {"file", "segmentation/mandible.stl"}, {"units", "mm"}},
                                 {{"part", "airway_lumen"}, {"file", "segmentation/lumen.ply"}, {"units", "mm"}}};
   write_text_atomically(dir / "patient.json", scene.dump(2));

@@ -17,6 +17,7 @@ using nlohmann::json;
 json scene_with_meshes(const json& meshes) {
   json scene = json::parse(schema::builtin_scene_text("term-default"));
   scene["version"] = "1.1";
+  scene["haptics"]["tissue_stiffness_N_per_m"].erase("gum");  // a 1.3 key
   scene["patient"]["meshes"] = meshes;
   return scene;
 }
@@ -142,13 +143,14 @@ TEST(PatientMeshScene, AnAirwayLumenNeedsSceneVersion1_2) {
   ASSERT_EQ(description.patient_meshes.size(), 1u);
   EXPECT_EQ(description.patient_meshes[0].part, "airway_lumen");
   EXPECT_EQ(description.patient_meshes[0].bytes, "solid x\n");
-  scene["version"] = "1.3";  // a later minor version of the same major is read
+  scene["version"] = "1.9";  // a later minor version of the same major is read
   EXPECT_EQ(schema::parse_scene(scene.dump(), "s.json").patient_meshes.size(), 1u);
 }
 
 TEST(PatientMeshScene, LandmarksAreReadInMillimetresAndChecked) {
   json scene = json::parse(schema::builtin_scene_text("term-default"));
   scene["version"] = "1.1";
+  scene["haptics"]["tissue_stiffness_N_per_m"].erase("gum");  // a 1.3 key
   scene["patient"]["landmarks_mm"] = {{"glottis_points", {{10, 0, -5}, {8, 1.5, -6}, {8, -1.5, -6}}},
                                       {"epiglottis_tip", {14, 0, -2}},
                                       {"airway_box", {{"from", {5, 0, -8}}, {"to", {-19, 0, -14}}, {"radius", 3.3}}}};

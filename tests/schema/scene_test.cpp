@@ -94,12 +94,27 @@ TEST(Scene, HapticTissueStiffnessIsReadWithDefaultsAndLimits) {
   EXPECT_EQ(defaults.haptics->tissue_stiffness.body_N_per_m, 150.0);
   EXPECT_EQ(defaults.haptics->tissue_stiffness.tongue_N_per_m, 100.0);
   EXPECT_EQ(defaults.haptics->tissue_stiffness.epiglottis_N_per_m, 300.0);
+  EXPECT_EQ(defaults.haptics->tissue_stiffness.gum_N_per_m, 1000.0);
 
   scene["haptics"]["tissue_stiffness_N_per_m"] = {{"body", 210.5}, {"epiglottis", 0.0}};
   const schema::SceneDescription read = schema::parse_scene(scene.dump(), "s.json");
   EXPECT_EQ(read.haptics->tissue_stiffness.body_N_per_m, 210.5);
   EXPECT_EQ(read.haptics->tissue_stiffness.tongue_N_per_m, 100.0);  // absent: the default
   EXPECT_EQ(read.haptics->tissue_stiffness.epiglottis_N_per_m, 0.0);
+
+  // The gums' stiffness: declared by the built-in scenes, read from version 1.3 on, the default without a haptics
+  // block.
+  for (const std::string& name : schema::builtin_scene_names())
+    EXPECT_EQ(schema::tissue_stiffness(schema::parse_scene(schema::builtin_scene_text(name), name)).gum_N_per_m, 1000.0)
+        << name;
+  scene["haptics"]["tissue_stiffness_N_per_m"] = {{"gum", 2500.0}};
+  EXPECT_EQ(schema::tissue_stiffness(schema::parse_scene(scene.dump(), "s.json")).gum_N_per_m, 2500.0);
+  json older = scene;
+  older["version"] = "1.2";
+  EXPECT_EQ(error_of(older.dump()),
+            "s.json: scene key 'haptics.tissue_stiffness_N_per_m.gum' needs scene version 1.3 or later");
+  older.erase("haptics");
+  EXPECT_EQ(schema::tissue_stiffness(schema::parse_scene(older.dump(), "s.json")).gum_N_per_m, 1000.0);
 
   scene["haptics"]["tissue_stiffness_N_per_m"] = {{"tongue", -1.0}};
   EXPECT_EQ(error_of(scene.dump()),

@@ -38,7 +38,8 @@ void SoftTissueForce::reset_rest_positions(std::span<const Eigen::Vector3d> posi
 }
 
 Eigen::Vector3d SoftTissueForce::force_N(std::span<const eti::sim::Contact> contacts,
-                                         std::span<const Eigen::Vector3d> positions_m) const {
+                                         std::span<const Eigen::Vector3d> positions_m,
+                                         std::span<const Eigen::Vector3d> other_tissue_forces_N) const {
   if (positions_m.size() != particle_tissue_.size() || rest_positions_m_.size() != particle_tissue_.size())
     throw eti::Error("soft tissue force: positions or rest positions do not match the particle count");
   // Small fixed number of tissue types: accumulate per type, then average the per-type forces.
@@ -63,6 +64,10 @@ Eigen::Vector3d SoftTissueForce::force_N(std::span<const eti::sim::Contact> cont
   for (std::size_t t = 0; t < count.size(); ++t) {
     if (count[t] == 0) continue;
     total += stiffness_N_per_m_[t] * displacement_sum[t] / static_cast<double>(count[t]);
+    ++tissues_in_contact;
+  }
+  for (const Eigen::Vector3d& force : other_tissue_forces_N) {
+    total += force;
     ++tissues_in_contact;
   }
   return tissues_in_contact == 0 ? Eigen::Vector3d::Zero() : Eigen::Vector3d(total / tissues_in_contact);

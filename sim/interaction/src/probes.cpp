@@ -38,15 +38,20 @@ GumProbe gum_probe(std::span<const RigidContact> contacts, std::int32_t gum_mesh
   // points outwards, e.g. the proxy is held back by bone elsewhere).
   Pose tip_aligned = kinematic_pose;
   tip_aligned.position += proxy_pose.apply(blade_tip_local_m) - kinematic_pose.apply(blade_tip_local_m);
+  Eigen::Vector3d deepest_normal = Eigen::Vector3d::Zero();
   for (const RigidContact& contact : contacts) {
     if (contact.mesh != gum_mesh) continue;
     ++probe.contacts;
     double depth = penetration_at(contact, kinematic_pose, proxy_pose);
     if (depth <= 0.0) depth = penetration_at(contact, tip_aligned, proxy_pose);
-    probe.penetration_m = std::max(probe.penetration_m, depth);
+    if (depth > probe.penetration_m) {
+      probe.penetration_m = depth;
+      deepest_normal = contact.normal;
+    }
   }
   probe.force_N = gum_force_N(probe.penetration_m, gum);
   probe.colour = gum_colour(probe.force_N, gum);
+  probe.force_on_blade_N = probe.force_N * deepest_normal;
   return probe;
 }
 

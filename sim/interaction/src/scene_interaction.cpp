@@ -75,7 +75,8 @@ SceneInteraction::SceneInteraction(const airway::AirwayScene& scene, const eti::
     : scene_(scene),
       settings_(settings),
       layer_(scope_capsules(scene), settings.rigid, scope_start(scene)),
-      part_mesh_(static_cast<std::size_t>(airway::kPartCount), -1) {
+      part_mesh_(static_cast<std::size_t>(airway::kPartCount), -1),
+      gum_{eti::schema::tissue_stiffness(scene.description).gum_N_per_m, settings.gum_red_force_N} {
   for (std::size_t m = 0; m < scene.meshes.size(); ++m) {
     const airway::RenderMesh& mesh = scene.meshes[m];
     const MeshRole role = blocks_proxy(mesh.part) ? MeshRole::blocking : MeshRole::sensing;
@@ -273,10 +274,12 @@ ProbeFrame SceneInteraction::measure(const eti::sim::State& state) {
 
   // Gums: the kinematic blade's penetration where the proxy touches the upper-gum mesh.
   const GumProbe gum = gum_probe(layer_.contacts(), mesh_of_part(airway::Part::upper_gums), layer_.kinematic_pose(),
-                                 layer_.proxy_pose(), scope.tip_m, settings_.gum);
+                                 layer_.proxy_pose(), scope.tip_m, gum_);
   frame.gum_penetration_m = gum.penetration_m;
   frame.gum_force_N = gum.force_N;
   extras_.gum_colour = gum.colour;
+  gum_force_on_blade_N_ = gum.force_on_blade_N;
+  gums_in_contact_ = gum.contacts > 0;
 
   // Sight line from the blade light.
   const SightLine line = sight_line(layer_, blade * scope.tip_camera, settings_.sight_line_max_m);

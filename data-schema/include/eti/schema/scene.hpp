@@ -11,7 +11,7 @@
 namespace eti::schema {
 
 inline constexpr int kSceneMajor = 1;
-inline constexpr int kSceneMinor = 2;  // 1.1: patient.meshes; 1.2: the airway_lumen patient mesh
+inline constexpr int kSceneMinor = 3;  // 1.1: patient.meshes; 1.2: the airway_lumen patient mesh; 1.3: gum stiffness
 
 struct SolverSettings {
   double dt_s = 1.0 / 60.0;
@@ -51,12 +51,15 @@ struct SuctionCatheter {
   std::string sensor;
 };
 
-/// Soft-tissue stiffness mu of the haptic soft force (seed eq. 3.2) per tissue type, N/m: the force per metre that a
-/// contacting particle of that tissue is pushed from its rest position.
+/// The stiffness of each tissue type, N/m: one value per tissue, used by every force that tissue exerts. Body,
+/// tongue, epiglottis: mu of the haptic soft force (seed eq. 3.2), the force per metre that a contacting particle of
+/// that tissue is pushed from its rest position. Gum: the upper gums as a linear spring, the force per metre of the
+/// blade's penetration, in the gum-force probe and in the haptic soft force.
 struct TissueStiffness {
   double body_N_per_m = 150.0;        // face, oral cavity, pharynx and larynx walls
   double tongue_N_per_m = 100.0;      // the softest
   double epiglottis_N_per_m = 300.0;  // cartilage: stiffer
+  double gum_N_per_m = 1000.0;        // the seed's gum forces at a few mm of penetration (scene-v1.md)
 };
 
 struct Haptics {
@@ -122,6 +125,11 @@ struct SceneDescription {
   std::vector<std::string> probes;
   Recording recording;
 };
+
+/// The scene's tissue stiffness: its haptics block's, or the defaults when it has none.
+inline TissueStiffness tissue_stiffness(const SceneDescription& scene) {
+  return scene.haptics ? scene.haptics->tissue_stiffness : TissueStiffness{};
+}
 
 /// Parses and checks a scene description; `origin` names the source in messages. Throws eti::Error.
 SceneDescription parse_scene(std::string_view json_text, std::string_view origin);

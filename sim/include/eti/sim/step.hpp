@@ -15,7 +15,7 @@ namespace eti::sim {
 /// the haptic coupling). Logs carry it inside their model fingerprint, so a log recorded by another revision is
 /// refused by replay verification with that reason instead of failing at its first frame; git log of this line says
 /// what each revision changed.
-inline constexpr std::uint64_t solver_revision = 14;
+inline constexpr std::uint64_t solver_revision = 15;
 
 /// What the outside world sets for one frame.
 struct StepInputs {

@@ -2,6 +2,8 @@
 // Haptic force (seed 3.8, 5.6). Rigid contacts: the virtual-coupling spring between the proxy and the haptic
 // interface point, eq. 3.1, in the device workspace. Soft tissue: per tissue type in contact, its stiffness mu times
 // the mean displacement (rest - current) of its contacting particles, eq. 3.2, then averaged over the tissue types.
+// A tissue the particles do not carry (the upper gums, a rigid-layer surface) joins that average with the force its
+// own measurement gives (the gum-force probe's, from the same stiffness).
 #include <Eigen/Core>
 #include <cstdint>
 #include <span>
@@ -41,9 +43,11 @@ class SoftTissueForce {
   const std::vector<Eigen::Vector3d>& rest_positions() const { return rest_positions_m_; }
 
   /// The force on the instrument (world frame). Each particle counts once per tissue even when it touches several
-  /// instrument shapes. Zero without contacts. Not for concurrent calls on one object (it reuses scratch stamps).
-  Eigen::Vector3d force_N(std::span<const eti::sim::Contact> contacts,
-                          std::span<const Eigen::Vector3d> positions_m) const;
+  /// instrument shapes. `other_tissue_forces_N` are the forces of further tissue types in contact, measured
+  /// elsewhere (the gums'); each is one more term of the average. Zero without contacts. Not for concurrent calls on
+  /// one object (it reuses scratch stamps).
+  Eigen::Vector3d force_N(std::span<const eti::sim::Contact> contacts, std::span<const Eigen::Vector3d> positions_m,
+                          std::span<const Eigen::Vector3d> other_tissue_forces_N = {}) const;
 
  private:
   std::vector<std::int32_t> particle_tissue_;

@@ -44,11 +44,12 @@ struct ProbeExtras {
 };
 
 // ---------------------------------------------------------------------------------------------- gum contact
-/// Upper-gum tissue as a linear spring. 1000 N/m puts the seed's measured gum forces (mean peak about 5 N, tables
-/// 5.4-5.6) at 5 mm of blade penetration; colour saturates red at 8 N (the seed tuned its colour map by eye with a
-/// neonatologist; these numbers are ours, chosen to match its force range).
+/// Upper-gum tissue as a linear spring of the scene's gum stiffness (schema::TissueStiffness::gum_N_per_m, the one
+/// the haptic soft force uses for the gums; data-schema/scene-v1.md gives its source). The colour saturates red at
+/// `red_force_N` (the seed tuned its colour map by eye with a neonatologist; 8 N is ours, chosen to match the seed's
+/// force range, tables 5.4-5.6).
 struct GumStiffness {
-  double stiffness_N_per_m = 1000.0;
+  double stiffness_N_per_m;
   double red_force_N = 8.0;
 };
 
@@ -57,6 +58,8 @@ struct GumProbe {
   double force_N = 0.0;
   double colour = 0.0;  // 0 green .. 1 red
   std::int32_t contacts = 0;
+  /// The gums' force on the blade (world): force_N along the deepest contact's normal, out of the gums.
+  Eigen::Vector3d force_on_blade_N = Eigen::Vector3d::Zero();
 };
 
 /// Seed 5.7: for each contact of the proxy with the gum mesh, the corresponding point on the kinematic instrument
@@ -64,9 +67,9 @@ struct GumProbe {
 /// penetration when it points into the gum. When it does not, the kinematic instrument is translated so its blade
 /// tip meets the proxy's, and the test repeated. The deepest contact wins.
 GumProbe gum_probe(std::span<const RigidContact> contacts, std::int32_t gum_mesh, const Pose& kinematic_pose,
-                   const Pose& proxy_pose, const Eigen::Vector3d& blade_tip_local_m, const GumStiffness& gum = {});
-double gum_force_N(double penetration_m, const GumStiffness& gum = {});
-double gum_colour(double force_N, const GumStiffness& gum = {});
+                   const Pose& proxy_pose, const Eigen::Vector3d& blade_tip_local_m, const GumStiffness& gum);
+double gum_force_N(double penetration_m, const GumStiffness& gum);
+double gum_colour(double force_N, const GumStiffness& gum);
 /// RGB in 0..1 for a colour value (green -> red through yellow).
 Eigen::Vector3d gum_colour_rgb(double colour);
 

@@ -19,7 +19,8 @@
 namespace eti::interaction {
 struct SceneInteractionSettings {
   RigidLayerSettings rigid;
-  GumStiffness gum;
+  /// The gum colour's saturation (GumStiffness::red_force_N); the gums' stiffness is the scene's.
+  double gum_red_force_N = 8.0;
   double sight_line_max_m = 0.25;
   /// Let the skinned (soft) meshes follow the PBD clusters; off: only rigid parts follow (sight line on rest tissue).
   bool follow_soft_tissue = true;
@@ -66,6 +67,11 @@ class SceneInteraction {
   /// Step 3 above: the probes of the frame (ETT velocity by finite difference between calls).
   ProbeFrame measure(const eti::sim::State& state);
   const ProbeExtras& extras() const { return extras_; }
+  /// The upper gums' force on the blade at the last measure() (world; zero without gum contact), from the scene's gum
+  /// stiffness as the gum-force probe: the gums' term of the haptic soft force.
+  const Eigen::Vector3d& gum_force_on_blade_N() const { return gum_force_on_blade_N_; }
+  /// Whether the proxy touched the gums at the last measure() (the gums are then a tissue in contact).
+  bool gums_in_contact() const { return gums_in_contact_; }
   SceneInteractionState state() const;
   /// Continues from state(): re-skins and refits every skinned mesh at its saved frames. Throws eti::Error when the
   /// state does not fit this scene (mesh or cluster counts).
@@ -106,6 +112,9 @@ class SceneInteraction {
   std::vector<std::vector<Eigen::Vector3d>> refitted_vertices_;  // per layer mesh: vertices at its last refit
   std::uint64_t soft_refits_ = 0, soft_updates_ = 0;
   ProbeExtras extras_;
+  GumStiffness gum_;
+  Eigen::Vector3d gum_force_on_blade_N_ = Eigen::Vector3d::Zero();
+  bool gums_in_contact_ = false;
   bool have_previous_tip_ = false;
   Eigen::Vector3d previous_tip_m_ = Eigen::Vector3d::Zero();
   double previous_time_s_ = 0.0;
