@@ -6,6 +6,7 @@
 #include <Eigen/Core>
 #include <algorithm>
 #include <cmath>
+#include <cstdio>
 #include <numbers>
 
 #include "eti/interaction/haptic_force.hpp"
@@ -90,6 +91,8 @@ TEST(CouplingPassivity, ProxyHeldOnAWallByAMovingDeviceNeverGainsEnergy) {
     EXPECT_GT(trace.wall_contact_s, 5.0);
     EXPECT_NEAR(trace.max_penetration_m, 0.003, 2e-4);
     EXPECT_GT(trace.max_stored_J, 1e-3);  // k_s (3 mm)^2 / 2 = 1.35 mJ
+    std::printf("k_d %.1f N s/m: V + T - W rose by at most %.3g J, %.3g of the largest stored energy %.4g J\n",
+                gains.damping_N_s_per_m, trace.max_rise_J, trace.max_rise_J / trace.max_stored_J, trace.max_stored_J);
     // V + T - W never rises by more than the integrator's error: 1e-5 of the largest stored energy.
     EXPECT_LT(trace.max_rise_J, 1e-5 * trace.max_stored_J) << "k_d " << gains.damping_N_s_per_m;
   }
