@@ -2,6 +2,7 @@
 
 #include <igtlMessageHeader.h>
 #include <igtlPositionMessage.h>
+#include <igtlSensorMessage.h>
 #include <igtlTransformMessage.h>
 
 #include <Eigen/Geometry>
@@ -16,7 +17,7 @@ constexpr double kMillimetre_m = 1e-3;
 constexpr int kHeaderBodySizeOffset = 42;  // version 2, type 12, device name 20, time stamp 8 bytes
 // The library trusts a header's 64-bit body size: its CRC check reads that many bytes, so a size past the body it
 // allocated (a size that does not fit an int) reads out of bounds, and a body shorter than the message's fixed fields
-// is unpacked past its end. No pose message comes near 64 KiB.
+// is unpacked past its end. No pose or SENSOR message comes near 64 KiB (a SENSOR holds at most 255 values).
 constexpr std::uint64_t kMaxPoseBodySize = 1 << 16;
 
 // The body size a received header declares, read before Unpack() turns the header's bytes to host order.
@@ -28,7 +29,7 @@ std::uint64_t declared_body_size(const igtl::MessageHeader::Pointer& header) {
 }
 
 // Receives the body announced by `header` into `message`; false when the source gives less or the size announced is
-// not one a pose message with `fixed_size` bytes of fields can have.
+// not one a message with `fixed_size` bytes of fields can have.
 bool receive_body(IgtlByteSource& source, const igtl::MessageHeader::Pointer& header, std::uint64_t size,
                   igtl::MessageBase& message, std::uint64_t fixed_size) {
   if (size < fixed_size || size > kMaxPoseBodySize) return false;
@@ -67,6 +68,22 @@ IgtlRead read_position(IgtlByteSource& source, const igtl::MessageHeader::Pointe
   pose.orientation_wxyz = {quaternion[3] / norm, quaternion[0] / norm, quaternion[1] / norm, quaternion[2] / norm};
   return norm > 0 ? IgtlRead::pose : IgtlRead::other;
 }
+IgtlRead read_sensor(IgtlByteSource& source, const igtl::MessageHeader::Pointer& header, std::uint64_t size,
+                     IgtlPose& pose) {
+  igtl::SensorMessage::Pointer message = igtl::SensorMessage::New();
+  constexpr std::uint64_t kFixed = 10;  // length (1 byte), status (1), unit (8)
+  if (!receive_body(source, header, size, *message, kFixed)) return IgtlRead::end;
+  // The library unpacks as many values as the body's first byte declares: more than the body holds is refused here.
+  const unsigned int length = *static_cast<const unsigned char*>(message->GetPackBodyPointer());
+  if (kFixed + 8 * std::uint64_t{length} > size) return IgtlRead::other;
+  if (!(message->Unpack(1) & igtl::MessageHeader::UNPACK_BODY)) return IgtlRead::other;
+  pose.values.resize(length);
+  for (unsigned int i = 0; i < length; ++i) {
+    pose.values[i] = message->GetValue(i);
+    if (!std::isfinite(pose.values[i])) return IgtlRead::other;
+  }
+  return IgtlRead::sensor;
+}
 }  // namespace
 
 int IgtlBufferSource::receive(void* data, int size) {
@@ -90,11 +107,47 @@ IgtlRead read_igtl_message(IgtlByteSource& source, IgtlPose& pose) {
   igtl::TimeStamp::Pointer stamp = igtl::TimeStamp::New();
   header->GetTimeStamp(stamp);
   pose.device_name = header->GetDeviceName();
+  pose.values.clear();
   pose.device_time_s = stamp->GetTimeStamp();
   const std::string type = header->GetDeviceType();
   if (type == "TRANSFORM") return read_transform(source, header, body_size, pose);
   if (type == "POSITION") return read_position(source, header, body_size, pose);
+  if (type == "SENSOR") return read_sensor(source, header, body_size, pose);
   source.skip(header->GetBodySizeToRead());
   return IgtlRead::other;
+}
+
+namespace {
+std::string packed(igtl::MessageBase& message, const std::string& device, double time_s) {
+  message.SetDeviceName(device.c_str());
+  igtl::TimeStamp::Pointer stamp = igtl::TimeStamp::New();
+  stamp->SetTime(time_s);
+  message.SetTimeStamp(stamp);
+  message.Pack();
+  return {static_cast<const char*>(message.GetPackPointer()), static_cast<std::size_t>(message.GetPackSize())};
+}
+}  // namespace
+
+std::string pack_igtl_sensor(const std::string& device, double time_s, std::span<const double> values, bool newton) {
+  igtl::SensorMessage::Pointer message = igtl::SensorMessage::New();
+  message->SetLength(static_cast<unsigned int>(values.size()));
+  for (unsigned int i = 0; i < values.size(); ++i) message->SetValue(i, values[i]);
+  if (newton) {
+    igtl::Unit::Pointer unit = igtl::Unit::New();
+    unit->Append(igtl::Unit::SI_DERIVED_NEWTON, 1);
+    message->SetUnit(unit);
+  }
+  return packed(*message, device, time_s);
+}
+
+std::string pack_igtl_position(const std::string& device, double time_s, const std::array<double, 3>& position_m,
+                               const std::array<double, 4>& orientation_wxyz) {
+  igtl::PositionMessage::Pointer message = igtl::PositionMessage::New();
+  message->SetPosition(static_cast<float>(position_m[0] / kMillimetre_m),
+                       static_cast<float>(position_m[1] / kMillimetre_m),
+                       static_cast<float>(position_m[2] / kMillimetre_m));
+  message->SetQuaternion(static_cast<float>(orientation_wxyz[1]), static_cast<float>(orientation_wxyz[2]),
+                         static_cast<float>(orientation_wxyz[3]), static_cast<float>(orientation_wxyz[0]));
+  return packed(*message, device, time_s);
 }
 }  // namespace eti::recorder
