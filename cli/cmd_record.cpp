@@ -10,6 +10,7 @@
 #include <cstdio>
 #include <iostream>
 #include <limits>
+#include <map>
 #include <thread>
 
 #include "eti/airway/scene.hpp"
@@ -54,14 +55,39 @@ std::string scene_text_for(const std::string& scene) {
   return eti::schema::load_scene_text(scene);
 }
 
+// --sensor-map: the entries given, and every sensor the scene reads that no entry names under its own name (the
+// scene's laryngoscope and ETT trackers and the hand controller; the capsule-pusher's pusher).
+std::map<std::string, std::string> sensor_map_for(const Options& options, const std::string& scene_text,
+                                                  bool test_scene) {
+  std::map<std::string, std::string> map = eti::recorder::parse_sensor_map(options.sensor_map);
+  std::vector<std::string> sensors = {"pusher"};
+  if (!test_scene) {
+    const eti::schema::SceneDescription scene = eti::schema::parse_scene(scene_text, options.scene);
+    sensors = {eti::recorder::kIgtlHandControllerSensor};
+    if (scene.laryngoscope) sensors.push_back(scene.laryngoscope->sensor);
+    if (scene.ett) sensors.push_back(scene.ett->sensor);
+  }
+  for (const std::string& sensor : sensors) {
+    bool named = false;
+    for (const auto& entry : map) named = named || entry.second == sensor;
+    if (!named && !map.contains(sensor)) map[sensor] = sensor;
+  }
+  return map;
+}
+
 std::unique_ptr<eti::recorder::InputSource> open_source(const Options& options, const std::string& scene_text,
                                                         bool test_scene) {
   const std::string& input = options.input;
   if (input.starts_with("igtl://")) {
     eti::recorder::IgtlOptions igtl;
     igtl.url = input;
-    igtl.sensor_map = eti::recorder::parse_sensor_map(options.sensor_map);
-    return eti::recorder::make_igtl_source(igtl);
+    igtl.sensor_map = sensor_map_for(options, scene_text, test_scene);
+    try {
+      return eti::recorder::make_igtl_source(igtl);
+    } catch (const eti::Error& e) {
+      std::cerr << "eti record: " << e.what() << "\n";
+      throw eti::cli::ExitStatus{1};
+    }
   }
   if (input.starts_with("synthetic:")) {
     const std::string preset = input.substr(std::string("synthetic:").size());
@@ -231,6 +257,10 @@ void run(const Options& options) {
   record.move_aside_abandoned_partial = options.force;
   if (options.duration_s > 0) record.max_duration_s = options.duration_s;
   const bool terminal = isatty(STDERR_FILENO) != 0 && !interactive;
+  record.on_notice = [terminal](const std::string& line) {
+    std::fprintf(stderr, "%seti record: %s\n", terminal ? "\r" : "", line.c_str());  // over the progress line
+    std::fflush(stderr);
+  };
   const auto start = std::chrono::steady_clock::now();
   if (terminal)
     record.on_flush = [start](std::int64_t frames, double time_s) {
@@ -245,6 +275,9 @@ void run(const Options& options) {
   std::cout << fmt::format("{}: {} frames ({:.2f} s), {} input samples, {} snapshots, outcome {}; {:.2f} s wall\n",
                            result.path.string(), result.frames, result.outcome.end_time_s, result.samples,
                            result.snapshots, result.outcome.result, result.wall_s);
+  if (source && source->clock_s())
+    std::cout << fmt::format("  real time: frames started at most {:.3f} s behind (frames/realtime_lag_s)\n",
+                             result.max_realtime_lag_s);
   const std::string cost = simulation->cost_summary();
   if (!cost.empty()) std::cout << "  " << cost << "\n";
 }
@@ -273,7 +306,14 @@ const eti::cli::Registration registration("record", [](CLI::App& root) {
   command->add_flag("--force", options->force,
                     "move an interrupted recording's .partial aside (kept as .partial.N) instead of refusing");
   command->add_option("--sensor-map", options->sensor_map,
-                      "IGTL device names to sensors: DEVICE=SENSOR[,DEVICE=SENSOR...] (default: same names)");
+                      "igtl://: OpenIGTLink device names to sensors, DEVICE=SENSOR[,DEVICE=SENSOR...]; a sensor the "
+                      "scene reads that no entry names comes from the device of its own name (default: "
+                      "scope_tracker, ett_tracker and hand_controller in the airway scenes). Trackers read "
+                      "TRANSFORM or POSITION messages, the sensor hand_controller SENSOR messages (head, jaw, table "
+                      "stick, suction trigger). Each sample is simulated in the frame its time stamp falls in; a "
+                      "simulation behind real time says so (frames/realtime_lag_s). At a disconnect the samples "
+                      "received are simulated, then the trial ends (outcome aborted). The haptic force and proxy pose "
+                      "go back to the server at the haptic loop's rate. Messages: data-schema/igtl-v1.md");
   command->add_option("--size", options->size, "interactive: the view's WxH (a key panel is added at its right)")
       ->capture_default_str();
   command->add_option("--gl", options->backend, "interactive: auto | osmesa | egl")->capture_default_str();

@@ -180,10 +180,7 @@ InteractiveSource::InteractiveSource(const InteractiveStart& start, InteractiveS
     throw Error("interactive input: sensor rates must be > 0");
   sensors_ = {{start.scope_sensor, "em_tracker", options_.tracker_rate_hz, {}},
               {start.ett_sensor, "em_tracker", options_.tracker_rate_hz, {}},
-              {start.hand_sensor,
-               "hand_controller",
-               options_.hand_rate_hz,
-               {"head_stick", "jaw_stick", "table_stick", "suction_trigger"}}};
+              {start.hand_sensor, "hand_controller", options_.hand_rate_hz, kHandControllerChannels}};
   clock_offsets_s_ = {100.0, 200.0, 300.0};  // each device's own clock
   next_index_.assign(sensors_.size(), 0);
 }

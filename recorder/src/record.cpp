@@ -3,7 +3,9 @@
 #include <fmt/chrono.h>
 #include <fmt/format.h>
 
+#include <algorithm>
 #include <chrono>
+#include <limits>
 #include <optional>
 
 #include "eti/common/error.hpp"
@@ -43,7 +45,8 @@ struct ProbeColumn {
 // The log's layout, declared before streaming starts.
 class LogLayout {
  public:
-  LogLayout(TrialLogWriter& writer, const Simulation& simulation, const std::vector<SensorInfo>& sensors)
+  LogLayout(TrialLogWriter& writer, const Simulation& simulation, const std::vector<SensorInfo>& sensors,
+            bool realtime_lag)
       : writer_(writer) {
     for (const SensorInfo& sensor : sensors) {
       const std::string group = "inputs/" + sensor.id;
@@ -60,6 +63,7 @@ class LogLayout {
     tick_ = writer.declare("frames/tick");
     time_ = writer.declare("frames/time_s");
     hash_ = writer.declare("frames/state_hash");
+    if (realtime_lag) lag_ = writer.declare("frames/realtime_lag_s");
     if (simulation.has_controls())
       controls_ = {writer.declare("frames/controls/head_angle_rad"), writer.declare("frames/controls/jaw_angle_rad"),
                    writer.declare("frames/controls/table_angle_rad")};
@@ -105,10 +109,11 @@ class LogLayout {
     if (c.activation) writer_.append(*c.activation, std::span<const double>(s.activation));
   }
 
-  void frame(const FrameRecord& r) {
+  void frame(const FrameRecord& r, std::optional<double> lag_s) {
     writer_.append(tick_, r.tick);
     writer_.append(time_, r.time_s);
     writer_.append(hash_, r.state_hash);
+    if (lag_) writer_.append(*lag_, lag_s.value_or(0.0));
     if (controls_) {
       if (!r.controls_rad) throw Error(fmt::format("frame {}: the scene has controls but reported none", r.tick));
       for (int i = 0; i < 3; ++i) writer_.append((*controls_)[i], (*r.controls_rad)[i]);
@@ -177,6 +182,7 @@ class LogLayout {
   TrialLogWriter& writer_;
   std::vector<SensorColumns> sensors_;
   ColumnId tick_, time_, hash_;
+  std::optional<ColumnId> lag_;
   std::optional<std::array<ColumnId, 3>> controls_;
   std::vector<InstrumentColumns> instruments_;
   std::vector<ProbeColumn> probes_;
@@ -209,11 +215,70 @@ Attributes meta_attributes(const Simulation& simulation, const InputSource& sour
           {"model_fingerprint", fmt::format("{:016x}", simulation.model_fingerprint())}};
 }
 
+// How far a live trial runs behind its source's clock, measured when a frame's poll returns (the frame's inputs are
+// then taken): logged per frame and reported through on_notice, at most once per kLagNoticeInterval_s; the
+// source's disconnect is reported once.
+class RealtimeMonitor {
+ public:
+  RealtimeMonitor(const InputSource& source, const RecordOptions& options) : source_(source), options_(options) {}
+  bool has_clock() const { return source_.clock_s().has_value(); }
+
+  std::optional<double> after_poll(double until_s) {
+    const std::optional<double> clock_s = source_.clock_s();
+    if (!clock_s) return std::nullopt;
+    const double lag_s = std::max(0.0, *clock_s - until_s);
+    max_lag_s_ = std::max(max_lag_s_, lag_s);
+    if (lag_s > kLagNotice_s && *clock_s - last_notice_s_ >= kLagNoticeInterval_s) {
+      notice(
+          fmt::format("the simulation runs {:.2f} s behind real time at trial time {:.2f} s: the input is queued "
+                      "and every sample is simulated at its own time stamp",
+                      lag_s, until_s));
+      last_notice_s_ = *clock_s;
+    }
+    if (source_.ended_by_disconnect() && !disconnect_reported_) {
+      notice(
+          fmt::format("{} disconnected at trial time {:.2f} s ({:.2f} s behind real time): the samples received "
+                      "are simulated at their time stamps, then the trial ends with outcome aborted",
+                      source_.description(), until_s, lag_s));
+      disconnect_reported_ = true;
+    }
+    return lag_s;
+  }
+  double max_lag_s() const { return max_lag_s_; }
+
+ private:
+  void notice(const std::string& line) const {
+    if (options_.on_notice) options_.on_notice(line);
+  }
+  const InputSource& source_;
+  const RecordOptions& options_;
+  double max_lag_s_ = 0;
+  double last_notice_s_ = -std::numeric_limits<double>::infinity();
+  bool disconnect_reported_ = false;
+};
+
+// The laryngoscope's proxy pose of a frame, for the device (nullopt without a virtual coupling).
+std::optional<FrameFeedback::Pose> proxy_pose(const FrameRecord& record, std::optional<size_t> instrument) {
+  if (!instrument || *instrument >= record.instruments.size() || !record.instruments[*instrument].proxy)
+    return std::nullopt;
+  const sim::Pose& p = *record.instruments[*instrument].proxy;
+  return FrameFeedback::Pose{{p.position.x(), p.position.y(), p.position.z()},
+                             {p.orientation.w(), p.orientation.x(), p.orientation.y(), p.orientation.z()}};
+}
+
+std::optional<size_t> proxy_instrument(const Simulation& simulation) {
+  const std::vector<InstrumentSpec> instruments = simulation.instruments();
+  for (size_t i = 0; i < instruments.size(); ++i)
+    if (instruments[i].name == "laryngoscope" && instruments[i].has_proxy) return i;
+  return std::nullopt;
+}
+
 // The frames of a trial, from the first poll of the source to the outcome, streamed through `writer`.
 RecordResult record_frames(TrialLogWriter& writer, Simulation& simulation, InputSource& source,
                            const RecordOptions& options, Clock::time_point wall_start) {
   const std::vector<SensorInfo>& sensors = source.sensors();
-  LogLayout layout(writer, simulation, sensors);
+  RealtimeMonitor realtime(source, options);
+  LogLayout layout(writer, simulation, sensors, realtime.has_clock());
   writer.start();
   sim::ExecutionOptions execution;
   execution.threads = options.threads;
@@ -229,9 +294,12 @@ RecordResult record_frames(TrialLogWriter& writer, Simulation& simulation, Input
   bool source_open = true;
   std::vector<std::string> probe_names;
   for (const ProbeSpec& spec : simulation.probe_specs()) probe_names.push_back(spec.name);
+  const std::optional<size_t> proxy = proxy_instrument(simulation);
   for (std::int64_t tick = 0; source_open && tick < max_frames; ++tick) {
     batch.clear();
-    source_open = source.poll(static_cast<double>(tick + 1) * dt_s, batch);
+    const double until_s = static_cast<double>(tick + 1) * dt_s;
+    source_open = source.poll(until_s, batch);
+    const std::optional<double> lag_s = realtime.after_poll(until_s);
     for (SensorSample& sample : batch) {
       if (sample.sensor >= sensors.size()) throw Error(fmt::format("input sample of unknown sensor {}", sample.sensor));
       sample.sim_tick = tick;
@@ -243,8 +311,9 @@ RecordResult record_frames(TrialLogWriter& writer, Simulation& simulation, Input
     if (record.tick != tick) throw Error(fmt::format("the scene stepped frame {} when {} was due", record.tick, tick));
     for (const FrameEvent& event : record.events)
       if (event.kind == code(schema::EventKind::ett_placed) && !placement_time_s) placement_time_s = record.time_s;
-    layout.frame(record);
+    layout.frame(record, lag_s);
     source.observe_frame(record.time_s, probe_names, record.probes);
+    source.feed_back({record.time_s, dt_s, record.haptic, proxy_pose(record, proxy)});
     ++result.frames;
     if (options.on_frame) options.on_frame(record, simulation);
     if ((tick + 1) % options.snapshot_every_frames == 0) {
@@ -260,6 +329,7 @@ RecordResult record_frames(TrialLogWriter& writer, Simulation& simulation, Input
     last = std::move(record);
   }
   if (!last) throw Error("the input source ended before the first frame");
+  result.max_realtime_lag_s = realtime.max_lag_s();
   result.outcome.result = source.ended_by_disconnect() ? "aborted" : simulation.outcome();
   result.outcome.end_time_s = last->time_s;
   result.outcome.placement_time_s = placement_time_s;

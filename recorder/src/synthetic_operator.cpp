@@ -263,10 +263,7 @@ SyntheticOperator::SyntheticOperator(const OperatorScene& scene, const OperatorS
 
   sensors_ = {{scene_.scope_sensor, "em_tracker", skill_.scope_rate_hz, {}},
               {scene_.ett_sensor, "em_tracker", skill_.scope_rate_hz, {}},
-              {scene_.hand_sensor,
-               "hand_controller",
-               kHandRate_hz,
-               {"head_stick", "jaw_stick", "table_stick", "suction_trigger"}}};
+              {scene_.hand_sensor, "hand_controller", kHandRate_hz, kHandControllerChannels}};
   for (size_t i = 0; i < sensors_.size(); ++i) {
     rates_hz_.push_back(sensors_[i].rate_hz);
     clock_offsets_s_.push_back(10.0 + 1000.0 * uniform(rng));

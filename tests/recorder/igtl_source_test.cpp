@@ -1,11 +1,16 @@
 // The live OpenIGTLink client against a local server thread sending 120 Hz POSITION messages: every sample is
-// recorded with its device time and pose, and the server's disconnect closes the log with outcome "aborted".
+// recorded with its device time and pose, and the server's disconnect closes the log with outcome "aborted". A
+// simulation slower than real time says so and still simulates every sample in the frame its time stamp falls in.
 #include "eti/recorder/igtl_source.hpp"
 
 #include <fmt/format.h>
 #include <gtest/gtest.h>
 
+#include <algorithm>
+#include <chrono>
 #include <cmath>
+#include <map>
+#include <thread>
 
 #include "eti/common/error.hpp"
 #include "eti/common/h5.hpp"
@@ -58,6 +63,129 @@ TEST(IgtlSource, RecordsEverySampleAndAbortsOnDisconnect) {
   }
   h5::Handle meta = h5::open_group(file.get(), "meta");
   EXPECT_EQ(h5::read_string_attribute(meta.get(), "input_source"), options.url);
+}
+
+// The capsule pusher, taking `delay_s` of wall time per frame on top of its own (a machine too slow for real time).
+class SlowSimulation final : public recorder::Simulation {
+ public:
+  SlowSimulation(std::unique_ptr<recorder::Simulation> inner, double delay_s)
+      : inner_(std::move(inner)), delay_s_(delay_s) {}
+  std::string scene_name() const override { return inner_->scene_name(); }
+  std::uint64_t model_fingerprint() const override { return inner_->model_fingerprint(); }
+  const sim::Model& model() const override { return inner_->model(); }
+  const sim::State& state() const override { return inner_->state(); }
+  std::vector<std::uint8_t> snapshot() const override { return inner_->snapshot(); }
+  void restore(std::span<const std::uint8_t> bytes) override { inner_->restore(bytes); }
+  std::vector<recorder::InstrumentSpec> instruments() const override { return inner_->instruments(); }
+  bool has_controls() const override { return inner_->has_controls(); }
+  std::vector<recorder::ProbeSpec> probe_specs() const override { return inner_->probe_specs(); }
+  void bind_sensors(const std::vector<recorder::SensorInfo>& sensors) override { inner_->bind_sensors(sensors); }
+  recorder::FrameRecord advance(std::span<const recorder::SensorSample* const> latest,
+                                const sim::ExecutionOptions& options) override {
+    std::this_thread::sleep_for(std::chrono::duration<double>(delay_s_));
+    return inner_->advance(latest, options);
+  }
+
+ private:
+  std::unique_ptr<recorder::Simulation> inner_;
+  double delay_s_;
+};
+
+// One live trial whose sender (120 Hz for 2 s) outpaces a simulation running at about half real time.
+class IgtlSlowSimulation : public ::testing::Test {
+ protected:
+  static constexpr int kSlowSamples = 240;
+  static constexpr double kDt_s = 1.0 / 60.0;
+
+  static void SetUpTestSuite() {
+    dir_ = new test::TempDir;
+    recorder::IgtlPoseServer server("ScopeToTracker", kRate_hz, kSlowSamples, pose_at);
+    recorder::IgtlOptions options;
+    options.url = fmt::format("igtl://127.0.0.1:{}", server.port());
+    options.sensor_map = {{"ScopeToTracker", "pusher"}};
+    auto source = recorder::make_igtl_source(options);
+    const std::string scene = recorder::capsule_pusher_scene_text(3, 3, 1);
+    SlowSimulation simulation(recorder::make_capsule_pusher(scene), 2.0 * kDt_s);  // half real time
+    recorder::RecordOptions record;
+    record.scene_text = scene;
+    record.max_duration_s = 20.0;
+    record.on_notice = [](const std::string& line) { notices_.push_back(line); };
+    const auto start = std::chrono::steady_clock::now();
+    result_ = recorder::record_trial(*dir_ / "slow.h5", simulation, *source, record);
+    wall_s_ = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+    sent_ = server.wait();
+  }
+  static void TearDownTestSuite() {
+    delete dir_;
+    dir_ = nullptr;
+  }
+  template <typename T>
+  static std::vector<T> read(const std::string& path) {
+    h5::Handle file = schema::open_trial_log(result_.path);
+    return h5::read_dataset<T>(file.get(), path);
+  }
+
+  static inline test::TempDir* dir_ = nullptr;
+  static inline recorder::RecordResult result_;
+  static inline std::vector<std::string> notices_;
+  static inline double wall_s_ = 0;
+  static inline int sent_ = 0;
+};
+
+TEST_F(IgtlSlowSimulation, ReportsItsLagInTheLogAndOnTheTerminal) {
+  ASSERT_EQ(sent_, kSlowSamples);
+  const auto report = schema::validate_trial_log(result_.path);
+  ASSERT_TRUE(report.ok()) << report.issues.at(0).message;
+  const auto lag = read<double>("frames/realtime_lag_s");
+  ASSERT_EQ(lag.size(), static_cast<size_t>(result_.frames));
+  // Half real time: the 2 s of stream end about 1 s of trial time ahead of the simulation.
+  const double max_lag_s = *std::max_element(lag.begin(), lag.end());
+  EXPECT_GT(max_lag_s, 0.6);
+  EXPECT_EQ(max_lag_s, result_.max_realtime_lag_s);
+  EXPECT_LT(lag.front(), 0.05) << "the first frame starts on time";
+  int lag_lines = 0;
+  for (const std::string& line : notices_)
+    if (line.find("behind real time at trial time") != std::string::npos) ++lag_lines;
+  EXPECT_GE(lag_lines, 1);
+  EXPECT_LE(lag_lines, static_cast<int>(wall_s_ / recorder::kLagNoticeInterval_s) + 1) << "rate-limited";
+}
+
+TEST_F(IgtlSlowSimulation, EveryFrameSimulatesTheSamplesItsTimeSpanHolds) {
+  const auto device = read<double>("inputs/pusher/device_time_s");
+  const auto receive = read<double>("inputs/pusher/receive_time_s");
+  const auto tick = read<std::int64_t>("inputs/pusher/sim_tick");
+  ASSERT_EQ(tick.size(), static_cast<size_t>(kSlowSamples));
+  std::map<std::int64_t, int> per_frame;
+  for (const std::int64_t t : tick) ++per_frame[t];
+  const int most = static_cast<int>(std::ceil(kDt_s * kRate_hz)) + 1;
+  for (const auto& [frame, count] : per_frame) EXPECT_LE(count, most) << "frame " << frame << " bunches samples";
+  // Each sample is simulated in the frame its device time falls in (on the receive clock, from the first sample).
+  for (int i = 0; i < kSlowSamples; ++i) {
+    const double stamp_s = receive[0] + (device[i] - device[0]);
+    EXPECT_LE(static_cast<double>(tick[i]) * kDt_s, stamp_s + 0.005) << i;
+    EXPECT_GE(static_cast<double>(tick[i] + 1) * kDt_s, stamp_s - 0.03) << i;
+  }
+  // The frames ran late: half the samples or more were simulated by a frame that started over 0.3 s behind.
+  const auto lag = read<double>("frames/realtime_lag_s");
+  int late = 0;
+  for (const std::int64_t t : tick) late += lag.at(static_cast<size_t>(t)) > 0.3 ? 1 : 0;
+  EXPECT_GE(late, kSlowSamples / 2) << "the simulation kept up: the test would prove nothing";
+}
+
+TEST_F(IgtlSlowSimulation, ADisconnectSimulatesTheQueuedSamplesThenEnds) {
+  EXPECT_EQ(result_.outcome.result, "aborted");
+  EXPECT_EQ(result_.samples, kSlowSamples);
+  const auto tick = read<std::int64_t>("inputs/pusher/sim_tick");
+  const auto frames = read<std::int64_t>("frames/tick");
+  ASSERT_FALSE(frames.empty());
+  EXPECT_EQ(frames.back(), tick.back()) << "the trial ends at the frame of the last sample";
+  // 2 s of stream are 2 s of trial, however long the simulation took.
+  EXPECT_NEAR(result_.outcome.end_time_s, 2.0, 0.1);
+  EXPECT_GT(wall_s_, 3.0);
+  int disconnect_lines = 0;
+  for (const std::string& line : notices_)
+    if (line.find("disconnected at trial time") != std::string::npos) ++disconnect_lines;
+  EXPECT_EQ(disconnect_lines, 1);
 }
 
 TEST(IgtlSource, BadAddressesAreErrors) {

@@ -3,6 +3,8 @@
 // client) yields time-stamped sensor samples; the record loop stamps each with the frame that consumed it.
 #include <array>
 #include <cstdint>
+#include <optional>
+#include <span>
 #include <string>
 #include <vector>
 
@@ -16,6 +18,10 @@ struct SensorInfo {
   std::vector<std::string> activation_names;  // width of every sample's activation row
 };
 
+/// The hand controller's activation channels, in the order every source logs them (sticks -1..1, trigger 0..1).
+inline const std::vector<std::string> kHandControllerChannels = {"head_stick", "jaw_stick", "table_stick",
+                                                                 "suction_trigger"};
+
 /// One raw sample with its three time bases (the third, sim_tick, is set by the record loop).
 struct SensorSample {
   std::size_t sensor = 0;      // index into InputSource::sensors()
@@ -25,6 +31,26 @@ struct SensorSample {
   std::array<double, 3> position_m{0, 0, 0};
   std::array<double, 4> orientation_wxyz{1, 0, 0, 0};  // unit quaternion, device frame
   std::vector<double> activation;                      // one value per activation name
+};
+
+/// One tick of the lock-step haptic loop (the rows of the log's haptic group), device workspace.
+struct HapticRow {
+  double time_s = 0.0;
+  std::array<double, 3> force_N{};
+  std::array<double, 3> force_rigid_N{};
+  std::array<double, 3> force_soft_N{};
+};
+
+/// What a frame sends back to the operator's device (InputSource::feed_back).
+struct FrameFeedback {
+  double time_s = 0.0;                // the frame's end time
+  double dt_s = 0.0;                  // the frame's length
+  std::span<const HapticRow> haptic;  // the haptic ticks the frame ran, in order (empty without haptics)
+  struct Pose {
+    std::array<double, 3> position_m{0, 0, 0};
+    std::array<double, 4> orientation_wxyz{1, 0, 0, 0};
+  };
+  std::optional<Pose> proxy;  // the laryngoscope proxy logged for the frame (scenes with a virtual coupling)
 };
 
 class InputSource {
@@ -42,6 +68,12 @@ class InputSource {
   virtual bool poll(double until_s, std::vector<SensorSample>& out) = 0;
   /// True when the source ended because its peer went away rather than by reaching its end.
   virtual bool ended_by_disconnect() const { return false; }
+  /// A live source's clock: seconds since trial start on the clock its receive times are read from (the record loop
+  /// logs how far each frame starts behind it). nullopt: the source has no such clock.
+  virtual std::optional<double> clock_s() const { return std::nullopt; }
+  /// Called after every frame is logged (after observe_frame) with what the frame sends back to the operator's
+  /// device: a live OpenIGTLink source streams it to its peer (data-schema/igtl-v1.md). Default: ignored.
+  virtual void feed_back(const FrameFeedback& /*feedback*/) {}
   /// What the frame that ended at trial time `time_s` measured: its probes, `probe_values[i]` named
   /// `probe_names[i]`, called by the record loop after every frame and before the next poll. A source that acts on
   /// what it sees (the synthetic operator steering the tube by sight) uses it; what it then sends is logged as any

@@ -29,6 +29,9 @@ struct RecordOptions {
   bool move_aside_abandoned_partial = false;
   /// Called after every flush (frames so far, trial time); for progress lines.
   std::function<void(std::int64_t frames, double time_s)> on_flush;
+  /// Called with one-line notices for the terminal: a live source's simulation running behind real time (at most one
+  /// line per kLagNoticeInterval_s) and its disconnect.
+  std::function<void(const std::string& line)> on_notice;
   /// Called after every frame is logged, with its record and the simulation at the end of the frame (for a live
   /// view; it may feed the input source before the next poll).
   std::function<void(const FrameRecord& record, const Simulation& simulation)> on_frame;
@@ -40,12 +43,19 @@ struct RecordResult {
   std::int64_t samples = 0;
   std::int64_t snapshots = 0;
   Outcome outcome;
-  double wall_s = 0;        // wall time of the whole recording
-  double flush_wall_s = 0;  // of which in flush()
+  double wall_s = 0;              // wall time of the whole recording
+  double flush_wall_s = 0;        // of which in flush()
+  double max_realtime_lag_s = 0;  // a live source: the most any frame started behind its clock (frames/realtime_lag_s)
 };
 
+/// A live trial's frame that starts more than this behind real time is reported (RecordOptions::on_notice).
+inline constexpr double kLagNotice_s = 0.1;
+/// At most one lag notice per this much wall time.
+inline constexpr double kLagNoticeInterval_s = 5.0;
+
 /// Records one trial to `path` (streamed to `path.partial`, renamed when finished). A source that ends by
-/// disconnecting closes the log with outcome "aborted". Throws eti::Error; a failure mid-trial leaves the .partial
+/// disconnecting closes the log with outcome "aborted". A live source with a clock (InputSource::clock_s) gets
+/// frames/realtime_lag_s and every frame's feed_back. Throws eti::Error; a failure mid-trial leaves the .partial
 /// file (readable up to the last flush), never a file under the final name.
 RecordResult record_trial(const std::filesystem::path& path, Simulation& simulation, InputSource& source,
                           const RecordOptions& options);

@@ -42,14 +42,6 @@ struct FrameEvent {
   double value = 0.0;
 };
 
-/// One tick of the lock-step haptic loop (the rows of the log's haptic group), device workspace.
-struct HapticRow {
-  double time_s = 0.0;
-  std::array<double, 3> force_N{};
-  std::array<double, 3> force_rigid_N{};
-  std::array<double, 3> force_soft_N{};
-};
-
 /// Everything logged for one frame.
 struct FrameRecord {
   std::int64_t tick = 0;
