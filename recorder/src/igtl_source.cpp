@@ -133,12 +133,16 @@ class FeedbackSender {
     thread_ = std::thread([this] { run(); });
   }
   ~FeedbackSender() {
-    {
-      std::lock_guard lock(mutex_);
-      stopping_ = true;
-    }
-    wake_.notify_all();
+    finish(Clock::now());
     thread_.join();
+  }
+  /// Sends what is queued, then stops; false when that has not happened by `deadline` (a peer that stops reading
+  /// blocks the send: shutting the socket down ends it).
+  bool finish(Clock::time_point deadline) {
+    std::unique_lock lock(mutex_);
+    stopping_ = true;
+    wake_.notify_all();
+    return done_cv_.wait_until(lock, deadline, [&] { return done_; });
   }
   FeedbackSender(const FeedbackSender&) = delete;
   FeedbackSender& operator=(const FeedbackSender&) = delete;
@@ -162,6 +166,13 @@ class FeedbackSender {
   };
 
   void run() {
+    send_queued();
+    std::lock_guard lock(mutex_);
+    done_ = true;
+    done_cv_.notify_all();
+  }
+
+  void send_queued() {
     std::unique_lock lock(mutex_);
     while (true) {
       wake_.wait(lock, [&] { return stopping_ || !items_.empty(); });
@@ -188,9 +199,9 @@ class FeedbackSender {
   igtl::Socket& socket_;
   Clock::time_point start_;
   std::mutex mutex_;
-  std::condition_variable wake_;
+  std::condition_variable wake_, done_cv_;
   std::deque<Item> items_;
-  bool stopping_ = false, failed_ = false;
+  bool stopping_ = false, failed_ = false, done_ = false;
   std::thread thread_;
 };
 
@@ -222,7 +233,9 @@ class IgtlSource final : public InputSource {
     receiver_ = std::thread([this] { receive_loop(); });
   }
   ~IgtlSource() override {
-    sender_.reset();  // sends what the trial's last frames queued while the peer listens
+    // The last frames' ticks go out while the peer listens; a peer that stopped reading does not hold the end up.
+    if (!sender_->finish(Clock::now() + std::chrono::seconds(1))) socket_->shut_down();
+    sender_.reset();
     socket_->shut_down();
     receiver_.join();
   }

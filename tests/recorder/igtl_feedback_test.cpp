@@ -82,19 +82,26 @@ TEST(IgtlFeedback, StreamsTheLoggedForcesAndProxyAtTheHapticRate) {
   // Never ahead of the schedule: a tick goes out two frame periods after its trial time (the clocks of the two ends
   // start within a millisecond of each other).
   for (size_t i = 0; i < time.size(); ++i) EXPECT_GE(forces[i]->arrival_s, time[i] + 2 * dt_s - 2e-3) << i;
-  // The haptic loop's rate: 1 kHz over the stream, one message every millisecond rather than a frame's ticks at once.
-  // Measurable only when the simulation kept real time (the log says whether it did).
+  // The haptic loop's rate: 1 kHz over the stream (measurable when the simulation kept real time, as the log says).
+  const auto lag = h5::read_dataset<double>(file.get(), "frames/realtime_lag_s");
   if (result.max_realtime_lag_s > 2 * dt_s) {
     GTEST_SKIP() << "the simulation fell " << result.max_realtime_lag_s
                  << " s behind real time on this machine: the rate cannot be measured";
   }
   const double span_s = forces.back()->arrival_s - forces.front()->arrival_s;
-  const double rate_hz = static_cast<double>(forces.size() - 1) / span_s;
-  EXPECT_NEAR(rate_hz, 1000.0, 100.0);
+  EXPECT_NEAR(static_cast<double>(forces.size() - 1) / span_s, 1000.0, 100.0);
+  // One message every millisecond, not a frame's ticks at once: within every frame that finished in time (the frame
+  // after it started on time, so its ticks were known before they were due), the gaps are the haptic period.
   std::vector<double> gaps_s;
-  for (size_t i = 1; i < forces.size(); ++i) gaps_s.push_back(forces[i]->arrival_s - forces[i - 1]->arrival_s);
+  for (size_t i = 1; i < time.size(); ++i) {
+    const auto frame = static_cast<size_t>(std::ceil(time[i] / dt_s - 1e-9)) - 1;
+    const auto previous = static_cast<size_t>(std::ceil(time[i - 1] / dt_s - 1e-9)) - 1;
+    if (frame == previous && frame + 1 < lag.size() && lag[frame + 1] < 1e-3)
+      gaps_s.push_back(forces[i]->arrival_s - forces[i - 1]->arrival_s);
+  }
+  ASSERT_GT(gaps_s.size(), time.size() / 4) << "too few frames finished in time to measure the pacing";
   std::nth_element(gaps_s.begin(), gaps_s.begin() + gaps_s.size() / 2, gaps_s.end());
-  EXPECT_NEAR(gaps_s[gaps_s.size() / 2], 1e-3, 0.3e-3) << "median gap between force messages";
+  EXPECT_NEAR(gaps_s[gaps_s.size() / 2], 1e-3, 0.3e-3) << "median gap between force messages of a frame";
 }
 }  // namespace
 }  // namespace eti

@@ -62,9 +62,10 @@ class InputSource {
   virtual std::string description() const = 0;
   /// Live sources pace to wall time; offline sources run as fast as the simulation.
   virtual bool live() const { return false; }
-  /// Appends every sample received up to trial time `until_s` (receive time), in receive order. Returns false once
-  /// the source has ended and every sample has been handed out. A live source blocks until `until_s` has passed on
-  /// its clock; a dropped connection ends the source (see ended_by_disconnect()).
+  /// Appends every sample stamped up to trial time `until_s`, in receive order (the stamp is the receive time; a live
+  /// OpenIGTLink source's is the device time on its receive clock, data-schema/igtl-v1.md). Returns false once the
+  /// source has ended and every sample has been handed out. A live source blocks until `until_s` has passed on its
+  /// clock; a dropped connection ends the source once the samples received are handed out (ended_by_disconnect()).
   virtual bool poll(double until_s, std::vector<SensorSample>& out) = 0;
   /// True when the source ended because its peer went away rather than by reaching its end.
   virtual bool ended_by_disconnect() const { return false; }
