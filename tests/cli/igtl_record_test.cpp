@@ -35,9 +35,9 @@ TEST(IgtlRecord, DefaultSensorMapReadsTheTrackersAndTheHandController) {
                                   /*close_after_sending=*/false, hand_at);
   test::TempDir dir;
   const auto path = dir / "trial.h5";
-  const auto result =
-      run_command(eti_command(fmt::format("record --scene term-default --input igtl://127.0.0.1:{} --duration 1.5 -o {}",
-                                          server.port(), shell_quote(path.string()))));
+  const auto result = run_command(
+      eti_command(fmt::format("record --scene term-default --input igtl://127.0.0.1:{} --duration 1.5 -o {}",
+                              server.port(), shell_quote(path.string()))));
   server.wait();
   ASSERT_EQ(result.exit_status, 0) << result.stderr_text;
   EXPECT_NE(result.stdout_text.find("real time: frames started at most"), std::string::npos) << result.stdout_text;
