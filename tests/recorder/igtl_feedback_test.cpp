@@ -6,6 +6,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdio>
 
 #include "eti/airway/scene.hpp"
 #include "eti/common/h5.hpp"
@@ -101,7 +102,13 @@ TEST(IgtlFeedback, StreamsTheLoggedForcesAndProxyAtTheHapticRate) {
   }
   ASSERT_GT(gaps_s.size(), time.size() / 4) << "too few frames finished in time to measure the pacing";
   std::nth_element(gaps_s.begin(), gaps_s.begin() + gaps_s.size() / 2, gaps_s.end());
-  EXPECT_NEAR(gaps_s[gaps_s.size() / 2], 1e-3, 0.3e-3) << "median gap between force messages of a frame";
+  const double median_gap_s = gaps_s[gaps_s.size() / 2];
+  EXPECT_NEAR(median_gap_s, 1e-3, 0.3e-3) << "median gap between force messages of a frame";
+  std::printf(
+      "force stream: %zu ticks at %.1f Hz, median gap %.3f ms, largest force %.3f N, frames at most %.1f ms "
+      "behind real time\n",
+      time.size(), static_cast<double>(forces.size() - 1) / span_s, 1e3 * median_gap_s, largest_N,
+      1e3 * result.max_realtime_lag_s);
 }
 }  // namespace
 }  // namespace eti

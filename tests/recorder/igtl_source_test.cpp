@@ -9,6 +9,7 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <cstdio>
 #include <map>
 #include <thread>
 
@@ -170,6 +171,12 @@ TEST_F(IgtlSlowSimulation, EveryFrameSimulatesTheSamplesItsTimeSpanHolds) {
   int late = 0;
   for (const std::int64_t t : tick) late += lag.at(static_cast<size_t>(t)) > 0.3 ? 1 : 0;
   EXPECT_GE(late, kSlowSamples / 2) << "the simulation kept up: the test would prove nothing";
+  int most_seen = 0;
+  for (const auto& entry : per_frame) most_seen = std::max(most_seen, entry.second);
+  std::printf(
+      "slow simulation: %d samples in %zu frames, at most %d a frame, %d simulated over 0.3 s late, "
+      "%.2f s behind at most, %.2f s wall for %.2f s of trial\n",
+      kSlowSamples, per_frame.size(), most_seen, late, result_.max_realtime_lag_s, wall_s_, result_.outcome.end_time_s);
 }
 
 TEST_F(IgtlSlowSimulation, ADisconnectSimulatesTheQueuedSamplesThenEnds) {
