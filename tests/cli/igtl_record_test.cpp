@@ -1,6 +1,7 @@
 // `eti record --input igtl://`: a refused connection is one line naming the address and the reason (exit 1, none of
 // the OpenIGTLink library's own output); without --sensor-map the scene's sensors and the hand controller come from
-// the devices of their own names, and the hand controller's SENSOR messages move the patient controls.
+// the devices of their own names, the hand controller's SENSOR messages move the patient controls, and the log
+// replays bit for bit.
 #include <fmt/format.h>
 #include <gtest/gtest.h>
 
@@ -56,6 +57,10 @@ TEST(IgtlRecord, DefaultSensorMapReadsTheTrackersAndTheHandController) {
   for (const auto& message : server.received())
     forces += message.message.device_name == recorder::kIgtlForceDevice ? 1 : 0;
   EXPECT_GT(forces, 1000) << "the haptic force went back to the server";
+  const auto report = schema::validate_trial_log(path);
+  EXPECT_TRUE(report.ok()) << report.issues.at(0).message;
+  const auto verify = run_command(eti_command("replay --verify " + shell_quote(path.string())));
+  EXPECT_EQ(verify.exit_status, 0) << verify.stdout_text << verify.stderr_text << "a live trial replays bit for bit";
 }
 }  // namespace
 }  // namespace eti
