@@ -204,6 +204,12 @@ SensorSample InteractiveSource::make_sample(std::size_t sensor, std::int64_t ind
   return sample;
 }
 
+std::optional<double> InteractiveSource::clock_s() const {
+  if (!options_.pace) return std::nullopt;
+  if (!started_) return 0.0;
+  return std::chrono::duration<double>(std::chrono::steady_clock::now() - wall_start_).count();
+}
+
 bool InteractiveSource::poll(double until_s, std::vector<SensorSample>& out) {
   if (ended_) return false;
   if (!started_) {

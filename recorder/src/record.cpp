@@ -230,8 +230,8 @@ class RealtimeMonitor {
     max_lag_s_ = std::max(max_lag_s_, lag_s);
     if (lag_s > kLagNotice_s && *clock_s - last_notice_s_ >= kLagNoticeInterval_s) {
       notice(
-          fmt::format("the simulation runs {:.2f} s behind real time at trial time {:.2f} s: the input is queued "
-                      "and every sample is simulated at its own time stamp",
+          fmt::format("the simulation runs {:.2f} s behind real time at trial time {:.2f} s: every input sample "
+                      "is still simulated at its own time stamp",
                       lag_s, until_s));
       last_notice_s_ = *clock_s;
     }

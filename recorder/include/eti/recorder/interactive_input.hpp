@@ -117,6 +117,8 @@ class InteractiveSource final : public InputSource {
   std::string description() const override { return "interactive:keyboard"; }
   bool live() const override { return options_.pace; }
   bool poll(double until_s, std::vector<SensorSample>& out) override;
+  /// Paced: the wall clock since the first poll (0 before it), which the frames' lag is measured against.
+  std::optional<double> clock_s() const override;
 
   /// The keyboard, between polls (see InteractiveMotion).
   void set_held_keys(std::span<const int> keys) { motion_.set_held_keys(keys); }
