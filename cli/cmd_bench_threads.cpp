@@ -26,8 +26,8 @@ namespace {
 namespace fs = std::filesystem;
 
 struct Options {
-  int repeats = 5;         // measurements per thread count; the median counts
-  double trial_s = 2.0;    // trial time of the recording row
+  int repeats = 7;         // measurements per thread count; the median counts
+  double trial_s = 3.0;    // trial time of the recording row
   int load_processes = 0;  // 0: one per core
   bool idle = true;
   bool loaded = true;

@@ -145,9 +145,7 @@ const eti::cli::Registration registration("demo", [](CLI::App& root) {
       ->capture_default_str();
   command->add_option("--duration", options->duration_s, "stop the recording after this many seconds (0: whole trial)")
       ->check(CLI::Range(0.0, 600.0));
-  command->add_option("--threads", options->threads, "simulation threads (results are identical at any count)")
-      ->check(CLI::Range(1, 256))
-      ->capture_default_str();
+  eti::cli::add_threads_option(*command, options->threads, "simulation threads");
   command->add_flag("--example", options->example,
                     "use an example log drawn from analytic curves instead of recording (fast, no simulator)");
   command->add_option("--skill", options->skill, "skill of the --example log, 0 (novice) .. 1 (expert)")

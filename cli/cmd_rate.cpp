@@ -40,7 +40,7 @@ const eti::cli::Registration registration("rate", [](CLI::App& root) {
   app->add_option("--keys", command->script, "run without a window, pressing these keys in order");
   app->add_option("--max-minutes", command->max_minutes, "close the window after this long")->capture_default_str();
   app->add_flag("--from-log", command->from_log, "draw from the logs alone (rest tissue): no re-simulation");
-  app->add_option("--threads", command->threads, "threads of the re-simulation")->capture_default_str();
+  eti::cli::add_threads_option(*app, command->threads, "threads of the re-simulation");
   app->callback([command] {
     eti::render::RatingSessionOptions options = command->options;
     options.cohort_dir = command->cohort;

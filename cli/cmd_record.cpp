@@ -299,8 +299,7 @@ const eti::cli::Registration registration("record", [](CLI::App& root) {
   command->add_option("--trial", options->trial, "trial id (default: the output's name)");
   command->add_option("--session", options->session, "session id");
   command->add_option("--condition", options->condition, "condition label (default: the scene name)");
-  command->add_option("--threads", options->threads, "simulation threads (results are identical at any count)")
-      ->check(CLI::Range(1, 256));
+  eti::cli::add_threads_option(*command, options->threads, "simulation threads");
   command->add_option("--duration", options->duration_s, "stop after this many seconds of trial time")
       ->check(eti::cli::finite_in(0.0, 86'400.0, "s"));
   command->add_flag("--force", options->force,

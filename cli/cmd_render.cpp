@@ -44,7 +44,7 @@ const eti::cli::Registration registration("render", [](CLI::App& root) {
   app->add_flag("--contact-sheet", command->options.contact_sheet, "also write a PNG grid of 12 frames");
   app->add_flag("--from-log", command->from_log,
                 "draw from the log alone (rest tissue, straight ETT, no saliva): no re-simulation");
-  app->add_option("--threads", command->threads, "threads of the re-simulation")->capture_default_str();
+  eti::cli::add_threads_option(*app, command->threads, "threads of the re-simulation");
   app->add_option("-o,--output", command->output, "out.mp4 | out.avi | frames directory")->required();
   app->callback([command] {
     eti::render::RenderOptions options = command->options;

@@ -40,7 +40,7 @@ const eti::cli::Registration registration("view", [](CLI::App& root) {
   app->add_option("--keys", command->keys, "run without a window, pressing these keys in order (then q)");
   app->add_option("--script", command->script, "run without a window, pressing the bytes of this file in order");
   app->add_flag("--from-log", command->from_log, "draw from the log alone (rest tissue): no re-simulation");
-  app->add_option("--threads", command->threads, "threads of the re-simulation")->capture_default_str();
+  eti::cli::add_threads_option(*app, command->threads, "threads of the re-simulation");
   app->add_option("--frame-ms", command->frame_ms, "wait per frame while playing, ms")
       ->capture_default_str()
       ->check(CLI::Range(1, 1000));

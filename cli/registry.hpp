@@ -7,6 +7,8 @@
 #include <string>
 #include <vector>
 
+#include "eti/common/worker_team.hpp"
+
 namespace eti::cli {
 /// Adds a subcommand (and its callback) to the root app.
 using CommandSetup = std::function<void(CLI::App& root)>;
@@ -32,6 +34,17 @@ inline CLI::App& subcommand_group(CLI::App& parent, const std::string& name, con
   CLI::App* group = parent.add_subcommand(name, description);
   group->require_subcommand(1);
   return *group;
+}
+
+/// `--threads` of a command that simulates: by default the cores free as the command starts (eti::free_cores). The
+/// thread count never changes a result.
+inline CLI::Option* add_threads_option(CLI::App& command, int& threads, const std::string& what) {
+  threads = eti::free_cores();
+  return command
+      .add_option("--threads", threads,
+                  what + " (default: the cores free as the command starts; results are identical at any count)")
+      ->capture_default_str()
+      ->check(CLI::Range(1, 256));
 }
 
 /// A number option that must be finite and in [low, high] (CLI11's Range lets NaN through).

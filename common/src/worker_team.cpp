@@ -119,6 +119,7 @@ struct WorkerTeam::Impl {
   Clock::duration next_solo = kFirstSolo;
   Clock::time_point next_load_check{};
   bool contended = false;
+  bool busy_before = false;
   WorkerTeamCounters totals;
 
   void ensure_workers(int count);
@@ -237,7 +238,9 @@ bool WorkerTeam::Impl::solo(int participant_count, WorkerTeamPolicy policy) {
     next_load_check = now + kLoadCheckPeriod;
     // Our own runnable threads: the caller and the workers not asleep.
     const int ours = 1 + std::max(0, worker_count.load() - sleepers.load());
-    contended = allowed_cores() - std::max(0, runnable_tasks() - ours) < participant_count;
+    const bool busy_now = allowed_cores() - std::max(0, runnable_tasks() - ours) < participant_count;
+    contended = busy_now && busy_before;  // two samples in a row: a task that ran for a moment is no load
+    busy_before = busy_now;
   }
   return (policy.watch_load && contended) || (policy.judge_timing && solo_until > now);
 }

@@ -53,7 +53,7 @@ TEST(RecordedSkill, NoviceMakesMoreAttemptsAndLoadsTheGumsExpertSeesMoreAndScore
   const std::string expert =
       eti_command("demo --scene term-coarse --threads 1 --operator " + shell_quote((dir / "expert.json").string()) +
                   " -o " + shell_quote(expert_dir));
-  const auto result = run_command("(export OMP_WAIT_POLICY=passive; (" + novice + ") & " + expert +
+  const auto result = run_command("((" + novice + ") & " + expert +
                                   "; demo=$?; wait $!; novice=$?; test $demo -eq 0 -a $novice -eq 0)");
   ASSERT_EQ(result.exit_status, 0) << result.stdout_text << result.stderr_text;
   EXPECT_NE(result.stdout_text.find("frames re-simulated and checked"), std::string::npos) << result.stdout_text;

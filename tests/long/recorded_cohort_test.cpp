@@ -89,8 +89,7 @@ void record_and_run_cohort(RecordedCohortRun& run) {
   write_text_atomically(run.dir / "commands.txt", commands);
   write_text_atomically(run.dir / "ratings_R1.csv", ratings[0]);
   write_text_atomically(run.dir / "ratings_R2.csv", ratings[1]);
-  run.recording = run_command("OMP_WAIT_POLICY=passive xargs -d '\\n' -P 2 -n 1 sh -c < " +
-                              shell_quote((run.dir / "commands.txt").string()));
+  run.recording = run_command("xargs -d '\\n' -P 2 -n 1 sh -c < " + shell_quote((run.dir / "commands.txt").string()));
   // What each recording printed: its summary line (frames, outcome, wall time), or its error.
   for (int trainee = 1; trainee <= 10; ++trainee)
     for (int trial = 0; trial < 5; ++trial) {
