@@ -111,12 +111,16 @@ TEST(WorkerTeam, ABusyMachineKeepsLoopsOnTheCaller) {
   eti::WorkerTeam team;
   std::vector<std::uint64_t> out(16);
   auto body = [&](std::int64_t c) { out[static_cast<std::size_t>(c)] = busy_work(c, 20'000); };
-  for (int repeat = 0; repeat < 50; ++repeat)
-    team.run(16, 2, eti::ChunkBody(body), {.watch_load = true, .judge_timing = false});
+  const eti::WorkerTeamPolicy policy{.watch_load = true, .judge_timing = false};
+  // The load is read every 10 ms and counts after two readings in a row: 40 ms of loops to notice it.
+  const auto noticed = std::chrono::steady_clock::now() + std::chrono::milliseconds(40);
+  while (std::chrono::steady_clock::now() < noticed) team.run(16, 2, eti::ChunkBody(body), policy);
+  const eti::WorkerTeamCounters before = team.counters();
+  for (int repeat = 0; repeat < 50; ++repeat) team.run(16, 2, eti::ChunkBody(body), policy);
   stop.store(true);
   for (std::thread& t : busy) t.join();
-  EXPECT_EQ(team.counters().shared_runs, 0u);
-  EXPECT_EQ(team.counters().solo_runs, 50u);
+  EXPECT_EQ(team.counters().shared_runs - before.shared_runs, 0u);
+  EXPECT_EQ(team.counters().solo_runs - before.solo_runs, 50u);
 }
 
 TEST(WorkerTeam, AChunkThatThrowsReachesTheCallerAfterTheRunEnds) {
