@@ -278,7 +278,7 @@ void WorkerTeam::run(std::int64_t chunks, int threads, ChunkBody body, WorkerTea
   while (!spin_until(all_done)) std::this_thread::yield();
   const auto finished = Clock::now();
   team.close_run();
-  team.totals.caller_wait_s += std::chrono::duration<double>(Clock::now() - caller_done).count();
+  team.totals.caller_wait_s += std::chrono::duration<double>(finished - caller_done).count();
   team.judge(std::chrono::duration<double>(finished - started).count(),
              std::chrono::duration<double>(caller_done - started).count(), caller_chunks, policy);
   ++team.totals.shared_runs;

@@ -31,12 +31,13 @@ inline std::int64_t chunk_count(std::int64_t count, int threads) {
   return std::min<std::int64_t>(count, 4 * static_cast<std::int64_t>(threads));
 }
 
-/// Runs `body(begin, end)` over `chunks` contiguous ranges of [0, count) on the team.
+/// Runs `chunk_body(c)` for every chunk c in [0, chunks) on the process's team.
 template <class Body>
 void run_chunks(std::int64_t chunks, const Parallelism& threads, Body& chunk_body) {
   eti::WorkerTeam::shared().run(chunks, threads.threads, eti::ChunkBody(chunk_body), threads.policy);
 }
 
+/// Runs `range_body(begin, end)` over `chunks` contiguous ranges of [0, count) on the team.
 template <class RangeBody>
 void run_ranges(std::int64_t count, std::int64_t chunks, const Parallelism& threads, RangeBody&& range_body) {
   auto chunk_body = [&](std::int64_t c) { range_body(count * c / chunks, count * (c + 1) / chunks); };
@@ -127,7 +128,8 @@ std::int64_t parallel_first_failure(std::int64_t count, const Parallelism& threa
   }
   std::atomic<std::int64_t> first{count};
   run_ranges(count, chunk_count(count, threads.threads), threads, [&](std::int64_t begin, std::int64_t end) {
-    for (std::int64_t i = begin; i < end && i < first.load(std::memory_order_relaxed); ++i) {
+    if (begin >= first.load(std::memory_order_relaxed)) return;  // an earlier chunk already failed
+    for (std::int64_t i = begin; i < end; ++i) {
       if (!failed(i)) continue;
       std::int64_t seen = first.load();
       while (i < seen && !first.compare_exchange_weak(seen, i)) {
