@@ -50,7 +50,7 @@ TEST(Cli, ValidateAcceptsGoodLog) {
   test::write_minimal_trial_log(dir / "good.h5");
   const auto result = run_command(eti_command("validate " + shell_quote((dir / "good.h5").string())));
   EXPECT_EQ(result.exit_status, 0) << result.stderr_text;
-  EXPECT_NE(result.stdout_text.find("ok (trial-log schema 1.1, 120 frames)"), std::string::npos);
+  EXPECT_NE(result.stdout_text.find("ok (trial-log schema 1.2, 120 frames)"), std::string::npos);
 }
 
 TEST(Cli, ValidateRejectsEachBadFileWithOneLine) {

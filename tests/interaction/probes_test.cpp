@@ -5,6 +5,7 @@
 #include <Eigen/Geometry>
 #include <cmath>
 #include <numbers>
+#include <vector>
 
 #include "eti/common/error.hpp"
 #include "instrument_fixture.hpp"
@@ -168,6 +169,20 @@ TEST(Probes, GlotticOpeningIs100At50AtAnd0AtTopMidpointAndBottomPivots) {
   EXPECT_EQ(ei::glottic_opening_fraction(pivots, eye, -(pivots.top_m - eye).normalized()), 0.0);  // behind
   const ei::GlottisPivots collinear{Eigen::Vector3d(0, 0, 1), Eigen::Vector3d(0, 0, 0.5), Eigen::Vector3d(0, 0, 0)};
   EXPECT_THROW(ei::glottic_opening_fraction(collinear, eye, Eigen::Vector3d::UnitX()), eti::Error);
+}
+
+// Depth along the airway: an L-shaped path (4 cm into the mouth, then 3 cm down the pharynx); a point beside either
+// leg is as deep as its foot on it, a point past the bend's corner as deep as the corner, a point beyond the end as
+// deep as the whole path; a path of one point is refused.
+TEST(Probes, AirwayDepthIsTheArcLengthToTheNearestPathPoint) {
+  const std::vector<Eigen::Vector3d> path = {Eigen::Vector3d(0.1, 0, 0.02), Eigen::Vector3d(0.06, 0, 0.02),
+                                             Eigen::Vector3d(0.06, 0, -0.01)};
+  EXPECT_NEAR(ei::airway_depth_m(Eigen::Vector3d(0.08, 0.003, 0.022), path), 0.02, 1e-15);
+  EXPECT_NEAR(ei::airway_depth_m(Eigen::Vector3d(0.058, 0.001, 0.0), path), 0.04 + 0.02, 1e-15);
+  EXPECT_NEAR(ei::airway_depth_m(Eigen::Vector3d(0.05, 0, 0.03), path), 0.04, 1e-15);
+  EXPECT_NEAR(ei::airway_depth_m(Eigen::Vector3d(0.06, 0, -0.03), path), 0.07, 1e-15);
+  EXPECT_EQ(ei::airway_depth_m(Eigen::Vector3d(0.12, 0, 0.02), path), 0.0);
+  EXPECT_THROW(ei::airway_depth_m(Eigen::Vector3d::Zero(), std::span(path).first(1)), eti::Error);
 }
 
 TEST(Probes, InsertionDepthAndBladeAnglesInTheHeadFrame) {

@@ -116,10 +116,18 @@ TEST(SceneInteraction, BothCouplingsMeasureTheStateProbesAlike) {
     blade.position = tip - tip_offset;
     return blade;
   };
+  // In the mouth past the lips; as deep as the tip is along the airway's path through the landmarks (mouth entry,
+  // uvula tip, epiglottis tip, glottis, airway box).
+  const Eigen::Vector3d toward_uvula = (landmarks.uvula_tip_m - landmarks.mouth_entry_m).normalized();
+  ASSERT_GT(toward_uvula.dot(into), 0.0);
   const ei::ProbeFrame inside =
-      ei::measure_state_probes(scene, state, blade_with_tip_at(landmarks.mouth_entry_m + 0.01 * into));
+      ei::measure_state_probes(scene, state, blade_with_tip_at(landmarks.mouth_entry_m + 0.01 * toward_uvula));
   EXPECT_NEAR(inside.insertion_depth_m, 0.01, 1e-9);
   EXPECT_EQ(inside.blade_in_mouth, 1);
+  const double to_epiglottis_m = (landmarks.uvula_tip_m - landmarks.mouth_entry_m).norm() +
+                                 (landmarks.epiglottis_tip_m - landmarks.uvula_tip_m).norm();
+  const ei::ProbeFrame deep = ei::measure_state_probes(scene, state, blade_with_tip_at(landmarks.epiglottis_tip_m));
+  EXPECT_NEAR(deep.insertion_depth_m, to_epiglottis_m, 1e-9);
   const ei::ProbeFrame outside =
       ei::measure_state_probes(scene, state, blade_with_tip_at(landmarks.mouth_entry_m - 0.01 * into));
   EXPECT_EQ(outside.insertion_depth_m, 0.0);

@@ -42,7 +42,7 @@ void replace_dataset_with(const std::filesystem::path& path, const std::string& 
 TEST_F(ValidatorTest, MinimalLogIsValid) {
   const auto report = validate_trial_log(write_log());
   EXPECT_TRUE(report.ok()) << joined_errors(report);
-  EXPECT_EQ(report.schema_version, "1.1");
+  EXPECT_EQ(report.schema_version, "1.2");
   EXPECT_EQ(report.frame_count, 120);
   EXPECT_TRUE(report.issues.empty());
 }
@@ -209,7 +209,7 @@ TEST(EmbeddedSchema, IsTheShippedFile) {
   std::ifstream shipped(std::string(ETI_SOURCE_DIR) + "/data-schema/trial-log-v1.json");
   std::string text((std::istreambuf_iterator<char>(shipped)), std::istreambuf_iterator<char>());
   EXPECT_EQ(text, schema::embedded_text("trial-log-v1.json"));
-  EXPECT_EQ(schema::trial_log_schema().at("version"), "1.1");
+  EXPECT_EQ(schema::trial_log_schema().at("version"), "1.2");
 }
 }  // namespace
 }  // namespace eti

@@ -5,6 +5,7 @@
 #include <Eigen/Geometry>
 #include <algorithm>
 #include <cmath>
+#include <limits>
 #include <numbers>
 
 #include "eti/common/error.hpp"
@@ -104,6 +105,23 @@ double glottic_opening_fraction(const GlottisPivots& pivots, const Eigen::Vector
 double insertion_depth_m(const Eigen::Vector3d& point_m, const Eigen::Vector3d& mouth_entry_m,
                          const Eigen::Vector3d& into_mouth) {
   return std::max(0.0, (point_m - mouth_entry_m).dot(into_mouth));
+}
+
+double airway_depth_m(const Eigen::Vector3d& point_m, std::span<const Eigen::Vector3d> path_m) {
+  if (path_m.size() < 2) throw eti::Error("airway depth: the path needs at least two points");
+  double best_distance = std::numeric_limits<double>::infinity(), best_depth = 0.0, walked = 0.0;
+  for (std::size_t i = 0; i + 1 < path_m.size(); ++i) {
+    const Eigen::Vector3d segment = path_m[i + 1] - path_m[i];
+    const double length = segment.norm();
+    const double along = length > 0.0 ? std::clamp((point_m - path_m[i]).dot(segment) / length, 0.0, length) : 0.0;
+    const double distance = (point_m - (path_m[i] + (length > 0.0 ? along / length : 0.0) * segment)).norm();
+    if (distance < best_distance) {
+      best_distance = distance;
+      best_depth = walked + along;
+    }
+    walked += length;
+  }
+  return best_depth;
 }
 
 BladeAngles blade_angles_in_head(const Pose& head_pose, const Pose& blade_pose) {

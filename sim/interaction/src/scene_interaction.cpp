@@ -3,6 +3,7 @@
 #include <fmt/format.h>
 
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <optional>
 #include <string>
@@ -226,8 +227,14 @@ ProbeFrame measure_state_probes(const airway::AirwayScene& scene, const eti::sim
   // The oral axis's sign is a fit's: turned to point from the mouth toward the glottis.
   Eigen::Vector3d into_mouth = landmarks.oral_axis.direction.normalized();
   if (into_mouth.dot(landmarks.glottis_center_m - landmarks.mouth_entry_m) < 0.0) into_mouth = -into_mouth;
-  frame.insertion_depth_m = insertion_depth_m(frame.blade_tip_position_m, landmarks.mouth_entry_m, into_mouth);
-  frame.blade_in_mouth = frame.insertion_depth_m > 0.0 ? 1 : 0;
+  // In the mouth once past the lips; how deep, along the airway: the oral axis alone would stop growing at the
+  // posterior pharyngeal wall, where a blade reaching for the glottis turns down.
+  const double past_lips_m = insertion_depth_m(frame.blade_tip_position_m, landmarks.mouth_entry_m, into_mouth);
+  frame.blade_in_mouth = past_lips_m > 0.0 ? 1 : 0;
+  const std::array<Eigen::Vector3d, 5> airway_path = {landmarks.mouth_entry_m, landmarks.uvula_tip_m,
+                                                      landmarks.epiglottis_tip_m, landmarks.glottis_center_m,
+                                                      landmarks.airway_box.pose.position};
+  frame.insertion_depth_m = past_lips_m > 0.0 ? airway_depth_m(frame.blade_tip_position_m, airway_path) : 0.0;
   const BladeAngles angles = blade_angles_in_head(operator_view_of_head(head), blade);
   frame.blade_yaw_rad = angles.yaw_rad;
   frame.blade_pitch_rad = angles.pitch_rad;

@@ -11,7 +11,7 @@
 namespace eti::schema {
 
 inline constexpr int kTrialLogMajor = 1;
-inline constexpr int kTrialLogMinor = 1;
+inline constexpr int kTrialLogMinor = 2;
 inline constexpr std::string_view kTrialLogName = "eti-trial-log";
 
 /// Text of an embedded schema file by name (e.g. "trial-log-v1.json"); generated at build time.

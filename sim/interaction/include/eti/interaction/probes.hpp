@@ -106,6 +106,10 @@ double glottic_opening_fraction(const GlottisPivots& pivots, const Eigen::Vector
 /// Depth of `point_m` past the mouth entry along the unit oral axis pointing into the mouth; 0 outside.
 double insertion_depth_m(const Eigen::Vector3d& point_m, const Eigen::Vector3d& mouth_entry_m,
                          const Eigen::Vector3d& into_mouth);
+/// Depth of `point_m` into the airway along `path_m`, a polyline from the lips inward: the arc length from its first
+/// point to its point nearest `point_m` (the first such point when several are as near). Throws eti::Error for a
+/// path of fewer than two points.
+double airway_depth_m(const Eigen::Vector3d& point_m, std::span<const Eigen::Vector3d> path_m);
 struct BladeAngles {
   double yaw_rad = 0.0;
   double pitch_rad = 0.0;
