@@ -42,9 +42,10 @@ void record_and_verify(const DemoOptions& options, const std::string& scene_text
   // The recorder never overwrites a log; the demo's folder is its own, so an earlier run's trial is replaced.
   fs::remove(log_path);
   fs::remove(fs::path(log_path.string() + ".partial"));
-  const eti::recorder::OperatorSkill skill = options.operator_preset.ends_with(".json")
-                                                 ? eti::recorder::read_operator_parameters(options.operator_preset)
-                                                 : eti::recorder::operator_preset(options.operator_preset);
+  const eti::recorder::OperatorSkill skill = eti::recorder::subject_skill(
+      options.operator_preset.ends_with(".json") ? eti::recorder::read_operator_parameters(options.operator_preset)
+                                                 : eti::recorder::operator_preset(options.operator_preset),
+      options.seed);
   auto simulation = eti::recorder::make_simulation(scene_text);
   const eti::airway::AirwayScene scene = eti::airway::build_airway_scene(description);
   eti::recorder::SyntheticOperator source(eti::recorder::make_operator_scene(scene, skill), skill, options.seed);

@@ -96,10 +96,11 @@ std::unique_ptr<eti::recorder::InputSource> open_source(const Options& options, 
         throw eti::Error(fmt::format("--input {}: the capsule-pusher scene has the synthetic input 'push'", input));
       return eti::recorder::capsule_pusher_source(options.duration_s > 0 ? options.duration_s : 5.0);
     }
-    // The synthetic operator: a preset name or a JSON parameter file.
-    const eti::recorder::OperatorSkill skill = preset.ends_with(".json")
-                                                   ? eti::recorder::read_operator_parameters(preset)
-                                                   : eti::recorder::operator_preset(preset);
+    // The synthetic operator: a preset name or a JSON parameter file, and the subject the seed draws around it.
+    const eti::recorder::OperatorSkill skill =
+        eti::recorder::subject_skill(preset.ends_with(".json") ? eti::recorder::read_operator_parameters(preset)
+                                                               : eti::recorder::operator_preset(preset),
+                                     static_cast<std::uint64_t>(options.seed));
     const eti::airway::AirwayScene scene =
         eti::airway::build_airway_scene(eti::schema::parse_scene(scene_text, options.scene));
     return std::make_unique<eti::recorder::SyntheticOperator>(eti::recorder::make_operator_scene(scene, skill), skill,

@@ -4,7 +4,9 @@
 
 #include <Eigen/Geometry>
 #include <algorithm>
+#include <array>
 #include <cmath>
+#include <cstdio>
 #include <fstream>
 #include <limits>
 #include <nlohmann/json.hpp>
@@ -13,6 +15,7 @@
 #include <utility>
 
 #include "eti/common/error.hpp"
+#include "eti/interaction/probes.hpp"
 #include "eti/interaction/segment_triangle.hpp"
 
 namespace eti::recorder {
@@ -26,6 +29,16 @@ constexpr double kClockDrift = 20e-6;  // device clocks run 20 ppm fast
 double smoothstep(double x) {
   x = std::clamp(x, 0.0, 1.0);
   return x * x * (3 - 2 * x);
+}
+double min_jerk(double x) {
+  x = std::clamp(x, 0.0, 1.0);
+  return x * x * x * (10 - 15 * x + 6 * x * x);
+}
+double bump(double u) { return u <= 0.0 || u >= 1.0 ? 0.0 : std::pow(std::sin(std::numbers::pi * u), 2); }
+// A slip: off the epiglottis in the first third, back under it in the rest.
+double slip_shape(double u) {
+  if (u <= 0.0 || u >= 1.0) return 0.0;
+  return u < 1.0 / 3.0 ? smoothstep(3.0 * u) : 1.0 - smoothstep(1.5 * (u - 1.0 / 3.0));
 }
 Eigen::Vector3d lerp(const Eigen::Vector3d& a, const Eigen::Vector3d& b, double u) {
   return a + (b - a) * smoothstep(u);
@@ -43,7 +56,33 @@ constexpr double kEttSteerMax_m = 0.02;
 // follows the pharynx to the esophageal entrance first (then 4.0 / 3.3 / 3.0 mm from the box centre;
 // tests/airway/ett_path_test.cpp).
 constexpr double kStraightToEsophagusHead_rad = 24.0 * kPi / 180.0;
-constexpr double kGumPressMax_m = 0.006;  // shaft depth into the gum ridge at gum_pivot 1 (scaled by gum_pivot^2)
+// The laryngoscopy at speed 1 (durations scale with 1 / speed): lips to the deepest point and back under the
+// epiglottis (70 % of it going in), the lift onto the view, one yaw rocking cycle, a reposition, a slip, how long a
+// failed attempt holds its partial view before giving up, the withdrawal, the pause before the next attempt.
+constexpr double kInsert_s = 2.6, kDeepShare = 0.7, kLift_s = 1.2, kRockCycle_s = 0.7, kReposition_s = 1.6;
+constexpr double kSlip_s = 0.9, kFailedHold_s = 2.5, kWithdraw_s = 1.5, kAttemptPause_s = 2.0, kEntryLead_s = 0.5;
+// The blade enters 4 mm right of the midline turned 8 degrees toward it; a reposition drops the aim by 7 degrees
+// and eases the blade back 3 mm; a slip draws the tip back 6 mm, off the epiglottis.
+constexpr double kEntryOffset_m = 0.004, kEntryYaw_rad = 0.14;
+constexpr double kRepositionDrop_rad = 0.12, kRepositionBack_m = 0.003, kSlipDrop_rad = 0.05, kSlipBack_m = 0.006;
+// The view by sight: per observed frame the aim moves by 6 % of the view's error (about 0.3 s to settle at 60 Hz), at
+// most 1.5 of the glottis' length (the gum ridge, holding the blade, turns its light up by about one).
+constexpr double kViewGain = 0.06, kViewCorrectionMax = 1.5;
+// The gums as the fulcrum: the shaft pressed gum_pivot * 6 mm into the ridge, built over 6 s once the view is found
+// (slowly enough for the view to be held by sight meanwhile); the line of sight raised from the mouth's centre at
+// most 1.5x the way to the gum landmark for it.
+constexpr double kPressBuild_s = 6.0, kGumPressMax_m = 0.006;
+constexpr double kRaiseMax = 1.5;
+// The lift ends with the light 0.3 of the glottis' length below its posterior end; the aim then rises to the view
+// sought in 0.8 s.
+constexpr double kLiftAim = -0.3, kRise_s = 0.8;
+// The wander in pitch is a quarter of that in yaw: a turn of the blade about the gums by 1 degree moves the view by
+// about a fifth of the glottis, which the operator holds still.
+constexpr double kPitchWanderShare = 0.25;
+// Tube strokes are minimum-jerk moves (peak speed 1.875x their mean), 0.9 s apart at speed 1.
+constexpr double kMinJerkPeakFactor = 1.875, kStrokePause_s = 0.9;
+constexpr double kEttPassSpeed = 0.15;
+constexpr double kEttBesideBlade_m = 0.007;
 // The look after a push (it has to come before the blade is withdrawn, 1 s after the push ends), the pull-back at
 // twice the pushing speed, and the pause before pushing again.
 constexpr double kTubeCheckDelay_s = 0.3;
@@ -85,100 +124,7 @@ Eigen::Quaterniond frame_from(const Eigen::Vector3d& forward, const Eigen::Vecto
   return Eigen::Quaterniond(r).normalized();
 }
 
-void require(bool ok, const std::string& what) {
-  if (!ok) throw Error("operator parameters: " + what);
-}
 }  // namespace
-
-void check_skill(const OperatorSkill& s) {
-  require(s.speed > 0 && s.speed <= 5, "speed must be in (0, 5]");
-  require(s.tremor_m >= 0 && s.tremor_m <= 0.01, "tremor_m must be in [0, 0.01]");
-  require(s.tremor_rad >= 0 && s.tremor_rad <= 0.1, "tremor_rad must be in [0, 0.1]");
-  require(s.rocking_amplitude_rad >= 0 && s.rocking_amplitude_rad <= 0.5, "rocking_amplitude_rad must be in [0, 0.5]");
-  require(s.rocking_count >= 0 && s.rocking_count <= 20, "rocking_count must be in [0, 20]");
-  require(s.repositions >= 0 && s.repositions <= 20, "repositions must be in [0, 20]");
-  require(s.gum_pivot >= 0 && s.gum_pivot <= 1, "gum_pivot must be in [0, 1]");
-  require(s.head_angle_deg >= 0 && s.head_angle_deg <= 30, "head_angle_deg must be in [0, 30]");
-  require(s.esophageal_miss_chance >= 0 && s.esophageal_miss_chance <= 1, "esophageal_miss_chance must be in [0, 1]");
-  require(s.attempts >= 1 && s.attempts <= 10, "attempts must be in [1, 10]");
-  require(s.tube_retries >= 0 && s.tube_retries <= 5, "tube_retries must be in [0, 5]");
-  require(s.ett_speed_m_per_s > 0.001 && s.ett_speed_m_per_s <= 0.2, "ett_speed_m_per_s must be in (0.001, 0.2]");
-  require(s.glottic_view >= 0 && s.glottic_view <= 1, "glottic_view must be in [0, 1]");
-  require(s.scope_rate_hz >= 75 && s.scope_rate_hz <= 120, "scope_rate_hz must be in [75, 120] (EM tracker rates)");
-}
-
-OperatorSkill operator_preset(const std::string& name) {
-  OperatorSkill s;
-  s.preset = name;
-  if (name == "novice") {
-    s.speed = 0.6, s.tremor_m = 0.0012, s.tremor_rad = 0.008, s.rocking_amplitude_rad = 0.15, s.rocking_count = 5;
-    s.repositions = 4, s.gum_pivot = 0.8, s.head_angle_deg = 6, s.esophageal_miss_chance = 0.3, s.attempts = 3;
-    s.ett_speed_m_per_s = 0.008, s.scope_rate_hz = 120, s.glottic_view = 0.3;
-  } else if (name == "intermediate") {
-    // the defaults
-  } else if (name == "expert") {
-    s.speed = 1.4, s.tremor_m = 0.0003, s.tremor_rad = 0.002, s.rocking_amplitude_rad = 0.04, s.rocking_count = 1;
-    s.repositions = 1, s.gum_pivot = 0.1, s.head_angle_deg = 18, s.esophageal_miss_chance = 0.03, s.attempts = 1;
-    s.ett_speed_m_per_s = 0.025, s.scope_rate_hz = 120, s.glottic_view = 0.85;
-  } else {
-    throw Error(fmt::format("unknown operator preset '{}' (novice, intermediate, expert)", name));
-  }
-  return s;
-}
-
-OperatorSkill read_operator_parameters(const std::filesystem::path& path) {
-  std::ifstream in(path);
-  if (!in) throw Error(fmt::format("cannot read operator parameters {}", path.string()));
-  nlohmann::json json;
-  try {
-    json = nlohmann::json::parse(in);
-  } catch (const nlohmann::json::exception& e) {
-    throw Error(fmt::format("{}: not JSON: {}", path.string(), e.what()));
-  }
-  if (!json.is_object()) throw Error(fmt::format("{}: expected a JSON object", path.string()));
-  OperatorSkill s = operator_preset(json.value("preset", std::string("intermediate")));
-  try {
-    for (const auto& [key, value] : json.items()) {
-      if (key == "preset") continue;
-      if (key == "speed")
-        s.speed = value.get<double>();
-      else if (key == "tremor_m")
-        s.tremor_m = value.get<double>();
-      else if (key == "tremor_rad")
-        s.tremor_rad = value.get<double>();
-      else if (key == "rocking_amplitude_rad")
-        s.rocking_amplitude_rad = value.get<double>();
-      else if (key == "rocking_count")
-        s.rocking_count = value.get<int>();
-      else if (key == "repositions")
-        s.repositions = value.get<int>();
-      else if (key == "gum_pivot")
-        s.gum_pivot = value.get<double>();
-      else if (key == "head_angle_deg")
-        s.head_angle_deg = value.get<double>();
-      else if (key == "esophageal_miss_chance")
-        s.esophageal_miss_chance = value.get<double>();
-      else if (key == "attempts")
-        s.attempts = value.get<int>();
-      else if (key == "tube_retries")
-        s.tube_retries = value.get<int>();
-      else if (key == "glottic_view")
-        s.glottic_view = value.get<double>();
-      else if (key == "ett_speed_m_per_s")
-        s.ett_speed_m_per_s = value.get<double>();
-      else if (key == "scope_rate_hz")
-        s.scope_rate_hz = value.get<double>();
-      else
-        throw Error(fmt::format("{}: unknown operator parameter '{}'", path.string(), key));
-    }
-  } catch (const nlohmann::json::exception& e) {
-    throw Error(fmt::format("{}: {}", path.string(), e.what()));
-  }
-  s.preset = "file:" + path.filename().string();
-  check_skill(s);
-  return s;
-}
-
 OperatorScene make_operator_scene(const eti::airway::AirwayScene& scene, const OperatorSkill& skill) {
   if (!scene.laryngoscope || !scene.ett)
     throw Error("the synthetic operator needs a scene with a laryngoscope and an ETT");
@@ -225,40 +171,14 @@ SyntheticOperator::SyntheticOperator(const OperatorScene& scene, const OperatorS
   std::mt19937_64 rng(seed);
   std::uniform_real_distribution<double> uniform(0.0, 1.0);
   const double slow = 1.0 / skill_.speed;
+  rock_s_ = std::max(1.0, kRockCycle_s * (skill_.rocking_count + 1)) * slow;
+  reposition_s_ = kReposition_s * slow;
+  slip_s_ = kSlip_s * slow;
   // Positioning: the sticks move head and jaw at the controller's rates.
   const double head_s = std::abs(scene_.head_angle_rad - scene_.initial_head_rad) / scene_.head_rate_rad_per_s;
   const double jaw_s = std::abs(scene_.jaw_angle_rad - scene_.initial_jaw_rad) / scene_.jaw_rate_rad_per_s;
   plan_.positioning_end_s = 0.5 + head_s + jaw_s + 0.5;
-  double t = plan_.positioning_end_s;
-  for (int a = 0; a < skill_.attempts; ++a) {
-    OperatorPlan::Attempt attempt;
-    attempt.intubates = a + 1 == skill_.attempts;
-    attempt.insert_s = t;
-    attempt.lift_s = t + 3.0 * slow * (0.9 + 0.2 * uniform(rng));
-    attempt.search_s = attempt.lift_s + 1.5 * slow;
-    const double search_s = (1.0 + 1.0 * skill_.rocking_count + 0.7 * skill_.repositions) * slow;
-    attempt.withdraw_s = attempt.search_s + search_s;
-    if (attempt.intubates) {
-      plan_.ett_start_s = attempt.withdraw_s;
-      plan_.esophageal = uniform(rng) < skill_.esophageal_miss_chance;
-      TubePush push;
-      push.start_s = plan_.ett_start_s;
-      push.path_m = ett_path();
-      for (std::size_t i = 1; i < push.path_m.size(); ++i)
-        push.length_m += (push.path_m[i] - push.path_m[i - 1]).norm();
-      push.placed_s = push.start_s + push.length_m / skill_.ett_speed_m_per_s;
-      plan_.ett_placed_s = push.placed_s;
-      plan_.tube_passes.push_back({push.start_s, push.placed_s});
-      pushes_.push_back(std::move(push));
-      attempt.withdraw_s = plan_.ett_placed_s + 1.0;
-    }
-    attempt.out_s = attempt.withdraw_s + 1.5 * slow;
-    plan_.attempts.push_back(attempt);
-    t = attempt.out_s + 2.0 * slow;  // pause before the next attempt
-    for (int r = 0; r < 2 * std::max(1, skill_.repositions); ++r)
-      search_offsets_m_.push_back((uniform(rng) - 0.5) * 0.006 * slow);
-  }
-  plan_.end_s = plan_.attempts.back().out_s + 1.0;
+  plan_attempts(rng);
   retries_left_ = plan_.esophageal ? 0 : skill_.tube_retries;  // an esophageal miss goes unnoticed
 
   sensors_ = {{scene_.scope_sensor, "em_tracker", skill_.scope_rate_hz, {}},
@@ -271,11 +191,51 @@ SyntheticOperator::SyntheticOperator(const OperatorScene& scene, const OperatorS
   }
 }
 
-// The blade with the epiglottis lifted: its light looks from the mouth entry through `target` (a point on the
-// glottis' long axis), so the blade passes the lips on the line of sight, and its tip reaches 3 mm past the
+// Each attempt: insertion past the epiglottis and back under it, the lift onto the view, rocking and repositions
+// while seeking it, then the view held (slips while it is) until the tube is placed or the attempt is given up.
+void SyntheticOperator::plan_attempts(std::mt19937_64& rng) {
+  std::uniform_real_distribution<double> uniform(0.0, 1.0);
+  const double slow = 1.0 / skill_.speed;
+  const auto vary = [&](double s) { return s * (0.85 + 0.3 * uniform(rng)); };  // from trial to trial
+  double t = plan_.positioning_end_s;
+  for (int a = 0; a < skill_.attempts; ++a) {
+    OperatorPlan::Attempt at;
+    at.intubates = a + 1 == skill_.attempts;
+    at.view = at.intubates ? skill_.glottic_view : 0.5 * skill_.glottic_view;  // a failed attempt sees half as much
+    at.insert_s = t;
+    const double insertion_s = vary(kInsert_s * slow);
+    at.deep_s = t + kDeepShare * insertion_s;
+    at.lift_s = t + insertion_s;
+    at.search_s = at.lift_s + vary(kLift_s * slow);
+    at.hold_s = at.search_s + rock_s_;
+    for (int r = 0; r < skill_.repositions; ++r, at.hold_s += reposition_s_) at.reposition_s.push_back(at.hold_s);
+    const double held_until_s = at.hold_s + vary((at.intubates ? skill_.tube_ready_s : kFailedHold_s) * slow);
+    std::poisson_distribution<int> slips(std::max(skill_.slips_per_attempt, 1e-9));
+    for (int k = slips(rng); k > 0; --k)
+      at.slip_s.push_back(at.hold_s + uniform(rng) * std::max(0.0, held_until_s - at.hold_s - slip_s_));
+    std::sort(at.slip_s.begin(), at.slip_s.end());
+    at.withdraw_s = held_until_s;
+    if (at.intubates) {
+      plan_.ett_start_s = held_until_s;
+      plan_.esophageal = uniform(rng) < skill_.esophageal_miss_chance;
+      TubePush push = make_push(ett_path(), plan_.ett_start_s);
+      plan_.ett_placed_s = push.placed_s;
+      plan_.tube_passes.push_back({push.start_s, push.placed_s});
+      pushes_.push_back(std::move(push));
+      at.withdraw_s = plan_.ett_placed_s + 1.0;
+    }
+    at.out_s = at.withdraw_s + kWithdraw_s * slow;
+    plan_.attempts.push_back(at);
+    t = at.out_s + kAttemptPause_s * slow;
+  }
+  plan_.end_s = plan_.attempts.back().out_s + 1.0;
+}
+
+// The blade with the epiglottis lifted: its light looks from `through_m` (in the mouth) through `target` (a point on
+// the glottis' long axis), so the blade passes the lips on the line of sight, and its tip reaches 3 mm past the
 // epiglottis tip (under it, lifting it).
-Pose aimed_scope(const OperatorScene& scene, const Eigen::Vector3d& target_m) {
-  const Eigen::Vector3d sight = (target_m - scene.landmarks.mouth_entry_m).normalized();
+Pose aimed_scope(const OperatorScene& scene, const Eigen::Vector3d& target_m, const Eigen::Vector3d& through_m) {
+  const Eigen::Vector3d sight = (target_m - through_m).normalized();
   Eigen::Vector3d up = sight.cross(Eigen::Vector3d::UnitY()).normalized();
   if (up.z() < 0) up = -up;
   Pose light;
@@ -285,103 +245,218 @@ Pose aimed_scope(const OperatorScene& scene, const Eigen::Vector3d& target_m) {
   return light * scene.tip_camera.inverse();
 }
 
+// With the gums loaded, the line of sight passes the lips as high as the shaft touching the gum ridge (found by
+// bisection on how far the line is raised from the mouth's centre toward the gums), and the hand turns the blade
+// about its tip to press the shaft press_m further: the ridge holds the blade itself where it touches, so its
+// light stays on `share` of the glottis while the gum probe reads the press.
+Pose SyntheticOperator::aimed_pose(double share, double press_m) const {
+  const auto& L = scene_.landmarks;
+  const auto& g = L.glottis_points_m;
+  const Eigen::Vector3d posterior = 0.5 * (g[1] + g[2]);
+  const Eigen::Vector3d target = posterior + share * (g[0] - posterior);
+  const auto through = [&](double raise) {
+    return aimed_scope(scene_, target, L.mouth_entry_m + raise * (L.upper_gum_m - L.mouth_entry_m));
+  };
+  if (press_m <= 0.0 || scene_.blade_capsules.empty()) return through(0.0);
+  const auto gap = [&](double raise) { return shaft_gap_to_gums(scene_, through(raise)).first; };
+  double low = 0.0, high = kRaiseMax;
+  if (gap(low) > 0.0 && gap(high) < 0.0)
+    for (int i = 0; i < 30; ++i) {
+      const double middle = 0.5 * (low + high);
+      (gap(middle) > 0.0 ? low : high) = middle;
+    }
+  const Pose touching = gap(low) > 0.0 ? through(high) : through(low);
+  const auto [gap_m, toward_gums] = shaft_gap_to_gums(scene_, touching);
+  const Eigen::Vector3d tip = touching.apply(scene_.blade_tip_local_m);
+  const Eigen::Vector3d lever = L.upper_gum_m - tip;
+  const Eigen::Vector3d axis = lever.cross(toward_gums);
+  if (!std::isfinite(gap_m) || axis.norm() < 1e-12) return touching;
+  const Eigen::Quaterniond press(Eigen::AngleAxisd((press_m + std::max(gap_m, 0.0)) / lever.norm(), axis.normalized()));
+  return {tip + press * (touching.position - tip), (press * touching.orientation).normalized()};
+}
+
+// The share of the glottis the light is aimed at: rising from below it as the epiglottis is lifted (the glottis
+// comes into view from its posterior end), then the view sought, corrected by sight.
+double SyntheticOperator::aim_share(const OperatorPlan::Attempt& at, double t) const {
+  const double rise = smoothstep(phase(t, at.search_s, at.search_s + kRise_s / skill_.speed));
+  return kLiftAim + (at.view + view_correction_ - kLiftAim) * rise;
+}
+
+// The hand's slow wander in pitch and yaw: five seeded sinusoids of 0.3-2.5 Hz per axis, scaled to the skill's RMS,
+// easing in over the first half second of the search.
+Eigen::Vector2d SyntheticOperator::wander_rad(const OperatorPlan::Attempt& at, double t) const {
+  std::mt19937_64 rng(seed_ * 2654435761u + 11u);
+  std::uniform_real_distribution<double> frequency(0.3, 2.5), phase_rad(0.0, 2 * kPi);
+  Eigen::Vector2d sum = Eigen::Vector2d::Zero();
+  for (int axis = 0; axis < 2; ++axis)
+    for (int k = 0; k < 5; ++k) sum[axis] += std::sin(2 * kPi * frequency(rng) * t + phase_rad(rng));
+  const double to_rms = 1.0 / std::sqrt(2.5);  // five unit sinusoids have RMS sqrt(5/2)
+  return skill_.wander_rad * to_rms * smoothstep(phase(t, at.search_s, at.search_s + 0.5)) * sum;
+}
+
+double SyntheticOperator::rocking_pitch_rad(const OperatorPlan::Attempt& attempt, double t) const {
+  const double u = phase(t, attempt.search_s, attempt.search_s + rock_s_);
+  if (u <= 0.0 || u >= 1.0) return 0.0;
+  // Below the aim: the view is at its best at the top of every swing.
+  return -skill_.rocking_amplitude_rad * (1.0 - std::cos(2 * kPi * skill_.rocking_count * u));
+}
+
+bool SyntheticOperator::in_excursion(const OperatorPlan::Attempt& attempt, double t) const {
+  const auto within = [t](const std::vector<double>& starts, double duration_s) {
+    return std::any_of(starts.begin(), starts.end(), [&](double s) { return t >= s && t < s + duration_s; });
+  };
+  return t < attempt.search_s + kRise_s / skill_.speed || within(attempt.reposition_s, reposition_s_) ||
+         within(attempt.slip_s, slip_s_) || rocking_pitch_rad(attempt, t) < -0.1 * skill_.rocking_amplitude_rad;
+}
+
+Pose SyntheticOperator::seeking_pose(const OperatorPlan::Attempt& at, const Pose& aimed, double t) const {
+  const auto& L = scene_.landmarks;
+  double drop_rad = 0.0, back_m = 0.0;
+  for (double s : at.reposition_s) {
+    const double b = bump(phase(t, s, s + reposition_s_));
+    drop_rad += kRepositionDrop_rad * b;
+    back_m += kRepositionBack_m * b;
+  }
+  for (double s : at.slip_s) {
+    const double b = slip_shape(phase(t, s, s + slip_s_));
+    drop_rad += kSlipDrop_rad * b;
+    back_m += kSlipBack_m * b;
+  }
+  // The hand's wander turns the blade about its fulcrum on the upper gums, so the gum press holds steady.
+  const Eigen::Vector2d wander = wander_rad(at, t);
+  const Eigen::Quaterniond steady(Eigen::AngleAxisd(wander[1], aimed.rotate(Eigen::Vector3d::UnitZ())) *
+                                  Eigen::AngleAxisd(kPitchWanderShare * wander[0], Eigen::Vector3d::UnitY()));
+  Pose pose{L.upper_gum_m + steady * (aimed.position - L.upper_gum_m), (steady * aimed.orientation).normalized()};
+  // Rocking and the excursions lose the view: pitch about the tip (around the lateral axis), the blade drawn back
+  // along itself, yaw about the lips.
+  const Eigen::Vector3d tip = pose.apply(scene_.blade_tip_local_m);
+  const Eigen::Quaterniond pitch(Eigen::AngleAxisd(rocking_pitch_rad(at, t) - drop_rad, Eigen::Vector3d::UnitY()));
+  pose.orientation = (pitch * pose.orientation).normalized();
+  pose.position = tip + pitch * (pose.position - tip) - back_m * aimed.rotate(Eigen::Vector3d::UnitX());
+  const double u = phase(t, at.search_s, at.search_s + rock_s_);
+  const double yaw_rad =
+      u > 0.0 && u < 1.0 ? skill_.yaw_rocking_amplitude_rad * std::sin(2 * kPi * (skill_.rocking_count + 1) * u) : 0.0;
+  const Eigen::Quaterniond yaw(Eigen::AngleAxisd(yaw_rad, aimed.rotate(Eigen::Vector3d::UnitZ())));
+  pose.orientation = (yaw * pose.orientation).normalized();
+  pose.position = L.mouth_entry_m + yaw * (pose.position - L.mouth_entry_m);
+  return pose;
+}
+
+// How far the hand presses the shaft into the upper gum ridge: building up once the view is found.
+double SyntheticOperator::gum_press_m(const OperatorPlan::Attempt& at, double t) const {
+  const double slow = 1.0 / skill_.speed;
+  const double progress = smoothstep(phase(t, at.hold_s, at.hold_s + kPressBuild_s * slow));
+  return kGumPressMax_m * skill_.gum_pivot * progress;
+}
+
 Pose SyntheticOperator::scope_pose(double t) const {
+  const OperatorPlan::Attempt* current = &plan_.attempts.front();
+  for (const OperatorPlan::Attempt& at : plan_.attempts)
+    if (t >= at.insert_s) current = &at;
+  return attempt_pose(*current, t);
+}
+
+Pose SyntheticOperator::attempt_pose(const OperatorPlan::Attempt& at, double t) const {
   const auto& L = scene_.landmarks;
   const Eigen::Vector3d into = (L.epiglottis_tip_m - L.mouth_entry_m).normalized();
-  const Eigen::Vector3d lateral = Eigen::Vector3d::UnitY();
-  Eigen::Vector3d up = into.cross(lateral).normalized();
+  Eigen::Vector3d up = into.cross(Eigen::Vector3d::UnitY()).normalized();
   if (up.z() < 0) up = -up;  // the handle rises toward the ceiling (+z: the supine patient's anterior)
   const Eigen::Vector3d outside = L.mouth_entry_m - 0.03 * into + 0.01 * up;
   const Eigen::Vector3d vallecula = L.epiglottis_tip_m - 0.005 * into;
-  // Lifting the epiglottis turns the blade onto the line of sight to the glottis (the skill's glottic view: a failed
-  // attempt sees half as much).
-  const auto& g = L.glottis_points_m;
-  const Eigen::Vector3d posterior = 0.5 * (g[1] + g[2]);
-  auto aimed = [&](bool intubates) {
-    const double view = intubates ? skill_.glottic_view : 0.5 * skill_.glottic_view;
-    return aimed_scope(scene_, posterior + view * (g[0] - posterior));
-  };
+  // Past the epiglottis toward the glottis (the overshoot), then drawn back under it.
+  const Eigen::Vector3d deep = vallecula + (0.005 + skill_.overshoot_m) * (L.glottis_center_m - vallecula).normalized();
   const Eigen::Quaterniond base = frame_from(into, up);
-  Eigen::Vector3d tip = outside;
-  Eigen::Quaterniond orientation = base;
-  double pitch = 0.0, pivot = 0.0;
-  for (size_t a = 0; a < plan_.attempts.size(); ++a) {
-    const auto& at = plan_.attempts[a];
-    if (t < at.insert_s) break;
-    const int moves = std::max(1, skill_.repositions);
-    const Pose lifted = aimed(at.intubates);
-    const Eigen::Vector3d search = lifted.apply(scene_.blade_tip_local_m);
-    auto searched = [&](double u) {
-      // repositions: piecewise-smooth moves between offset targets (lateral and vertical)
-      const double k = std::clamp(u, 0.0, 1.0) * moves;
-      const int i = std::min(static_cast<int>(k), moves - 1);
-      const auto offset = [&](int j) {
-        if (j < 0 || skill_.repositions == 0) return Eigen::Vector3d(Eigen::Vector3d::Zero());
-        const size_t base_index = a * 2 * moves + 2 * j;
-        return Eigen::Vector3d(search_offsets_m_[base_index] * lateral + search_offsets_m_[base_index + 1] * up);
-      };
-      return Eigen::Vector3d(search + offset(i - 1) + (offset(i) - offset(i - 1)) * smoothstep(k - i));
-    };
-    if (t < at.lift_s) {
-      tip = lerp(outside, vallecula, phase(t, at.insert_s, at.lift_s));
-      orientation = base;
-    } else if (t < at.search_s) {
-      const double u = phase(t, at.lift_s, at.search_s);
-      tip = lerp(vallecula, search, u);
-      orientation = base.slerp(smoothstep(u), lifted.orientation);
-    } else if (t < at.withdraw_s) {
-      const double search_end = at.intubates ? plan_.ett_start_s : at.withdraw_s;
-      const double u = phase(t, at.search_s, search_end);
-      tip = searched(u);
-      orientation = lifted.orientation;
-      pitch = skill_.rocking_amplitude_rad * std::sin(2 * kPi * skill_.rocking_count * std::min(u, 1.0));
-      pivot = skill_.gum_pivot * 0.2 * smoothstep(u / 0.5);  // up to 0.2 rad levered back about the gums
-    } else {
-      const double u = phase(t, at.withdraw_s, at.out_s);
-      tip = lerp(searched(1.0), outside, u);
-      orientation = lifted.orientation.slerp(smoothstep(u), base);
-      pivot = skill_.gum_pivot * 0.2 * (1.0 - smoothstep(u));
-    }
+  const auto at_tip = [&](const Eigen::Vector3d& tip, const Eigen::Quaterniond& orientation) {
+    return Pose{tip - orientation * scene_.blade_tip_local_m, orientation};
+  };
+  if (t < at.insert_s || t >= at.out_s) return entering(at_tip(outside, base), at, t);
+  if (t < at.deep_s) return entering(at_tip(lerp(outside, deep, phase(t, at.insert_s, at.deep_s)), base), at, t);
+  if (t < at.lift_s) return entering(at_tip(lerp(deep, vallecula, phase(t, at.deep_s, at.lift_s)), base), at, t);
+  if (t < at.search_s) {
+    const Pose aimed = aimed_pose(kLiftAim, 0.0);
+    const double u = phase(t, at.lift_s, at.search_s);
+    return at_tip(lerp(vallecula, aimed.apply(scene_.blade_tip_local_m), u),
+                  base.slerp(smoothstep(u), aimed.orientation));
   }
-  const Eigen::Quaterniond rocked =
-      orientation * Eigen::Quaterniond(Eigen::AngleAxisd(pitch, Eigen::Vector3d::UnitY()));
-  Pose pose;
-  pose.orientation = rocked;
-  pose.position = tip - rocked * scene_.blade_tip_local_m;
-  if (pivot != 0.0) {
-    // levering: rotate the whole instrument about the upper gums, handle back (tip up)
-    const Eigen::Quaterniond lever(Eigen::AngleAxisd(-pivot, lateral));
-    pose.orientation = (lever * pose.orientation).normalized();
-    pose.position = L.upper_gum_m + lever * (pose.position - L.upper_gum_m);
-    // ...with the shaft pressed onto and into the gum ridge as the lever builds up (the fulcrum is loaded).
-    const double progress = pivot / (skill_.gum_pivot * 0.2);
-    const double press_m = kGumPressMax_m * skill_.gum_pivot * skill_.gum_pivot;
-    if (!scene_.blade_capsules.empty() && press_m > 0.0) {
-      const auto [gap_m, toward_gums] = shaft_gap_to_gums(scene_, pose);
-      if (std::isfinite(gap_m)) pose.position += progress * std::max(gap_m + press_m, 0.0) * toward_gums;
-    }
-  }
-  return pose;
+  if (t < at.withdraw_s) return seeking_pose(at, aimed_pose(aim_share(at, t), gum_press_m(at, t)), t);
+  const Pose held =
+      seeking_pose(at, aimed_pose(aim_share(at, at.withdraw_s), gum_press_m(at, at.withdraw_s)), at.withdraw_s);
+  const double u = phase(t, at.withdraw_s, at.out_s);
+  return at_tip(lerp(held.apply(scene_.blade_tip_local_m), outside, u), held.orientation.slerp(smoothstep(u), base));
+}
+
+// The blade enters at the right corner of the mouth, turned toward the midline, and sweeps the tongue to the left
+// on its way in.
+Pose SyntheticOperator::entering(const Pose& pose, const OperatorPlan::Attempt& at, double t) const {
+  if (t >= at.out_s) return pose;
+  const double lead_s = kEntryLead_s / skill_.speed;  // moving to the corner before entering
+  const double right = t < at.insert_s ? smoothstep(phase(t, at.insert_s - lead_s, at.insert_s))
+                                       : 1.0 - smoothstep(phase(t, at.insert_s, at.lift_s));
+  if (right == 0.0) return pose;
+  const Eigen::Vector3d tip = pose.apply(scene_.blade_tip_local_m);
+  const Eigen::Quaterniond yaw(Eigen::AngleAxisd(kEntryYaw_rad * right, pose.rotate(Eigen::Vector3d::UnitZ())));
+  Pose turned;
+  turned.orientation = (yaw * pose.orientation).normalized();
+  turned.position = tip + yaw * (pose.position - tip) - kEntryOffset_m * right * Eigen::Vector3d::UnitY();
+  return turned;
 }
 
 std::vector<Eigen::Vector3d> SyntheticOperator::ett_path() const {
   const auto& L = scene_.landmarks;
   const Eigen::Vector3d back = (L.mouth_entry_m - L.glottis_center_m).normalized();
-  std::vector<Eigen::Vector3d> path{L.mouth_entry_m + kEttHeldOutside_m * back};
+  // From the right corner of the mouth, beside the blade: the straight line to the glottis passes the lips
+  // kEttBesideBlade_m right of their centre.
+  const double lips_to_glottis_m = (L.mouth_entry_m - L.glottis_center_m).norm();
+  const Eigen::Vector3d right = -Eigen::Vector3d::UnitY();
+  std::vector<Eigen::Vector3d> path{L.mouth_entry_m + kEttHeldOutside_m * back +
+                                    kEttBesideBlade_m * (lips_to_glottis_m + kEttHeldOutside_m) / lips_to_glottis_m *
+                                        right};
   if (plan_.esophageal && scene_.head_angle_rad < kStraightToEsophagusHead_rad)
     path.push_back(L.esophagus_box.entry_m());
   path.push_back(plan_.esophageal ? L.esophagus_box.pose.position : L.airway_box.pose.position);
   return path;
 }
 
+// Strokes: into the mouth (1 cm past the lips) at the skill's speed, on to 15 mm short of the target at 0.6x that,
+// then through the cords at 0.3x; each after a pause in which the hand lines the tip up by sight.
+SyntheticOperator::TubePush SyntheticOperator::make_push(std::vector<Eigen::Vector3d> path_m, double start_s) const {
+  TubePush push;
+  push.start_s = start_s;
+  push.path_m = std::move(path_m);
+  for (std::size_t i = 1; i < push.path_m.size(); ++i) push.length_m += (push.path_m[i] - push.path_m[i - 1]).norm();
+  std::mt19937_64 rng(seed_ * 7919u + 17u);  // every push of a trial pauses alike
+  std::uniform_real_distribution<double> uniform(0.0, 1.0);
+  const double total_m = push.length_m;
+  const double mouth_m = std::min(total_m, kEttHeldOutside_m + 0.01);
+  const std::array<std::pair<double, double>, 2> strokes = {{{mouth_m, 1.0}, {total_m, kEttPassSpeed}}};
+  double t = start_s, from_m = 0.0;
+  for (const auto& [to_m, speed_share] : strokes) {
+    if (to_m <= from_m) continue;
+    if (from_m > 0.0) t += kStrokePause_s / skill_.speed * (0.7 + 0.6 * uniform(rng));
+    const double duration_s = kMinJerkPeakFactor * (to_m - from_m) / (speed_share * skill_.ett_speed_m_per_s);
+    push.strokes.push_back({t, t + duration_s, from_m, to_m});
+    t += duration_s;
+    from_m = to_m;
+  }
+  push.placed_s = t;
+  return push;
+}
+
+double SyntheticOperator::pushed_m(const TubePush& push, double t) {
+  double s = 0.0;
+  for (const TubeStroke& stroke : push.strokes) {
+    if (t <= stroke.start_s) break;
+    s = stroke.from_m + (stroke.to_m - stroke.from_m) * min_jerk(phase(t, stroke.start_s, stroke.end_s));
+  }
+  return s;
+}
+
 SyntheticOperator::EttLine SyntheticOperator::push_line(const TubePush& push, double t) const {
   const std::vector<Eigen::Vector3d>& path = push.path_m;
-  const double u = t <= push.start_s ? 0.0 : std::min(1.0, phase(t, push.start_s, push.placed_s));
-  // Held outside the mouth (clear of the laryngoscope's handle) until the insertion starts, then at constant speed
-  // along the path from that same point: no jump for the tube's springs to turn into a tip-speed spike.
+  // Held outside the mouth (clear of the laryngoscope's handle) until the insertion starts, then in strokes along
+  // the path from that same point: no jump for the tube's springs to turn into a tip-speed spike.
   const Eigen::Vector3d first_leg = (path[1] - path[0]).normalized();
-  if (path.size() == 2) return {path[0] + (path[1] - path[0]) * u, first_leg};
-  double left_m = u * push.length_m;
+  double left_m = pushed_m(push, t);
   for (std::size_t i = 1; i < path.size(); ++i) {
     const double leg_m = (path[i] - path[i - 1]).norm();
     if (left_m <= leg_m || i + 1 == path.size()) {
@@ -421,11 +496,7 @@ void SyntheticOperator::plan_retry(double time_s) {
   pull.from_m = placed.tip_m;
   pull.to_m = last.path_m.front();
   pull.direction = placed.direction;
-  TubePush next;
-  next.start_s = pull.end_s + kTubeRetryPause_s;
-  next.path_m = last.path_m;
-  next.length_m = last.length_m;
-  next.placed_s = next.start_s + next.length_m / skill_.ett_speed_m_per_s;
+  TubePush next = make_push(last.path_m, pull.end_s + kTubeRetryPause_s);
   // The blade stays where it is meanwhile; the rest of the plan moves later by as much.
   OperatorPlan::Attempt& attempt = plan_.attempts.back();
   const double later_s = next.placed_s - last.placed_s;
@@ -449,9 +520,22 @@ Pose SyntheticOperator::ett_pose(double t) const {
   return pose;
 }
 
+void SyntheticOperator::correct_view(double time_s, double observed) {
+  std::size_t index = 0;
+  for (std::size_t a = 0; a < plan_.attempts.size(); ++a)
+    if (time_s >= plan_.attempts[a].insert_s) index = a;
+  if (index != corrected_attempt_) {  // a new attempt starts from the plan's aim
+    corrected_attempt_ = index;
+    view_correction_ = 0.0;
+  }
+  const OperatorPlan::Attempt& at = plan_.attempts[index];
+  if (time_s < at.search_s || time_s >= at.withdraw_s || in_excursion(at, time_s) || !std::isfinite(observed)) return;
+  view_correction_ =
+      std::clamp(view_correction_ + kViewGain * (at.view - observed), -kViewCorrectionMax, kViewCorrectionMax);
+}
+
 void SyntheticOperator::observe_frame(double time_s, const std::vector<std::string>& probe_names,
                                       const std::vector<std::vector<double>>& probe_values) {
-  if (time_s <= plan_.ett_start_s) return;  // the hand steers once the tube is on its way
   auto probe = [&](const char* name, std::size_t size) -> const std::vector<double>* {
     const auto named = std::find(probe_names.begin(), probe_names.end(), name);
     const auto index = static_cast<std::size_t>(named - probe_names.begin());
@@ -459,6 +543,9 @@ void SyntheticOperator::observe_frame(double time_s, const std::vector<std::stri
       return nullptr;
     return &probe_values[index];
   };
+  // The view by sight: the aim follows the share of the glottis the blade light shows.
+  if (const std::vector<double>* opening = probe("glottic_opening_frac", 1)) correct_view(time_s, (*opening)[0]);
+  if (time_s <= plan_.ett_start_s) return;  // the hand steers once the tube is on its way
   const std::vector<double>* tip_value = probe("ett_tip_position_m", 3);
   if (!tip_value) return;
   const Eigen::Vector3d tip((*tip_value)[0], (*tip_value)[1], (*tip_value)[2]);

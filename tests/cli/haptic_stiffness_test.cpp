@@ -43,11 +43,12 @@ TEST(HapticStiffness, TheScenesTissueStiffnessScalesTheSoftForceAndTheGumForce) 
   gum = 2.0 * gum.get<double>();
   std::ofstream(dir.path() / "stiff.json") << stiff.dump(2);
   std::ofstream(dir.path() / "stiff-gums.json") << stiff_gums.dump(2);
-  // A fast novice: the blade loads the tongue from 4.0 s of trial and levers on the gums from 4.2 s (66 frames of
-  // gum force, up to 5.8 N, by 5.5 s).
-  std::ofstream(dir.path() / "novice.json") << R"({"preset": "novice", "speed": 5.0})";
+  // A fast novice of one attempt, the preset itself: the blade enters the mouth at 3.2 s of trial and presses on the
+  // gums from 5.6 s (43 frames of gum force, up to 7 N, by 6.5 s).
+  std::ofstream(dir.path() / "novice.json")
+      << R"({"preset": "novice", "speed": 5.0, "attempts": 1, "style_spread": 0})";
   const std::string common = " --input synthetic:" + shell_quote((dir.path() / "novice.json").string()) +
-                             " --seed 3 --duration 5.5 --threads 1 -o ";
+                             " --seed 3 --duration 6.5 --threads 1 -o ";
   const auto record = [&](const std::string& scene_argument, const char* log) {
     return eti_command("record --scene " + scene_argument + common + shell_quote((dir.path() / log).string()));
   };
@@ -64,7 +65,7 @@ TEST(HapticStiffness, TheScenesTissueStiffnessScalesTheSoftForceAndTheGumForce) 
   const std::vector<double> gums_doubled = read_stream(dir.path() / "stiff-gums.h5", "haptic/force_soft_N");
   ASSERT_EQ(plain.size(), doubled.size());
   ASSERT_EQ(plain.size(), gums_doubled.size());
-  ASSERT_GE(plain.size(), 3u * 5500u);  // 1 kHz ticks
+  ASSERT_GE(plain.size(), 3u * 6500u);  // 1 kHz ticks
   double max_plain_N = 0.0;
   std::size_t loaded_ticks = 0, gum_changed_ticks = 0;
   for (std::size_t i = 0; i < plain.size(); ++i) {

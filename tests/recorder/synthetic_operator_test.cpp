@@ -6,6 +6,7 @@
 
 #include <gtest/gtest.h>
 
+#include <cmath>
 #include <fstream>
 #include <string>
 #include <vector>
@@ -153,7 +154,7 @@ TEST(SyntheticOperator, NoviceTakesLongerWithMoreAttemptsThanExpert) {
 
 namespace eti {
 // The ETT is held outside the mouth and then pushed from that same point: the planned tip never moves faster than the
-// operator's insertion speed (a jump at the start of the insertion was the demo's tip-speed spike).
+// peak speed of its strokes (a jump at the start of the insertion would be a tip-speed spike).
 TEST(SyntheticOperator, EttTipMovesAtMostAtTheInsertionSpeed) {
   for (const char* preset : {"novice", "expert"}) {
     const recorder::OperatorSkill skill = recorder::operator_preset(preset);
@@ -226,13 +227,17 @@ TEST(SyntheticOperator, EsophagealMissBelowTheSniffingPositionGoesThroughTheEntr
     for (double t = op.plan().ett_start_s; t <= op.plan().ett_placed_s; t += 1e-3)
       closest_m = std::min(closest_m, (planned_tip(t) - entrance).norm());
     EXPECT_NEAR((planned_tip(op.plan().ett_placed_s) - box.pose.position).norm(), 0.0, 1e-9) << head_deg;
+    // The planned tip's path, summed over 1-ms steps (it moves monotonically along the path's legs).
     const Eigen::Vector3d start = planned_tip(op.plan().ett_start_s);
-    const double straight_s = (box.pose.position - start).norm() / skill.ett_speed_m_per_s;
+    double path_m = 0.0;
+    for (double t = op.plan().ett_start_s; t < op.plan().ett_placed_s; t += 1e-3)
+      path_m += (planned_tip(std::min(t + 1e-3, op.plan().ett_placed_s)) - planned_tip(t)).norm();
+    const double straight_m = (box.pose.position - start).norm();
     if (head_deg < 24.0) {
       EXPECT_LT(closest_m, 1e-4) << head_deg;
-      EXPECT_GT(op.plan().ett_placed_s - op.plan().ett_start_s, straight_s + 1e-6);
+      EXPECT_GT(path_m, straight_m + 1e-6);
     } else {
-      EXPECT_NEAR(op.plan().ett_placed_s - op.plan().ett_start_s, straight_s, 1e-9);
+      EXPECT_NEAR(path_m, straight_m, 1e-9);
     }
   }
 }
@@ -241,11 +246,12 @@ TEST(SyntheticOperator, EsophagealMissBelowTheSniffingPositionGoesThroughTheEntr
 namespace eti {
 namespace {
 // The look after the push: a tube seen outside the airway box is pulled back to where it started, at twice the
-// pushing speed, and pushed again along the same line; the blade stays meanwhile and the plan ends later by as
-// much. A tube in the airway, an esophageal miss or no retries left change nothing.
+// peak speed of the strokes, and pushed again along the same line in the same strokes; the blade stays meanwhile and
+// the plan ends later by as much. A tube in the airway, an esophageal miss or no retries left change nothing.
 TEST(SyntheticOperator, PullsBackAndPushesAgainATubeSeenToMissTheTrachea) {
   recorder::OperatorSkill skill = recorder::operator_preset("expert");
   skill.esophageal_miss_chance = 0.0;
+  skill.wander_rad = 0.0;  // the blade held still while the tube goes in again
   const auto scene = recorder::make_operator_scene(term_scene(), skill);
   const double length_m = scene.ett_length_m;
   const std::vector<std::string> names{"ett_in_airway", "ett_tip_position_m"};
@@ -281,7 +287,9 @@ TEST(SyntheticOperator, PullsBackAndPushesAgainATubeSeenToMissTheTrachea) {
   const double path_m = (target - start).norm();
   const double pull_s = path_m / (2.0 * skill.ett_speed_m_per_s);
   EXPECT_NEAR(plan.tube_passes[1].start_s, check_s + pull_s + 0.5, 1e-9);
-  EXPECT_NEAR(plan.tube_passes[1].placed_s - plan.tube_passes[1].start_s, path_m / skill.ett_speed_m_per_s, 1e-9);
+  // The same strokes and pauses as the first push.
+  EXPECT_NEAR(plan.tube_passes[1].placed_s - plan.tube_passes[1].start_s,
+              first_plan.tube_passes[0].placed_s - first_plan.tube_passes[0].start_s, 1e-9);
   const double later_s = plan.tube_passes[1].placed_s - first_plan.ett_placed_s;
   EXPECT_NEAR(plan.end_s, first_plan.end_s + later_s, 1e-9);
   EXPECT_NEAR(plan.attempts.back().withdraw_s, first_plan.attempts.back().withdraw_s + later_s, 1e-9);
@@ -306,6 +314,80 @@ TEST(SyntheticOperator, PullsBackAndPushesAgainATubeSeenToMissTheTrachea) {
   SyntheticOperator esophageal(scene, skill, 1);
   look(esophageal, esophageal.plan().ett_placed_s + 0.3, 0.0, caught);
   EXPECT_EQ(esophageal.plan().tube_passes.size(), 1u);  // unnoticed
+}
+}  // namespace
+}  // namespace eti
+
+namespace eti {
+namespace {
+double mean_of(const std::vector<double>& v) {
+  double sum = 0.0;
+  for (double x : v) sum += x;
+  return sum / static_cast<double>(v.size());
+}
+double sd_of(const std::vector<double>& v) {
+  const double m = mean_of(v);
+  double sum = 0.0;
+  for (double x : v) sum += (x - m) * (x - m);
+  return std::sqrt(sum / static_cast<double>(v.size() - 1));
+}
+
+// A subject drawn from a seed: the same seed gives the same subject, style_spread 0 gives the preset itself, and over
+// 400 seeds the head angle and the view sought spread as the seed's expert subjects' (table 5.5, condition (2):
+// head angle 18.0 +- 7.57 deg; glottic opening SD 13-15 %), the gum loading as its force's (CV 0.6-0.8).
+TEST(SubjectSkill, SeedsDrawSubjectsThatSpreadAsTheSeedsSubjects) {
+  const recorder::OperatorSkill expert = recorder::operator_preset("expert");
+  EXPECT_EQ(recorder::subject_skill(expert, 3).head_angle_deg, recorder::subject_skill(expert, 3).head_angle_deg);
+  EXPECT_NE(recorder::subject_skill(expert, 3).head_angle_deg, recorder::subject_skill(expert, 4).head_angle_deg);
+  recorder::OperatorSkill fixed = expert;
+  fixed.style_spread = 0.0;
+  EXPECT_EQ(recorder::subject_skill(fixed, 3).head_angle_deg, expert.head_angle_deg);
+  EXPECT_EQ(recorder::subject_skill(fixed, 3).gum_pivot, expert.gum_pivot);
+  std::vector<double> head, view, gum;
+  for (std::uint64_t seed = 1; seed <= 400; ++seed) {
+    const recorder::OperatorSkill s = recorder::subject_skill(expert, seed);
+    EXPECT_NO_THROW(recorder::check_skill(s));
+    head.push_back(s.head_angle_deg);
+    view.push_back(s.glottic_view);
+    gum.push_back(s.gum_pivot);
+  }
+  EXPECT_NEAR(mean_of(head), 18.0, 1.0);
+  EXPECT_GT(sd_of(head), 6.5);  // clamped to [0, 30]: a little under 7.6
+  EXPECT_LT(sd_of(head), 8.0);
+  EXPECT_NEAR(mean_of(view), 0.7, 0.02);
+  EXPECT_NEAR(sd_of(view), 0.13, 0.015);
+  EXPECT_GT(sd_of(gum) / mean_of(gum), 0.55);
+  EXPECT_LT(sd_of(gum) / mean_of(gum), 0.9);
+}
+
+// The view by sight: while the view is held, the aim moves by 6 % of the view's error per observed frame (a view
+// seen too small raises the light toward the anterior commissure, too large lowers it); during the rocking, before
+// the search and without the probe nothing changes.
+TEST(SyntheticOperator, HoldsTheViewBySight) {
+  recorder::OperatorSkill skill = recorder::operator_preset("expert");
+  skill.wander_rad = 0.0;
+  skill.slips_per_attempt = 0.0;
+  const airway::AirwayScene& scene = term_scene();
+  const recorder::OperatorScene view = recorder::make_operator_scene(scene, skill);
+  SyntheticOperator op(view, skill, 1);
+  const auto& at = op.plan().attempts.back();
+  const auto opening = [&](double t) {
+    const auto& g = view.landmarks.glottis_points_m;
+    const geometry::Pose light = op.scope_pose(t) * scene.laryngoscope->tip_camera;
+    return interaction::glottic_opening_fraction({g[0], g[1], 0.5 * (g[1] + g[2])}, light.position,
+                                                 light.rotate(Eigen::Vector3d::UnitX()).normalized());
+  };
+  const double t = at.hold_s;
+  const auto observe = [&](double at_s, double seen) { op.observe_frame(at_s, {"glottic_opening_frac"}, {{seen}}); };
+  ASSERT_NEAR(opening(t), skill.glottic_view, 1e-9);
+  observe(at.insert_s + 0.1, 0.0);                // still inserting
+  observe(at.search_s + 0.1, 0.0);                // the aim rising
+  op.observe_frame(t, {"gum_force_N"}, {{1.0}});  // no view probe
+  EXPECT_NEAR(opening(t), skill.glottic_view, 1e-9);
+  observe(t, skill.glottic_view - 0.5);  // half the glottis too little
+  EXPECT_NEAR(opening(t), skill.glottic_view + 0.06 * 0.5, 1e-9);
+  observe(t, 1.0);  // all of it: too much
+  EXPECT_NEAR(opening(t), skill.glottic_view + 0.03 - 0.06 * (1.0 - skill.glottic_view), 1e-9);
 }
 }  // namespace
 }  // namespace eti

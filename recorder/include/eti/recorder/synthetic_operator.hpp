@@ -15,6 +15,7 @@
 #include <cstdint>
 #include <filesystem>
 #include <memory>
+#include <random>
 #include <string>
 #include <vector>
 
@@ -26,25 +27,30 @@ namespace eti::recorder {
 
 struct OperatorSkill {
   std::string preset = "intermediate";
-  double speed = 1.0;                   // > 0; phase durations scale with 1 / speed
-  double tremor_m = 0.0005;             // RMS positional hand tremor
-  double tremor_rad = 0.004;            // RMS angular tremor
-  double rocking_amplitude_rad = 0.08;  // blade pitch rocking during the glottis search
-  int rocking_count = 3;                // rocking cycles per attempt
-  int repositions = 2;                  // tip repositions per attempt during the search
-  /// 0..1: the tendency to lever the handle back about the upper gums during the search. The lever turns up to
-  /// 0.2 * gum_pivot rad, and the blade's shaft is pressed gum_pivot^2 * 6 mm into the gum ridge (novice 0.8:
-  /// 3.8 mm, intermediate 0.4: 1.0 mm, expert 0.1: 0.06 mm), which the gum probe turns into depth and force.
-  double gum_pivot = 0.4;
+  double speed = 0.8;                       // > 0; phase durations scale with 1 / speed
+  double tremor_m = 0.0005;                 // RMS positional hand tremor (4-11 Hz)
+  double tremor_rad = 0.004;                // RMS angular tremor
+  double wander_rad = 0.02;                 // RMS of the hand's slow (0.3-2.5 Hz) wander in yaw (pitch: a quarter)
+  double rocking_amplitude_rad = 0.09;      // pitch rocking while the view is sought (swings below the aim)
+  double yaw_rocking_amplitude_rad = 0.09;  // side-to-side rocking about the lips meanwhile
+  int rocking_count = 4;                    // pitch rocking cycles per attempt; the yaw rocks one cycle more
+  int repositions = 2;                      // per attempt: the view lost (blade eased back) and found again
+  /// 0..1: how hard the shaft is pressed onto the upper gums (the fulcrum) while the view is held: gum_pivot * 6 mm
+  /// into the ridge, which the gum probe turns into force (scene stiffness: 1,000 N/m on term-default).
+  double gum_pivot = 0.55;
   double head_angle_deg = 12.0;          // chosen head elevation
   double esophageal_miss_chance = 0.15;  // probability that the ETT goes into the esophagus
   int attempts = 2;                      // laryngoscopy attempts (the last one intubates)
   int tube_retries = 1;                  // times a tube seen to miss the trachea is pulled back and pushed again
-  double ett_speed_m_per_s = 0.015;
-  double scope_rate_hz = 120.0;  // EM tracker rate, 75..120 Hz
-  /// 0..1: where along the glottis' long axis (posterior end 0, anterior commissure 1) the operator aims the blade
-  /// light once the epiglottis is lifted, i.e. how much of the glottis its best view exposes.
-  double glottic_view = 0.6;
+  double ett_speed_m_per_s = 0.2;        // peak speed of the tube's stroke into the mouth (minimum jerk)
+  double scope_rate_hz = 120.0;          // EM tracker rate, 75..120 Hz
+  /// 0..1: the share of the glottis (posterior end 0, anterior commissure 1) the operator settles for once the
+  /// epiglottis is lifted; it holds that view by sight (the glottic-opening probe) until the blade is withdrawn.
+  double glottic_view = 0.5;
+  double overshoot_m = 0.015;      // the tip first pushed this far past the epiglottis, then drawn back under it
+  double slips_per_attempt = 0.6;  // mean number of times the tip slides off the epiglottis while the view is held
+  double tube_ready_s = 10.0;      // from the view found to the tube's first stroke (taking and lining up the tube)
+  double style_spread = 1.0;       // 0..2: how far subject_skill() departs from the preset (1: as the seed's subjects)
 };
 
 /// novice | intermediate | expert; throws eti::Error for another name.
@@ -53,6 +59,10 @@ OperatorSkill operator_preset(const std::string& name);
 OperatorSkill read_operator_parameters(const std::filesystem::path& path);
 /// Checks ranges; throws eti::Error naming the first bad field.
 void check_skill(const OperatorSkill& skill);
+/// One subject's own skill, drawn from the seed around the preset (speed, view, gum loading, head angle, tube speed,
+/// rocking, repositions, overshoot), with the spreads of the seed's subjects times `style_spread`; the same preset
+/// and seed give the same subject.
+OperatorSkill subject_skill(const OperatorSkill& preset, std::uint64_t seed);
 
 /// What the operator needs from the scene: landmarks with the head positioned, instrument geometry, sensor ids.
 struct OperatorScene {
@@ -83,8 +93,15 @@ OperatorScene make_operator_scene(const eti::airway::AirwayScene& scene, const O
 
 /// The operator's plan, for tests and summaries.
 struct OperatorPlan {
+  /// Phase start times of one laryngoscopy: the tip passes the lips (insert_s), reaches its deepest, past the
+  /// epiglottis (deep_s), is drawn back under it and lifts (lift_s), is aimed at the view and rocks while seeking it
+  /// (search_s), has found it after the rocking and the repositions (hold_s), leaves (withdraw_s) and is outside the
+  /// mouth again (out_s).
   struct Attempt {
-    double insert_s, lift_s, search_s, withdraw_s, out_s;  // phase start times; out_s: tip back outside the mouth
+    double insert_s = 0, deep_s = 0, lift_s = 0, search_s = 0, hold_s = 0, withdraw_s = 0, out_s = 0;
+    double view = 0;                   // the share of the glottis sought
+    std::vector<double> reposition_s;  // each: the view lost (blade eased back) and found again
+    std::vector<double> slip_s;        // each: the tip slides off the epiglottis and is put back under it
     bool intubates = false;
   };
   double positioning_end_s = 0;
@@ -125,17 +142,39 @@ class SyntheticOperator final : public InputSource {
   /// The tip's planned path: from outside the mouth to the target box's centre, through the esophageal entrance
   /// for an esophageal miss below the sniffing position. Built once, when the plan is made.
   std::vector<Eigen::Vector3d> ett_path() const;
-  /// One push of the tube: the tip along `path_m` from start_s to placed_s at the skill's speed.
+  /// One push of the tube: the tip along `path_m` in minimum-jerk strokes separated by pauses, from start_s to
+  /// placed_s, each stroke peaking at the skill's tube speed.
+  struct TubeStroke {
+    double start_s = 0, end_s = 0, from_m = 0, to_m = 0;  // times; arc lengths along the path
+  };
   struct TubePush {
     double start_s = 0, placed_s = 0;
     std::vector<Eigen::Vector3d> path_m;
     double length_m = 0;
+    std::vector<TubeStroke> strokes;
   };
+  TubePush make_push(std::vector<Eigen::Vector3d> path_m, double start_s) const;
+  static double pushed_m(const TubePush& push, double t_s);  // the tip's arc length along the path at t_s
   /// The tip pulled straight back from where the push before aimed it to its start, from start_s to end_s.
   struct TubePull {
     double start_s = 0, end_s = 0;
     Eigen::Vector3d from_m, to_m, direction;
   };
+  /// The laryngoscope's pose during an attempt's phases (outside the mouth before and after it).
+  eti::geometry::Pose attempt_pose(const OperatorPlan::Attempt& attempt, double t_s) const;
+  /// The blade lifting the epiglottis with its light on `share` of the glottis, its shaft sunk press_m into the gums.
+  eti::geometry::Pose aimed_pose(double share, double press_m) const;
+  double aim_share(const OperatorPlan::Attempt& attempt, double t_s) const;
+  Eigen::Vector2d wander_rad(const OperatorPlan::Attempt& attempt, double t_s) const;
+  double gum_press_m(const OperatorPlan::Attempt& attempt, double t_s) const;
+  /// What the hand adds while the view is sought and held: rocking, repositions, slips, the lever on the gums.
+  eti::geometry::Pose seeking_pose(const OperatorPlan::Attempt& attempt, const eti::geometry::Pose& aimed,
+                                   double t_s) const;
+  eti::geometry::Pose entering(const eti::geometry::Pose& pose, const OperatorPlan::Attempt& attempt, double t_s) const;
+  double rocking_pitch_rad(const OperatorPlan::Attempt& attempt, double t_s) const;
+  bool in_excursion(const OperatorPlan::Attempt& attempt, double t_s) const;
+  void plan_attempts(std::mt19937_64& rng);
+  void correct_view(double time_s, double observed_opening);
   EttLine push_line(const TubePush& push, double t_s) const;
   void plan_retry(double time_s);
   SensorSample make_sample(std::size_t sensor, std::int64_t index);
@@ -146,7 +185,9 @@ class SyntheticOperator final : public InputSource {
   std::vector<SensorInfo> sensors_;
   std::vector<double> rates_hz_, clock_offsets_s_;
   std::vector<std::int64_t> next_index_;
-  std::vector<double> search_offsets_m_;                   // per attempt and reposition, lateral/vertical tip offsets
+  double rock_s_ = 0, reposition_s_ = 0, slip_s_ = 0;  // durations of the rocking, a reposition, a slip
+  double view_correction_ = 0;                         // the share of the glottis the aim is moved by, learned by sight
+  std::size_t corrected_attempt_ = 0;
   Eigen::Vector3d ett_steer_m_ = Eigen::Vector3d::Zero();  // the hand's sideways offset of the ETT connector
   std::vector<TubePush> pushes_;                           // the first from the plan (ett_path()), then the retries
   std::vector<TubePull> pulls_;                            // pulls_[k] comes between pushes_[k] and pushes_[k + 1]
