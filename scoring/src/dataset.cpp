@@ -66,6 +66,7 @@ FeatureTable read_feature_table(const CsvTable& csv, const std::vector<std::stri
   const std::size_t trial_col = csv.column("trial_id");
   const std::size_t subject_col = csv.column("subject_id");
   const std::optional<std::size_t> version_col = csv.find_column("features_version");
+  const std::optional<std::size_t> outcome_col = csv.find_column("outcome");
   table.feature_names = feature_names;
   table.values.resize(static_cast<Eigen::Index>(csv.rows.size()), static_cast<Eigen::Index>(feature_names.size()));
   std::unordered_map<std::string, std::size_t> first_row;
@@ -80,6 +81,11 @@ FeatureTable read_feature_table(const CsvTable& csv, const std::vector<std::stri
           fmt::format("{}: rows {} and {}: duplicated trial_id '{}'", csv.source, it->second, record, row[trial_col]));
     table.trial_ids.push_back(row[trial_col]);
     table.subject_ids.push_back(row[subject_col]);
+    try {
+      table.outcomes.push_back(outcome_col ? parse_outcome(row[*outcome_col]) : std::nullopt);
+    } catch (const Error& error) {
+      throw Error(fmt::format("{}: row {}, column 'outcome': {}", csv.source, record, error.what()));
+    }
     if (version_col) {
       const std::string& version = row[*version_col];
       if (r == 0)

@@ -45,6 +45,7 @@ std::vector<TrialScore> score_trials(const ScoringModel& model, const FeatureTab
     const auto row = static_cast<Eigen::Index>(r);
     s.trial_id = features.trial_ids[r];
     s.subject_id = features.subject_ids[r];
+    if (features.outcomes.size() == scores.size()) s.outcome = features.outcomes[r];
     bool complete = true;
     for (std::size_t k = 0; k < model.features.size(); ++k) {
       const double v = features.values(row, range_columns[k]);
@@ -89,6 +90,7 @@ std::string explain(const ScoringModel& model, const TrialScore& score, const Fe
     return std::fabs(score.contributions[a]) > std::fabs(score.contributions[b]);
   });
   std::string text;
+  const std::string caveat = outcome_caveat(score.outcome);
   for (std::size_t k = 0; k < order.size() && k < count; ++k) {
     const std::size_t t = order[k];
     const double c = score.contributions[t];
@@ -104,11 +106,12 @@ std::string explain(const ScoringModel& model, const TrialScore& score, const Fe
     text += fmt::format("{}{} ({}) {} {:.3g} on the logit", text.empty() ? "" : "; ", values,
                         model.terms[t].term.name(), c > 0 ? "cost you" : "gained you", std::fabs(c));
   }
-  return text;
+  if (caveat.empty()) return text;
+  return text.empty() ? caveat : caveat + " " + text;
 }
 
 std::string scores_to_csv(const ScoringModel& model, const std::vector<TrialScore>& scores) {
-  std::string out = "trial_id,subject_id,predicted_score";
+  std::string out = "trial_id,subject_id,predicted_score,outcome";
   for (int level : model.level_scores) out += fmt::format(",p_score_{}", level);
   out += ",linear_predictor";
   for (const ModelTerm& t : model.terms) {
@@ -121,13 +124,14 @@ std::string scores_to_csv(const ScoringModel& model, const std::vector<TrialScor
     out += csv_field(s.trial_id);
     out += ',';
     out += csv_field(s.subject_id);
+    const std::string_view outcome = outcome_text(s.outcome);
     if (s.scored) {
-      fmt::format_to(std::back_inserter(out), ",{}", s.predicted_score);
+      fmt::format_to(std::back_inserter(out), ",{},{}", s.predicted_score, outcome);
       for (double p : s.probabilities) fmt::format_to(std::back_inserter(out), ",{:.9g}", p);
       fmt::format_to(std::back_inserter(out), ",{:.9g}", s.linear_predictor);
       for (double c : s.contributions) fmt::format_to(std::back_inserter(out), ",{:.9g}", c + 0.0);  // no "-0"
     } else {
-      out += ",NA";
+      fmt::format_to(std::back_inserter(out), ",NA,{}", outcome);
       for (std::size_t k = 0; k < model.level_scores.size() + 1 + model.terms.size(); ++k) out += ",NA";
     }
     out += ',';

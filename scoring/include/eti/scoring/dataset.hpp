@@ -8,6 +8,7 @@
 #include <vector>
 
 #include "eti/common/csv.hpp"
+#include "eti/scoring/outcome.hpp"
 
 namespace eti::scoring {
 
@@ -19,13 +20,15 @@ struct FeatureTable {
   std::string source;
   std::vector<std::string> trial_ids;
   std::vector<std::string> subject_ids;
+  std::vector<TrialOutcome> outcomes;  // per trial; all unknown without an outcome column (empty: all unknown)
   std::vector<std::string> feature_names;
   Eigen::MatrixXd values;        // trials x features
   std::string features_version;  // the common value of the features_version column ("" if absent)
 };
 
-/// Reads the named feature columns (selected by name; extra columns ignored). Rejects missing or duplicated
-/// columns, duplicated or empty trial ids, unparsable numbers and mixed features_version values.
+/// Reads the named feature columns (selected by name; extra columns ignored) and the outcome column when present.
+/// Rejects missing or duplicated columns, duplicated or empty trial ids, unparsable numbers, an outcome the
+/// trial-log schema does not declare (empty and NA are unknown) and mixed features_version values.
 FeatureTable read_feature_table(const CsvTable& csv, const std::vector<std::string>& feature_names);
 
 enum class MissingFeaturePolicy { error, drop_trial, drop_feature };
