@@ -1,5 +1,7 @@
 // eti score: applies a scoring model to a features CSV: predicted score, category probabilities, each term's
-// contribution to the linear predictor, an explanation, and warnings for features outside the training range.
+// contribution to the linear predictor, an explanation, and warnings for features outside the training range. The
+// outcome stands beside each score, and every scored trial whose tube is not known to be in the trachea is named on
+// stderr (the model does not see the outcome).
 #include <fmt/format.h>
 
 #include <iostream>
@@ -13,6 +15,22 @@ struct ScoreOptions {
   std::string model, features, output;
   bool quiet = false;
 };
+
+// One line per scored trial whose tube is not known to be in the trachea, then their count.
+void warn_outcomes(const std::vector<eti::scoring::TrialScore>& scores) {
+  int not_in_trachea = 0;
+  for (const eti::scoring::TrialScore& s : scores) {
+    if (!s.scored || eti::scoring::in_trachea(s.outcome)) continue;
+    ++not_in_trachea;
+    std::cerr << fmt::format("eti: warning: trial '{}' scored {}: {}\n", s.trial_id, s.predicted_score,
+                             eti::scoring::outcome_caveat(s.outcome));
+  }
+  if (not_in_trachea > 0)
+    std::cerr << fmt::format(
+        "eti: warning: {} scored trial(s) with the tube not known to be in the trachea; their scores do not see "
+        "the outcome\n",
+        not_in_trachea);
+}
 
 void run_score(const ScoreOptions& o) {
   using namespace eti::scoring;
@@ -45,6 +63,7 @@ void run_score(const ScoreOptions& o) {
       std::cerr << fmt::format(
           "eti: warning: {} trial(s) with features outside the training range, {} not scored (NA)\n", out_of_range,
           unscored);
+    warn_outcomes(scores);
     if (!o.output.empty() && o.output != "-")
       std::cerr << fmt::format("scored {} trial(s) -> {}\n", scores.size(), o.output);
   }

@@ -6,6 +6,7 @@
 #include <fstream>
 
 #include "eti/common/atomic_file.hpp"
+#include "eti/common/csv.hpp"
 #include "eti/scoring/model.hpp"
 #include "eti/scoring/simulate.hpp"
 #include "run_command.hpp"
@@ -129,3 +130,72 @@ TEST(EtiFitCli, SmallSampleCorrectionIsNamedInTheModelAndUnknownReferencesAreUsa
   EXPECT_THAT(unknown.stderr_text, HasSubstr("--reference: z not in {normal,t}"));
 }
 }  // namespace
+
+namespace {
+// How often `part` occurs in `text`.
+int occurrences(const std::string& text, const std::string& part) {
+  int count = 0;
+  for (std::size_t at = 0; (at = text.find(part, at)) != std::string::npos; at += part.size()) ++count;
+  return count;
+}
+}  // namespace
+
+TEST(EtiScoreCli, WritesTheOutcomeBesideTheScoreAndWarnsOncePerTrialNotInTheTrachea) {
+  if (!std::filesystem::exists(eti_binary())) GTEST_SKIP() << "eti binary not built";
+  eti::test::TempDir dir;
+  // The same expert-like features (seed model: score 3) with every outcome, one trial not scored (force NA).
+  eti::write_text_atomically(dir / "f.csv",
+                             "trial_id,subject_id,outcome,gum_force_max_N,attempts,glottic_open_max_pct,"
+                             "yaw_rocking_deg,head_angle_deg,trial_time_s\n"
+                             "in,s,trachea,2,1,80,2,25,12\n"
+                             "eso,s,esophagus,2,1,80,2,25,12\n"
+                             "none,s,none,2,1,80,2,25,12\n"
+                             "abort,s,aborted,2,1,80,2,25,12\n"
+                             "unknown,s,,2,1,80,2,25,12\n"
+                             "unscored,s,esophagus,NA,1,80,2,25,12\n");
+  const std::string score = eti_binary() + " score --model " + std::string(ETI_SOURCE_DIR) +
+                            "/models/seed-table-6.2.json " + shell_quote((dir / "f.csv").string());
+  const auto run = run_command(score + " -o " + shell_quote((dir / "s.csv").string()));
+  ASSERT_EQ(run.exit_status, 0) << run.stderr_text;
+  const eti::CsvTable scores = eti::read_csv_file(dir / "s.csv");
+  ASSERT_EQ(scores.rows.size(), 6u);
+  EXPECT_EQ(scores.header[3], "outcome");
+  const std::vector<std::pair<std::string, std::string>> expected = {
+      {"3", "trachea"}, {"3", "esophagus"}, {"3", "none"}, {"3", "aborted"}, {"3", "NA"}, {"NA", "esophagus"}};
+  for (std::size_t r = 0; r < expected.size(); ++r) {
+    EXPECT_EQ(scores.rows[r][scores.column("predicted_score")], expected[r].first) << r;
+    EXPECT_EQ(scores.rows[r][scores.column("outcome")], expected[r].second) << r;
+  }
+  EXPECT_THAT(scores.rows[2][scores.column("explanation")],
+              ::testing::StartsWith("Tube not in the trachea (outcome none: the trial ended with the tube in neither "
+                                    "the trachea nor the esophagus); the score does not see the outcome. "));
+  // One warning per scored trial not in the trachea, then the count; none for the trachea or the unscored trial.
+  const std::string& err = run.stderr_text;
+  EXPECT_EQ(occurrences(err, "the score does not see the outcome."), 4) << err;
+  EXPECT_THAT(err, HasSubstr("eti: warning: trial 'eso' scored 3: Tube not in the trachea (outcome esophagus: the "
+                             "tube ended in the esophagus); the score does not see the outcome.\n"));
+  EXPECT_THAT(err, HasSubstr("eti: warning: trial 'abort' scored 3: Tube not in the trachea (outcome aborted: the "
+                             "trial was aborted); the score does not see the outcome.\n"));
+  EXPECT_THAT(err, HasSubstr("eti: warning: trial 'unknown' scored 3: Tube not known to be in the trachea (outcome "
+                             "unknown: the features give no outcome); the score does not see the outcome.\n"));
+  EXPECT_THAT(err, HasSubstr("eti: warning: trial 'none' scored 3: Tube not in the trachea (outcome none"));
+  EXPECT_EQ(occurrences(err, "trial 'in'"), 0) << err;
+  EXPECT_EQ(occurrences(err, "trial 'unscored' scored"), 0) << err;
+  EXPECT_THAT(err, HasSubstr("eti: warning: 4 scored trial(s) with the tube not known to be in the trachea; their "
+                             "scores do not see the outcome\n"));
+  const auto quiet = run_command(score + " -q -o " + shell_quote((dir / "q.csv").string()));
+  ASSERT_EQ(quiet.exit_status, 0);
+  EXPECT_EQ(quiet.stderr_text, "");
+  EXPECT_EQ(eti::read_text_file(dir / "q.csv"), eti::read_text_file(dir / "s.csv"));
+
+  // An outcome the trial-log schema does not declare: exit 1, one line naming the file and the row.
+  eti::write_text_atomically(dir / "bad.csv",
+                             "trial_id,subject_id,outcome,gum_force_max_N,attempts,glottic_open_max_pct,"
+                             "yaw_rocking_deg,head_angle_deg,trial_time_s\nx,s,in trachea,2,1,80,2,25,12\n");
+  const auto bad = run_command(eti_binary() + " score --model " + std::string(ETI_SOURCE_DIR) +
+                               "/models/seed-table-6.2.json " + shell_quote((dir / "bad.csv").string()));
+  EXPECT_EQ(bad.exit_status, 1);
+  EXPECT_EQ(bad.stderr_text, "eti: error: " + (dir / "bad.csv").string() +
+                                 ": row 2, column 'outcome': 'in trachea' is not an outcome: one of none, trachea, "
+                                 "esophagus, aborted, or NA\n");
+}
