@@ -10,6 +10,7 @@
 #include "eti/cohort/agreement.hpp"
 #include "eti/common/csv.hpp"
 #include "eti/common/error.hpp"
+#include "eti/scoring/outcome.hpp"
 
 namespace eti::cohort {
 namespace {
@@ -98,6 +99,12 @@ void score_readable_rows(const std::vector<features::FeatureRow>& rows, const sc
     const auto& row = rows[readable[r]];
     table.trial_ids.push_back(row.trial_id);
     table.subject_ids.push_back(row.subject_id);
+    try {
+      table.outcomes.push_back(scoring::parse_outcome(row.outcome));
+    } catch (const Error& error) {
+      throw Error(
+          fmt::format("{}: trial '{}': {}", row.source.empty() ? "features" : row.source, row.trial_id, error.what()));
+    }
     for (std::size_t f = 0; f < features::kFeatureCount; ++f)
       table.values(static_cast<Eigen::Index>(r), static_cast<Eigen::Index>(f)) = row.values[f] ? *row.values[f] : kNaN;
   }
@@ -111,6 +118,22 @@ void score_readable_rows(const std::vector<features::FeatureRow>& rows, const sc
   for (std::size_t r = 0; r < readable.size(); ++r) out->scores[readable[r]] = scored[r];
 }
 
+// The flag of a trial whose tube is not known to be in the trachea: one kind per outcome (cohort-outputs-v1.md).
+std::string_view outcome_flag(const scoring::TrialOutcome& outcome) {
+  if (!outcome) return "outcome_unknown";
+  switch (*outcome) {
+    case schema::Outcome::trachea:
+      return {};
+    case schema::Outcome::esophagus:
+      return "esophageal_placement";
+    case schema::Outcome::none:
+      return "tube_not_placed";
+    case schema::Outcome::aborted:
+      return "trial_aborted";
+  }
+  return {};
+}
+
 void flag_trials(const std::vector<features::FeatureRow>& rows, double gum_force_limit_N, CohortAnalysis* out) {
   const auto gum = static_cast<std::size_t>(features::Feature::gum_force_max_N);
   for (std::size_t i = 0; i < rows.size(); ++i) {
@@ -122,24 +145,28 @@ void flag_trials(const std::vector<features::FeatureRow>& rows, double gum_force
       flag("unreadable_log", row.log_error);
       continue;
     }
-    if (row.outcome == "esophagus") flag("esophageal_placement", "outcome: tube placed in the esophagus");
+    const scoring::TrialScore& score = out->scores[i];
+    if (!scoring::in_trachea(score.outcome))
+      flag(std::string(outcome_flag(score.outcome)),
+           scoring::outcome_caveat(score.outcome) +
+               (score.scored ? fmt::format(" Scored {}.", score.predicted_score) : std::string(" Not scored.")));
     if (row.values[gum] && *row.values[gum] > gum_force_limit_N)
       flag("excessive_gum_force",
            fmt::format("gum_force_max_N = {:.3g} N > {:g} N", *row.values[gum], gum_force_limit_N));
-    for (const std::string& warning : out->scores[i].warnings)
+    for (const std::string& warning : score.warnings)
       flag(warning.find("outside the training range") != std::string::npos ? "extrapolated" : "not_scored", warning);
   }
 }
 
 // Counts, success rate, score trend and the terms that cost most over one trainee's trials (t.rows filled).
-void summarise_trainee(const std::vector<features::FeatureRow>& rows, const scoring::ScoringModel& model,
-                       const std::vector<scoring::TrialScore>& scores, TraineeSummary& t) {
+void summarise_trainee(const scoring::ScoringModel& model, const std::vector<scoring::TrialScore>& scores,
+                       TraineeSummary& t) {
   std::vector<double> x, y;
   std::vector<double> cost(model.terms.size(), 0.0);
   for (int i : t.rows) {
     ++t.trials;
-    t.successes += rows[static_cast<std::size_t>(i)].outcome == "trachea";
     const auto& s = scores[static_cast<std::size_t>(i)];
+    t.successes += scoring::in_trachea(s.outcome);
     if (!s.scored) continue;
     ++t.scored;
     x.push_back(static_cast<double>(t.trials));
@@ -174,7 +201,7 @@ void summarise_trainees(const std::vector<features::FeatureRow>& rows, const sco
     t.rows.push_back(static_cast<int>(i));
   }
   for (auto& [id, t] : by_subject) {
-    summarise_trainee(rows, model, out->scores, t);
+    summarise_trainee(model, out->scores, t);
     out->trainees.push_back(t);
   }
 }

@@ -7,6 +7,7 @@
 #include <map>
 
 #include "eti/cohort/charts.hpp"
+#include "eti/scoring/outcome.hpp"
 
 namespace fs = std::filesystem;
 
@@ -64,7 +65,7 @@ std::vector<fs::path> rendered_views(const std::string& log) {
 constexpr const char* kStyle = R"(body{font-family:sans-serif;margin:2em;color:#222;max-width:1100px}
 table{border-collapse:collapse;margin:0.5em 0 1.5em}td,th{border:1px solid #bbb;padding:3px 8px;text-align:right}
 th{background:#eef}td.l,th.l{text-align:left}.chart{display:block;margin:0.5em 0;border:1px solid #ddd}
-.trainee{margin-bottom:2em}.flag{color:#a00}.small{font-size:90%;color:#555})";
+.trainee{margin-bottom:2em}.flag{color:#a00}tr.not-trachea{background:#fee}.small{font-size:90%;color:#555})";
 std::string header(const std::vector<features::FeatureRow>& rows, const scoring::ScoringModel& model,
                    const CohortAnalysis& analysis, const CohortOptions& options) {
   std::string h;
@@ -109,8 +110,21 @@ std::string score_distribution(const scoring::ScoringModel& model, const CohortA
     for (const auto& s : analysis.scores) c += s.scored && s.predicted_score == level;
     counts.push_back(c);
   }
+  int scored = 0, not_in_trachea = 0;
+  for (const auto& s : analysis.scores) {
+    scored += s.scored;
+    not_in_trachea += s.scored && !scoring::in_trachea(s.outcome);
+  }
+  const std::string note =
+      not_in_trachea == 0
+          ? std::string("<p id=\"outcome-note\">Every scored trial ended with the tube in the trachea.</p>\n")
+          : fmt::format(
+                "<p id=\"outcome-note\" class=\"flag\">{} of the {} scored trials did not end with the tube in the "
+                "trachea (or give no outcome). The model does not see the outcome: their scores are marked beside "
+                "the outcome in the trainees' trial tables and flagged.</p>\n",
+                not_in_trachea, scored);
   return "<h2>Score distribution</h2>\n" +
-         image(bar_chart_png("Predicted scores", labels, counts, "trials"), "score distribution");
+         image(bar_chart_png("Predicted scores", labels, counts, "trials"), "score distribution") + note;
 }
 
 // Mean and SD of each feature over the readable trials of the cohort (NaN when no trial has it).
@@ -196,6 +210,26 @@ std::string features_against_cohort(const TraineeSummary& t, const TraineeContex
          "<details><summary>feature table</summary>" + table + "</table></details>\n";
 }
 
+// Every trial of the trainee: the outcome beside the score; a tube not known to be in the trachea is marked.
+std::string trial_table(const TraineeSummary& t, const TraineeContext& context) {
+  std::string h =
+      "<table class=\"trials\"><tr><th class=\"l\">trial</th><th>score</th><th class=\"l\">outcome</th>"
+      "<th class=\"l\">explanation</th></tr>\n";
+  for (int i : t.rows) {
+    const scoring::TrialScore& s = context.analysis.scores[static_cast<std::size_t>(i)];
+    const bool marked = !scoring::in_trachea(s.outcome);
+    const std::string outcome = s.outcome ? std::string(scoring::outcome_text(s.outcome)) : "unknown";
+    h += fmt::format(
+        "<tr{}><td class=\"l\">{}</td><td{}>{}</td><td class=\"l{}\">{}</td><td class=\"l\">{}</td></tr>\n",
+        marked ? " class=\"not-trachea\"" : "", escape(s.trial_id), marked ? " class=\"flag\"" : "",
+        s.scored ? std::to_string(s.predicted_score) : "NA", marked ? " flag" : "",
+        marked ? escape(outcome) + (s.outcome ? ": tube not in the trachea" : ": tube not known to be in the trachea")
+               : escape(outcome),
+        escape(s.explanation));
+  }
+  return h + "</table>\n";
+}
+
 std::string rendered_view_links(const TraineeSummary& t, const std::vector<features::FeatureRow>& rows) {
   std::string views;
   for (int i : t.rows)
@@ -211,6 +245,7 @@ std::string trainees(const TraineeContext& context) {
   for (const auto& t : context.analysis.trainees) {
     h += fmt::format("<div class=\"trainee\" id=\"trainee-{0}\"><h3>{0}</h3>\n", escape(t.subject_id));
     h += learning_curve(t, context);
+    h += trial_table(t, context);
     h += features_against_cohort(t, context);
     h += rendered_view_links(t, context.rows);
     h += "</div>\n";

@@ -94,6 +94,33 @@ TEST_F(CohortRun, FlagsEsophagealPlacementExcessiveForceAndTheUnreadableLog) {
   EXPECT_THAT(flags, ::testing::Not(HasSubstr("S10-T05,S10,excessive_gum_force")));
 }
 
+TEST_F(CohortRun, TheTwoTrialsInTheEsophagusCarryTheirOutcomeEverywhereTheyAreScored) {
+  // The first trial of each trainee with base skill < 0.2 (S01, S02) ends in the esophagus; every other in the trachea.
+  const auto scores = eti::parse_csv(eti::read_text_file(dir() / "out" / "scores.csv"), "scores");
+  std::vector<std::string> not_in_trachea;
+  for (const auto& row : scores.rows) {
+    const std::string& outcome = row[scores.column("outcome")];
+    if (row[scores.column("trial_id")] == "broken") {
+      EXPECT_EQ(outcome, "NA");
+      continue;
+    }
+    if (outcome == "trachea") continue;
+    EXPECT_EQ(outcome, "esophagus");
+    EXPECT_NE(row[scores.column("predicted_score")], "NA");
+    EXPECT_THAT(row[scores.column("explanation")],
+                ::testing::StartsWith("Tube not in the trachea (outcome esophagus: the tube ended in the esophagus); "
+                                      "the score does not see the outcome. "));
+    not_in_trachea.push_back(row[scores.column("trial_id")]);
+  }
+  EXPECT_EQ(not_in_trachea, (std::vector<std::string>{"S01-T01", "S02-T01"}));
+  const std::string flags = eti::read_text_file(dir() / "out" / "flags.csv");
+  EXPECT_THAT(flags, HasSubstr("S02-T01,S02,esophageal_placement,Tube not in the trachea (outcome esophagus"));
+  const std::string report = eti::read_text_file(dir() / "out" / "report.html");
+  EXPECT_THAT(report, HasSubstr("2 of the 50 scored trials did not end with the tube in the trachea"));
+  EXPECT_THAT(report, HasSubstr("<tr class=\"not-trachea\"><td class=\"l\">S01-T01</td>"));
+  EXPECT_EQ(report.find("<tr class=\"not-trachea\"><td class=\"l\">S03-T01</td>"), std::string::npos);
+}
+
 TEST_F(CohortRun, FlagsFeaturesOutsideTheModelsTrainingRange) {
   // The seed model with a training range of trial_time_s of [0, 30] s: longer trials are extrapolations.
   nlohmann::json model =

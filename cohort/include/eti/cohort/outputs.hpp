@@ -24,8 +24,9 @@ struct TraineeSummary {
 
 struct Flag {
   std::size_t row = 0;
-  std::string trial_id, subject_id, kind, detail;  // kind: esophageal_placement, excessive_gum_force, extrapolated,
-                                                   // unreadable_log, not_scored
+  // kind: esophageal_placement, tube_not_placed, trial_aborted, outcome_unknown (the tube is not known to be in the
+  // trachea), excessive_gum_force, extrapolated, unreadable_log, not_scored
+  std::string trial_id, subject_id, kind, detail;
 };
 
 struct AgreementRow {
