@@ -83,7 +83,7 @@ std::string row_text(const RealismRow& row, double y) {
   if (row.expert.mean)
     expert = row.expert.sd ? fmt::format("{} ± {}", number(*row.expert.mean), number(*row.expert.sd))
                            : number(*row.expert.mean);
-  std::string z = row.z ? fmt::format("z {:+.1f}", *row.z) : "";
+  std::string z = row.z ? fmt::format("z {:+.2f}", *row.z) : "";
   if (row.z && std::isinf(*row.z)) z = *row.z > 0 ? "z +inf" : "z -inf";
   return fmt::format(
       "<text x='{:.1f}' y='{:.1f}' text-anchor='end'>{}{}</text>\n"
