@@ -38,9 +38,9 @@ namespace fs = std::filesystem;
 using Clock = std::chrono::steady_clock;
 
 struct Options {
-  std::vector<std::string> scenes = {"term-default", "preterm-difficult"};
+  std::vector<std::string> scenes = {"term-default"};
   std::vector<std::string> presets = {"expert", "intermediate", "novice"};
-  long long trials = 2;
+  long long trials = 3;
   long long seed = 1;
   int threads = 1;
   int workers = 2;
@@ -82,7 +82,9 @@ std::vector<Job> plan_jobs(const Options& options, const fs::path& dir) {
 }
 
 eti::recorder::RecordResult record_job(const Job& job, const std::string& scene_text, int threads) {
-  const eti::recorder::OperatorSkill skill = eti::recorder::operator_preset(job.preset);
+  // One subject per trial: the seed draws its style around the preset, as `eti record --seed` does.
+  const eti::recorder::OperatorSkill skill =
+      eti::recorder::subject_skill(eti::recorder::operator_preset(job.preset), static_cast<std::uint64_t>(job.seed));
   const eti::airway::AirwayScene scene =
       eti::airway::build_airway_scene(eti::schema::parse_scene(scene_text, job.scene));
   eti::recorder::SyntheticOperator source(eti::recorder::make_operator_scene(scene, skill), skill,

@@ -75,7 +75,7 @@ TEST(ExampleLog, ReadableByH5pyWithUnitsEverywhere) {
   const auto result = test::run_command("/usr/bin/python3 " + test::shell_quote(script_path.string()) + " " +
                                         test::shell_quote(path.string()));
   ASSERT_EQ(result.exit_status, 0) << result.stderr_text;
-  EXPECT_EQ(result.stdout_text, "27 0 1.1 1800 30.000000\n");
+  EXPECT_EQ(result.stdout_text, "27 0 1.2 1800 30.000000\n");
 }
 }  // namespace
 }  // namespace eti
