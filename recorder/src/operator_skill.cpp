@@ -83,14 +83,14 @@ OperatorSkill operator_preset(const std::string& name) {
   s.preset = name;
   if (name == "novice") {
     s.speed = 0.7, s.tremor_m = 0.001, s.tremor_rad = 0.006, s.wander_rad = 0.02, s.rocking_amplitude_rad = 0.12;
-    s.yaw_rocking_amplitude_rad = 0.12, s.rocking_count = 5, s.repositions = 3, s.gum_pivot = 0.7;
+    s.yaw_rocking_amplitude_rad = 0.12, s.rocking_count = 5, s.repositions = 3, s.gum_pivot = 0.95;
     s.head_angle_deg = 6, s.esophageal_miss_chance = 0.3, s.attempts = 3, s.ett_speed_m_per_s = 0.22;
     s.glottic_view = 0.35, s.overshoot_m = 0.02, s.slips_per_attempt = 1.0, s.tube_ready_s = 10;
   } else if (name == "intermediate") {
     // the defaults
   } else if (name == "expert") {
     s.speed = 1.0, s.tremor_m = 0.0003, s.tremor_rad = 0.002, s.wander_rad = 0.015, s.rocking_amplitude_rad = 0.048;
-    s.yaw_rocking_amplitude_rad = 0.07, s.rocking_count = 3, s.repositions = 0, s.gum_pivot = 0.45;
+    s.yaw_rocking_amplitude_rad = 0.07, s.rocking_count = 3, s.repositions = 0, s.gum_pivot = 0.4;
     s.head_angle_deg = 18, s.esophageal_miss_chance = 0.03, s.attempts = 1, s.ett_speed_m_per_s = 0.17;
     s.glottic_view = 0.7, s.overshoot_m = 0.012, s.slips_per_attempt = 0.3, s.tube_ready_s = 8;
   } else {

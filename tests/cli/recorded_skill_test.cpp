@@ -67,8 +67,8 @@ TEST(RecordedSkill, NoviceMakesMoreAttemptsAndLoadsTheGumsHarderExpertSeesMoreAn
   EXPECT_EQ(value(e, Feature::attempts), 1.0);
   // Steered by sight (the operator follows the tube's observed tip), the expert's tube ends in the trachea.
   EXPECT_EQ(e.outcome, "trachea");
-  // Both rest the blade on the upper gums as their fulcrum, the novice harder (gum_pivot 0.7: the shaft pressed
-  // 4.2 mm into the ridge; the expert 0.45: 2.7 mm).
+  // Both rest the blade on the upper gums as their fulcrum, the novice harder (gum_pivot 0.95: the shaft pressed
+  // 5.7 mm into the ridge; the expert 0.4: 2.4 mm).
   EXPECT_GT(value(e, Feature::gum_force_max_N), 0.5);
   EXPECT_GT(value(n, Feature::gum_force_max_N), value(e, Feature::gum_force_max_N));
   EXPECT_GT(value(e, Feature::glottic_open_max_pct), value(n, Feature::glottic_open_max_pct));

@@ -37,7 +37,7 @@ struct OperatorSkill {
   int repositions = 2;                      // per attempt: the view lost (blade eased back) and found again
   /// 0..1: how hard the shaft is pressed onto the upper gums (the fulcrum) while the view is held: gum_pivot * 6 mm
   /// into the ridge, which the gum probe turns into force (scene stiffness: 1,000 N/m on term-default).
-  double gum_pivot = 0.55;
+  double gum_pivot = 0.7;
   double head_angle_deg = 12.0;          // chosen head elevation
   double esophageal_miss_chance = 0.15;  // probability that the ETT goes into the esophagus
   int attempts = 2;                      // laryngoscopy attempts (the last one intubates)
