@@ -17,7 +17,15 @@ using test::shell_quote;
 
 std::string eti_command(const std::string& arguments) { return shell_quote(ETI_EXECUTABLE) + " " + arguments; }
 
+#if defined(__SANITIZE_ADDRESS__)
+constexpr bool kSanitized = true;
+#else
+constexpr bool kSanitized = false;
+#endif
+
 TEST(BenchRealism, OneExpertTrialOnTermCoarseGivesTheSixteenRowTable) {
+  // A whole expert trial of the 2 mm scene: about 10 s in Release, past the sanitizer pass's 900-s limit there.
+  if (kSanitized) GTEST_SKIP() << "a recorded expert trial is too slow under the sanitizers";
   test::TempDir dir;
   const std::string markdown = (dir / "realism.md").string(), plot = (dir / "realism.svg").string();
   const auto result =
