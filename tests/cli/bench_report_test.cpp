@@ -18,6 +18,12 @@ namespace fs = std::filesystem;
 using test::run_command;
 using test::shell_quote;
 
+#if defined(__SANITIZE_ADDRESS__)
+constexpr bool kSanitized = true;
+#else
+constexpr bool kSanitized = false;
+#endif
+
 std::string eti_command(const std::string& arguments) { return shell_quote(ETI_EXECUTABLE) + " " + arguments; }
 
 std::string read_file(const fs::path& path) {
@@ -52,8 +58,8 @@ TEST(BenchReport, TheFeaturesAndHapticsRowsCarryTheBenchmarksFigures) {
   EXPECT_GT(std::stod(m[1]), 0.0);
   EXPECT_LT(std::stod(m[1]), 60.0);  // the features' own target: a 60-s trial in under 60 ms
   ASSERT_TRUE(std::regex_match(haptics, m, std::regex(R"(([0-9.]+) Hz, period p99 ([0-9.]+) ms)"))) << text;
-  EXPECT_GT(std::stod(m[1]), 100.0);
-  EXPECT_LT(std::stod(m[1]), 1001.0);  // the loop runs at most at its 1-kHz period
+  EXPECT_GT(std::stod(m[1]), kSanitized ? 0.0 : 100.0);  // the sanitizers slow the scene beside the loop
+  EXPECT_LT(std::stod(m[1]), 1001.0);                    // the loop runs at most at its 1-kHz period
   EXPECT_GE(std::stod(m[2]), 0.99);
   EXPECT_NE(text.find("`eti bench features`"), std::string::npos);
   EXPECT_NE(result.stderr_text.find("[2/2] features"), std::string::npos) << result.stderr_text;
