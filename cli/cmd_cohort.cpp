@@ -47,6 +47,7 @@ eti::cohort::CohortOptions to_options(const Options& o) {
 }
 
 void print_summary(const eti::cohort::CohortSummary& s, const std::string& out) {
+  for (const std::string& warning : s.warnings) std::cerr << "eti cohort: warning: " << warning << "\n";
   std::cout << fmt::format("cohort: {} logs ({} from cache, {} extracted, {} unreadable), {} scored -> {}\n", s.logs,
                            s.cached, s.extracted, s.unreadable, s.scored, out);
 }

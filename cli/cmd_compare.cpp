@@ -3,6 +3,7 @@
 #include <iostream>
 
 #include "eti/cohort/compare.hpp"
+#include "eti/cohort/warnings.hpp"
 #include "eti/common/atomic_file.hpp"
 #include "eti/features/features_csv.hpp"
 #include "registry.hpp"
@@ -28,8 +29,11 @@ const eti::cli::Registration registration("compare", [](CLI::App& root) {
   c->callback([o] {
     const auto rows = eti::features::parse_features_csv(eti::read_text_file(o->features));
     const eti::cohort::CompareOptions options{o->by, o->levels[0], o->levels[1], o->resamples, o->seed};
-    const std::string table = eti::cohort::comparison_table(eti::cohort::compare_conditions(rows, options), options);
+    const auto comparison = eti::cohort::compare_conditions(rows, options);
+    const std::string table = eti::cohort::comparison_table(comparison, options);
     std::cout << table;
+    if (const std::string warning = eti::cohort::comparison_warning(comparison); !warning.empty())
+      std::cerr << "eti compare: warning: " << warning << "\n";
     if (!o->out.empty()) eti::write_text_atomically(o->out, table);
   });
 });

@@ -56,6 +56,7 @@ CohortSummary finish(const std::vector<features::FeatureRow>& rows, const std::v
   const auto ratings = read_ratings(ratings_files, model.scale);
   const CohortAnalysis analysis = analyse_cohort(rows, model, ratings, options.gum_force_limit_N, options.compare);
   for (const auto& s : analysis.scores) summary.scored += s.scored;
+  summary.warnings = analysis.warnings;
   fs::create_directories(options.out);
   // Each file atomically; run.json last, so a folder with run.json holds one complete, consistent run.
   fs::remove(options.out / "run.json");

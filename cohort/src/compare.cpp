@@ -7,6 +7,7 @@
 #include <map>
 #include <random>
 
+#include "eti/cohort/warnings.hpp"
 #include "eti/common/error.hpp"
 
 namespace eti::cohort {
@@ -118,8 +119,10 @@ std::string comparison_table(const std::vector<FeatureComparison>& rows, const C
     const std::string a = fmt::format("{:.3g} ± {:.3g}", r.mean_a, r.sd_a);
     const std::string b = fmt::format("{:.3g} ± {:.3g}", r.mean_b, r.sd_b);
     const std::string p = r.p ? (*r.p < 0.001 ? std::string("<0.001") : fmt::format("{:.3f}", *r.p)) : "NA";
-    text += fmt::format("{:<28} {:>22} {:>22} {:>9} {:>8}\n", r.feature, a, b, r.paired_subjects, p);
+    text += fmt::format("{:<28} {:>22} {:>22} {:>9} {:>8}{}\n", r.feature, a, b, r.paired_subjects, p,
+                        r.paired_subjects < kMinimumComparedSubjects ? "  few subjects" : "");
   }
+  if (const std::string warning = comparison_warning(rows); !warning.empty()) text += "caution: " + warning + "\n";
   return text;
 }
 }  // namespace eti::cohort

@@ -8,6 +8,7 @@
 #include <set>
 
 #include "eti/cohort/agreement.hpp"
+#include "eti/cohort/warnings.hpp"
 #include "eti/common/csv.hpp"
 #include "eti/common/error.hpp"
 #include "eti/scoring/outcome.hpp"
@@ -303,6 +304,7 @@ CohortAnalysis analyse_cohort(const std::vector<features::FeatureRow>& rows, con
       if (row.log_error.empty()) readable_rows.push_back(row);
     out.comparison = compare_conditions(readable_rows, *compare);
   }
+  out.warnings = cohort_warnings(rows, ratings, out);
   return out;
 }
 

@@ -7,6 +7,7 @@
 #include <map>
 
 #include "eti/cohort/charts.hpp"
+#include "eti/cohort/warnings.hpp"
 #include "eti/scoring/outcome.hpp"
 
 namespace fs = std::filesystem;
@@ -266,15 +267,27 @@ std::string flagged_trials(const CohortAnalysis& analysis) {
   return h + "</table>\n";
 }
 
+std::string warnings(const CohortAnalysis& analysis) {
+  if (analysis.warnings.empty()) return {};
+  std::string h = "<h2>Warnings</h2>\n<ul id=\"warnings\">\n";
+  for (const std::string& w : analysis.warnings) h += fmt::format("<li class=\"flag\">{}</li>\n", escape(w));
+  return h + "</ul>\n";
+}
+
 std::string rater_agreement(const CohortAnalysis& analysis) {
   std::string h = "<h2>Rater agreement</h2>\n";
-  if (analysis.agreement.empty()) return h + "<p>No ratings given.</p>\n";
+  if (analysis.agreement.empty()) return h + "<p>No rating matches a trial of this cohort.</p>\n";
+  h += fmt::format(
+      "<p class=\"small\">Each statistic over the trials both sides rated (items); below {} items it is marked "
+      "\"few items\" and says little.</p>\n",
+      kMinimumAgreementItems);
   h += "<table id=\"agreement\"><tr><th class=\"l\">statistic</th><th class=\"l\">raters</th><th>items</th>"
-       "<th>value</th></tr>\n";
+       "<th>value</th><th class=\"l\">caution</th></tr>\n";
   for (const auto& a : analysis.agreement)
-    h += fmt::format("<tr><td class=\"l\">{}</td><td class=\"l\">{}</td><td>{}</td><td>{}</td></tr>\n",
-                     escape(a.statistic), escape(a.raters), a.items,
-                     a.value ? num(a.value) : escape("NA (" + a.note + ")"));
+    h += fmt::format(
+        "<tr><td class=\"l\">{}</td><td class=\"l\">{}</td><td>{}</td><td>{}</td><td class=\"l flag\">{}</td></tr>\n",
+        escape(a.statistic), escape(a.raters), a.items, a.value ? num(a.value) : escape("NA (" + a.note + ")"),
+        a.items < kMinimumAgreementItems ? "few items" : "");
   return h + "</table>\n";
 }
 
@@ -285,16 +298,20 @@ std::string conditions(const CohortAnalysis& analysis, const CohortOptions& opti
       fmt::format("<h2>Conditions: {} = {} vs {}</h2>\n", escape(c.by), escape(c.level_a), escape(c.level_b));
   h += fmt::format(
       "<p class=\"small\">Mean ± SD over trials; p: two-sided bootstrap paired mean test over subjects (per-subject "
-      "means), {} resamples, seed {} + feature index.</p>\n",
-      c.resamples, c.seed);
+      "means), {} resamples, seed {} + feature index; below {} paired subjects p is marked \"few subjects\" and is not "
+      "to be trusted.</p>\n",
+      c.resamples, c.seed, kMinimumComparedSubjects);
   h += fmt::format(
       "<table id=\"compare\"><tr><th class=\"l\">feature</th><th>{}</th><th>{}</th><th>subjects</th>"
-      "<th>p</th></tr>\n",
+      "<th>p</th><th class=\"l\">caution</th></tr>\n",
       escape(c.level_a), escape(c.level_b));
   for (const auto& r : *analysis.comparison)
-    h += fmt::format("<tr><td class=\"l\">{}</td><td>{} ± {}</td><td>{} ± {}</td><td>{}</td><td>{}</td></tr>\n",
-                     escape(r.feature), num(r.mean_a), num(r.sd_a), num(r.mean_b), num(r.sd_b), r.paired_subjects,
-                     r.p ? (*r.p < 0.001 ? std::string("&lt;0.001") : fmt::format("{:.3f}", *r.p)) : "NA");
+    h += fmt::format(
+        "<tr><td class=\"l\">{}</td><td>{} ± {}</td><td>{} ± {}</td><td>{}</td><td>{}</td><td class=\"l "
+        "flag\">{}</td></tr>\n",
+        escape(r.feature), num(r.mean_a), num(r.sd_a), num(r.mean_b), num(r.sd_b), r.paired_subjects,
+        r.p ? (*r.p < 0.001 ? std::string("&lt;0.001") : fmt::format("{:.3f}", *r.p)) : "NA",
+        r.paired_subjects < kMinimumComparedSubjects ? "few subjects" : "");
   return h + "</table>\n";
 }
 
@@ -308,6 +325,7 @@ constexpr const char* kImagesLoadedScript =
 std::string html_report(const std::vector<features::FeatureRow>& rows, const scoring::ScoringModel& model,
                         const CohortAnalysis& analysis, const CohortOptions& options) {
   std::string h = header(rows, model, analysis, options);
+  h += warnings(analysis);
   h += overview(analysis);
   h += score_distribution(model, analysis);
   h += trainees(TraineeContext{rows, model, analysis, cohort_feature_stats(rows)});

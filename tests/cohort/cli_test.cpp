@@ -71,4 +71,27 @@ TEST(EtiCompareCli, PrintsMeanSdAndBootstrapP) {
   EXPECT_EQ(bad.exit_status, 1);
   EXPECT_THAT(bad.stderr_text, HasSubstr("no trial has condition = 'nosuch'"));
 }
+TEST(EtiCohortCli, RatingsOfOtherTrialsAndFewSubjectsAreWarnedOnTheTerminal) {
+  if (!fs::exists(eti_binary())) GTEST_SKIP() << "eti binary not built";
+  eti::test::TempDir dir;
+  eti::cohort::SyntheticCohortOptions small;
+  small.trainees = 3;
+  small.trials_per_trainee = 2;
+  small.raters = 0;
+  eti::cohort::write_synthetic_cohort(dir / "logs", small);
+  eti::write_text_atomically(dir / "other.csv",
+                             "rater_id,trial_id,score,scale,time_utc,comment\nR1,X-1,2,3,2026-12-25T08:00:00Z,\n");
+  const auto r = run_command(eti_binary() + " cohort " + shell_quote((dir / "logs").string()) + " --model " +
+                             shell_quote(model()) + " --ratings " + shell_quote((dir / "other.csv").string()) +
+                             " --no-report -o " + shell_quote((dir / "out").string()));
+  ASSERT_EQ(r.exit_status, 0) << r.stderr_text;
+  EXPECT_THAT(r.stderr_text,
+              HasSubstr("eti cohort: warning: 1 of 1 rated trials are not in this cohort (ratings ignored): X-1\n"));
+  EXPECT_THAT(r.stderr_text, HasSubstr("eti cohort: warning: 6 of 6 trials have no rating: "));
+  const auto compare = run_command(eti_binary() + " compare --by condition term preterm --resamples 99 --features " +
+                                   shell_quote((dir / "out" / "features.csv").string()));
+  ASSERT_EQ(compare.exit_status, 0) << compare.stderr_text;
+  EXPECT_THAT(compare.stderr_text, HasSubstr("eti compare: warning: the condition comparison pairs as few as"));
+  EXPECT_THAT(compare.stdout_text, HasSubstr("few subjects"));
+}
 }  // namespace

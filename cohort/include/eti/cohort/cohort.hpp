@@ -44,6 +44,7 @@ struct LogEntry {
 
 struct CohortSummary {
   std::size_t logs = 0, cached = 0, extracted = 0, unreadable = 0, scored = 0;
+  std::vector<std::string> warnings;  // the analysis's warnings (eti/cohort/warnings.hpp), also in the report
 };
 
 /// FNV-1a 64-bit hash of a file's bytes, as 16 hex digits; throws eti::Error when it cannot be read.

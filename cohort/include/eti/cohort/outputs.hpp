@@ -44,6 +44,7 @@ struct CohortAnalysis {
   std::vector<AgreementRow> agreement;
   std::vector<std::string> raters;
   std::optional<std::vector<FeatureComparison>> comparison;
+  std::vector<std::string> warnings;  // cohort_warnings(): one line each
 };
 
 /// Ratings from any number of ratings CSVs: trial_id -> rater_id -> score. A rater rating a trial twice, bad
