@@ -1,7 +1,9 @@
 # The machine-readable schemas are the single source of truth. They are embedded into the library at build time
-# (so `eti` is self-contained) by generating a C++ source that holds each JSON file's text; so are the built-in
-# scenes, the shipped seed model and the seed's table 5.5 (bench/realism, read by `eti bench realism`).
-set(schema_files ${CMAKE_CURRENT_SOURCE_DIR}/trial-log-v1.json ${PROJECT_SOURCE_DIR}/scenes/term-default.json
+# (so `eti` is self-contained) by generating a C++ source that holds each JSON file's text; so are the features
+# contract (its labels name features in explanations), the built-in scenes, the shipped seed model and the seed's
+# table 5.5 (bench/realism, read by `eti bench realism`).
+set(schema_files ${CMAKE_CURRENT_SOURCE_DIR}/trial-log-v1.json ${CMAKE_CURRENT_SOURCE_DIR}/features-v1.json
+                 ${PROJECT_SOURCE_DIR}/scenes/term-default.json
                  ${PROJECT_SOURCE_DIR}/scenes/preterm-difficult.json ${PROJECT_SOURCE_DIR}/scenes/term-coarse.json
                  ${PROJECT_SOURCE_DIR}/models/seed-table-6.2.json
                  ${PROJECT_SOURCE_DIR}/bench/realism/seed-table-5.5.json)

@@ -304,6 +304,7 @@ CohortAnalysis analyse_cohort(const std::vector<features::FeatureRow>& rows, con
       if (row.log_error.empty()) readable_rows.push_back(row);
     out.comparison = compare_conditions(readable_rows, *compare);
   }
+  out.rated_trials = ratings.size();
   out.warnings = cohort_warnings(rows, ratings, out);
   return out;
 }

@@ -276,6 +276,7 @@ std::string warnings(const CohortAnalysis& analysis) {
 
 std::string rater_agreement(const CohortAnalysis& analysis) {
   std::string h = "<h2>Rater agreement</h2>\n";
+  if (analysis.rated_trials == 0) return h + "<p>No ratings given.</p>\n";
   if (analysis.agreement.empty()) return h + "<p>No rating matches a trial of this cohort.</p>\n";
   h += fmt::format(
       "<p class=\"small\">Each statistic over the trials both sides rated (items); below {} items it is marked "

@@ -3,12 +3,14 @@
 #include <fmt/format.h>
 
 #include <algorithm>
+#include <cctype>
 #include <cmath>
 #include <numeric>
 
 #include "eti/common/csv.hpp"
 #include "eti/common/error.hpp"
 #include "eti/common/version.hpp"
+#include "eti/schema/features_spec.hpp"
 #include "eti/scoring/ordinal.hpp"
 
 namespace eti::scoring {
@@ -81,6 +83,31 @@ std::vector<TrialScore> score_trials(const ScoringModel& model, const FeatureTab
   return scores;
 }
 
+namespace {
+// "a trial time of 40 s"; an interaction's factors joined by " with ".
+std::string term_values(const ModelTerm& term, const FeatureTable& features, std::size_t row) {
+  std::string text;
+  for (const TermFactor& f : term.term.factors) {
+    Eigen::Index col = 0;
+    for (std::size_t i = 0; i < features.feature_names.size(); ++i)
+      if (features.feature_names[i] == f.feature) col = static_cast<Eigen::Index>(i);
+    const std::string unit = schema::feature_unit(f.feature);
+    text += fmt::format("{}{} of {:.4g}{}", text.empty() ? "" : " with ", schema::feature_label(f.feature),
+                        features.values(static_cast<Eigen::Index>(row), col),
+                        unit.empty() || unit == "1" ? "" : (unit == "%" ? " %" : " " + unit));
+  }
+  return text;
+}
+
+std::string capitalised(std::string text) {
+  if (!text.empty()) text[0] = static_cast<char>(std::toupper(static_cast<unsigned char>(text[0])));
+  return text;
+}
+}  // namespace
+
+// "A trial time of 40 s cost the most: 7.52 on the logit scale, toward a lower score (term trial_time_s). Then
+// laryngoscopy attempts of 1 cost 4.05; the best glottic opening of 80 % gained 2.8." A positive contribution moves
+// the trial toward a lower score.
 std::string explain(const ScoringModel& model, const TrialScore& score, const FeatureTable& features, std::size_t row,
                     std::size_t count) {
   if (!score.scored) return "";
@@ -89,23 +116,22 @@ std::string explain(const ScoringModel& model, const TrialScore& score, const Fe
   std::stable_sort(order.begin(), order.end(), [&](std::size_t a, std::size_t b) {
     return std::fabs(score.contributions[a]) > std::fabs(score.contributions[b]);
   });
-  std::string text;
-  const std::string caveat = outcome_caveat(score.outcome);
+  std::string first, then;
   for (std::size_t k = 0; k < order.size() && k < count; ++k) {
     const std::size_t t = order[k];
     const double c = score.contributions[t];
     if (c == 0) break;
-    std::string values;
-    for (const TermFactor& f : model.terms[t].term.factors) {
-      Eigen::Index col = 0;
-      for (std::size_t i = 0; i < features.feature_names.size(); ++i)
-        if (features.feature_names[i] == f.feature) col = static_cast<Eigen::Index>(i);
-      values += fmt::format("{}{} {:.4g}", values.empty() ? "" : ", ", f.feature,
-                            features.values(static_cast<Eigen::Index>(row), col));
-    }
-    text += fmt::format("{}{} ({}) {} {:.3g} on the logit", text.empty() ? "" : "; ", values,
-                        model.terms[t].term.name(), c > 0 ? "cost you" : "gained you", std::fabs(c));
+    const std::string values = term_values(model.terms[t], features, row);
+    if (k == 0)
+      first =
+          fmt::format("{} {} the most: {:.3g} on the logit scale, toward a {} score (term {}).", capitalised(values),
+                      c > 0 ? "cost" : "gained", std::fabs(c), c > 0 ? "lower" : "higher", model.terms[t].term.name());
+    else
+      then += fmt::format("{}{} {} {:.3g}", then.empty() ? " Then " : "; ", values, c > 0 ? "cost" : "gained",
+                          std::fabs(c));
   }
+  const std::string text = first + (then.empty() ? "" : then + ".");
+  const std::string caveat = outcome_caveat(score.outcome);
   if (caveat.empty()) return text;
   return text.empty() ? caveat : caveat + " " + text;
 }

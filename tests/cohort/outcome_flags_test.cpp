@@ -96,7 +96,7 @@ TEST(OutcomeFlags, ScoresCarryTheOutcomeAndTheExplanationSaysTheScoreDoesNotSeeI
   EXPECT_THAT(analysis.scores[3].explanation,
               ::testing::StartsWith(
                   "Tube not in the trachea (outcome aborted: the trial was aborted); the score does not see the "
-                  "outcome. trial_time_s 12 "));
+                  "outcome. A trial time of 12 s "));
   // The trainee's success rate counts the trachea only: 1 of 6.
   ASSERT_EQ(analysis.trainees.size(), 1u);
   EXPECT_EQ(analysis.trainees[0].successes, 1);
@@ -114,7 +114,7 @@ TEST(OutcomeFlags, TheReportMarksTheOutcomeBesideEveryScore) {
   EXPECT_THAT(html, HasSubstr("<tr class=\"not-trachea\"><td class=\"l\">T2</td><td class=\"flag\">3</td><td "
                               "class=\"l flag\">esophagus: tube not in the trachea</td><td class=\"l\">Tube not in the "
                               "trachea (outcome esophagus: the tube ended in the esophagus); the score does not see "
-                              "the outcome. trial_time_s 12"));
+                              "the outcome. A trial time of 12 s"));
   EXPECT_THAT(html, HasSubstr("<td class=\"l\">T3</td><td class=\"flag\">3</td><td class=\"l flag\">none: tube not "
                               "in the trachea</td>"));
   EXPECT_THAT(html, HasSubstr("<td class=\"l\">T4</td><td class=\"flag\">3</td><td class=\"l flag\">aborted: tube "

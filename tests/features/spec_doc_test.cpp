@@ -1,5 +1,5 @@
 // data-schema/features-v1.json (the machine-readable definitions) agrees with the code: version, columns in
-// order with their units, and the default parameters.
+// order with their units and labels, and the default parameters.
 #include <gtest/gtest.h>
 
 #include <nlohmann/json.hpp>
@@ -19,6 +19,9 @@ TEST(FeaturesSpec, VersionAndColumnsMatchTheCode) {
     EXPECT_EQ(json["columns"][i]["name"], std::string(kFeatureColumns[i].name)) << i;
     EXPECT_EQ(json["columns"][i]["unit"], std::string(kFeatureColumns[i].unit)) << i;
     EXPECT_FALSE(json["columns"][i]["definition"].get<std::string>().empty());
+    const std::string label = json["columns"][i]["label"].get<std::string>();
+    EXPECT_FALSE(label.empty()) << i;
+    EXPECT_NE(label, std::string(kFeatureColumns[i].name)) << i;  // words for people, not the column name
   }
   const auto& ids = json["output"]["id_columns"];
   ASSERT_EQ(ids.size(), kIdColumns.size());

@@ -100,8 +100,9 @@ TEST(Outcome, TheSeedModelDoesNotSeeTheOutcomeEveryTrialScoresThree) {
 TEST(Outcome, TheExplanationOfEveryTrialNotInTheTracheaSaysSoFirst) {
   const std::vector<TrialScore> scores = seed_scores(kFeatures);
   const std::string terms =
-      "trial_time_s 12 (trial_time_s*I(trial_time_s<24)) cost you 5.11 on the logit; attempts 1 (attempts) cost you "
-      "4.05 on the logit; glottic_open_max_pct 80 (glottic_open_max_pct) gained you 2.8 on the logit";
+      "A trial time of 12 s cost the most: 5.11 on the logit scale, toward a lower score (term "
+      "trial_time_s*I(trial_time_s<24)). Then laryngoscopy attempts of 1 cost 4.05; the best glottic opening of 80 % "
+      "gained 2.8.";
   EXPECT_EQ(scores[0].explanation, terms);
   EXPECT_EQ(scores[1].explanation,
             "Tube not in the trachea (outcome esophagus: the tube ended in the esophagus); the score does not see the "

@@ -51,7 +51,9 @@ TEST(SeedModel, HandComputedProbabilities) {
   EXPECT_NEAR(scores[2].probabilities[0], 0.0143, 5e-5);
   EXPECT_NEAR(scores[2].probabilities[1], 0.6422 - 0.0143, 1e-4);
   // The explanation names the largest contribution (time 40 s: 0.188 * 40 = 7.52 on the logit).
-  EXPECT_NE(scores[2].explanation.find("trial_time_s 40"), std::string::npos) << scores[2].explanation;
-  EXPECT_NE(scores[2].explanation.find("7.52"), std::string::npos) << scores[2].explanation;
+  EXPECT_NE(scores[2].explanation.find("A trial time of 40 s cost the most: 7.52 on the logit scale, toward a lower "
+                                       "score (term trial_time_s*I(trial_time_s>=36))."),
+            std::string::npos)
+      << scores[2].explanation;
 }
 }  // namespace

@@ -43,6 +43,7 @@ struct CohortAnalysis {
   std::vector<Flag> flags;
   std::vector<AgreementRow> agreement;
   std::vector<std::string> raters;
+  std::size_t rated_trials = 0;  // trials the ratings name, in this cohort or not
   std::optional<std::vector<FeatureComparison>> comparison;
   std::vector<std::string> warnings;  // cohort_warnings(): one line each
 };

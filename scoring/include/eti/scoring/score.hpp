@@ -36,9 +36,10 @@ std::vector<TrialScore> score_trials(const ScoringModel& model, const FeatureTab
 /// contributions are written with 9 significant digits.
 std::string scores_to_csv(const ScoringModel& model, const std::vector<TrialScore>& scores);
 
-/// "trial_time_s*I(24<=trial_time_s<36) = 30 costs 17.79 on the logit (toward lower scores)"-style text of the
-/// `count` largest contributions, after outcome_caveat(score.outcome) when the tube is not known to be in the
-/// trachea.
+/// The `count` largest contributions in plain words, the largest first ("A trial time of 30 s cost the most: 17.8 on
+/// the logit scale, toward a lower score (term trial_time_s*I(24<=trial_time_s<36)). Then ..."), each feature named by
+/// its label in data-schema/features-v1.json; after outcome_caveat(score.outcome) when the tube is not known to be in
+/// the trachea.
 std::string explain(const ScoringModel& model, const TrialScore& score, const FeatureTable& features, std::size_t row,
                     std::size_t count = 3);
 
