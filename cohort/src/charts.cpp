@@ -57,6 +57,31 @@ void title(cairo_t* cr, int width, const std::string& text) {
 }
 
 std::string number_label(double v) { return fmt::format("{:.3g}", v); }
+std::string tick_label(double v) { return fmt::format("{:g}", v); }
+
+bool all_whole(const std::vector<double>& values) {
+  return std::all_of(values.begin(), values.end(), [](double v) { return v == std::round(v); });
+}
+
+// A nice step as (tenths, exponent): step = tenths x 10^(exponent - 1) with tenths in {10, 20, 25, 50}, so that each
+// tick k x step is computed as the integer k x tenths scaled by an exact power of ten (0.7, not 0.7000000000000001).
+struct Step {
+  long long tenths = 10;
+  int exponent = 0;
+  double value() const { return static_cast<double>(tenths) * std::pow(10.0, exponent - 1); }
+  double tick(long long k) const {
+    const long long n = k * tenths;
+    return exponent >= 1 ? static_cast<double>(n) * std::pow(10.0, exponent - 1)
+                         : static_cast<double>(n) / std::pow(10.0, 1 - exponent);
+  }
+};
+
+std::vector<double> ticks_with(const Step& step, double lo, double hi) {
+  std::vector<double> ticks;
+  for (auto k = static_cast<long long>(std::ceil(lo / step.value() - 1e-9)); step.tick(k) <= hi; ++k)
+    ticks.push_back(step.tick(k) + 0.0);  // + 0.0: no "-0"
+  return ticks;
+}
 
 // The y axis and the x axis of a plot area, in the charts' grey.
 void draw_axes(cairo_t* cr, double left, double right, double top, double bottom) {
@@ -69,6 +94,18 @@ void draw_axes(cairo_t* cr, double left, double right, double top, double bottom
 }
 }  // namespace
 
+std::vector<double> nice_ticks(double lo, double hi, int max_ticks, bool whole_numbers) {
+  if (!(hi > lo) || !std::isfinite(lo) || !std::isfinite(hi) || max_ticks < 2) return {lo};
+  // The smallest step whose ticks inside [lo, hi] are at most max_ticks.
+  const int first_exponent = static_cast<int>(std::floor(std::log10((hi - lo) / max_ticks)));
+  for (int exponent = whole_numbers ? std::max(0, first_exponent) : first_exponent;; ++exponent)
+    for (const long long tenths : {10LL, 20LL, 25LL, 50LL}) {
+      if (whole_numbers && tenths == 25) continue;
+      const std::vector<double> ticks = ticks_with(Step{tenths, exponent}, lo, hi);
+      if (static_cast<int>(ticks.size()) <= max_ticks) return ticks.empty() ? std::vector<double>{lo} : ticks;
+    }
+}
+
 std::string bar_chart_png(const std::string& heading, const std::vector<std::string>& labels,
                           const std::vector<double>& values, const std::string& y_label, int width, int height) {
   if (labels.size() != values.size() || values.empty()) throw Error("chart: labels and values differ or are empty");
@@ -76,12 +113,11 @@ std::string bar_chart_png(const std::string& heading, const std::vector<std::str
   cairo_t* cr = canvas.cr();
   title(cr, width, heading);
   const double left = 56, right = width - 16.0, top = 34, bottom = height - 40.0;
-  const double top_value = std::max(1.0, *std::max_element(values.begin(), values.end())) * 1.1;
+  const std::vector<double> ticks =
+      nice_ticks(0, std::max(1.0, *std::max_element(values.begin(), values.end())), 5, all_whole(values));
+  const double top_value = std::max(ticks.back(), *std::max_element(values.begin(), values.end())) * 1.1;
   draw_axes(cr, left, right, top, bottom);
-  for (int t = 0; t <= 4; ++t) {
-    const double v = top_value * t / 4, y = bottom - (bottom - top) * t / 4;
-    text_at(cr, left - 6, y + 4, number_label(v), 1.0);
-  }
+  for (const double v : ticks) text_at(cr, left - 6, bottom - (bottom - top) * v / top_value + 4, tick_label(v), 1.0);
   const double slot = (right - left) / static_cast<double>(values.size());
   for (std::size_t i = 0; i < values.size(); ++i) {
     const double h = (bottom - top) * values[i] / top_value;
@@ -114,14 +150,11 @@ std::string line_chart_png(const std::string& heading, const std::vector<Series>
   auto px = [&](double x) { return left + (right - left) * (x - x_lo) / (x_hi - x_lo); };
   auto py = [&](double y) { return bottom - (bottom - top) * (std::clamp(y, y_min, y_max) - y_min) / (y_max - y_min); };
   draw_axes(cr, left, right, top, bottom);
-  for (int t = 0; t <= 4; ++t) {
-    const double v = y_min + (y_max - y_min) * t / 4;
-    text_at(cr, left - 6, py(v) + 4, number_label(v), 1.0);
-  }
-  for (int t = 0; t <= 4; ++t) {
-    const double v = x_lo + (x_hi - x_lo) * t / 4;
-    text_at(cr, px(v), bottom + 14, number_label(v), 0.5);
-  }
+  bool whole_x = true;
+  for (const Series& s : series) whole_x = whole_x && all_whole(s.x);
+  const bool whole_y = all_whole({y_min, y_max}) && y_max - y_min <= 10;
+  for (const double v : nice_ticks(y_min, y_max, 6, whole_y)) text_at(cr, left - 6, py(v) + 4, tick_label(v), 1.0);
+  for (const double v : nice_ticks(x_lo, x_hi, 8, whole_x)) text_at(cr, px(v), bottom + 14, tick_label(v), 0.5);
   const double colours[3][3] = {{0.8, 0.3, 0.1}, {0.2, 0.4, 0.8}, {0.2, 0.6, 0.3}};
   for (std::size_t s = 0; s < series.size(); ++s) {
     const double* c = colours[s % 3];

@@ -24,6 +24,10 @@ std::string line_chart_png(const std::string& title, const std::vector<Series>& 
 std::string diverging_bars_png(const std::string& title, const std::vector<std::string>& labels,
                                const std::vector<double>& values, double limit, int width = 520);
 
+/// Axis ticks people read at a glance: multiples of 1, 2, 2.5 or 5 times a power of ten inside [lo, hi], at most
+/// `max_ticks` of them; `whole_numbers` (counts, trial numbers, scores) keeps to integer steps of 1, 2 or 5 x 10^k.
+std::vector<double> nice_ticks(double lo, double hi, int max_ticks, bool whole_numbers);
+
 /// RFC 4648 base64.
 std::string base64(const std::string& bytes);
 }  // namespace eti::cohort
