@@ -305,6 +305,7 @@ CohortAnalysis analyse_cohort(const std::vector<features::FeatureRow>& rows, con
     out.comparison = compare_conditions(readable_rows, *compare);
   }
   out.rated_trials = ratings.size();
+  out.ratings = ratings;
   out.warnings = cohort_warnings(rows, ratings, out);
   return out;
 }

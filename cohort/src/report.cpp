@@ -231,6 +231,34 @@ std::string trial_table(const TraineeSummary& t, const TraineeContext& context) 
   return h + "</table>\n";
 }
 
+// Every trial of the cohort in one table: trainee, outcome, score, the category probabilities and each rater's
+// rating, so a director can check any score against its probabilities and the raters.
+std::string all_trials(const scoring::ScoringModel& model, const CohortAnalysis& analysis) {
+  std::string h = fmt::format("<h2>Trials</h2>\n<details><summary>all {} trials</summary>\n", analysis.scores.size());
+  h += "<table id=\"all-trials\"><tr><th class=\"l\">trial</th><th class=\"l\">trainee</th><th class=\"l\">outcome</th>"
+       "<th>score</th>";
+  for (int level : model.level_scores) h += fmt::format("<th>p({})</th>", level);
+  for (const std::string& rater : analysis.raters) h += fmt::format("<th>{}</th>", escape(rater));
+  h += "</tr>\n";
+  for (const scoring::TrialScore& s : analysis.scores) {
+    const bool marked = !scoring::in_trachea(s.outcome);
+    h += fmt::format("<tr{}><td class=\"l\">{}</td><td class=\"l\">{}</td><td class=\"l{}\">{}</td><td>{}</td>",
+                     marked ? " class=\"not-trachea\"" : "", escape(s.trial_id), escape(s.subject_id),
+                     marked ? " flag" : "",
+                     s.outcome ? escape(std::string(scoring::outcome_text(s.outcome))) : "unknown",
+                     s.scored ? std::to_string(s.predicted_score) : "NA");
+    for (std::size_t l = 0; l < model.level_scores.size(); ++l)
+      h += fmt::format("<td>{}</td>", s.scored ? fmt::format("{:.2f}", s.probabilities[l]) : "NA");
+    const auto rated = analysis.ratings.find(s.trial_id);
+    for (const std::string& rater : analysis.raters) {
+      const bool has = rated != analysis.ratings.end() && rated->second.contains(rater);
+      h += fmt::format("<td>{}</td>", has ? std::to_string(rated->second.at(rater)) : "");
+    }
+    h += "</tr>\n";
+  }
+  return h + "</table></details>\n";
+}
+
 std::string rendered_view_links(const TraineeSummary& t, const std::vector<features::FeatureRow>& rows) {
   std::string views;
   for (int i : t.rows)
@@ -329,6 +357,7 @@ std::string html_report(const std::vector<features::FeatureRow>& rows, const sco
   h += warnings(analysis);
   h += overview(analysis);
   h += score_distribution(model, analysis);
+  h += all_trials(model, analysis);
   h += trainees(TraineeContext{rows, model, analysis, cohort_feature_stats(rows)});
   h += flagged_trials(analysis);
   h += rater_agreement(analysis);

@@ -1,5 +1,5 @@
-// The HTML report in headless Chromium (Debian's chromium): the DOM has the overview table and chart images that
-// decoded (the report's own load check sets data-images-ok), no console errors, and the screenshot is not blank.
+// The HTML report in headless Chromium (Debian's chromium): the DOM has every section and chart images that decoded
+// (the report's own load check sets data-images-ok), no console errors, and the screenshot is not blank.
 #include <cairo.h>
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
@@ -45,7 +45,10 @@ TEST(ReportInChromium, RendersTablesAndChartsWithoutConsoleErrors) {
   const auto dom =
       run_command("timeout 120 " + browser + flags + " --virtual-time-budget=5000 --dump-dom " + shell_quote(url));
   ASSERT_EQ(dom.exit_status, 0) << dom.stderr_text;
-  EXPECT_THAT(dom.stdout_text, HasSubstr("<table id=\"overview\">"));
+  // Every section of the report.
+  for (const char* id : {"<table id=\"overview\">", "<table id=\"all-trials\">", "<table id=\"agreement\">",
+                         "<h2>Score distribution</h2>", "<h2>Trainees</h2>", "<h2>Flagged trials</h2>"})
+    EXPECT_THAT(dom.stdout_text, HasSubstr(id));
   EXPECT_THAT(dom.stdout_text, HasSubstr("data-images-ok=\"true\""));
   EXPECT_THAT(dom.stdout_text, HasSubstr("<img class=\"chart\""));
   // Console messages are logged as "CONSOLE(" / ":CONSOLE"; the report has none (no errors, no warnings).

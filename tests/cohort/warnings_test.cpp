@@ -107,4 +107,25 @@ TEST(CohortWarnings, AComparisonOfTwoSubjectsCautionsItsPValues) {
   const auto analysis = analyse(rows, {}, options);
   EXPECT_THAT(analysis.warnings, ElementsAre(HasSubstr("pairs as few as 2 subjects")));
 }
+TEST(CohortReport, TheTrialsTableHasEveryTrialWithItsProbabilitiesAndRatings) {
+  std::vector<eti::features::FeatureRow> rows;
+  Ratings ratings;
+  rated_cohort(3, &rows, &ratings);
+  rows.push_back(trial(4, 1));
+  rows.back().outcome = "esophagus";
+  const auto model = eti::scoring::load_model(kModel);
+  const auto analysis = analyse(rows, ratings);
+  const std::string html = eti::cohort::html_report(rows, model, analysis, {});
+  EXPECT_THAT(html, HasSubstr("<summary>all 4 trials</summary>"));
+  EXPECT_THAT(html, HasSubstr("<th>p(1)</th><th>p(2)</th><th>p(3)</th><th>R1</th><th>R2</th>"));
+  const auto& s = analysis.scores[0];
+  ASSERT_TRUE(s.scored);
+  EXPECT_THAT(html,
+              HasSubstr(fmt::format("<tr><td class=\"l\">S01-1</td><td class=\"l\">S01</td><td "
+                                    "class=\"l\">trachea</td><td>{}</td><td>{:.2f}</td><td>{:.2f}</td><td>{:.2f}"
+                                    "</td><td>2</td><td>2</td></tr>",
+                                    s.predicted_score, s.probabilities[0], s.probabilities[1], s.probabilities[2])));
+  EXPECT_THAT(html, HasSubstr("<tr class=\"not-trachea\"><td class=\"l\">S04-1</td><td class=\"l\">S04</td><td "
+                              "class=\"l flag\">esophagus</td>"));
+}
 }  // namespace

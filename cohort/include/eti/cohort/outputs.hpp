@@ -43,7 +43,8 @@ struct CohortAnalysis {
   std::vector<Flag> flags;
   std::vector<AgreementRow> agreement;
   std::vector<std::string> raters;
-  std::size_t rated_trials = 0;  // trials the ratings name, in this cohort or not
+  std::size_t rated_trials = 0;                               // trials the ratings name, in this cohort or not
+  std::map<std::string, std::map<std::string, int>> ratings;  // trial_id -> rater_id -> score, as given
   std::optional<std::vector<FeatureComparison>> comparison;
   std::vector<std::string> warnings;  // cohort_warnings(): one line each
 };
