@@ -5,6 +5,7 @@
 #include <fontconfig/fontconfig.h>
 
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <numbers>
 #include <optional>
@@ -17,7 +18,7 @@ namespace eti::features {
 namespace fs = std::filesystem;
 namespace {
 constexpr plot::Color kRaw{0.12, 0.47, 0.71}, kDenoised{1.0, 0.50, 0.05}, kPeak{0.84, 0.15, 0.16},
-    kForce{0.58, 0.40, 0.74}, kAttempt{0.17, 0.63, 0.17}, kEvent{0.35, 0.35, 0.35};
+    kForce{0.58, 0.40, 0.74}, kAttempt{0.17, 0.63, 0.17}, kEvent{0.35, 0.35, 0.35}, kContact{0.85, 0.45, 0.1};
 
 const char* event_label(std::int32_t logged_code) {
   const std::optional<schema::EventKind> kind = schema::event_kind_from_code(logged_code);
@@ -33,14 +34,10 @@ const char* event_label(std::int32_t logged_code) {
       return "ETT out";
     case schema::EventKind::head_adjust:
       return "head";
-    case schema::EventKind::epiglottis_contact_start:
-      return "epiglottis on";
-    case schema::EventKind::epiglottis_contact_end:
-      return "epiglottis off";
     case schema::EventKind::ett_placed:
       return "ETT placed";
     default:
-      return nullptr;  // trial start/end and the rest would only clutter the plot
+      return nullptr;  // trial start/end and the rest would only clutter the plot; epiglottis contact is a band
   }
 }
 
@@ -101,21 +98,42 @@ void series_panel(const plot::Canvas& canvas, double y, const TrialStreams& tria
   plot::Panel panel(canvas, left, y, width, height, time_range, plot::padded_range(lo, hi + 0.25 * (hi - lo)));
   panel.axes("time (s)", y_label, heading);
   for (const FrameRun& run : analysis.attempts) panel.shade(trial.time_s[run.first], trial.time_s[run.last], kAttempt);
-  // Labels of events closer than ~14 px go to the next of three rows so they do not overprint.
-  const double close_s = 14.0 * (time_range.hi - time_range.lo) / width;
-  int row = 0;
-  double previous = -INFINITY;
-  for (const TimedEvent& event : trial.events) {
-    const char* label = event_label(event.kind);
-    if (label == nullptr) continue;
-    row = event.time_s - previous < close_s ? (row + 1) % 3 : 0;
-    previous = event.time_s;
-    panel.vertical_line(event.time_s, kEvent, label, row);
-  }
+  const EventMarks marks = event_marks(trial.events, time_range.lo, time_range.hi, width);
+  for (const auto& [start, end] : marks.epiglottis_contact_s) panel.band(start, end, kContact);
+  for (const EventMarks::Line& line : marks.lines)
+    panel.vertical_line(line.time_s, kEvent, line.row >= 0 ? line.label : std::string(), std::max(0, line.row));
   panel.curve(trial.time_s, v, color, 1.3);
-  panel.legend({{legend_label, color}, {"laryngoscope attempt", kAttempt, false, true}, {"event", kEvent}});
+  panel.legend({{legend_label, color},
+                {"laryngoscope attempt", kAttempt, false, true},
+                {"epiglottis contact", kContact, false, true},
+                {"event", kEvent}});
 }
 }  // namespace
+
+EventMarks event_marks(const std::vector<TimedEvent>& events, double t0_s, double t1_s, double width_px) {
+  constexpr double kLabelSpacing_px = 14;
+  const double room_s = kLabelSpacing_px * (t1_s - t0_s) / std::max(1.0, width_px);
+  EventMarks marks;
+  double contact_start = NAN;  // NaN: not in contact
+  std::array<double, 3> last_label_s{-INFINITY, -INFINITY, -INFINITY};
+  for (const TimedEvent& event : events) {
+    const auto kind = schema::event_kind_from_code(event.kind);
+    if (kind == schema::EventKind::epiglottis_contact_start && std::isnan(contact_start)) contact_start = event.time_s;
+    if (kind == schema::EventKind::epiglottis_contact_end && !std::isnan(contact_start)) {
+      marks.epiglottis_contact_s.emplace_back(contact_start, event.time_s);
+      contact_start = NAN;
+    }
+    const char* label = event_label(event.kind);
+    if (label == nullptr) continue;
+    EventMarks::Line line{event.time_s, label, -1};
+    for (int row = 0; row < 3 && line.row < 0; ++row)
+      if (event.time_s - last_label_s[static_cast<std::size_t>(row)] >= room_s) line.row = row;
+    if (line.row >= 0) last_label_s[static_cast<std::size_t>(line.row)] = event.time_s;
+    marks.lines.push_back(std::move(line));
+  }
+  if (!std::isnan(contact_start)) marks.epiglottis_contact_s.emplace_back(contact_start, t1_s);
+  return marks;
+}
 
 std::vector<fs::path> write_trial_plots(const fs::path& log, const fs::path& out_dir, const FeatureParameters& params) {
   const TrialStreams trial = read_trial_streams(log);

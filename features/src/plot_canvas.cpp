@@ -191,6 +191,17 @@ void Panel::shade(double x0, double x1, Color color) {
   cairo_restore(cr_);
 }
 
+void Panel::band(double x0, double x1, Color color) {
+  constexpr double kBand_px = 8;
+  cairo_save(cr_);
+  cairo_rectangle(cr_, x_, y_, w_, h_);
+  cairo_clip(cr_);
+  cairo_set_source_rgba(cr_, color.r, color.g, color.b, 0.6);
+  cairo_rectangle(cr_, px(x0), y_ + h_ - kBand_px, std::max(1.0, px(x1) - px(x0)), kBand_px);
+  cairo_fill(cr_);
+  cairo_restore(cr_);
+}
+
 void Panel::legend(const std::vector<LegendEntry>& entries) {
   // One row above the panel's top-right corner, so it never hides data.
   cairo_save(cr_);

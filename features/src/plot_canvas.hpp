@@ -60,6 +60,8 @@ class Panel {
   void vertical_line(double x, Color color, const std::string& label, int label_row);
   void shade(double x0, double x1, Color color);
   void legend(const std::vector<LegendEntry>& entries);
+  /// A band along the panel's bottom edge from x0 to x1 (intervals that would hide the data if shaded full height).
+  void band(double x0, double x1, Color color);
 
  private:
   double px(double x) const;
