@@ -1,7 +1,7 @@
 // eti bench accuracy: the particle engine's error against its run time on the standard problems of issue 4
 // (hanging chain with tip masses, cantilever, cloth, soft block, rigid pendulum, PBF column and dam break), swept
 // over substeps and iterations for XPBD and classic PBD at frame dt 1/60 s. Writes a CSV and a PNG per problem and
-// summary.md into --out.
+// summary.md into --output.
 #include <fmt/format.h>
 
 #include <algorithm>
@@ -74,8 +74,8 @@ const eti::cli::Registration registration("bench accuracy", [](CLI::App& root) {
       "accuracy", "Particle engine error against run time (substeps vs iterations, PBD vs XPBD); CSV, PNG, summary");
   command->add_flag("--quick", options->quick, "n, k up to 8, one run per point (about a minute)");
   command->add_flag("--full", options->full, "n, k up to 128, five runs per point");
-  command->add_option("--out", options->out, "output folder (default bench-accuracy)");
-  command->add_option("--threads", options->threads, "solver threads (default 1)");
+  command->add_option("-o,--output", options->out, "output folder")->capture_default_str();
+  command->add_option("--threads", options->threads, "solver threads")->capture_default_str()->check(CLI::Range(1, 64));
   command->add_option("--problem", options->problems, "only these problem ids (e.g. chain_1to100 pendulum)");
   command->add_flag("--no-side-studies", options->no_side_studies, "skip the fixed-setting side studies");
   command->callback([options] { run_accuracy(*options); });

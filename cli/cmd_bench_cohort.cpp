@@ -94,9 +94,13 @@ const eti::cli::Registration registration("bench cohort", [](CLI::App& root) {
   CLI::App& bench = eti::cli::subcommand_group(root, "bench", "Benchmarks");
   auto o = std::make_shared<BenchOptions>();
   CLI::App* c = bench.add_subcommand("cohort", "Trials per second of eti cohort on a synthetic 100-trial cohort");
-  c->add_option("--trainees", o->trainees)->capture_default_str();
-  c->add_option("--trials-per-trainee", o->trials_per_trainee)->capture_default_str();
-  c->add_option("--repeats", o->repeats)->capture_default_str();
+  c->add_option("--trainees", o->trainees, "synthetic trainees")->capture_default_str()->check(CLI::Range(1, 100000));
+  c->add_option("--trials-per-trainee", o->trials_per_trainee, "trials of each trainee")
+      ->capture_default_str()
+      ->check(CLI::Range(1, 1000));
+  c->add_option("--repeats", o->repeats, "runs per measurement (the best counts)")
+      ->capture_default_str()
+      ->check(CLI::Range(1, 100));
   c->add_option("--model", o->model, "scoring model")->capture_default_str();
   c->callback([o] {
     run(*o);

@@ -133,7 +133,7 @@ const eti::cli::Registration registration("bench features", [](CLI::App& root) {
   command->add_option("--trials", options->trials, "trials per measurement")
       ->default_val(200)
       ->check(CLI::Range(1u, 100000u));
-  command->add_option("-j,--threads", options->threads, "batch threads")->default_val(2)->check(CLI::Range(1u, 64u));
+  command->add_option("--threads", options->threads, "batch threads")->default_val(2)->check(CLI::Range(1u, 64u));
   command->callback([options] { run_bench(*options); });
 });
 }  // namespace

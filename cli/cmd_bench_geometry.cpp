@@ -226,9 +226,12 @@ const eti::cli::Registration registration("bench geometry", [](CLI::App& root) {
   auto options = std::make_shared<BenchOptions>();
   CLI::App& bench = eti::cli::subcommand_group(root, "bench", "Benchmarks");
   CLI::App* command = bench.add_subcommand("geometry", "Collision-geometry query throughput and build-time tools");
-  command->add_option("--queries", options->queries, "queries per measurement")->capture_default_str();
-  command->add_option("--subdivisions", options->subdivisions, "icosphere level of the big mesh (2-7)")
-      ->capture_default_str();
+  command->add_option("--queries", options->queries, "queries per measurement")
+      ->capture_default_str()
+      ->check(CLI::Range(1, 100000000));
+  command->add_option("--subdivisions", options->subdivisions, "icosphere level of the big mesh")
+      ->capture_default_str()
+      ->check(CLI::Range(2, 7));
   command->callback([options] { run_bench(*options); });
 });
 }  // namespace

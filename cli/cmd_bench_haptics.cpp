@@ -109,8 +109,12 @@ const eti::cli::Registration registration("bench haptics", [](CLI::App& root) {
   CLI::App* command = bench.add_subcommand(
       "haptics", "Live 1 kHz haptic loop period while the physics thread runs the ETI scene; probe cost per frame");
   command->add_option("--scene", options->scene, "built-in scene name or scene file (default term-default)");
-  command->add_option("--seconds", options->seconds, "how long to run (default 5)");
-  command->add_option("--physics-threads", options->physics_threads, "OpenMP threads of the PBD step (default 1)");
+  command->add_option("--seconds", options->seconds, "how long to run")
+      ->capture_default_str()
+      ->check(eti::cli::finite_in(0.1, 3600, "s"));
+  command->add_option("--threads", options->physics_threads, "threads of the PBD step")
+      ->capture_default_str()
+      ->check(CLI::Range(1, 64));
   command->add_flag("--rest-tissue", options->rest_tissue,
                     "rigid layer keeps the soft parts at rest (skips skinning + BVH refit per frame)");
   command->callback([options] { run_bench_haptics(*options); });

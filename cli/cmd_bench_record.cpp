@@ -112,9 +112,17 @@ const eti::cli::Registration registration("bench record", [](CLI::App& root) {
   command->add_option("--scene", options->scene, "capsule-pusher, or an ETI scene (built-in name or .json file)");
   command->add_option("--preset", options->preset, "synthetic operator preset on an ETI scene")
       ->check(CLI::IsMember({"novice", "intermediate", "expert"}));
-  command->add_option("--duration", options->duration_s, "trial time per run (s)")->check(CLI::Range(1.0, 3600.0));
-  command->add_option("--block", options->block, "particle block NX NY NZ of the capsule-pusher scene")->expected(3);
-  command->add_option("--threads", options->threads, "thread counts to measure")->expected(1, 8);
+  command->add_option("--duration", options->duration_s, "trial time per run (s)")
+      ->capture_default_str()
+      ->check(CLI::Range(1.0, 3600.0));
+  command->add_option("--block", options->block, "particle block NX NY NZ of the capsule-pusher scene")
+      ->expected(3)
+      ->capture_default_str()
+      ->check(CLI::Range(1, 200));
+  command->add_option("--threads", options->threads, "thread counts to measure")
+      ->expected(1, 8)
+      ->capture_default_str()
+      ->check(CLI::Range(1, 64));
   command->callback([options] { run(*options); });
 });
 }  // namespace

@@ -44,8 +44,10 @@ const eti::cli::Registration registration("bench scene", [](CLI::App& root) {
   CLI::App& group = eti::cli::subcommand_group(root, "bench", "Benchmarks");
   auto options = std::make_shared<BenchOptions>();
   CLI::App* command = group.add_subcommand("scene", "Time the ETI scenes (term, preterm; saliva on) per phase");
-  command->add_option("--frames", options->frames, "frames per run")->check(CLI::PositiveNumber);
-  command->add_option("--threads", options->threads, "thread counts to run");
+  command->add_option("--frames", options->frames, "frames per run")->capture_default_str()->check(CLI::PositiveNumber);
+  command->add_option("--threads", options->threads, "thread counts to run")
+      ->capture_default_str()
+      ->check(CLI::Range(1, 64));
   command->callback([options] {
     for (const char* name : {"term-default", "preterm-difficult"})
       bench(name, eti::schema::parse_scene(eti::schema::builtin_scene_text(name), name), *options);

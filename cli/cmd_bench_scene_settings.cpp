@@ -262,10 +262,12 @@ const eti::cli::Registration registration("bench scene-settings", [](CLI::App& r
   command->add_option("--settings", options->settings,
                       "settings to compare, SUBSTEPSxITERATIONS[fFLUID_ITERATIONS] (e.g. 20x1f2)");
   command->add_option("--reference", options->reference, "the reference setting (many substeps)");
-  command->add_option("--frames", options->frames, "frames per run")->check(CLI::Range(kCheckpointEvery, 100000));
-  command->add_option("--threads", options->threads, "threads")->check(CLI::PositiveNumber);
+  command->add_option("--frames", options->frames, "frames per run")
+      ->capture_default_str()
+      ->check(CLI::Range(kCheckpointEvery, 100000));
+  command->add_option("--threads", options->threads, "threads")->capture_default_str()->check(CLI::PositiveNumber);
   command->add_flag("!--no-saliva", options->saliva, "run without saliva");
-  command->add_option("--out", options->out, "also write the table as markdown (atomically)");
+  command->add_option("-o,--output", options->out, "also write the table as markdown (atomically)");
   command->callback([options] { bench(*options); });
 });
 }  // namespace

@@ -130,9 +130,10 @@ const eti::cli::Registration registration("bench scoring", [](CLI::App& root) {
   CLI::App& bench = eti::cli::subcommand_group(root, "bench", "Benchmarks");
   auto o = std::make_shared<BenchOptions>();
   CLI::App* c = bench.add_subcommand("scoring", "Time the scoring pipeline on simulated cohorts");
-  c->add_option("--trials", o->trials, "cohort sizes")->capture_default_str();
+  c->add_option("--trials", o->trials, "cohort sizes")->capture_default_str()->check(CLI::Range(20, 10000000));
   c->add_option("--repeats", o->repeats, "repetitions below 50,000 trials (best time is reported)")
-      ->capture_default_str();
+      ->capture_default_str()
+      ->check(CLI::Range(1, 100));
   c->callback([o] { run_bench(*o); });
 });
 }  // namespace

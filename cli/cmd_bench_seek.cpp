@@ -60,7 +60,9 @@ const eti::cli::Registration registration("bench seek", [](CLI::App& root) {
       ->capture_default_str()
       ->check(CLI::Range(0, 100000));
   app->add_option("--threads", options->threads, "simulation threads")->capture_default_str()->check(CLI::Range(1, 64));
-  app->add_option("--seed", options->seed, "seed of the random frames")->capture_default_str();
+  app->add_option("--seed", options->seed, "seed of the random frames")
+      ->capture_default_str()
+      ->check(eti::cli::whole_number_in(0, 1000000000000));
   app->callback([options] { run_seek_bench(*options); });
 });
 }  // namespace

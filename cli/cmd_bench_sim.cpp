@@ -451,8 +451,12 @@ const eti::cli::Registration registration("bench sim", [](CLI::App& root) {
   auto options = std::make_shared<BenchOptions>();
   CLI::App* command =
       bench.add_subcommand("sim", "Particle engine ms/step (cloth, soft block, dam break) at 1 and 2 threads");
-  command->add_option("--frames", options->frames, "frames per measurement (default 200)");
-  command->add_option("--threads", options->threads, "thread counts to measure (default 1 2)");
+  command->add_option("--frames", options->frames, "frames per measurement")
+      ->capture_default_str()
+      ->check(CLI::Range(1, 1000000));
+  command->add_option("--threads", options->threads, "thread counts to measure")
+      ->capture_default_str()
+      ->check(CLI::Range(1, 64));
   command->add_option("--scene", options->scenes, "scenes to run: cloth, cloth-flipped, block, dam (default all)");
   command->add_flag("!--no-reference", options->reference, "skip the plain serial reference PBD");
   command->add_flag("--size", options->size,

@@ -1,5 +1,5 @@
 // eti bench stability: the stiff and extreme cases of issue 4 with a pass/fail table (and the deciding figure);
-// exits 1 when a counted case fails. --out writes the table as markdown (atomically).
+// exits 1 when a counted case fails. --output writes the table as markdown (atomically).
 #include <fmt/format.h>
 
 #include <filesystem>
@@ -34,9 +34,13 @@ const eti::cli::Registration registration("bench stability", [](CLI::App& root) 
   CLI::App& bench = eti::cli::subcommand_group(root, "bench", "Benchmarks");
   auto options = std::make_shared<StabilityCliOptions>();
   CLI::App* command = bench.add_subcommand("stability", "Stiff and extreme cases of the particle engine: pass/fail");
-  command->add_option("--particles", options->bench.many_particles, "particles on one grid cell (default 1e6)");
-  command->add_option("--timeout", options->bench.hang_timeout_s, "seconds before a case counts as a hang (60)");
-  command->add_option("--out", options->out, "also write the table to this markdown file");
+  command->add_option("--particles", options->bench.many_particles, "particles on one grid cell")
+      ->capture_default_str()
+      ->check(CLI::Range(1, 100000000));
+  command->add_option("--timeout", options->bench.hang_timeout_s, "seconds before a case counts as a hang")
+      ->capture_default_str()
+      ->check(eti::cli::finite_in(1, 86400, "s"));
+  command->add_option("-o,--output", options->out, "also write the table to this markdown file");
   command->callback([options] { run_stability(*options); });
 });
 }  // namespace

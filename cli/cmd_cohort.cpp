@@ -4,6 +4,7 @@
 #include <unistd.h>
 
 #include <iostream>
+#include <limits>
 
 #include "eti/cohort/cohort.hpp"
 #include "eti/common/error.hpp"
@@ -55,13 +56,18 @@ void print_summary(const eti::cohort::CohortSummary& s, const std::string& out) 
 void add_common(CLI::App* c, Options& o) {
   c->add_option("--model", o.model, "scoring model JSON");
   c->add_option("--ratings", o.ratings, "ratings CSV(s) (any number of raters)");
-  c->add_option("-o,--out", o.out, "output folder (required)");
+  c->add_option("-o,--output", o.out, "output folder (required)");
   c->add_option("--gum-force-limit", o.gum_force_limit_N, "flag trials with gum_force_max_N above this [N]")
+      ->check(eti::cli::finite_in(0, 1000, "N"))
       ->capture_default_str();
   c->add_option("--compare-by", o.compare_by, "id column for a condition comparison in the report");
   c->add_option("--compare", o.compare_levels, "the two levels to compare (A B)")->expected(2);
-  c->add_option("--resamples", o.resamples, "bootstrap resamples of the comparison")->capture_default_str();
-  c->add_option("--seed", o.seed, "bootstrap seed")->capture_default_str();
+  c->add_option("--resamples", o.resamples, "bootstrap resamples of the comparison")
+      ->capture_default_str()
+      ->check(CLI::Range(1, 10000000));
+  c->add_option("--seed", o.seed, "bootstrap seed")
+      ->capture_default_str()
+      ->check(eti::cli::whole_number_in(0, std::numeric_limits<long long>::max()));
   c->add_flag("--no-report", o.no_report, "skip report.html");
 }
 
@@ -73,7 +79,7 @@ const eti::cli::Registration registration("cohort", [](CLI::App& root) {
   c->require_subcommand(0, 1);
   c->add_option("inputs", o->inputs, "folders (searched for *.h5) or trial logs");
   add_common(c, *o);
-  c->add_option("--workers", o->workers, "feature worker processes")->capture_default_str();
+  c->add_option("--workers", o->workers, "feature worker processes")->capture_default_str()->check(CLI::Range(1u, 64u));
   c->add_option("--shard", o->shard, "only shard I of N (0-based): features.csv + shard.json for `eti cohort merge`");
   c->add_option("--cache", o->cache, "cache folder (default OUT/cache)");
   CLI::App* merge = c->add_subcommand("merge", "Merge shard folders into the outputs of one run");

@@ -1,6 +1,7 @@
 // eti compare --by condition A B --features features.csv [--resamples N] [--seed S]: the seed's tables 5.4-5.6
 // for two conditions (mean ± SD per condition, bootstrap paired mean test over subjects).
 #include <iostream>
+#include <limits>
 
 #include "eti/cohort/compare.hpp"
 #include "eti/cohort/warnings.hpp"
@@ -23,9 +24,13 @@ const eti::cli::Registration registration("compare", [](CLI::App& root) {
   c->add_option("levels", o->levels, "the two levels A B")->expected(2)->required();
   c->add_option("--by", o->by, "id column: condition, session_id or outcome")->capture_default_str();
   c->add_option("--features", o->features, "features CSV (e.g. OUT/features.csv of eti cohort)")->required();
-  c->add_option("--resamples", o->resamples, "bootstrap resamples")->capture_default_str();
-  c->add_option("--seed", o->seed, "bootstrap seed")->capture_default_str();
-  c->add_option("-o,--out", o->out, "also write the table to this file");
+  c->add_option("--resamples", o->resamples, "bootstrap resamples")
+      ->capture_default_str()
+      ->check(CLI::Range(1, 10000000));
+  c->add_option("--seed", o->seed, "bootstrap seed")
+      ->capture_default_str()
+      ->check(eti::cli::whole_number_in(0, std::numeric_limits<long long>::max()));
+  c->add_option("-o,--output", o->out, "also write the table to this file");
   c->callback([o] {
     const auto rows = eti::features::parse_features_csv(eti::read_text_file(o->features));
     const eti::cohort::CompareOptions options{o->by, o->levels[0], o->levels[1], o->resamples, o->seed};

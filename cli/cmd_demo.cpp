@@ -6,6 +6,7 @@
 
 #include <filesystem>
 #include <iostream>
+#include <limits>
 
 #include "eti/common/atomic_file.hpp"
 #include "eti/common/csv.hpp"
@@ -139,12 +140,15 @@ const eti::cli::Registration registration("demo", [](CLI::App& root) {
   CLI::App* command = root.add_subcommand("demo", "Run the main job end to end on a built-in scene");
   command->add_option("-o,--output", options->output_dir, "output folder")->capture_default_str();
   command->add_option("--scene", options->scene, "built-in scene name or scene .json")->capture_default_str();
-  command->add_option("--seed", options->seed, "random seed")->capture_default_str();
+  command->add_option("--seed", options->seed, "random seed")
+      ->capture_default_str()
+      ->check(eti::cli::whole_number_in(0, std::numeric_limits<long long>::max()));
   command
       ->add_option("--operator", options->operator_preset,
                    "synthetic operator: novice, intermediate, expert or a parameter .json")
       ->capture_default_str();
   command->add_option("--duration", options->duration_s, "stop the recording after this many seconds (0: whole trial)")
+      ->capture_default_str()
       ->check(CLI::Range(0.0, 600.0));
   eti::cli::add_threads_option(*command, options->threads, "simulation threads");
   command->add_flag("--example", options->example,

@@ -119,7 +119,7 @@ const eti::cli::Registration registration("features", [](CLI::App& root) {
   command->add_flag("--json", options->json, "write JSON instead of CSV");
   command->add_flag("--plot", options->plot, "write PNG plots (angles with denoised curve and peaks; depth and force)");
   command->add_flag("--strict", options->strict, "a log that cannot be read is fatal (exit 1, nothing written)");
-  command->add_option("-j,--threads", options->threads, "worker threads for a batch")
+  command->add_option("--threads", options->threads, "worker threads for a batch")
       ->default_val(2)
       ->check(CLI::Range(1u, 64u));
   command->callback([options] {

@@ -121,19 +121,31 @@ const eti::cli::Registration registration("fit", [](CLI::App& root) {
   CLI::App* c = root.add_subcommand("fit", "Fit the interpretable ordinal scoring model (seed 3.9.2 / 6.1)");
   c->add_option("--features", o->features, "features CSV (one row per trial)")->required();
   c->add_option("--ratings", o->ratings, "ratings CSV (rater_id,trial_id,score,scale,...)")->required();
-  c->add_option("--scale", o->scale, "number of points of the rating scale")->required();
+  c->add_option("--scale", o->scale, "number of points of the rating scale")->required()->check(CLI::Range(2, 9));
   c->add_option("-o,--output", o->output, "model JSON to write")->required();
   c->add_option("--report", o->report, "Markdown report to write (the tree picture goes beside it)");
   c->add_option("--rater", o->rater, "use this rater's scores (required when the file has several raters)");
-  c->add_option("--tree-depth", o->pipeline.tree.max_depth, "tree: maximum depth")->capture_default_str();
-  c->add_option("--minsplit", o->pipeline.tree.minsplit, "tree: smallest node that is split")->capture_default_str();
-  c->add_option("--minbucket", o->pipeline.tree.minbucket, "tree: smallest child")->capture_default_str();
-  c->add_option("--cp", o->pipeline.tree.cp, "tree: complexity parameter")->capture_default_str();
+  c->add_option("--tree-depth", o->pipeline.tree.max_depth, "tree: maximum depth")
+      ->capture_default_str()
+      ->check(CLI::Range(1, 30));
+  c->add_option("--minsplit", o->pipeline.tree.minsplit, "tree: smallest node that is split")
+      ->capture_default_str()
+      ->check(CLI::Range(2, 1000000));
+  c->add_option("--minbucket", o->pipeline.tree.minbucket, "tree: smallest child")
+      ->capture_default_str()
+      ->check(CLI::Range(1, 1000000));
+  c->add_option("--cp", o->pipeline.tree.cp, "tree: complexity parameter")
+      ->capture_default_str()
+      ->check(eti::cli::finite_in(0, 1, ""));
   c->add_option("--alpha", o->pipeline.screening_alpha, "marginal screening: keep when p <= alpha")
-      ->capture_default_str();
+      ->capture_default_str()
+      ->check(eti::cli::finite_in(0, 1, ""));
   c->add_option("--entry-alpha", o->pipeline.entry_alpha, "forward selection: stop when the best p > this")
-      ->capture_default_str();
-  c->add_option("--max-corr", o->pipeline.max_correlation, "collinearity: drop when |r| > this")->capture_default_str();
+      ->capture_default_str()
+      ->check(eti::cli::finite_in(0, 1, ""));
+  c->add_option("--max-corr", o->pipeline.max_correlation, "collinearity: drop when |r| > this")
+      ->capture_default_str()
+      ->check(eti::cli::finite_in(0, 1, ""));
   c->add_option("--covariance", o->covariance, "sandwich: CR0 (default), CR1 or CR2")
       ->check(CLI::IsMember({"CR0", "CR1", "CR2"}, CLI::ignore_case))
       ->capture_default_str();
@@ -142,8 +154,11 @@ const eti::cli::Registration registration("fit", [](CLI::App& root) {
       ->check(CLI::IsMember({"normal", "t"}, CLI::ignore_case))
       ->capture_default_str();
   c->add_option("--max-terms", o->pipeline.max_terms, "forward selection: at most this many terms (0: no limit)")
-      ->capture_default_str();
-  c->add_option("--tie-tolerance", o->pipeline.tie_tolerance, "CV prediction ties")->capture_default_str();
+      ->capture_default_str()
+      ->check(CLI::Range(0, 1000));
+  c->add_option("--tie-tolerance", o->pipeline.tie_tolerance, "CV prediction ties")
+      ->capture_default_str()
+      ->check(eti::cli::finite_in(0, 1, ""));
   c->add_option("--only-features", o->only,
                 "comma-separated feature columns to use (default: the 17 contract features)");
   c->add_option("--missing", o->missing, "NA features: error (default), drop-trial or drop-feature")

@@ -4,6 +4,7 @@
 #include <fmt/format.h>
 
 #include <iostream>
+#include <limits>
 
 #include "eti/common/error.hpp"
 #include "eti/replay/offscreen_context.hpp"
@@ -30,15 +31,21 @@ const eti::cli::Registration registration("rate", [](CLI::App& root) {
   app->add_option("--rater", command->options.rater_id, "rater id written with every rating")->required();
   app->add_flag("--blind", command->options.blind, "hide subject and session identity");
   app->add_flag("--shuffle", command->options.shuffle, "randomize the order (reproducibly, see --seed)");
-  app->add_option("--seed", command->options.seed, "shuffle seed")->capture_default_str();
+  app->add_option("--seed", command->options.seed, "shuffle seed")
+      ->capture_default_str()
+      ->check(eti::cli::whole_number_in(0, std::numeric_limits<long long>::max()));
   app->add_option("--calibration", command->calibration, "folder of calibration trials rated first");
-  app->add_option("--scale", command->options.scale, "points of the rating scale")->capture_default_str();
+  app->add_option("--scale", command->options.scale, "points of the rating scale")
+      ->capture_default_str()
+      ->check(CLI::Range(2, 9));
   app->add_option("-o,--output", command->output, "ratings CSV (appended; data-schema/ratings-v1.md)")
       ->capture_default_str();
   app->add_option("--size", command->size, "window WxH")->capture_default_str();
   app->add_option("--gl", command->backend, "auto | osmesa | egl")->capture_default_str();
   app->add_option("--keys", command->script, "run without a window, pressing these keys in order");
-  app->add_option("--max-minutes", command->max_minutes, "close the window after this long")->capture_default_str();
+  app->add_option("--max-minutes", command->max_minutes, "close the window after this long")
+      ->capture_default_str()
+      ->check(eti::cli::finite_in(0.01, 10000, "min"));
   app->add_flag("--from-log", command->from_log, "draw from the logs alone (rest tissue): no re-simulation");
   eti::cli::add_threads_option(*app, command->threads, "threads of the re-simulation");
   app->callback([command] {

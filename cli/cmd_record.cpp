@@ -295,13 +295,16 @@ const eti::cli::Registration registration("record", [](CLI::App& root) {
       ->required();
   command->add_option("-o,--output", options->output, "trial log to write (never overwritten)")->required();
   command->add_option("--seed", options->seed, "random seed of the scene and synthetic operator")
+      ->capture_default_str()
       ->check(eti::cli::whole_number_in(0, std::numeric_limits<long long>::max()));
   command->add_option("--subject", options->subject, "subject id");
   command->add_option("--trial", options->trial, "trial id (default: the output's name)");
   command->add_option("--session", options->session, "session id");
   command->add_option("--condition", options->condition, "condition label (default: the scene name)");
   eti::cli::add_threads_option(*command, options->threads, "simulation threads");
-  command->add_option("--duration", options->duration_s, "stop after this many seconds of trial time")
+  command
+      ->add_option("--duration", options->duration_s,
+                   "stop after this many seconds of trial time (without it: when the trial ends)")
       ->check(eti::cli::finite_in(0.0, 86'400.0, "s"));
   command->add_flag("--force", options->force,
                     "move an interrupted recording's .partial aside (kept as .partial.N) instead of refusing");
@@ -321,7 +324,8 @@ const eti::cli::Registration registration("record", [](CLI::App& root) {
       ->capture_default_str()
       ->check(CLI::Range(1.0, 240.0));
   command->add_option("--max-minutes", options->max_minutes, "interactive: close the window after this long")
-      ->capture_default_str();
+      ->capture_default_str()
+      ->check(eti::cli::finite_in(0.01, 10000, "min"));
   command->callback([options] { run(*options); });
 });
 }  // namespace

@@ -32,7 +32,9 @@ const eti::cli::Registration registration("render", [](CLI::App& root) {
       ->check(eti::cli::finite_in(0.0, 1e9, "s"));
   app->add_option("--to", command->to_s, "end time, s (default: the last frame)")
       ->check(eti::cli::finite_in(0.0, 1e9, "s"));
-  app->add_option("--fps", command->options.fps, "output frames per second")->capture_default_str();
+  app->add_option("--fps", command->options.fps, "output frames per second")
+      ->capture_default_str()
+      ->check(eti::cli::finite_in(1, 240, "frames/s"));
   app->add_option("--size", command->size, "WxH pixels")->capture_default_str();
   app->add_option("--camera", command->options.camera, "free view orbit AZ,EL,DIST[,TX,TY,TZ] (deg, m)");
   app->add_option("--overlays", command->overlays,

@@ -20,9 +20,12 @@ const eti::cli::Registration registration("replay", [](CLI::App& root) {
   auto options = std::make_shared<Options>();
   CLI::App* command = root.add_subcommand("replay", "Re-run a recorded trial from its log");
   command->add_option("log", options->log, "trial log")->required();
-  command->add_flag("--verify", options->verify, "check every frame's hash, poses and probes bit for bit")->required();
+  command->add_flag("--verify", options->verify,
+                    "check every frame's hash, poses and probes bit for bit (what replay does; may be left out)");
   eti::cli::add_threads_option(*command, options->threads, "simulation threads");
-  command->add_option("--from", options->from_s, "start at this trial time (s) through the nearest snapshot")
+  command
+      ->add_option("--from", options->from_s,
+                   "start at this trial time (s) through the nearest snapshot (default: the first frame)")
       ->check(eti::cli::finite_in(0.0, 1e9, "s"));
   command->callback([options] {
     eti::recorder::VerifyOptions verify;

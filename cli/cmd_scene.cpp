@@ -150,10 +150,16 @@ const eti::cli::Registration registration("scene", [](CLI::App& root) {
   auto time_options = std::make_shared<TimeOptions>();
   CLI::App* time = group.add_subcommand("time", "Step a scene (name or file) and print ms per frame per phase");
   time->add_option("name", time_options->scene, "built-in scene name or path")->required();
-  time->add_option("--frames", time_options->frames, "frames per run")->check(CLI::PositiveNumber);
-  time->add_option("--threads", time_options->threads, "thread counts to run");
-  time->add_option("--substeps", time_options->substeps, "override the scene's substeps")->check(CLI::PositiveNumber);
-  time->add_option("--iterations", time_options->iterations, "override the scene's iterations")
+  time->add_option("--frames", time_options->frames, "frames per run")
+      ->capture_default_str()
+      ->check(CLI::PositiveNumber);
+  time->add_option("--threads", time_options->threads, "thread counts to run")
+      ->capture_default_str()
+      ->check(CLI::Range(1, 64));
+  time->add_option("--substeps", time_options->substeps, "override the scene's substeps (default: the scene's own)")
+      ->check(CLI::PositiveNumber);
+  time->add_option("--iterations", time_options->iterations,
+                   "override the scene's iterations (default: the scene's own)")
       ->check(CLI::PositiveNumber);
   time->callback([time_options] { time_scene(*time_options); });
   auto export_options = std::make_shared<ExportOptions>();

@@ -44,7 +44,9 @@ const eti::cli::Registration registration("view", [](CLI::App& root) {
   app->add_option("--frame-ms", command->frame_ms, "wait per frame while playing, ms")
       ->capture_default_str()
       ->check(CLI::Range(1, 1000));
-  app->add_option("--max-minutes", command->max_minutes, "close the window after this long")->capture_default_str();
+  app->add_option("--max-minutes", command->max_minutes, "close the window after this long")
+      ->capture_default_str()
+      ->check(eti::cli::finite_in(0.01, 10000, "min"));
   app->callback([command] {
     if (!command->keys.empty() && !command->script.empty()) throw eti::Error("view: give --keys or --script, not both");
     std::string keys = command->keys;

@@ -6,6 +6,7 @@
 #include "eti/common/error.hpp"
 #include "eti/common/version.hpp"
 #include "registry.hpp"
+#include "suggestions.hpp"
 
 namespace eti::cli {
 std::vector<CommandEntry>& command_registry() {
@@ -22,6 +23,10 @@ int main(int argc, char** argv) {
   auto& registry = eti::cli::command_registry();
   std::sort(registry.begin(), registry.end(), [](const auto& a, const auto& b) { return a.name < b.name; });
   for (const auto& entry : registry) entry.setup(app);
+  if (const auto misspelled = eti::cli::misspelled_word(app, std::vector<std::string>(argv + 1, argv + argc))) {
+    std::cerr << *misspelled << "\n";
+    return 2;
+  }
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {

@@ -60,11 +60,12 @@ inline CLI::Validator finite_in(double low, double high, const std::string& unit
         }
         if (used == 0 || used != text.size()) return "'" + text + "' is not a number";
         if (!std::isfinite(value) || value < low || value > high)
-          return text + " is outside [" + CLI::detail::to_string(low) + ", " + CLI::detail::to_string(high) + "] " +
-                 unit;
+          return text + " is outside [" + CLI::detail::to_string(low) + ", " + CLI::detail::to_string(high) + "]" +
+                 (unit.empty() ? "" : " " + unit);
         return "";
       },
-      "in [" + CLI::detail::to_string(low) + ", " + CLI::detail::to_string(high) + "] " + unit);
+      "in [" + CLI::detail::to_string(low) + ", " + CLI::detail::to_string(high) + "]" +
+          (unit.empty() ? "" : " " + unit));
 }
 
 /// A whole-number option in [low, high], refusing what CLI11's conversion lets through (a 20-digit number

@@ -425,7 +425,8 @@ std::string load_scene_text(std::string_view name_or_path) {
     if (known == name_or_path) return std::string(builtin_scene_text(known));
   const std::filesystem::path path(name_or_path);
   if (!std::filesystem::exists(path))
-    throw Error(fmt::format("scene '{}' is neither a built-in scene nor an existing file", name_or_path));
+    throw Error(fmt::format("scene '{}' is neither a built-in scene nor an existing file (built-in: {})", name_or_path,
+                            fmt::join(builtin_scene_names(), ", ")));
   return embed_mesh_files(read_text_file(path), path.parent_path(), path.string());
 }
 }  // namespace eti::schema
