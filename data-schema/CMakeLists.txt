@@ -21,4 +21,8 @@ target_sources(eti_schema PRIVATE ${generated})
 include(LogEnums)
 eti_generate_log_enums(${CMAKE_CURRENT_SOURCE_DIR}/trial-log-v1.json
                        ${CMAKE_CURRENT_BINARY_DIR}/generated/include/eti/schema/log_enums.hpp)
+# The probe table (eti/schema/log_probes.hpp): name, width, dtype, units and coupling of each probes/ dataset.
+include(LogProbes)
+eti_generate_log_probes(${CMAKE_CURRENT_SOURCE_DIR}/trial-log-v1.json
+                        ${CMAKE_CURRENT_BINARY_DIR}/generated/include/eti/schema/log_probes.hpp)
 target_include_directories(eti_schema PUBLIC ${CMAKE_CURRENT_BINARY_DIR}/generated/include)

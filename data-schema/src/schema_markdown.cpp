@@ -22,6 +22,8 @@ std::string rules_text(const json& dataset) {
   if (dataset.contains("monotonic"))
     rules.push_back(dataset.at("monotonic") == "increasing" ? "strictly increasing" : "non-decreasing");
   if (dataset.value("finite", false)) rules.emplace_back("finite");
+  if (dataset.contains("coupling"))
+    rules.push_back(fmt::format("{} coupling only", dataset.at("coupling").get<std::string>()));
   if (dataset.contains("enum")) rules.push_back("enum " + dataset.at("enum").get<std::string>());
   if (dataset.contains("range"))
     rules.push_back(

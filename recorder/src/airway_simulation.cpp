@@ -18,35 +18,16 @@
 #include "eti/interaction/scene_interaction.hpp"
 #include "eti/recorder/state_serialization.hpp"
 #include "eti/schema/log_enums.hpp"
+#include "eti/schema/log_probes.hpp"
 #include "eti/schema/scene.hpp"
 
 namespace eti::recorder {
 namespace {
 using eti::geometry::Pose;
 
-// Probe order (probe_specs()).
-enum Probe {
-  blade_in_mouth,
-  insertion_depth,
-  pitch,
-  yaw,
-  roll,
-  blade_tip,
-  glottic_opening,
-  on_epiglottis,
-  ett_tip,
-  ett_velocity,
-  ett_in_mouth,
-  ett_in_airway,
-  ett_in_esophagus,
-  direct_probe_count,
-  // The rigid layer's probes (scenes with a virtual-coupling laryngoscope).
-  gum_penetration = direct_probe_count,
-  gum_force,
-  sightline_hit,
-  sightline_label,
-  rigid_probe_count
-};
+using schema::Probe;
+// A frame's probes are indexed in the schema's probe order (eti/schema/log_probes.hpp).
+constexpr std::size_t at(Probe probe) { return schema::index(probe); }
 
 // Soft-tissue stiffness mu of eq. 3.2 per particle tissue type (N/m), in particle_tissues' order: body tissue,
 // tongue, epiglottis; the scene's (schema::tissue_stiffness). The gums' stiffness reaches the soft force through the
@@ -311,18 +292,10 @@ class AirwaySimulation final : public Simulation {
   }
   bool has_controls() const override { return true; }
   std::vector<ProbeSpec> probe_specs() const override {
-    std::vector<ProbeSpec> specs{{"blade_in_mouth", 1},       {"insertion_depth_m", 1},
-                                 {"blade_pitch_rad", 1},      {"blade_yaw_rad", 1},
-                                 {"blade_roll_rad", 1},       {"blade_tip_position_m", 3},
-                                 {"glottic_opening_frac", 1}, {"blade_on_epiglottis", 1},
-                                 {"ett_tip_position_m", 3},   {"ett_tip_velocity_m_per_s", 3},
-                                 {"ett_in_mouth", 1},         {"ett_in_airway", 1},
-                                 {"ett_in_esophagus", 1}};
-    if (rigid_) {
-      for (ProbeSpec spec : std::vector<ProbeSpec>{
-               {"gum_penetration_m", 1}, {"gum_force_N", 1}, {"sightline_hit_m", 3}, {"sightline_label", 1}})
-        specs.push_back(spec);
-    }
+    std::vector<ProbeSpec> specs;
+    for (const schema::ProbeInfo& probe : schema::kProbes)
+      if (rigid_ || !probe.virtual_coupling_only)
+        specs.push_back({std::string(probe.name), static_cast<int>(probe.width)});
     return specs;
   }
 
@@ -430,29 +403,29 @@ class AirwaySimulation final : public Simulation {
     const double dt = scene_.model.settings.frame_dt_s;
     Eigen::Vector3d velocity = Eigen::Vector3d::Zero();
     if (!previous_probes_.empty()) {
-      const auto& q = previous_probes_[ett_tip];
+      const auto& q = previous_probes_[at(Probe::ett_tip_position_m)];
       velocity = (p.ett_tip_position_m - Eigen::Vector3d(q[0], q[1], q[2])) / dt;
     }
     auto vec = [](const Eigen::Vector3d& v) { return std::vector<double>{v.x(), v.y(), v.z()}; };
-    record.probes.resize(rigid_ ? rigid_probe_count : direct_probe_count);
-    record.probes[blade_in_mouth] = {static_cast<double>(p.blade_in_mouth)};
-    record.probes[insertion_depth] = {p.insertion_depth_m};
-    record.probes[pitch] = {p.blade_pitch_rad};
-    record.probes[yaw] = {p.blade_yaw_rad};
-    record.probes[roll] = {p.blade_roll_rad};
-    record.probes[blade_tip] = vec(p.blade_tip_position_m);
-    record.probes[glottic_opening] = {p.glottic_opening_frac};
-    record.probes[on_epiglottis] = {static_cast<double>(p.blade_on_epiglottis)};
-    record.probes[ett_tip] = vec(p.ett_tip_position_m);
-    record.probes[ett_velocity] = vec(velocity);
-    record.probes[ett_in_mouth] = {static_cast<double>(p.ett_in_mouth)};
-    record.probes[ett_in_airway] = {static_cast<double>(p.ett_in_airway)};
-    record.probes[ett_in_esophagus] = {static_cast<double>(p.ett_in_esophagus)};
+    record.probes.resize(rigid_ ? schema::kProbeCount : schema::direct_probe_count());
+    record.probes[at(Probe::blade_in_mouth)] = {static_cast<double>(p.blade_in_mouth)};
+    record.probes[at(Probe::insertion_depth_m)] = {p.insertion_depth_m};
+    record.probes[at(Probe::blade_pitch_rad)] = {p.blade_pitch_rad};
+    record.probes[at(Probe::blade_yaw_rad)] = {p.blade_yaw_rad};
+    record.probes[at(Probe::blade_roll_rad)] = {p.blade_roll_rad};
+    record.probes[at(Probe::blade_tip_position_m)] = vec(p.blade_tip_position_m);
+    record.probes[at(Probe::glottic_opening_frac)] = {p.glottic_opening_frac};
+    record.probes[at(Probe::blade_on_epiglottis)] = {static_cast<double>(p.blade_on_epiglottis)};
+    record.probes[at(Probe::ett_tip_position_m)] = vec(p.ett_tip_position_m);
+    record.probes[at(Probe::ett_tip_velocity_m_per_s)] = vec(velocity);
+    record.probes[at(Probe::ett_in_mouth)] = {static_cast<double>(p.ett_in_mouth)};
+    record.probes[at(Probe::ett_in_airway)] = {static_cast<double>(p.ett_in_airway)};
+    record.probes[at(Probe::ett_in_esophagus)] = {static_cast<double>(p.ett_in_esophagus)};
     if (!rigid_) return;
-    record.probes[gum_penetration] = {p.gum_penetration_m};
-    record.probes[gum_force] = {p.gum_force_N};
-    record.probes[sightline_hit] = vec(p.sightline_hit_m);
-    record.probes[sightline_label] = {static_cast<double>(p.sightline_label)};
+    record.probes[at(Probe::gum_penetration_m)] = {p.gum_penetration_m};
+    record.probes[at(Probe::gum_force_N)] = {p.gum_force_N};
+    record.probes[at(Probe::sightline_hit_m)] = vec(p.sightline_hit_m);
+    record.probes[at(Probe::sightline_label)] = {static_cast<double>(p.sightline_label)};
   }
 
   void add_events(FrameRecord& record, const std::vector<interaction::ControlEvent>& control_events) const {
@@ -460,15 +433,15 @@ class AirwaySimulation final : public Simulation {
     if (previous_probes_.empty()) record.events.push_back({code(EventKind::trial_start), 0.0});
     for (const auto& event : control_events) record.events.push_back({code(event.kind), event.value});
     auto edge = [&](Probe probe, EventKind on, std::optional<EventKind> off) {
-      const double was = previous_probes_.empty() ? 0.0 : previous_probes_[probe][0];
-      const double now = record.probes[probe][0];
+      const double was = previous_probes_.empty() ? 0.0 : previous_probes_[at(probe)][0];
+      const double now = record.probes[at(probe)][0];
       if (was == 0.0 && now != 0.0) record.events.push_back({code(on), 0.0});
       if (was != 0.0 && now == 0.0 && off) record.events.push_back({code(*off), 0.0});
     };
-    edge(blade_in_mouth, EventKind::blade_insertion, EventKind::blade_withdrawal);
-    edge(ett_in_mouth, EventKind::ett_insertion, EventKind::ett_withdrawal);
-    edge(on_epiglottis, EventKind::epiglottis_contact_start, EventKind::epiglottis_contact_end);
-    edge(ett_in_airway, EventKind::ett_placed, std::nullopt);
+    edge(Probe::blade_in_mouth, EventKind::blade_insertion, EventKind::blade_withdrawal);
+    edge(Probe::ett_in_mouth, EventKind::ett_insertion, EventKind::ett_withdrawal);
+    edge(Probe::blade_on_epiglottis, EventKind::epiglottis_contact_start, EventKind::epiglottis_contact_end);
+    edge(Probe::ett_in_airway, EventKind::ett_placed, std::nullopt);
   }
 
   // After the PBD step of a virtual-coupling scene: the probes from the interaction layer, the logged poses, and the
