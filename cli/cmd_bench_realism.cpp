@@ -121,8 +121,8 @@ void record_jobs(const std::vector<Job>& jobs, const Options& options) {
         const std::lock_guard lock(mutex);
         std::cerr << fmt::format(
             "eti bench realism: [{}/{}] {} {} seed {}: {}, {:.1f} s of trial in {:.1f} s ({:.0f} s elapsed)\n", ++done,
-            jobs.size(), jobs[k].scene, jobs[k].preset, jobs[k].seed, result.outcome.result, result.outcome.end_time_s,
-            seconds_since(trial_start), seconds_since(start));
+            jobs.size(), jobs[k].scene, jobs[k].preset, jobs[k].seed, eti::schema::name(result.outcome.result),
+            result.outcome.end_time_s, seconds_since(trial_start), seconds_since(start));
       } catch (...) {
         const std::lock_guard lock(mutex);
         if (!error) error = std::current_exception();

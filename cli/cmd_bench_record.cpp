@@ -91,10 +91,11 @@ void run(const Options& options) {
           "{:>7}  {:>7.2f}  {:<9}  {:>15.1f}  {:>11.2f}  {:>13.2f}  {:>14.3f}  {:>16.2f}  {:>10.2f}%  {:>11.2f}  "
           "{:>15.1f}  "
           "{:>11.2f}  {:>13.2f}  {:>14.2f}\n",
-          threads, trial_s, result.outcome.result, result.frames / result.wall_s, trial_s / result.wall_s,
-          record_cpu_s / trial_s, 1e3 * result.flush_wall_s / flushes, 1e3 * result.flush_wall_s / trial_s,
-          100.0 * result.flush_wall_s / result.wall_s, mib_per_min, verify.frames_checked / verify.replay_wall_s,
-          trial_s / verify.replay_wall_s, verify_cpu_s / trial_s, verify.setup_wall_s);
+          threads, trial_s, eti::schema::name(result.outcome.result), result.frames / result.wall_s,
+          trial_s / result.wall_s, record_cpu_s / trial_s, 1e3 * result.flush_wall_s / flushes,
+          1e3 * result.flush_wall_s / trial_s, 100.0 * result.flush_wall_s / result.wall_s, mib_per_min,
+          verify.frames_checked / verify.replay_wall_s, trial_s / verify.replay_wall_s, verify_cpu_s / trial_s,
+          verify.setup_wall_s);
       const std::string cost = simulation->cost_summary();
       if (!cost.empty()) std::cout << fmt::format("         recording: {}\n", cost);
     }

@@ -6,6 +6,7 @@
 
 #include "eti/common/error.hpp"
 #include "eti/recorder/log_tools.hpp"
+#include "eti/schema/trial_log_writer.hpp"
 #include "registry.hpp"
 
 namespace {
@@ -26,7 +27,7 @@ void run_recover(const RecoverOptions& options) {
     output = input.substr(0, input.size() - std::string(".partial").size());
   }
   if (fs::exists(output)) throw eti::Error(fmt::format("{} exists already; give another -o", output.string()));
-  eti::recorder::recover_log(options.input, output, options.hdf5_1_8);
+  eti::schema::recover_trial_log(options.input, output, options.hdf5_1_8);
   std::cout << fmt::format("{}: recovered into {}\n", options.input, output.string());
   std::cout << eti::recorder::format_summary(eti::recorder::summarize_log(output));
 }

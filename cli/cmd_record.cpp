@@ -224,8 +224,9 @@ eti::recorder::RecordResult record_interactive(const Options& options, const std
   };
   const eti::recorder::RecordResult result = eti::recorder::record_trial(options.output, simulation, source, record);
   const double wall_s = std::chrono::duration<double>(Clock::now() - start).count();
-  view.set_outcome(result.outcome.result);
-  window->show(view.compose({"trial finished: " + result.outcome.result, "written " + result.path.string()}));
+  view.set_outcome(std::string(eti::schema::name(result.outcome.result)));
+  window->show(view.compose(
+      {"trial finished: " + std::string(eti::schema::name(result.outcome.result)), "written " + result.path.string()}));
   window->pressed_keys(1000);  // the outcome stays on screen a moment
   std::cout << fmt::format(
       "interactive: {} frames shown in {:.2f} s wall ({:.1f} fps), trial {:.2f} s ({:.2f}x real time)\n", shown_count,
@@ -275,7 +276,7 @@ void run(const Options& options) {
   if (terminal) std::fprintf(stderr, "\n");
   std::cout << fmt::format("{}: {} frames ({:.2f} s), {} input samples, {} snapshots, outcome {}; {:.2f} s wall\n",
                            result.path.string(), result.frames, result.outcome.end_time_s, result.samples,
-                           result.snapshots, result.outcome.result, result.wall_s);
+                           result.snapshots, eti::schema::name(result.outcome.result), result.wall_s);
   if (source && source->clock_s())
     std::cout << fmt::format("  real time: frames started at most {:.3f} s behind (frames/realtime_lag_s)\n",
                              result.max_realtime_lag_s);

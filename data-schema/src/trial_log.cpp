@@ -8,6 +8,7 @@
 
 #include "eti/common/error.hpp"
 #include "eti/common/version.hpp"
+#include "trial_log_h5.hpp"
 
 namespace eti::schema {
 
@@ -52,6 +53,15 @@ void write_trial_log_header(hid_t file) {
   h5::write_attribute(file, "schema_version", fmt::format("{}.{}", kTrialLogMajor, kTrialLogMinor));
   const auto now = std::chrono::floor<std::chrono::seconds>(std::chrono::system_clock::now());
   h5::write_attribute(file, "created_utc", fmt::format("{:%Y-%m-%dT%H:%M:%SZ}", now));
+}
+
+void write_outcome(hid_t file, const LoggedOutcome& outcome) {
+  h5::Handle group = h5::require_group(file, "outcome");
+  h5::write_attribute(group.get(), "result", name(outcome.result));
+  h5::write_attribute(group.get(), "end_time_s", outcome.end_time_s);
+  if (outcome.placement_time_s.has_value())
+    h5::write_attribute(group.get(), "placement_time_s", *outcome.placement_time_s);
+  if (outcome.recovered) h5::write_attribute(group.get(), "recovered", std::int64_t{1});
 }
 
 bool ValidationReport::ok() const { return error_count() == 0; }

@@ -1,28 +1,16 @@
 #include "eti/recorder/log_tools.hpp"
 
 #include <fmt/format.h>
-#include <unistd.h>
 
 #include <algorithm>
-#include <cmath>
-#include <map>
-#include <optional>
 
-#include "eti/common/atomic_file.hpp"
 #include "eti/common/error.hpp"
-#include "eti/common/file_claim.hpp"
-#include "eti/common/h5.hpp"
-#include "eti/recorder/trial_log_writer.hpp"
-#include "eti/schema/log_enums.hpp"
 #include "eti/schema/trial_log.hpp"
+#include "eti/schema/trial_log_reader.hpp"
 
 namespace eti::recorder {
 namespace fs = std::filesystem;
 namespace {
-std::string string_attribute_or(hid_t object, const char* name, const char* fallback) {
-  return h5::has_attribute(object, name) ? h5::read_string_attribute(object, name) : fallback;
-}
-
 std::string first_error(const schema::ValidationReport& report) {
   for (const auto& issue : report.issues)
     if (issue.severity == schema::ValidationIssue::Severity::error) return issue.message;
@@ -34,116 +22,71 @@ std::string naming_file(const fs::path& path, const std::string& message) {
   return message.starts_with(path.string() + ":") ? message : fmt::format("{}: {}", path.string(), message);
 }
 
-template <class T>
-void copy_numeric_dataset(hid_t source, hid_t target, const std::string& path, long long keep_rows) {
-  std::vector<hsize_t> shape;
-  std::vector<T> values = h5::read_dataset<T>(source, path, &shape);
-  if (keep_rows >= 0 && !shape.empty() && static_cast<hsize_t>(keep_rows) < shape[0]) {
-    const size_t row = shape[0] == 0 ? 0 : values.size() / shape[0];
-    shape[0] = static_cast<hsize_t>(keep_rows);
-    values.resize(row * shape[0]);
-  }
-  h5::Handle dataset = h5::open_dataset(source, path);
-  const std::string units = h5::read_string_attribute(dataset.get(), "units");
-  if (shape.empty())
-    h5::write_dataset(target, path, values, shape, units);
-  else
-    h5::write_compressed_rows(target, path, values, shape, units);
+void read_meta(const schema::TrialLogReader& log, LogSummary& summary) {
+  summary.trial_id = log.required_meta_text("trial_id");
+  summary.subject_id = log.required_meta_text("subject_id");
+  summary.session_id = log.required_meta_text("session_id");
+  summary.condition = log.required_meta_text("condition");
+  summary.scene_name = log.required_meta_text("scene_name");
+  summary.input_source = log.required_meta_text("input_source");
+  summary.tool_version = log.required_meta_text("tool_version");
+  summary.git_hash = log.required_meta_text("git_hash");
+  summary.dt_s = log.required_meta_number("dt_s");
+  summary.seed = log.meta_integer("seed").value_or(0);
 }
 
-// Rewrites every object below `path` into the target file, cutting datasets listed in `complete_rows`.
-// (H5Ocopy would be shorter, but HDF5 1.10 crashes copying from a file opened in SWMR-read mode.)
-void copy_group(hid_t source, hid_t target, const std::string& path,
-                const std::map<std::string, long long>& complete_rows) {
-  h5::Handle group = h5::open_group(source, path.empty() ? "/" : path);
-  for (const std::string& child : h5::list_children(group.get())) {
-    const std::string child_path = path.empty() ? child : path + "/" + child;
-    if (h5::is_group(source, child_path)) {
-      h5::Handle source_group = h5::open_group(source, child_path);
-      h5::Handle target_group = h5::require_group(target, child_path);
-      h5::copy_attributes(source_group.get(), target_group.get());
-      copy_group(source, target, child_path, complete_rows);
-      continue;
-    }
-    const auto cut = complete_rows.find(child_path);
-    const long long keep_rows = cut == complete_rows.end() ? -1 : cut->second;
-    const std::string dtype = h5::dataset_dtype(source, child_path);
-    if (dtype == "f64")
-      copy_numeric_dataset<double>(source, target, child_path, keep_rows);
-    else if (dtype == "i64")
-      copy_numeric_dataset<std::int64_t>(source, target, child_path, keep_rows);
-    else if (dtype == "i32")
-      copy_numeric_dataset<std::int32_t>(source, target, child_path, keep_rows);
-    else if (dtype == "u64")
-      copy_numeric_dataset<std::uint64_t>(source, target, child_path, keep_rows);
-    else if (dtype == "u8")
-      copy_numeric_dataset<std::uint8_t>(source, target, child_path, keep_rows);
-    else if (dtype == "string") {
-      h5::write_string_list(target, child_path, h5::read_string_list(source, child_path));
-    } else {
-      throw Error(fmt::format("cannot recover dataset '{}' of dtype {}", child_path, dtype));
-    }
+// The probes/ datasets of the log, in name order.
+std::string probe_names(const schema::TrialLogReader& log, std::size_t& count) {
+  std::vector<std::string> names;
+  for (const schema::ProbeInfo& probe : schema::kProbes)
+    if (log.probe<double>(probe.id)) names.emplace_back(probe.name);
+  if (!log.probe_labels().empty()) names.emplace_back("labels");
+  std::sort(names.begin(), names.end());
+  count = names.size();
+  std::string joined;
+  for (const std::string& name : names) joined += (joined.empty() ? "" : ", ") + name;
+  return joined;
+}
+
+void list_streams(const schema::TrialLogReader& log, LogSummary& summary) {
+  for (const std::string& id : log.sensor_ids()) {
+    const schema::SensorRows sensor = log.sensor(id);
+    summary.streams.push_back(fmt::format("inputs/{}: {} samples, {} at {:g} Hz", id, sensor.device_time_s.size(),
+                                          sensor.kind, sensor.rate_hz));
   }
+  for (const std::string& name : log.instrument_names()) {
+    const bool proxy = log.instrument(name).proxy_position_m.has_value();
+    summary.streams.push_back(fmt::format("frames/instruments/{}: kinematic{} poses", name, proxy ? " + proxy" : ""));
+  }
+  if (log.control(schema::Control::head_angle_rad))
+    summary.streams.emplace_back("frames/controls: head, jaw, table angles");
+  std::size_t probe_count = 0;
+  const std::string probes = probe_names(log, probe_count);
+  if (probe_count > 0) summary.streams.push_back(fmt::format("probes ({}): {}", probe_count, probes));
+  if (const auto haptic = log.haptic())
+    summary.streams.push_back(fmt::format("haptic: {} samples", haptic->time_s.size()));
+  summary.streams.push_back(fmt::format("events: {}", log.events().size()));
+  if (const schema::SnapshotIndex snapshots = log.snapshot_index(); !snapshots.empty())
+    summary.streams.push_back(fmt::format("snapshots: {}", snapshots.ticks.size()));
 }
 }  // namespace
 
 LogSummary summarize_log(const fs::path& path) {
   const schema::ValidationReport report = schema::validate_trial_log(path);
   if (!report.ok()) throw Error(naming_file(path, first_error(report)));
-  h5::Handle file = schema::open_trial_log(path);
-  const hid_t root = file.get();
+  const schema::TrialLogReader log(path);
   LogSummary summary;
   summary.schema_version = report.schema_version;
   summary.frame_count = report.frame_count;
   summary.file_bytes = fs::file_size(path);
-  h5::Handle meta = h5::open_group(root, "meta");
-  summary.trial_id = h5::read_string_attribute(meta.get(), "trial_id");
-  summary.subject_id = h5::read_string_attribute(meta.get(), "subject_id");
-  summary.session_id = h5::read_string_attribute(meta.get(), "session_id");
-  summary.condition = h5::read_string_attribute(meta.get(), "condition");
-  summary.scene_name = h5::read_string_attribute(meta.get(), "scene_name");
-  summary.input_source = h5::read_string_attribute(meta.get(), "input_source");
-  summary.tool_version = h5::read_string_attribute(meta.get(), "tool_version");
-  summary.git_hash = h5::read_string_attribute(meta.get(), "git_hash");
-  summary.dt_s = h5::read_double_attribute(meta.get(), "dt_s");
-  summary.seed = h5::read_int_attribute(meta.get(), "seed");
+  read_meta(log, summary);
   summary.duration_s = summary.frame_count * summary.dt_s;
-  if (h5::is_group(root, "outcome")) {
-    h5::Handle outcome = h5::open_group(root, "outcome");
-    summary.outcome = h5::read_string_attribute(outcome.get(), "result");
-    if (h5::has_attribute(outcome.get(), "recovered")) summary.outcome += " (recovered)";
+  if (const std::optional<schema::LoggedOutcome> outcome = log.outcome()) {
+    summary.outcome = std::string(schema::name(outcome->result)) + (outcome->recovered ? " (recovered)" : "");
   } else {
     summary.outcome = "incomplete";
   }
-  h5::Handle inputs = h5::open_group(root, "inputs");
-  for (const std::string& sensor : h5::list_children(inputs.get())) {
-    const std::string group_path = "inputs/" + sensor;
-    h5::Handle group = h5::open_group(root, group_path);
-    const auto samples = h5::dataset_shape(root, group_path + "/device_time_s").at(0);
-    summary.streams.push_back(fmt::format("{}: {} samples, {} at {:g} Hz", group_path, samples,
-                                          string_attribute_or(group.get(), "kind", "?"),
-                                          h5::read_double_attribute(group.get(), "rate_hz")));
-  }
-  if (h5::is_group(root, "frames/instruments")) {
-    h5::Handle instruments = h5::open_group(root, "frames/instruments");
-    for (const std::string& name : h5::list_children(instruments.get())) {
-      const bool proxy = h5::exists(root, "frames/instruments/" + name + "/proxy_position_m");
-      summary.streams.push_back(fmt::format("frames/instruments/{}: kinematic{} poses", name, proxy ? " + proxy" : ""));
-    }
-  }
-  if (h5::is_group(root, "frames/controls")) summary.streams.emplace_back("frames/controls: head, jaw, table angles");
-  if (h5::is_group(root, "probes")) {
-    h5::Handle probes = h5::open_group(root, "probes");
-    const auto names = h5::list_children(probes.get());
-    std::string joined;
-    for (const std::string& name : names) joined += (joined.empty() ? "" : ", ") + name;
-    summary.streams.push_back(fmt::format("probes ({}): {}", names.size(), joined));
-  }
-  if (h5::is_group(root, "haptic"))
-    summary.streams.push_back(fmt::format("haptic: {} samples", h5::dataset_shape(root, "haptic/time_s").at(0)));
-  summary.streams.push_back(fmt::format("events: {}", h5::dataset_shape(root, "events/time_s").at(0)));
-  if (h5::is_group(root, "snapshots"))
-    summary.streams.push_back(fmt::format("snapshots: {}", h5::dataset_shape(root, "snapshots/tick").at(0)));
+  list_streams(log, summary);
   return summary;
 }
 
@@ -160,92 +103,5 @@ std::string format_summary(const LogSummary& s) {
   text += "streams\n";
   for (const std::string& stream : s.streams) text += "  " + stream + "\n";
   return text;
-}
-
-namespace {
-// The outcome a recording logged as its last events before it was killed while closing; "aborted" at the last
-// complete frame when it logged none.
-Outcome logged_outcome(hid_t log, const schema::ValidationReport& report) {
-  Outcome outcome{"aborted", 0.0, std::nullopt};
-  if (report.frame_count > 0)
-    outcome.end_time_s = h5::read_dataset<double>(log, "frames/time_s").at(report.frame_count - 1);
-  const auto kinds = h5::read_dataset<std::int32_t>(log, "events/kind");
-  const auto values = h5::read_dataset<double>(log, "events/value");
-  const auto times = h5::read_dataset<double>(log, "events/time_s");
-  const std::size_t events = std::min({kinds.size(), values.size(), times.size()});
-  for (std::size_t i = 0; i < events; ++i) {
-    const std::optional<schema::EventKind> kind = schema::event_kind_from_code(kinds[i]);
-    if (kind == schema::EventKind::ett_placed && !outcome.placement_time_s) outcome.placement_time_s = times[i];
-    const bool whole_code = std::isfinite(values[i]) && std::abs(values[i]) < 1e6 && values[i] == std::trunc(values[i]);
-    const std::optional<schema::Outcome> result =
-        whole_code ? schema::outcome_from_code(static_cast<std::int64_t>(values[i])) : std::nullopt;
-    if (kind == schema::EventKind::outcome && result) {
-      outcome.result = schema::name(*result);
-      outcome.end_time_s = times[i];
-    }
-  }
-  if (outcome.result == schema::name(schema::Outcome::aborted)) outcome.placement_time_s.reset();
-  return outcome;
-}
-}  // namespace
-
-namespace {
-// A copy of a file whose writer was killed outside SWMR streaming, with the superblock's "open for writing" mark
-// cleared so that the library opens it; removed with the object. The recording itself is never modified.
-class UnmarkedCopy {
- public:
-  UnmarkedCopy(const fs::path& input, const fs::path& output)
-      : path_((output.has_parent_path() ? output.parent_path() : fs::path(".")) /
-              fmt::format(".{}.unmarked-{}", input.filename().string(), ::getpid())) {
-    fs::copy_file(input, path_, fs::copy_options::overwrite_existing);
-    h5::clear_open_for_writing_mark(path_);
-  }
-  UnmarkedCopy(const UnmarkedCopy&) = delete;
-  UnmarkedCopy& operator=(const UnmarkedCopy&) = delete;
-  ~UnmarkedCopy() {
-    std::error_code ignored;
-    fs::remove(path_, ignored);
-  }
-  const fs::path& path() const { return path_; }
-
- private:
-  fs::path path_;
-};
-}  // namespace
-
-void recover_log(const fs::path& input, const fs::path& output, bool hdf5_1_8_format) {
-  if (is_claimed(input))
-    throw Error(fmt::format("{}: is being recorded now (an `eti record` holds it); recover it after that ends",
-                            input.string()));
-  schema::ValidationReport report = schema::validate_trial_log(input);
-  std::optional<UnmarkedCopy> unmarked;
-  if (!report.ok() && h5::marked_open_for_writing(input)) {
-    unmarked.emplace(input, output);
-    report = schema::validate_trial_log(unmarked->path());
-  }
-  if (!report.ok()) throw Error(fmt::format("cannot recover: {}", naming_file(input, first_error(report))));
-  h5::Handle source = schema::open_trial_log(unmarked ? unmarked->path() : input);
-  if (h5::exists(source.get(), "outcome"))
-    throw Error(fmt::format("{}: is a finished log (it has an outcome); nothing to recover", input.string()));
-  write_new_file_atomically(output, [&](const fs::path& temp_path) {
-    h5::Handle access(H5Pcreate(H5P_FILE_ACCESS), H5Pclose);
-    if (hdf5_1_8_format) H5Pset_libver_bounds(access.get(), H5F_LIBVER_EARLIEST, H5F_LIBVER_V18);
-    hid_t created = H5Fcreate(temp_path.c_str(), H5F_ACC_TRUNC, H5P_DEFAULT, access.get());
-    if (created < 0) throw Error(fmt::format("cannot create {}", output.string()));
-    h5::Handle target(created, H5Fclose);
-    h5::copy_attributes(source.get(), target.get());
-    std::map<std::string, long long> complete_rows(report.rows_beyond_complete.begin(),
-                                                   report.rows_beyond_complete.end());
-    copy_group(source.get(), target.get(), "", complete_rows);
-    const Outcome outcome = logged_outcome(target.get(), report);
-    h5::Handle group = h5::require_group(target.get(), "outcome");
-    h5::write_attribute(group.get(), "result", outcome.result);
-    h5::write_attribute(group.get(), "end_time_s", outcome.end_time_s);
-    if (outcome.placement_time_s) h5::write_attribute(group.get(), "placement_time_s", *outcome.placement_time_s);
-    h5::write_attribute(group.get(), "recovered", std::int64_t{1});
-  });
-  const schema::ValidationReport recovered = schema::validate_trial_log(output);
-  if (!recovered.ok())
-    throw Error(fmt::format("{}: recovered log does not validate: {}", output.string(), first_error(recovered)));
 }
 }  // namespace eti::recorder

@@ -13,10 +13,13 @@
 #include "eti/recorder/latest_samples.hpp"
 #include "eti/recorder/state_serialization.hpp"
 #include "eti/schema/log_enums.hpp"
-#include "eti/schema/trial_log.hpp"
+#include "eti/schema/trial_log_writer.hpp"
 
 namespace eti::recorder {
 namespace {
+using schema::Attributes;
+using schema::ColumnId;
+using schema::TrialLogWriter;
 using Clock = std::chrono::steady_clock;
 
 double seconds_since(Clock::time_point start) { return std::chrono::duration<double>(Clock::now() - start).count(); }
@@ -39,7 +42,7 @@ struct InstrumentColumns {
 
 struct ProbeColumn {
   ColumnId id;
-  std::string dtype;
+  schema::ProbeDtype dtype;
 };
 
 // The log's layout, declared before streaming starts.
@@ -77,9 +80,10 @@ class LogLayout {
       }
       instruments_.push_back(columns);
     }
-    for (const ProbeSpec& probe : simulation.probe_specs()) {
-      const std::string path = "probes/" + probe.name;
-      probes_.push_back({writer.declare(path), schema::dataset_spec(path).at("dtype").get<std::string>()});
+    for (const ProbeSpec& spec : simulation.probe_specs()) {
+      const std::optional<schema::Probe> probe = schema::probe_from_name(spec.name);
+      if (!probe) throw Error(fmt::format("the scene measures '{}', which is no probe of the schema", spec.name));
+      probes_.push_back({writer.declare(*probe), schema::info(*probe).dtype});
     }
     if (const auto labels = simulation.probe_labels(); !labels.empty()) writer.write_strings("probes/labels", labels);
     if (simulation.has_haptics()) {
@@ -130,9 +134,9 @@ class LogLayout {
     }
     for (size_t i = 0; i < probes_.size(); ++i) {
       const std::vector<double>& values = r.probes[i];
-      if (probes_[i].dtype == "f64") {
+      if (probes_[i].dtype == schema::ProbeDtype::f64) {
         writer_.append(probes_[i].id, std::span<const double>(values));
-      } else if (probes_[i].dtype == "u8") {
+      } else if (probes_[i].dtype == schema::ProbeDtype::u8) {
         const std::uint8_t v = values.at(0) != 0.0 ? 1 : 0;
         writer_.append(probes_[i].id, v);
       } else {
@@ -330,11 +334,12 @@ RecordResult record_frames(TrialLogWriter& writer, Simulation& simulation, Input
   }
   if (!last) throw Error("the input source ended before the first frame");
   result.max_realtime_lag_s = realtime.max_lag_s();
-  result.outcome.result = source.ended_by_disconnect() ? "aborted" : simulation.outcome();
+  result.outcome.result = source.ended_by_disconnect()
+                              ? schema::Outcome::aborted
+                              : schema::outcome_from_name(simulation.outcome()).value_or(schema::Outcome::none);
   result.outcome.end_time_s = last->time_s;
   result.outcome.placement_time_s = placement_time_s;
-  const schema::Outcome outcome = schema::outcome_from_name(result.outcome.result).value_or(schema::Outcome::none);
-  layout.event(last->tick, last->time_s, schema::EventKind::outcome, code(outcome));
+  layout.event(last->tick, last->time_s, schema::EventKind::outcome, code(result.outcome.result));
   layout.event(last->tick, last->time_s, schema::EventKind::trial_end, 0.0);
   const auto flush_start = Clock::now();
   result.path = writer.finish(result.outcome);

@@ -12,8 +12,8 @@
 
 #include "eti/common/h5.hpp"
 #include "eti/recorder/log_tools.hpp"
-#include "eti/recorder/trial_log_writer.hpp"
 #include "eti/schema/trial_log.hpp"
+#include "eti/schema/trial_log_writer.hpp"
 #include "trial_log_fixture.hpp"
 #include "writer_meta.hpp"
 
@@ -25,7 +25,7 @@ constexpr int kFrames = 20'000;
 // Streams a trial of kFrames frames with a placement and a trachea outcome event, then closes it.
 [[noreturn]] void record_and_close(const fs::path& final_path) {
   try {
-    recorder::TrialLogWriter writer(final_path, test::writer_meta("C1", "S1", 0.01), "{}");
+    schema::TrialLogWriter writer(final_path, test::writer_meta("C1", "S1", 0.01), "{}");
     const auto tick = writer.declare("frames/tick");
     const auto time = writer.declare("frames/time_s");
     const auto hash = writer.declare("frames/state_hash");
@@ -61,7 +61,7 @@ constexpr int kFrames = 20'000;
     }
     event(kFrames - 1, 14, 1.0);  // outcome: trachea
     event(kFrames - 1, 1, 0.0);   // trial_end
-    writer.finish({"trachea", kFrames * 0.01, 5001 * 0.01});
+    writer.finish({schema::Outcome::trachea, kFrames * 0.01, 5001 * 0.01});
     _exit(0);
   } catch (const std::exception& e) {
     std::fprintf(stderr, "child: %s\n", e.what());
@@ -91,13 +91,13 @@ TEST(CloseKill, AKillInsideTheCloseLeavesTheRecordingWholeWithItsOutcome) {
   ASSERT_TRUE(begun) << "the close never began";
   ASSERT_TRUE(WIFSIGNALED(status)) << "the close finished before the kill; the test did not test it";
   ASSERT_FALSE(fs::exists(final_path)) << "a half-written log took the final name";
-  const fs::path partial = recorder::partial_path_for(final_path);
+  const fs::path partial = schema::partial_path_for(final_path);
   const auto report = schema::validate_trial_log(partial);
   for (const auto& issue : report.issues)
     EXPECT_NE(issue.severity, schema::ValidationIssue::Severity::error) << issue.message;
   EXPECT_EQ(report.frame_count, kFrames) << "the .partial holds every frame";
 
-  recorder::recover_log(partial, final_path, false);
+  schema::recover_trial_log(partial, final_path, false);
   h5::Handle log = h5::open_file_read(final_path);
   h5::Handle outcome = h5::open_group(log.get(), "outcome");
   EXPECT_EQ(h5::read_string_attribute(outcome.get(), "result"), "trachea");
@@ -135,7 +135,7 @@ TEST(CloseKill, RecoverReadsAFileStillMarkedOpenForWriting) {
   EXPECT_FALSE(schema::validate_trial_log(partial).ok()) << "the library opens a marked file: nothing to test";
 
   const fs::path output = dir / "trial.h5";
-  recorder::recover_log(partial, output, false);
+  schema::recover_trial_log(partial, output, false);
   const auto report = schema::validate_trial_log(output);
   EXPECT_TRUE(report.ok());
   EXPECT_EQ(report.frame_count, 30);

@@ -7,7 +7,7 @@
 
 #include "eti/recorder/capsule_pusher.hpp"
 #include "eti/recorder/record.hpp"
-#include "eti/recorder/trial_log_writer.hpp"
+#include "eti/schema/trial_log_writer.hpp"
 #include "pusher_input.hpp"
 #include "run_command.hpp"
 #include "trial_log_fixture.hpp"
@@ -61,7 +61,7 @@ TEST(H5pyReader, ReadsDeflatedSnapshotBytesAsWritten) {
       .write(reinterpret_cast<const char*>(bytes.data()), static_cast<std::streamsize>(bytes.size()));
   const auto path = dir / "trial.h5";
   {
-    recorder::TrialLogWriter writer(path, test::writer_meta("T1", "S1", 1.0 / 60.0), "{}");
+    schema::TrialLogWriter writer(path, test::writer_meta("T1", "S1", 1.0 / 60.0), "{}");
     writer.add_group("snapshots", {{"format", std::string("test")}});
     const auto blob = writer.declare("snapshots/blob");
     const auto time = writer.declare("frames/time_s");
@@ -73,7 +73,7 @@ TEST(H5pyReader, ReadsDeflatedSnapshotBytesAsWritten) {
     writer.flush();
     writer.append_rows(blob, std::span<const std::uint8_t>(bytes.begin() + half, bytes.end()));
     writer.append(time, 2.0 / 60.0);
-    writer.finish({"none", 2.0 / 60.0, std::nullopt});
+    writer.finish({schema::Outcome::none, 2.0 / 60.0, std::nullopt});
   }
   const auto script = dir / "read.py";
   std::ofstream(script) << R"(import sys, h5py

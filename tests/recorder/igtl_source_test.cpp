@@ -47,7 +47,7 @@ TEST(IgtlSource, RecordsEverySampleAndAbortsOnDisconnect) {
   const auto result = recorder::record_trial(dir / "live.h5", *simulation, *source, record);
   EXPECT_EQ(server.wait(), kSamples);
   EXPECT_EQ(result.samples, kSamples);
-  EXPECT_EQ(result.outcome.result, "aborted");
+  EXPECT_EQ(result.outcome.result, eti::schema::Outcome::aborted);
   // Paced to wall time: 3 s of samples take about 180 frames (not the 1200 of the 20 s limit).
   EXPECT_GE(result.frames, 170);
   EXPECT_LE(result.frames, 240);
@@ -180,7 +180,7 @@ TEST_F(IgtlSlowSimulation, EveryFrameSimulatesTheSamplesItsTimeSpanHolds) {
 }
 
 TEST_F(IgtlSlowSimulation, ADisconnectSimulatesTheQueuedSamplesThenEnds) {
-  EXPECT_EQ(result_.outcome.result, "aborted");
+  EXPECT_EQ(result_.outcome.result, eti::schema::Outcome::aborted);
   EXPECT_EQ(result_.samples, kSlowSamples);
   const auto tick = read<std::int64_t>("inputs/pusher/sim_tick");
   const auto frames = read<std::int64_t>("frames/tick");

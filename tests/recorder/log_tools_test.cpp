@@ -13,9 +13,9 @@
 #include "eti/common/error.hpp"
 #include "eti/common/h5.hpp"
 #include "eti/recorder/example_log.hpp"
-#include "eti/recorder/trial_log_writer.hpp"
 #include "eti/schema/scene.hpp"
 #include "eti/schema/trial_log.hpp"
+#include "eti/schema/trial_log_writer.hpp"
 #include "run_command.hpp"
 #include "trial_log_fixture.hpp"
 #include "writer_meta.hpp"
@@ -27,8 +27,8 @@ std::filesystem::path killed_recording(const std::filesystem::path& final_path) 
   const pid_t child = fork();
   if (child == 0) {
     try {
-      const recorder::Attributes meta = test::writer_meta("K1", "S9", 0.01);
-      recorder::TrialLogWriter writer(final_path, meta, "{}");
+      const schema::Attributes meta = test::writer_meta("K1", "S9", 0.01);
+      schema::TrialLogWriter writer(final_path, meta, "{}");
       const auto tick = writer.declare("frames/tick");
       const auto time = writer.declare("frames/time_s");
       const auto hash = writer.declare("frames/state_hash");
@@ -58,7 +58,7 @@ std::filesystem::path killed_recording(const std::filesystem::path& final_path) 
   int status = 0;
   waitpid(child, &status, 0);
   EXPECT_TRUE(WIFSIGNALED(status)) << "the recording child failed before the kill";
-  return recorder::partial_path_for(final_path);
+  return schema::partial_path_for(final_path);
 }
 
 TEST(LogTools, SummaryOfExampleLog) {
@@ -86,7 +86,7 @@ TEST(LogTools, RecoverKilledRecording) {
   EXPECT_THROW(recorder::summarize_log(dir / "missing.h5"), Error);
 
   const auto recovered = dir / "trial.h5";
-  recorder::recover_log(partial, recovered, false);
+  schema::recover_trial_log(partial, recovered, false);
   EXPECT_EQ(std::filesystem::file_size(partial), before) << "the input is never modified";
   const auto report = schema::validate_trial_log(recovered);
   ASSERT_TRUE(report.ok());
@@ -100,7 +100,7 @@ TEST(LogTools, RecoverKilledRecording) {
   EXPECT_DOUBLE_EQ(h5::read_double_attribute(outcome.get(), "end_time_s"), 3.0);
   EXPECT_EQ(h5::read_dataset<double>(file.get(), "probes/insertion_depth_m").size(), 300u);
 
-  EXPECT_THROW(recorder::recover_log(recovered, dir / "again.h5", false), Error) << "finished logs are refused";
+  EXPECT_THROW(schema::recover_trial_log(recovered, dir / "again.h5", false), Error) << "finished logs are refused";
   EXPECT_FALSE(std::filesystem::exists(dir / "again.h5"));
 }
 
@@ -109,7 +109,7 @@ TEST(LogTools, RecoverInHdf5_1_8FormatReadableByH5py) {
   test::TempDir dir;
   const auto partial = killed_recording(dir / "trial.h5");
   const auto old_format = dir / "trial-v18.h5";
-  recorder::recover_log(partial, old_format, true);
+  schema::recover_trial_log(partial, old_format, true);
   ASSERT_TRUE(schema::validate_trial_log(old_format).ok());
   std::ofstream(dir / "read.py") << "import h5py,sys\n"
                                     "f=h5py.File(sys.argv[1],'r')\n"

@@ -31,7 +31,7 @@ TEST(RecordTrial, WritesTheCompleteLog) {
   EXPECT_EQ(result.frames, 180);
   EXPECT_EQ(result.snapshots, 3);
   EXPECT_EQ(flushes, 9);
-  EXPECT_EQ(result.outcome.result, "none");
+  EXPECT_EQ(result.outcome.result, eti::schema::Outcome::none);
   EXPECT_EQ(result.outcome.end_time_s, 3.0);
 
   const auto report = schema::validate_trial_log(path);

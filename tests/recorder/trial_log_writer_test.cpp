@@ -1,6 +1,6 @@
 // The streaming trial-log writer: a finished log validates; misuse is an error; and a writer killed with
 // SIGKILL at random moments leaves a readable log holding every frame flushed before the kill.
-#include "eti/recorder/trial_log_writer.hpp"
+#include "eti/schema/trial_log_writer.hpp"
 
 #include <gtest/gtest.h>
 #include <signal.h>
@@ -20,8 +20,8 @@
 
 namespace eti {
 namespace {
-using recorder::Attributes;
-using recorder::TrialLogWriter;
+using schema::Attributes;
+using schema::TrialLogWriter;
 
 Attributes test_meta() { return test::writer_meta("T1", "S1", 1.0 / 60.0); }
 
@@ -62,7 +62,7 @@ struct FrameStreamer {
   }
 
   TrialLogWriter& writer;
-  recorder::ColumnId tick, time, hash, depth, event_time, event_tick, event_kind, event_value;
+  schema::ColumnId tick, time, hash, depth, event_time, event_tick, event_kind, event_value;
 };
 
 TEST(TrialLogWriter, FinishedLogValidatesWithEveryRow) {
@@ -92,9 +92,9 @@ TEST(TrialLogWriter, FinishedLogValidatesWithEveryRow) {
     streamer.stream(200, 7, [](int) {});
     EXPECT_EQ(writer.row_count(streamer.tick), 200u);
     EXPECT_FALSE(std::filesystem::exists(path));
-    EXPECT_EQ(writer.finish({"trachea", 200 / 60.0, 3.0}), path);
+    EXPECT_EQ(writer.finish({schema::Outcome::trachea, 200 / 60.0, 3.0}), path);
   }
-  EXPECT_FALSE(std::filesystem::exists(recorder::partial_path_for(path)));
+  EXPECT_FALSE(std::filesystem::exists(schema::partial_path_for(path)));
   const auto report = schema::validate_trial_log(path);
   EXPECT_TRUE(report.ok()) << report.issues.at(0).message;
   EXPECT_TRUE(report.issues.empty());
@@ -153,7 +153,7 @@ TEST(TrialLogWriter, StreamsShuffledDeflatedChunksOfTensOfKiB) {
     FrameStreamer streamer(writer);
     writer.append_rows(blob, std::span<const std::uint8_t>(bytes));
     streamer.stream(600, 30, [](int) {});
-    writer.finish({"none", 10.0, std::nullopt});
+    writer.finish({schema::Outcome::none, 10.0, std::nullopt});
   }
   h5::Handle file = schema::open_trial_log(path);
   using Filters = std::vector<H5Z_filter_t>;
@@ -235,7 +235,7 @@ TEST(TrialLogWriter, SurvivesSigkillUpToTheLastFlush) {
     while (read(pipe_fds[0], &value, sizeof value) == static_cast<ssize_t>(sizeof value)) flushed = value;
     close(pipe_fds[0]);
 
-    const auto partial = recorder::partial_path_for(path);
+    const auto partial = schema::partial_path_for(path);
     ASSERT_TRUE(std::filesystem::exists(partial));
     const auto report = schema::validate_trial_log(partial);
     ASSERT_TRUE(report.ok()) << "kill " << kill_index << ": " << report.issues.at(0).message;

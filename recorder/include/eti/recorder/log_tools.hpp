@@ -1,5 +1,5 @@
 #pragma once
-// Log housekeeping: a human summary of a log, and recovery of a killed recording.
+// A human summary of a trial log (`eti log info`); `eti log recover` is schema::recover_trial_log.
 #include <filesystem>
 #include <string>
 #include <vector>
@@ -22,9 +22,4 @@ struct LogSummary {
 LogSummary summarize_log(const std::filesystem::path& path);
 std::string format_summary(const LogSummary& summary);
 
-/// Turns a killed recording (`x.h5.partial`) into a finished log at `output`: every object is copied into a fresh,
-/// normally closed file, datasets are cut to their complete rows, and the outcome says `aborted` with
-/// `recovered = 1`. `hdf5_1_8_format` writes the oldest file format (for MATLAB before R2021b and other
-/// HDF5 1.8 readers). The input is never modified; the output is written atomically.
-void recover_log(const std::filesystem::path& input, const std::filesystem::path& output, bool hdf5_1_8_format);
 }  // namespace eti::recorder

@@ -10,7 +10,7 @@
 
 #include "eti/recorder/input_source.hpp"
 #include "eti/recorder/simulation.hpp"
-#include "eti/recorder/trial_log_writer.hpp"
+#include "eti/schema/trial_log_reader.hpp"
 
 namespace eti::recorder {
 
@@ -42,7 +42,7 @@ struct RecordResult {
   std::int64_t frames = 0;
   std::int64_t samples = 0;
   std::int64_t snapshots = 0;
-  Outcome outcome;
+  schema::LoggedOutcome outcome;
   double wall_s = 0;              // wall time of the whole recording
   double flush_wall_s = 0;        // of which in flush()
   double max_realtime_lag_s = 0;  // a live source: the most any frame started behind its clock (frames/realtime_lag_s)

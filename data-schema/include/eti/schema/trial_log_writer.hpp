@@ -16,16 +16,17 @@
 #include <cstdint>
 #include <filesystem>
 #include <map>
+#include <memory>
 #include <optional>
 #include <span>
 #include <string>
 #include <variant>
 #include <vector>
 
-#include "eti/common/file_claim.hpp"
-#include "eti/common/h5.hpp"
+#include "eti/schema/log_probes.hpp"
+#include "eti/schema/trial_log_reader.hpp"
 
-namespace eti::recorder {
+namespace eti::schema {
 
 using AttributeValue = std::variant<std::string, double, std::int64_t>;
 using Attributes = std::map<std::string, AttributeValue>;
@@ -39,12 +40,6 @@ struct WriterOptions {
   /// A `.partial` a killed recording left is moved aside to `<name>.partial.<N>` (never deleted) instead of
   /// refusing to record.
   bool move_aside_abandoned_partial = false;
-};
-
-struct Outcome {
-  std::string result;  // none | trachea | esophagus | aborted
-  double end_time_s = 0;
-  std::optional<double> placement_time_s;
 };
 
 class TrialLogWriter {
@@ -65,10 +60,12 @@ class TrialLogWriter {
   void add_group(const std::string& path, const Attributes& attributes = {});
   /// Declares an appendable dataset; dtype, units and the fixed row shape come from the schema. `row_width` is
   /// needed only where the schema leaves a trailing dimension open (a sensor's activation channels).
-  ColumnId declare(const std::string& path, std::optional<hsize_t> row_width = std::nullopt);
+  ColumnId declare(const std::string& path, std::optional<std::uint64_t> row_width = std::nullopt);
+  /// Declares probes/<name> of the probe table.
+  ColumnId declare(Probe probe);
   /// Writes a complete, fixed dataset now (labels, calibration matrices).
   void write_strings(const std::string& path, const std::vector<std::string>& values);
-  void write_fixed(const std::string& path, const std::vector<double>& values, const std::vector<hsize_t>& shape);
+  void write_fixed(const std::string& path, const std::vector<double>& values, const std::vector<std::uint64_t>& shape);
   /// Switches the file to SWMR streaming. No new groups or datasets after this.
   void start();
 
@@ -85,41 +82,31 @@ class TrialLogWriter {
   /// Writes every buffered row and flushes the file: what is on disk is now a readable log.
   void flush();
   /// Rows appended to a column so far (buffered or written).
-  hsize_t row_count(ColumnId column) const;
+  std::uint64_t row_count(ColumnId column) const;
 
   /// Flushes, closes, writes the outcome and gives the log its final path, which it returns.
-  std::filesystem::path finish(const Outcome& outcome);
+  std::filesystem::path finish(const LoggedOutcome& outcome);
   /// Whether any row was appended to any streamed dataset.
   bool has_streamed_rows() const;
   /// Closes and removes the `.partial` of a recording that holds no row (it failed before its first frame).
   void discard();
 
-  const std::filesystem::path& partial_path() const { return partial_path_; }
+  const std::filesystem::path& partial_path() const;
 
  private:
-  struct Column {
-    std::string path;
-    std::string dtype;
-    hsize_t row_width = 1;
-    std::vector<hsize_t> row_shape;  // trailing dimensions
-    size_t element_size = 8;
-    std::vector<unsigned char> pending;  // rows not yet written
-    hsize_t written_rows = 0;
-    hsize_t pending_rows = 0;
-    h5::Handle dataset;
-  };
-  void check_open(const char* operation) const;
-  void write_pending(Column& column);
-
-  std::filesystem::path final_path_;
-  std::filesystem::path partial_path_;
-  FileClaim claim_;
-  h5::Handle file_;
-  std::vector<Column> columns_;
-  bool streaming_ = false;
-  bool finished_ = false;
+  struct State;
+  /// The column's buffer after checking that it holds `dtype` and that `values` are whole rows of it.
+  std::vector<unsigned char>& pending_rows(ColumnId column, const char* dtype, std::size_t values, bool one_row);
+  std::unique_ptr<State> state_;
 };
+
+/// Turns a killed recording (`x.h5.partial`) into a finished log at `output` (`eti log recover`): every object is
+/// copied into a fresh, normally closed file, datasets are cut to their complete rows, and the outcome is the one the
+/// recording logged as its last events (else `aborted`), with `recovered = 1`. `hdf5_1_8_format` writes the oldest
+/// file format (for MATLAB before R2021b and other HDF5 1.8 readers). The input is never modified; the output is
+/// written atomically.
+void recover_trial_log(const std::filesystem::path& input, const std::filesystem::path& output, bool hdf5_1_8_format);
 
 /// The partial-file name a recording of `final_path` streams to.
 std::filesystem::path partial_path_for(const std::filesystem::path& final_path);
-}  // namespace eti::recorder
+}  // namespace eti::schema

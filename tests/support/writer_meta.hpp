@@ -3,10 +3,10 @@
 #include <cstdint>
 #include <string>
 
-#include "eti/recorder/trial_log_writer.hpp"
+#include "eti/schema/trial_log_writer.hpp"
 
 namespace eti::test {
-inline recorder::Attributes writer_meta(const std::string& trial_id, const std::string& subject_id, double dt_s) {
+inline schema::Attributes writer_meta(const std::string& trial_id, const std::string& subject_id, double dt_s) {
   return {{"trial_id", trial_id},
           {"subject_id", subject_id},
           {"session_id", std::string("A")},

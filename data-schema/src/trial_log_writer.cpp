@@ -1,4 +1,4 @@
-#include "eti/recorder/trial_log_writer.hpp"
+#include "eti/schema/trial_log_writer.hpp"
 
 #include <fmt/format.h>
 
@@ -8,10 +8,40 @@
 
 #include "eti/common/atomic_file.hpp"
 #include "eti/common/error.hpp"
+#include "eti/common/file_claim.hpp"
+#include "eti/common/h5.hpp"
 #include "eti/schema/trial_log.hpp"
+#include "trial_log_h5.hpp"
 
-namespace eti::recorder {
+namespace eti::schema {
 namespace fs = std::filesystem;
+
+struct TrialLogWriter::State {
+  struct Column {
+    std::string path;
+    std::string dtype;
+    hsize_t row_width = 1;
+    std::vector<hsize_t> row_shape;  // trailing dimensions
+    size_t element_size = 8;
+    std::vector<unsigned char> pending;  // rows not yet written
+    hsize_t written_rows = 0;
+    hsize_t pending_rows = 0;
+    h5::Handle dataset;
+  };
+  void check_open(const char* operation) const;
+  void check_declaring(const std::string& path) const;
+  void write_pending(Column& column);
+  void flush();
+
+  std::filesystem::path final_path;
+  std::filesystem::path partial_path;
+  FileClaim claim;
+  h5::Handle file;
+  std::vector<Column> columns;
+  bool streaming = false;
+  bool finished = false;
+};
+
 namespace {
 void write_attributes(hid_t object, const Attributes& attributes) {
   for (const auto& attribute : attributes)
@@ -127,22 +157,25 @@ fs::path partial_path_for(const fs::path& final_path) { return fs::path(final_pa
 
 TrialLogWriter::TrialLogWriter(fs::path final_path, const Attributes& meta, std::string_view scene_text,
                                const WriterOptions& options)
-    : final_path_(std::move(final_path)), partial_path_(partial_path_for(final_path_)) {
-  if (final_path_.empty()) throw Error("the trial log needs a file name (-o)");
-  if (fs::exists(final_path_))
-    throw Error(fmt::format("{} exists already; a recording never overwrites a log", final_path_.string()));
-  claim_ = claim_partial(final_path_, partial_path_, options);
+    : state_(std::make_unique<State>()) {
+  State& s = *state_;
+  s.final_path = std::move(final_path);
+  s.partial_path = partial_path_for(s.final_path);
+  if (s.final_path.empty()) throw Error("the trial log needs a file name (-o)");
+  if (fs::exists(s.final_path))
+    throw Error(fmt::format("{} exists already; a recording never overwrites a log", s.final_path.string()));
+  s.claim = claim_partial(s.final_path, s.partial_path, options);
   h5::silence_library_errors();
   // SWMR needs the latest file format.
   h5::Handle access(H5Pcreate(H5P_FILE_ACCESS), H5Pclose);
   H5Pset_libver_bounds(access.get(), H5F_LIBVER_LATEST, H5F_LIBVER_LATEST);
-  hid_t file = H5Fcreate(partial_path_.c_str(), H5F_ACC_TRUNC, H5P_DEFAULT, access.get());
-  if (file < 0) throw Error(fmt::format("cannot create {}", partial_path_.string()));
-  file_ = h5::Handle(file, H5Fclose);
-  schema::write_trial_log_header(file_.get());
+  hid_t file = H5Fcreate(s.partial_path.c_str(), H5F_ACC_TRUNC, H5P_DEFAULT, access.get());
+  if (file < 0) throw Error(fmt::format("cannot create {}", s.partial_path.string()));
+  s.file = h5::Handle(file, H5Fclose);
+  write_trial_log_header(s.file.get());
   add_group("meta", meta);
   add_group("scene", {{"format", std::string("json")}});
-  h5::write_string_dataset(file_.get(), "scene/text", scene_text);
+  h5::write_string_dataset(s.file.get(), "scene/text", scene_text);
   add_group("inputs");
 }
 
@@ -150,120 +183,135 @@ TrialLogWriter::TrialLogWriter(TrialLogWriter&&) noexcept = default;
 TrialLogWriter& TrialLogWriter::operator=(TrialLogWriter&&) noexcept = default;
 
 TrialLogWriter::~TrialLogWriter() {
-  if (!file_.valid() || finished_) return;
+  if (!state_ || !state_->file.valid() || state_->finished) return;
   try {
-    flush();
+    state_->flush();
   } catch (...) {
     // A destructor must not throw; what was flushed before stays readable.
   }
 }
 
-void TrialLogWriter::check_open(const char* operation) const {
-  if (!file_.valid() || finished_) throw Error(fmt::format("trial-log writer: {} after finish()", operation));
+void TrialLogWriter::State::check_open(const char* operation) const {
+  if (!file.valid() || finished) throw Error(fmt::format("trial-log writer: {} after finish()", operation));
+}
+
+void TrialLogWriter::State::check_declaring(const std::string& path) const {
+  check_open("declare");
+  if (streaming) throw Error(fmt::format("trial-log writer: '{}' declared after start()", path));
 }
 
 void TrialLogWriter::add_group(const std::string& path, const Attributes& attributes) {
-  check_open("add_group");
-  if (streaming_) throw Error(fmt::format("trial-log writer: group '{}' declared after start()", path));
-  schema::group_spec(path);  // the schema must know it
-  h5::Handle group = h5::require_group(file_.get(), path);
+  state_->check_declaring(path);
+  group_spec(path);  // the schema must know it
+  h5::Handle group = h5::require_group(state_->file.get(), path);
   write_attributes(group.get(), attributes);
 }
 
-ColumnId TrialLogWriter::declare(const std::string& path, std::optional<hsize_t> row_width) {
-  check_open("declare");
-  if (streaming_) throw Error(fmt::format("trial-log writer: dataset '{}' declared after start()", path));
-  const nlohmann::json& spec = schema::dataset_spec(path);
-  Column column;
-  column.path = path;
-  column.dtype = spec.at("dtype").get<std::string>();
+namespace {
+// The trailing dimensions of an appendable dataset's rows, from the schema (an open one from `row_width`).
+std::vector<hsize_t> row_shape_of(const std::string& path, const nlohmann::json& spec,
+                                  std::optional<std::uint64_t> row_width) {
   const nlohmann::json& shape = spec.at("shape");
   if (shape.empty() || !shape[0].is_string())
     throw Error(fmt::format("trial-log writer: '{}' is not an appendable dataset", path));
+  std::vector<hsize_t> row_shape;
   for (size_t axis = 1; axis < shape.size(); ++axis) {
-    if (shape[axis].is_number_integer()) {
-      column.row_shape.push_back(shape[axis].get<hsize_t>());
-    } else if (row_width.has_value()) {
-      column.row_shape.push_back(*row_width);
-    } else {
+    if (shape[axis].is_number_integer())
+      row_shape.push_back(shape[axis].get<hsize_t>());
+    else if (row_width.has_value())
+      row_shape.push_back(*row_width);
+    else
       throw Error(
           fmt::format("trial-log writer: '{}' needs a row width for '{}'", path, shape[axis].get<std::string>()));
-    }
   }
-  column.row_width = 1;
-  for (hsize_t d : column.row_shape) column.row_width *= d;
-  column.element_size = H5Tget_size(native_type_of(column.dtype));
+  return row_shape;
+}
 
+h5::Handle create_rows_dataset(hid_t file, const std::string& path, const std::string& dtype,
+                               const std::vector<hsize_t>& row_shape, size_t element_size) {
   std::vector<hsize_t> dims = {0};
   std::vector<hsize_t> max_dims = {H5S_UNLIMITED};
-  for (hsize_t d : column.row_shape) {
+  for (hsize_t d : row_shape) {
     dims.push_back(d);
     max_dims.push_back(d);
   }
   h5::Handle space(H5Screate_simple(static_cast<int>(dims.size()), dims.data(), max_dims.data()), H5Sclose);
-  h5::Handle create = h5::compressed_rows_creation(column.row_shape, column.element_size);
+  h5::Handle create = h5::compressed_rows_creation(row_shape, element_size);
   h5::Handle link(H5Pcreate(H5P_LINK_CREATE), H5Pclose);
   H5Pset_create_intermediate_group(link.get(), 1);
-  hid_t dataset = H5Dcreate2(file_.get(), path.c_str(), native_type_of(column.dtype), space.get(), link.get(),
-                             create.get(), H5P_DEFAULT);
+  hid_t dataset =
+      H5Dcreate2(file, path.c_str(), native_type_of(dtype), space.get(), link.get(), create.get(), H5P_DEFAULT);
   if (dataset < 0) throw Error(fmt::format("trial-log writer: cannot create '{}'", path));
-  column.dataset = h5::Handle(dataset, H5Dclose);
+  return h5::Handle(dataset, H5Dclose);
+}
+}  // namespace
+
+ColumnId TrialLogWriter::declare(const std::string& path, std::optional<std::uint64_t> row_width) {
+  state_->check_declaring(path);
+  const nlohmann::json& spec = dataset_spec(path);
+  State::Column column;
+  column.path = path;
+  column.dtype = spec.at("dtype").get<std::string>();
+  column.row_shape = row_shape_of(path, spec, row_width);
+  column.row_width = 1;
+  for (hsize_t d : column.row_shape) column.row_width *= d;
+  column.element_size = H5Tget_size(native_type_of(column.dtype));
+  column.dataset = create_rows_dataset(state_->file.get(), path, column.dtype, column.row_shape, column.element_size);
   h5::write_attribute(column.dataset.get(), "units", spec.at("units").get<std::string>());
-  columns_.push_back(std::move(column));
-  return ColumnId{columns_.size() - 1};
+  state_->columns.push_back(std::move(column));
+  return ColumnId{state_->columns.size() - 1};
 }
 
+ColumnId TrialLogWriter::declare(Probe probe) { return declare(fmt::format("probes/{}", info(probe).name)); }
+
 void TrialLogWriter::write_strings(const std::string& path, const std::vector<std::string>& values) {
-  check_open("write_strings");
-  if (streaming_) throw Error(fmt::format("trial-log writer: '{}' written after start()", path));
-  schema::dataset_spec(path);
-  h5::write_string_list(file_.get(), path, values);
+  state_->check_declaring(path);
+  dataset_spec(path);
+  h5::write_string_list(state_->file.get(), path, values);
 }
 
 void TrialLogWriter::write_fixed(const std::string& path, const std::vector<double>& values,
-                                 const std::vector<hsize_t>& shape) {
-  check_open("write_fixed");
-  if (streaming_) throw Error(fmt::format("trial-log writer: '{}' written after start()", path));
-  const nlohmann::json& spec = schema::dataset_spec(path);
-  h5::write_dataset(file_.get(), path, values, shape, spec.at("units").get<std::string>());
+                                 const std::vector<std::uint64_t>& shape) {
+  state_->check_declaring(path);
+  const nlohmann::json& spec = dataset_spec(path);
+  h5::write_dataset(state_->file.get(), path, values, std::vector<hsize_t>(shape.begin(), shape.end()),
+                    spec.at("units").get<std::string>());
 }
 
 void TrialLogWriter::start() {
-  check_open("start");
-  if (streaming_) return;
-  if (H5Fstart_swmr_write(file_.get()) < 0)
-    throw Error(fmt::format("cannot start SWMR writing on {}", partial_path_.string()));
-  streaming_ = true;
+  state_->check_open("start");
+  if (state_->streaming) return;
+  if (H5Fstart_swmr_write(state_->file.get()) < 0)
+    throw Error(fmt::format("cannot start SWMR writing on {}", state_->partial_path.string()));
+  state_->streaming = true;
+}
+
+std::vector<unsigned char>& TrialLogWriter::pending_rows(ColumnId id, const char* dtype, std::size_t values,
+                                                         bool one_row) {
+  state_->check_open("append");
+  if (id.index >= state_->columns.size()) throw Error("trial-log writer: unknown column");
+  State::Column& column = state_->columns[id.index];
+  if (column.dtype != dtype)
+    throw Error(fmt::format("trial-log writer: '{}' holds {}, not {}", column.path, column.dtype, dtype));
+  if (one_row ? values != column.row_width : values % column.row_width != 0)
+    throw Error(fmt::format("trial-log writer: '{}' rows have {} values, got {}{}", column.path, column.row_width,
+                            values, one_row ? "" : " in all"));
+  column.pending_rows += values / column.row_width;
+  return column.pending;
 }
 
 template <class T>
 void TrialLogWriter::append(ColumnId id, std::span<const T> row) {
-  check_open("append");
-  if (id.index >= columns_.size()) throw Error("trial-log writer: unknown column");
-  Column& column = columns_[id.index];
-  if (column.dtype != dtype_of<T>())
-    throw Error(fmt::format("trial-log writer: '{}' holds {}, not {}", column.path, column.dtype, dtype_of<T>()));
-  if (row.size() != column.row_width)
-    throw Error(
-        fmt::format("trial-log writer: '{}' rows have {} values, got {}", column.path, column.row_width, row.size()));
+  std::vector<unsigned char>& pending = pending_rows(id, dtype_of<T>(), row.size(), true);
   const auto* bytes = reinterpret_cast<const unsigned char*>(row.data());
-  column.pending.insert(column.pending.end(), bytes, bytes + row.size_bytes());
-  ++column.pending_rows;
+  pending.insert(pending.end(), bytes, bytes + row.size_bytes());
 }
 
 template <class T>
 void TrialLogWriter::append_rows(ColumnId id, std::span<const T> rows) {
-  check_open("append_rows");
-  if (id.index >= columns_.size()) throw Error("trial-log writer: unknown column");
-  Column& column = columns_[id.index];
-  if (column.dtype != dtype_of<T>())
-    throw Error(fmt::format("trial-log writer: '{}' holds {}, not {}", column.path, column.dtype, dtype_of<T>()));
-  if (rows.size() % column.row_width != 0)
-    throw Error(fmt::format("trial-log writer: '{}' rows have {} values, got {} in all", column.path, column.row_width,
-                            rows.size()));
+  std::vector<unsigned char>& pending = pending_rows(id, dtype_of<T>(), rows.size(), false);
   const auto* bytes = reinterpret_cast<const unsigned char*>(rows.data());
-  column.pending.insert(column.pending.end(), bytes, bytes + rows.size_bytes());
-  column.pending_rows += rows.size() / column.row_width;
+  pending.insert(pending.end(), bytes, bytes + rows.size_bytes());
 }
 
 template void TrialLogWriter::append_rows<std::uint8_t>(ColumnId, std::span<const std::uint8_t>);
@@ -274,7 +322,7 @@ template void TrialLogWriter::append<std::int32_t>(ColumnId, std::span<const std
 template void TrialLogWriter::append<std::uint64_t>(ColumnId, std::span<const std::uint64_t>);
 template void TrialLogWriter::append<std::uint8_t>(ColumnId, std::span<const std::uint8_t>);
 
-void TrialLogWriter::write_pending(Column& column) {
+void TrialLogWriter::State::write_pending(Column& column) {
   if (column.pending_rows == 0) return;
   std::vector<hsize_t> new_dims = {column.written_rows + column.pending_rows};
   new_dims.insert(new_dims.end(), column.row_shape.begin(), column.row_shape.end());
@@ -295,52 +343,53 @@ void TrialLogWriter::write_pending(Column& column) {
   column.pending.clear();
 }
 
-void TrialLogWriter::flush() {
+void TrialLogWriter::State::flush() {
   check_open("flush");
   // If the process dies inside this loop, datasets may differ by the rows of this flush; readers of an
   // incomplete log use the shortest (see data-schema/trial-log-v1.md).
-  for (Column& column : columns_) write_pending(column);
-  if (H5Fflush(file_.get(), H5F_SCOPE_GLOBAL) < 0) throw Error(fmt::format("cannot flush {}", partial_path_.string()));
+  for (Column& column : columns) write_pending(column);
+  if (H5Fflush(file.get(), H5F_SCOPE_GLOBAL) < 0) throw Error(fmt::format("cannot flush {}", partial_path.string()));
 }
 
-hsize_t TrialLogWriter::row_count(ColumnId id) const {
-  const Column& column = columns_.at(id.index);
+void TrialLogWriter::flush() { state_->flush(); }
+
+std::uint64_t TrialLogWriter::row_count(ColumnId id) const {
+  const State::Column& column = state_->columns.at(id.index);
   return column.written_rows + column.pending_rows;
 }
 
-fs::path TrialLogWriter::finish(const Outcome& outcome) {
-  check_open("finish");
-  flush();
-  for (Column& column : columns_) column.dataset.reset();
-  file_.reset();
-  finished_ = true;
+fs::path TrialLogWriter::finish(const LoggedOutcome& outcome) {
+  State& s = *state_;
+  s.check_open("finish");
+  s.flush();
+  for (State::Column& column : s.columns) column.dataset.reset();
+  s.file.reset();
+  s.finished = true;
   // SWMR forbids new objects, so the outcome goes into a copy of the closed streaming file; the copy takes the
   // final name only if it is free. A kill before that leaves the `.partial` whole (its events hold the outcome).
-  write_new_file_atomically(final_path_, [&](const fs::path& temp_path) {
-    h5::Handle file = copy_compacted(partial_path_, temp_path);
-    h5::Handle group = h5::require_group(file.get(), "outcome");
-    h5::write_attribute(group.get(), "result", outcome.result);
-    h5::write_attribute(group.get(), "end_time_s", outcome.end_time_s);
-    if (outcome.placement_time_s.has_value())
-      h5::write_attribute(group.get(), "placement_time_s", *outcome.placement_time_s);
+  write_new_file_atomically(s.final_path, [&](const fs::path& temp_path) {
+    h5::Handle file = copy_compacted(s.partial_path, temp_path);
+    write_outcome(file.get(), outcome);
   });
   std::error_code ignored;
-  fs::remove(partial_path_, ignored);
-  claim_.release();
-  return final_path_;
+  fs::remove(s.partial_path, ignored);
+  s.claim.release();
+  return s.final_path;
 }
 
 bool TrialLogWriter::has_streamed_rows() const {
-  return std::any_of(columns_.begin(), columns_.end(),
-                     [](const Column& c) { return c.written_rows + c.pending_rows > 0; });
+  return std::any_of(state_->columns.begin(), state_->columns.end(),
+                     [](const State::Column& c) { return c.written_rows + c.pending_rows > 0; });
 }
 
 void TrialLogWriter::discard() {
-  for (Column& column : columns_) column.dataset.reset();
-  file_.reset();
-  finished_ = true;
+  for (State::Column& column : state_->columns) column.dataset.reset();
+  state_->file.reset();
+  state_->finished = true;
   std::error_code ignored;
-  fs::remove(partial_path_, ignored);
-  claim_.release();
+  fs::remove(state_->partial_path, ignored);
+  state_->claim.release();
 }
-}  // namespace eti::recorder
+
+const fs::path& TrialLogWriter::partial_path() const { return state_->partial_path; }
+}  // namespace eti::schema
