@@ -7,8 +7,7 @@
 #include <iostream>
 #include <random>
 
-#include "eti/common/h5.hpp"
-#include "eti/schema/trial_log.hpp"
+#include "eti/schema/trial_log_reader.hpp"
 #include "registry.hpp"
 #include "replay_states.hpp"
 
@@ -20,10 +19,7 @@ struct BenchSeekOptions {
   std::uint64_t seed = 1;
 };
 
-std::size_t frame_count_of(const std::string& log) {
-  eti::h5::Handle file = eti::schema::open_trial_log(log);
-  return eti::h5::dataset_shape(file.get(), "frames/tick").at(0);
-}
+std::size_t frame_count_of(const std::string& log) { return eti::schema::TrialLogReader(log).frame_rows(); }
 
 void run_seek_bench(const BenchSeekOptions& options) {
   using Clock = std::chrono::steady_clock;

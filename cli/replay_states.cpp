@@ -5,12 +5,10 @@
 #include <optional>
 
 #include "eti/common/error.hpp"
-#include "eti/common/h5.hpp"
 #include "eti/recorder/latest_samples.hpp"
 #include "eti/recorder/logged_inputs.hpp"
-#include "eti/recorder/logged_snapshots.hpp"
 #include "eti/recorder/simulation_factory.hpp"
-#include "eti/schema/trial_log.hpp"
+#include "eti/schema/trial_log_reader.hpp"
 
 namespace eti::cli {
 namespace {
@@ -43,7 +41,7 @@ class ReplayedStates : public render::StateSource {
   // frame when there is none).
   void start_from_nearest_snapshot(std::size_t frame) {
     const std::optional<std::size_t> s =
-        recorder::latest_snapshot_at_or_before(snapshots_, static_cast<std::int64_t>(frame));
+        schema::latest_snapshot_at_or_before(snapshots_, static_cast<std::int64_t>(frame));
     const std::size_t resume = s ? static_cast<std::size_t>(snapshots_.ticks[*s]) + 1 : 0;
     const bool going_back = next_frame_ > frame + 1;
     if (!going_back && resume <= next_frame_) return;
@@ -52,7 +50,7 @@ class ReplayedStates : public render::StateSource {
       return;
     }
     // A restore replaces the whole trial state, so the simulation (its scene already built) is reused.
-    simulation_->restore(recorder::read_snapshot_bytes(file_.get(), snapshots_, *s));
+    simulation_->restore(file_->snapshot_bytes(snapshots_, *s));
     latest_->clear();
     for (std::size_t tick = 0; tick < resume; ++tick) feed_inputs_of(tick);
     next_frame_ = resume;
@@ -74,19 +72,18 @@ class ReplayedStates : public render::StateSource {
   // The logged samples, each to the frame that consumed it (the last per sensor and frame), as the verifier feeds
   // them.
   void read_inputs() {
-    file_ = schema::open_trial_log(log_);
-    const hid_t root = file_.get();
-    scene_text_ = h5::read_string_dataset(root, "scene/text");
-    frame_count_ = h5::read_dataset<std::int64_t>(root, "frames/tick").size();
-    recorder::LoggedInputs inputs = recorder::read_logged_inputs(root, frame_count_);
+    const schema::TrialLogReader& file = file_.emplace(log_);
+    scene_text_ = file.scene_text();
+    frame_count_ = file.frame_ticks().size();
+    recorder::LoggedInputs inputs = recorder::read_logged_inputs(file, frame_count_);
     sensors_ = std::move(inputs.sensors);
     consumed_ = std::move(inputs.consumed);
-    snapshots_ = recorder::read_snapshot_index(root);
+    snapshots_ = file.snapshot_index();
   }
 
   std::filesystem::path log_;
-  h5::Handle file_;  // kept open: snapshots are read when a seek needs them
-  recorder::LoggedSnapshots snapshots_;
+  std::optional<schema::TrialLogReader> file_;  // kept open: snapshots are read when a seek needs them
+  schema::SnapshotIndex snapshots_;
   sim::ExecutionOptions execution_;
   std::string scene_text_;
   std::size_t frame_count_ = 0;

@@ -1,7 +1,6 @@
 #include "eti/schema/trial_log_reader.hpp"
 
 #include <algorithm>
-#include <cmath>
 
 #include "eti/schema/trial_log.hpp"
 #include "trial_log_file.hpp"
@@ -141,12 +140,9 @@ std::vector<std::string> TrialLogReader::probe_labels() const {
 }
 
 namespace {
-// The event at row i: a finite time no earlier than the previous event's and a kind the schema declares.
-LoggedEvent checked_event(std::size_t i, double time_s, std::int64_t tick, std::int32_t kind, double value,
-                          const std::vector<LoggedEvent>& earlier) {
-  if (!std::isfinite(time_s)) throw Error(fmt::format("events/time_s is not finite at event {}", i));
-  if (!earlier.empty() && time_s < earlier.back().time_s)
-    throw Error(fmt::format("events/time_s decreases at event {}", i));
+// The event at row i, whose kind the schema must declare. Its time is as stored: replay verification reports an
+// edited time as a difference, feature extraction refuses times out of order.
+LoggedEvent checked_event(std::size_t i, double time_s, std::int64_t tick, std::int32_t kind, double value) {
   const std::optional<EventKind> known = event_kind_from_code(kind);
   if (!known) throw Error(fmt::format("events/kind {} at event {} is no event kind of the schema", kind, i));
   return {time_s, tick, *known, value};
@@ -167,7 +163,7 @@ std::vector<LoggedEvent> read_events(hid_t root, bool complete) {
   std::vector<LoggedEvent> events;
   events.reserve(count);
   for (std::size_t i = 0; i < count; ++i)
-    events.push_back(checked_event(i, time[i], has_tick ? tick[i] : -1, kind[i], has_value ? value[i] : 0.0, events));
+    events.push_back(checked_event(i, time[i], has_tick ? tick[i] : -1, kind[i], has_value ? value[i] : 0.0));
   return events;
 }
 }  // namespace

@@ -1,51 +1,18 @@
 #include "eti/features/trial_streams.hpp"
 
 #include <fmt/format.h>
-#include <fmt/ranges.h>
 
 #include <algorithm>
 #include <cmath>
 #include <type_traits>
 
 #include "eti/common/error.hpp"
-#include "eti/common/h5.hpp"
 #include "eti/schema/log_enums.hpp"
-#include "eti/schema/trial_log.hpp"
+#include "eti/schema/trial_log_reader.hpp"
 
 namespace eti::features {
 namespace {
-std::string required_string(hid_t meta, const char* name) {
-  if (!h5::has_attribute(meta, name)) throw Error(fmt::format("meta has no attribute '{}'", name));
-  return h5::read_string_attribute(meta, name);
-}
-
-// One dataset with a single open (h5::read_dataset opens it three times; this reader runs once per stream of
-// every log in a batch). The caller has checked that `path` is a dataset.
-template <class T>
-std::vector<T> read_existing_dataset(hid_t root, const std::string& path, std::vector<hsize_t>& shape) {
-  h5::Handle dataset(H5Dopen2(root, path.c_str(), H5P_DEFAULT), H5Dclose);
-  if (!dataset.valid()) throw Error(fmt::format("cannot open dataset '{}'", path));
-  h5::Handle space(H5Dget_space(dataset.get()), H5Sclose);
-  const int rank = space.valid() ? H5Sget_simple_extent_ndims(space.get()) : -1;
-  if (rank < 0) throw Error(fmt::format("cannot read the shape of '{}'", path));
-  shape.assign(static_cast<std::size_t>(rank), 0);
-  if (rank > 0) H5Sget_simple_extent_dims(space.get(), shape.data(), nullptr);
-  hsize_t count = 1;
-  for (hsize_t d : shape) count *= d;
-  std::vector<T> data(count);
-  if (count > 0 && H5Dread(dataset.get(), h5::native_type<T>(), H5S_ALL, H5S_ALL, H5P_DEFAULT, data.data()) < 0)
-    throw Error(fmt::format("cannot read dataset '{}'", path));
-  return data;
-}
-
-template <class T>
-std::vector<T> read_required(hid_t root, const std::string& path) {
-  if (!h5::is_dataset(root, path)) throw Error(fmt::format("no {}", path));
-  std::vector<hsize_t> shape;
-  std::vector<T> data = read_existing_dataset<T>(root, path, shape);
-  if (shape.size() != 1) throw Error(fmt::format("{} is not one-dimensional", path));
-  return data;
-}
+using schema::Probe;
 
 // A stream as stored, before its length is checked against the frames (`rows` = its first dimension).
 template <class T>
@@ -56,27 +23,39 @@ struct RawStream {
   std::string path;
 };
 
-template <class T>
-RawStream<T> read_raw_stream(hid_t root, const std::string& path, std::size_t width) {
-  RawStream<T> raw{{}, 0, width, path};
-  Stream<T>& stream = raw.stream;
-  if (!h5::is_dataset(root, path)) {
-    stream.missing_reason = fmt::format("no {} in the log", path);
-    return raw;
-  }
+// A stream from `read` (nullopt when the log lacks it); a stream the reader refuses is missing, with its reason.
+template <class T, class Read>
+RawStream<T> read_raw_stream(std::string path, std::size_t width, Read read) {
+  RawStream<T> raw{{}, 0, width, std::move(path)};
   try {
-    std::vector<hsize_t> shape;
-    stream.values = read_existing_dataset<T>(root, path, shape);
-    if (shape.empty() || (width == 1 ? shape.size() != 1 : shape.size() != 2 || shape[1] != width))
-      stream.missing_reason = fmt::format("{} has shape [{}], expected frames{}", path, fmt::join(shape, "x"),
-                                          width == 1 ? "" : fmt::format(" x {}", width));
-    else
-      raw.rows = shape[0];
+    std::optional<schema::Rows<T>> rows = read();
+    if (!rows) {
+      raw.stream.missing_reason = fmt::format("no {} in the log", raw.path);
+      return raw;
+    }
+    raw.stream.values = std::move(rows->values);
+    raw.rows = rows->rows;
   } catch (const Error& e) {
-    stream.missing_reason = fmt::format("{} is unreadable ({})", path, e.what());
+    raw.stream.missing_reason = fmt::format("{} is unreadable ({})", raw.path, e.what());
+    raw.stream.values.clear();
   }
-  if (!stream.missing_reason.empty()) stream.values.clear();
   return raw;
+}
+
+template <class T>
+RawStream<T> read_raw_probe(const schema::TrialLogReader& log, Probe probe) {
+  const schema::ProbeInfo& entry = schema::info(probe);
+  return read_raw_stream<T>(fmt::format("probes/{}", entry.name), entry.width, [&] { return log.probe<T>(probe); });
+}
+
+RawStream<double> read_raw_control(const schema::TrialLogReader& log, schema::Control control) {
+  return read_raw_stream<double>(fmt::format("frames/controls/{}", schema::name(control)), 1,
+                                 [&]() -> std::optional<schema::Rows<double>> {
+                                   std::optional<std::vector<double>> values = log.control(control);
+                                   if (!values) return std::nullopt;
+                                   const std::uint64_t rows = values->size();
+                                   return schema::Rows<double>{std::move(*values), rows, 1};
+                                 });
 }
 
 // The stream over exactly `frames` rows: a complete log's streams must have that length; an incomplete log's
@@ -111,15 +90,12 @@ std::string outcome_name(double value) {
   return outcome ? std::string(schema::name(*outcome)) : "none";
 }
 
-void read_meta(hid_t root, TrialStreams& trial) {
-  if (!h5::is_group(root, "meta")) throw Error("no 'meta' group");
-  h5::Handle meta = h5::open_group(root, "meta");
-  trial.trial_id = required_string(meta.get(), "trial_id");
-  trial.subject_id = required_string(meta.get(), "subject_id");
-  trial.session_id = required_string(meta.get(), "session_id");
-  trial.condition = required_string(meta.get(), "condition");
-  if (!h5::has_attribute(meta.get(), "dt_s")) throw Error("meta has no attribute 'dt_s'");
-  trial.dt_s = h5::read_double_attribute(meta.get(), "dt_s");
+void read_meta(const schema::TrialLogReader& log, TrialStreams& trial) {
+  trial.trial_id = log.required_meta_text("trial_id");
+  trial.subject_id = log.required_meta_text("subject_id");
+  trial.session_id = log.required_meta_text("session_id");
+  trial.condition = log.required_meta_text("condition");
+  trial.dt_s = log.required_meta_number("dt_s");
   if (!(trial.dt_s > 0) || !std::isfinite(trial.dt_s)) throw Error(fmt::format("meta/dt_s {} is not > 0", trial.dt_s));
 }
 
@@ -129,17 +105,17 @@ struct RawStreams {
   RawStream<double> gum_force, depth, pitch, yaw, glottic, ett_velocity, head_angle;
 };
 
-RawStreams read_raw_streams(hid_t root) {
-  return {read_raw_stream<std::uint8_t>(root, "probes/blade_in_mouth", 1),
-          read_raw_stream<std::uint8_t>(root, "probes/ett_in_mouth", 1),
-          read_raw_stream<std::uint8_t>(root, "probes/blade_on_epiglottis", 1),
-          read_raw_stream<double>(root, "probes/gum_force_N", 1),
-          read_raw_stream<double>(root, "probes/insertion_depth_m", 1),
-          read_raw_stream<double>(root, "probes/blade_pitch_rad", 1),
-          read_raw_stream<double>(root, "probes/blade_yaw_rad", 1),
-          read_raw_stream<double>(root, "probes/glottic_opening_frac", 1),
-          read_raw_stream<double>(root, "probes/ett_tip_velocity_m_per_s", 3),
-          read_raw_stream<double>(root, "frames/controls/head_angle_rad", 1)};
+RawStreams read_raw_streams(const schema::TrialLogReader& log) {
+  return {read_raw_probe<std::uint8_t>(log, Probe::blade_in_mouth),
+          read_raw_probe<std::uint8_t>(log, Probe::ett_in_mouth),
+          read_raw_probe<std::uint8_t>(log, Probe::blade_on_epiglottis),
+          read_raw_probe<double>(log, Probe::gum_force_N),
+          read_raw_probe<double>(log, Probe::insertion_depth_m),
+          read_raw_probe<double>(log, Probe::blade_pitch_rad),
+          read_raw_probe<double>(log, Probe::blade_yaw_rad),
+          read_raw_probe<double>(log, Probe::glottic_opening_frac),
+          read_raw_probe<double>(log, Probe::ett_tip_velocity_m_per_s),
+          read_raw_control(log, schema::Control::head_angle_rad)};
 }
 
 // An incomplete log's complete rows: the shortest length along 'frames'.
@@ -175,51 +151,38 @@ void fit_streams(RawStreams raw, std::size_t frames, bool incomplete, TrialStrea
   trial.head_angle_rad = fit_to_frames(std::move(raw.head_angle), frames, incomplete);
 }
 
-// The events in time order; an incomplete log's event arrays may differ in length (a flush cut short).
-void read_events(hid_t root, bool incomplete, TrialStreams& trial) {
-  const auto event_time = read_required<double>(root, "events/time_s");
-  const auto event_kind = read_required<std::int32_t>(root, "events/kind");
-  std::vector<double> event_value(event_time.size(), 0.0);
-  if (h5::is_dataset(root, "events/value")) event_value = read_required<double>(root, "events/value");
-  std::size_t event_count = event_time.size();
-  if (incomplete) event_count = std::min({event_time.size(), event_kind.size(), event_value.size()});
-  if (event_kind.size() != event_count || event_value.size() != event_count || event_time.size() != event_count) {
-    if (!incomplete) throw Error("events/time_s, events/kind and events/value differ in length");
-  }
-  for (std::size_t i = 0; i < event_count; ++i) {
-    if (!std::isfinite(event_time[i])) throw Error(fmt::format("events/time_s is not finite at event {}", i));
-    if (i > 0 && event_time[i] < event_time[i - 1]) throw Error(fmt::format("events/time_s decreases at event {}", i));
-    trial.events.push_back({event_time[i], event_kind[i], event_value[i]});
+// The events, which must be at finite times in order (the reader cuts an incomplete log's to their complete rows).
+void read_events(const schema::TrialLogReader& log, TrialStreams& trial) {
+  const std::vector<schema::LoggedEvent> events = log.events();
+  for (std::size_t i = 0; i < events.size(); ++i) {
+    if (!std::isfinite(events[i].time_s)) throw Error(fmt::format("events/time_s is not finite at event {}", i));
+    if (i > 0 && events[i].time_s < events[i - 1].time_s)
+      throw Error(fmt::format("events/time_s decreases at event {}", i));
+    trial.events.push_back({events[i].time_s, code(events[i].kind), events[i].value});
   }
 }
 
 // The outcome from /outcome, or for an incomplete log from its last outcome event.
-void read_outcome(hid_t root, bool incomplete, TrialStreams& trial) {
-  if (!incomplete) {
-    h5::Handle outcome = h5::open_group(root, "outcome");
-    if (h5::has_attribute(outcome.get(), "result")) trial.outcome = h5::read_string_attribute(outcome.get(), "result");
-    if (h5::has_attribute(outcome.get(), "placement_time_s"))
-      trial.placement_time_s = h5::read_double_attribute(outcome.get(), "placement_time_s");
-    if (h5::has_attribute(outcome.get(), "end_time_s"))
-      trial.end_time_s = h5::read_double_attribute(outcome.get(), "end_time_s");
-  } else {
-    for (const TimedEvent& event : trial.events)
-      if (event.kind == code(schema::EventKind::outcome)) trial.outcome = outcome_name(event.value);
+void read_outcome(const schema::TrialLogReader& log, TrialStreams& trial) {
+  if (const std::optional<schema::LoggedOutcome> outcome = log.outcome()) {
+    trial.outcome = schema::name(outcome->result);
+    trial.placement_time_s = outcome->placement_time_s;
+    trial.end_time_s = outcome->end_time_s;
+    return;
   }
-  if (!schema::outcome_from_name(trial.outcome))
-    throw Error(fmt::format("outcome/result '{}' is not none, trachea, esophagus or aborted", trial.outcome));
+  for (const TimedEvent& event : trial.events)
+    if (event.kind == code(schema::EventKind::outcome)) trial.outcome = outcome_name(event.value);
 }
 }  // namespace
 
 TrialStreams read_trial_streams(const std::filesystem::path& path) {
   try {
-    h5::Handle file = schema::open_trial_log(path);
-    const hid_t root = file.get();
+    const schema::TrialLogReader log(path);
     TrialStreams trial;
-    read_meta(root, trial);
-    const bool incomplete = !h5::is_group(root, "outcome");
-    trial.time_s = read_required<double>(root, "frames/time_s");
-    RawStreams raw = read_raw_streams(root);
+    read_meta(log, trial);
+    const bool incomplete = !log.complete();
+    trial.time_s = log.frame_times_s();
+    RawStreams raw = read_raw_streams(log);
     std::size_t frames = trial.time_s.size();
     if (incomplete) {
       frames = complete_rows(raw, frames);
@@ -227,12 +190,12 @@ TrialStreams read_trial_streams(const std::filesystem::path& path) {
     }
     check_frame_times(trial.time_s);
     fit_streams(std::move(raw), frames, incomplete, trial);
-    read_events(root, incomplete, trial);
-    read_outcome(root, incomplete, trial);
+    read_events(log, trial);
+    read_outcome(log, trial);
     return trial;
   } catch (const Error& e) {
     const std::string message = e.what();
-    // open_trial_log already names the file; add it where the message does not.
+    // The reader names the file; add it where the message does not.
     if (message.rfind(path.string(), 0) == 0) throw;
     throw Error(fmt::format("{}: {}", path.string(), message));
   }

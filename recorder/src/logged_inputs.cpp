@@ -3,59 +3,43 @@
 #include <algorithm>
 #include <string>
 
-#include "eti/common/h5.hpp"
-
 namespace eti::recorder {
-LoggedInputs read_logged_inputs(hid_t root, std::size_t frame_count) {
+namespace {
+// Sample i of a sensor's rows.
+SensorSample sample_at(const schema::SensorRows& rows, std::size_t sensor, std::size_t i) {
+  SensorSample s;
+  s.sensor = sensor;
+  s.device_time_s = rows.device_time_s[i];
+  s.receive_time_s = rows.receive_time_s[i];
+  s.sim_tick = rows.sim_tick[i];
+  std::copy_n(rows.position_m.values.begin() + 3 * i, 3, s.position_m.begin());
+  std::copy_n(rows.orientation_wxyz.values.begin() + 4 * i, 4, s.orientation_wxyz.begin());
+  const std::size_t width = rows.activation.width;
+  s.activation.assign(rows.activation.values.begin() + width * i, rows.activation.values.begin() + width * (i + 1));
+  return s;
+}
+}  // namespace
+
+LoggedInputs read_logged_inputs(const schema::TrialLogReader& log, std::size_t frame_count) {
   LoggedInputs logged;
   logged.consumed.resize(frame_count);
-  h5::Handle inputs = h5::open_group(root, "inputs");
-  for (const std::string& id : h5::list_children(inputs.get())) {
-    const std::string group_path = "inputs/" + id;
-    h5::Handle group = h5::open_group(root, group_path);
-    SensorInfo info{
-        id, h5::read_string_attribute(group.get(), "kind"), h5::read_double_attribute(group.get(), "rate_hz"), {}};
-    const auto device = h5::read_dataset<double>(root, group_path + "/device_time_s");
-    const auto receive = h5::read_dataset<double>(root, group_path + "/receive_time_s");
-    const auto sim_tick = h5::read_dataset<std::int64_t>(root, group_path + "/sim_tick");
-    const auto position = h5::read_dataset<double>(root, group_path + "/position_m");
-    const auto orientation = h5::read_dataset<double>(root, group_path + "/orientation_wxyz");
-    std::vector<double> activation;
-    std::size_t width = 0;
-    if (h5::exists(root, group_path + "/activation")) {
-      std::vector<hsize_t> shape;
-      activation = h5::read_dataset<double>(root, group_path + "/activation", &shape);
-      width = shape.size() == 2 ? shape[1] : 0;
-      const std::string names = h5::has_attribute(group.get(), "activation_names")
-                                    ? h5::read_string_attribute(group.get(), "activation_names")
-                                    : "";
-      for (std::size_t start = 0; start <= names.size() && !names.empty();) {
-        const std::size_t comma = std::min(names.find(',', start), names.size());
-        info.activation_names.push_back(names.substr(start, comma - start));
-        start = comma + 1;
-      }
-      info.activation_names.resize(width, "activation");
-    }
+  for (const std::string& id : log.sensor_ids()) {
+    const schema::SensorRows rows = log.sensor(id);
     const std::size_t sensor = logged.sensors.size();
-    const std::size_t samples = std::min({device.size(), receive.size(), sim_tick.size(), position.size() / 3,
-                                          orientation.size() / 4, width ? activation.size() / width : device.size()});
+    std::size_t samples = std::min({rows.device_time_s.size(), rows.receive_time_s.size(), rows.sim_tick.size(),
+                                    static_cast<std::size_t>(rows.position_m.rows),
+                                    static_cast<std::size_t>(rows.orientation_wxyz.rows)});
+    if (rows.activation.width > 0) samples = std::min(samples, static_cast<std::size_t>(rows.activation.rows));
     for (std::size_t i = 0; i < samples; ++i) {
-      if (sim_tick[i] < 0 || static_cast<std::size_t>(sim_tick[i]) >= frame_count) continue;  // the frame in flight
-      SensorSample s;
-      s.sensor = sensor;
-      s.device_time_s = device[i];
-      s.receive_time_s = receive[i];
-      s.sim_tick = sim_tick[i];
-      std::copy_n(position.begin() + 3 * i, 3, s.position_m.begin());
-      std::copy_n(orientation.begin() + 4 * i, 4, s.orientation_wxyz.begin());
-      s.activation.assign(activation.begin() + width * i, activation.begin() + width * (i + 1));
-      auto& slot = logged.consumed[static_cast<std::size_t>(s.sim_tick)];
+      const std::int64_t tick = rows.sim_tick[i];
+      if (tick < 0 || static_cast<std::size_t>(tick) >= frame_count) continue;  // the frame in flight
+      auto& slot = logged.consumed[static_cast<std::size_t>(tick)];
       if (!slot.empty() && slot.back().first == sensor)
-        slot.back().second = std::move(s);
+        slot.back().second = sample_at(rows, sensor, i);
       else
-        slot.emplace_back(sensor, std::move(s));
+        slot.emplace_back(sensor, sample_at(rows, sensor, i));
     }
-    logged.sensors.push_back(std::move(info));
+    logged.sensors.push_back({id, rows.kind, rows.rate_hz, rows.activation_names});
   }
   return logged;
 }

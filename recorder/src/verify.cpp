@@ -9,33 +9,17 @@
 #include <map>
 
 #include "eti/common/error.hpp"
-#include "eti/common/h5.hpp"
 #include "eti/recorder/latest_samples.hpp"
 #include "eti/recorder/logged_inputs.hpp"
-#include "eti/recorder/logged_snapshots.hpp"
 #include "eti/recorder/state_serialization.hpp"
 #include "eti/schema/log_enums.hpp"
-#include "eti/schema/trial_log.hpp"
+#include "eti/schema/trial_log_reader.hpp"
 
 namespace eti::recorder {
 namespace {
 using Clock = std::chrono::steady_clock;
 
 bool same_bits(double a, double b) { return std::bit_cast<std::uint64_t>(a) == std::bit_cast<std::uint64_t>(b); }
-
-std::vector<double> read_as_double(hid_t root, const std::string& path) {
-  const std::string dtype = h5::dataset_dtype(root, path);
-  if (dtype == "f64") return h5::read_dataset<double>(root, path);
-  std::vector<double> out;
-  if (dtype == "u8") {
-    for (auto v : h5::read_dataset<std::uint8_t>(root, path)) out.push_back(v);
-  } else if (dtype == "i32") {
-    for (auto v : h5::read_dataset<std::int32_t>(root, path)) out.push_back(v);
-  } else {
-    throw Error(fmt::format("cannot compare '{}' of dtype {}", path, dtype));
-  }
-  return out;
-}
 
 struct TableDifference {
   std::int64_t tick;
@@ -50,9 +34,8 @@ struct LoggedTrial {
   // Per frame, the last sample of each sensor consumed by that frame.
   std::vector<std::vector<std::pair<std::size_t, SensorSample>>> consumed;
   std::vector<FrameRecord> frames;
-  h5::Handle file;  // kept open: each snapshot's bytes are read when the replay reaches it
-  LoggedSnapshots snapshots;
-  std::vector<std::uint64_t> snapshot_hashes;
+  std::optional<schema::TrialLogReader> file;  // kept open: each snapshot's bytes are read when the replay reaches it
+  schema::SnapshotIndex snapshots;
   std::string outcome;                              // empty when the log has none
   std::vector<HapticRow> haptic;                    // the whole haptic stream (empty without one)
   std::optional<TableDifference> table_difference;  // a logged table that contradicts the frames
@@ -60,8 +43,8 @@ struct LoggedTrial {
 
 // The bytes of snapshot `s` when they lie inside the blob (a snapshot written after the last flush does not).
 std::optional<std::vector<std::uint8_t>> snapshot_bytes(const LoggedTrial& log, size_t s) {
-  if (!snapshot_flushed(log.snapshots, s)) return std::nullopt;
-  return read_snapshot_bytes(log.file.get(), log.snapshots, s);
+  if (!schema::snapshot_flushed(log.snapshots, s)) return std::nullopt;
+  return log.file->snapshot_bytes(log.snapshots, s);
 }
 
 // Whether the logged snapshot of `tick` (if there is one) holds the replayed state: its hash and its bytes.
@@ -71,8 +54,9 @@ std::optional<std::string> snapshot_difference(const LoggedTrial& log, size_t& c
   while (cursor < ticks.size() && ticks[cursor] < tick) ++cursor;
   if (cursor >= ticks.size() || ticks[cursor] != tick) return std::nullopt;
   const size_t s = cursor++;
-  if (log.snapshot_hashes[s] != replayed_hash)
-    return fmt::format("snapshot row {} says {:016x}, replayed {:016x}", s, log.snapshot_hashes[s], replayed_hash);
+  if (log.snapshots.state_hashes[s] != replayed_hash)
+    return fmt::format("snapshot row {} says {:016x}, replayed {:016x}", s, log.snapshots.state_hashes[s],
+                       replayed_hash);
   const auto bytes = snapshot_bytes(log, s);
   if (!bytes) return std::nullopt;  // after the last flush of an incomplete log
   const std::vector<std::uint8_t> replayed = simulation.snapshot();
@@ -83,134 +67,138 @@ std::optional<std::string> snapshot_difference(const LoggedTrial& log, size_t& c
 }
 
 // frames/tick, time_s and state_hash: the frame records the rest is filled into.
-void read_frame_rows(hid_t root, const std::filesystem::path& path, LoggedTrial& log) {
-  const auto ticks = h5::read_dataset<std::int64_t>(root, "frames/tick");
-  const auto times = h5::read_dataset<double>(root, "frames/time_s");
-  const auto hashes = h5::read_dataset<std::uint64_t>(root, "frames/state_hash");
+void read_frame_rows(const schema::TrialLogReader& file, LoggedTrial& log) {
+  const auto ticks = file.frame_ticks();
+  const auto times = file.frame_times_s();
+  const auto hashes = file.frame_state_hashes();
   const size_t frame_count = std::min({ticks.size(), times.size(), hashes.size()});
   log.frames.resize(frame_count);
   for (size_t i = 0; i < frame_count; ++i) {
     if (ticks[i] != static_cast<std::int64_t>(i))
-      throw Error(fmt::format("{}: frames/tick[{}] is {}, not {}", path.string(), i, ticks[i], i));
+      throw Error(fmt::format("{}: frames/tick[{}] is {}, not {}", file.path().string(), i, ticks[i], i));
     log.frames[i].tick = ticks[i];
     log.frames[i].time_s = times[i];
     log.frames[i].state_hash = hashes[i];
   }
 }
 
-void read_controls(hid_t root, LoggedTrial& log) {
-  const auto head = h5::read_dataset<double>(root, "frames/controls/head_angle_rad");
-  const auto jaw = h5::read_dataset<double>(root, "frames/controls/jaw_angle_rad");
-  const auto table = h5::read_dataset<double>(root, "frames/controls/table_angle_rad");
-  for (size_t i = 0; i < log.frames.size(); ++i)
-    log.frames[i].controls_rad = std::array<double, 3>{head.at(i), jaw.at(i), table.at(i)};
+// A column a replay compares against, with at least one row per frame.
+template <class T>
+const T& at_least_frames(const std::optional<T>& column, std::size_t rows, std::string_view what,
+                         const schema::TrialLogReader& file) {
+  if (!column) throw Error(fmt::format("{}: the log has no {}", file.path().string(), what));
+  if (column->size() < rows) throw Error(fmt::format("{}: {} has fewer rows than frames", file.path().string(), what));
+  return *column;
 }
 
-std::vector<sim::Pose> read_poses(hid_t root, const std::string& position_path, const std::string& orientation_path,
-                                  size_t frame_count) {
-  const auto p = h5::read_dataset<double>(root, position_path);
-  const auto q = h5::read_dataset<double>(root, orientation_path);
+void read_controls(const schema::TrialLogReader& file, LoggedTrial& log) {
+  const size_t frames = log.frames.size();
+  const auto head = file.control(schema::Control::head_angle_rad);
+  const auto jaw = file.control(schema::Control::jaw_angle_rad);
+  const auto table = file.control(schema::Control::table_angle_rad);
+  at_least_frames(head, frames, "frames/controls/head_angle_rad", file);
+  at_least_frames(jaw, frames, "frames/controls/jaw_angle_rad", file);
+  at_least_frames(table, frames, "frames/controls/table_angle_rad", file);
+  for (size_t i = 0; i < frames; ++i)
+    log.frames[i].controls_rad = std::array<double, 3>{(*head)[i], (*jaw)[i], (*table)[i]};
+}
+
+std::vector<sim::Pose> poses_of(const schema::Rows<double>& p, const schema::Rows<double>& q, size_t frame_count,
+                                const std::string& what, const schema::TrialLogReader& file) {
+  if (p.rows < frame_count || q.rows < frame_count)
+    throw Error(fmt::format("{}: {} has fewer rows than frames", file.path().string(), what));
   std::vector<sim::Pose> poses(frame_count);
   for (size_t i = 0; i < frame_count; ++i) {
-    poses[i].position = {p.at(3 * i), p.at(3 * i + 1), p.at(3 * i + 2)};
-    poses[i].orientation = Eigen::Quaterniond(q.at(4 * i), q.at(4 * i + 1), q.at(4 * i + 2), q.at(4 * i + 3));
+    poses[i].position = {p.values[3 * i], p.values[3 * i + 1], p.values[3 * i + 2]};
+    poses[i].orientation =
+        Eigen::Quaterniond(q.values[4 * i], q.values[4 * i + 1], q.values[4 * i + 2], q.values[4 * i + 3]);
   }
   return poses;
 }
 
-void read_instruments(hid_t root, const Simulation& simulation, LoggedTrial& log) {
+void read_instruments(const schema::TrialLogReader& file, const Simulation& simulation, LoggedTrial& log) {
   const size_t frame_count = log.frames.size();
   for (const InstrumentSpec& instrument : simulation.instruments()) {
+    const schema::InstrumentRows rows = file.instrument(instrument.name);
     const std::string group = "frames/instruments/" + instrument.name;
     const auto kinematic =
-        read_poses(root, group + "/kinematic_position_m", group + "/kinematic_orientation_wxyz", frame_count);
+        poses_of(rows.kinematic_position_m, rows.kinematic_orientation_wxyz, frame_count, group + "/kinematic", file);
     std::vector<sim::Pose> proxy;
-    if (instrument.has_proxy)
-      proxy = read_poses(root, group + "/proxy_position_m", group + "/proxy_orientation_wxyz", frame_count);
+    if (instrument.has_proxy) {
+      if (!rows.proxy_position_m || !rows.proxy_orientation_wxyz)
+        throw Error(fmt::format("{}: {} has no proxy poses", file.path().string(), group));
+      proxy = poses_of(*rows.proxy_position_m, *rows.proxy_orientation_wxyz, frame_count, group + "/proxy", file);
+    }
     for (size_t i = 0; i < frame_count; ++i)
       log.frames[i].instruments.push_back(
           {kinematic[i], instrument.has_proxy ? std::optional<sim::Pose>(proxy[i]) : std::nullopt});
   }
 }
 
-void read_probes(hid_t root, const std::filesystem::path& path, const Simulation& simulation, LoggedTrial& log) {
+void read_probes(const schema::TrialLogReader& file, const Simulation& simulation, LoggedTrial& log) {
   const size_t frame_count = log.frames.size();
-  for (const ProbeSpec& probe : simulation.probe_specs()) {
-    const auto values = read_as_double(root, "probes/" + probe.name);
-    const auto width = static_cast<size_t>(probe.width);
-    if (values.size() < frame_count * width)
-      throw Error(fmt::format("{}: probes/{} has fewer rows than frames", path.string(), probe.name));
+  for (const ProbeSpec& spec : simulation.probe_specs()) {
+    const std::optional<schema::Probe> probe = schema::probe_from_name(spec.name);
+    if (!probe) throw Error(fmt::format("the scene measures '{}', which is no probe of the schema", spec.name));
+    const auto rows = file.probe<double>(*probe);
+    if (!rows || rows->rows < frame_count)
+      throw Error(fmt::format("{}: probes/{} has fewer rows than frames", file.path().string(), spec.name));
+    const auto width = static_cast<size_t>(rows->width);
     for (size_t i = 0; i < frame_count; ++i)
-      log.frames[i].probes.emplace_back(values.begin() + width * i, values.begin() + width * (i + 1));
+      log.frames[i].probes.emplace_back(rows->values.begin() + width * i, rows->values.begin() + width * (i + 1));
   }
 }
 
 // The scene's events into their frames; an event not stamped with its frame's time is the log's table difference.
-void read_events(hid_t root, LoggedTrial& log) {
+void read_events(const schema::TrialLogReader& file, LoggedTrial& log) {
   const size_t frame_count = log.frames.size();
-  const auto event_tick = h5::read_dataset<std::int64_t>(root, "events/tick");
-  const auto event_kind = h5::read_dataset<std::int32_t>(root, "events/kind");
-  const auto event_value = h5::read_dataset<double>(root, "events/value");
-  const auto event_time = h5::read_dataset<double>(root, "events/time_s");
-  for (size_t i = 0; i < std::min({event_tick.size(), event_time.size()}); ++i) {
-    if (log.table_difference || event_tick[i] < 0 || static_cast<size_t>(event_tick[i]) >= frame_count) continue;
-    const double frame_time_s = log.frames[event_tick[i]].time_s;
-    if (!same_bits(event_time[i], frame_time_s))
+  const std::vector<schema::LoggedEvent> events = file.events();
+  for (size_t i = 0; i < events.size(); ++i) {
+    const schema::LoggedEvent& event = events[i];
+    if (event.tick < 0 || static_cast<size_t>(event.tick) >= frame_count) continue;
+    const double frame_time_s = log.frames[event.tick].time_s;
+    if (!log.table_difference && !same_bits(event.time_s, frame_time_s))
       log.table_difference = TableDifference{
-          event_tick[i], "events/time_s",
-          fmt::format("event row {} is at {:.17g} s, its frame at {:.17g} s", i, event_time[i], frame_time_s)};
-  }
-  for (size_t i = 0; i < std::min({event_tick.size(), event_kind.size(), event_value.size()}); ++i) {
+          event.tick, "events/time_s",
+          fmt::format("event row {} is at {:.17g} s, its frame at {:.17g} s", i, event.time_s, frame_time_s)};
     // trial_end and outcome are written by the record loop after the last frame, not by the scene
-    if (event_kind[i] == code(schema::EventKind::trial_end) || event_kind[i] == code(schema::EventKind::outcome))
-      continue;
-    if (event_tick[i] >= 0 && static_cast<size_t>(event_tick[i]) < frame_count)
-      log.frames[event_tick[i]].events.push_back({event_kind[i], event_value[i]});
+    if (event.kind == schema::EventKind::trial_end || event.kind == schema::EventKind::outcome) continue;
+    log.frames[event.tick].events.push_back({code(event.kind), event.value});
   }
 }
 
-void read_haptics(hid_t root, LoggedTrial& log) {
-  const auto time = h5::read_dataset<double>(root, "haptic/time_s");
-  const auto force = h5::read_dataset<double>(root, "haptic/force_N");
-  const auto rigid = h5::read_dataset<double>(root, "haptic/force_rigid_N");
-  const auto soft = h5::read_dataset<double>(root, "haptic/force_soft_N");
-  const size_t rows = std::min({time.size(), force.size() / 3, rigid.size() / 3, soft.size() / 3});
+void read_haptics(const schema::TrialLogReader& file, LoggedTrial& log) {
+  const std::optional<schema::HapticRows> haptic = file.haptic();
+  if (!haptic) return;
+  if (!haptic->force_rigid_N || !haptic->force_soft_N)
+    throw Error(fmt::format("{}: haptic has no force_rigid_N / force_soft_N", file.path().string()));
+  const size_t rows = std::min<std::uint64_t>(
+      {haptic->time_s.size(), haptic->force_N.rows, haptic->force_rigid_N->rows, haptic->force_soft_N->rows});
   log.haptic.resize(rows);
   for (size_t i = 0; i < rows; ++i) {
-    log.haptic[i].time_s = time[i];
-    std::copy_n(force.begin() + 3 * i, 3, log.haptic[i].force_N.begin());
-    std::copy_n(rigid.begin() + 3 * i, 3, log.haptic[i].force_rigid_N.begin());
-    std::copy_n(soft.begin() + 3 * i, 3, log.haptic[i].force_soft_N.begin());
+    log.haptic[i].time_s = haptic->time_s[i];
+    std::copy_n(haptic->force_N.values.begin() + 3 * i, 3, log.haptic[i].force_N.begin());
+    std::copy_n(haptic->force_rigid_N->values.begin() + 3 * i, 3, log.haptic[i].force_rigid_N.begin());
+    std::copy_n(haptic->force_soft_N->values.begin() + 3 * i, 3, log.haptic[i].force_soft_N.begin());
   }
 }
 
 LoggedTrial read_logged_trial(const std::filesystem::path& path, const Simulation& simulation) {
   LoggedTrial log;
-  log.file = schema::open_trial_log(path);
-  const hid_t root = log.file.get();
-  log.scene_text = h5::read_string_dataset(root, "scene/text");
-  h5::Handle meta = h5::open_group(root, "meta");
-  if (h5::has_attribute(meta.get(), "model_fingerprint"))
-    log.fingerprint = h5::read_string_attribute(meta.get(), "model_fingerprint");
-  read_frame_rows(root, path, log);
-  LoggedInputs inputs = read_logged_inputs(root, log.frames.size());
+  const schema::TrialLogReader& file = log.file.emplace(path);
+  log.scene_text = file.scene_text();
+  log.fingerprint = file.meta_text("model_fingerprint").value_or("");
+  read_frame_rows(file, log);
+  LoggedInputs inputs = read_logged_inputs(file, log.frames.size());
   log.sensors = std::move(inputs.sensors);
   log.consumed = std::move(inputs.consumed);
-  if (simulation.has_controls()) read_controls(root, log);
-  read_instruments(root, simulation, log);
-  read_probes(root, path, simulation, log);
-  read_events(root, log);
-  if (simulation.has_haptics() && h5::is_group(root, "haptic")) read_haptics(root, log);
-  if (h5::is_group(root, "snapshots")) {
-    log.snapshots = read_snapshot_index(root);
-    log.snapshot_hashes = h5::read_dataset<std::uint64_t>(root, "snapshots/state_hash");
-    if (log.snapshot_hashes.size() != log.snapshots.ticks.size())
-      throw Error(fmt::format("{}: snapshots/state_hash and snapshots/tick differ in length", path.string()));
-  }
-  if (h5::is_group(root, "outcome")) {
-    h5::Handle outcome = h5::open_group(root, "outcome");
-    log.outcome = h5::read_string_attribute(outcome.get(), "result");
-  }
+  if (simulation.has_controls()) read_controls(file, log);
+  read_instruments(file, simulation, log);
+  read_probes(file, simulation, log);
+  read_events(file, log);
+  if (simulation.has_haptics()) read_haptics(file, log);
+  log.snapshots = file.snapshot_index();
+  if (const std::optional<schema::LoggedOutcome> outcome = file.outcome()) log.outcome = schema::name(outcome->result);
   return log;
 }
 
@@ -305,11 +293,7 @@ std::optional<std::string> haptic_difference(const std::vector<HapticRow>& logge
 
 // The log's simulation, rebuilt from its scene text; refused when the scene or its model differs from the log's.
 std::unique_ptr<Simulation> rebuild_simulation(const std::filesystem::path& path, const SimulationFactory& factory) {
-  std::string scene_text;
-  {
-    h5::Handle file = schema::open_trial_log(path);
-    scene_text = h5::read_string_dataset(file.get(), "scene/text");
-  }
+  const std::string scene_text = schema::TrialLogReader(path).scene_text();
   try {
     return factory(scene_text);
   } catch (const Error& e) {
@@ -334,12 +318,12 @@ std::int64_t start_from_snapshot(const std::filesystem::path& path, const Logged
   const auto target = std::lower_bound(log.frames.begin(), log.frames.end(), from_s,
                                        [](const FrameRecord& f, double t) { return f.time_s < t; });
   const auto target_frame = static_cast<std::int64_t>(target - log.frames.begin());
-  const auto s = latest_snapshot_at_or_before(log.snapshots, std::min(target_frame, result.frame_count) - 1);
+  const auto s = schema::latest_snapshot_at_or_before(log.snapshots, std::min(target_frame, result.frame_count) - 1);
   if (!s) return 0;
   result.snapshot_tick = log.snapshots.ticks[*s];
-  const std::vector<std::uint8_t> bytes = read_snapshot_bytes(log.file.get(), log.snapshots, *s);
+  const std::vector<std::uint8_t> bytes = log.file->snapshot_bytes(log.snapshots, *s);
   const std::uint64_t hash = sim::state_hash(unpack_trial_state(simulation.model(), bytes).engine);
-  if (hash != log.snapshot_hashes[*s] || hash != log.frames[result.snapshot_tick].state_hash)
+  if (hash != log.snapshots.state_hashes[*s] || hash != log.frames[result.snapshot_tick].state_hash)
     throw Error(fmt::format("{}: snapshot at frame {} hashes to {:016x}, the log says {:016x}", path.string(),
                             result.snapshot_tick, hash, log.frames[result.snapshot_tick].state_hash));
   simulation.restore(bytes);

@@ -16,8 +16,7 @@
 #include "eti/common/atomic_file.hpp"
 #include "eti/common/csv.hpp"
 #include "eti/common/error.hpp"
-#include "eti/common/h5.hpp"
-#include "eti/schema/trial_log.hpp"
+#include "eti/schema/trial_log_reader.hpp"
 
 namespace eti::render {
 namespace fs = std::filesystem;
@@ -41,13 +40,12 @@ std::vector<SessionTrial> list_trials(const fs::path& dir, bool calibration) {
   std::sort(logs.begin(), logs.end());
   std::vector<SessionTrial> trials;
   for (const fs::path& log : logs) {
-    h5::Handle file = schema::open_trial_log(log);
-    h5::Handle meta = h5::open_group(file.get(), "meta");
+    const schema::TrialLogReader file(log);
     SessionTrial trial;
     trial.log = log;
-    trial.trial_id = h5::read_string_attribute(meta.get(), "trial_id");
-    trial.subject_id = h5::read_string_attribute(meta.get(), "subject_id");
-    trial.session_id = h5::read_string_attribute(meta.get(), "session_id");
+    trial.trial_id = file.required_meta_text("trial_id");
+    trial.subject_id = file.required_meta_text("subject_id");
+    trial.session_id = file.required_meta_text("session_id");
     trial.calibration = calibration;
     trials.push_back(trial);
   }

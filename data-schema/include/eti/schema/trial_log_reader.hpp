@@ -120,7 +120,7 @@ class TrialLogReader {
   std::optional<Rows<T>> probe(Probe probe) const;
   std::vector<std::string> probe_labels() const;  // empty when the log has none
 
-  /// The events in time order; an incomplete log's are cut to its shortest events column.
+  /// The events as stored (times unchecked); an incomplete log's are cut to its shortest events column.
   std::vector<LoggedEvent> events() const;
   std::vector<std::string> sensor_ids() const;
   SensorRows sensor(const std::string& id) const;
