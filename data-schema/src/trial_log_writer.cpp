@@ -316,6 +316,9 @@ void TrialLogWriter::append_rows(ColumnId id, std::span<const T> rows) {
 
 template void TrialLogWriter::append_rows<std::uint8_t>(ColumnId, std::span<const std::uint8_t>);
 template void TrialLogWriter::append_rows<double>(ColumnId, std::span<const double>);
+template void TrialLogWriter::append_rows<std::int64_t>(ColumnId, std::span<const std::int64_t>);
+template void TrialLogWriter::append_rows<std::int32_t>(ColumnId, std::span<const std::int32_t>);
+template void TrialLogWriter::append_rows<std::uint64_t>(ColumnId, std::span<const std::uint64_t>);
 template void TrialLogWriter::append<double>(ColumnId, std::span<const double>);
 template void TrialLogWriter::append<std::int64_t>(ColumnId, std::span<const std::int64_t>);
 template void TrialLogWriter::append<std::int32_t>(ColumnId, std::span<const std::int32_t>);

@@ -9,89 +9,80 @@
 
 #include "eti/common/atomic_file.hpp"
 #include "eti/common/error.hpp"
-#include "eti/common/h5.hpp"
 #include "eti/schema/log_enums.hpp"
-#include "eti/schema/trial_log.hpp"
+#include "eti/schema/trial_log_writer.hpp"
 
 namespace eti::features {
 namespace fs = std::filesystem;
 using schema::EventKind;
 
 namespace {
-void write_meta(hid_t root, const TrialLogContent& content) {
-  h5::Handle meta = h5::require_group(root, "meta");
-  const std::map<std::string, std::string> text = {
+using schema::TrialLogWriter;
+
+schema::Attributes meta_attributes(const TrialLogContent& content) {
+  schema::Attributes meta = {
       {"trial_id", content.trial_id},   {"subject_id", content.subject_id},     {"session_id", content.session_id},
       {"condition", content.condition}, {"tool_version", "features-synthetic"}, {"git_hash", "none"},
       {"build_flags", "none"},          {"start_utc", "2026-01-01T00:00:00Z"},  {"input_source", "synthetic:features"},
       {"scene_name", "synthetic"}};
-  for (const auto& [name, value] : text) h5::write_attribute(meta.get(), name, value);
-  h5::write_attribute(meta.get(), "seed", std::int64_t{1});
-  h5::write_attribute(meta.get(), "dt_s", content.dt_s);
-  h5::write_attribute(meta.get(), "substeps", std::int64_t{1});
-  h5::write_attribute(meta.get(), "iterations", std::int64_t{1});
-  h5::write_attribute(meta.get(), "threads", std::int64_t{1});
-  h5::Handle scene = h5::require_group(root, "scene");
-  h5::write_attribute(scene.get(), "format", "json");
-  h5::write_string_dataset(root, "scene/text", R"({"name": "synthetic"})");
-  h5::require_group(root, "inputs");
+  for (const char* one : {"seed", "substeps", "iterations", "threads"}) meta[one] = std::int64_t{1};
+  meta["dt_s"] = content.dt_s;
+  return meta;
+}
+
+// A whole dataset of rows at once (the trial is written offline, not streamed).
+template <class T>
+void put(TrialLogWriter& writer, const std::string& path, const std::vector<T>& rows) {
+  writer.append_rows(writer.declare(path), std::span<const T>(rows));
 }
 
 // Writes the frames' tick, time and state hash; returns the last frame's time.
-double write_frame_clock(hid_t root, const TrialLogContent& content) {
-  const hsize_t frames = content.frame_count;
+double write_frame_clock(TrialLogWriter& writer, const TrialLogContent& content) {
+  const std::size_t frames = content.frame_count;
   std::vector<std::int64_t> tick(frames);
   std::vector<double> time(frames);
   std::vector<std::uint64_t> hash(frames);
-  for (hsize_t i = 0; i < frames; ++i) {
+  for (std::size_t i = 0; i < frames; ++i) {
     tick[i] = static_cast<std::int64_t>(i);
     time[i] = static_cast<double>(i) * content.dt_s;
     hash[i] = 0x9e3779b97f4a7c15ULL * (i + 1);
   }
-  h5::write_dataset(root, "frames/tick", tick, {frames}, "tick");
-  h5::write_dataset(root, "frames/time_s", time, {frames}, "s");
-  h5::write_dataset(root, "frames/state_hash", hash, {frames}, "1");
+  put(writer, "frames/tick", tick);
+  put(writer, "frames/time_s", time);
+  put(writer, "frames/state_hash", hash);
   return time.back();
 }
 
-void check_length(const std::string& name, std::size_t size, hsize_t frames, std::size_t width) {
-  if (size != frames * width)
-    throw Error(fmt::format("write_trial_log: {} has {} values for {} frames x {}", name, size, frames, width));
-}
-
-std::string units_of(const std::string& name) {
-  if (name.ends_with("_m_per_s")) return "m/s";
-  if (name.ends_with("_rad")) return "rad";
-  if (name.ends_with("_N")) return "N";
-  if (name.ends_with("_m")) return "m";
-  return "1";
+// probes/<name> of the probe table, with one row per frame.
+template <class T>
+void put_probe(TrialLogWriter& writer, const std::string& name, const std::vector<T>& values, std::size_t frames) {
+  const std::optional<schema::Probe> probe = schema::probe_from_name(name);
+  if (!probe) throw Error(fmt::format("write_trial_log: '{}' is no probe of the schema", name));
+  const std::size_t width = schema::info(*probe).width;
+  if (values.size() != frames * width)
+    throw Error(
+        fmt::format("write_trial_log: {} has {} values for {} frames x {}", name, values.size(), frames, width));
+  writer.append_rows(writer.declare(*probe), std::span<const T>(values));
 }
 
 // The head-angle controls (jaw and table at zero) and every probe stream.
-void write_controls_and_probes(hid_t root, const TrialLogContent& content) {
-  const hsize_t frames = content.frame_count;
+void write_controls_and_probes(TrialLogWriter& writer, const TrialLogContent& content) {
+  const std::size_t frames = content.frame_count;
   if (content.head_angle_rad) {
-    check_length("head_angle_rad", content.head_angle_rad->size(), frames, 1);
+    if (content.head_angle_rad->size() != frames)
+      throw Error(fmt::format("write_trial_log: head_angle_rad has {} values for {} frames",
+                              content.head_angle_rad->size(), frames));
     const std::vector<double> zeros(frames, 0.0);
-    h5::write_dataset(root, "frames/controls/head_angle_rad", *content.head_angle_rad, {frames}, "rad");
-    h5::write_dataset(root, "frames/controls/jaw_angle_rad", zeros, {frames}, "rad");
-    h5::write_dataset(root, "frames/controls/table_angle_rad", zeros, {frames}, "rad");
+    put(writer, "frames/controls/head_angle_rad", *content.head_angle_rad);
+    put(writer, "frames/controls/jaw_angle_rad", zeros);
+    put(writer, "frames/controls/table_angle_rad", zeros);
   }
-  for (const auto& [name, values] : content.probes_f64) {
-    check_length(name, values.size(), frames, 1);
-    h5::write_dataset(root, "probes/" + name, values, {frames}, units_of(name));
-  }
-  for (const auto& [name, values] : content.probes_u8) {
-    check_length(name, values.size(), frames, 1);
-    h5::write_dataset(root, "probes/" + name, values, {frames}, "1");
-  }
-  for (const auto& [name, values] : content.probes_vec3) {
-    check_length(name, values.size(), frames, 3);
-    h5::write_dataset(root, "probes/" + name, values, {frames, 3}, units_of(name));
-  }
+  for (const auto& [name, values] : content.probes_f64) put_probe(writer, name, values, frames);
+  for (const auto& [name, values] : content.probes_u8) put_probe(writer, name, values, frames);
+  for (const auto& [name, values] : content.probes_vec3) put_probe(writer, name, values, frames);
 }
 
-void write_events(hid_t root, const TrialLogContent& content) {
+void write_events(TrialLogWriter& writer, const TrialLogContent& content) {
   std::vector<double> event_time, event_value;
   std::vector<std::int64_t> event_tick;
   std::vector<std::int32_t> event_kind;
@@ -101,19 +92,32 @@ void write_events(hid_t root, const TrialLogContent& content) {
     event_kind.push_back(event.kind);
     event_value.push_back(event.value);
   }
-  const hsize_t events = content.events.size();
-  h5::write_dataset(root, "events/time_s", event_time, {events}, "s");
-  h5::write_dataset(root, "events/tick", event_tick, {events}, "tick");
-  h5::write_dataset(root, "events/kind", event_kind, {events}, "1");
-  h5::write_dataset(root, "events/value", event_value, {events}, "1");
+  put(writer, "events/time_s", event_time);
+  put(writer, "events/tick", event_tick);
+  put(writer, "events/kind", event_kind);
+  put(writer, "events/value", event_value);
 }
 
-void write_outcome(hid_t root, const TrialLogContent& content, double end_time_s) {
-  if (!content.outcome_result) return;
-  h5::Handle outcome = h5::require_group(root, "outcome");
-  h5::write_attribute(outcome.get(), "result", *content.outcome_result);
-  h5::write_attribute(outcome.get(), "end_time_s", end_time_s);
-  if (content.placement_time_s) h5::write_attribute(outcome.get(), "placement_time_s", *content.placement_time_s);
+// Writes the log to `path`: finished with the outcome, or without one as an incomplete log (the `.partial` an
+// unfinished writer leaves, under `path`).
+void write_log_file(const fs::path& path, const TrialLogContent& content) {
+  std::optional<schema::Outcome> outcome;
+  if (content.outcome_result) {
+    outcome = schema::outcome_from_name(*content.outcome_result);
+    if (!outcome) throw Error(fmt::format("write_trial_log: '{}' is no outcome", *content.outcome_result));
+  }
+  {
+    TrialLogWriter writer(path, meta_attributes(content), R"({"name": "synthetic"})");
+    const double end_time_s = write_frame_clock(writer, content);
+    write_controls_and_probes(writer, content);
+    write_events(writer, content);
+    if (outcome) {
+      writer.finish({*outcome, end_time_s, content.placement_time_s});
+      return;
+    }
+    writer.flush();
+  }
+  fs::rename(schema::partial_path_for(path), path);
 }
 
 // When things happen in the synthetic trial, as fractions of its duration T.
@@ -206,16 +210,7 @@ void fill_events(const SyntheticTimeline& when, TrialLogContent& content) {
 
 void write_trial_log(const fs::path& path, const TrialLogContent& content) {
   if (content.frame_count == 0) throw Error("write_trial_log: no frames");
-  write_file_atomically(path, [&](const fs::path& temp) {
-    h5::Handle file = h5::create_file(temp);
-    const hid_t root = file.get();
-    schema::write_trial_log_header(root);
-    write_meta(root, content);
-    const double end_time_s = write_frame_clock(root, content);
-    write_controls_and_probes(root, content);
-    write_events(root, content);
-    write_outcome(root, content, end_time_s);
-  });
+  write_file_atomically(path, [&](const fs::path& temp) { write_log_file(temp, content); });
 }
 
 TrialLogContent make_synthetic_trial(const SyntheticTrialOptions& options) {

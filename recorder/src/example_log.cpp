@@ -11,15 +11,16 @@
 
 #include "eti/common/atomic_file.hpp"
 #include "eti/common/error.hpp"
-#include "eti/common/h5.hpp"
 #include "eti/common/version.hpp"
 #include "eti/schema/log_enums.hpp"
 #include "eti/schema/scene.hpp"
-#include "eti/schema/trial_log.hpp"
+#include "eti/schema/trial_log_writer.hpp"
 
 namespace eti::recorder {
 namespace {
 using schema::EventKind;
+using schema::Probe;
+using schema::TrialLogWriter;
 constexpr double kPi = std::numbers::pi;
 
 double smoothstep(double x) {
@@ -33,7 +34,18 @@ struct Attempt {
   double end_s;
 };
 
-void write_events(hid_t root, const std::vector<std::tuple<double, EventKind, double>>& events, double dt_s) {
+// A whole dataset of rows at once (the example is written offline, not streamed).
+template <class T>
+void put(TrialLogWriter& writer, const std::string& path, const std::vector<T>& rows) {
+  writer.append_rows(writer.declare(path), std::span<const T>(rows));
+}
+template <class T>
+void put(TrialLogWriter& writer, Probe probe, const std::vector<T>& rows) {
+  writer.append_rows(writer.declare(probe), std::span<const T>(rows));
+}
+
+void write_events(TrialLogWriter& writer, const std::vector<std::tuple<double, EventKind, double>>& events,
+                  double dt_s) {
   std::vector<double> time, value;
   std::vector<std::int64_t> tick;
   std::vector<std::int32_t> kind;
@@ -43,35 +55,29 @@ void write_events(hid_t root, const std::vector<std::tuple<double, EventKind, do
     kind.push_back(code(k));
     value.push_back(v);
   }
-  const hsize_t n = time.size();
-  h5::write_dataset(root, "events/time_s", time, {n}, "s");
-  h5::write_dataset(root, "events/tick", tick, {n}, "tick");
-  h5::write_dataset(root, "events/kind", kind, {n}, "1");
-  h5::write_dataset(root, "events/value", value, {n}, "1");
+  put(writer, "events/time_s", time);
+  put(writer, "events/tick", tick);
+  put(writer, "events/kind", kind);
+  put(writer, "events/value", value);
 }
 
-void write_meta(hid_t root, const ExampleTrial& trial, const schema::SceneDescription& scene) {
-  h5::Handle meta = h5::require_group(root, "meta");
+schema::Attributes meta_attributes(const ExampleTrial& trial, const schema::SceneDescription& scene) {
   const auto now = std::chrono::floor<std::chrono::seconds>(std::chrono::system_clock::now());
-  h5::write_attribute(meta.get(), "trial_id", trial.trial_id);
-  h5::write_attribute(meta.get(), "subject_id", trial.subject_id);
-  h5::write_attribute(meta.get(), "session_id", trial.session_id);
-  h5::write_attribute(meta.get(), "condition", trial.condition);
-  h5::write_attribute(meta.get(), "tool_version", tool_version());
-  h5::write_attribute(meta.get(), "git_hash", git_hash());
-  h5::write_attribute(meta.get(), "build_flags", build_flags());
-  h5::write_attribute(meta.get(), "start_utc", fmt::format("{:%Y-%m-%dT%H:%M:%SZ}", now));
-  h5::write_attribute(meta.get(), "seed", static_cast<std::int64_t>(trial.seed));
-  h5::write_attribute(meta.get(), "dt_s", trial.dt_s);
-  h5::write_attribute(meta.get(), "substeps", std::int64_t{scene.solver.substeps});
-  h5::write_attribute(meta.get(), "iterations", std::int64_t{scene.solver.iterations});
-  h5::write_attribute(meta.get(), "threads", std::int64_t{1});
-  h5::write_attribute(meta.get(), "input_source", "example:analytic");
-  h5::write_attribute(meta.get(), "scene_name", scene.name);
-  h5::Handle scene_group = h5::require_group(root, "scene");
-  h5::write_attribute(scene_group.get(), "format", "json");
-  h5::write_string_dataset(root, "scene/text", trial.scene_text);
-  h5::require_group(root, "inputs");
+  return {{"trial_id", trial.trial_id},
+          {"subject_id", trial.subject_id},
+          {"session_id", trial.session_id},
+          {"condition", trial.condition},
+          {"tool_version", std::string(tool_version())},
+          {"git_hash", std::string(git_hash())},
+          {"build_flags", std::string(build_flags())},
+          {"start_utc", fmt::format("{:%Y-%m-%dT%H:%M:%SZ}", now)},
+          {"seed", static_cast<std::int64_t>(trial.seed)},
+          {"dt_s", trial.dt_s},
+          {"substeps", std::int64_t{scene.solver.substeps}},
+          {"iterations", std::int64_t{scene.solver.iterations}},
+          {"threads", std::int64_t{1}},
+          {"input_source", std::string("example:analytic")},
+          {"scene_name", scene.name}};
 }
 
 // The trial's timeline: a novice needs a second attempt and more time; an expert one quick attempt.
@@ -102,7 +108,7 @@ Timeline plan_timeline(double end_s, double skill) {
 
 // Every frame's values, in the log's layout (vectors row-major).
 struct ExampleFrames {
-  explicit ExampleFrames(hsize_t n)
+  explicit ExampleFrames(std::size_t n)
       : tick(n),
         time(n),
         head(n),
@@ -141,7 +147,7 @@ struct Noise {
   std::normal_distribution<double> normal{0.0, 1.0};
 };
 
-void fill_blade(ExampleFrames& f, hsize_t i, double t, double u, double skill, double rocking_deg, Noise& noise) {
+void fill_blade(ExampleFrames& f, std::size_t i, double t, double u, double skill, double rocking_deg, Noise& noise) {
   const double reach = smoothstep(u / 0.3) * (1.0 - smoothstep((u - 0.9) / 0.1));
   f.depth[i] = (0.045 + 0.02 * reach) * (u < 0.97 ? 1.0 : 0.5) * std::min(1.0, u / 0.05);
   f.gum_pen[i] = std::max(0.0, 0.0015 * reach * (1.0 - skill) * (1 + 0.3 * std::sin(2.3 * t)));
@@ -153,12 +159,12 @@ void fill_blade(ExampleFrames& f, hsize_t i, double t, double u, double skill, d
   f.on_epiglottis[i] = reach > 0.5 ? 1 : 0;
 }
 
-ExampleFrames make_frames(hsize_t frame_count, const Timeline& plan, const ExampleTrial& trial, double skill) {
+ExampleFrames make_frames(std::size_t frame_count, const Timeline& plan, const ExampleTrial& trial, double skill) {
   Noise noise(trial.seed);
   ExampleFrames f(frame_count);
   std::uint64_t running_hash = 0xcbf29ce484222325ULL ^ trial.seed;
   const Attempt& last = plan.attempts.back();
-  for (hsize_t i = 0; i < frame_count; ++i) {
+  for (std::size_t i = 0; i < frame_count; ++i) {
     const double t = (i + 1) * trial.dt_s;
     f.tick[i] = static_cast<std::int64_t>(i);
     f.time[i] = t;
@@ -186,33 +192,32 @@ ExampleFrames make_frames(hsize_t frame_count, const Timeline& plan, const Examp
   return f;
 }
 
-void write_frames(hid_t root, const ExampleFrames& f) {
-  const hsize_t n = f.tick.size();
-  h5::write_dataset(root, "frames/tick", f.tick, {n}, "tick");
-  h5::write_dataset(root, "frames/time_s", f.time, {n}, "s");
-  h5::write_dataset(root, "frames/state_hash", f.hash, {n}, "1");
-  h5::write_dataset(root, "frames/controls/head_angle_rad", f.head, {n}, "rad");
-  h5::write_dataset(root, "frames/controls/jaw_angle_rad", f.jaw, {n}, "rad");
-  h5::write_dataset(root, "frames/controls/table_angle_rad", f.table, {n}, "rad");
-  h5::write_dataset(root, "frames/instruments/laryngoscope/kinematic_position_m", f.blade_pos, {n, 3}, "m");
-  h5::write_dataset(root, "frames/instruments/laryngoscope/kinematic_orientation_wxyz", f.blade_quat, {n, 4}, "1");
-  h5::write_dataset(root, "probes/blade_in_mouth", f.in_mouth, {n}, "1");
-  h5::write_dataset(root, "probes/gum_penetration_m", f.gum_pen, {n}, "m");
-  h5::write_dataset(root, "probes/gum_force_N", f.gum_force, {n}, "N");
-  h5::write_dataset(root, "probes/insertion_depth_m", f.depth, {n}, "m");
-  h5::write_dataset(root, "probes/blade_pitch_rad", f.pitch, {n}, "rad");
-  h5::write_dataset(root, "probes/blade_yaw_rad", f.yaw, {n}, "rad");
-  h5::write_dataset(root, "probes/blade_roll_rad", f.roll, {n}, "rad");
-  h5::write_dataset(root, "probes/glottic_opening_frac", f.glottic, {n}, "1");
-  h5::write_dataset(root, "probes/ett_tip_position_m", f.ett_pos, {n, 3}, "m");
-  h5::write_dataset(root, "probes/ett_tip_velocity_m_per_s", f.ett_vel, {n, 3}, "m/s");
-  h5::write_dataset(root, "probes/ett_in_mouth", f.ett_in_mouth, {n}, "1");
-  h5::write_dataset(root, "probes/ett_in_airway", f.in_airway, {n}, "1");
-  h5::write_dataset(root, "probes/ett_in_esophagus", f.in_esophagus, {n}, "1");
-  h5::write_dataset(root, "probes/blade_on_epiglottis", f.on_epiglottis, {n}, "1");
+void write_frames(TrialLogWriter& writer, const ExampleFrames& f) {
+  put(writer, "frames/tick", f.tick);
+  put(writer, "frames/time_s", f.time);
+  put(writer, "frames/state_hash", f.hash);
+  put(writer, "frames/controls/head_angle_rad", f.head);
+  put(writer, "frames/controls/jaw_angle_rad", f.jaw);
+  put(writer, "frames/controls/table_angle_rad", f.table);
+  put(writer, "frames/instruments/laryngoscope/kinematic_position_m", f.blade_pos);
+  put(writer, "frames/instruments/laryngoscope/kinematic_orientation_wxyz", f.blade_quat);
+  put(writer, Probe::blade_in_mouth, f.in_mouth);
+  put(writer, Probe::gum_penetration_m, f.gum_pen);
+  put(writer, Probe::gum_force_N, f.gum_force);
+  put(writer, Probe::insertion_depth_m, f.depth);
+  put(writer, Probe::blade_pitch_rad, f.pitch);
+  put(writer, Probe::blade_yaw_rad, f.yaw);
+  put(writer, Probe::blade_roll_rad, f.roll);
+  put(writer, Probe::glottic_opening_frac, f.glottic);
+  put(writer, Probe::ett_tip_position_m, f.ett_pos);
+  put(writer, Probe::ett_tip_velocity_m_per_s, f.ett_vel);
+  put(writer, Probe::ett_in_mouth, f.ett_in_mouth);
+  put(writer, Probe::ett_in_airway, f.in_airway);
+  put(writer, Probe::ett_in_esophagus, f.in_esophagus);
+  put(writer, Probe::blade_on_epiglottis, f.on_epiglottis);
 }
 
-void write_timeline_events(hid_t root, const Timeline& plan, double dt_s) {
+void write_timeline_events(TrialLogWriter& writer, const Timeline& plan, double dt_s) {
   std::vector<std::tuple<double, EventKind, double>> events = {{0.0, EventKind::trial_start, 0.0},
                                                                {0.5, EventKind::head_adjust, plan.head_angle_rad}};
   for (const Attempt& a : plan.attempts) {
@@ -225,25 +230,19 @@ void write_timeline_events(hid_t root, const Timeline& plan, double dt_s) {
   }
   events.emplace_back(plan.end_s, EventKind::outcome, code(schema::Outcome::trachea));
   events.emplace_back(plan.end_s, EventKind::trial_end, 0.0);
-  write_events(root, events, dt_s);
-  h5::Handle outcome = h5::require_group(root, "outcome");
-  h5::write_attribute(outcome.get(), "result", schema::name(schema::Outcome::trachea));
-  h5::write_attribute(outcome.get(), "end_time_s", plan.end_s);
-  h5::write_attribute(outcome.get(), "placement_time_s", plan.ett_placed_s);
+  write_events(writer, events, dt_s);
 }
 
 void write_file(const std::filesystem::path& path, const ExampleTrial& trial) {
   const schema::SceneDescription scene = schema::parse_scene(trial.scene_text, "example scene");
   const double skill = std::clamp(trial.skill, 0.0, 1.0);
-  const auto frame_count = static_cast<hsize_t>(std::llround(trial.duration_s / trial.dt_s));
+  const auto frame_count = static_cast<std::size_t>(std::llround(trial.duration_s / trial.dt_s));
   if (frame_count < 60) throw Error("example trial must last at least 60 frames");
-  h5::Handle file = h5::create_file(path);
-  const hid_t root = file.get();
-  schema::write_trial_log_header(root);
-  write_meta(root, trial, scene);
+  TrialLogWriter writer(path, meta_attributes(trial, scene), trial.scene_text);
   const Timeline plan = plan_timeline(frame_count * trial.dt_s, skill);
-  write_frames(root, make_frames(frame_count, plan, trial, skill));
-  write_timeline_events(root, plan, trial.dt_s);
+  write_frames(writer, make_frames(frame_count, plan, trial, skill));
+  write_timeline_events(writer, plan, trial.dt_s);
+  writer.finish({schema::Outcome::trachea, plan.end_s, plan.ett_placed_s});
 }
 }  // namespace
 
