@@ -147,8 +147,8 @@ std::map<std::string, std::vector<eti::bench::PresetTrials>> measure(const std::
   const std::vector<eti::features::FeatureRow> rows = eti::features::extract_batch(logs, {}, batch);
   for (const auto& row : rows)
     if (!row.log_error.empty()) throw eti::Error(fmt::format("{}: {}", row.source, row.log_error));
-  const auto model = eti::scoring::model_from_json(
-      nlohmann::json::parse(eti::schema::embedded_text("seed-table-6.2.json")), "models/seed-table-6.2.json");
+  const auto model =
+      eti::scoring::model_from_json(eti::schema::embedded_text("seed-table-6.2.json"), "models/seed-table-6.2.json");
   const auto table = eti::scoring::read_feature_table(
       eti::parse_csv(eti::features::features_csv(rows), "recorded features"), eti::scoring::model_feature_names(model));
   const auto scores = eti::scoring::score_trials(model, table, false);

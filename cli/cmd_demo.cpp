@@ -117,8 +117,8 @@ void run_demo(const DemoOptions& options) {
       features_path.string(), row.features_version, value(Feature::trial_time_s), value(Feature::attempts),
       value(Feature::gum_force_max_N), value(Feature::yaw_rocking_deg), value(Feature::glottic_open_max_pct));
 
-  const auto model = eti::scoring::model_from_json(
-      nlohmann::json::parse(eti::schema::embedded_text("seed-table-6.2.json")), "models/seed-table-6.2.json");
+  const auto model =
+      eti::scoring::model_from_json(eti::schema::embedded_text("seed-table-6.2.json"), "models/seed-table-6.2.json");
   const auto table =
       eti::scoring::read_feature_table(eti::read_csv_file(features_path), eti::scoring::model_feature_names(model));
   const auto scores = eti::scoring::score_trials(model, table);

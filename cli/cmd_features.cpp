@@ -100,7 +100,7 @@ int run_features(const FeaturesOptions& options) {
                              rows.size());
   if (options.strict && !failures.empty()) return 1;
 
-  const std::string text = options.json ? features_json(rows).dump(2) + "\n" : features_csv(rows);
+  const std::string text = options.json ? features_json(rows) + "\n" : features_csv(rows);
   if (options.output.empty() || options.output == "-")
     std::cout << text << std::flush;
   else

@@ -60,4 +60,15 @@ if(Python3_Interpreter_FOUND)
            COMMAND Python3::Interpreter ${PROJECT_SOURCE_DIR}/scripts/function-lengths.py
                    --allow ${PROJECT_SOURCE_DIR}/scripts/function-length-exceptions.txt)
   set_tests_properties(style.function_lengths PROPERTIES LABELS style)
+  # Public headers: no module but common/ shows HDF5, Bullet or nlohmann/json (or hid_t / hsize_t) to its users. The
+  # second test runs the check on a header that leaks all three kinds and passes only when each is reported.
+  add_test(NAME style.public_headers COMMAND Python3::Interpreter ${PROJECT_SOURCE_DIR}/scripts/public-headers.py)
+  add_test(NAME style.public_headers_refuses_a_leak
+           COMMAND Python3::Interpreter ${PROJECT_SOURCE_DIR}/scripts/public-headers.py --root
+                   ${CMAKE_CURRENT_SOURCE_DIR}/data/public-headers)
+  set_tests_properties(style.public_headers style.public_headers_refuses_a_leak PROPERTIES LABELS style)
+  set_tests_properties(
+    style.public_headers_refuses_a_leak
+    PROPERTIES PASS_REGULAR_EXPRESSION
+               "includes btBulletDynamicsCommon.h.*includes hdf5.h.*includes nlohmann/json.hpp.*names hid_t.*4 third-party leaks")
 endif()

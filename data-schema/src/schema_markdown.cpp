@@ -3,6 +3,7 @@
 #include <algorithm>
 
 #include "eti/schema/trial_log.hpp"
+#include "trial_log_h5.hpp"
 
 namespace eti::schema {
 namespace {

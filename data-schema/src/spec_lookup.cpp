@@ -2,6 +2,7 @@
 
 #include "eti/common/error.hpp"
 #include "eti/schema/trial_log.hpp"
+#include "trial_log_h5.hpp"
 
 namespace eti::schema {
 namespace {

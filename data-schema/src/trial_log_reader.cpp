@@ -4,6 +4,7 @@
 
 #include "eti/schema/trial_log.hpp"
 #include "trial_log_file.hpp"
+#include "trial_log_h5.hpp"
 
 namespace eti::schema {
 namespace fs = std::filesystem;

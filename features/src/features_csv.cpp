@@ -3,6 +3,7 @@
 #include <fmt/format.h>
 
 #include <cmath>
+#include <nlohmann/json.hpp>
 
 #include "eti/common/csv.hpp"
 #include "eti/common/error.hpp"
@@ -84,7 +85,7 @@ std::vector<FeatureRow> parse_features_csv(std::string_view text) {
   return rows;
 }
 
-nlohmann::json features_json(const std::vector<FeatureRow>& rows) {
+std::string features_json(const std::vector<FeatureRow>& rows) {
   nlohmann::json columns = nlohmann::json::array();
   for (const FeatureColumn& column : kFeatureColumns)
     columns.push_back({{"name", std::string(column.name)}, {"unit", std::string(column.unit)}});
@@ -108,6 +109,8 @@ nlohmann::json features_json(const std::vector<FeatureRow>& rows) {
     if (!row.log_error.empty()) trial["log_error"] = row.log_error;
     trials.push_back(std::move(trial));
   }
-  return {{"features_version", std::string(kFeaturesVersion)}, {"columns", columns}, {"trials", trials}};
+  const nlohmann::json document = {
+      {"features_version", std::string(kFeaturesVersion)}, {"columns", columns}, {"trials", trials}};
+  return document.dump(2);
 }
 }  // namespace eti::features

@@ -3,6 +3,7 @@
 #include <fmt/format.h>
 
 #include <cmath>
+#include <nlohmann/json.hpp>
 #include <set>
 
 #include "eti/common/atomic_file.hpp"
@@ -88,7 +89,7 @@ void ScoringModel::validate(const std::string& source) const {
   }
 }
 
-json model_to_json(const ScoringModel& model) {
+json model_json(const ScoringModel& model) {
   json intercepts = json::array();
   for (std::size_t j = 0; j < model.intercepts.size(); ++j) {
     json entry = estimate_json(model.intercepts[j]);
@@ -132,11 +133,11 @@ json model_to_json(const ScoringModel& model) {
                 {"warnings", model.training.warnings},
                 {"rater", model.training.rater},
                 {"source", model.training.source}}},
-              {"pipeline_options", model.pipeline_options},
+              {"pipeline_options", json::parse(model.pipeline_options_json)},
               {"tool", {{"name", "eti"}, {"version", model.tool_version}, {"git", model.tool_git}}}};
 }
 
-ScoringModel model_from_json(const json& j, const std::string& source) {
+ScoringModel model_from_parsed_json(const json& j, const std::string& source) {
   ScoringModel model;
   if (!j.is_object()) fail(source, "$", "expected a JSON object");
   if (text(member(j, "schema", source, "$"), source, "schema") != kModelSchemaName)
@@ -203,7 +204,7 @@ ScoringModel model_from_json(const json& j, const std::string& source) {
       for (const json& w : t["warnings"])
         if (w.is_string()) model.training.warnings.push_back(w.get<std::string>());
   }
-  if (j.contains("pipeline_options")) model.pipeline_options = j["pipeline_options"];
+  if (j.contains("pipeline_options")) model.pipeline_options_json = j["pipeline_options"].dump();
   if (j.contains("tool") && j["tool"].is_object()) {
     if (j["tool"].contains("version") && j["tool"]["version"].is_string()) model.tool_version = j["tool"]["version"];
     if (j["tool"].contains("git") && j["tool"]["git"].is_string()) model.tool_git = j["tool"]["git"];
@@ -212,19 +213,24 @@ ScoringModel model_from_json(const json& j, const std::string& source) {
   return model;
 }
 
-ScoringModel load_model(const std::filesystem::path& path) {
-  const std::string content = read_text_file(path);
+std::string model_to_json(const ScoringModel& model) { return model_json(model).dump(2); }
+
+ScoringModel model_from_json(std::string_view text, const std::string& source) {
   json parsed;
   try {
-    parsed = json::parse(content);
+    parsed = json::parse(text);
   } catch (const json::exception& error) {  // a syntax error, or a number such as 1e309 out of range
-    throw Error(fmt::format("{}: not valid JSON ({})", path.string(), error.what()));
+    throw Error(fmt::format("{}: not valid JSON ({})", source, error.what()));
   }
-  return model_from_json(parsed, path.string());
+  return model_from_parsed_json(parsed, source);
+}
+
+ScoringModel load_model(const std::filesystem::path& path) {
+  return model_from_json(read_text_file(path), path.string());
 }
 
 void save_model(const std::filesystem::path& path, const ScoringModel& model) {
   model.validate(path.string());
-  write_text_atomically(path, model_to_json(model).dump(2) + "\n");
+  write_text_atomically(path, model_to_json(model) + "\n");
 }
 }  // namespace eti::scoring

@@ -3,15 +3,15 @@
 #include <fmt/format.h>
 
 #include "eti/common/error.hpp"
-#include "eti/schema/trial_log.hpp"
+#include "eti/schema/log_enums.hpp"
 
 namespace eti::scoring {
 namespace {
-// "none, trachea, esophagus, aborted": the declared outcomes in code order, from the schema itself.
+// "none, trachea, esophagus, aborted": the declared outcomes in code order (codes from 0 up).
 std::string declared_outcomes() {
   std::string names;
-  for (const auto& [code, name] : schema::trial_log_schema().at("enums").at("outcome").items())
-    names += (names.empty() ? "" : ", ") + name.get<std::string>();
+  for (std::int64_t code = 0; const std::optional<schema::Outcome> outcome = schema::outcome_from_code(code); ++code)
+    names += (names.empty() ? "" : ", ") + std::string(schema::name(*outcome));
   return names;
 }
 }  // namespace

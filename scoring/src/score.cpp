@@ -5,6 +5,7 @@
 #include <algorithm>
 #include <cctype>
 #include <cmath>
+#include <nlohmann/json.hpp>
 #include <numeric>
 
 #include "eti/common/csv.hpp"
@@ -210,17 +211,19 @@ ScoringModel model_from_pipeline(const PipelineResult& result, const TrainingDat
   model.features_version = data.features_version;
   model.tool_version = std::string(tool_version());
   model.tool_git = std::string(git_hash());
-  model.pipeline_options = {{"screening_alpha", options.screening_alpha},
-                            {"entry_alpha", options.entry_alpha},
-                            {"max_correlation", options.max_correlation},
-                            {"tree_depth", options.tree.max_depth},
-                            {"minsplit", options.tree.minsplit},
-                            {"minbucket", options.tree.minbucket},
-                            {"cp", options.tree.cp},
-                            {"covariance", std::string(covariance_name(options.covariance))},
-                            {"reference", options.reference == Reference::t ? "t" : "normal"},
-                            {"tie_tolerance", options.tie_tolerance},
-                            {"max_terms", options.max_terms}};
+  model.pipeline_options_json = nlohmann::json{
+      {"screening_alpha", options.screening_alpha},
+      {"entry_alpha", options.entry_alpha},
+      {"max_correlation", options.max_correlation},
+      {"tree_depth", options.tree.max_depth},
+      {"minsplit", options.tree.minsplit},
+      {"minbucket", options.tree.minbucket},
+      {"cp", options.tree.cp},
+      {"covariance", std::string(covariance_name(options.covariance))},
+      {"reference", options.reference == Reference::t ? "t" : "normal"},
+      {"tie_tolerance", options.tie_tolerance},
+      {"max_terms",
+       options.max_terms}}.dump();
   return model;
 }
 }  // namespace eti::scoring

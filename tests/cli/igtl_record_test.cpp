@@ -42,7 +42,7 @@ TEST(IgtlRecord, DefaultSensorMapReadsTheTrackersAndTheHandController) {
   server.wait();
   ASSERT_EQ(result.exit_status, 0) << result.stderr_text;
   EXPECT_NE(result.stdout_text.find("real time: frames started at most"), std::string::npos) << result.stdout_text;
-  h5::Handle file = schema::open_trial_log(path);
+  h5::Handle file = h5::open_file_read(path);
   EXPECT_GT(h5::read_dataset<std::int64_t>(file.get(), "inputs/scope_tracker/sim_tick").size(), 150U);
   EXPECT_TRUE(h5::exists(file.get(), "inputs/ett_tracker/sim_tick"));
   h5::Handle hand = h5::open_group(file.get(), "inputs/hand_controller");

@@ -239,7 +239,8 @@ TEST(FeaturesJson, NullForNaAndTheVersion) {
   eti::test::TempDir dir;
   TrialLogContent content = make_synthetic_trial({});
   content.probes_f64.erase("gum_force_N");
-  const nlohmann::json json = features_json({extract_features(write_valid_log(dir / "a.h5", content))});
+  const nlohmann::json json =
+      nlohmann::json::parse(features_json({extract_features(write_valid_log(dir / "a.h5", content))}));
   EXPECT_EQ(json["features_version"], "1.0");
   EXPECT_EQ(json["columns"].size(), kFeatureCount);
   const auto& trial = json["trials"][0];

@@ -45,7 +45,7 @@ TEST(AirwayRecord, VirtualCouplingTrialLogsEveryProbeAndReplaysBitForBit) {
   const auto report = schema::validate_trial_log(result.path);
   ASSERT_TRUE(report.ok()) << report.issues.at(0).message;
   {
-    h5::Handle file = schema::open_trial_log(result.path);
+    h5::Handle file = h5::open_file_read(result.path);
     const hid_t root = file.get();
     EXPECT_EQ(h5::dataset_shape(root, "frames/controls/head_angle_rad").at(0), 24u);
     EXPECT_EQ(h5::dataset_shape(root, "inputs/scope_tracker/device_time_s").at(0), 48u) << "120 Hz over 0.4 s";
@@ -94,7 +94,7 @@ TEST(AirwayRecord, AVirtualCouplingTrialContinuesFromASnapshotWithTheBladeInTheM
   const std::string scene_text = coarse_scene_text();
   const auto result = record_expert(dir / "expert.h5", scene_text, 420, 60);
   ASSERT_EQ(result.frames, 420);
-  h5::Handle file = schema::open_trial_log(result.path);
+  h5::Handle file = h5::open_file_read(result.path);
   const auto in_mouth = h5::read_dataset<double>(file.get(), "probes/blade_in_mouth");
   const auto proxy = h5::read_dataset<double>(file.get(), "frames/instruments/laryngoscope/proxy_position_m");
   const auto kinematic = h5::read_dataset<double>(file.get(), "frames/instruments/laryngoscope/kinematic_position_m");
@@ -149,7 +149,7 @@ TEST(AirwayRecord, PatientMeshesTravelInTheLogAndReplayWithoutTheirFiles) {
   const auto verified = recorder::verify_log(result.path, recorder::make_simulation, {1, std::nullopt});
   EXPECT_TRUE(verified.identical) << verified.message;
   EXPECT_EQ(verified.frames_checked, 12);
-  h5::Handle file = schema::open_trial_log(result.path);
+  h5::Handle file = h5::open_file_read(result.path);
   const auto logged = schema::parse_scene(h5::read_string_dataset(file.get(), "scene/text"), "log");
   ASSERT_EQ(logged.patient_meshes.size(), 2u);
   EXPECT_EQ(logged.patient_meshes[0].file_name, "mandible.stl");
@@ -174,7 +174,7 @@ TEST(AirwayRecord, DirectCouplingTrialReplaysFromASnapshot) {
   scene_text.replace(at, 9, "\"direct\"");
   const auto result = record_expert(dir / "direct.h5", scene_text, 24);
   {
-    h5::Handle file = schema::open_trial_log(result.path);
+    h5::Handle file = h5::open_file_read(result.path);
     EXPECT_FALSE(h5::exists(file.get(), "probes/gum_force_N"));
     EXPECT_FALSE(h5::exists(file.get(), "haptic"));
   }

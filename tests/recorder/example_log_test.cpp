@@ -32,7 +32,7 @@ TEST(ExampleLog, ValidForNoviceAndExpert) {
     EXPECT_TRUE(report.issues.empty());
     EXPECT_EQ(report.frame_count, 1800);
 
-    h5::Handle file = schema::open_trial_log(path);
+    h5::Handle file = h5::open_file_read(path);
     const auto kinds = h5::read_dataset<std::int32_t>(file.get(), "events/kind");
     const auto insertions = std::count(kinds.begin(), kinds.end(), 2);
     EXPECT_EQ(insertions, skill < 0.5 ? 2 : 1) << "skill " << skill;
@@ -45,8 +45,8 @@ TEST(ExampleLog, SameSeedSameBytesOfData) {
   test::TempDir dir;
   recorder::write_example_log(dir / "a.h5", example(0.5));
   recorder::write_example_log(dir / "b.h5", example(0.5));
-  h5::Handle a = schema::open_trial_log(dir / "a.h5");
-  h5::Handle b = schema::open_trial_log(dir / "b.h5");
+  h5::Handle a = h5::open_file_read(dir / "a.h5");
+  h5::Handle b = h5::open_file_read(dir / "b.h5");
   EXPECT_EQ(h5::read_dataset<double>(a.get(), "probes/blade_pitch_rad"),
             h5::read_dataset<double>(b.get(), "probes/blade_pitch_rad"));
   EXPECT_EQ(h5::read_dataset<std::uint64_t>(a.get(), "frames/state_hash"),

@@ -52,7 +52,7 @@ TEST(IgtlFeedback, StreamsTheLoggedForcesAndProxyAtTheHapticRate) {
   source.reset();  // sends the last frames' ticks, then closes the connection
   server.wait();
 
-  h5::Handle file = schema::open_trial_log(result.path);
+  h5::Handle file = h5::open_file_read(result.path);
   const auto time = h5::read_dataset<double>(file.get(), "haptic/time_s");
   const auto force = h5::read_dataset<double>(file.get(), "haptic/force_N");
   const auto proxy = h5::read_dataset<double>(file.get(), "frames/instruments/laryngoscope/proxy_position_m");

@@ -54,7 +54,7 @@ TEST(IgtlSource, RecordsEverySampleAndAbortsOnDisconnect) {
 
   const auto report = schema::validate_trial_log(result.path);
   ASSERT_TRUE(report.ok()) << report.issues.at(0).message;
-  h5::Handle file = schema::open_trial_log(result.path);
+  h5::Handle file = h5::open_file_read(result.path);
   const auto device = h5::read_dataset<double>(file.get(), "inputs/pusher/device_time_s");
   const auto position = h5::read_dataset<double>(file.get(), "inputs/pusher/position_m");
   ASSERT_EQ(device.size(), static_cast<size_t>(kSamples));
@@ -122,7 +122,7 @@ class IgtlSlowSimulation : public ::testing::Test {
   }
   template <typename T>
   static std::vector<T> read(const std::string& path) {
-    h5::Handle file = schema::open_trial_log(result_.path);
+    h5::Handle file = h5::open_file_read(result_.path);
     return h5::read_dataset<T>(file.get(), path);
   }
 

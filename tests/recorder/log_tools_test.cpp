@@ -95,7 +95,7 @@ TEST(LogTools, RecoverKilledRecording) {
   const auto summary = recorder::summarize_log(recovered);
   EXPECT_EQ(summary.outcome, "aborted (recovered)");
   EXPECT_EQ(summary.trial_id, "K1");
-  h5::Handle file = schema::open_trial_log(recovered);
+  h5::Handle file = h5::open_file_read(recovered);
   h5::Handle outcome = h5::open_group(file.get(), "outcome");
   EXPECT_DOUBLE_EQ(h5::read_double_attribute(outcome.get(), "end_time_s"), 3.0);
   EXPECT_EQ(h5::read_dataset<double>(file.get(), "probes/insertion_depth_m").size(), 300u);

@@ -37,7 +37,7 @@ TEST(RecordTrial, WritesTheCompleteLog) {
   const auto report = schema::validate_trial_log(path);
   ASSERT_TRUE(report.ok()) << report.issues.at(0).message;
   EXPECT_EQ(report.frame_count, 180);
-  h5::Handle file = schema::open_trial_log(path);
+  h5::Handle file = h5::open_file_read(path);
   const hid_t root = file.get();
   const auto sim_tick = h5::read_dataset<std::int64_t>(root, "inputs/pusher/sim_tick");
   const auto receive = h5::read_dataset<double>(root, "inputs/pusher/receive_time_s");

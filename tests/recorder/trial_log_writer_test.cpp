@@ -99,7 +99,7 @@ TEST(TrialLogWriter, FinishedLogValidatesWithEveryRow) {
   EXPECT_TRUE(report.ok()) << report.issues.at(0).message;
   EXPECT_TRUE(report.issues.empty());
   EXPECT_EQ(report.frame_count, 200);
-  h5::Handle file = schema::open_trial_log(path);
+  h5::Handle file = h5::open_file_read(path);
   std::vector<hsize_t> shape;
   const auto activation = h5::read_dataset<double>(file.get(), "inputs/scope_tracker/activation", &shape);
   EXPECT_EQ(shape, (std::vector<hsize_t>{400, 2}));
@@ -155,7 +155,7 @@ TEST(TrialLogWriter, StreamsShuffledDeflatedChunksOfTensOfKiB) {
     streamer.stream(600, 30, [](int) {});
     writer.finish({schema::Outcome::none, 10.0, std::nullopt});
   }
-  h5::Handle file = schema::open_trial_log(path);
+  h5::Handle file = h5::open_file_read(path);
   using Filters = std::vector<H5Z_filter_t>;
   EXPECT_EQ(filters_of(file.get(), "frames/time_s"), (Filters{H5Z_FILTER_SHUFFLE, H5Z_FILTER_DEFLATE}));
   EXPECT_EQ(filters_of(file.get(), "events/kind"), (Filters{H5Z_FILTER_SHUFFLE, H5Z_FILTER_DEFLATE}));
@@ -241,7 +241,7 @@ TEST(TrialLogWriter, SurvivesSigkillUpToTheLastFlush) {
     ASSERT_TRUE(report.ok()) << "kill " << kill_index << ": " << report.issues.at(0).message;
     EXPECT_GE(report.frame_count, flushed) << "kill " << kill_index << " lost flushed frames";
     EXPECT_LE(report.frame_count, flushed + 1) << "at most the frame in flight beyond the last report";
-    h5::Handle file = schema::open_trial_log(partial);
+    h5::Handle file = h5::open_file_read(partial);
     const auto ticks = h5::read_dataset<std::int64_t>(file.get(), "frames/tick");
     for (size_t i = 0; i < ticks.size(); ++i) ASSERT_EQ(ticks[i], static_cast<std::int64_t>(i));
   }

@@ -3,6 +3,7 @@
 
 #include <gtest/gtest.h>
 
+#include <nlohmann/json.hpp>
 #include <set>
 #include <string>
 
@@ -11,11 +12,13 @@
 namespace es = eti::schema;
 
 namespace {
-const nlohmann::json& schema_enum(const char* key) { return es::trial_log_schema().at("enums").at(key); }
+nlohmann::json schema_enum(const char* key) {
+  return nlohmann::json::parse(es::embedded_text("trial-log-v1.json")).at("enums").at(key);
+}
 }  // namespace
 
 TEST(LogEnums, EveryEventKindOfTheSchemaHasItsCodeAndName) {
-  const nlohmann::json& kinds = schema_enum("event_kind");
+  const nlohmann::json kinds = schema_enum("event_kind");
   ASSERT_EQ(kinds.size(), 15u);
   for (const auto& [code_text, name] : kinds.items()) {
     const std::int64_t code = std::stoll(code_text);
@@ -30,7 +33,7 @@ TEST(LogEnums, EveryEventKindOfTheSchemaHasItsCodeAndName) {
 }
 
 TEST(LogEnums, EveryOutcomeOfTheSchemaHasItsCodeAndName) {
-  const nlohmann::json& outcomes = schema_enum("outcome");
+  const nlohmann::json outcomes = schema_enum("outcome");
   std::set<std::string> names;
   for (const auto& [code_text, name] : outcomes.items()) {
     const auto outcome = es::outcome_from_code(std::stoll(code_text));

@@ -3,10 +3,12 @@
 
 #include <cmath>
 #include <fstream>
+#include <nlohmann/json.hpp>
 
 #include "eti/common/error.hpp"
 #include "eti/common/h5.hpp"
 #include "eti/schema/trial_log.hpp"
+#include "eti/schema/trial_log_reader.hpp"
 #include "trial_log_fixture.hpp"
 
 namespace eti {
@@ -143,7 +145,7 @@ TEST_F(ValidatorTest, NewerMajorVersionIsRejectedClearly) {
   EXPECT_THROW(
       {
         try {
-          schema::open_trial_log(path);
+          schema::TrialLogReader log(path);
         } catch (const Error& e) {
           EXPECT_NE(std::string(e.what()).find("newer than this tool reads (1.x)"), std::string::npos);
           throw;
@@ -162,7 +164,7 @@ TEST_F(ValidatorTest, NewerMinorVersionIsAcceptedWithWarning) {
   EXPECT_TRUE(report.ok());
   ASSERT_EQ(report.issues.size(), 1u);
   EXPECT_EQ(report.issues[0].severity, ValidationIssue::Severity::warning);
-  EXPECT_NO_THROW(schema::open_trial_log(path));
+  EXPECT_NO_THROW(schema::TrialLogReader log(path));
 }
 
 TEST_F(ValidatorTest, MalformedVersionIsRejected) {
@@ -209,7 +211,7 @@ TEST(EmbeddedSchema, IsTheShippedFile) {
   std::ifstream shipped(std::string(ETI_SOURCE_DIR) + "/data-schema/trial-log-v1.json");
   std::string text((std::istreambuf_iterator<char>(shipped)), std::istreambuf_iterator<char>());
   EXPECT_EQ(text, schema::embedded_text("trial-log-v1.json"));
-  EXPECT_EQ(schema::trial_log_schema().at("version"), "1.2");
+  EXPECT_EQ(nlohmann::json::parse(schema::embedded_text("trial-log-v1.json")).at("version"), "1.2");
 }
 }  // namespace
 }  // namespace eti

@@ -7,6 +7,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <nlohmann/json.hpp>
 #include <set>
 
 #include "eti/common/csv.hpp"
@@ -49,7 +50,8 @@ std::string error_of(const std::string& csv) {
 
 TEST(Outcome, EveryOutcomeTheSchemaDeclaresIsReadAndEmptyOrNaIsUnknown) {
   std::set<std::string> names;
-  for (const auto& [code, name] : eti::schema::trial_log_schema().at("enums").at("outcome").items()) {
+  const nlohmann::json schema = nlohmann::json::parse(eti::schema::embedded_text("trial-log-v1.json"));
+  for (const auto& [code, name] : schema.at("enums").at("outcome").items()) {
     const TrialOutcome outcome = parse_outcome(name.get<std::string>());
     ASSERT_TRUE(outcome.has_value()) << name;
     EXPECT_EQ(eti::schema::code(*outcome), std::stoi(code));

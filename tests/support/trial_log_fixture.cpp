@@ -1,5 +1,7 @@
 #include "trial_log_fixture.hpp"
 
+#include <fmt/format.h>
+
 #include <cmath>
 #include <random>
 #include <vector>
@@ -24,7 +26,9 @@ TempDir::~TempDir() {
 void write_minimal_trial_log(const fs::path& path, const MinimalLogOptions& options) {
   h5::Handle file = h5::create_file(path);
   const hid_t root = file.get();
-  schema::write_trial_log_header(root);
+  h5::write_attribute(root, "schema_name", schema::kTrialLogName);
+  h5::write_attribute(root, "schema_version", fmt::format("{}.{}", schema::kTrialLogMajor, schema::kTrialLogMinor));
+  h5::write_attribute(root, "created_utc", "2026-01-01T00:00:00Z");
 
   h5::Handle meta = h5::require_group(root, "meta");
   for (auto [name, value] : {std::pair{"trial_id", options.trial_id}, std::pair{"subject_id", options.subject_id},

@@ -1,12 +1,9 @@
 #pragma once
 // The trial-log contract (data-schema/trial-log-v1.json) for readers and writers, and the validator.
 #include <filesystem>
-#include <nlohmann/json.hpp>
 #include <string>
 #include <string_view>
 #include <vector>
-
-#include "eti/common/h5.hpp"
 
 namespace eti::schema {
 
@@ -16,8 +13,6 @@ inline constexpr std::string_view kTrialLogName = "eti-trial-log";
 
 /// Text of an embedded schema file by name (e.g. "trial-log-v1.json"); generated at build time.
 std::string_view embedded_text(std::string_view name);
-/// The parsed machine-readable trial-log schema (the same JSON that ships in data-schema/).
-const nlohmann::json& trial_log_schema();
 
 struct SchemaVersion {
   int major = 0;
@@ -25,13 +20,6 @@ struct SchemaVersion {
 };
 /// Parses "MAJOR.MINOR"; throws eti::Error on anything else.
 SchemaVersion parse_schema_version(std::string_view text);
-
-/// Opens a trial log for reading after checking that it is HDF5, names the trial-log schema and has a major
-/// version this tool reads. Throws eti::Error with a one-line message otherwise.
-h5::Handle open_trial_log(const std::filesystem::path& path);
-
-/// Writes the root attributes every trial log starts with (schema name, this tool's version, creation time).
-void write_trial_log_header(hid_t file);
 
 struct ValidationIssue {
   enum class Severity { error, warning };
@@ -60,13 +48,4 @@ namespace eti::schema {
 /// shape, units, rules; dimensions; enums). data-schema/trial-log-v1.md embeds exactly this text, and a test keeps
 /// the two equal, so the document can never drift from the schema the validator uses.
 std::string trial_log_schema_markdown();
-}  // namespace eti::schema
-
-namespace eti::schema {
-/// The schema's entry for a concrete dataset path such as "probes/gum_force_N" or "inputs/scope/position_m"
-/// (wildcard groups match any name). Throws eti::Error when the schema has no such dataset. Writers use it so
-/// that dtypes, shapes and units come from the one schema file.
-const nlohmann::json& dataset_spec(std::string_view path);
-/// The schema's entry for a concrete group path ("meta", "inputs/scope"), or throws.
-const nlohmann::json& group_spec(std::string_view path);
 }  // namespace eti::schema

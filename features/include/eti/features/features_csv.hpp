@@ -1,7 +1,6 @@
 #pragma once
 // The features CSV (contract: /work/notes/features_csv_contract.md, restated in data-schema/features-v1.md) and
 // the same rows as JSON.
-#include <nlohmann/json.hpp>
 #include <string>
 #include <string_view>
 #include <vector>
@@ -17,7 +16,7 @@ std::string features_csv(const std::vector<FeatureRow>& rows);
 /// missing columns, bad numbers and ragged rows are eti::Error naming the line).
 std::vector<FeatureRow> parse_features_csv(std::string_view text);
 
-/// {"features_version", "columns": [{name, unit}], "trials": [{ids..., "features": {name: number|null},
-///  "na_reasons": {name: reason}, "log_error": text?}]}
-nlohmann::json features_json(const std::vector<FeatureRow>& rows);
+/// The rows as JSON text (two-space indent): {"features_version", "columns": [{name, unit}], "trials": [{ids...,
+/// "features": {name: number|null}, "na_reasons": {name: reason}, "log_error": text?}]}
+std::string features_json(const std::vector<FeatureRow>& rows);
 }  // namespace eti::features

@@ -2,7 +2,6 @@
 // The scoring-model file (data-schema/scoring-model-v1.md and .json): terms with names and breakpoints,
 // coefficients with robust SEs and p-values, scale, convention, training summary and versions.
 #include <filesystem>
-#include <nlohmann/json.hpp>
 #include <optional>
 #include <string>
 #include <vector>
@@ -55,16 +54,17 @@ struct ScoringModel {
   std::string features_version;
   std::string tool_version;
   std::string tool_git;
-  nlohmann::json pipeline_options = nlohmann::json::object();
+  std::string pipeline_options_json = "{}";  // the training options, a JSON object
 
   int levels() const { return static_cast<int>(level_scores.size()); }
   /// Checks internal consistency (levels vs intercepts, increasing intercepts, features of terms listed).
   void validate(const std::string& source) const;
 };
 
-nlohmann::json model_to_json(const ScoringModel& model);
-/// Parses and validates; every problem is one eti::Error naming `source` and the JSON path.
-ScoringModel model_from_json(const nlohmann::json& json, const std::string& source);
+/// The model file's JSON text (two-space indent).
+std::string model_to_json(const ScoringModel& model);
+/// Parses and validates JSON text; every problem is one eti::Error naming `source` and the JSON path.
+ScoringModel model_from_json(std::string_view text, const std::string& source);
 ScoringModel load_model(const std::filesystem::path& path);
 /// Writes atomically (temp file + rename).
 void save_model(const std::filesystem::path& path, const ScoringModel& model);
