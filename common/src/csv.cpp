@@ -22,66 +22,82 @@ std::size_t CsvTable::column(std::string_view name) const {
   throw Error(fmt::format("{}: missing column '{}'", source, name));
 }
 
+namespace {
+// RFC 4180 records of `text` with the file line each starts on; blank lines are no records.
+class RecordSplitter {
+ public:
+  explicit RecordSplitter(std::string_view source) : source_(source) {}
+
+  std::vector<CsvRecord> split(std::string_view text) {
+    if (text.size() >= 3 && static_cast<unsigned char>(text[0]) == 0xEF &&
+        static_cast<unsigned char>(text[1]) == 0xBB && static_cast<unsigned char>(text[2]) == 0xBF)
+      text.remove_prefix(3);  // UTF-8 byte-order mark
+    for (std::size_t i = 0; i < text.size(); ++i) {
+      const char c = text[i];
+      if (in_quotes_) {
+        if (c == '"' && i + 1 < text.size() && text[i + 1] == '"') {
+          field_.push_back('"');
+          ++i;
+        } else if (c == '"') {
+          in_quotes_ = false;
+        } else {
+          line_ += c == '\n' ? 1 : 0;
+          field_.push_back(c);
+        }
+      } else if (c == '"' && !field_started_ && field_.empty()) {
+        in_quotes_ = field_started_ = true;
+      } else if (c == ',') {
+        end_field();
+      } else if (c == '\n' || c == '\r') {
+        if (c == '\r' && i + 1 < text.size() && text[i + 1] == '\n') ++i;
+        end_record();
+      } else {
+        field_.push_back(c);
+        field_started_ = true;
+      }
+    }
+    if (in_quotes_) throw Error(fmt::format("{}: row {}: unterminated quoted field", source_, record_number_));
+    if (field_started_ || !field_.empty() || !record_.fields.empty()) end_record();
+    return std::move(records_);
+  }
+
+ private:
+  void end_field() {
+    record_.fields.push_back(std::move(field_));
+    field_.clear();
+    field_started_ = false;
+  }
+  void end_record() {
+    end_field();
+    const bool blank = record_.fields.size() == 1 && record_.fields[0].empty();
+    if (!blank) records_.push_back(std::move(record_));
+    record_ = CsvRecord{++line_, {}};
+    ++record_number_;
+  }
+
+  std::string_view source_;
+  std::vector<CsvRecord> records_;
+  CsvRecord record_{1, {}};
+  std::string field_;
+  bool in_quotes_ = false, field_started_ = false;
+  std::size_t line_ = 1, record_number_ = 1;
+};
+}  // namespace
+
+std::vector<CsvRecord> parse_csv_records(std::string_view text, std::string_view source) {
+  return RecordSplitter(source).split(text);
+}
+
 CsvTable parse_csv(std::string_view text, std::string source) {
   CsvTable table;
   table.source = std::move(source);
-  if (text.size() >= 3 && static_cast<unsigned char>(text[0]) == 0xEF && static_cast<unsigned char>(text[1]) == 0xBB &&
-      static_cast<unsigned char>(text[2]) == 0xBF)
-    text.remove_prefix(3);  // UTF-8 byte-order mark
-  std::vector<std::vector<std::string>> records;
-  std::vector<std::string> record;
-  std::string field;
-  bool in_quotes = false;
-  bool field_started = false;
-  std::size_t record_number = 1;
-  auto end_field = [&] {
-    record.push_back(std::move(field));
-    field.clear();
-    field_started = false;
-  };
-  auto end_record = [&] {
-    end_field();
-    const bool blank = record.size() == 1 && record[0].empty();
-    if (!blank) records.push_back(std::move(record));
-    record.clear();
-    ++record_number;
-  };
-  for (std::size_t i = 0; i < text.size(); ++i) {
-    const char c = text[i];
-    if (in_quotes) {
-      if (c == '"') {
-        if (i + 1 < text.size() && text[i + 1] == '"') {
-          field.push_back('"');
-          ++i;
-        } else {
-          in_quotes = false;
-        }
-      } else {
-        field.push_back(c);
-      }
-      continue;
-    }
-    if (c == '"' && !field_started && field.empty()) {
-      in_quotes = true;
-      field_started = true;
-    } else if (c == ',') {
-      end_field();
-    } else if (c == '\n' || c == '\r') {
-      if (c == '\r' && i + 1 < text.size() && text[i + 1] == '\n') ++i;
-      end_record();
-    } else {
-      field.push_back(c);
-      field_started = true;
-    }
-  }
-  if (in_quotes) throw Error(fmt::format("{}: row {}: unterminated quoted field", table.source, record_number));
-  if (field_started || !field.empty() || !record.empty()) end_record();
+  std::vector<CsvRecord> records = parse_csv_records(text, table.source);
   if (records.empty()) throw Error(fmt::format("{}: empty file (no header row)", table.source));
-  table.header = std::move(records.front());
+  table.header = std::move(records.front().fields);
   std::set<std::string> seen;
   for (const std::string& name : table.header)
     if (!seen.insert(name).second) throw Error(fmt::format("{}: duplicated column '{}'", table.source, name));
-  table.rows.assign(std::make_move_iterator(records.begin() + 1), std::make_move_iterator(records.end()));
+  for (std::size_t r = 1; r < records.size(); ++r) table.rows.push_back(std::move(records[r].fields));
   for (std::size_t r = 0; r < table.rows.size(); ++r)
     if (table.rows[r].size() != table.header.size())
       throw Error(fmt::format("{}: row {}: {} fields, header has {}", table.source, CsvTable::record_number(r),

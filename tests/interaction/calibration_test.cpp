@@ -100,6 +100,12 @@ TEST(Calibration, CsvHeaderCommentsAndErrorsNamingTheLine) {
   } catch (const eti::Error& e) {
     EXPECT_NE(std::string(e.what()).find("p.csv:2:"), std::string::npos) << e.what();
   }
+  try {
+    ei::parse_point_pairs_csv("# pairs\n  \n1,2,3,4,5,6\n\n1,2,3,4,5,x\n", "p.csv");
+    FAIL();
+  } catch (const eti::Error& e) {
+    EXPECT_NE(std::string(e.what()).find("p.csv:5: expected 6 numbers"), std::string::npos) << e.what();
+  }
   EXPECT_THROW(ei::parse_point_pairs_csv("1,2,3,4,5\n", "p.csv"), eti::Error);
   EXPECT_THROW(ei::parse_point_pairs_csv("1,2,3,4,5,6,7\n", "p.csv"), eti::Error);
   EXPECT_THROW(ei::parse_point_pairs_csv("1,2,3,4,5,nan\n", "p.csv"), eti::Error);

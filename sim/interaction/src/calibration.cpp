@@ -6,9 +6,9 @@
 #include <cerrno>
 #include <cmath>
 #include <cstdlib>
-#include <fstream>
-#include <sstream>
 
+#include "eti/common/atomic_file.hpp"
+#include "eti/common/csv.hpp"
 #include "eti/common/error.hpp"
 
 namespace eti::interaction {
@@ -95,27 +95,27 @@ bool any_number_like(const std::vector<std::string>& fields) {
   return false;
 }
 
-std::vector<std::string> split_commas(const std::string& line) {
-  std::vector<std::string> fields;
-  std::stringstream stream(line);
-  std::string field;
-  while (std::getline(stream, field, ',')) fields.push_back(field);
-  if (!line.empty() && line.back() == ',') fields.emplace_back();
-  return fields;
+// A line of spaces, or a comment: its first field starts with '#'.
+bool is_blank_or_comment(const eti::CsvRecord& record) {
+  const std::string& first = record.fields.front();
+  const std::size_t begin = first.find_first_not_of(" \t");
+  if (begin == std::string::npos) return record.fields.size() == 1;
+  return first[begin] == '#';
+}
+
+std::string joined(const std::vector<std::string>& fields) {
+  std::string text;
+  for (std::size_t i = 0; i < fields.size(); ++i) text += (i > 0 ? "," : "") + fields[i];
+  return text;
 }
 }  // namespace
 
 std::vector<PointPair> parse_point_pairs_csv(const std::string& text, const std::string& source) {
   std::vector<PointPair> pairs;
-  std::stringstream stream(text);
-  std::string line;
-  std::size_t line_number = 0;
   bool seen_content = false;
-  while (std::getline(stream, line)) {
-    ++line_number;
-    if (!line.empty() && line.back() == '\r') line.pop_back();
-    if (line.find_first_not_of(" \t") == std::string::npos || line[line.find_first_not_of(" \t")] == '#') continue;
-    const std::vector<std::string> fields = split_commas(line);
+  for (const eti::CsvRecord& record : eti::parse_csv_records(text, source)) {
+    if (is_blank_or_comment(record)) continue;
+    const std::vector<std::string>& fields = record.fields;
     double values[6];
     bool numeric = fields.size() == 6;
     for (std::size_t i = 0; numeric && i < 6; ++i) numeric = parse_number(fields[i], values[i]);
@@ -123,13 +123,13 @@ std::vector<PointPair> parse_point_pairs_csv(const std::string& text, const std:
     seen_content = true;
     if (!numeric) {
       if (first_content && fields.size() == 6 && !any_number_like(fields)) continue;  // header row
-      throw eti::Error(
-          fmt::format("{}:{}: expected 6 numbers (device x,y,z, world x,y,z), got '{}'", source, line_number, line));
+      throw eti::Error(fmt::format("{}:{}: expected 6 numbers (device x,y,z, world x,y,z), got '{}'", source,
+                                   record.line, joined(fields)));
     }
     for (double value : values)
       if (std::abs(value) > kMaxCoordinateM)
         throw eti::Error(fmt::format("{}:{}: coordinate {:g} m is beyond the +-{:g} m a tracker can report", source,
-                                     line_number, value, kMaxCoordinateM));
+                                     record.line, value, kMaxCoordinateM));
     pairs.push_back(
         {Eigen::Vector3d(values[0], values[1], values[2]), Eigen::Vector3d(values[3], values[4], values[5])});
   }
@@ -137,10 +137,6 @@ std::vector<PointPair> parse_point_pairs_csv(const std::string& text, const std:
 }
 
 std::vector<PointPair> read_point_pairs_csv(const std::string& path) {
-  std::ifstream file(path, std::ios::binary);
-  if (!file) throw eti::Error(fmt::format("{}: cannot open", path));
-  std::stringstream buffer;
-  buffer << file.rdbuf();
-  return parse_point_pairs_csv(buffer.str(), path);
+  return parse_point_pairs_csv(eti::read_text_file(path), path);
 }
 }  // namespace eti::interaction

@@ -23,6 +23,15 @@ struct CsvTable {
   static std::size_t record_number(std::size_t row) { return row + 2; }
 };
 
+/// One record of a CSV text and the file line it starts on.
+struct CsvRecord {
+  std::size_t line = 0;
+  std::vector<std::string> fields;
+};
+/// The records of CSV text without a header's meaning (files whose header row is optional); blank lines are no
+/// records. Throws eti::Error naming `source` for an unterminated quote.
+std::vector<CsvRecord> parse_csv_records(std::string_view text, std::string_view source);
+
 /// Parses CSV text. Rejects duplicated header names, ragged rows and unterminated quotes with a one-line
 /// eti::Error naming `source` and the row.
 CsvTable parse_csv(std::string_view text, std::string source);
