@@ -82,13 +82,11 @@ void read_frame_rows(const schema::TrialLogReader& file, LoggedTrial& log) {
   }
 }
 
-// A column a replay compares against, with at least one row per frame.
-template <class T>
-const T& at_least_frames(const std::optional<T>& column, std::size_t rows, std::string_view what,
-                         const schema::TrialLogReader& file) {
+// A column a replay compares against must have at least one row per frame.
+void check_rows(const std::optional<std::vector<double>>& column, std::size_t rows, std::string_view what,
+                const schema::TrialLogReader& file) {
   if (!column) throw Error(fmt::format("{}: the log has no {}", file.path().string(), what));
   if (column->size() < rows) throw Error(fmt::format("{}: {} has fewer rows than frames", file.path().string(), what));
-  return *column;
 }
 
 void read_controls(const schema::TrialLogReader& file, LoggedTrial& log) {
@@ -96,9 +94,9 @@ void read_controls(const schema::TrialLogReader& file, LoggedTrial& log) {
   const auto head = file.control(schema::Control::head_angle_rad);
   const auto jaw = file.control(schema::Control::jaw_angle_rad);
   const auto table = file.control(schema::Control::table_angle_rad);
-  at_least_frames(head, frames, "frames/controls/head_angle_rad", file);
-  at_least_frames(jaw, frames, "frames/controls/jaw_angle_rad", file);
-  at_least_frames(table, frames, "frames/controls/table_angle_rad", file);
+  check_rows(head, frames, "frames/controls/head_angle_rad", file);
+  check_rows(jaw, frames, "frames/controls/jaw_angle_rad", file);
+  check_rows(table, frames, "frames/controls/table_angle_rad", file);
   for (size_t i = 0; i < frames; ++i)
     log.frames[i].controls_rad = std::array<double, 3>{(*head)[i], (*jaw)[i], (*table)[i]};
 }

@@ -1,5 +1,6 @@
 #pragma once
-// Streams a trial log to disk while the trial runs (data-schema/trial-log-v1.json).
+// The one trial-log writer (data-schema/trial-log-v1.json): streams a log to disk while the trial runs, or writes one
+// offline (rows appended without start(), then finish()).
 //
 // Crash safety: the file is written as `<path>.partial` in HDF5 SWMR mode (single writer, multiple readers)
 // with chunked, extendible, deflated datasets (h5::compressed_rows_creation). Every object is created before streaming
