@@ -305,6 +305,19 @@ TEST_F(TrialLogReaderTest, AnUndeclaredOutcomeIsRefused) {
             std::string::npos);
 }
 
+TEST_F(TrialLogReaderTest, AColumnDeclaringMoreRowsThanTheFileHoldsIsRefusedBeforeItIsRead) {
+  {
+    h5::Handle file(H5Fopen(path_.c_str(), H5F_ACC_RDWR, H5P_DEFAULT), H5Fclose);
+    h5::Handle dataset = h5::open_dataset(file.get(), "frames/time_s");
+    const hsize_t rows[1] = {hsize_t{1} << 40};
+    ASSERT_GE(H5Dset_extent(dataset.get(), rows), 0);
+  }
+  EXPECT_NE(error_of([](const schema::TrialLogReader& log) {
+              log.frame_times_s();
+            }).find("dataset 'frames/time_s' declares 8796093022208 bytes"),
+            std::string::npos);
+}
+
 TEST_F(TrialLogReaderTest, AFileThatIsNoTrialLogIsRefusedWhenOpened) {
   std::ofstream(path_, std::ios::trunc) << "not hdf5 at all";
   EXPECT_FALSE(error_of([](const schema::TrialLogReader&) {}).empty());
