@@ -7,8 +7,11 @@
 #include "eti/common/error.hpp"
 #include "eti/recorder/latest_samples.hpp"
 #include "eti/recorder/logged_inputs.hpp"
-#include "eti/recorder/simulation_factory.hpp"
+#include "eti/recorder/simulation.hpp"
+#include "eti/recorder/trial_snapshot.hpp"
 #include "eti/schema/trial_log_reader.hpp"
+#include "eti/trial/advance.hpp"
+#include "eti/trial/trial_model.hpp"
 
 namespace eti::cli {
 namespace {
@@ -21,6 +24,12 @@ class ReplayedStates : public render::StateSource {
     execution_.threads = threads;
     read_inputs();
     latest_.emplace(sensors_.size());
+    try {
+      model_ = trial::make_trial_model(scene_text_);
+    } catch (const Error& error) {
+      throw Error(fmt::format("{}: cannot re-simulate its scene: {}", log_.string(), error.what()));
+    }
+    binding_ = recorder::bind_sensors(*model_, sensors_);
     restart();
   }
 
@@ -30,10 +39,10 @@ class ReplayedStates : public render::StateSource {
     start_from_nearest_snapshot(frame);
     while (next_frame_ <= frame) {
       feed_inputs_of(next_frame_);
-      simulation_->advance(latest_->latest(), execution_);
+      trial::advance(*model_, state_, recorder::frame_inputs(binding_, latest_->latest()), execution_, workspace_);
       ++next_frame_;
     }
-    return simulation_->state();
+    return state_.engine;
   }
 
  private:
@@ -49,8 +58,8 @@ class ReplayedStates : public render::StateSource {
       restart();
       return;
     }
-    // A restore replaces the whole trial state, so the simulation (its scene already built) is reused.
-    simulation_->restore(file_->snapshot_bytes(snapshots_, *s));
+    // The workspace notices the restored state and rebuilds its caches from it; the model is reused.
+    state_ = recorder::restore_trial(*model_, file_->snapshot_bytes(snapshots_, *s));
     latest_->clear();
     for (std::size_t tick = 0; tick < resume; ++tick) feed_inputs_of(tick);
     next_frame_ = resume;
@@ -59,12 +68,7 @@ class ReplayedStates : public render::StateSource {
   void feed_inputs_of(std::size_t tick) { latest_->take_frame(consumed_[tick]); }
 
   void restart() {
-    try {
-      simulation_ = recorder::make_simulation(scene_text_);
-    } catch (const Error& error) {
-      throw Error(fmt::format("{}: cannot re-simulate its scene: {}", log_.string(), error.what()));
-    }
-    simulation_->bind_sensors(sensors_);
+    state_ = model_->initial_state();
     latest_->clear();
     next_frame_ = 0;
   }
@@ -89,7 +93,10 @@ class ReplayedStates : public render::StateSource {
   std::size_t frame_count_ = 0;
   std::vector<SensorInfo> sensors_;
   std::vector<std::vector<std::pair<std::size_t, SensorSample>>> consumed_;
-  std::unique_ptr<recorder::Simulation> simulation_;
+  std::shared_ptr<const trial::TrialModel> model_;
+  trial::TrialState state_;
+  trial::TrialWorkspace workspace_;
+  recorder::SensorBinding binding_;
   std::optional<recorder::LatestSamples> latest_;  // sized once the sensors are read
   std::size_t next_frame_ = 0;
 };

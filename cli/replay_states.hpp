@@ -1,6 +1,6 @@
 #pragma once
 // The simulator State of each frame of a trial log, re-simulated from the log's scene text and logged inputs with
-// the recorder's Simulation (the same feed as `eti replay --verify`), for the views (eti render, eti view).
+// trial::advance (the same feed as `eti replay --verify`), for the views (eti render, eti view).
 #include <filesystem>
 #include <memory>
 

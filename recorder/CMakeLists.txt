@@ -1,5 +1,5 @@
 # Writes trial logs (data-schema/trial-log) while a trial runs.
-eti_module(NAME recorder DEPS eti_interaction eti_airway eti_sim eti_schema)
+eti_module(NAME recorder DEPS eti_trial eti_interaction eti_airway eti_sim eti_schema)
 # Live input: OpenIGTLink client (Debian libopenigtlink-dev). Its headers are not warning-clean: include them as
 # system headers.
 find_package(OpenIGTLink REQUIRED PATHS /usr/lib/openigtlink)

@@ -1,11 +1,9 @@
 #include "eti/recorder/simulation_factory.hpp"
 
-#include "eti/recorder/airway_simulation.hpp"
-#include "eti/recorder/capsule_pusher.hpp"
+#include "eti/trial/trial_model.hpp"
 
 namespace eti::recorder {
 std::unique_ptr<Simulation> make_simulation(std::string_view scene_text) {
-  if (is_capsule_pusher_scene(scene_text)) return make_capsule_pusher(scene_text);
-  return make_airway_simulation(scene_text);
+  return std::make_unique<Simulation>(trial::make_trial_model(scene_text));
 }
 }  // namespace eti::recorder

@@ -66,32 +66,6 @@ TEST(IgtlSource, RecordsEverySampleAndAbortsOnDisconnect) {
   EXPECT_EQ(h5::read_string_attribute(meta.get(), "input_source"), options.url);
 }
 
-// The capsule pusher, taking `delay_s` of wall time per frame on top of its own (a machine too slow for real time).
-class SlowSimulation final : public recorder::Simulation {
- public:
-  SlowSimulation(std::unique_ptr<recorder::Simulation> inner, double delay_s)
-      : inner_(std::move(inner)), delay_s_(delay_s) {}
-  std::string scene_name() const override { return inner_->scene_name(); }
-  std::uint64_t model_fingerprint() const override { return inner_->model_fingerprint(); }
-  const sim::Model& model() const override { return inner_->model(); }
-  const sim::State& state() const override { return inner_->state(); }
-  std::vector<std::uint8_t> snapshot() const override { return inner_->snapshot(); }
-  void restore(std::span<const std::uint8_t> bytes) override { inner_->restore(bytes); }
-  std::vector<recorder::InstrumentSpec> instruments() const override { return inner_->instruments(); }
-  bool has_controls() const override { return inner_->has_controls(); }
-  std::vector<recorder::ProbeSpec> probe_specs() const override { return inner_->probe_specs(); }
-  void bind_sensors(const std::vector<recorder::SensorInfo>& sensors) override { inner_->bind_sensors(sensors); }
-  recorder::FrameRecord advance(std::span<const recorder::SensorSample* const> latest,
-                                const sim::ExecutionOptions& options) override {
-    std::this_thread::sleep_for(std::chrono::duration<double>(delay_s_));
-    return inner_->advance(latest, options);
-  }
-
- private:
-  std::unique_ptr<recorder::Simulation> inner_;
-  double delay_s_;
-};
-
 // One live trial whose sender (120 Hz for 2 s) outpaces a simulation running at about half real time.
 class IgtlSlowSimulation : public ::testing::Test {
  protected:
@@ -106,13 +80,17 @@ class IgtlSlowSimulation : public ::testing::Test {
     options.sensor_map = {{"ScopeToTracker", "pusher"}};
     auto source = recorder::make_igtl_source(options);
     const std::string scene = recorder::capsule_pusher_scene_text(3, 3, 1);
-    SlowSimulation simulation(recorder::make_capsule_pusher(scene), 2.0 * kDt_s);  // half real time
+    auto simulation = recorder::make_capsule_pusher(scene);
     recorder::RecordOptions record;
     record.scene_text = scene;
+    // Every frame takes two frames' time of wall time more: the simulation runs at about half real time.
+    record.on_frame = [](const recorder::FrameRecord&, const recorder::Simulation&) {
+      std::this_thread::sleep_for(std::chrono::duration<double>(2.0 * kDt_s));
+    };
     record.max_duration_s = 20.0;
     record.on_notice = [](const std::string& line) { notices_.push_back(line); };
     const auto start = std::chrono::steady_clock::now();
-    result_ = recorder::record_trial(*dir_ / "slow.h5", simulation, *source, record);
+    result_ = recorder::record_trial(*dir_ / "slow.h5", *simulation, *source, record);
     wall_s_ = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
     sent_ = server.wait();
   }

@@ -8,6 +8,8 @@
 #include <string>
 #include <vector>
 
+#include "eti/trial/frame.hpp"
+
 namespace eti::recorder {
 
 /// One sensor as the log declares it (inputs/<id>: kind, nominal rate, activation channel names).
@@ -33,13 +35,7 @@ struct SensorSample {
   std::vector<double> activation;                      // one value per activation name
 };
 
-/// One tick of the lock-step haptic loop (the rows of the log's haptic group), device workspace.
-struct HapticRow {
-  double time_s = 0.0;
-  std::array<double, 3> force_N{};
-  std::array<double, 3> force_rigid_N{};
-  std::array<double, 3> force_soft_N{};
-};
+using trial::HapticRow;
 
 /// What a frame sends back to the operator's device (InputSource::feed_back).
 struct FrameFeedback {

@@ -1,8 +1,10 @@
 #include <bit>
 
-#include "eti/recorder/simulation.hpp"
+#include "eti/sim/state.hpp"
+#include "eti/sim/step.hpp"
+#include "eti/trial/trial_model.hpp"
 
-namespace eti::recorder {
+namespace eti::trial {
 namespace {
 std::uint64_t mix(std::uint64_t hash, std::uint64_t value) {
   // splitmix64 finaliser over the running value
@@ -35,4 +37,4 @@ std::uint64_t fingerprint_model(const sim::Model& model) {
     hash = mix(hash, bits(shape.material.margin_m) ^ (static_cast<std::uint64_t>(shape.geometry.index()) << 56));
   return hash;
 }
-}  // namespace eti::recorder
+}  // namespace eti::trial
