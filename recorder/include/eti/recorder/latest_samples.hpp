@@ -1,6 +1,7 @@
 #pragma once
-// The newest sample of every sensor as a trial reaches each frame: what Simulation::advance reads. The record loop
-// takes the source's samples, a replay the logged ones (logged_inputs.hpp), so both feed a frame the same way.
+// The newest sample of every sensor as a trial reaches each frame: what trial::advance reads (through
+// recorder::frame_inputs). The record loop takes the source's samples, a replay the logged ones (logged_inputs.hpp),
+// so both feed a frame the same way.
 #include <fmt/format.h>
 
 #include <cstddef>

@@ -1,7 +1,7 @@
 #pragma once
 // Trial snapshots in the format "eti-trial-state-1": the 18 bytes "eti-trial-state-1\0", the engine part's size
-// (u64), the engine part (eti-state-2, below), then the scene's own trial part to the end (the recorder Simulation's
-// state outside sim::State: hand controls, rigid layer, haptics; airway_simulation.hpp gives its layout). A replay
+// (u64), the engine part (eti-state-2, below), then the scene's own trial part to the end (the trial::TrialState
+// outside sim::State: hand controls, rigid layer, haptics; trial_snapshot.hpp gives its layout). A replay
 // restores both and continues bit for bit.
 //
 // Engine snapshots in the format "eti-state-2": the physical (hashed) part of a sim::State as little-endian bytes,
