@@ -169,6 +169,20 @@ TEST_F(TrialLayer, OneModelServesTwoTrialsSteppingIndependently) {
   EXPECT_FALSE(early == late);
 }
 
+// Two trials from the initial state on one workspace, stepped in turn: the workspace rebuilds its caches from the
+// initial state as a new one starts from it, and both give the recorded frames.
+TEST_F(TrialLayer, TwoTrialsFromTheStartShareOneWorkspace) {
+  LoggedFeed feed(recorded_->log);
+  TrialState a = model_->initial_state(), b = model_->initial_state();
+  trial::TrialWorkspace workspace;
+  sim::ExecutionOptions options;
+  for (std::size_t tick = 0; tick < 30; ++tick) {
+    expect_same_frame(trial::advance(*model_, a, feed.at(*model_, tick), options, workspace), recorded_->frames[tick]);
+    expect_same_frame(trial::advance(*model_, b, feed.at(*model_, tick), options, workspace), recorded_->frames[tick]);
+  }
+  EXPECT_EQ(a.rigid->next_haptic_tick, 501u) << "30 frames of 1/60 s at 1 kHz";
+}
+
 // A snapshot of the state mid-trial restores every field bit for bit; a state differing in one field is not equal.
 TEST_F(TrialLayer, ASnapshotRestoresTheStateFieldByField) {
   LoggedFeed feed(recorded_->log);
