@@ -30,6 +30,7 @@ class ReplayedStates : public render::StateSource {
       throw Error(fmt::format("{}: cannot re-simulate its scene: {}", log_.string(), error.what()));
     }
     binding_ = recorder::bind_sensors(*model_, sensors_);
+    workspace_ = trial::TrialWorkspace(*model_);
     restart();
   }
 

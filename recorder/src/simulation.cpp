@@ -47,7 +47,7 @@ trial::FrameInputs frame_inputs(const SensorBinding& binding, std::span<const Se
 }
 
 Simulation::Simulation(std::shared_ptr<const trial::TrialModel> model)
-    : model_(std::move(model)), state_(model_->initial_state()) {}
+    : model_(std::move(model)), state_(model_->initial_state()), workspace_(*model_) {}
 
 std::vector<std::uint8_t> Simulation::snapshot() const { return snapshot_trial(*model_, state_); }
 

@@ -15,9 +15,17 @@ StateOrigin next_origin() {
   static std::atomic<StateOrigin> counter{kInitialOrigin};
   return counter.fetch_add(1, std::memory_order_relaxed) + 1;
 }
+
+// New caches for `model`, following its initial state.
+void build_caches(const TrialModel& model, TrialWorkspace::Caches& caches) {
+  caches = TrialWorkspace::Caches{};
+  caches.model = &model;
+  if (model.airway()) build_airway_caches(model, caches);
+}
 }  // namespace
 
 TrialWorkspace::TrialWorkspace() : caches_(std::make_unique<Caches>()) {}
+TrialWorkspace::TrialWorkspace(const TrialModel& model) : TrialWorkspace() { build_caches(model, *caches_); }
 TrialWorkspace::~TrialWorkspace() = default;
 TrialWorkspace::TrialWorkspace(TrialWorkspace&&) noexcept = default;
 TrialWorkspace& TrialWorkspace::operator=(TrialWorkspace&&) noexcept = default;
@@ -25,12 +33,7 @@ TrialWorkspace& TrialWorkspace::operator=(TrialWorkspace&&) noexcept = default;
 FrameRecord advance(const TrialModel& model, TrialState& state, const FrameInputs& inputs,
                     const sim::ExecutionOptions& options, TrialWorkspace& workspace) {
   TrialWorkspace::Caches& caches = *workspace.caches_;
-  if (caches.model != &model) {
-    // A workspace serves one model at a time; new caches follow the model's initial state.
-    caches = TrialWorkspace::Caches{};
-    caches.model = &model;
-    if (model.airway()) build_airway_caches(model, caches);
-  }
+  if (caches.model != &model) build_caches(model, caches);  // a workspace serves one model at a time
   const bool stale = state.origin != caches.produced;
   // While the frame runs the caches follow no state: a frame that throws leaves them to be rebuilt.
   caches.produced = next_origin();

@@ -1,6 +1,7 @@
 // The frame of an ETI scene (advance.hpp gives its order).
 #include <fmt/format.h>
 
+#include <array>
 #include <chrono>
 #include <ctime>
 #include <optional>
@@ -40,6 +41,25 @@ enum Probe {
   sightline_label,
   rigid_probe_count
 };
+
+// The probes' datasets, in Probe order.
+const std::array<ProbeSpec, rigid_probe_count> kProbeSpecs{{{"blade_in_mouth", 1},
+                                                            {"insertion_depth_m", 1},
+                                                            {"blade_pitch_rad", 1},
+                                                            {"blade_yaw_rad", 1},
+                                                            {"blade_roll_rad", 1},
+                                                            {"blade_tip_position_m", 3},
+                                                            {"glottic_opening_frac", 1},
+                                                            {"blade_on_epiglottis", 1},
+                                                            {"ett_tip_position_m", 3},
+                                                            {"ett_tip_velocity_m_per_s", 3},
+                                                            {"ett_in_mouth", 1},
+                                                            {"ett_in_airway", 1},
+                                                            {"ett_in_esophagus", 1},
+                                                            {"gum_penetration_m", 1},
+                                                            {"gum_force_N", 1},
+                                                            {"sightline_hit_m", 3},
+                                                            {"sightline_label", 1}}};
 
 // Soft-tissue stiffness mu of eq. 3.2 per particle tissue type (N/m), in particle_tissues' order: body tissue,
 // tongue, epiglottis; the scene's (schema::tissue_stiffness). The gums' stiffness reaches the soft force through the
@@ -260,6 +280,10 @@ void RigidCaches::follow(const RigidTrialState& state) {
   interaction.restore(state.interaction);
   haptics.restore_next_tick(state.next_haptic_tick);
   device.rows.clear();
+}
+
+std::vector<ProbeSpec> airway_probe_specs(bool virtual_coupling) {
+  return {kProbeSpecs.begin(), kProbeSpecs.begin() + (virtual_coupling ? rigid_probe_count : direct_probe_count)};
 }
 
 TrialState airway_initial_state(const airway::AirwayScene& scene, bool virtual_coupling) {

@@ -9,16 +9,6 @@
 #include "workspace.hpp"
 
 namespace eti::trial {
-namespace {
-const std::vector<ProbeSpec> kStateProbes{
-    {"blade_in_mouth", 1},     {"insertion_depth_m", 1},        {"blade_pitch_rad", 1},      {"blade_yaw_rad", 1},
-    {"blade_roll_rad", 1},     {"blade_tip_position_m", 3},     {"glottic_opening_frac", 1}, {"blade_on_epiglottis", 1},
-    {"ett_tip_position_m", 3}, {"ett_tip_velocity_m_per_s", 3}, {"ett_in_mouth", 1},         {"ett_in_airway", 1},
-    {"ett_in_esophagus", 1}};
-const std::vector<ProbeSpec> kRigidProbes{
-    {"gum_penetration_m", 1}, {"gum_force_N", 1}, {"sightline_hit_m", 3}, {"sightline_label", 1}};
-}  // namespace
-
 TrialModel::TrialModel(airway::AirwayScene scene) : scene_(std::move(scene)) {
   const airway::AirwayScene& s = std::get<airway::AirwayScene>(scene_);
   if (!s.laryngoscope || !s.ett)
@@ -28,11 +18,8 @@ TrialModel::TrialModel(airway::AirwayScene scene) : scene_(std::move(scene)) {
   virtual_coupling_ = s.description.laryngoscope->coupling == "virtual";
   has_haptics_ = virtual_coupling_ && s.description.haptics.has_value();
   instruments_ = {{"laryngoscope", virtual_coupling_}, {"ett", false}};
-  probe_specs_ = kStateProbes;
-  if (virtual_coupling_) {
-    probe_specs_.insert(probe_specs_.end(), kRigidProbes.begin(), kRigidProbes.end());
-    probe_labels_ = interaction::SceneInteraction::label_names();
-  }
+  probe_specs_ = airway_probe_specs(virtual_coupling_);
+  if (virtual_coupling_) probe_labels_ = interaction::SceneInteraction::label_names();
   sensors_ = {s.description.laryngoscope->sensor, s.description.ett->sensor, true};
   initial_state_ = airway_initial_state(s, virtual_coupling_);
 }

@@ -67,6 +67,8 @@ FrameRecord advance_capsule_pusher(const TrialModel& model, TrialState& state, c
                                    const sim::ExecutionOptions& options, TrialWorkspace::Caches& caches);
 /// The airway caches of a new workspace, following the model's initial state.
 void build_airway_caches(const TrialModel& model, TrialWorkspace::Caches& caches);
+/// An ETI scene's probe table, in the order its frames fill it (with or without the rigid layer's probes).
+std::vector<ProbeSpec> airway_probe_specs(bool virtual_coupling);
 /// An ETI scene's initial state.
 TrialState airway_initial_state(const airway::AirwayScene& scene, bool virtual_coupling);
 }  // namespace eti::trial

@@ -28,6 +28,9 @@ namespace eti::trial {
 class TrialWorkspace {
  public:
   TrialWorkspace();
+  /// Builds the caches of `model` up front (the Bullet world and meshes), so that a live trial's first frame does not
+  /// pay for them; otherwise the first advance() builds them.
+  explicit TrialWorkspace(const TrialModel& model);
   ~TrialWorkspace();
   TrialWorkspace(TrialWorkspace&&) noexcept;
   TrialWorkspace& operator=(TrialWorkspace&&) noexcept;

@@ -26,7 +26,7 @@ struct RigidTrialState {
 };
 
 /// Which advance() produced a state, so a workspace knows whether its caches follow from it (not trial state: left
-/// out of equality and snapshots).
+/// out of equality and snapshots). Code that changes a state other than through advance() sets kUnknownOrigin.
 using StateOrigin = std::uint64_t;
 inline constexpr StateOrigin kUnknownOrigin = ~StateOrigin{0};  // restored or built by hand: caches are rebuilt
 inline constexpr StateOrigin kInitialOrigin = 0;                // a model's initial state
