@@ -11,6 +11,7 @@
 #include "eti/common/error.hpp"
 #include "eti/interaction/probes.hpp"
 #include "eti/schema/log_enums.hpp"
+#include "eti/schema/log_probes.hpp"
 #include "eti/schema/scene.hpp"
 #include "workspace.hpp"
 
@@ -18,48 +19,9 @@ namespace eti::trial {
 namespace {
 using eti::geometry::Pose;
 
-// Probe order (TrialModel::probe_specs()).
-enum Probe {
-  blade_in_mouth,
-  insertion_depth,
-  pitch,
-  yaw,
-  roll,
-  blade_tip,
-  glottic_opening,
-  on_epiglottis,
-  ett_tip,
-  ett_velocity,
-  ett_in_mouth,
-  ett_in_airway,
-  ett_in_esophagus,
-  direct_probe_count,
-  // The rigid layer's probes (scenes with a virtual-coupling laryngoscope).
-  gum_penetration = direct_probe_count,
-  gum_force,
-  sightline_hit,
-  sightline_label,
-  rigid_probe_count
-};
-
-// The probes' datasets, in Probe order.
-const std::array<ProbeSpec, rigid_probe_count> kProbeSpecs{{{"blade_in_mouth", 1},
-                                                            {"insertion_depth_m", 1},
-                                                            {"blade_pitch_rad", 1},
-                                                            {"blade_yaw_rad", 1},
-                                                            {"blade_roll_rad", 1},
-                                                            {"blade_tip_position_m", 3},
-                                                            {"glottic_opening_frac", 1},
-                                                            {"blade_on_epiglottis", 1},
-                                                            {"ett_tip_position_m", 3},
-                                                            {"ett_tip_velocity_m_per_s", 3},
-                                                            {"ett_in_mouth", 1},
-                                                            {"ett_in_airway", 1},
-                                                            {"ett_in_esophagus", 1},
-                                                            {"gum_penetration_m", 1},
-                                                            {"gum_force_N", 1},
-                                                            {"sightline_hit_m", 3},
-                                                            {"sightline_label", 1}}};
+using schema::Probe;
+// A frame's probes are indexed in the schema's probe order (eti/schema/log_probes.hpp, generated from the schema).
+constexpr std::size_t at(Probe probe) { return schema::index(probe); }
 
 // Soft-tissue stiffness mu of eq. 3.2 per particle tissue type (N/m), in particle_tissues' order: body tissue,
 // tongue, epiglottis; the scene's (schema::tissue_stiffness). The gums' stiffness reaches the soft force through the
@@ -101,29 +63,29 @@ std::vector<std::vector<double>> probe_values(const interaction::ProbeFrame& p,
                                               bool rigid) {
   Eigen::Vector3d velocity = Eigen::Vector3d::Zero();
   if (!previous.empty()) {
-    const auto& q = previous[ett_tip];
+    const auto& q = previous[at(Probe::ett_tip_position_m)];
     velocity = (p.ett_tip_position_m - Eigen::Vector3d(q[0], q[1], q[2])) / dt_s;
   }
   auto vec = [](const Eigen::Vector3d& v) { return std::vector<double>{v.x(), v.y(), v.z()}; };
-  std::vector<std::vector<double>> probes(rigid ? rigid_probe_count : direct_probe_count);
-  probes[blade_in_mouth] = {static_cast<double>(p.blade_in_mouth)};
-  probes[insertion_depth] = {p.insertion_depth_m};
-  probes[pitch] = {p.blade_pitch_rad};
-  probes[yaw] = {p.blade_yaw_rad};
-  probes[roll] = {p.blade_roll_rad};
-  probes[blade_tip] = vec(p.blade_tip_position_m);
-  probes[glottic_opening] = {p.glottic_opening_frac};
-  probes[on_epiglottis] = {static_cast<double>(p.blade_on_epiglottis)};
-  probes[ett_tip] = vec(p.ett_tip_position_m);
-  probes[ett_velocity] = vec(velocity);
-  probes[ett_in_mouth] = {static_cast<double>(p.ett_in_mouth)};
-  probes[ett_in_airway] = {static_cast<double>(p.ett_in_airway)};
-  probes[ett_in_esophagus] = {static_cast<double>(p.ett_in_esophagus)};
+  std::vector<std::vector<double>> probes(rigid ? schema::kProbeCount : schema::direct_probe_count());
+  probes[at(Probe::blade_in_mouth)] = {static_cast<double>(p.blade_in_mouth)};
+  probes[at(Probe::insertion_depth_m)] = {p.insertion_depth_m};
+  probes[at(Probe::blade_pitch_rad)] = {p.blade_pitch_rad};
+  probes[at(Probe::blade_yaw_rad)] = {p.blade_yaw_rad};
+  probes[at(Probe::blade_roll_rad)] = {p.blade_roll_rad};
+  probes[at(Probe::blade_tip_position_m)] = vec(p.blade_tip_position_m);
+  probes[at(Probe::glottic_opening_frac)] = {p.glottic_opening_frac};
+  probes[at(Probe::blade_on_epiglottis)] = {static_cast<double>(p.blade_on_epiglottis)};
+  probes[at(Probe::ett_tip_position_m)] = vec(p.ett_tip_position_m);
+  probes[at(Probe::ett_tip_velocity_m_per_s)] = vec(velocity);
+  probes[at(Probe::ett_in_mouth)] = {static_cast<double>(p.ett_in_mouth)};
+  probes[at(Probe::ett_in_airway)] = {static_cast<double>(p.ett_in_airway)};
+  probes[at(Probe::ett_in_esophagus)] = {static_cast<double>(p.ett_in_esophagus)};
   if (!rigid) return probes;
-  probes[gum_penetration] = {p.gum_penetration_m};
-  probes[gum_force] = {p.gum_force_N};
-  probes[sightline_hit] = vec(p.sightline_hit_m);
-  probes[sightline_label] = {static_cast<double>(p.sightline_label)};
+  probes[at(Probe::gum_penetration_m)] = {p.gum_penetration_m};
+  probes[at(Probe::gum_force_N)] = {p.gum_force_N};
+  probes[at(Probe::sightline_hit_m)] = vec(p.sightline_hit_m);
+  probes[at(Probe::sightline_label)] = {static_cast<double>(p.sightline_label)};
   return probes;
 }
 
@@ -133,15 +95,15 @@ void add_events(FrameRecord& record, const std::vector<std::vector<double>>& pre
   if (previous.empty()) record.events.push_back({code(EventKind::trial_start), 0.0});
   for (const auto& event : control_events) record.events.push_back({code(event.kind), event.value});
   auto edge = [&](Probe probe, EventKind on, std::optional<EventKind> off) {
-    const double was = previous.empty() ? 0.0 : previous[probe][0];
-    const double now = record.probes[probe][0];
+    const double was = previous.empty() ? 0.0 : previous[at(probe)][0];
+    const double now = record.probes[at(probe)][0];
     if (was == 0.0 && now != 0.0) record.events.push_back({code(on), 0.0});
     if (was != 0.0 && now == 0.0 && off) record.events.push_back({code(*off), 0.0});
   };
-  edge(blade_in_mouth, EventKind::blade_insertion, EventKind::blade_withdrawal);
-  edge(ett_in_mouth, EventKind::ett_insertion, EventKind::ett_withdrawal);
-  edge(on_epiglottis, EventKind::epiglottis_contact_start, EventKind::epiglottis_contact_end);
-  edge(ett_in_airway, EventKind::ett_placed, std::nullopt);
+  edge(Probe::blade_in_mouth, EventKind::blade_insertion, EventKind::blade_withdrawal);
+  edge(Probe::ett_in_mouth, EventKind::ett_insertion, EventKind::ett_withdrawal);
+  edge(Probe::blade_on_epiglottis, EventKind::epiglottis_contact_start, EventKind::epiglottis_contact_end);
+  edge(Probe::ett_in_airway, EventKind::ett_placed, std::nullopt);
 }
 
 // What the hand controller changed this frame.
@@ -283,7 +245,11 @@ void RigidCaches::follow(const RigidTrialState& state) {
 }
 
 std::vector<ProbeSpec> airway_probe_specs(bool virtual_coupling) {
-  return {kProbeSpecs.begin(), kProbeSpecs.begin() + (virtual_coupling ? rigid_probe_count : direct_probe_count)};
+  std::vector<ProbeSpec> specs;
+  for (const schema::ProbeInfo& probe : schema::kProbes)
+    if (virtual_coupling || !probe.virtual_coupling_only)
+      specs.push_back({std::string(probe.name), static_cast<int>(probe.width)});
+  return specs;
 }
 
 TrialState airway_initial_state(const airway::AirwayScene& scene, bool virtual_coupling) {
