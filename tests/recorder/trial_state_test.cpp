@@ -6,7 +6,6 @@
 #include <optional>
 
 #include "eti/airway/scene.hpp"
-#include "eti/common/h5.hpp"
 #include "eti/recorder/capsule_pusher.hpp"
 #include "eti/recorder/latest_samples.hpp"
 #include "eti/recorder/logged_inputs.hpp"
@@ -15,7 +14,7 @@
 #include "eti/recorder/synthetic_operator.hpp"
 #include "eti/recorder/trial_snapshot.hpp"
 #include "eti/schema/scene.hpp"
-#include "eti/schema/trial_log.hpp"
+#include "eti/schema/trial_log_reader.hpp"
 #include "eti/trial/advance.hpp"
 #include "pusher_input.hpp"
 #include "trial_log_fixture.hpp"
@@ -29,9 +28,9 @@ using trial::TrialState;
 class LoggedFeed {
  public:
   explicit LoggedFeed(const std::filesystem::path& log) {
-    h5::Handle file = schema::open_trial_log(log);
-    const std::size_t frames = h5::read_dataset<std::int64_t>(file.get(), "frames/tick").size();
-    recorder::LoggedInputs inputs = recorder::read_logged_inputs(file.get(), frames);
+    const schema::TrialLogReader file(log);
+    const std::size_t frames = file.frame_ticks().size();
+    recorder::LoggedInputs inputs = recorder::read_logged_inputs(file, frames);
     recorder::LatestSamples latest(inputs.sensors.size());
     for (const auto& consumed : inputs.consumed) {
       latest.take_frame(consumed);
