@@ -1,11 +1,15 @@
 // eti log info FILE...: a human summary of trial logs.
 // eti log recover FILE.partial [-o OUT.h5] [--hdf5-1.8]: closes a killed recording as a finished, aborted log.
+// eti log export-inputs LOG -o STREAM.csv: the log's input samples as a device stream that records the same trial.
 #include <fmt/format.h>
 
 #include <iostream>
 
+#include "eti/common/atomic_file.hpp"
 #include "eti/common/error.hpp"
+#include "eti/recorder/device_stream_csv.hpp"
 #include "eti/recorder/log_tools.hpp"
+#include "eti/schema/trial_log_reader.hpp"
 #include "eti/schema/trial_log_writer.hpp"
 #include "registry.hpp"
 
@@ -32,8 +36,32 @@ void run_recover(const RecoverOptions& options) {
   std::cout << eti::recorder::format_summary(eti::recorder::summarize_log(output));
 }
 
+struct ExportOptions {
+  std::string log;
+  std::string output;
+};
+
+void run_export(const ExportOptions& options) {
+  const eti::schema::TrialLogReader log(options.log);
+  const eti::recorder::DeviceStream stream = eti::recorder::device_stream_of_log(log);
+  eti::write_text_atomically(options.output, eti::recorder::format_device_stream(stream));
+  std::cout << fmt::format("{}: {} samples of {} sensors -> {} (eti record --scene SCENE --seed SEED --input {})\n",
+                           options.log, stream.samples.size(), stream.sensors.size(), options.output, options.output);
+}
+
+void add_export(CLI::App& group) {
+  auto options = std::make_shared<ExportOptions>();
+  CLI::App* command = group.add_subcommand(
+      "export-inputs", "Write a log's input samples as a device-stream CSV that records the same trial bit for bit");
+  command->add_option("log", options->log, "trial log (.h5)")->required();
+  command->add_option("-o,--output", options->output, "device stream CSV to write (data-schema/device-stream-v1.md)")
+      ->required();
+  command->callback([options] { run_export(*options); });
+}
+
 const eti::cli::Registration registration("log", [](CLI::App& root) {
-  CLI::App& group = eti::cli::subcommand_group(root, "log", "Trial-log housekeeping: info, recover");
+  CLI::App& group = eti::cli::subcommand_group(root, "log", "Trial-log housekeeping: info, recover, export-inputs");
+  add_export(group);
 
   auto files = std::make_shared<std::vector<std::string>>();
   CLI::App* info = group.add_subcommand("info", "Print a summary of trial logs (ids, duration, outcome, streams)");
@@ -42,7 +70,8 @@ const eti::cli::Registration registration("log", [](CLI::App& root) {
     int failures = 0;
     for (const std::string& file : *files) {
       try {
-        std::cout << file << "\n" << eti::recorder::format_summary(eti::recorder::summarize_log(file));
+        const std::string summary = eti::recorder::format_summary(eti::recorder::summarize_log(file));
+        std::cout << file << "\n" << summary;  // the name once: after a failure only the error line names it
       } catch (const eti::Error& e) {
         std::cerr << "eti: error: " << e.what() << "\n";
         ++failures;

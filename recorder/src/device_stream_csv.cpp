@@ -6,6 +6,7 @@
 #include <charconv>
 #include <cmath>
 #include <fstream>
+#include <limits>
 #include <map>
 #include <sstream>
 
@@ -15,6 +16,7 @@ namespace eti::recorder {
 namespace {
 constexpr std::string_view kMagic = "#eti-device-stream,1";
 constexpr std::string_view kSensorDirective = "#sensor,";
+constexpr std::string_view kOriginDirective = "#origin,";
 constexpr std::string_view kHeader = "device_time_s,sensor,x_m,y_m,z_m,qw,qx,qy,qz";
 constexpr double kUnitTolerance = 1e-3;  // |q| may differ from 1 by rounding in the device's text output
 const std::vector<std::string_view> kKinds = {"haptic_stylus", "em_tracker", "hand_controller", "synthetic"};
@@ -71,6 +73,29 @@ SensorInfo parse_sensor(const std::vector<std::string_view>& fields, const LineE
   }
   return info;
 }
+
+// Columns 2..8: position and orientation. A quaternion unit within rounding is kept as written (a file written from
+// a log reads back bit for bit); one further off, within the tolerance, is normalised.
+void read_pose(const std::vector<std::string_view>& fields, const LineError& at, SensorSample& sample) {
+  static constexpr const char* kPositionNames[3] = {"x_m", "y_m", "z_m"};
+  static constexpr const char* kQuaternionNames[4] = {"qw", "qx", "qy", "qz"};
+  for (int i = 0; i < 3; ++i) sample.position_m[i] = at.number(fields[2 + i], kPositionNames[i]);
+  double norm2 = 0;
+  for (int i = 0; i < 4; ++i) {
+    sample.orientation_wxyz[i] = at.number(fields[5 + i], kQuaternionNames[i]);
+    norm2 += sample.orientation_wxyz[i] * sample.orientation_wxyz[i];
+  }
+  const double norm = std::sqrt(norm2);
+  if (std::abs(norm - 1.0) > kUnitTolerance) at.fail(fmt::format("quaternion has length {:.6g}, not 1", norm));
+  if (std::abs(norm - 1.0) > 4 * std::numeric_limits<double>::epsilon())
+    for (double& q : sample.orientation_wxyz) q /= norm;
+}
+
+// "#origin,T": the device time that counts as receive time 0 (without it, the first row's).
+double parse_origin(const std::vector<std::string_view>& fields, const LineError& at) {
+  if (fields.size() != 2) at.fail("the origin line is '#origin,DEVICE_TIME_S'");
+  return at.number(fields[1], "origin");
+}
 }  // namespace
 
 DeviceStream parse_device_stream(std::string_view text, std::string_view origin) {
@@ -101,6 +126,11 @@ DeviceStream parse_device_stream(std::string_view text, std::string_view origin)
       stream.sensors.push_back(std::move(info));
       continue;
     }
+    if (line.starts_with(kOriginDirective)) {
+      if (header_seen) at.fail("the origin line must come before the column header");
+      stream.origin_s = parse_origin(split(line), at);
+      continue;
+    }
     if (line.front() == '#') continue;
     if (!header_seen) {
       if (!line.starts_with(kHeader) || (line.size() > kHeader.size() && line.substr(kHeader.size()) != ",activation"))
@@ -126,17 +156,7 @@ DeviceStream parse_device_stream(std::string_view text, std::string_view origin)
       at.fail(fmt::format("device_time_s {} is earlier than the previous row's {} (time must not go back)", fields[0],
                           previous_time));
     previous_time = sample.device_time_s;
-    static constexpr const char* kPositionNames[3] = {"x_m", "y_m", "z_m"};
-    static constexpr const char* kQuaternionNames[4] = {"qw", "qx", "qy", "qz"};
-    for (int i = 0; i < 3; ++i) sample.position_m[i] = at.number(fields[2 + i], kPositionNames[i]);
-    double norm2 = 0;
-    for (int i = 0; i < 4; ++i) {
-      sample.orientation_wxyz[i] = at.number(fields[5 + i], kQuaternionNames[i]);
-      norm2 += sample.orientation_wxyz[i] * sample.orientation_wxyz[i];
-    }
-    const double norm = std::sqrt(norm2);
-    if (std::abs(norm - 1.0) > kUnitTolerance) at.fail(fmt::format("quaternion has length {:.6g}, not 1", norm));
-    for (double& q : sample.orientation_wxyz) q /= norm;
+    read_pose(fields, at, sample);
     for (size_t i = 0; i < sensor.activation_names.size(); ++i)
       sample.activation.push_back(at.number(fields[9 + i], sensor.activation_names[i].c_str()));
     stream.samples.push_back(std::move(sample));
@@ -144,7 +164,7 @@ DeviceStream parse_device_stream(std::string_view text, std::string_view origin)
   if (line_number == 0) throw Error(fmt::format("{}: empty file, not a device stream", origin));
   if (!header_seen) throw Error(fmt::format("{}: no column header line '{}'", origin, kHeader));
   if (stream.samples.empty()) throw Error(fmt::format("{}: no samples", origin));
-  const double first = stream.samples.front().device_time_s;
+  const double first = stream.origin_s.value_or(stream.samples.front().device_time_s);
   for (SensorSample& sample : stream.samples) sample.receive_time_s = sample.device_time_s - first;
   return stream;
 }
@@ -164,6 +184,7 @@ std::string format_device_stream(const DeviceStream& stream) {
     for (const std::string& name : sensor.activation_names) text += "," + name;
     text += "\n";
   }
+  if (stream.origin_s) text += fmt::format("{}{:.17g}\n", kOriginDirective, *stream.origin_s);
   text += std::string(kHeader) + ",activation\n";
   for (const SensorSample& s : stream.samples) {
     text += fmt::format("{:.17g},{}", s.device_time_s, stream.sensors.at(s.sensor).id);
@@ -201,5 +222,36 @@ std::unique_ptr<InputSource> make_stream_source(DeviceStream stream, std::string
 
 std::unique_ptr<InputSource> make_file_source(const std::filesystem::path& path) {
   return make_stream_source(read_device_stream(path), "file:" + path.string());
+}
+namespace {
+// The samples of one logged sensor, each with its receive time as its device time.
+void add_logged_samples(const schema::SensorRows& rows, std::size_t sensor, std::vector<SensorSample>& out) {
+  for (std::size_t r = 0; r < rows.receive_time_s.size(); ++r) {
+    SensorSample sample;
+    sample.sensor = sensor;
+    sample.device_time_s = rows.receive_time_s[r];
+    sample.receive_time_s = rows.receive_time_s[r];
+    for (std::size_t i = 0; i < 3; ++i) sample.position_m[i] = rows.position_m.values[3 * r + i];
+    for (std::size_t i = 0; i < 4; ++i) sample.orientation_wxyz[i] = rows.orientation_wxyz.values[4 * r + i];
+    const auto width = static_cast<std::size_t>(rows.activation.width);
+    for (std::size_t i = 0; i < rows.activation_names.size(); ++i)
+      sample.activation.push_back(rows.activation.values[width * r + i]);
+    out.push_back(std::move(sample));
+  }
+}
+}  // namespace
+
+DeviceStream device_stream_of_log(const schema::TrialLogReader& log) {
+  DeviceStream stream;
+  stream.origin_s = 0.0;
+  for (const std::string& id : log.sensor_ids()) {
+    const schema::SensorRows rows = log.sensor(id);
+    stream.sensors.push_back({rows.id, rows.kind, rows.rate_hz, rows.activation_names});
+    add_logged_samples(rows, stream.sensors.size() - 1, stream.samples);
+  }
+  std::stable_sort(stream.samples.begin(), stream.samples.end(),
+                   [](const SensorSample& a, const SensorSample& b) { return a.receive_time_s < b.receive_time_s; });
+  if (stream.samples.empty()) throw Error(fmt::format("{}: the log holds no input samples", log.path().string()));
+  return stream;
 }
 }  // namespace eti::recorder
