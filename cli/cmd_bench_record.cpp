@@ -84,7 +84,9 @@ void run(const Options& options) {
       const double flushes = std::ceil(result.frames / double(record.flush_every_frames));
       const double mib_per_min = fs::file_size(path) / (1024.0 * 1024.0) / (trial_s / 60.0);
       const double verify_cpu_start = process_cpu_s();
-      const auto verify = eti::recorder::verify_log(path, eti::recorder::make_simulation, {threads, std::nullopt});
+      eti::recorder::VerifyOptions verify_options;
+      verify_options.threads = threads;
+      const auto verify = eti::recorder::verify_log(path, eti::recorder::make_simulation, verify_options);
       const double verify_cpu_s = process_cpu_s() - verify_cpu_start;
       if (!verify.identical) throw eti::Error("replay differs: " + verify.message);
       std::cout << fmt::format(

@@ -5,10 +5,12 @@
 
 #include <iostream>
 #include <limits>
+#include <memory>
 
 #include "eti/cohort/cohort.hpp"
 #include "eti/common/error.hpp"
 #include "eti/features/plot.hpp"
+#include "progress.hpp"
 #include "registry.hpp"
 
 namespace {
@@ -21,6 +23,7 @@ struct Options {
   int resamples = 10000;
   std::uint64_t seed = 20261212;
   bool no_report = false;
+  bool progress = false;
 };
 
 eti::cohort::CohortOptions to_options(const Options& o) {
@@ -39,10 +42,12 @@ eti::cohort::CohortOptions to_options(const Options& o) {
     c.compare =
         eti::cohort::CompareOptions{o.compare_by, o.compare_levels[0], o.compare_levels[1], o.resamples, o.seed};
   }
-  const bool tty = isatty(STDERR_FILENO) == 1;
-  c.progress = [tty](std::size_t done, std::size_t total, std::size_t cached) {
-    if (tty) std::cerr << fmt::format("\rcohort: features {}/{} ({} cached)", done, total, cached) << std::flush;
-    if (tty && done == total) std::cerr << "\n";
+  // One progress line over the logs (cached ones count as done); made at the first report, which knows the total.
+  auto line = std::make_shared<std::unique_ptr<eti::cli::Progress>>();
+  c.progress = [line, forced = o.progress](std::size_t done, std::size_t total, std::size_t) {
+    if (!*line) *line = std::make_unique<eti::cli::Progress>("eti cohort", "logs", static_cast<double>(total), forced);
+    (*line)->update(static_cast<double>(done));
+    if (done == total) (*line)->finish();
   };
   return c;
 }
@@ -69,6 +74,7 @@ void add_common(CLI::App* c, Options& o) {
       ->capture_default_str()
       ->check(eti::cli::whole_number_in(0, std::numeric_limits<long long>::max()));
   c->add_flag("--no-report", o.no_report, "skip report.html");
+  c->add_flag("--progress", o.progress, "show progress on stderr also when it is not a terminal");
 }
 
 const eti::cli::Registration registration("cohort", [](CLI::App& root) {

@@ -11,6 +11,7 @@
 #include "eti/features/batch.hpp"
 #include "eti/features/features_csv.hpp"
 #include "eti/features/plot.hpp"
+#include "progress.hpp"
 #include "registry.hpp"
 
 namespace {
@@ -23,28 +24,8 @@ struct FeaturesOptions {
   bool json = false;
   bool plot = false;
   bool strict = false;
+  bool progress = false;
   unsigned threads = 2;
-};
-
-// "\reti features: [#########...........] 12/40 logs" on stderr, only when stderr is a terminal.
-class ProgressLine {
- public:
-  explicit ProgressLine(std::size_t total) : enabled_(isatty(STDERR_FILENO) == 1 && total > 1), total_(total) {}
-  void update(std::size_t finished) {
-    if (!enabled_) return;
-    constexpr std::size_t kWidth = 30;
-    const std::size_t filled = finished * kWidth / total_;
-    std::cerr << fmt::format("\reti features: [{}{}] {}/{} logs", std::string(filled, '#'),
-                             std::string(kWidth - filled, '.'), finished, total_)
-              << std::flush;
-  }
-  void finish() {
-    if (enabled_) std::cerr << "\n";
-  }
-
- private:
-  bool enabled_;
-  std::size_t total_;
 };
 
 void print_failures(const std::vector<std::pair<std::string, std::string>>& failures, std::size_t total,
@@ -78,10 +59,11 @@ int run_features(const FeaturesOptions& options) {
   const std::vector<fs::path> logs = collect_trial_logs({options.inputs.begin(), options.inputs.end()});
   if (options.plot) return run_plots(options, logs);
 
-  ProgressLine progress(logs.size());
-  const std::vector<FeatureRow> rows = extract_batch(
-      logs, {},
-      {.threads = options.threads, .progress = [&](std::size_t finished, std::size_t) { progress.update(finished); }});
+  eti::cli::Progress progress("eti features", "logs", static_cast<double>(logs.size()), options.progress);
+  const std::vector<FeatureRow> rows =
+      extract_batch(logs, {}, {.threads = options.threads, .progress = [&](std::size_t finished, std::size_t) {
+                                 progress.update(static_cast<double>(finished));
+                               }});
   progress.finish();
 
   std::vector<std::pair<std::string, std::string>> failures;
@@ -119,6 +101,7 @@ const eti::cli::Registration registration("features", [](CLI::App& root) {
   command->add_flag("--json", options->json, "write JSON instead of CSV");
   command->add_flag("--plot", options->plot, "write PNG plots (angles with denoised curve and peaks; depth and force)");
   command->add_flag("--strict", options->strict, "a log that cannot be read is fatal (exit 1, nothing written)");
+  command->add_flag("--progress", options->progress, "show progress on stderr also when it is not a terminal");
   command->add_option("--threads", options->threads, "worker threads for a batch")
       ->default_val(2)
       ->check(CLI::Range(1u, 64u));

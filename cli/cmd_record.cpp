@@ -25,6 +25,7 @@
 #include "eti/replay/live_view.hpp"
 #include "eti/replay/render_trial.hpp"
 #include "eti/schema/scene.hpp"
+#include "progress.hpp"
 #include "registry.hpp"
 
 namespace {
@@ -48,6 +49,7 @@ struct Options {
   double fps = 30;
   double max_minutes = 30;
   bool force = false;
+  bool progress = false;
 };
 
 std::string scene_text_for(const std::string& scene) {
@@ -263,17 +265,11 @@ void run(const Options& options) {
     std::fprintf(stderr, "%seti record: %s\n", terminal ? "\r" : "", line.c_str());  // over the progress line
     std::fflush(stderr);
   };
-  const auto start = std::chrono::steady_clock::now();
-  if (terminal)
-    record.on_flush = [start](std::int64_t frames, double time_s) {
-      const double wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
-      std::fprintf(stderr, "\rrecording: frame %lld, t = %.2f s, %.2fx real time   ", static_cast<long long>(frames),
-                   time_s, wall > 0 ? time_s / wall : 0.0);
-      std::fflush(stderr);
-    };
+  eti::cli::Progress progress("eti record", "s of trial", options.duration_s, options.progress && !interactive);
+  if (!interactive) record.on_flush = [&progress](std::int64_t, double time_s) { progress.update(time_s); };
   const auto result = interactive ? record_interactive(options, scene_text, *simulation, record)
                                   : eti::recorder::record_trial(options.output, *simulation, *source, record);
-  if (terminal) std::fprintf(stderr, "\n");
+  progress.finish();
   std::cout << fmt::format("{}: {} frames ({:.2f} s), {} input samples, {} snapshots, outcome {}; {:.2f} s wall\n",
                            result.path.string(), result.frames, result.outcome.end_time_s, result.samples,
                            result.snapshots, eti::schema::name(result.outcome.result), result.wall_s);
@@ -307,6 +303,7 @@ const eti::cli::Registration registration("record", [](CLI::App& root) {
       ->add_option("--duration", options->duration_s,
                    "stop after this many seconds of trial time (without it: when the trial ends)")
       ->check(eti::cli::finite_in(0.0, 86'400.0, "s"));
+  command->add_flag("--progress", options->progress, "show progress on stderr also when it is not a terminal");
   command->add_flag("--force", options->force,
                     "move an interrupted recording's .partial aside (kept as .partial.N) instead of refusing");
   command->add_option("--sensor-map", options->sensor_map,

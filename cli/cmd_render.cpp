@@ -3,9 +3,11 @@
 #include <fmt/format.h>
 
 #include <iostream>
+#include <optional>
 
 #include "eti/common/error.hpp"
 #include "eti/replay/render_trial.hpp"
+#include "progress.hpp"
 #include "registry.hpp"
 #include "replay_states.hpp"
 
@@ -20,6 +22,7 @@ struct RenderCommand {
   std::optional<double> from_s, to_s;
   bool from_log = false;
   int threads = 1;
+  bool progress = false;
   eti::render::RenderOptions options;
 };
 
@@ -48,8 +51,14 @@ const eti::cli::Registration registration("render", [](CLI::App& root) {
                 "draw from the log alone (rest tissue, straight ETT, no saliva): no re-simulation");
   eti::cli::add_threads_option(*app, command->threads, "threads of the re-simulation");
   app->add_option("-o,--output", command->output, "out.mp4 | out.avi | frames directory")->required();
+  app->add_flag("--progress", command->progress, "show progress on stderr also when it is not a terminal");
   app->callback([command] {
     eti::render::RenderOptions options = command->options;
+    std::optional<eti::cli::Progress> frames;
+    options.progress = [&](std::size_t done, std::size_t total) {
+      if (!frames) frames.emplace("eti render", "frames", static_cast<double>(total), command->progress);
+      frames->update(static_cast<double>(done));
+    };
     options.view = eti::render::parse_view_kind(command->view);
     std::tie(options.width, options.height) = eti::render::parse_image_size(command->size);
     options.overlays = eti::render::parse_overlay_toggles(command->overlays);
@@ -64,6 +73,7 @@ const eti::cli::Registration registration("render", [](CLI::App& root) {
       };
     }
     const eti::render::RenderReport report = eti::render::render_trial(command->log, options);
+    if (frames) frames->finish();
     if (!report.note.empty()) std::cerr << fmt::format("eti render: note: {}\n", report.note);
     std::cout << fmt::format("{}: {} frames ({}) -> {}\n", command->log, report.frames, report.codec, command->output);
     if (report.contact_sheet) std::cout << fmt::format("contact sheet: {}\n", report.contact_sheet->string());

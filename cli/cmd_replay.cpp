@@ -2,10 +2,12 @@
 #include <fmt/format.h>
 
 #include <iostream>
+#include <optional>
 
 #include "eti/common/error.hpp"
 #include "eti/recorder/simulation_factory.hpp"
 #include "eti/recorder/verify.hpp"
+#include "progress.hpp"
 #include "registry.hpp"
 
 namespace {
@@ -14,6 +16,7 @@ struct Options {
   bool verify = false;
   int threads = 1;
   double from_s = -1;
+  bool progress = false;
 };
 
 const eti::cli::Registration registration("replay", [](CLI::App& root) {
@@ -27,11 +30,18 @@ const eti::cli::Registration registration("replay", [](CLI::App& root) {
       ->add_option("--from", options->from_s,
                    "start at this trial time (s) through the nearest snapshot (default: the first frame)")
       ->check(eti::cli::finite_in(0.0, 1e9, "s"));
+  command->add_flag("--progress", options->progress, "show progress on stderr also when it is not a terminal");
   command->callback([options] {
     eti::recorder::VerifyOptions verify;
     verify.threads = options->threads;
     if (options->from_s >= 0) verify.from_s = options->from_s;
+    std::optional<eti::cli::Progress> frames;
+    verify.progress = [&](std::int64_t done, std::int64_t total) {
+      if (!frames) frames.emplace("eti replay", "frames", static_cast<double>(total), options->progress);
+      frames->update(static_cast<double>(done));
+    };
     const auto result = eti::recorder::verify_log(options->log, eti::recorder::make_simulation, verify);
+    if (frames) frames->finish();
     if (!result.identical) {
       std::cerr << fmt::format("eti: replay differs: {}: {}\n", options->log, result.message);
       throw eti::cli::ExitStatus{1};

@@ -331,11 +331,11 @@ std::int64_t start_from_snapshot(const std::filesystem::path& path, const Logged
 
 // Where replaying frames `start`.. first departs from the log: (stream, what differs) at result.mismatch_frame.
 std::optional<std::pair<std::string, std::string>> replay_frames(const LoggedTrial& log, std::int64_t start,
-                                                                 int threads, Simulation& simulation,
+                                                                 const VerifyOptions& options, Simulation& simulation,
                                                                  LatestSamples& latest, VerifyResult& result,
                                                                  size_t& haptic_cursor) {
   sim::ExecutionOptions execution;
-  execution.threads = threads;
+  execution.threads = options.threads;
   // The log holds no solver residuals (they are outputs, not state, and nothing here reads them): not computed.
   execution.compute_residuals = false;
   const double start_time_s = start > 0 ? log.frames[start - 1].time_s : 0.0;
@@ -347,6 +347,7 @@ std::optional<std::pair<std::string, std::string>> replay_frames(const LoggedTri
     latest.take_frame(log.consumed[tick]);
     FrameRecord replayed = simulation.advance(latest.latest(), execution);
     ++result.frames_checked;
+    if (options.progress) options.progress(result.frames_checked, result.frame_count - start);
     auto difference = first_difference(simulation, log.frames[tick], replayed);
     if (!difference && simulation.has_haptics())
       if (auto haptic = haptic_difference(log.haptic, haptic_cursor, replayed.haptic))
@@ -404,7 +405,7 @@ VerifyResult verify_log(const std::filesystem::path& path, const SimulationFacto
   const auto replay_start = Clock::now();
   result.setup_wall_s = std::chrono::duration<double>(replay_start - wall_start).count();
   size_t haptic_cursor = 0;
-  if (const auto difference = replay_frames(log, start, options.threads, *simulation, latest, result, haptic_cursor)) {
+  if (const auto difference = replay_frames(log, start, options, *simulation, latest, result, haptic_cursor)) {
     result.mismatch_stream = difference->first;
     result.message = fmt::format("frame {} (t = {:.4f} s): {} differs: {}", result.mismatch_frame,
                                  log.frames[result.mismatch_frame].time_s, difference->first, difference->second);

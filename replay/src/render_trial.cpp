@@ -178,6 +178,7 @@ RenderReport render_trial(const fs::path& log, const RenderOptions& options) {
       write_png(options.output / fmt::format("frame_{:06d}.png", k), image);
     if (std::find(sheet_indices.begin(), sheet_indices.end(), k) != sheet_indices.end()) sheet_tiles.push_back(image);
     ++report.frames;
+    if (options.progress) options.progress(k + 1, times.size());
   }
   if (writer) writer->commit();
   if (options.contact_sheet && !sheet_tiles.empty()) {

@@ -83,11 +83,12 @@ TEST(EtiCohortCli, RatingsOfOtherTrialsAndFewSubjectsAreWarnedOnTheTerminal) {
                              "rater_id,trial_id,score,scale,time_utc,comment\nR1,X-1,2,3,2026-12-25T08:00:00Z,\n");
   const auto r = run_command(eti_binary() + " cohort " + shell_quote((dir / "logs").string()) + " --model " +
                              shell_quote(model()) + " --ratings " + shell_quote((dir / "other.csv").string()) +
-                             " --no-report -o " + shell_quote((dir / "out").string()));
+                             " --no-report --progress -o " + shell_quote((dir / "out").string()));
   ASSERT_EQ(r.exit_status, 0) << r.stderr_text;
   EXPECT_THAT(r.stderr_text,
               HasSubstr("eti cohort: warning: 1 of 1 rated trials are not in this cohort (ratings ignored): X-1\n"));
   EXPECT_THAT(r.stderr_text, HasSubstr("eti cohort: warning: 6 of 6 trials have no rating: "));
+  EXPECT_THAT(r.stderr_text, HasSubstr("eti cohort: 6/6 logs (100%)"));
   const auto compare = run_command(eti_binary() + " compare --by condition term preterm --resamples 99 --features " +
                                    shell_quote((dir / "out" / "features.csv").string()));
   ASSERT_EQ(compare.exit_status, 0) << compare.stderr_text;

@@ -76,12 +76,12 @@ TEST(AirwayRecord, VirtualCouplingTrialLogsEveryProbeAndReplaysBitForBit) {
     EXPECT_LT(static_cast<double>(H5Dget_storage_size(blob.get())), 0.4 * blob_bytes);
     EXPECT_LT(static_cast<double>(std::filesystem::file_size(result.path)), 0.5 * blob_bytes);
   }
-  const auto from_start = recorder::verify_log(result.path, recorder::make_simulation, {1, std::nullopt});
+  const auto from_start = recorder::verify_log(result.path, recorder::make_simulation, {1, std::nullopt, {}});
   EXPECT_TRUE(from_start.identical) << from_start.message;
   EXPECT_EQ(from_start.frames_checked, 24);
   EXPECT_NE(from_start.message.find("400 haptic ticks"), std::string::npos) << from_start.message;
   // The snapshots hold the whole trial (proxy, haptics, controls): --from starts at the nearest, at 2 threads here.
-  const auto from_time = recorder::verify_log(result.path, recorder::make_simulation, {2, 20.0 / 60.0});
+  const auto from_time = recorder::verify_log(result.path, recorder::make_simulation, {2, 20.0 / 60.0, {}});
   EXPECT_TRUE(from_time.identical) << from_time.message;
   EXPECT_EQ(from_time.snapshot_tick, 15);
   EXPECT_EQ(from_time.frames_checked, 8);
@@ -114,7 +114,7 @@ TEST(AirwayRecord, AVirtualCouplingTrialContinuesFromASnapshotWithTheBladeInTheM
   const std::vector<std::uint8_t> again = restored->snapshot();
   EXPECT_TRUE(std::equal(bytes.begin(), bytes.end(), again.begin(), again.end())) << "restore, then snapshot";
 
-  const auto from_snapshot = recorder::verify_log(result.path, recorder::make_simulation, {1, 6.05});
+  const auto from_snapshot = recorder::verify_log(result.path, recorder::make_simulation, {1, 6.05, {}});
   EXPECT_TRUE(from_snapshot.identical) << from_snapshot.message;
   EXPECT_EQ(from_snapshot.snapshot_tick, 359);
   EXPECT_EQ(from_snapshot.frames_checked, 60);
@@ -146,7 +146,7 @@ TEST(AirwayRecord, PatientMeshesTravelInTheLogAndReplayWithoutTheirFiles) {
   std::filesystem::remove_all(dir / "segmentation");
   const auto result = record_expert(dir / "patient.h5", text, 12);
   EXPECT_EQ(result.frames, 12);
-  const auto verified = recorder::verify_log(result.path, recorder::make_simulation, {1, std::nullopt});
+  const auto verified = recorder::verify_log(result.path, recorder::make_simulation, {1, std::nullopt, {}});
   EXPECT_TRUE(verified.identical) << verified.message;
   EXPECT_EQ(verified.frames_checked, 12);
   h5::Handle file = h5::open_file_read(result.path);
@@ -178,7 +178,7 @@ TEST(AirwayRecord, DirectCouplingTrialReplaysFromASnapshot) {
     EXPECT_FALSE(h5::exists(file.get(), "probes/gum_force_N"));
     EXPECT_FALSE(h5::exists(file.get(), "haptic"));
   }
-  const auto from_snapshot = recorder::verify_log(result.path, recorder::make_simulation, {2, 20.0 / 60.0});
+  const auto from_snapshot = recorder::verify_log(result.path, recorder::make_simulation, {2, 20.0 / 60.0, {}});
   EXPECT_TRUE(from_snapshot.identical) << from_snapshot.message;
   EXPECT_EQ(from_snapshot.snapshot_tick, 15);
   EXPECT_EQ(from_snapshot.frames_checked, 8);

@@ -28,7 +28,7 @@ fs::path record(const fs::path& path, int threads, double duration_s = 3.0) {
 }
 
 recorder::VerifyResult verify(const fs::path& path, int threads, std::optional<double> from_s = std::nullopt) {
-  return recorder::verify_log(path, recorder::make_capsule_pusher, {threads, from_s});
+  return recorder::verify_log(path, recorder::make_capsule_pusher, {threads, from_s, {}});
 }
 
 // Overwrites element `index` of a 1-D or row-major dataset with `value`.

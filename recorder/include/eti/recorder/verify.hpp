@@ -5,6 +5,7 @@
 // snapshot at or before that time.
 #include <cstdint>
 #include <filesystem>
+#include <functional>
 #include <optional>
 #include <string>
 
@@ -15,6 +16,8 @@ namespace eti::recorder {
 struct VerifyOptions {
   int threads = 1;
   std::optional<double> from_s;  // verify from the frame at this time on, starting at the nearest earlier snapshot
+  /// Called after every replayed frame with the frames replayed so far and the frames to replay; for progress lines.
+  std::function<void(std::int64_t done, std::int64_t total)> progress;
 };
 
 struct VerifyResult {

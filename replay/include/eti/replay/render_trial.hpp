@@ -4,6 +4,7 @@
 // log and options give the same frames, byte for byte (single-threaded llvmpipe rasterisation, deterministic
 // replay, no clocks in the picture).
 #include <filesystem>
+#include <functional>
 #include <optional>
 #include <string>
 
@@ -30,6 +31,8 @@ struct RenderOptions {
   double mesh_cell_m = 0.002;
   /// Re-simulates the log for the frames' states; empty: draw from the log alone.
   StateSourceFactory states;
+  /// Called after every written frame with the frames written and the frames to write; for progress lines.
+  std::function<void(std::size_t done, std::size_t total)> progress;
 };
 
 struct RenderReport {
