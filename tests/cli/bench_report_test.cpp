@@ -1,5 +1,8 @@
 // `eti bench report`: the figures table is read from the benchmarks' own output, written atomically, and merged into
 // the README between its markers without touching the rest; the README's table holds exactly the declared runs.
+// GCC 12 at -O1 with the sanitizers warns falsely inside libstdc++'s regex compiler (std::function members "may be
+// used uninitialized"); the warning is not about this file's code.
+#pragma GCC diagnostic ignored "-Wmaybe-uninitialized"
 #include <gtest/gtest.h>
 
 #include <filesystem>

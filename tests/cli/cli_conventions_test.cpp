@@ -2,6 +2,9 @@
 // -o,--output; parallelism is --threads (threads) or --workers (processes), never -j; every number option refuses
 // impossible values (a range or sign check shows in its help) and shows its default, says what it is without one, or
 // is REQUIRED; a mistyped command or option gets a suggestion.
+// GCC 12 at -O1 with the sanitizers warns falsely inside libstdc++'s regex compiler (std::function members "may be
+// used uninitialized"); the warning is not about this file's code.
+#pragma GCC diagnostic ignored "-Wmaybe-uninitialized"
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
 
