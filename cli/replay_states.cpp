@@ -60,7 +60,8 @@ class ReplayedStates : public render::StateSource {
       return;
     }
     // The workspace notices the restored state and rebuilds its caches from it; the model is reused.
-    state_ = recorder::restore_trial(*model_, file_->snapshot_bytes(snapshots_, *s));
+    state_ = recorder::restore_trial(*model_, file_->snapshot_bytes(snapshots_, *s),
+                                     recorder::earlier_snapshots(*file_, snapshots_));
     latest_->clear();
     for (std::size_t tick = 0; tick < resume; ++tick) feed_inputs_of(tick);
     next_frame_ = resume;

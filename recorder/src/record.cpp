@@ -12,6 +12,7 @@
 #include "eti/common/version.hpp"
 #include "eti/recorder/latest_samples.hpp"
 #include "eti/recorder/state_serialization.hpp"
+#include "eti/recorder/trial_snapshot.hpp"
 #include "eti/schema/log_enums.hpp"
 #include "eti/schema/trial_log_writer.hpp"
 
@@ -166,7 +167,9 @@ class LogLayout {
     writer_.append(event_value_, value);
   }
 
-  void snapshot(std::int64_t tick, std::uint64_t hash, const std::vector<std::uint8_t>& bytes) {
+  // Sections the last snapshot stored are referred to, not repeated (trial_snapshot.hpp).
+  void snapshot(std::int64_t tick, std::uint64_t hash, const Simulation& simulation) {
+    const std::vector<std::uint8_t> bytes = encoder_.encode(simulation.trial_model(), simulation.trial_state(), tick);
     writer_.append(snapshot_tick_, tick);
     writer_.append(snapshot_offset_, static_cast<std::uint64_t>(writer_.row_count(snapshot_blob_)));
     writer_.append(snapshot_size_, static_cast<std::uint64_t>(bytes.size()));
@@ -196,6 +199,7 @@ class LogLayout {
   std::optional<HapticColumns> haptic_;
   ColumnId event_time_, event_tick_, event_kind_, event_value_;
   ColumnId snapshot_tick_, snapshot_offset_, snapshot_size_, snapshot_hash_, snapshot_blob_;
+  SnapshotEncoder encoder_;
 };
 
 Attributes meta_attributes(const Simulation& simulation, const InputSource& source, const RecordOptions& options) {
@@ -321,7 +325,7 @@ RecordResult record_frames(TrialLogWriter& writer, Simulation& simulation, Input
     ++result.frames;
     if (options.on_frame) options.on_frame(record, simulation);
     if ((tick + 1) % options.snapshot_every_frames == 0) {
-      layout.snapshot(tick, record.state_hash, simulation.snapshot());
+      layout.snapshot(tick, record.state_hash, simulation);
       ++result.snapshots;
     }
     if ((tick + 1) % options.flush_every_frames == 0) {

@@ -51,7 +51,9 @@ Simulation::Simulation(std::shared_ptr<const trial::TrialModel> model)
 
 std::vector<std::uint8_t> Simulation::snapshot() const { return snapshot_trial(*model_, state_); }
 
-void Simulation::restore(std::span<const std::uint8_t> bytes) { state_ = restore_trial(*model_, bytes); }
+void Simulation::restore(std::span<const std::uint8_t> bytes, const EarlierSnapshot& earlier) {
+  state_ = restore_trial(*model_, bytes, earlier);
+}
 
 FrameRecord Simulation::advance(std::span<const SensorSample* const> latest, const sim::ExecutionOptions& options) {
   return trial::advance(*model_, state_, frame_inputs(binding_, latest), options, workspace_);

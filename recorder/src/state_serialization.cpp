@@ -10,10 +10,17 @@
 namespace eti::recorder {
 namespace {
 constexpr char kMagic[12] = "eti-state-2";
-constexpr char kTrialMagic[18] = "eti-trial-state-1";
+constexpr char kTrialMagic[18] = "eti-trial-state-2";
+constexpr std::uint8_t kSectionHere = 0;
+constexpr std::uint8_t kSectionEarlier = 1;
 }  // namespace
 
 std::vector<std::uint8_t> serialize_state(const sim::Model& model, const sim::State& state) {
+  return serialize_state(model, state, model.rest_positions_m);
+}
+
+std::vector<std::uint8_t> serialize_state(const sim::Model& model, const sim::State& state,
+                                          const std::vector<Eigen::Vector3d>& reference_positions_m) {
   ByteWriter w;
   w.out.insert(w.out.end(), kMagic, kMagic + sizeof kMagic);
   w.put(state.time_s);
@@ -23,7 +30,10 @@ std::vector<std::uint8_t> serialize_state(const sim::Model& model, const sim::St
   if (state.positions_m.size() != model.particle_count())
     throw Error(fmt::format("{}: the state has {} particles, the model {}", kStateFormat, state.positions_m.size(),
                             model.particle_count()));
-  w.put_xor_vectors(state.positions_m, model.rest_positions_m);
+  if (reference_positions_m.size() != model.particle_count())
+    throw Error(fmt::format("{}: {} reference positions for {} particles", kStateFormat, reference_positions_m.size(),
+                            model.particle_count()));
+  w.put_xor_vectors(state.positions_m, reference_positions_m);
   w.put_vectors(state.velocities_m_per_s);
   w.put<std::uint64_t>(state.frame_poses.size());
   for (const auto& pose : state.frame_poses) w.put_pose(pose);
@@ -50,6 +60,11 @@ std::vector<std::uint8_t> serialize_state(const sim::Model& model, const sim::St
 }
 
 sim::State deserialize_state(const sim::Model& model, std::span<const std::uint8_t> bytes) {
+  return deserialize_state(model, bytes, model.rest_positions_m);
+}
+
+sim::State deserialize_state(const sim::Model& model, std::span<const std::uint8_t> bytes,
+                             const std::vector<Eigen::Vector3d>& reference_positions_m) {
   if (bytes.size() < sizeof kMagic || std::memcmp(bytes.data(), kMagic, sizeof kMagic) != 0)
     throw Error("snapshot is not in the eti-state-2 format");
   ByteReader r(bytes.subspan(sizeof kMagic), kStateFormat);
@@ -62,7 +77,10 @@ sim::State deserialize_state(const sim::Model& model, std::span<const std::uint8
     throw Error(fmt::format("eti-state-2 snapshot has an unknown solver status {}", status));
   state.status = static_cast<sim::SolverStatus>(status);
   const size_t particles = model.particle_count();
-  state.positions_m = r.xor_vectors(model.rest_positions_m, "positions");
+  if (reference_positions_m.size() != particles)
+    throw Error(fmt::format("{} snapshot: {} reference positions for {} particles", kStateFormat,
+                            reference_positions_m.size(), particles));
+  state.positions_m = r.xor_vectors(reference_positions_m, "positions");
   state.velocities_m_per_s.resize(r.count(particles, "velocities"));
   for (auto& v : state.velocities_m_per_s) v = r.vector();
   state.frame_poses.resize(r.count(model.initial_frame_poses.size(), "frame poses"));
@@ -92,23 +110,47 @@ sim::State deserialize_state(const sim::Model& model, std::span<const std::uint8
   return state;
 }
 
-std::vector<std::uint8_t> pack_trial_state(const sim::Model& model, const sim::State& engine,
-                                           std::span<const std::uint8_t> trial_part) {
+std::vector<std::uint8_t> pack_trial_state(const TrialStateBytes& parts) {
   ByteWriter w;
   w.out.insert(w.out.end(), kTrialMagic, kTrialMagic + sizeof kTrialMagic);
-  const std::vector<std::uint8_t> engine_bytes = serialize_state(model, engine);
-  w.put<std::uint64_t>(engine_bytes.size());
-  w.put_bytes(engine_bytes);
-  w.put_bytes(trial_part);
+  w.put<std::uint64_t>(parts.sections.size());
+  for (const SnapshotSection& section : parts.sections) {
+    w.put<std::uint8_t>(section.earlier_tick ? kSectionEarlier : kSectionHere);
+    if (section.earlier_tick) {
+      w.put<std::int64_t>(*section.earlier_tick);
+      continue;
+    }
+    w.put<std::uint64_t>(section.bytes.size());
+    w.put_bytes(section.bytes);
+  }
+  w.put<std::uint64_t>(parts.engine.size());
+  w.put_bytes(parts.engine);
+  w.put_bytes(parts.trial_part);
   return std::move(w.out);
 }
 
-TrialStateParts unpack_trial_state(const sim::Model& model, std::span<const std::uint8_t> bytes) {
+TrialStateBytes unpack_trial_state(std::span<const std::uint8_t> bytes) {
   if (bytes.size() < sizeof kTrialMagic || std::memcmp(bytes.data(), kTrialMagic, sizeof kTrialMagic) != 0)
     throw Error(fmt::format("snapshot is not in the {} format", kTrialStateFormat));
   ByteReader r(bytes.subspan(sizeof kTrialMagic), kTrialStateFormat);
+  TrialStateBytes parts;
+  // Each section takes at least its 9-byte header.
+  parts.sections.resize(r.bounded_count(9, "sections"));
+  for (SnapshotSection& section : parts.sections) {
+    const auto storage = r.get<std::uint8_t>();
+    if (storage == kSectionEarlier) {
+      section.earlier_tick = r.get<std::int64_t>();
+      continue;
+    }
+    if (storage != kSectionHere)
+      throw Error(fmt::format("{} snapshot: a section is stored in an unknown way ({})", kTrialStateFormat, storage));
+    const auto size = r.get<std::uint64_t>();
+    const std::span<const std::uint8_t> part = r.get_bytes(size);
+    section.bytes.assign(part.begin(), part.end());
+  }
   const auto engine_size = r.get<std::uint64_t>();
-  const std::span<const std::uint8_t> engine = r.get_bytes(engine_size);
-  return {deserialize_state(model, engine), r.rest()};
+  parts.engine = r.get_bytes(engine_size);
+  parts.trial_part = r.rest();
+  return parts;
 }
 }  // namespace eti::recorder

@@ -59,10 +59,11 @@ std::optional<std::string> snapshot_difference(const LoggedTrial& log, size_t& c
                        replayed_hash);
   const auto bytes = snapshot_bytes(log, s);
   if (!bytes) return std::nullopt;  // after the last flush of an incomplete log
-  const std::vector<std::uint8_t> replayed = simulation.snapshot();
-  if (!std::equal(bytes->begin(), bytes->end(), replayed.begin(), replayed.end()))
-    return fmt::format("snapshot row {} ({} bytes) is not the replayed state ({} bytes)", s, bytes->size(),
-                       replayed.size());
+  // Compared as states: which sections a snapshot refers to depends on the snapshots before it.
+  const trial::TrialState logged =
+      restore_trial(simulation.trial_model(), *bytes, earlier_snapshots(*log.file, log.snapshots));
+  if (!(logged == simulation.trial_state()))
+    return fmt::format("snapshot row {} ({} bytes) is not the replayed state", s, bytes->size());
   return std::nullopt;
 }
 
@@ -320,11 +321,12 @@ std::int64_t start_from_snapshot(const std::filesystem::path& path, const Logged
   if (!s) return 0;
   result.snapshot_tick = log.snapshots.ticks[*s];
   const std::vector<std::uint8_t> bytes = log.file->snapshot_bytes(log.snapshots, *s);
-  const std::uint64_t hash = sim::state_hash(unpack_trial_state(simulation.model(), bytes).engine);
+  const EarlierSnapshot earlier = earlier_snapshots(*log.file, log.snapshots);
+  const std::uint64_t hash = sim::state_hash(restore_trial(simulation.trial_model(), bytes, earlier).engine);
   if (hash != log.snapshots.state_hashes[*s] || hash != log.frames[result.snapshot_tick].state_hash)
     throw Error(fmt::format("{}: snapshot at frame {} hashes to {:016x}, the log says {:016x}", path.string(),
                             result.snapshot_tick, hash, log.frames[result.snapshot_tick].state_hash));
-  simulation.restore(bytes);
+  simulation.restore(bytes, earlier);
   for (std::int64_t tick = 0; tick <= result.snapshot_tick; ++tick) latest.take_frame(log.consumed[tick]);
   return result.snapshot_tick + 1;
 }

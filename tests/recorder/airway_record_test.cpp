@@ -9,6 +9,7 @@
 
 #include "eti/airway/scene.hpp"
 #include "eti/common/atomic_file.hpp"
+#include "eti/common/error.hpp"
 #include "eti/common/h5.hpp"
 #include "eti/geometry/mesh_io.hpp"
 #include "eti/recorder/record.hpp"
@@ -17,6 +18,7 @@
 #include "eti/recorder/verify.hpp"
 #include "eti/schema/scene.hpp"
 #include "eti/schema/trial_log.hpp"
+#include "eti/schema/trial_log_reader.hpp"
 #include "trial_log_fixture.hpp"
 
 namespace eti {
@@ -88,7 +90,7 @@ TEST(AirwayRecord, VirtualCouplingTrialLogsEveryProbeAndReplaysBitForBit) {
 }
 
 // With the blade in the mouth (proxy, contacts, soft force and haptics all under way), a restore of a snapshot gives
-// back the same bytes and a replay from it is the recording's, haptic ticks included.
+// back the same state and a replay from it is the recording's, haptic ticks included.
 TEST(AirwayRecord, AVirtualCouplingTrialContinuesFromASnapshotWithTheBladeInTheMouth) {
   test::TempDir dir;
   const std::string scene_text = coarse_scene_text();
@@ -104,15 +106,19 @@ TEST(AirwayRecord, AVirtualCouplingTrialContinuesFromASnapshotWithTheBladeInTheM
             0.0)
       << "the proxy is not a copy of the sensor there";
 
-  const auto blob = h5::read_dataset<std::uint8_t>(file.get(), "snapshots/blob");
-  const auto offsets = h5::read_dataset<std::uint64_t>(file.get(), "snapshots/offset_bytes");
-  const auto sizes = h5::read_dataset<std::uint64_t>(file.get(), "snapshots/size_bytes");
-  ASSERT_EQ(offsets.size(), 7u);
-  const std::span<const std::uint8_t> bytes(blob.data() + offsets[5], sizes[5]);
+  const schema::TrialLogReader reader(result.path);
+  const schema::SnapshotIndex index = reader.snapshot_index();
+  ASSERT_EQ(index.ticks.size(), 7u);
+  const std::vector<std::uint8_t> bytes = reader.snapshot_bytes(index, 5);
   auto restored = recorder::make_simulation(scene_text);
-  restored->restore(bytes);
-  const std::vector<std::uint8_t> again = restored->snapshot();
-  EXPECT_TRUE(std::equal(bytes.begin(), bytes.end(), again.begin(), again.end())) << "restore, then snapshot";
+  EXPECT_THROW(restored->restore(bytes), eti::Error) << "its rest positions are those of an earlier snapshot";
+  restored->restore(bytes, recorder::earlier_snapshots(reader, index));
+  const std::vector<std::uint8_t> whole = restored->snapshot();
+  EXPECT_LT(bytes.size() + 9 * 1000, whole.size()) << "the logged snapshot refers to an earlier one's sections";
+  auto again = recorder::make_simulation(scene_text);
+  again->restore(whole);
+  EXPECT_TRUE(again->trial_state() == restored->trial_state()) << "restore, then snapshot, then restore";
+  EXPECT_EQ(again->snapshot(), whole);
 
   const auto from_snapshot = recorder::verify_log(result.path, recorder::make_simulation, {1, 6.05, {}});
   EXPECT_TRUE(from_snapshot.identical) << from_snapshot.message;

@@ -3,6 +3,7 @@
 // snapshot restores the state field by field.
 #include <gtest/gtest.h>
 
+#include <map>
 #include <optional>
 
 #include "eti/airway/scene.hpp"
@@ -11,6 +12,7 @@
 #include "eti/recorder/logged_inputs.hpp"
 #include "eti/recorder/record.hpp"
 #include "eti/recorder/simulation_factory.hpp"
+#include "eti/recorder/state_serialization.hpp"
 #include "eti/recorder/synthetic_operator.hpp"
 #include "eti/recorder/trial_snapshot.hpp"
 #include "eti/schema/scene.hpp"
@@ -216,6 +218,46 @@ TEST_F(TrialLayer, ASnapshotRestoresTheStateFieldByField) {
   moved = restored;
   moved.engine.velocities_m_per_s[7].z() += 1e-12;
   EXPECT_FALSE(moved == state);
+}
+
+// A recording's snapshots: sections unchanged since the last stored one are references to it, restored through the
+// earlier snapshots; a changed section is stored again; a reference nothing resolves is refused.
+TEST_F(TrialLayer, SnapshotsReferToTheSectionsAnEarlierOneStored) {
+  LoggedFeed feed(recorded_->log);
+  TrialState state = model_->initial_state();
+  trial::TrialWorkspace workspace;
+  run(state, 300, workspace, feed);
+  recorder::SnapshotEncoder encoder;
+  std::map<std::int64_t, std::vector<std::uint8_t>> logged;
+  logged[299] = encoder.encode(*model_, state, 299);
+  TrialState later = state;
+  for (std::size_t tick = 300; tick < 330; ++tick)
+    trial::advance(*model_, later, feed.at(*model_, tick), {}, workspace);
+  ASSERT_EQ(later.rigid->soft_rest_positions_m, state.rigid->soft_rest_positions_m) << "no adjustment ended";
+  logged[329] = encoder.encode(*model_, later, 329);
+  const std::vector<std::uint8_t> whole = recorder::snapshot_trial(*model_, later);
+  const std::size_t rest_section_bytes = 8 + 24 * later.engine.positions_m.size();
+  EXPECT_EQ(logged[299].size(), recorder::snapshot_trial(*model_, state).size());
+  EXPECT_LE(logged[329].size() + rest_section_bytes, whole.size());
+
+  const recorder::EarlierSnapshot earlier = [&logged](std::int64_t tick) { return logged.at(tick); };
+  EXPECT_TRUE(recorder::restore_trial(*model_, logged[329], earlier) == later);
+  EXPECT_TRUE(recorder::restore_trial(*model_, logged[299], earlier) == state);
+  EXPECT_TRUE(recorder::restore_trial(*model_, whole) == later);
+  EXPECT_THROW(recorder::restore_trial(*model_, logged[329]), Error);
+  const recorder::EarlierSnapshot itself = [&logged](std::int64_t) { return logged.at(329); };
+  EXPECT_THROW(recorder::restore_trial(*model_, logged[329], itself), Error) << "a reference to a reference";
+
+  TrialState adjusted = later;
+  adjusted.rigid->soft_rest_positions_m[11].y() += 1e-9;
+  logged[359] = encoder.encode(*model_, adjusted, 359);
+  const recorder::TrialStateBytes parts = recorder::unpack_trial_state(logged[359]);
+  ASSERT_EQ(parts.sections.size(), 1 + state.rigid->interaction.soft_mesh_frames_at_refit.size());
+  EXPECT_FALSE(parts.sections[0].earlier_tick) << "the changed rest positions are stored again";
+  for (std::size_t i = 1; i < parts.sections.size(); ++i)
+    EXPECT_TRUE(parts.sections[i].earlier_tick) << "the cluster frames of mesh " << i - 1 << " are referred to";
+  EXPECT_EQ(recorder::unpack_trial_state(logged[329]).sections[0].earlier_tick, std::optional<std::int64_t>(299));
+  EXPECT_TRUE(recorder::restore_trial(*model_, logged[359], earlier) == adjusted);
 }
 
 // The capsule-pusher scene: one model, two trials with different pushes (one a quarter second behind), stepped in

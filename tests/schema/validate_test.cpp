@@ -304,7 +304,7 @@ TEST_F(StrictValidatorTest, ASnapshotBeyondItsBlobIsRefused) {
   {
     h5::Handle file = h5::open_file_write(path);
     h5::Handle group = h5::require_group(file.get(), "snapshots");
-    h5::write_attribute(group.get(), "format", "eti-trial-state-1");
+    h5::write_attribute(group.get(), "format", "eti-trial-state-2");
     const std::uint64_t claimed = std::uint64_t{1} << 50;
     h5::write_dataset<std::int64_t>(file.get(), "snapshots/tick", {59}, {1}, "tick");
     h5::write_dataset<std::uint64_t>(file.get(), "snapshots/offset_bytes", {0}, {1}, "byte");

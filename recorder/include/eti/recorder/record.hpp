@@ -1,7 +1,7 @@
 #pragma once
 // The record loop: reads an input source, steps a Simulation frame by frame and streams the complete trial log
 // (data-schema/trial-log-v1.json) as it goes: meta, scene text, every raw sample with its three time bases, per-frame
-// hashes, instrument poses, controls and probes, events, periodic eti-trial-state-1 snapshots (the whole trial state),
+// hashes, instrument poses, controls and probes, events, periodic eti-trial-state-2 snapshots (the whole trial state),
 // and the outcome.
 #include <cstdint>
 #include <filesystem>

@@ -12,6 +12,7 @@
 #include <vector>
 
 #include "eti/recorder/input_source.hpp"
+#include "eti/recorder/trial_snapshot.hpp"
 #include "eti/trial/advance.hpp"
 #include "eti/trial/frame.hpp"
 #include "eti/trial/trial_model.hpp"
@@ -48,10 +49,10 @@ class Simulation {
   std::uint64_t model_fingerprint() const { return model_->fingerprint(); }
   const sim::Model& model() const { return model_->sim_model(); }
   const sim::State& state() const { return state_.engine; }
-  /// The whole trial state at the end of the last frame (trial_snapshot.hpp). Throws eti::Error on restoring bytes
-  /// that do not fit the scene.
+  /// The whole trial state at the end of the last frame, every section held (trial_snapshot.hpp). Throws
+  /// eti::Error on restoring bytes that do not fit the scene or refer to a snapshot `earlier` does not give.
   std::vector<std::uint8_t> snapshot() const;
-  void restore(std::span<const std::uint8_t> bytes);
+  void restore(std::span<const std::uint8_t> bytes, const EarlierSnapshot& earlier = {});
 
   const std::vector<InstrumentSpec>& instruments() const { return model_->instruments(); }
   bool has_controls() const { return model_->has_controls(); }
