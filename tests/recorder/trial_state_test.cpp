@@ -260,6 +260,47 @@ TEST_F(TrialLayer, SnapshotsReferToTheSectionsAnEarlierOneStored) {
   EXPECT_TRUE(recorder::restore_trial(*model_, logged[359], earlier) == adjusted);
 }
 
+// Snapshot bytes come from files: truncated, flipped or inflated bytes end in an eti::Error (or, where a flip only
+// changes a value, in a state), never in a crash or another exception (the sanitizer pass runs this too).
+TEST_F(TrialLayer, HostileSnapshotBytesEndInAnError) {
+  const TrialState state = model_->initial_state();
+  recorder::SnapshotEncoder encoder;
+  const std::vector<std::uint8_t> first = encoder.encode(*model_, state, 59);
+  const std::vector<std::uint8_t> second = encoder.encode(*model_, state, 119);
+  const recorder::EarlierSnapshot earlier = [&](std::int64_t tick) {
+    if (tick != 59) throw Error("no such snapshot");
+    return first;
+  };
+  ASSERT_TRUE(recorder::restore_trial(*model_, second, earlier) == state);
+  const auto outcome = [&](const std::vector<std::uint8_t>& bytes) {
+    try {
+      recorder::restore_trial(*model_, bytes, earlier);
+      return 0;
+    } catch (const Error&) {
+      return 1;
+    }
+  };
+  for (const std::vector<std::uint8_t>* bytes : {&first, &second}) {
+    int truncations_refused = 0, prefixes = 0;
+    for (std::size_t size = 0; size < bytes->size(); size += 1 + size / 7, ++prefixes)
+      truncations_refused += outcome(std::vector<std::uint8_t>(bytes->begin(), bytes->begin() + size));
+    EXPECT_EQ(truncations_refused, prefixes) << "every truncation is refused";
+    std::vector<std::uint8_t> longer = *bytes;
+    longer.push_back(0);
+    EXPECT_EQ(outcome(longer), 1) << "trailing bytes";
+    for (std::size_t at = 0; at < bytes->size(); at += 1 + at / 5) {
+      std::vector<std::uint8_t> flipped = *bytes;
+      flipped[at] ^= 0xff;
+      outcome(flipped);  // an error or a state; anything else fails the test
+    }
+  }
+  for (std::size_t field : {18u, 27u, 35u}) {  // the section count, the first section's size, the next header
+    std::vector<std::uint8_t> inflated = second;
+    for (std::size_t k = 0; k < 8 && field + k < inflated.size(); ++k) inflated[field + k] = 0x7f;
+    EXPECT_EQ(outcome(inflated), 1) << "a count or size beyond the bytes at byte " << field;
+  }
+}
+
 // The capsule-pusher scene: one model, two trials with different pushes (one a quarter second behind), stepped in
 // turn; each matches its own solo run on a model of its own.
 TEST(TrialModelSharing, TwoPushesOnOneModelEachEqualTheirSoloRun) {
