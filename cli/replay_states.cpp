@@ -84,7 +84,8 @@ class ReplayedStates : public render::StateSource {
     recorder::LoggedInputs inputs = recorder::read_logged_inputs(file, frame_count_);
     sensors_ = std::move(inputs.sensors);
     consumed_ = std::move(inputs.consumed);
-    snapshots_ = file.snapshot_index();
+    std::string unread_format;  // such a log's frames are reached from its first frame
+    snapshots_ = recorder::restorable_snapshot_index(file, unread_format);
   }
 
   std::filesystem::path log_;

@@ -294,4 +294,11 @@ EarlierSnapshot earlier_snapshots(const schema::TrialLogReader& file, const sche
     return file.snapshot_bytes(index, s);
   };
 }
+schema::SnapshotIndex restorable_snapshot_index(const schema::TrialLogReader& file, std::string& unread_format) {
+  schema::SnapshotIndex index = file.snapshot_index();
+  unread_format.clear();
+  if (index.empty() || index.format == kTrialStateFormat) return index;
+  unread_format = index.format.empty() ? std::string("unnamed") : index.format;
+  return {};
+}
 }  // namespace eti::recorder

@@ -36,8 +36,9 @@ struct LoggedTrial {
   std::vector<FrameRecord> frames;
   std::optional<schema::TrialLogReader> file;  // kept open: each snapshot's bytes are read when the replay reaches it
   schema::SnapshotIndex snapshots;
-  std::string outcome;                              // empty when the log has none
-  std::vector<HapticRow> haptic;                    // the whole haptic stream (empty without one)
+  std::string unread_snapshot_format;  // the format of snapshots this eti does not read (then `snapshots` is empty)
+  std::string outcome;                 // empty when the log has none
+  std::vector<HapticRow> haptic;       // the whole haptic stream (empty without one)
   std::optional<TableDifference> table_difference;  // a logged table that contradicts the frames
 };
 
@@ -196,7 +197,7 @@ LoggedTrial read_logged_trial(const std::filesystem::path& path, const Simulatio
   read_probes(file, simulation, log);
   read_events(file, log);
   if (simulation.has_haptics()) read_haptics(file, log);
-  log.snapshots = file.snapshot_index();
+  log.snapshots = restorable_snapshot_index(file, log.unread_snapshot_format);
   if (const std::optional<schema::LoggedOutcome> outcome = file.outcome()) log.outcome = schema::name(outcome->result);
   return log;
 }
@@ -385,6 +386,11 @@ void check_trial_end(const LoggedTrial& log, const Simulation& simulation, std::
         "{} frames identical (frames {}..{}{}, {} threads)", result.frames_checked, start, result.frame_count - 1,
         result.snapshot_tick >= 0 ? fmt::format(", from the snapshot at frame {}", result.snapshot_tick) : "", threads);
     if (simulation.has_haptics()) result.message += fmt::format(", {} haptic ticks", haptic_cursor);
+    if (!log.unread_snapshot_format.empty())
+      result.message += fmt::format(
+          "; its snapshots ({}) are of a format this eti does not read (it reads {}), so "
+          "they were not compared and the replay started at frame 0",
+          log.unread_snapshot_format, kTrialStateFormat);
   }
 }
 }  // namespace

@@ -126,6 +126,24 @@ TEST(AirwayRecord, AVirtualCouplingTrialContinuesFromASnapshotWithTheBladeInTheM
   EXPECT_EQ(from_snapshot.frames_checked, 60);
 }
 
+// A log whose snapshots are of another format (an older eti's) still verifies bit for bit, from its first frame, and
+// says that its snapshots were not compared.
+TEST(AirwayRecord, SnapshotsOfAnotherFormatAreSkippedAndSaidSo) {
+  test::TempDir dir;
+  const auto result = record_expert(dir / "expert.h5", coarse_scene_text(), 130, 60);
+  {
+    h5::Handle file = h5::open_file_write(result.path);
+    h5::write_attribute(h5::open_group(file.get(), "snapshots").get(), "format", "eti-trial-state-1");
+  }
+  const auto verified = recorder::verify_log(result.path, recorder::make_simulation, {1, 1.5, {}});
+  EXPECT_TRUE(verified.identical) << verified.message;
+  EXPECT_EQ(verified.snapshot_tick, -1) << "no snapshot of this format is read";
+  EXPECT_EQ(verified.frames_checked, 130);
+  EXPECT_NE(verified.message.find("its snapshots (eti-trial-state-1) are of a format this eti does not read"),
+            std::string::npos)
+      << verified.message;
+}
+
 // Patient meshes are part of the log: recorded from a scene file naming mesh files (a mandible and the airway lumen the
 // tissue grows around), the trial verifies bit for bit after the files are gone.
 TEST(AirwayRecord, PatientMeshesTravelInTheLogAndReplayWithoutTheirFiles) {

@@ -26,6 +26,7 @@
 #include <functional>
 #include <optional>
 #include <span>
+#include <string>
 #include <vector>
 
 #include "eti/schema/trial_log_reader.hpp"
@@ -55,6 +56,10 @@ class SnapshotEncoder {
 using EarlierSnapshot = std::function<std::vector<std::uint8_t>(std::int64_t tick)>;
 /// The snapshots of a log (both must outlive the function).
 EarlierSnapshot earlier_snapshots(const schema::TrialLogReader& file, const schema::SnapshotIndex& index);
+
+/// The log's snapshot index when this eti reads its snapshots' format (kTrialStateFormat); else an empty index, with
+/// the format the log names in `unread_format` (a log of another format replays from its first frame).
+schema::SnapshotIndex restorable_snapshot_index(const schema::TrialLogReader& file, std::string& unread_format);
 
 /// The state the snapshot holds. Throws eti::Error when the bytes do not fit the model (another scene, another
 /// laryngoscope coupling, probes of other widths, truncated or trailing bytes) or refer to a snapshot `earlier` does
