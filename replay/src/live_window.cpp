@@ -1,5 +1,6 @@
-// The live recording window (HighGUI) and its keyboard: presses from HighGUI's key events, held keys from the X
-// server's keyboard state (XQueryKeymap, libX11 loaded at run time so the build needs no X11 link).
+// The live recording window (HighGUI) and its keyboard, from the X server when it can be reached (x_keyboard.hpp):
+// every press into the window in order (HighGUI's waitKey keeps one key per call and Qt takes the first Tab for its
+// focus chain) and the held keys from the keyboard state; HighGUI's key events otherwise.
 #include <array>
 #include <chrono>
 #include <opencv2/highgui.hpp>
@@ -8,61 +9,16 @@
 #include <utility>
 
 #include "eti/replay/live_view.hpp"
-#include "shared_library.hpp"
+#include "x_keyboard.hpp"
 
 namespace eti::render {
 namespace {
 using Clock = std::chrono::steady_clock;
 
-// The few Xlib calls, by dlsym (types as Xlib declares them: Display* is opaque, KeyCode an unsigned char).
-class XKeyboardState {
- public:
-  XKeyboardState() : library_("libX11.so.6") {
-    if (!library_.loaded()) return;
-    open_ = library_.symbol<void* (*)(const char*)>("XOpenDisplay");
-    close_ = library_.symbol<int (*)(void*)>("XCloseDisplay");
-    query_ = library_.symbol<int (*)(void*, char*)>("XQueryKeymap");
-    to_keycode_ = library_.symbol<unsigned char (*)(void*, unsigned long)>("XKeysymToKeycode");
-    if (open_ == nullptr || close_ == nullptr || query_ == nullptr || to_keycode_ == nullptr) return;
-    display_ = open_(nullptr);
-    if (display_ == nullptr) return;
-    // Keysyms of lowercase Latin letters and the space bar are their ASCII codes.
-    for (int key = 'a'; key <= 'z'; ++key)
-      keys_.push_back({key, to_keycode_(display_, static_cast<unsigned long>(key))});
-    keys_.push_back({' ', to_keycode_(display_, 0x20)});
-  }
-  ~XKeyboardState() {
-    if (display_ != nullptr) close_(display_);
-  }
-  XKeyboardState(const XKeyboardState&) = delete;
-  XKeyboardState& operator=(const XKeyboardState&) = delete;
-  bool available() const { return display_ != nullptr; }
-  std::vector<int> held() const {
-    std::array<char, 32> bits{};
-    query_(display_, bits.data());
-    std::vector<int> out;
-    for (const auto& [key, code] : keys_)
-      if (code != 0 && (static_cast<unsigned char>(bits[code / 8]) >> (code % 8)) & 1) out.push_back(key);
-    return out;
-  }
-
- private:
-  SharedLibrary library_;
-  void* (*open_)(const char*) = nullptr;
-  int (*close_)(void*) = nullptr;
-  int (*query_)(void*, char*) = nullptr;
-  unsigned char (*to_keycode_)(void*, unsigned long) = nullptr;
-  void* display_ = nullptr;
-  std::vector<std::pair<int, unsigned char>> keys_;
-};
-
-int ascii_of(int key) {
-  if (key == 0x1000004 || key == 0x1000005 || key == 0xff0d || key == 0xff8d) return 13;  // Qt / GTK Enter
-  if (key == 0x1000000 || key == 0xff1b) return 27;                                       // Esc
-  if (key == 0x1000001 || key == 0xff09) return 9;                                        // Tab
-  if (key > 0xff) return -1;                                                              // other special keys
-  const int c = key & 0xff;
-  return c >= 'A' && c <= 'Z' ? c - 'A' + 'a' : c;
+// The live window's key codes: ASCII with letters lowercased (Tab 9, Enter 13, Esc 27); -1 for other keys.
+int live_key(int key) {
+  if (key < 0 || key > 0xff) return -1;
+  return key >= 'A' && key <= 'Z' ? key - 'A' + 'a' : key;
 }
 
 class HighGuiLiveWindow : public LiveWindow {
@@ -89,14 +45,15 @@ class HighGuiLiveWindow : public LiveWindow {
     std::vector<int> keys;
     if (std::chrono::duration<double>(Clock::now() - start_).count() > max_wall_s_) return {27};
     if (shown_ && cv::getWindowProperty(title_, cv::WND_PROP_VISIBLE) == 0) return {27};  // closed by the user
-    const int key = cv::waitKeyEx(std::max(1, wait_ms));
-    if (key >= 0) {
-      const int c = ascii_of(key);
-      if (c >= 0) {
-        keys.push_back(c);
-        pressed_at_[c & 0xff] = Clock::now();
-      }
+    const bool from_x = keyboard_->attached();
+    const std::vector<int> highgui = drain_highgui_keys(wait_ms);  // also runs the mouse callback
+    for (int key : from_x ? keyboard_->pressed() : highgui) {
+      const int c = live_key(key);
+      if (c < 0) continue;
+      keys.push_back(c);
+      pressed_at_[c] = Clock::now();
     }
+    if (!from_x && shown_) keyboard_->attach(title_);  // from the next call on, every press
     return keys;
   }
 
@@ -140,7 +97,7 @@ class HighGuiLiveWindow : public LiveWindow {
   double max_wall_s_;
   std::vector<std::vector<std::string>>* shown_texts_;
   Clock::time_point start_;
-  std::optional<XKeyboardState> keyboard_;
+  std::optional<XKeyboard> keyboard_;
   std::array<std::optional<Clock::time_point>, 256> pressed_at_{};
   cv::Mat bgr_;
   bool shown_ = false;

@@ -139,7 +139,8 @@ std::string outcome_message(const std::string& result) {
   if (result == "trachea") return "Outcome: ETT in the trachea";
   if (result == "esophagus") return "Outcome: ETT in the esophagus";
   if (result == "aborted") return "Outcome: attempt aborted";
-  if (result.empty() || result == "none") return "";
+  if (result == "none") return "Outcome: no tube placed";
+  if (result.empty()) return "";
   return "Outcome: " + result;
 }
 }  // namespace

@@ -158,8 +158,9 @@ std::array<double, 4> relative_rotation(const double* a, const double* b) {
           aw * b[2] - ax * b[3] + ay * b[0] + az * b[1], aw * b[3] + ax * b[2] - ay * b[1] + az * b[0]};
 }
 
-// The mouse in the same window: wheel notches move the blade 1 mm each along its axis, then a right-button drag to
-// the right yaws its tip right (about its own -z) by 2 mrad a pixel, and nothing else moves.
+// The mouse in the same window: Tab twice (to the tube and back: a Tab lost to Qt's focus chain would leave the tube
+// active and the blade unmoved), then wheel notches move the blade 1 mm each along its axis, and a right-button drag
+// to the right yaws its tip right (about its own -z) by 2 mrad a pixel, and nothing else moves.
 TEST(InteractiveRecord, XdotoolMouseWheelAndRightDragMoveAndTurnTheBlade) {
   if (kSanitized) GTEST_SKIP() << "a live recording of the airway scene is too slow under the sanitizers";
   Xvfb xvfb;
@@ -169,8 +170,8 @@ TEST(InteractiveRecord, XdotoolMouseWheelAndRightDragMoveAndTurnTheBlade) {
   const std::string env = fmt::format("DISPLAY={} QT_QPA_PLATFORM=xcb ", xvfb.display());
   const pid_t mouse = spawn(
       {"/bin/sh", "-c",
-       fmt::format("{}xdotool mousemove --window $w 160 110; sleep 0.3; "
-                   "for k in 1 2 3; do xdotool click 4; sleep 0.2; done; sleep 0.3; "
+       fmt::format("{}xdotool mousemove --window $w 160 110; sleep 0.3; xdotool key Tab; sleep 0.3; "
+                   "xdotool key Tab; sleep 0.3; for k in 1 2 3; do xdotool click 4; sleep 0.2; done; sleep 0.3; "
                    "xdotool mousedown 3; for k in $(seq 8); do xdotool mousemove_relative -- 5 0; sleep 0.05; done; "
                    "xdotool mouseup 3; sleep 0.5; xdotool key Return",
                    wait_for_window(xvfb))});

@@ -134,21 +134,23 @@ TEST(RatingSession, BlindModeShowsNoIdentity) {
   }
 }
 
+// Playback runs on the front end's clock (here a simulated one: 50 ms a turn): a seek while playing lands 1 s from
+// where the playhead was when the key came, and playback goes on from there.
 TEST(RatingSession, PlayAndSeekMoveThePlayhead) {
   Cohort cohort(1, 240);  // 4 s
   RatingSessionOptions options = cohort.options();
   options.calibration_dir.reset();
   auto context = create_offscreen_context(GlBackend::automatic);
   RatingSession session(options);
-  ScriptedFrontEnd front(keys(" ]]["));
+  ScriptedFrontEnd front(keys(" ]]["), 0.05);
   run_rating_session(session, front, *context, 160, 120, 50);
   const std::vector<double>& t = front.shown_times();
   ASSERT_EQ(t.size(), 5u);  // initial, after play, after ], after ], after [
   EXPECT_DOUBLE_EQ(t[0], 0.0);
-  EXPECT_NEAR(t[1], 0.05, 1e-9);               // playing: one 50 ms frame
-  EXPECT_NEAR(t[2], 0.05 + 1.0 + 0.05, 1e-9);  // seek +1 s, still playing
-  EXPECT_NEAR(t[3], 2.15, 1e-9);
-  EXPECT_NEAR(t[4], 1.2, 1e-9);  // seek -1 s
+  EXPECT_NEAR(t[1], 0.0, 1e-9);   // play pressed at 0.05 s of wall time, shown at once
+  EXPECT_NEAR(t[2], 1.05, 1e-9);  // ] 50 ms later: 0.05 s played, +1 s
+  EXPECT_NEAR(t[3], 2.10, 1e-9);
+  EXPECT_NEAR(t[4], 1.15, 1e-9);  // [: 2.15 - 1
 }
 
 TEST(RatingSession, TornLastLineIsDroppedAndBadInputIsAnError) {
