@@ -1,6 +1,7 @@
-// eti rate --cohort DIR --rater ID [--blind] [--shuffle --seed N] [--calibration DIR] [-o ratings.csv]: the
-// instructor's rating session in the replay viewer window (keys: eti/replay/replay_viewer.hpp and the README). The
-// frames draw each trial re-simulated from its log, as eti view does (--from-log: the log alone).
+// eti rate --cohort DIR --rater ID [--blind] [--shuffle --seed N] [--calibration DIR] [--model M.json] [-o
+// ratings.csv]: the instructor's rating session in the replay viewer window (keys and the script syntax of --keys:
+// eti/replay/replay_viewer.hpp and the README), on the scale of the scoring model the ratings are for. The frames
+// draw each trial re-simulated from its log, as eti view does (--from-log: the log alone).
 #include <fmt/format.h>
 
 #include <iostream>
@@ -11,6 +12,7 @@
 #include "eti/replay/rating_session.hpp"
 #include "eti/replay/render_trial.hpp"
 #include "eti/replay/replay_viewer.hpp"
+#include "rating_scale.hpp"
 #include "registry.hpp"
 #include "replay_states.hpp"
 
@@ -19,7 +21,9 @@ struct RateCommand {
   eti::render::RatingSessionOptions options;
   std::string cohort, calibration, output = "ratings.csv", size = "960x560", backend = "auto";
   std::string script;  // keys instead of a window (batch use and tests)
+  std::string model;
   double max_minutes = 600;
+  int given_scale = 0;  // 0: the model's
   int threads = 1;
   bool from_log = false;
 };
@@ -35,14 +39,15 @@ const eti::cli::Registration registration("rate", [](CLI::App& root) {
       ->capture_default_str()
       ->check(eti::cli::whole_number_in(0, std::numeric_limits<long long>::max()));
   app->add_option("--calibration", command->calibration, "folder of calibration trials rated first");
-  app->add_option("--scale", command->options.scale, "points of the rating scale")
-      ->capture_default_str()
-      ->check(CLI::Range(2, 9));
+  app->add_option("--model", command->model, eti::cli::kModelHelp);
+  app->add_option("--scale", command->given_scale, eti::cli::kScaleHelp)->check(CLI::Range(2, 9));
   app->add_option("-o,--output", command->output, "ratings CSV (appended; data-schema/ratings-v1.md)")
       ->capture_default_str();
   app->add_option("--size", command->size, "window WxH")->capture_default_str();
   app->add_option("--gl", command->backend, "auto | osmesa | egl")->capture_default_str();
-  app->add_option("--keys", command->script, "run without a window, pressing these keys in order");
+  app->add_option("--keys", command->script,
+                  "run without a window: this script of keys, bursts {...}, @wait MS; @click P; @drag P Q; "
+                  "(as eti view)");
   app->add_option("--max-minutes", command->max_minutes, "close the window after this long")
       ->capture_default_str()
       ->check(eti::cli::finite_in(0.01, 10000, "min"));
@@ -53,13 +58,14 @@ const eti::cli::Registration registration("rate", [](CLI::App& root) {
     options.cohort_dir = command->cohort;
     if (!command->calibration.empty()) options.calibration_dir = command->calibration;
     options.ratings_csv = command->output;
+    options.scale = eti::cli::rating_scale("rate", command->model, command->given_scale);
     eti::render::RatingSession session(options);
     const auto [width, height] = eti::render::parse_image_size(command->size);
     auto context = eti::render::create_offscreen_context(eti::render::parse_gl_backend(command->backend));
     std::unique_ptr<eti::render::FrontEnd> front_end;
     if (!command->script.empty())
       front_end = std::make_unique<eti::render::ScriptedFrontEnd>(
-          std::vector<int>(command->script.begin(), command->script.end()));
+          eti::render::ScriptedFrontEnd::parse(command->script, "--keys"));
     else
       front_end = eti::render::make_window_front_end("eti rate", command->max_minutes * 60);
     std::cout << fmt::format("{} trials, {} already rated by {}\n", session.trials().size(), session.rated_count(),
@@ -69,7 +75,7 @@ const eti::cli::Registration registration("rate", [](CLI::App& root) {
       const int threads = command->threads;
       states = [threads](const std::filesystem::path& log) { return eti::cli::open_replayed_states(log, threads); };
     }
-    const auto result = eti::render::run_rating_session(session, *front_end, *context, width, height, 33, states);
+    const auto result = eti::render::run_rating_session(session, *front_end, *context, width, height, 15, states);
     std::cout << fmt::format("rated {} now; {} of {} done{} -> {}\n", result.rated_now, session.rated_count(),
                              session.trials().size(), result.completed ? "" : " (resume later)",
                              options.ratings_csv.string());
