@@ -84,9 +84,11 @@ const eti::cli::Registration registration("view", [](CLI::App& root) {
         eti::render::view_kind_name(result.layout), result.ratings_given,
         result.ratings_given ? fmt::format(" (last {}) -> {}", result.last_score, command->output) : "");
     if (result.played_wall_s > 0)
-      std::cout << fmt::format("eti view: played {:.3f} s of the trial in {:.3f} s wall (x{:.3f})\n",
-                               result.played_trial_s, result.played_wall_s,
-                               result.played_trial_s / result.played_wall_s);
+      std::cout << fmt::format(
+          "eti view: played {:.3f} s of the trial in {:.3f} s wall (x{:.3f}), {} frames shown ({:.1f}/s; the log has "
+          "{:.0f}/s)\n",
+          result.played_trial_s, result.played_wall_s, result.played_trial_s / result.played_wall_s,
+          result.played_frames, result.played_frames / result.played_wall_s, trial.dt_s > 0 ? 1.0 / trial.dt_s : 0.0);
   });
 });
 }  // namespace

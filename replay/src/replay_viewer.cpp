@@ -380,6 +380,7 @@ std::string ReplayViewer::play_caption() const {
 
 ShownFrame ReplayViewer::compose(double wall_s) {
   if (playing_) {
+    ++played_frames_;
     shown_wall_s_.push_back(wall_s);
     while (shown_wall_s_.size() > 2 && shown_wall_s_.back() - shown_wall_s_.front() > 1.0)
       shown_wall_s_.erase(shown_wall_s_.begin());
@@ -529,6 +530,7 @@ ViewRunResult run_viewer(ReplayViewer& viewer, FrontEnd& front_end, const std::o
   result.layout = viewer.layout();
   result.played_trial_s = viewer.played_trial_s();
   result.played_wall_s = viewer.played_wall_s();
+  result.played_frames = viewer.played_frames();
   return result;
 }
 

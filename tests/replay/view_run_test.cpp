@@ -156,6 +156,7 @@ TEST(ViewRun, PlaybackFollowsTheClockTimesTheSpeed) {
   EXPECT_NEAR(result.time_s - trial.time_s.front(), 2.0 * 1.0, 1e-9);  // x2 for the 1 s wait
   EXPECT_NEAR(result.played_trial_s, 2.0, 1e-9);
   EXPECT_NEAR(result.played_wall_s, 1.0, 1e-9);
+  EXPECT_NEAR(static_cast<double>(result.played_frames), 20.0, 1.0);  // a frame a 50-ms turn
 }
 
 // Real time: 5 s of playback at x1 on the steady clock show 5 s of the trial (within 10 %), however many frames the

@@ -168,6 +168,8 @@ class ReplayViewer {
   /// Trial time and wall time played so far (for the achieved rate).
   double played_trial_s() const { return played_trial_s_; }
   double played_wall_s() const { return played_wall_s_; }
+  /// Frames composed while playing.
+  size_t played_frames() const { return played_frames_; }
 
  private:
   void seek(double time_s);
@@ -195,6 +197,7 @@ class ReplayViewer {
   double anchor_time_s_ = 0;
   double last_wall_s_ = std::numeric_limits<double>::quiet_NaN();
   double played_trial_s_ = 0, played_wall_s_ = 0;
+  size_t played_frames_ = 0;
   std::vector<double> shown_wall_s_;  // composes of the last second while playing
   TimelineArea timeline_;
 };
@@ -212,6 +215,7 @@ struct ViewRunResult {
   int ratings_given = 0;
   int last_score = 0;
   double played_trial_s = 0, played_wall_s = 0;  // playback: trial time shown against the wall time it took
+  size_t played_frames = 0;                      // frames shown while playing
 };
 /// One trial in the viewer until 'q' / Esc (or the front end closes). With `rating`, each number key 1..scale
 /// appends a rating (with the comment typed so far, which is then cleared) to the ratings CSV durably the moment it
