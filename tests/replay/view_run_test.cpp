@@ -7,6 +7,9 @@
 
 #include <algorithm>
 #include <cstdio>
+#include <cstdlib>
+#include <opencv2/imgcodecs.hpp>
+#include <opencv2/imgproc.hpp>
 
 #include "eti/common/error.hpp"
 #include "eti/replay/offscreen_context.hpp"
@@ -160,7 +163,7 @@ TEST(ViewRun, PlaybackFollowsTheClockTimesTheSpeed) {
 }
 
 // Real time: 5 s of playback at x1 on the steady clock show 5 s of the trial (within 10 %), however many frames the
-// renderer manages to draw.
+// renderer manages to draw. ETI_VIEW_PNG=path writes the last frame.
 TEST(ViewRun, PlaybackAtX1IsRealTime) {
   test::TempDir dir;
   test::MinimalLogOptions options;
@@ -181,6 +184,13 @@ TEST(ViewRun, PlaybackAtX1IsRealTime) {
               trial_s / wall_s, playing.size(), playing.size() / wall_s);
   EXPECT_GT(wall_s, 4.5);
   EXPECT_NEAR(trial_s / wall_s, 1.0, 0.1);
+  if (const char* path = std::getenv("ETI_VIEW_PNG")) {
+    const Image& image = front.last_image();
+    const cv::Mat rgba(image.height, image.width, CV_8UC4, const_cast<std::uint8_t*>(image.rgba.data()));
+    cv::Mat bgr;
+    cv::cvtColor(rgba, bgr, cv::COLOR_RGBA2BGR);
+    cv::imwrite(path, bgr);
+  }
 }
 }  // namespace
 }  // namespace eti::render
