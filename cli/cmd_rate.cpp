@@ -8,6 +8,7 @@
 #include <limits>
 
 #include "eti/common/error.hpp"
+#include "eti/replay/display.hpp"
 #include "eti/replay/offscreen_context.hpp"
 #include "eti/replay/rating_session.hpp"
 #include "eti/replay/render_trial.hpp"
@@ -54,6 +55,7 @@ const eti::cli::Registration registration("rate", [](CLI::App& root) {
   app->add_flag("--from-log", command->from_log, "draw from the logs alone (rest tissue): no re-simulation");
   eti::cli::add_threads_option(*app, command->threads, "threads of the re-simulation");
   app->callback([command] {
+    if (command->script.empty()) eti::render::require_display("eti rate", "--keys runs it without a window");
     eti::render::RatingSessionOptions options = command->options;
     options.cohort_dir = command->cohort;
     if (!command->calibration.empty()) options.calibration_dir = command->calibration;

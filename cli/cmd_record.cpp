@@ -22,6 +22,7 @@
 #include "eti/recorder/record.hpp"
 #include "eti/recorder/simulation_factory.hpp"
 #include "eti/recorder/synthetic_operator.hpp"
+#include "eti/replay/display.hpp"
 #include "eti/replay/live_view.hpp"
 #include "eti/replay/render_trial.hpp"
 #include "eti/schema/scene.hpp"
@@ -239,6 +240,10 @@ eti::recorder::RecordResult record_interactive(const Options& options, const std
 
 void run(const Options& options) {
   if (options.output.empty()) throw CLI::ValidationError("-o,--output", "the trial log needs a file name");
+  if (options.input == "interactive")
+    eti::render::require_display("eti record --input interactive",
+                                 "without one, record with --input synthetic:novice|intermediate|expert, a device "
+                                 "stream FILE.csv or trackers at igtl://HOST:PORT");
   const std::string scene_text = scene_text_for(options.scene);
   auto simulation = eti::recorder::make_simulation(scene_text);
   const double dt_s = simulation->model().settings.frame_dt_s;

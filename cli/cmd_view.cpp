@@ -9,6 +9,7 @@
 #include <iterator>
 
 #include "eti/common/error.hpp"
+#include "eti/replay/display.hpp"
 #include "eti/replay/offscreen_context.hpp"
 #include "eti/replay/rating_session.hpp"
 #include "eti/replay/render_trial.hpp"
@@ -59,7 +60,10 @@ const eti::cli::Registration registration("view", [](CLI::App& root) {
       source = command->script;
     }
     std::vector<eti::render::ScriptTurn> script;
-    if (!command->keys.empty() || !command->script.empty()) script = eti::render::ScriptedFrontEnd::parse(keys, source);
+    if (!command->keys.empty() || !command->script.empty())
+      script = eti::render::ScriptedFrontEnd::parse(keys, source);
+    else
+      eti::render::require_display("eti view", "--keys or --script runs it without a window");
     const eti::render::LoggedTrial trial = eti::render::read_logged_trial(command->log);
     std::optional<eti::render::ViewRating> rating;
     if (!command->rater.empty())

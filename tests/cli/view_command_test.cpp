@@ -1,6 +1,6 @@
 // eti view and eti rate from the command line: the rating scale is the scoring model's (the shipped 3-point model
 // unless --model names another), a --scale that disagrees is refused before the viewer opens (exit 1, one line), and
-// a --keys / --script burst acts in full.
+// a --keys / --script burst acts in full; without a display the window commands refuse with what to do instead.
 #include <gtest/gtest.h>
 
 #include <fstream>
@@ -84,5 +84,33 @@ TEST(ViewCommand, TheRatingScaleIsTheModelsAndAMismatchIsRefused) {
   EXPECT_EQ(result.exit_status, 1);
   EXPECT_NE(result.stderr_text.find("bad.txt: unknown directive '@jump 3;'"), std::string::npos) << result.stderr_text;
 }
+// Without a display the window commands say what to do instead, exit 1 and write nothing (HighGUI's Qt would abort
+// the process).
+TEST(ViewCommand, WindowCommandsWithoutADisplaySayWhatToDoInstead) {
+  test::TempDir dir;
+  const fs::path log = dir / "t.h5";
+  test::write_minimal_trial_log(log, {});
+  const std::string no_display = "env -u DISPLAY -u QT_QPA_PLATFORM ";
+  const auto view = run_command(no_display + eti_command("view " + shell_quote(log.string())));
+  EXPECT_EQ(view.exit_status, 1) << view.stderr_text;
+  EXPECT_NE(view.stderr_text.find(
+                "eti view needs a display (DISPLAY is not set); --keys or --script runs it without a window"),
+            std::string::npos)
+      << view.stderr_text;
+  const fs::path recorded = dir / "live.h5";
+  const auto record = run_command(
+      no_display + eti_command("record --scene term-coarse --input interactive -o " + shell_quote(recorded.string())));
+  EXPECT_EQ(record.exit_status, 1) << record.stderr_text;
+  EXPECT_NE(
+      record.stderr_text.find("needs a display (DISPLAY is not set); without one, record with --input synthetic:"),
+      std::string::npos)
+      << record.stderr_text;
+  EXPECT_FALSE(fs::exists(recorded) || fs::exists(recorded.string() + ".partial"));
+  const auto rate = run_command("env -u QT_QPA_PLATFORM DISPLAY=:54323 " +
+                                eti_command("rate --cohort " + shell_quote(dir.path().string()) + " --rater R1"));
+  EXPECT_EQ(rate.exit_status, 1) << rate.stderr_text;
+  EXPECT_NE(rate.stderr_text.find("no X server answers on DISPLAY :54323"), std::string::npos) << rate.stderr_text;
+}
+
 }  // namespace
 }  // namespace eti
