@@ -75,6 +75,11 @@ VectorXd extended_start(const OrdinalFit& current) {
   start << current.parameters(), 0.0;
   return start;
 }
+
+void report_progress(const PipelineOptions& options, std::string stage, const char* unit, std::size_t done,
+                     std::size_t total) {
+  if (options.progress) options.progress({std::move(stage), unit, static_cast<int>(done), static_cast<int>(total)});
+}
 }  // namespace
 
 std::vector<Term> PipelineResult::best_terms() const {
@@ -208,10 +213,19 @@ LosoResult leave_one_subject_out(const MatrixXd& design, const TrainingData& dat
 }
 
 namespace {
+// What a forward-selection step fits: the trials, every candidate's column and the current model's columns.
+struct TrialsAndDesign {
+  const TrainingData& data;
+  const MatrixXd& candidate_matrix;
+  const MatrixXd& design;
+};
+
 // 1. Marginal screening: intercepts + one feature, robust Wald test.
 void screen_features(const TrainingData& data, const PipelineOptions& options, PipelineResult* result) {
   FitOptions fit_options = selection_fit_options(options);
-  for (std::size_t f = 0; f < data.feature_names.size(); ++f) {
+  const std::size_t features = data.feature_names.size();
+  report_progress(options, "screening", "features", 0, features);
+  for (std::size_t f = 0; f < features; ++f) {
     ScreeningResult row;
     row.feature = data.feature_names[f];
     const std::vector<std::string> names = {row.feature};
@@ -230,6 +244,7 @@ void screen_features(const TrainingData& data, const PipelineOptions& options, P
     }
     if (row.significant) result->significant.push_back(row.feature);
     result->screening.push_back(row);
+    report_progress(options, "screening", "features", f + 1, features);
   }
 }
 
@@ -303,36 +318,49 @@ MatrixXd candidate_terms(const TrainingData& data, const PipelineOptions& option
   return matrix;
 }
 
+// Fits the current model plus candidate `k` from `start`; the new term's chi-square and p go into `eval`.
+void evaluate_candidate(const TrialsAndDesign& in, Index k, const FitOptions& fit_options, CandidateEvaluation* eval,
+                        OrdinalFit* fit) {
+  const TrainingData& data = in.data;
+  eval->candidate = static_cast<int>(k);
+  MatrixXd trial_design(data.x.rows(), in.design.cols() + 1);
+  trial_design.leftCols(in.design.cols()) = in.design;
+  trial_design.col(in.design.cols()) = in.candidate_matrix.col(k);
+  try {
+    *fit = fit_ordinal(trial_design, data.category, data.levels(), data.cluster, fit_options);
+    const int last = static_cast<int>(fit->coefficients.size()) - 1;
+    eval->fitted = true;
+    eval->chi2 = fit->coefficient_chi2(last);
+    eval->p = fit->coefficient_p(last);
+  } catch (const FitError& error) {
+    eval->error = error.what();
+  }
+}
+
 // One forward-selection step: every unused candidate added to the current model, fitted from the current
-// estimates; the chosen candidate has the largest chi-square of the new term (ties: the first candidate).
-SelectionStep selection_step(const TrainingData& data, const MatrixXd& candidate_matrix, const MatrixXd& design,
-                             const std::vector<bool>& used, const CandidateModel& current, FitOptions fit_options,
-                             OrdinalFit* best_fit) {
-  const Index n = data.x.rows();
+// estimates; the chosen candidate has the largest chi-square of the new term (ties: the first candidate). With a
+// progress sink the candidates are fitted in twenty batches, each reported (every fit stays in its own slot, so the
+// result is the same).
+SelectionStep selection_step(const TrialsAndDesign& in, const std::vector<bool>& used, const CandidateModel& current,
+                             FitOptions fit_options, const PipelineOptions& options, OrdinalFit* best_fit) {
   const VectorXd start = extended_start(current.fit);
   fit_options.start = &start;
   std::vector<Index> remaining;
-  for (Index k = 0; k < candidate_matrix.cols(); ++k)
+  for (Index k = 0; k < in.candidate_matrix.cols(); ++k)
     if (!used[static_cast<std::size_t>(k)]) remaining.push_back(k);
   SelectionStep step;
   step.evaluations.resize(remaining.size());
   std::vector<OrdinalFit> fits(remaining.size());
-#pragma omp parallel for schedule(dynamic) if (n >= kMinParallelTrials)
-  for (std::size_t r = 0; r < remaining.size(); ++r) {
-    CandidateEvaluation& eval = step.evaluations[r];
-    eval.candidate = static_cast<int>(remaining[r]);
-    MatrixXd trial_design(n, design.cols() + 1);
-    trial_design.leftCols(design.cols()) = design;
-    trial_design.col(design.cols()) = candidate_matrix.col(remaining[r]);
-    try {
-      fits[r] = fit_ordinal(trial_design, data.category, data.levels(), data.cluster, fit_options);
-      const int last = static_cast<int>(fits[r].coefficients.size()) - 1;
-      eval.fitted = true;
-      eval.chi2 = fits[r].coefficient_chi2(last);
-      eval.p = fits[r].coefficient_p(last);
-    } catch (const FitError& error) {
-      eval.error = error.what();
-    }
+  const std::string stage = fmt::format("selection step {}", current.terms.size() + 1);
+  const std::size_t batch =
+      std::max<std::size_t>(1, options.progress ? (remaining.size() + 19) / 20 : remaining.size());
+  report_progress(options, stage, "candidate terms", 0, remaining.size());
+  for (std::size_t begin = 0; begin < remaining.size(); begin += batch) {
+    const std::size_t end = std::min(remaining.size(), begin + batch);
+#pragma omp parallel for schedule(dynamic) if (in.data.x.rows() >= kMinParallelTrials)
+    for (std::size_t r = begin; r < end; ++r)
+      evaluate_candidate(in, remaining[r], fit_options, &step.evaluations[r], &fits[r]);
+    report_progress(options, stage, "candidate terms", end, remaining.size());
   }
   for (std::size_t r = 0; r < remaining.size(); ++r) {
     const CandidateEvaluation& eval = step.evaluations[r];
@@ -366,7 +394,8 @@ void forward_selection(const TrainingData& data, const PipelineOptions& options,
       break;
     }
     OrdinalFit best_fit;
-    SelectionStep step = selection_step(data, candidate_matrix, design, used, current, fit_options, &best_fit);
+    SelectionStep step =
+        selection_step({data, candidate_matrix, design}, used, current, fit_options, options, &best_fit);
     const int best = step.chosen;
     if (step.evaluations.empty())
       result->stop_reason = "no candidate terms left";
@@ -392,11 +421,15 @@ void forward_selection(const TrainingData& data, const PipelineOptions& options,
 // 6. Leave-one-subject-out CV of every model in S; the best has the most correct trials (ties: fewest terms).
 void cross_validate(const TrainingData& data, const PipelineOptions& options, const MatrixXd& candidate_matrix,
                     PipelineResult* result) {
-  for (CandidateModel& model : result->models) {
+  const std::size_t models = result->models.size();
+  report_progress(options, "cross-validation", "models", 0, models);
+  for (std::size_t k = 0; k < models; ++k) {
+    CandidateModel& model = result->models[k];
     LosoResult loso = leave_one_subject_out(columns(candidate_matrix, model.terms), data, model.fit, options);
     model.correct = loso.correct;
     model.failed_folds = std::move(loso.failed_folds);
     model.accuracy = data.trials() ? static_cast<double>(model.correct) / data.trials() : 0.0;
+    report_progress(options, "cross-validation", "models", k + 1, models);
   }
   result->best = 0;
   for (std::size_t k = 1; k < result->models.size(); ++k)

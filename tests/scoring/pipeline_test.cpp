@@ -207,7 +207,26 @@ TEST_F(PipelineOnSimulatedCohort, FindsTheTrueDriversAndObeysEveryRule) {
   EXPECT_GT(r.models[static_cast<std::size_t>(r.best)].accuracy, r.models.front().accuracy + 0.05);
 }
 
-TEST(Pipeline, OneAndTwoThreadsGiveTheSameResultBitForBit) {
+// A sink that keeps every report, and checks as it goes that each stage starts at 0, counts up and ends at its total.
+struct ProgressLog {
+  std::vector<PipelineProgress> reports;
+  std::vector<std::string> stages;  // in the order they started
+  void operator()(const PipelineProgress& p) {
+    if (p.done == 0) {
+      EXPECT_TRUE(reports.empty() || reports.back().done == reports.back().total) << p.stage;
+      stages.push_back(p.stage);
+    } else {
+      ASSERT_FALSE(reports.empty());
+      EXPECT_EQ(p.stage, reports.back().stage);
+      EXPECT_GT(p.done, reports.back().done) << p.stage;
+      EXPECT_EQ(p.total, reports.back().total) << p.stage;
+    }
+    EXPECT_LE(p.done, p.total) << p.stage;
+    reports.push_back(p);
+  }
+};
+
+TEST(Pipeline, OneAndTwoThreadsAndAProgressSinkGiveTheSameResultBitForBit) {
   const SimulatedCohort cohort = simulate_cohort(kMinParallelTrials, 400, 3, 4343);  // large enough to run parallel
   TrainingOptions training;
   training.scale = 3;
@@ -217,8 +236,25 @@ TEST(Pipeline, OneAndTwoThreadsGiveTheSameResultBitForBit) {
   omp_set_num_threads(1);
   const PipelineResult one = run_pipeline(data, PipelineOptions{});
   omp_set_num_threads(2);
-  const PipelineResult two = run_pipeline(data, PipelineOptions{});
+  auto progress = std::make_shared<ProgressLog>();
+  PipelineOptions reported;
+  reported.progress = [progress](const PipelineProgress& p) { (*progress)(p); };
+  const PipelineResult two = run_pipeline(data, reported);
   omp_set_num_threads(threads);
+  // The stages as they ran: screening of the 17 features, each selection step over the candidates left, then the
+  // cross-validation of every model in S.
+  std::vector<std::string> expected_stages = {"screening"};
+  for (std::size_t s = 0; s < two.steps.size(); ++s) expected_stages.push_back(fmt::format("selection step {}", s + 1));
+  expected_stages.push_back("cross-validation");
+  EXPECT_EQ(progress->stages, expected_stages);
+  ASSERT_FALSE(progress->reports.empty());
+  EXPECT_EQ(progress->reports.front().total, 17);
+  EXPECT_EQ(progress->reports.back().unit, "models");
+  EXPECT_EQ(progress->reports.back().done, static_cast<int>(two.models.size()));
+  for (const PipelineProgress& p : progress->reports)
+    if (p.stage == "selection step 2") {
+      EXPECT_EQ(p.total, static_cast<int>(two.candidates.size()) - 1);
+    }
   ASSERT_EQ(one.models.size(), two.models.size());
   ASSERT_GE(one.models.size(), 3u);
   EXPECT_EQ(one.best, two.best);

@@ -2,6 +2,7 @@
 // The whole fitting pipeline of seed section 3.9.2, every rule explicit and overridable:
 // marginal screening, collinearity filter, classification tree, candidate terms, forward selection (seed
 // Algorithm 1), leave-one-subject-out CV of every model in the candidate set S.
+#include <functional>
 #include <string>
 #include <vector>
 
@@ -12,6 +13,15 @@
 
 namespace eti::scoring {
 
+/// How far run_pipeline is, for progress lines: the stage ("screening", "selection step 2", "cross-validation") has
+/// done `done` of its `total` units (`unit`: "features", "candidate terms", "models"). Reported on the calling thread
+/// as each stage starts (done 0), as its units finish and when it ends (done == total).
+struct PipelineProgress {
+  std::string stage, unit;
+  int done = 0, total = 0;
+};
+using PipelineProgressSink = std::function<void(const PipelineProgress&)>;
+
 struct PipelineOptions {
   double screening_alpha = 0.05;  // keep a feature when its marginal robust Wald p <= this
   double entry_alpha = 0.05;      // forward selection stops when the best new term has p > this
@@ -21,6 +31,7 @@ struct PipelineOptions {
   Reference reference = Reference::normal;  // of the Wald tests; t: G-1 df
   double tie_tolerance = 1e-7;              // CV prediction: probabilities this close count as tied (lowest level wins)
   int max_terms = 0;                        // 0: no limit on forward-selection steps
+  PipelineProgressSink progress;            // optional; never changes a result
 };
 
 /// Below this many subjects the cluster-robust SEs are optimistic (Cameron & Miller 2015: ~30-50 clusters); the
