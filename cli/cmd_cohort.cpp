@@ -10,6 +10,7 @@
 #include "eti/cohort/cohort.hpp"
 #include "eti/common/error.hpp"
 #include "eti/features/plot.hpp"
+#include "json_summary.hpp"
 #include "progress.hpp"
 #include "registry.hpp"
 
@@ -24,6 +25,7 @@ struct Options {
   std::uint64_t seed = 20261212;
   bool no_report = false;
   bool progress = false;
+  bool json = false;
 };
 
 eti::cohort::CohortOptions to_options(const Options& o) {
@@ -52,8 +54,27 @@ eti::cohort::CohortOptions to_options(const Options& o) {
   return c;
 }
 
-void print_summary(const eti::cohort::CohortSummary& s, const std::string& out) {
+// The files of data-schema/cohort-outputs-v1.md that the run left in `out`, by name.
+nlohmann::ordered_json output_files(const std::string& out) {
+  nlohmann::ordered_json files = nlohmann::ordered_json::object();
+  for (const char* name : {"features.csv", "scores.csv", "trainees.csv", "flags.csv", "agreement.csv", "compare.txt",
+                           "report.html", "run.json", "shard.json"})
+    if (std::filesystem::exists(std::filesystem::path(out) / name))
+      files[name] = (std::filesystem::path(out) / name).string();
+  return files;
+}
+
+void print_summary(const eti::cohort::CohortSummary& s, const std::string& out, bool json) {
   for (const std::string& warning : s.warnings) std::cerr << "eti cohort: warning: " << warning << "\n";
+  if (json)
+    return eti::cli::print_json({{"output_path", out},
+                                 {"logs", s.logs},
+                                 {"cached", s.cached},
+                                 {"extracted", s.extracted},
+                                 {"unreadable", s.unreadable},
+                                 {"scored", s.scored},
+                                 {"warnings", s.warnings},
+                                 {"files", output_files(out)}});
   std::cout << fmt::format("cohort: {} logs ({} from cache, {} extracted, {} unreadable), {} scored -> {}\n", s.logs,
                            s.cached, s.extracted, s.unreadable, s.scored, out);
 }
@@ -75,6 +96,7 @@ void add_common(CLI::App* c, Options& o) {
       ->check(eti::cli::whole_number_in(0, std::numeric_limits<long long>::max()));
   c->add_flag("--no-report", o.no_report, "skip report.html");
   c->add_flag("--progress", o.progress, "show progress on stderr also when it is not a terminal");
+  eti::cli::add_json_flag(*c, o.json);
 }
 
 const eti::cli::Registration registration("cohort", [](CLI::App& root) {
@@ -95,7 +117,7 @@ const eti::cli::Registration registration("cohort", [](CLI::App& root) {
     const auto options = to_options(*m);
     if (options.model.empty() || m->out.empty()) throw eti::Error("cohort merge: --model and -o are required");
     std::vector<std::filesystem::path> dirs(m->shard_dirs.begin(), m->shard_dirs.end());
-    print_summary(eti::cohort::merge_cohort(dirs, options), m->out);
+    print_summary(eti::cohort::merge_cohort(dirs, options), m->out, m->json);
     eti::features::release_plot_caches();  // the process ends: leak checkers see only real leaks
   });
   c->callback([o, merge] {
@@ -104,7 +126,7 @@ const eti::cli::Registration registration("cohort", [](CLI::App& root) {
     const auto options = to_options(*o);
     if (o->out.empty()) throw eti::Error("cohort: -o OUT is required");
     if (!options.shard && options.model.empty()) throw eti::Error("cohort: --model is required");
-    print_summary(eti::cohort::run_cohort(options), o->out);
+    print_summary(eti::cohort::run_cohort(options), o->out, o->json);
     eti::features::release_plot_caches();  // the process ends: leak checkers see only real leaks
   });
 });

@@ -7,6 +7,7 @@
 #include <filesystem>
 #include <iostream>
 #include <limits>
+#include <optional>
 
 #include "eti/common/atomic_file.hpp"
 #include "eti/common/csv.hpp"
@@ -23,6 +24,7 @@
 #include "eti/scoring/dataset.hpp"
 #include "eti/scoring/model.hpp"
 #include "eti/scoring/score.hpp"
+#include "progress.hpp"
 #include "registry.hpp"
 
 namespace {
@@ -35,6 +37,7 @@ struct DemoOptions {
   double duration_s = 0.0;  // 0: the whole procedure
   int threads = 2;
   bool example = false;
+  bool progress = false;
 };
 
 void record_and_verify(const DemoOptions& options, const std::string& scene_text,
@@ -59,7 +62,10 @@ void record_and_verify(const DemoOptions& options, const std::string& scene_text
   record.seed = static_cast<std::int64_t>(options.seed);
   record.threads = options.threads;
   if (options.duration_s > 0) record.max_duration_s = options.duration_s;
+  eti::cli::Progress recording("eti demo: record", "s of trial", options.duration_s, options.progress);
+  record.on_flush = [&recording](std::int64_t, double time_s) { recording.update(time_s); };
   const auto recorded = eti::recorder::record_trial(log_path, *simulation, source, record);
+  recording.finish();
   std::cout << fmt::format(
       "  1. recorded      {}  (synthetic:{} operator, {} frames = {:.2f} s of trial, {} input samples, "
       "{} snapshots; {:.1f} s wall)\n",
@@ -68,7 +74,13 @@ void record_and_verify(const DemoOptions& options, const std::string& scene_text
 
   eti::recorder::VerifyOptions verify;
   verify.threads = options.threads;
+  std::optional<eti::cli::Progress> frames;
+  verify.progress = [&](std::int64_t done, std::int64_t total) {
+    if (!frames) frames.emplace("eti demo: replay", "frames", static_cast<double>(total), options.progress);
+    frames->update(static_cast<double>(done));
+  };
   const auto verified = eti::recorder::verify_log(log_path, eti::recorder::make_simulation, verify);
+  if (frames) frames->finish();
   if (!verified.identical) throw eti::Error("demo: replay differs from the recording: " + verified.message);
   std::cout << fmt::format("  2. replayed      bit-identical: {} frames re-simulated and checked ({:.1f} s wall)\n",
                            verified.frames_checked, verified.wall_s);
@@ -153,6 +165,7 @@ const eti::cli::Registration registration("demo", [](CLI::App& root) {
   eti::cli::add_threads_option(*command, options->threads, "simulation threads");
   command->add_flag("--example", options->example,
                     "use an example log drawn from analytic curves instead of recording (fast, no simulator)");
+  command->add_flag("--progress", options->progress, "show progress on stderr also when it is not a terminal");
   command->add_option("--skill", options->skill, "skill of the --example log, 0 (novice) .. 1 (expert)")
       ->check(CLI::Range(0.0, 1.0))
       ->capture_default_str();

@@ -11,6 +11,7 @@
 #include "eti/features/batch.hpp"
 #include "eti/features/features_csv.hpp"
 #include "eti/features/plot.hpp"
+#include "json_summary.hpp"
 #include "progress.hpp"
 #include "registry.hpp"
 
@@ -28,23 +29,35 @@ struct FeaturesOptions {
   unsigned threads = 2;
 };
 
-void print_failures(const std::vector<std::pair<std::string, std::string>>& failures, std::size_t total,
-                    const char* what) {
+using Failures = std::vector<std::pair<std::string, std::string>>;  // log, reason
+
+// The reason without the log's name in front.
+std::string reason_of(const std::string& log, const std::string& reason) {
+  return reason.rfind(log + ": ", 0) == 0 ? reason.substr(log.size() + 2) : reason;
+}
+
+void print_failures(const Failures& failures, std::size_t total, const char* what) {
   if (failures.empty()) return;
   std::cerr << fmt::format("eti features: {} of {} logs {}:\n", failures.size(), total, what);
-  for (const auto& [log, reason] : failures) {
-    std::string message = reason;
-    if (message.rfind(log + ": ", 0) == 0) message.erase(0, log.size() + 2);
-    std::cerr << fmt::format("  {}: {}\n", log, message);
-  }
+  for (const auto& [log, reason] : failures) std::cerr << fmt::format("  {}: {}\n", log, reason_of(log, reason));
+}
+
+nlohmann::ordered_json failures_json(const Failures& failures) {
+  nlohmann::ordered_json list = nlohmann::ordered_json::array();
+  for (const auto& [log, reason] : failures) list.push_back({{"log", log}, {"reason", reason_of(log, reason)}});
+  return list;
 }
 
 int run_plots(const FeaturesOptions& options, const std::vector<fs::path>& logs) {
   if (options.output.empty()) throw eti::Error("--plot needs -o DIR (the directory for the PNG files)");
-  std::vector<std::pair<std::string, std::string>> failures;
+  Failures failures;
+  nlohmann::ordered_json images = nlohmann::ordered_json::array();
   for (const fs::path& log : logs) {
     try {
-      for (const fs::path& png : write_trial_plots(log, options.output)) std::cout << png.string() << "\n";
+      for (const fs::path& png : write_trial_plots(log, options.output)) {
+        images.push_back(png.string());
+        if (!options.json) std::cout << png.string() << "\n";
+      }
     } catch (const eti::Error& e) {
       if (options.strict) throw;
       failures.emplace_back(log.string(), e.what());
@@ -52,6 +65,11 @@ int run_plots(const FeaturesOptions& options, const std::vector<fs::path>& logs)
   }
   release_plot_caches();  // the process ends soon: lets leak checkers see only real leaks
   print_failures(failures, logs.size(), "could not be plotted");
+  if (options.json)
+    eti::cli::print_json({{"output_path", options.output},
+                          {"logs", logs.size()},
+                          {"images", images},
+                          {"failed_logs", failures_json(failures)}});
   return failures.empty() ? 0 : 1;
 }
 
@@ -66,7 +84,7 @@ int run_features(const FeaturesOptions& options) {
                                }});
   progress.finish();
 
-  std::vector<std::pair<std::string, std::string>> failures;
+  Failures failures;
   std::size_t rows_with_na = 0;
   for (const FeatureRow& row : rows) {
     if (!row.log_error.empty())
@@ -83,10 +101,17 @@ int run_features(const FeaturesOptions& options) {
   if (options.strict && !failures.empty()) return 1;
 
   const std::string text = options.json ? features_json(rows) + "\n" : features_csv(rows);
-  if (options.output.empty() || options.output == "-")
+  if (options.output.empty() || options.output == "-") {
     std::cout << text << std::flush;
-  else
+  } else {
     eti::write_text_atomically(options.output, text);
+    if (options.json)
+      eti::cli::print_json({{"output_path", options.output},
+                            {"logs", logs.size()},
+                            {"trials", rows.size() - failures.size()},
+                            {"trials_with_na", rows_with_na},
+                            {"failed_logs", failures_json(failures)}});
+  }
   return 0;
 }
 
@@ -98,7 +123,9 @@ const eti::cli::Registration registration("features", [](CLI::App& root) {
   command->add_option("logs", options->inputs, "trial logs (.h5) or directories searched for *.h5")->required();
   command->add_option("-o,--output", options->output,
                       "output file (default stdout); with --plot the directory for the PNG files");
-  command->add_flag("--json", options->json, "write JSON instead of CSV");
+  command->add_flag("--json", options->json,
+                    "write the features as JSON instead of CSV (data-schema/features-v1.md); with -o FILE, also print "
+                    "the summary as one JSON object on stdout (keys: data-schema/cli-summaries-v1.json)");
   command->add_flag("--plot", options->plot, "write PNG plots (angles with denoised curve and peaks; depth and force)");
   command->add_flag("--strict", options->strict, "a log that cannot be read is fatal (exit 1, nothing written)");
   command->add_flag("--progress", options->progress, "show progress on stderr also when it is not a terminal");

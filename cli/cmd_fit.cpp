@@ -2,6 +2,7 @@
 // leave-one-subject-out CV) on a features CSV and a ratings CSV; writes the model JSON and, optionally, a report.
 #include <fmt/format.h>
 
+#include <cmath>
 #include <iostream>
 #include <sstream>
 
@@ -11,6 +12,8 @@
 #include "eti/scoring/pipeline.hpp"
 #include "eti/scoring/report.hpp"
 #include "eti/scoring/score.hpp"
+#include "json_summary.hpp"
+#include "progress.hpp"
 #include "registry.hpp"
 
 namespace {
@@ -20,6 +23,8 @@ struct FitCommandOptions {
   int scale = 0;
   bool allow_single = false;
   bool allow_empty = false;
+  bool json = false;
+  bool progress = false;
   eti::scoring::PipelineOptions pipeline;
 };
 
@@ -62,10 +67,41 @@ void print_warnings(const eti::scoring::PipelineResult& result, const eti::scori
   }
 }
 
+nlohmann::ordered_json fit_json(const FitCommandOptions& o, const eti::scoring::TrainingData& data,
+                                const eti::scoring::PipelineResult& result, const eti::scoring::ScoringModel& model) {
+  using namespace eti::scoring;
+  nlohmann::ordered_json terms = nlohmann::ordered_json::array();
+  for (const ModelTerm& t : model.terms)
+    terms.push_back({{"name", t.term.name()},
+                     {"coefficient", t.coefficient.estimate},
+                     {"se", eti::cli::number_or_null(t.coefficient.se.value_or(NAN))},
+                     {"p", eti::cli::number_or_null(t.coefficient.p.value_or(NAN))}});
+  nlohmann::ordered_json models = nlohmann::ordered_json::array();
+  for (const CandidateModel& m : result.models)
+    models.push_back({{"terms", m.terms.size()},
+                      {"correct_trials", m.correct},
+                      {"loso_accuracy", m.accuracy},
+                      {"failed_folds", m.failed_folds.size()}});
+  return {{"model_path", o.output},
+          {"report_path", o.report.empty() ? nlohmann::ordered_json() : nlohmann::ordered_json(o.report)},
+          {"trials", data.trials()},
+          {"subjects", data.subjects()},
+          {"scale", model.scale},
+          {"categories", model.level_scores},
+          {"kept_features", result.kept},
+          {"candidate_terms", result.candidates.size()},
+          {"cv_models", models},
+          {"chosen_model", result.best},
+          {"loso_accuracy", eti::cli::number_or_null(model.training.loocv_accuracy.value_or(NAN))},
+          {"terms", terms},
+          {"warnings", model.training.warnings}};
+}
+
 void print_summary(const FitCommandOptions& o, const eti::scoring::TrainingData& data,
                    const eti::scoring::PipelineResult& result, const eti::scoring::ScoringModel& model) {
   using namespace eti::scoring;
   if (!result.empty_reason.empty()) std::cerr << "eti: warning: intercept-only model: " << result.empty_reason << "\n";
+  if (o.json) return eti::cli::print_json(fit_json(o, data, result, model));
   std::cout << fmt::format("{} trials, {} subjects; kept {} feature(s), {} candidate terms, {} model(s) in S\n",
                            data.trials(), data.subjects(), result.kept.size(), result.candidates.size(),
                            result.models.size());
@@ -75,6 +111,17 @@ void print_summary(const FitCommandOptions& o, const eti::scoring::TrainingData&
     std::cout << fmt::format("  {:+.4g} (SE {:.3g}, p {:.3g})  {}\n", t.coefficient.estimate,
                              t.coefficient.se.value_or(0), t.coefficient.p.value_or(1), t.term.name());
   std::cout << "wrote " << o.output << (o.report.empty() ? "" : " and " + o.report) << "\n";
+}
+
+// One progress line per stage of the pipeline ("eti fit: selection step 2: 30/52 candidate terms ...").
+eti::scoring::PipelineProgressSink progress_lines(bool forced) {
+  auto line = std::make_shared<std::unique_ptr<eti::cli::Progress>>();
+  return [line, forced](const eti::scoring::PipelineProgress& p) {
+    if (p.done == 0 || !*line)
+      *line = std::make_unique<eti::cli::Progress>("eti fit: " + p.stage, p.unit, p.total, forced);
+    (*line)->update(p.done);
+    if (p.done >= p.total) (*line)->finish();
+  };
 }
 
 void run_fit(FitCommandOptions& o) {
@@ -101,6 +148,7 @@ void run_fit(FitCommandOptions& o) {
     throw eti::Error("--max-corr must be in (0, 1]");
 
   const TrainingData data = load_training_data(o.features, o.ratings, training);
+  o.pipeline.progress = progress_lines(o.progress);
   const PipelineResult result = run_pipeline(data, o.pipeline);
   const ScoringModel model =
       model_from_pipeline(result, data, o.pipeline, training.rater.value_or(""),
@@ -166,6 +214,8 @@ const eti::cli::Registration registration("fit", [](CLI::App& root) {
   c->add_flag("--allow-single-trial-subjects", o->allow_single, "accept subjects with a single trial (warned)");
   c->add_flag("--allow-empty", o->allow_empty,
               "write the intercept-only model when no term is selected (otherwise exit 1 without a model)");
+  c->add_flag("--progress", o->progress, "show progress on stderr also when it is not a terminal");
+  eti::cli::add_json_flag(*c, o->json);
   c->callback([o] { run_fit(*o); });
 });
 }  // namespace

@@ -26,6 +26,7 @@
 #include "eti/replay/live_view.hpp"
 #include "eti/replay/render_trial.hpp"
 #include "eti/schema/scene.hpp"
+#include "json_summary.hpp"
 #include "progress.hpp"
 #include "registry.hpp"
 
@@ -51,6 +52,7 @@ struct Options {
   double max_minutes = 30;
   bool force = false;
   bool progress = false;
+  bool json = false;
 };
 
 std::string scene_text_for(const std::string& scene) {
@@ -231,11 +233,31 @@ eti::recorder::RecordResult record_interactive(const Options& options, const std
   window->show(view.compose(
       {"trial finished: " + std::string(eti::schema::name(result.outcome.result)), "written " + result.path.string()}));
   window->pressed_keys(1000);  // the outcome stays on screen a moment
-  std::cout << fmt::format(
+  (options.json ? std::cerr : std::cout) << fmt::format(
       "interactive: {} frames shown in {:.2f} s wall ({:.1f} fps), trial {:.2f} s ({:.2f}x real time)\n", shown_count,
       wall_s, wall_s > 0 ? shown_count / wall_s : 0.0, result.outcome.end_time_s,
       wall_s > 0 ? result.outcome.end_time_s / wall_s : 0.0);
   return result;
+}
+
+void print_record_json(const Options& options, const eti::recorder::RecordResult& result,
+                       const eti::recorder::Simulation& simulation, bool live) {
+  const double trial_s = result.outcome.end_time_s;
+  eti::cli::print_json(
+      {{"log_path", result.path.string()},
+       {"trial_id", options.trial.empty() ? fs::path(options.output).stem().string() : options.trial},
+       {"scene", simulation.scene_name()},
+       {"input", options.input},
+       {"seed", options.seed},
+       {"frames", result.frames},
+       {"duration_s", trial_s},
+       {"input_samples", result.samples},
+       {"snapshots", result.snapshots},
+       {"outcome", std::string(eti::schema::name(result.outcome.result))},
+       {"wall_s", result.wall_s},
+       {"real_time_factor", eti::cli::number_or_null(trial_s / result.wall_s)},
+       {"max_realtime_lag_s", live ? nlohmann::ordered_json(result.max_realtime_lag_s) : nlohmann::ordered_json()},
+       {"log_bytes", fs::file_size(result.path)}});
 }
 
 void run(const Options& options) {
@@ -275,6 +297,7 @@ void run(const Options& options) {
   const auto result = interactive ? record_interactive(options, scene_text, *simulation, record)
                                   : eti::recorder::record_trial(options.output, *simulation, *source, record);
   progress.finish();
+  if (options.json) return print_record_json(options, result, *simulation, source && source->clock_s());
   std::cout << fmt::format("{}: {} frames ({:.2f} s), {} input samples, {} snapshots, outcome {}; {:.2f} s wall\n",
                            result.path.string(), result.frames, result.outcome.end_time_s, result.samples,
                            result.snapshots, eti::schema::name(result.outcome.result), result.wall_s);
@@ -309,6 +332,7 @@ const eti::cli::Registration registration("record", [](CLI::App& root) {
                    "stop after this many seconds of trial time (without it: when the trial ends)")
       ->check(eti::cli::finite_in(0.0, 86'400.0, "s"));
   command->add_flag("--progress", options->progress, "show progress on stderr also when it is not a terminal");
+  eti::cli::add_json_flag(*command, options->json);
   command->add_flag("--force", options->force,
                     "move an interrupted recording's .partial aside (kept as .partial.N) instead of refusing");
   command->add_option("--sensor-map", options->sensor_map,

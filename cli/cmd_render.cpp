@@ -7,6 +7,7 @@
 
 #include "eti/common/error.hpp"
 #include "eti/replay/render_trial.hpp"
+#include "json_summary.hpp"
 #include "progress.hpp"
 #include "registry.hpp"
 #include "replay_states.hpp"
@@ -23,6 +24,7 @@ struct RenderCommand {
   bool from_log = false;
   int threads = 1;
   bool progress = false;
+  bool json = false;
   eti::render::RenderOptions options;
 };
 
@@ -52,6 +54,7 @@ const eti::cli::Registration registration("render", [](CLI::App& root) {
   eti::cli::add_threads_option(*app, command->threads, "threads of the re-simulation");
   app->add_option("-o,--output", command->output, "out.mp4 | out.avi | frames directory")->required();
   app->add_flag("--progress", command->progress, "show progress on stderr also when it is not a terminal");
+  eti::cli::add_json_flag(*app, command->json);
   app->callback([command] {
     eti::render::RenderOptions options = command->options;
     std::optional<eti::cli::Progress> frames;
@@ -75,6 +78,15 @@ const eti::cli::Registration registration("render", [](CLI::App& root) {
     const eti::render::RenderReport report = eti::render::render_trial(command->log, options);
     if (frames) frames->finish();
     if (!report.note.empty()) std::cerr << fmt::format("eti render: note: {}\n", report.note);
+    if (command->json)
+      return eti::cli::print_json(
+          {{"log_path", command->log},
+           {"output_path", command->output},
+           {"frames", report.frames},
+           {"codec", report.codec},
+           {"contact_sheet_path",
+            report.contact_sheet ? nlohmann::ordered_json(report.contact_sheet->string()) : nlohmann::ordered_json()},
+           {"note", report.note.empty() ? nlohmann::ordered_json() : nlohmann::ordered_json(report.note)}});
     std::cout << fmt::format("{}: {} frames ({}) -> {}\n", command->log, report.frames, report.codec, command->output);
     if (report.contact_sheet) std::cout << fmt::format("contact sheet: {}\n", report.contact_sheet->string());
   });

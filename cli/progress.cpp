@@ -44,11 +44,13 @@ void Progress::update(double done) {
 void Progress::finish() {
   if (!enabled_ || finished_) return;
   finished_ = true;
-  print(total_ > 0 ? total_ : last_done_);
+  const double done = total_ > 0 ? total_ : last_done_;
+  if (terminal_ || done != last_printed_) print(done);  // whole lines: the last one is not repeated
   if (terminal_) std::fputs("\n", stderr);
 }
 
 void Progress::print(double done) {
+  last_printed_ = done;
   const double elapsed_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - start_).count();
   std::string line = fmt::format("{}: {}", command_, amount(done));
   if (total_ > 0) {

@@ -24,6 +24,7 @@ class Progress {
   double total_;
   bool enabled_, terminal_, finished_ = false;
   double last_done_ = 0;
+  double last_printed_ = -1;  // the done of the last line printed
   std::chrono::steady_clock::time_point start_, last_print_;
 };
 }  // namespace eti::cli

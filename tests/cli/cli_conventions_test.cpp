@@ -1,18 +1,23 @@
 // One convention for every subcommand, checked over the `--help` of each (docs/cli-conventions.md): the output is
 // -o,--output; parallelism is --threads (threads) or --workers (processes), never -j; every number option refuses
 // impossible values (a range or sign check shows in its help) and shows its default, says what it is without one, or
-// is REQUIRED; a mistyped command or option gets a suggestion.
+// is REQUIRED; a mistyped command or option gets a suggestion; the commands whose summary a script reads have
+// --json, and data-schema/cli-summaries-v1.json declares the summary of exactly those.
 // GCC 12 at -O1 with the sanitizers warns falsely inside libstdc++'s regex compiler (std::function members "may be
 // used uninitialized"); the warning is not about this file's code.
 #pragma GCC diagnostic ignored "-Wmaybe-uninitialized"
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
 
+#include <filesystem>
+#include <nlohmann/json.hpp>
 #include <regex>
+#include <set>
 #include <sstream>
 #include <string>
 #include <vector>
 
+#include "eti/common/atomic_file.hpp"
 #include "run_command.hpp"
 
 namespace eti {
@@ -124,6 +129,21 @@ TEST(CliConventions, AFlagIsNeverRequired) {
     for (const std::string& line : option_lines(c.help))
       EXPECT_FALSE(std::regex_search(line, std::regex(R"(^  (-[a-z],)?--[a-z0-9-]+ +REQUIRED)")))
           << c.path << ": " << line;
+}
+
+TEST(CliConventions, SummariesAScriptReadsHaveJsonDeclaredInTheDataSchema) {
+  const auto schema = nlohmann::json::parse(
+      read_text_file(std::filesystem::path(ETI_SOURCE_DIR) / "data-schema/cli-summaries-v1.json"));
+  std::set<std::string> declared, with_json;
+  for (const auto& [command, ref] : schema.at("commands").items())
+    declared.insert(command.substr(0, command.find(" --")));  // "features --plot": a mode of features
+  for (const Command& c : every_command())
+    for (const std::string& line : option_lines(c.help))
+      if (line.rfind("  --json ", 0) == 0) with_json.insert(c.path);
+  EXPECT_EQ(with_json, declared);
+  for (const char* command : {"record", "replay", "features", "score", "fit", "cohort", "cohort merge", "compare",
+                              "log info", "calibrate", "validate", "render"})
+    EXPECT_TRUE(with_json.contains(command)) << command << " has no --json";
 }
 
 TEST(CliConventions, AMistypedCommandOrOptionGetsASuggestion) {
