@@ -87,11 +87,25 @@ std::vector<std::string> option_lines(const std::string& help) {
   return options;
 }
 
-TEST(CliConventions, EveryCommandIsReached) {
+// Walking every help is the costly part, so one test also checks the --json declarations over it.
+TEST(CliConventions, EveryCommandIsReachedAndThoseWithJsonAreDeclaredInTheDataSchema) {
   std::vector<std::string> paths;
   for (const Command& c : every_command()) paths.push_back(c.path);
   EXPECT_THAT(paths, ::testing::IsSupersetOf({"record", "bench record", "cohort merge", "log recover", "scene time"}));
   EXPECT_GT(paths.size(), 35u);
+
+  const auto schema = nlohmann::json::parse(
+      read_text_file(std::filesystem::path(ETI_SOURCE_DIR) / "data-schema/cli-summaries-v1.json"));
+  std::set<std::string> declared, with_json;
+  for (const auto& [command, ref] : schema.at("commands").items())
+    declared.insert(command.substr(0, command.find(" --")));  // "features --plot": a mode of features
+  for (const Command& c : every_command())
+    for (const std::string& line : option_lines(c.help))
+      if (line.rfind("  --json ", 0) == 0) with_json.insert(c.path);
+  EXPECT_EQ(with_json, declared);
+  for (const char* command : {"record", "replay", "features", "score", "fit", "cohort", "cohort merge", "compare",
+                              "log info", "calibrate", "validate", "render"})
+    EXPECT_TRUE(with_json.contains(command)) << command << " has no --json";
 }
 
 TEST(CliConventions, TheOutputIsDashODashDashOutput) {
@@ -129,21 +143,6 @@ TEST(CliConventions, AFlagIsNeverRequired) {
     for (const std::string& line : option_lines(c.help))
       EXPECT_FALSE(std::regex_search(line, std::regex(R"(^  (-[a-z],)?--[a-z0-9-]+ +REQUIRED)")))
           << c.path << ": " << line;
-}
-
-TEST(CliConventions, SummariesAScriptReadsHaveJsonDeclaredInTheDataSchema) {
-  const auto schema = nlohmann::json::parse(
-      read_text_file(std::filesystem::path(ETI_SOURCE_DIR) / "data-schema/cli-summaries-v1.json"));
-  std::set<std::string> declared, with_json;
-  for (const auto& [command, ref] : schema.at("commands").items())
-    declared.insert(command.substr(0, command.find(" --")));  // "features --plot": a mode of features
-  for (const Command& c : every_command())
-    for (const std::string& line : option_lines(c.help))
-      if (line.rfind("  --json ", 0) == 0) with_json.insert(c.path);
-  EXPECT_EQ(with_json, declared);
-  for (const char* command : {"record", "replay", "features", "score", "fit", "cohort", "cohort merge", "compare",
-                              "log info", "calibrate", "validate", "render"})
-    EXPECT_TRUE(with_json.contains(command)) << command << " has no --json";
 }
 
 TEST(CliConventions, AMistypedCommandOrOptionGetsASuggestion) {

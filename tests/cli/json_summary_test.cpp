@@ -128,26 +128,39 @@ json summary_of(const test::CommandResult& result, const std::string& command) {
   return summary;
 }
 
+// A half-second trial, recorded with --json by the first test that needs it (ctest runs each test on its own).
 class JsonSummaries : public ::testing::Test {
  protected:
   static void SetUpTestSuite() {
     dir_ = std::make_unique<test::TempDir>();
-    log_ = (dir_->path() / "logs" / "trial.h5").string();
     fs::create_directories(dir_->path() / "logs");
-    recorded_ = std::make_unique<test::CommandResult>(run_command(eti_command(
-        "record --scene term-coarse --input synthetic:expert --duration 0.5 --threads 1 --json -o " + path_arg(log_))));
   }
   static void TearDownTestSuite() {
     recorded_.reset();
     dir_.reset();
   }
   static fs::path dir() { return dir_->path(); }
+  static const test::CommandResult& recorded() {
+    if (!recorded_)
+      recorded_ = std::make_unique<test::CommandResult>(
+          run_command(eti_command("record --scene term-coarse --input synthetic:expert --duration 0.5 --threads 1 "
+                                  "--json -o " +
+                                  path_arg(trial_log()))));
+    return *recorded_;
+  }
+  static std::string trial_log() { return (dir() / "logs" / "trial.h5").string(); }
+  // The recorded trial, or "" (and a failure) when recording it failed.
+  static std::string log() {
+    if (recorded().exit_status != 0) {
+      ADD_FAILURE() << recorded().stderr_text;
+      return "";
+    }
+    return trial_log();
+  }
   static std::unique_ptr<test::TempDir> dir_;
-  static std::string log_;
   static std::unique_ptr<test::CommandResult> recorded_;
 };
 std::unique_ptr<test::TempDir> JsonSummaries::dir_;
-std::string JsonSummaries::log_;
 std::unique_ptr<test::CommandResult> JsonSummaries::recorded_;
 
 TEST(JsonSummaryDeclarations, DeclareExactlyTheCheckedCommands) {
@@ -174,16 +187,17 @@ TEST(JsonSummaryDeclarations, TheCheckFindsAMissingKeyAWrongTypeAndAnUndeclaredK
 }
 
 TEST_F(JsonSummaries, RecordReplayAndLogInfo) {
-  ASSERT_EQ(recorded_->exit_status, 0) << recorded_->stderr_text;
-  const json record = summary_of(*recorded_, "record");
-  EXPECT_EQ(record["log_path"], log_);
+  const std::string trial = log();
+  ASSERT_FALSE(trial.empty());
+  const json record = summary_of(recorded(), "record");
+  EXPECT_EQ(record["log_path"], trial);
   EXPECT_EQ(record["frames"], 30);
   EXPECT_DOUBLE_EQ(record["duration_s"].get<double>(), 0.5);
   EXPECT_EQ(record["scene"], "term-coarse");
-  EXPECT_EQ(record["log_bytes"], fs::file_size(log_));
+  EXPECT_EQ(record["log_bytes"], fs::file_size(trial));
   EXPECT_GT(record["real_time_factor"].get<double>(), 0);
 
-  const auto replayed = run_command(eti_command("replay --verify --json " + path_arg(log_)));
+  const auto replayed = run_command(eti_command("replay --verify --json " + path_arg(trial)));
   ASSERT_EQ(replayed.exit_status, 0) << replayed.stderr_text;
   const json replay = summary_of(replayed, "replay");
   EXPECT_EQ(replay["verified"], true);
@@ -192,20 +206,22 @@ TEST_F(JsonSummaries, RecordReplayAndLogInfo) {
 
   // A missing file: its error on stderr, exit 1, and stdout still one object naming it.
   const std::string missing = (dir() / "nothere.h5").string();
-  const auto info = run_command(eti_command("log info --json " + path_arg(log_) + " " + path_arg(missing)));
+  const auto info = run_command(eti_command("log info --json " + path_arg(trial) + " " + path_arg(missing)));
   EXPECT_EQ(info.exit_status, 1);
   EXPECT_THAT(info.stderr_text, HasSubstr("eti: error: " + missing));
   const json logs = summary_of(info, "log info");
   ASSERT_EQ(logs["logs"].size(), 1u);
   EXPECT_EQ(logs["logs"][0]["frames"], 30);
-  EXPECT_EQ(logs["logs"][0]["log_bytes"], fs::file_size(log_));
+  EXPECT_EQ(logs["logs"][0]["log_bytes"], fs::file_size(trial));
   ASSERT_EQ(logs["failed"].size(), 1u);
   EXPECT_EQ(logs["failed"][0]["log_path"], missing);
 }
 
 TEST_F(JsonSummaries, ValidateExportInputsRecoverAndCalibrate) {
+  const std::string trial = log();
+  ASSERT_FALSE(trial.empty());
   const std::string scene = (fs::path(ETI_SOURCE_DIR) / "scenes" / "term-coarse.json").string();
-  const auto validated = run_command(eti_command("validate --json " + path_arg(log_) + " " + path_arg(scene)));
+  const auto validated = run_command(eti_command("validate --json " + path_arg(trial) + " " + path_arg(scene)));
   ASSERT_EQ(validated.exit_status, 0) << validated.stderr_text;
   const json validate = summary_of(validated, "validate");
   EXPECT_EQ(validate["failed"], 0);
@@ -215,7 +231,7 @@ TEST_F(JsonSummaries, ValidateExportInputsRecoverAndCalibrate) {
 
   const std::string stream = (dir() / "stream.csv").string();
   const auto exported =
-      run_command(eti_command("log export-inputs --json " + path_arg(log_) + " -o " + path_arg(stream)));
+      run_command(eti_command("log export-inputs --json " + path_arg(trial) + " -o " + path_arg(stream)));
   ASSERT_EQ(exported.exit_status, 0) << exported.stderr_text;
   const json inputs = summary_of(exported, "log export-inputs");
   EXPECT_EQ(inputs["samples"], 165);
@@ -248,8 +264,10 @@ TEST_F(JsonSummaries, ValidateExportInputsRecoverAndCalibrate) {
 }
 
 TEST_F(JsonSummaries, FeaturesScoreAndCohort) {
+  const std::string trial = log();
+  ASSERT_FALSE(trial.empty());
   const fs::path features = dir() / "features.json";
-  const auto extracted = run_command(eti_command("features --json -o " + path_arg(features) + " " + path_arg(log_)));
+  const auto extracted = run_command(eti_command("features --json -o " + path_arg(features) + " " + path_arg(trial)));
   ASSERT_EQ(extracted.exit_status, 0) << extracted.stderr_text;
   const json table = summary_of(extracted, "features");
   EXPECT_EQ(table["logs"], 1);
@@ -257,14 +275,14 @@ TEST_F(JsonSummaries, FeaturesScoreAndCohort) {
   EXPECT_EQ(json::parse(read_text_file(features))["trials"].size(), 1u);  // the file holds the features JSON
 
   const auto plotted =
-      run_command(eti_command("features --plot --json -o " + path_arg(dir() / "plots") + " " + path_arg(log_)));
+      run_command(eti_command("features --plot --json -o " + path_arg(dir() / "plots") + " " + path_arg(trial)));
   ASSERT_EQ(plotted.exit_status, 0) << plotted.stderr_text;
   const json plots = summary_of(plotted, "features --plot");
   ASSERT_FALSE(plots["images"].empty());
   EXPECT_TRUE(fs::exists(plots["images"][0].get<std::string>()));
 
   const fs::path csv = dir() / "features.csv";
-  ASSERT_EQ(run_command(eti_command("features -o " + path_arg(csv) + " " + path_arg(log_))).exit_status, 0);
+  ASSERT_EQ(run_command(eti_command("features -o " + path_arg(csv) + " " + path_arg(trial))).exit_status, 0);
   const std::string model = (fs::path(ETI_SOURCE_DIR) / "models" / "seed-table-6.2.json").string();
   const auto scored = run_command(eti_command("score --json --model " + path_arg(model) + " " + path_arg(csv)));
   ASSERT_EQ(scored.exit_status, 0) << scored.stderr_text;
@@ -353,11 +371,13 @@ TEST_F(JsonSummaries, FitAndCompare) {
 }
 
 TEST_F(JsonSummaries, Render) {
+  const std::string trial = log();
+  ASSERT_FALSE(trial.empty());
   const fs::path frames = dir() / "frames";
   const auto rendered = run_command("ASAN_OPTIONS=detect_leaks=0:abort_on_error=1 " +
                                     eti_command("render --json --from-log --view free --fps 10 --size 64x48 "
                                                 "--overlays none " +
-                                                path_arg(log_) + " -o " + path_arg(frames.string() + "/")));
+                                                path_arg(trial) + " -o " + path_arg(frames.string() + "/")));
   ASSERT_EQ(rendered.exit_status, 0) << rendered.stderr_text;
   const json render = summary_of(rendered, "render");
   EXPECT_EQ(render["frames"], 5);
