@@ -5,15 +5,18 @@
 #include <fmt/format.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <cstdio>
+#include <exception>
 #include <iostream>
 #include <limits>
 #include <map>
 #include <thread>
 
 #include "eti/airway/scene.hpp"
+#include "eti/common/atomic_file.hpp"
 #include "eti/common/error.hpp"
 #include "eti/recorder/capsule_pusher.hpp"
 #include "eti/recorder/device_stream_csv.hpp"
@@ -48,7 +51,8 @@ struct Options {
   // --input interactive
   std::string size = "800x560";
   std::string backend = "auto";
-  double fps = 30;
+  double fps = 60;
+  std::string trace_shown;
   double max_minutes = 30;
   bool force = false;
   bool progress = false;
@@ -175,9 +179,81 @@ std::vector<std::string> help_lines(const eti::recorder::InteractiveRates& rates
   return lines;
 }
 
-// --input interactive: the record loop with the live window. Every frame: push the frame to the view, read the
-// keyboard and the mouse into the source (presses, the held keys, drags and wheel), and draw at most `fps` times a
-// second.
+using Clock = std::chrono::steady_clock;
+
+double seconds_between(Clock::time_point from, Clock::time_point to) {
+  return std::chrono::duration<double>(to - from).count();
+}
+
+// The window's inputs since the last read, posted to the source stamped with the time they were read; view keys
+// (layout, overlays, camera) go to the view. True when the view changed.
+bool post_inputs(eti::render::LiveWindow& window, eti::render::LiveView& view, eti::recorder::InteractiveSource& source,
+                 std::vector<int>& last_held) {
+  using Event = eti::recorder::InteractiveEvent;
+  bool view_changed = false;
+  const std::vector<int> keys = window.pressed_keys(1);  // pumps the window's events, waiting at most 1 ms
+  const auto read_at = Clock::now();
+  for (int key : keys) {
+    if (view.handle_key(key)) {
+      view_changed = true;
+      continue;
+    }
+    if (!window.reads_keyboard_state() && eti::recorder::is_held_key(key)) continue;  // counted as held below
+    source.post({Event::Kind::press, read_at, key, {}, 0, 0});
+  }
+  std::vector<int> held = window.held_keys();
+  std::sort(held.begin(), held.end());
+  if (held != last_held) source.post({Event::Kind::held, read_at, 0, held, 0, 0});
+  last_held = std::move(held);
+  const eti::render::MouseMotion mouse = window.mouse_motion();
+  if (mouse.left_dx_px != 0 || mouse.left_dy_px != 0)
+    source.post({Event::Kind::drag, read_at, 0, {}, mouse.left_dx_px, mouse.left_dy_px});
+  if (mouse.right_dx_px != 0 || mouse.right_dy_px != 0)
+    source.post({Event::Kind::turn, read_at, 0, {}, mouse.right_dx_px, mouse.right_dy_px});
+  if (mouse.wheel_notches != 0) source.post({Event::Kind::wheel, read_at, 0, {}, mouse.wheel_notches, 0});
+  return view_changed;
+}
+
+// One line per frame shown (--trace-shown, read by `eti bench live`): when it was shown (s on the steady clock),
+// its trial time and the two instruments' positions.
+std::string trace_line(double shown_s, const eti::render::LiveFrame& frame) {
+  auto position = [](const std::optional<eti::geometry::Pose>& pose) {
+    return pose ? fmt::format("{:.9f} {:.9f} {:.9f}", pose->position.x(), pose->position.y(), pose->position.z())
+                : std::string("nan nan nan");
+  };
+  return fmt::format("{:.6f} {:.6f} {} {}\n", shown_s, frame.time_s, position(frame.laryngoscope), position(frame.ett));
+}
+
+// The simulation thread: records the trial, publishing each finished frame to the mailbox; closes it at the end
+// (also on an error, which is kept for the window thread to rethrow).
+struct SimulationThread {
+  eti::render::FrameMailbox mailbox;
+  eti::recorder::RecordResult result;
+  std::exception_ptr error;
+  std::thread thread;
+
+  void start(const Options& options, eti::recorder::Simulation& simulation, eti::recorder::InteractiveSource& source,
+             eti::recorder::RecordOptions record) {
+    thread = std::thread([this, &options, &simulation, &source, record = std::move(record)]() mutable {
+      const LiveProbes probes(simulation);
+      record.on_frame = [&](const eti::recorder::FrameRecord& frame, const eti::recorder::Simulation& sim) {
+        mailbox.publish(live_frame(frame, probes), sim.state(), frame.tick,
+                        source.motion().active() == eti::recorder::InteractiveInstrument::laryngoscope);
+      };
+      try {
+        result = eti::recorder::record_trial(options.output, simulation, source, record);
+      } catch (...) {
+        error = std::current_exception();
+      }
+      mailbox.close();
+    });
+  }
+};
+
+// --input interactive: the simulation records on a thread of its own (paced to the wall clock, --threads for the
+// physics) and publishes every finished frame; this thread (the window's: HighGUI shows and pumps events here)
+// renders the newest published frame with its own GL context at most `fps` times a second, and posts the window's
+// inputs to the source stamped with the time they were read, so the log does not depend on how fast it draws.
 eti::recorder::RecordResult record_interactive(const Options& options, const std::string& scene_text,
                                                eti::recorder::Simulation& simulation,
                                                eti::recorder::RecordOptions record) {
@@ -191,48 +267,55 @@ eti::recorder::RecordResult record_interactive(const Options& options, const std
   eti::render::LiveView view(*context, scene_text, simulation.model().settings.frame_dt_s, simulation.probe_labels(),
                              width, height, help_lines(source.motion().rates()));
   auto window = eti::render::make_live_window("eti record", options.max_minutes * 60.0);
-  const LiveProbes probes(simulation);
-  using Clock = std::chrono::steady_clock;
+  SimulationThread sim;
+  sim.start(options, simulation, source, std::move(record));
+  struct Join {  // on any exit: the trial finished (Esc) and the simulation thread joined
+    SimulationThread& sim;
+    eti::recorder::InteractiveSource& source;
+    ~Join() {
+      if (!sim.thread.joinable()) return;
+      source.post({eti::recorder::InteractiveEvent::Kind::press, Clock::now(), eti::recorder::kKeyEscape, {}, 0, 0});
+      sim.thread.join();
+    }
+  } join{sim, source};
   const auto start = Clock::now();
-  std::optional<Clock::time_point> last_shown;
-  std::int64_t shown_count = 0;
   const auto min_interval =
       std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double>(1.0 / options.fps));
-  Clock::duration last_draw{};
-  record.on_frame = [&](const eti::recorder::FrameRecord& frame, const eti::recorder::Simulation& sim) {
-    view.push(live_frame(frame, probes), sim.state());
-    for (int key : window->pressed_keys(1)) {
-      if (view.handle_key(key)) continue;
-      if (!window->reads_keyboard_state() && eti::recorder::is_held_key(key)) continue;  // counted as held below
-      source.press(key);
+  eti::render::PublishedFrame published;
+  std::vector<int> last_held;
+  std::string trace;
+  std::int64_t shown_count = 0;
+  Clock::time_point last_shown{};
+  bool due = false;  // a frame or a view change not yet shown
+  for (bool open = true; open;) {
+    open = !sim.mailbox.closed();  // one more pass after the simulation ends: its last frame
+    due = post_inputs(*window, view, source, last_held) || due;
+    if (sim.mailbox.take(published)) {
+      view.push(published.frame, published.state);
+      due = true;
     }
-    const std::vector<int> held = window->held_keys();
-    source.set_held_keys(held);
-    const eti::render::MouseMotion mouse = window->mouse_motion();
-    source.drag(mouse.left_dx_px, mouse.left_dy_px, false);
-    source.drag(mouse.right_dx_px, mouse.right_dy_px, true);
-    source.wheel(mouse.wheel_notches);
-    // Draw when due: at most `fps` a second, and spending at most a quarter of the wall time on drawing, so a slow
-    // renderer leaves the simulation three quarters of the machine (trial time then runs near real time).
-    const auto now = Clock::now();
-    if (!last_shown || now - *last_shown >= std::max<Clock::duration>(min_interval, 3 * last_draw)) {
-      const double wall_s = std::chrono::duration<double>(now - start).count();
-      const bool scope = source.motion().active() == eti::recorder::InteractiveInstrument::laryngoscope;
-      window->show(view.compose(
-          {fmt::format("active: {}", scope ? "laryngoscope" : "ETT"),
-           fmt::format("trial {:.2f} s, {:.2f}x real time", frame.time_s, wall_s > 0 ? frame.time_s / wall_s : 0.0),
-           fmt::format("shown {:.1f} fps", wall_s > 0 ? shown_count / wall_s : 0.0)}));
-      last_shown = now;
-      last_draw = Clock::now() - now;
-      ++shown_count;
-    }
-  };
-  const eti::recorder::RecordResult result = eti::recorder::record_trial(options.output, simulation, source, record);
-  const double wall_s = std::chrono::duration<double>(Clock::now() - start).count();
+    if (!due || view.frame_count() == 0 || (Clock::now() - last_shown < min_interval && open)) continue;
+    const double wall_s = seconds_between(start, Clock::now());
+    const double trial_s = published.frame.time_s;
+    window->show(
+        view.compose({fmt::format("active: {}", published.scope_active ? "laryngoscope" : "ETT"),
+                      fmt::format("trial {:.2f} s, {:.2f}x real time", trial_s, wall_s > 0 ? trial_s / wall_s : 0.0),
+                      fmt::format("shown {:.1f} fps", wall_s > 0 ? shown_count / wall_s : 0.0)}));
+    last_shown = Clock::now();
+    if (!options.trace_shown.empty())
+      trace += trace_line(std::chrono::duration<double>(last_shown.time_since_epoch()).count(), published.frame);
+    ++shown_count;
+    due = false;
+  }
+  sim.thread.join();
+  if (sim.error) std::rethrow_exception(sim.error);
+  const eti::recorder::RecordResult& result = sim.result;
+  const double wall_s = seconds_between(start, Clock::now());
   view.set_outcome(std::string(eti::schema::name(result.outcome.result)));
   window->show(view.compose(
       {"trial finished: " + std::string(eti::schema::name(result.outcome.result)), "written " + result.path.string()}));
   window->pressed_keys(1000);  // the outcome stays on screen a moment
+  if (!options.trace_shown.empty()) eti::write_text_atomically(options.trace_shown, trace);
   (options.json ? std::cerr : std::cout) << fmt::format(
       "interactive: {} frames shown in {:.2f} s wall ({:.1f} fps), trial {:.2f} s ({:.2f}x real time)\n", shown_count,
       wall_s, wall_s > 0 ? shown_count / wall_s : 0.0, result.outcome.end_time_s,
@@ -347,7 +430,10 @@ const eti::cli::Registration registration("record", [](CLI::App& root) {
   command->add_option("--size", options->size, "interactive: the view's WxH (a key panel is added at its right)")
       ->capture_default_str();
   command->add_option("--gl", options->backend, "interactive: auto | osmesa | egl")->capture_default_str();
-  command->add_option("--fps", options->fps, "interactive: draw the window at most this often")
+  command->add_option("--trace-shown", options->trace_shown,
+                      "interactive: write a line per frame shown (steady-clock s, trial s, blade and tube "
+                      "positions m) to this file (eti bench live reads it)");
+  command->add_option("--fps", options->fps, "interactive: draw the window at most this often (frames a second)")
       ->capture_default_str()
       ->check(CLI::Range(1.0, 240.0));
   command->add_option("--max-minutes", options->max_minutes, "interactive: close the window after this long")

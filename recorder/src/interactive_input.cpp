@@ -185,8 +185,42 @@ InteractiveSource::InteractiveSource(const InteractiveStart& start, InteractiveS
   next_index_.assign(sensors_.size(), 0);
 }
 
+void InteractiveSource::post(InteractiveEvent event) {
+  const std::lock_guard lock(posted_mutex_);
+  posted_.push_back(std::move(event));
+}
+
+void InteractiveSource::apply(const InteractiveEvent& event) {
+  switch (event.kind) {
+    case InteractiveEvent::Kind::press:
+      motion_.press(event.key);
+      break;
+    case InteractiveEvent::Kind::held:
+      motion_.set_held_keys(event.held);
+      break;
+    case InteractiveEvent::Kind::drag:
+    case InteractiveEvent::Kind::turn:
+      motion_.drag(event.dx, event.dy, event.kind == InteractiveEvent::Kind::turn);
+      break;
+    case InteractiveEvent::Kind::wheel:
+      motion_.wheel(event.dx);
+      break;
+  }
+}
+
+void InteractiveSource::apply_due(std::chrono::steady_clock::time_point due) {
+  while (!pending_.empty() && pending_.front().read_at <= due) {
+    apply(pending_.front());
+    pending_.pop_front();
+  }
+}
+
 SensorSample InteractiveSource::make_sample(std::size_t sensor, std::int64_t index) {
   const double t = static_cast<double>(index) / sensors_[sensor].rate_hz;
+  // The inputs read by the wall time this sample stands for (its trial time, shifted by the trial's lag).
+  if (!pending_.empty())
+    apply_due(wall_start_ + lag_ +
+              std::chrono::duration_cast<std::chrono::steady_clock::duration>(std::chrono::duration<double>(t)));
   motion_.advance(t - motion_time_s_);
   motion_time_s_ = t;
   SensorSample sample;
@@ -216,9 +250,16 @@ bool InteractiveSource::poll(double until_s, std::vector<SensorSample>& out) {
     wall_start_ = std::chrono::steady_clock::now();
     started_ = true;
   }
-  if (options_.pace)
-    std::this_thread::sleep_until(wall_start_ + std::chrono::duration_cast<std::chrono::steady_clock::duration>(
-                                                    std::chrono::duration<double>(until_s)));
+  const auto due = wall_start_ + std::chrono::duration_cast<std::chrono::steady_clock::duration>(
+                                     std::chrono::duration<double>(until_s));
+  if (options_.pace) std::this_thread::sleep_until(due);
+  lag_ = options_.pace ? std::max(std::chrono::steady_clock::duration{}, std::chrono::steady_clock::now() - due)
+                       : std::chrono::steady_clock::duration{};
+  {
+    const std::lock_guard lock(posted_mutex_);
+    for (InteractiveEvent& event : posted_) pending_.push_back(std::move(event));
+    posted_.clear();
+  }
   // Every sample received by `until_s`, in time order across the sensors (the motion advances monotonically).
   for (;;) {
     std::size_t next = sensors_.size();
@@ -233,6 +274,8 @@ bool InteractiveSource::poll(double until_s, std::vector<SensorSample>& out) {
     if (next == sensors_.size()) break;
     out.push_back(make_sample(next, next_index_[next]++));
   }
+  // Unpaced (tests): every input posted so far belongs to this poll.
+  if (!options_.pace) apply_due(std::chrono::steady_clock::time_point::max());
   if (motion_.finished()) ended_ = true;
   return !ended_;
 }

@@ -39,6 +39,48 @@ LoggedTrial empty_trial(std::string scene_text, double dt_s, std::vector<std::st
 }
 }  // namespace
 
+void FrameMailbox::publish(const LiveFrame& frame, const sim::State& state, std::int64_t tick, bool scope_active) {
+  spare_.frame = frame;  // the copies, outside the lock
+  spare_.state = state;
+  spare_.tick = tick;
+  spare_.scope_active = scope_active;
+  const std::lock_guard lock(mutex_);
+  std::swap(spare_, slot_);
+  if (fresh_)  // the renderer skipped the frame now in spare_: its events go with the newer one
+    slot_.frame.events.insert(slot_.frame.events.begin(), spare_.frame.events.begin(), spare_.frame.events.end());
+  fresh_ = true;
+  ++published_;
+}
+
+void FrameMailbox::close() {
+  const std::lock_guard lock(mutex_);
+  closed_ = true;
+}
+
+bool FrameMailbox::take(PublishedFrame& out) {
+  const std::lock_guard lock(mutex_);
+  if (!fresh_) return false;
+  std::swap(out, slot_);
+  fresh_ = false;
+  ++taken_;
+  return true;
+}
+
+bool FrameMailbox::closed() const {
+  const std::lock_guard lock(mutex_);
+  return closed_;
+}
+
+std::int64_t FrameMailbox::published() const {
+  const std::lock_guard lock(mutex_);
+  return published_;
+}
+
+std::int64_t FrameMailbox::taken() const {
+  const std::lock_guard lock(mutex_);
+  return taken_;
+}
+
 struct LiveView::Impl {
   Impl(const OffscreenContext& context, std::string scene_text, double dt_s, std::vector<std::string> labels, int width,
        int height, std::vector<std::string> help)

@@ -17,7 +17,9 @@
 #include <array>
 #include <chrono>
 #include <cstdint>
+#include <deque>
 #include <functional>
+#include <mutex>
 #include <span>
 #include <string>
 #include <vector>
@@ -105,6 +107,17 @@ struct InteractiveSourceOptions {
   bool pace = true;
 };
 
+/// An input the window read (on its own thread), stamped with the wall time it was read: a key press, the set of
+/// keys held from then on, a drag (left button: move; right: turn) of (`dx`, `dy`) pixels, or `dx` wheel notches.
+struct InteractiveEvent {
+  enum class Kind { press, held, drag, turn, wheel };
+  Kind kind = Kind::press;
+  std::chrono::steady_clock::time_point read_at;
+  int key = 0;
+  std::vector<int> held;
+  double dx = 0, dy = 0;
+};
+
 /// The live keyboard source. Sample k of a sensor is taken at trial time k / rate (from 0), received 3 ms later;
 /// its device clock runs from a fixed per-sensor offset. Each sample carries the instruments' poses after the motion
 /// has been advanced to its time with the keys held at that moment. poll(until) first waits until `until` has
@@ -120,7 +133,12 @@ class InteractiveSource final : public InputSource {
   /// Paced: the wall clock since the first poll (0 before it), which the frames' lag is measured against.
   std::optional<double> clock_s() const override;
 
-  /// The keyboard, between polls (see InteractiveMotion).
+  /// From any thread: an input to apply at the first sample due at or after the wall time it was read (the trial's
+  /// lag behind the wall clock at that poll subtracted), so the samples, and the log, follow when the keys were
+  /// read, not when the window drew. Events not yet due wait for a later poll.
+  void post(InteractiveEvent event);
+
+  /// The keyboard, between polls (see InteractiveMotion), on the polling thread.
   void set_held_keys(std::span<const int> keys) { motion_.set_held_keys(keys); }
   bool press(int key) { return motion_.press(key); }
   /// The mouse, between polls: the next sample carries the moved instrument.
@@ -130,6 +148,8 @@ class InteractiveSource final : public InputSource {
 
  private:
   SensorSample make_sample(std::size_t sensor, std::int64_t index);
+  void apply(const InteractiveEvent& event);
+  void apply_due(std::chrono::steady_clock::time_point due);
   InteractiveMotion motion_;
   InteractiveSourceOptions options_;
   std::vector<SensorInfo> sensors_;
@@ -139,5 +159,9 @@ class InteractiveSource final : public InputSource {
   bool started_ = false;
   bool ended_ = false;
   std::chrono::steady_clock::time_point wall_start_;
+  std::mutex posted_mutex_;
+  std::deque<InteractiveEvent> posted_;        // under posted_mutex_, in the order read
+  std::deque<InteractiveEvent> pending_;       // taken from posted_, not yet due
+  std::chrono::steady_clock::duration lag_{};  // wall clock minus trial time at this poll
 };
 }  // namespace eti::recorder

@@ -9,6 +9,7 @@
 #include <array>
 #include <limits>
 #include <memory>
+#include <mutex>
 #include <optional>
 #include <string>
 #include <vector>
@@ -34,6 +35,39 @@ struct LiveFrame {
   int sightline_label = -1;
   std::vector<LoggedEvent> events;
   std::string outcome;  // "" while none; "trachea" | "esophagus" once the tube is there
+};
+
+/// A frame the simulation finished, as the live view draws it: its values, a copy of the simulation's State at its
+/// end, and what the status lines say of it.
+struct PublishedFrame {
+  LiveFrame frame;
+  sim::State state;
+  std::int64_t tick = -1;
+  bool scope_active = true;  // the laryngoscope is the instrument the keys move
+};
+
+/// The hand-over from the simulation thread to the render thread: the simulation publishes every finished frame (its
+/// State copied outside the lock into a spare buffer, then swapped in), the renderer takes the newest one (a swap).
+/// A frame is never torn; frames the renderer did not take are dropped, their events carried into the next one.
+class FrameMailbox {
+ public:
+  /// Simulation thread.
+  void publish(const LiveFrame& frame, const sim::State& state, std::int64_t tick, bool scope_active);
+  /// Simulation thread, once: no more frames come.
+  void close();
+  /// Render thread: swaps the newest frame into `out` (its previous contents become the spare buffer). False when
+  /// no frame was published since the last take.
+  bool take(PublishedFrame& out);
+  bool closed() const;
+  /// Frames published, and taken by the renderer.
+  std::int64_t published() const;
+  std::int64_t taken() const;
+
+ private:
+  mutable std::mutex mutex_;
+  PublishedFrame slot_, spare_;  // slot_ under mutex_; spare_ only on the simulation thread
+  bool fresh_ = false, closed_ = false;
+  std::int64_t published_ = 0, taken_ = 0;
 };
 
 class LiveView {
