@@ -215,13 +215,14 @@ bool post_inputs(eti::render::LiveWindow& window, eti::render::LiveView& view, e
 }
 
 // One line per frame shown (--trace-shown, read by `eti bench live`): when it was shown (s on the steady clock),
-// its trial time and the two instruments' positions.
-std::string trace_line(double shown_s, const eti::render::LiveFrame& frame) {
+// its trial time, the two instruments' positions, and the ms composing (render + overlays) and showing it took.
+std::string trace_line(double shown_s, const eti::render::LiveFrame& frame, double compose_ms, double show_ms) {
   auto position = [](const std::optional<eti::geometry::Pose>& pose) {
     return pose ? fmt::format("{:.9f} {:.9f} {:.9f}", pose->position.x(), pose->position.y(), pose->position.z())
                 : std::string("nan nan nan");
   };
-  return fmt::format("{:.6f} {:.6f} {} {}\n", shown_s, frame.time_s, position(frame.laryngoscope), position(frame.ett));
+  return fmt::format("{:.6f} {:.6f} {} {} {:.2f} {:.2f}\n", shown_s, frame.time_s, position(frame.laryngoscope),
+                     position(frame.ett), compose_ms, show_ms);
 }
 
 // The simulation thread: records the trial, publishing each finished frame to the mailbox; closes it at the end
@@ -295,15 +296,20 @@ eti::recorder::RecordResult record_interactive(const Options& options, const std
       due = true;
     }
     if (!due || view.frame_count() == 0 || (Clock::now() - last_shown < min_interval && open)) continue;
-    const double wall_s = seconds_between(start, Clock::now());
+    const auto compose_start = Clock::now();
+    const double wall_s = seconds_between(start, compose_start);
     const double trial_s = published.frame.time_s;
-    window->show(
+    const eti::render::ShownFrame shown =
         view.compose({fmt::format("active: {}", published.scope_active ? "laryngoscope" : "ETT"),
                       fmt::format("trial {:.2f} s, {:.2f}x real time", trial_s, wall_s > 0 ? trial_s / wall_s : 0.0),
-                      fmt::format("shown {:.1f} fps", wall_s > 0 ? shown_count / wall_s : 0.0)}));
+                      fmt::format("shown {:.1f} fps", wall_s > 0 ? shown_count / wall_s : 0.0)});
+    const auto show_start = Clock::now();
+    window->show(shown);
     last_shown = Clock::now();
     if (!options.trace_shown.empty())
-      trace += trace_line(std::chrono::duration<double>(last_shown.time_since_epoch()).count(), published.frame);
+      trace +=
+          trace_line(std::chrono::duration<double>(last_shown.time_since_epoch()).count(), published.frame,
+                     1e3 * seconds_between(compose_start, show_start), 1e3 * seconds_between(show_start, last_shown));
     ++shown_count;
     due = false;
   }
@@ -432,7 +438,7 @@ const eti::cli::Registration registration("record", [](CLI::App& root) {
   command->add_option("--gl", options->backend, "interactive: auto | osmesa | egl")->capture_default_str();
   command->add_option("--trace-shown", options->trace_shown,
                       "interactive: write a line per frame shown (steady-clock s, trial s, blade and tube "
-                      "positions m) to this file (eti bench live reads it)");
+                      "positions m, compose and show ms) to this file (eti bench live reads it)");
   command->add_option("--fps", options->fps, "interactive: draw the window at most this often (frames a second)")
       ->capture_default_str()
       ->check(CLI::Range(1.0, 240.0));
