@@ -3,6 +3,7 @@
 // `--input interactive` opens a window with the live simulation and its guidance overlays; the keyboard drives the
 // instruments and the hand controller (keys: recorder/interactive_input.hpp, replay/INTERACTIVE.md).
 #include <fmt/format.h>
+#include <sys/resource.h>
 #include <unistd.h>
 
 #include <algorithm>
@@ -10,9 +11,11 @@
 #include <cmath>
 #include <cstdio>
 #include <exception>
+#include <future>
 #include <iostream>
 #include <limits>
 #include <map>
+#include <mutex>
 #include <thread>
 
 #include "eti/airway/scene.hpp"
@@ -180,37 +183,64 @@ std::vector<std::string> help_lines(const eti::recorder::InteractiveRates& rates
 }
 
 using Clock = std::chrono::steady_clock;
+constexpr double kKeySampleRate_hz = 250.0;  // the keyboard, on a thread of its own
+constexpr int kRenderNice = 4;               // the window thread's nice value above the simulation's
 
 double seconds_between(Clock::time_point from, Clock::time_point to) {
   return std::chrono::duration<double>(to - from).count();
 }
 
-// The window's inputs since the last read, posted to the source stamped with the time they were read; view keys
-// (layout, overlays, camera) go to the view. True when the view changed.
-bool post_inputs(eti::render::LiveWindow& window, eti::render::LiveView& view, eti::recorder::InteractiveSource& source,
-                 std::vector<int>& last_held) {
+// The view keys the keyboard's sampling thread read, for the window thread (the view is drawn there).
+struct SampledViewKeys {
+  std::mutex mutex;
+  std::vector<int> keys;
+  bool on = false;  // the window samples the keyboard on a thread of its own
+};
+
+// A keyboard read, posted to the source stamped with the time it was read (view keys kept for the window thread).
+void post_keys(const eti::render::KeySample& sample, bool held_from_state, eti::recorder::InteractiveSource& source,
+               SampledViewKeys& view_keys, std::vector<int>& last_held) {
   using Event = eti::recorder::InteractiveEvent;
-  bool view_changed = false;
-  const std::vector<int> keys = window.pressed_keys(1);  // pumps the window's events, waiting at most 1 ms
-  const auto read_at = Clock::now();
-  for (int key : keys) {
-    if (view.handle_key(key)) {
-      view_changed = true;
+  for (int key : sample.pressed) {
+    if (eti::render::LiveView::is_view_key(key)) {
+      const std::lock_guard lock(view_keys.mutex);
+      view_keys.keys.push_back(key);
       continue;
     }
-    if (!window.reads_keyboard_state() && eti::recorder::is_held_key(key)) continue;  // counted as held below
-    source.post({Event::Kind::press, read_at, key, {}, 0, 0});
+    if (!held_from_state && eti::recorder::is_held_key(key)) continue;  // counted as held below
+    source.post({Event::Kind::press, sample.read_at, key, {}, 0, 0});
   }
-  std::vector<int> held = window.held_keys();
-  std::sort(held.begin(), held.end());
-  if (held != last_held) source.post({Event::Kind::held, read_at, 0, held, 0, 0});
-  last_held = std::move(held);
+  if (sample.held != last_held) source.post({Event::Kind::held, sample.read_at, 0, sample.held, 0, 0});
+  last_held = sample.held;
+}
+
+// The window's inputs since the last read (the keyboard's unless a thread samples it), posted to the source stamped
+// with the time they were read; view keys (layout, overlays, camera) go to the view. True when the view changed.
+bool post_inputs(eti::render::LiveWindow& window, eti::render::LiveView& view, eti::recorder::InteractiveSource& source,
+                 SampledViewKeys& view_keys, std::vector<int>& last_held) {
+  using Event = eti::recorder::InteractiveEvent;
+  eti::render::KeySample sample;
+  sample.pressed = window.pressed_keys(1);  // pumps the window's events, waiting at most 1 ms
+  sample.read_at = Clock::now();
+  if (!view_keys.on) {
+    sample.held = window.held_keys();
+    std::sort(sample.held.begin(), sample.held.end());
+    post_keys(sample, window.reads_keyboard_state(), source, view_keys, last_held);
+  } else {
+    for (int key : sample.pressed) source.post({Event::Kind::press, sample.read_at, key, {}, 0, 0});  // Esc
+  }
+  bool view_changed = false;
+  {
+    const std::lock_guard lock(view_keys.mutex);
+    for (int key : view_keys.keys) view_changed = view.handle_key(key) || view_changed;
+    view_keys.keys.clear();
+  }
   const eti::render::MouseMotion mouse = window.mouse_motion();
   if (mouse.left_dx_px != 0 || mouse.left_dy_px != 0)
-    source.post({Event::Kind::drag, read_at, 0, {}, mouse.left_dx_px, mouse.left_dy_px});
+    source.post({Event::Kind::drag, sample.read_at, 0, {}, mouse.left_dx_px, mouse.left_dy_px});
   if (mouse.right_dx_px != 0 || mouse.right_dy_px != 0)
-    source.post({Event::Kind::turn, read_at, 0, {}, mouse.right_dx_px, mouse.right_dy_px});
-  if (mouse.wheel_notches != 0) source.post({Event::Kind::wheel, read_at, 0, {}, mouse.wheel_notches, 0});
+    source.post({Event::Kind::turn, sample.read_at, 0, {}, mouse.right_dx_px, mouse.right_dy_px});
+  if (mouse.wheel_notches != 0) source.post({Event::Kind::wheel, sample.read_at, 0, {}, mouse.wheel_notches, 0});
   return view_changed;
 }
 
@@ -225,29 +255,36 @@ std::string trace_line(double shown_s, const eti::render::LiveFrame& frame, doub
                      position(frame.ett), compose_ms, show_ms);
 }
 
-// The simulation thread: records the trial, publishing each finished frame to the mailbox; closes it at the end
-// (also on an error, which is kept for the window thread to rethrow).
+// The simulation thread: once let go, records the trial, publishing each finished frame to the mailbox; closes it at
+// the end (also on an error, which is kept for the window thread to rethrow). Started before the window thread lowers
+// its own priority, so the physics keeps the scheduler's priority of the command.
 struct SimulationThread {
   eti::render::FrameMailbox mailbox;
   eti::recorder::RecordResult result;
   std::exception_ptr error;
   std::thread thread;
+  std::promise<bool> go;  // true: record; false: end without recording (the window failed)
 
   void start(const Options& options, eti::recorder::Simulation& simulation, eti::recorder::InteractiveSource& source,
              eti::recorder::RecordOptions record) {
-    thread = std::thread([this, &options, &simulation, &source, record = std::move(record)]() mutable {
-      const LiveProbes probes(simulation);
-      record.on_frame = [&](const eti::recorder::FrameRecord& frame, const eti::recorder::Simulation& sim) {
-        mailbox.publish(live_frame(frame, probes), sim.state(), frame.tick,
-                        source.motion().active() == eti::recorder::InteractiveInstrument::laryngoscope);
-      };
-      try {
-        result = eti::recorder::record_trial(options.output, simulation, source, record);
-      } catch (...) {
-        error = std::current_exception();
-      }
-      mailbox.close();
-    });
+    thread = std::thread(
+        [this, &options, &simulation, &source, record = std::move(record), go_ahead = go.get_future()]() mutable {
+          if (!go_ahead.get()) {
+            mailbox.close();
+            return;
+          }
+          const LiveProbes probes(simulation);
+          record.on_frame = [&](const eti::recorder::FrameRecord& frame, const eti::recorder::Simulation& sim) {
+            mailbox.publish(live_frame(frame, probes), sim.state(), frame.tick,
+                            source.motion().active() == eti::recorder::InteractiveInstrument::laryngoscope);
+          };
+          try {
+            result = eti::recorder::record_trial(options.output, simulation, source, record);
+          } catch (...) {
+            error = std::current_exception();
+          }
+          mailbox.close();
+        });
   }
 };
 
@@ -263,22 +300,35 @@ eti::recorder::RecordResult record_interactive(const Options& options, const std
   const eti::recorder::OperatorScene operator_scene =
       eti::recorder::make_operator_scene(scene, eti::recorder::operator_preset("intermediate"));
   eti::recorder::InteractiveSource source(eti::recorder::interactive_start(operator_scene));
-  const auto [width, height] = eti::render::parse_image_size(options.size);
-  auto context = eti::render::create_offscreen_context(eti::render::parse_gl_backend(options.backend));
-  eti::render::LiveView view(*context, scene_text, simulation.model().settings.frame_dt_s, simulation.probe_labels(),
-                             width, height, help_lines(source.motion().rates()));
-  auto window = eti::render::make_live_window("eti record", options.max_minutes * 60.0);
   SimulationThread sim;
   sim.start(options, simulation, source, std::move(record));
   struct Join {  // on any exit: the trial finished (Esc) and the simulation thread joined
     SimulationThread& sim;
     eti::recorder::InteractiveSource& source;
+    bool let_go = false;
     ~Join() {
       if (!sim.thread.joinable()) return;
+      if (!let_go) sim.go.set_value(false);
       source.post({eti::recorder::InteractiveEvent::Kind::press, Clock::now(), eti::recorder::kKeyEscape, {}, 0, 0});
       sim.thread.join();
     }
   } join{sim, source};
+  // The drawing yields to the physics: this thread, and the GL and window threads it starts from here on, run at a
+  // lower priority than the simulation's (a slow renderer then costs frames shown, not trial time).
+  setpriority(PRIO_PROCESS, static_cast<id_t>(gettid()),
+              getpriority(PRIO_PROCESS, static_cast<id_t>(gettid())) + kRenderNice);
+  const auto [width, height] = eti::render::parse_image_size(options.size);
+  auto context = eti::render::create_offscreen_context(eti::render::parse_gl_backend(options.backend));
+  eti::render::LiveView view(*context, scene_text, simulation.model().settings.frame_dt_s, simulation.probe_labels(),
+                             width, height, help_lines(source.motion().rates()));
+  SampledViewKeys view_keys;
+  std::vector<int> sampled_held;  // the sampling thread's
+  auto window = eti::render::make_live_window("eti record", options.max_minutes * 60.0);
+  view_keys.on = window->sample_keys(
+      [&](const eti::render::KeySample& keys) { post_keys(keys, true, source, view_keys, sampled_held); },
+      kKeySampleRate_hz);
+  sim.go.set_value(true);
+  join.let_go = true;
   const auto start = Clock::now();
   const auto min_interval =
       std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double>(1.0 / options.fps));
@@ -290,7 +340,7 @@ eti::recorder::RecordResult record_interactive(const Options& options, const std
   bool due = false;  // a frame or a view change not yet shown
   for (bool open = true; open;) {
     open = !sim.mailbox.closed();  // one more pass after the simulation ends: its last frame
-    due = post_inputs(*window, view, source, last_held) || due;
+    due = post_inputs(*window, view, source, view_keys, last_held) || due;
     if (sim.mailbox.take(published)) {
       view.push(published.frame, published.state);
       due = true;

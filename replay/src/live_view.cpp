@@ -143,6 +143,10 @@ void LiveView::set_outcome(const std::string& result) {
   trial.outcome_time_s = trial.time_s.back();
 }
 
+bool LiveView::is_view_key(int key) {
+  return key == 'v' || key == 'o' || key == '[' || key == ']' || key == '-' || key == '=' || key == 'z' || key == 'x';
+}
+
 bool LiveView::handle_key(int key) {
   OrbitCamera& orbit = impl_->settings.orbit;
   switch (key) {

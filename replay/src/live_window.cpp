@@ -1,11 +1,14 @@
 // The live recording window (HighGUI) and its keyboard, from the X server when it can be reached (x_keyboard.hpp):
 // every press into the window in order (HighGUI's waitKey keeps one key per call and Qt takes the first Tab for its
 // focus chain) and the held keys from the keyboard state; HighGUI's key events otherwise.
+#include <algorithm>
 #include <array>
+#include <atomic>
 #include <chrono>
 #include <opencv2/highgui.hpp>
 #include <opencv2/imgproc.hpp>
 #include <optional>
+#include <thread>
 #include <utility>
 
 #include "eti/replay/live_view.hpp"
@@ -30,7 +33,35 @@ class HighGuiLiveWindow : public LiveWindow {
     cv::setMouseCallback(title_, &HighGuiLiveWindow::on_mouse, this);
     keyboard_.emplace();  // after the GUI's own X connection (Qt initialises Xlib threading first)
   }
-  ~HighGuiLiveWindow() override { cv::destroyWindow(title_); }
+  ~HighGuiLiveWindow() override {
+    stop_sampling_ = true;
+    if (sampler_.joinable()) sampler_.join();
+    cv::destroyWindow(title_);
+  }
+
+  bool sample_keys(std::function<void(const KeySample&)> on_keys, double rate_hz) override {
+    if (!keyboard_->available() || sampler_.joinable()) return false;
+    sampled_ = true;
+    const auto period = std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double>(1.0 / rate_hz));
+    sampler_ = std::thread([this, on_keys = std::move(on_keys), period] {
+      XKeyboard keyboard;  // its own X connection, used on this thread only
+      std::vector<int> last_held;
+      for (auto next = Clock::now(); !stop_sampling_; next += period) {
+        std::this_thread::sleep_until(next);
+        if (!keyboard.attached() && !keyboard.attach(title_)) continue;
+        KeySample sample;
+        for (int key : keyboard.pressed())
+          if (live_key(key) >= 0) sample.pressed.push_back(live_key(key));
+        sample.held = keyboard.held();
+        sample.read_at = Clock::now();
+        std::sort(sample.held.begin(), sample.held.end());
+        if (sample.pressed.empty() && sample.held == last_held) continue;
+        last_held = sample.held;
+        on_keys(sample);
+      }
+    });
+    return true;
+  }
 
   void show(const ShownFrame& frame) override {
     const cv::Mat rgba(frame.image.height, frame.image.width, CV_8UC4,
@@ -47,6 +78,7 @@ class HighGuiLiveWindow : public LiveWindow {
     if (shown_ && cv::getWindowProperty(title_, cv::WND_PROP_VISIBLE) == 0) return {27};  // closed by the user
     const bool from_x = keyboard_->attached();
     const std::vector<int> highgui = drain_highgui_keys(wait_ms);  // also runs the mouse callback
+    if (sampled_) return {};                                       // the sampling thread has the keys
     for (int key : from_x ? keyboard_->pressed() : highgui) {
       const int c = live_key(key);
       if (c < 0) continue;
@@ -102,6 +134,9 @@ class HighGuiLiveWindow : public LiveWindow {
   cv::Mat bgr_;
   bool shown_ = false;
   MouseMotion mouse_;
+  bool sampled_ = false;
+  std::atomic<bool> stop_sampling_ = false;
+  std::thread sampler_;
   std::optional<cv::Point> last_mouse_;
 };
 }  // namespace

@@ -7,6 +7,8 @@
 // reads the keyboard: presses as events, held keys from the X server's keyboard state.
 #include <Eigen/Core>
 #include <array>
+#include <chrono>
+#include <functional>
 #include <limits>
 #include <memory>
 #include <mutex>
@@ -85,6 +87,7 @@ class LiveView {
   void set_outcome(const std::string& result);
   /// The view keys: v layout, o overlays, [ ] azimuth, - = elevation, z x zoom. False for other keys.
   bool handle_key(int key);
+  static bool is_view_key(int key);
   /// The last pushed frame drawn, overlays and the help panel with `status` lines under the help.
   ShownFrame compose(const std::vector<std::string>& status);
   size_t frame_count() const;
@@ -108,6 +111,14 @@ struct MouseMotion {
   double wheel_notches = 0;
 };
 
+/// The keyboard as a sampling thread reads it: the keys pressed since its last read, in order, the keys held, and
+/// when it read them.
+struct KeySample {
+  std::vector<int> pressed;
+  std::vector<int> held;
+  std::chrono::steady_clock::time_point read_at;
+};
+
 class LiveWindow {
  public:
   virtual ~LiveWindow() = default;
@@ -123,6 +134,15 @@ class LiveWindow {
   virtual bool reads_keyboard_state() const = 0;
   /// The mouse motion since the last call (events arrive while pressed_keys waits).
   virtual MouseMotion mouse_motion() { return {}; }
+  /// Reads the keyboard on a thread of its own (an X connection of its own), `rate_hz` times a second, however
+  /// fast the window draws: `on_keys` gets each read with a key pressed or the held keys changed, on that thread.
+  /// pressed_keys then gives only the Esc of a closed window or the timeout. False (and nothing started) when the
+  /// X keyboard cannot be read; the window's own keys then stay with pressed_keys / held_keys.
+  virtual bool sample_keys(std::function<void(const KeySample&)> on_keys, double rate_hz) {
+    (void)on_keys;
+    (void)rate_hz;
+    return false;
+  }
 };
 
 /// A HighGUI window titled `title`; closes (Esc) after `max_wall_s`. Records the texts shown when `shown_texts`.
