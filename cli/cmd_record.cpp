@@ -255,6 +255,42 @@ std::string trace_line(double shown_s, const eti::render::LiveFrame& frame, doub
                      position(frame.ett), compose_ms, show_ms);
 }
 
+// What the window thread has shown: for the status lines, the trace and the summary.
+struct Shown {
+  Clock::time_point start = Clock::now(), last{};
+  std::int64_t count = 0;
+  std::string trace;  // --trace-shown
+};
+
+// The status under the guidance: a pause, the active instrument, trial time against the wall (the time paused left
+// out) and the frames shown a second.
+std::vector<std::string> status_lines(const eti::render::PublishedFrame& published,
+                                      const eti::recorder::InteractiveSource& source, const Shown& shown) {
+  const double wall_s = seconds_between(shown.start, Clock::now()) - source.paused_s();
+  const double trial_s = published.frame.time_s;
+  std::vector<std::string> lines;
+  if (source.paused()) lines.push_back("PAUSED: P resumes the trial clock");
+  lines.push_back(fmt::format("active: {}", published.scope_active ? "laryngoscope" : "ETT"));
+  lines.push_back(fmt::format("{:.2f}x real time, shown {:.1f} fps", wall_s > 0 ? trial_s / wall_s : 0.0,
+                              wall_s > 0 ? shown.count / wall_s : 0.0));
+  return lines;
+}
+
+// Composes the newest frame with `status`, shows it, and traces it (`trace`: --trace-shown).
+void show_frame(eti::render::LiveWindow& window, eti::render::LiveView& view, const std::vector<std::string>& status,
+                const eti::render::LiveFrame& frame, bool trace, Shown& shown) {
+  const auto compose_start = Clock::now();
+  const eti::render::ShownFrame composed = view.compose(status);
+  const auto show_start = Clock::now();
+  window.show(composed);
+  shown.last = Clock::now();
+  if (trace)
+    shown.trace +=
+        trace_line(std::chrono::duration<double>(shown.last.time_since_epoch()).count(), frame,
+                   1e3 * seconds_between(compose_start, show_start), 1e3 * seconds_between(show_start, shown.last));
+  ++shown.count;
+}
+
 // The simulation thread: once let go, records the trial, publishing each finished frame to the mailbox; closes it at
 // the end (also on an error, which is kept for the window thread to rethrow). Started before the window thread lowers
 // its own priority, so the physics keeps the scheduler's priority of the command.
@@ -329,15 +365,12 @@ eti::recorder::RecordResult record_interactive(const Options& options, const std
       kKeySampleRate_hz);
   sim.go.set_value(true);
   join.let_go = true;
-  const auto start = Clock::now();
   const auto min_interval =
       std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double>(1.0 / options.fps));
+  Shown shown;
   eti::render::PublishedFrame published;
   std::vector<int> last_held;
-  std::string trace;
-  std::int64_t shown_count = 0;
-  Clock::time_point last_shown{};
-  bool due = false;  // a frame or a view change not yet shown
+  bool due = false, paused = false;  // due: a frame or a view change not yet shown
   for (bool open = true; open;) {
     open = !sim.mailbox.closed();  // one more pass after the simulation ends: its last frame
     due = post_inputs(*window, view, source, view_keys, last_held) || due;
@@ -345,37 +378,27 @@ eti::recorder::RecordResult record_interactive(const Options& options, const std
       view.push(published.frame, published.state);
       due = true;
     }
-    if (!due || view.frame_count() == 0 || (Clock::now() - last_shown < min_interval && open)) continue;
-    const auto compose_start = Clock::now();
-    const double wall_s = seconds_between(start, compose_start);
-    const double trial_s = published.frame.time_s;
-    const eti::render::ShownFrame shown =
-        view.compose({fmt::format("active: {}", published.scope_active ? "laryngoscope" : "ETT"),
-                      fmt::format("trial {:.2f} s, {:.2f}x real time", trial_s, wall_s > 0 ? trial_s / wall_s : 0.0),
-                      fmt::format("shown {:.1f} fps", wall_s > 0 ? shown_count / wall_s : 0.0)});
-    const auto show_start = Clock::now();
-    window->show(shown);
-    last_shown = Clock::now();
-    if (!options.trace_shown.empty())
-      trace +=
-          trace_line(std::chrono::duration<double>(last_shown.time_since_epoch()).count(), published.frame,
-                     1e3 * seconds_between(compose_start, show_start), 1e3 * seconds_between(show_start, last_shown));
-    ++shown_count;
+    due = due || paused != source.paused();
+    paused = source.paused();
+    if (!due || view.frame_count() == 0 || (Clock::now() - shown.last < min_interval && open)) continue;
+    show_frame(*window, view, status_lines(published, source, shown), published.frame, !options.trace_shown.empty(),
+               shown);
     due = false;
   }
   sim.thread.join();
   if (sim.error) std::rethrow_exception(sim.error);
   const eti::recorder::RecordResult& result = sim.result;
-  const double wall_s = seconds_between(start, Clock::now());
+  const double wall_s = seconds_between(shown.start, Clock::now()) - source.paused_s();
   view.set_outcome(std::string(eti::schema::name(result.outcome.result)));
   window->show(view.compose(
       {"trial finished: " + std::string(eti::schema::name(result.outcome.result)), "written " + result.path.string()}));
   window->pressed_keys(1000);  // the outcome stays on screen a moment
-  if (!options.trace_shown.empty()) eti::write_text_atomically(options.trace_shown, trace);
+  if (!options.trace_shown.empty()) eti::write_text_atomically(options.trace_shown, shown.trace);
   (options.json ? std::cerr : std::cout) << fmt::format(
-      "interactive: {} frames shown in {:.2f} s wall ({:.1f} fps), trial {:.2f} s ({:.2f}x real time)\n", shown_count,
-      wall_s, wall_s > 0 ? shown_count / wall_s : 0.0, result.outcome.end_time_s,
-      wall_s > 0 ? result.outcome.end_time_s / wall_s : 0.0);
+      "interactive: {} frames shown in {:.2f} s wall ({:.1f} fps){}, trial {:.2f} s ({:.2f}x real time)\n", shown.count,
+      wall_s, wall_s > 0 ? shown.count / wall_s : 0.0,
+      source.paused_s() > 0 ? fmt::format(" besides {:.2f} s paused", source.paused_s()) : std::string(),
+      result.outcome.end_time_s, wall_s > 0 ? result.outcome.end_time_s / wall_s : 0.0);
   return result;
 }
 

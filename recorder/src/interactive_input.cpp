@@ -69,6 +69,7 @@ std::vector<InteractiveKeyHelp> interactive_key_help(const InteractiveRates& rat
           {"Space", "suction (hold)"},
           {"Tab", "switch laryngoscope / ETT"},
           {"Enter / Esc", "finish the trial"},
+          {"P", "pause / resume the trial clock"},
           {"mouse left", fmt::format("drag: move, {:g} mm/px", rates.drag_m_per_px * 1000.0)},
           {"mouse right", fmt::format("drag: turn, {:g} mrad/px", rates.drag_rad_per_px * 1000.0)},
           {"wheel", fmt::format("forward / back, {:g} mm/notch", rates.wheel_m_per_notch * 1000.0)},
@@ -193,7 +194,18 @@ void InteractiveSource::post(InteractiveEvent event) {
 void InteractiveSource::apply(const InteractiveEvent& event) {
   switch (event.kind) {
     case InteractiveEvent::Kind::press:
-      motion_.press(event.key);
+      if (event.key == kKeyPause && !paused_) {
+        paused_at_ = event.read_at;
+        paused_ = true;
+      } else if (event.key == kKeyPause) {
+        // The trial clock resumes where it stopped: the wall time paused is taken out of the pacing.
+        const auto paused = std::max(std::chrono::steady_clock::duration{}, event.read_at - paused_at_);
+        wall_start_ += paused;
+        paused_s_ = paused_s_ + std::chrono::duration<double>(paused).count();
+        paused_ = false;
+      } else {
+        motion_.press(event.key);
+      }
       break;
     case InteractiveEvent::Kind::held:
       motion_.set_held_keys(event.held);
@@ -244,12 +256,30 @@ std::optional<double> InteractiveSource::clock_s() const {
   return std::chrono::duration<double>(std::chrono::steady_clock::now() - wall_start_).count();
 }
 
+// Paused: no sample is made and no frame stepped; the inputs read meanwhile apply in order up to the press that
+// resumes (or finishes) the trial.
+void InteractiveSource::wait_while_paused() {
+  while (paused_ && !motion_.finished()) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(4));
+    {
+      const std::lock_guard lock(posted_mutex_);
+      for (InteractiveEvent& event : posted_) pending_.push_back(std::move(event));
+      posted_.clear();
+    }
+    while (paused_ && !motion_.finished() && !pending_.empty()) {
+      apply(pending_.front());
+      pending_.pop_front();
+    }
+  }
+}
+
 bool InteractiveSource::poll(double until_s, std::vector<SensorSample>& out) {
   if (ended_) return false;
   if (!started_) {
     wall_start_ = std::chrono::steady_clock::now();
     started_ = true;
   }
+  if (options_.pace) wait_while_paused();
   const auto due = wall_start_ + std::chrono::duration_cast<std::chrono::steady_clock::duration>(
                                      std::chrono::duration<double>(until_s));
   if (options_.pace) std::this_thread::sleep_until(due);

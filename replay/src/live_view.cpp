@@ -7,7 +7,9 @@
 #include <opencv2/imgproc.hpp>
 
 #include "eti/common/error.hpp"
+#include "eti/replay/overlays.hpp"
 #include "eti/replay/trial_scene.hpp"
+#include "eti/schema/log_enums.hpp"
 
 namespace eti::render {
 namespace {
@@ -28,6 +30,46 @@ class LiveStates : public StateSource {
   const sim::State* state_ = nullptr;
   size_t frame_ = 0;
 };
+
+// The seed's guidance beside the view, in words and its colours (BGRA of the panel's cv::Mat is RGBA here).
+struct GuidanceLine {
+  std::string text;
+  cv::Scalar colour;
+};
+
+cv::Scalar panel_colour(const Eigen::Vector3f& linear) {
+  auto g = [](float c) { return 255.0 * std::pow(std::clamp(static_cast<double>(c), 0.0, 1.0), 1 / 2.2); };
+  return cv::Scalar(g(linear.x()), g(linear.y()), g(linear.z()), 255);
+}
+
+std::vector<GuidanceLine> guidance_lines(const OverlayFrame& overlay, const LoggedTrial& trial) {
+  const cv::Scalar white(235, 235, 235, 255);
+  int blade = 0, tube = 0;
+  for (const LoggedEvent& event : trial.events) {
+    blade += event.kind == schema::code(schema::EventKind::blade_insertion);
+    tube += event.kind == schema::code(schema::EventKind::ett_insertion);
+  }
+  std::vector<GuidanceLine> lines;
+  lines.push_back({fmt::format("trial time {:.1f} s", overlay.time_s), white});
+  lines.push_back({fmt::format("attempts: blade {}, tube {}", blade, tube), white});
+  lines.push_back({overlay.glottic_opening_frac
+                       ? fmt::format("glottic opening {:.0f} %", 100.0 * *overlay.glottic_opening_frac)
+                       : std::string("glottic opening: not in view"),
+                   white});
+  const std::string dot = overlay.sightline_label.empty() ? "nothing named" : overlay.sightline_label;
+  lines.push_back({fmt::format("laser dot: {} ({})", overlay.sightline_label == "glottis" ? "green" : "red", dot),
+                   panel_colour(laser_dot_rgb(overlay.sightline_label))});
+  if (overlay.gum_force_N) {
+    const double share = std::clamp(*overlay.gum_force_N / overlay.gum_force_excessive_N, 0.0, 1.0);
+    lines.push_back({fmt::format("gum force {:.1f} N ({})", *overlay.gum_force_N,
+                                 share < 0.34   ? "green"
+                                 : share < 0.67 ? "amber"
+                                                : "red"),
+                     panel_colour(gum_force_rgb(*overlay.gum_force_N, overlay.gum_force_excessive_N))});
+  }
+  if (!overlay.outcome_message.empty()) lines.push_back({overlay.outcome_message, white});
+  return lines;
+}
 
 LoggedTrial empty_trial(std::string scene_text, double dt_s, std::vector<std::string> labels) {
   LoggedTrial trial;
@@ -201,16 +243,30 @@ ShownFrame LiveView::compose(const std::vector<std::string>& status) {
   const cv::Mat rendered(view.height, view.width, CV_8UC4, view.rgba.data());
   rendered.copyTo(canvas(cv::Rect(0, 0, view.width, view.height)));
   canvas(cv::Rect(view.width, 0, kLiveHelpPanelWidth, view.height)).setTo(cv::Scalar(24, 26, 32, 255));
-  int y = 18;
+  // The panel: the guidance and the status first, then the key help as far as it fits (every line is kept in
+  // shown.texts; a line wider than the panel is drawn smaller).
+  int y = 16;
   auto line = [&](const std::string& text, const cv::Scalar& colour) {
+    double scale = 0.4;
+    int baseline = 0;
+    const int room_px = kLiveHelpPanelWidth - 12;
+    const int width_px = cv::getTextSize(text, cv::FONT_HERSHEY_SIMPLEX, scale, 1, &baseline).width;
+    if (width_px > room_px) scale *= static_cast<double>(room_px) / width_px;
     if (y < view.height - 4)
-      cv::putText(canvas, text, cv::Point(view.width + 8, y), cv::FONT_HERSHEY_SIMPLEX, 0.4, colour, 1, cv::LINE_AA);
+      cv::putText(canvas, text, cv::Point(view.width + 6, y), cv::FONT_HERSHEY_SIMPLEX, scale, colour, 1, cv::LINE_AA);
     y += 15;
     shown.texts.push_back(text);
   };
-  for (const std::string& text : impl.help_lines) line(text, cv::Scalar(230, 230, 230, 255));
-  y += 6;
+  for (const GuidanceLine& guidance : guidance_lines(overlay, impl.trial)) line(guidance.text, guidance.colour);
   for (const std::string& text : status) line(text, cv::Scalar(255, 220, 90, 255));
+  y += 6;
+  const int help_room = (view.height - 4 - y) / 15;
+  if (help_room < static_cast<int>(impl.help_lines.size())) {
+    for (int i = 0; i + 1 < help_room; ++i) line(impl.help_lines[i], cv::Scalar(200, 200, 200, 255));
+    line("(all keys: replay/INTERACTIVE.md)", cv::Scalar(200, 200, 200, 255));
+  } else {
+    for (const std::string& text : impl.help_lines) line(text, cv::Scalar(200, 200, 200, 255));
+  }
   shown.time_s = impl.trial.time_s.back();
   shown.playing = true;
   return shown;

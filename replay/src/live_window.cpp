@@ -28,8 +28,10 @@ class HighGuiLiveWindow : public LiveWindow {
  public:
   HighGuiLiveWindow(std::string title, double max_wall_s, std::vector<std::vector<std::string>>* shown_texts)
       : title_(std::move(title)), max_wall_s_(max_wall_s), shown_texts_(shown_texts), start_(Clock::now()) {
-    // GUI_NORMAL: no toolbar, and no context menu to take the right button's drags (Qt).
-    cv::namedWindow(title_, cv::WINDOW_AUTOSIZE | cv::WINDOW_GUI_NORMAL);
+    // GUI_NORMAL: no toolbar, and no context menu to take the right button's drags (Qt). NORMAL | KEEPRATIO: the
+    // window can be resized (or scaled by the desktop) and the image, panes and panel together, is scaled to it
+    // with its proportions kept; mouse positions stay in image pixels.
+    cv::namedWindow(title_, cv::WINDOW_NORMAL | cv::WINDOW_KEEPRATIO | cv::WINDOW_GUI_NORMAL);
     cv::setMouseCallback(title_, &HighGuiLiveWindow::on_mouse, this);
     keyboard_.emplace();  // after the GUI's own X connection (Qt initialises Xlib threading first)
   }
@@ -68,6 +70,7 @@ class HighGuiLiveWindow : public LiveWindow {
                        const_cast<std::uint8_t*>(frame.image.rgba.data()));
     cv::cvtColor(rgba, bgr_, cv::COLOR_RGBA2BGR);
     cv::imshow(title_, bgr_);
+    if (!shown_) cv::resizeWindow(title_, bgr_.cols, bgr_.rows);  // first shown at the image's own size
     shown_ = true;
     if (shown_texts_ != nullptr) shown_texts_->push_back(frame.texts);
   }

@@ -29,8 +29,13 @@ void set_colour(cairo_t* cr, const Eigen::Vector3f& linear, double alpha = 1.0) 
 class Painter {
  public:
   Painter(cairo_t* cr, std::vector<DrawnText>& texts) : cr_(cr), texts_(texts) {}
-  // Text with a dark outline so it reads on any background; (x, y) is the baseline start.
+  // Text with a dark outline so it reads on any background; (x, y) is the baseline start, moved in as far as it takes
+  // for the whole text to lie inside the pane drawn into (a label next to a point near an edge is never clipped).
   void text(const std::string& value, double x, double y, const Eigen::Vector3f& rgb, double size = 12) {
+    double left = 0, top = 0, right = 0, bottom = 0;
+    cairo_clip_extents(cr_, &left, &top, &right, &bottom);  // the pane drawn into (or the whole image)
+    x = std::clamp(x, left + 2.0, std::max(left + 2.0, right - text_width(value, size) - 2.0));
+    y = std::clamp(y, top + size + 1.0, std::max(top + size + 1.0, bottom - 3.0));
     cairo_set_font_size(cr_, size);
     cairo_move_to(cr_, x, y);
     cairo_text_path(cr_, value.c_str());

@@ -206,5 +206,41 @@ TEST(InteractiveRecord, XdotoolMouseWheelAndRightDragMoveAndTurnTheBlade) {
   EXPECT_LE(pixels, 40.0 + 1e-9);
   EXPECT_NEAR(pixels, std::round(pixels), 1e-6);
 }
+// P pauses the trial clock: W held 1 s, P, 2 s paused (W held through the pause moves nothing), P, W up, Enter.
+// The summary counts the pause; the trial ran shorter than the wall by the pause; the log verifies bit for bit and
+// the blade moved no more than the W held outside the pause.
+TEST(InteractiveRecord, PauseKeyStopsTheTrialClockAndTheLogStillVerifies) {
+  if (kSanitized) GTEST_SKIP() << "a live recording of the airway scene is too slow under the sanitizers";
+  Xvfb xvfb;
+  if (!xvfb.ready()) GTEST_SKIP() << "Xvfb or xdotool is not available here";
+  test::TempDir dir;
+  const fs::path log = dir / "paused.h5";
+  const std::string env = fmt::format("DISPLAY={} QT_QPA_PLATFORM=xcb ", xvfb.display());
+  const pid_t keys = spawn({"/bin/sh", "-c",
+                            fmt::format("{}xdotool mousemove --window $w 20 20; xdotool keydown w; sleep 1; "
+                                        "xdotool key p; sleep 2; xdotool key p; xdotool keyup w; sleep 0.5; "
+                                        "xdotool key Return",
+                                        wait_for_window(xvfb))});
+  const auto recorded = run_command(env + "timeout 120 " +
+                                    eti_command(fmt::format("record --scene term-coarse --input interactive --subject "
+                                                            "pause --size 320x220 -o {}",
+                                                            shell_quote(log.string()))));
+  waitpid(keys, nullptr, 0);
+  ASSERT_EQ(recorded.exit_status, 0) << recorded.stderr_text << recorded.stdout_text;
+  const size_t at = recorded.stdout_text.find(" s paused");
+  ASSERT_NE(at, std::string::npos) << recorded.stdout_text;
+  const size_t from = recorded.stdout_text.rfind(' ', at - 1);
+  const double paused_s = std::stod(recorded.stdout_text.substr(from + 1, at - from - 1));
+  EXPECT_NEAR(paused_s, 2.0, 0.5) << recorded.stdout_text;
+  const auto verified = run_command(eti_command("replay --verify " + shell_quote(log.string())));
+  EXPECT_EQ(verified.exit_status, 0) << verified.stdout_text << verified.stderr_text;
+  EXPECT_NE(verified.stdout_text.find("identical"), std::string::npos) << verified.stdout_text;
+  h5::Handle file = h5::open_file_read(log);
+  const auto position = points(h5::read_dataset<double>(file.get(), "inputs/scope_tracker/position_m"));
+  ASSERT_GT(position.size(), 10u);
+  // W was held 1 s before the pause (and a few ms after it): at most ~1.3 s of 20 mm/s, not the 3 s it was down.
+  EXPECT_LE(norm(position.back() - position.front()), kSpeed_m_per_s * 1.3);
+  EXPECT_GT(norm(position.back() - position.front()), 0.0) << "W moved nothing";
+}
 }  // namespace
 }  // namespace eti

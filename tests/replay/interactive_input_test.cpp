@@ -6,9 +6,11 @@
 #include <gtest/gtest.h>
 
 #include <Eigen/Geometry>
+#include <chrono>
 #include <cmath>
 #include <limits>
 #include <numbers>
+#include <thread>
 
 #include "eti/common/error.hpp"
 
@@ -255,6 +257,48 @@ TEST(InteractiveSource, PacesToWallTime) {
   source.poll(0.2, samples);
   const double wall_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
   EXPECT_GE(wall_s, 0.2);
+}
+}  // namespace
+}  // namespace eti::recorder
+
+namespace eti::recorder {
+namespace {
+// Inputs posted from another thread, stamped with when they were read, on a paced source: W held from 0.1 s to
+// 0.3 s of wall time moves the blade 20 mm/s for those 0.2 s (within a sample either side), and P pauses the trial
+// clock: the 0.3 s paused step no frame (the poll returns only after the resume) and are left out of clock_s.
+TEST(InteractiveSource, PostedInputsApplyAtTheTimeTheyWereReadAndPauseStopsTheTrialClock) {
+  InteractiveSource source(start_poses());
+  using Event = InteractiveEvent;
+  using std::chrono::milliseconds;
+  std::vector<SensorSample> samples;
+  ASSERT_TRUE(source.poll(1.0 / 60, samples));  // starts the wall clock
+  const auto t0 = std::chrono::steady_clock::now() - milliseconds(17);
+  std::thread keyboard([&] {
+    std::this_thread::sleep_until(t0 + milliseconds(100));
+    source.post({Event::Kind::held, std::chrono::steady_clock::now(), 0, {'w'}, 0, 0});
+    std::this_thread::sleep_until(t0 + milliseconds(300));
+    source.post({Event::Kind::held, std::chrono::steady_clock::now(), 0, {}, 0, 0});
+    source.post({Event::Kind::press, std::chrono::steady_clock::now(), kKeyPause, {}, 0, 0});
+    std::this_thread::sleep_until(t0 + milliseconds(600));
+    source.post({Event::Kind::press, std::chrono::steady_clock::now(), kKeyPause, {}, 0, 0});
+  });
+  for (int frame = 1; frame < 36; ++frame) ASSERT_TRUE(source.poll((frame + 1) / 60.0, samples));  // 0.6 s trial
+  const double wall_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  keyboard.join();
+  EXPECT_FALSE(source.paused());
+  EXPECT_NEAR(source.paused_s(), 0.3, 0.03);
+  EXPECT_GE(wall_s, 0.6 + 0.3 - 0.03) << "the paused interval stepped frames";
+  ASSERT_TRUE(source.clock_s().has_value());
+  EXPECT_NEAR(*source.clock_s(), 0.6, 0.05);  // the wall clock the frames' lag is measured on leaves the pause out
+  double moved_m = 0;
+  Eigen::Vector3d first = Eigen::Vector3d::Constant(std::nan(""));
+  for (const SensorSample& s : samples)
+    if (s.sensor == 0) {
+      const Eigen::Vector3d p(s.position_m[0], s.position_m[1], s.position_m[2]);
+      if (std::isnan(first.x())) first = p;
+      moved_m = (p - first).norm();
+    }
+  EXPECT_NEAR(moved_m, 0.02 * 0.2, 0.02 * 2.5 / 120) << "W held for 0.2 s of wall time";
 }
 }  // namespace
 }  // namespace eti::recorder

@@ -9,6 +9,7 @@
 #include <cstdlib>
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
+#include <thread>
 
 #include "eti/airway/scene.hpp"
 #include "eti/recorder/interactive_input.hpp"
@@ -51,6 +52,15 @@ TEST(LiveView, DrawsTheSimulatedStateWithGuidanceOverlaysAndTheKeyPanel) {
   EXPECT_TRUE(any_text(shown.texts, "trachea"));  // the outcome message
   EXPECT_TRUE(any_text(shown.texts, "W / S"));    // the help panel
   EXPECT_TRUE(any_text(shown.texts, "active: laryngoscope"));
+  // The seed's guidance in the panel, in words: trial time, attempts, opening, laser dot and gum force colours.
+  EXPECT_TRUE(any_text(shown.texts, "trial time 1.5 s"));
+  EXPECT_TRUE(any_text(shown.texts, "attempts: blade 0, tube 0"));
+  EXPECT_TRUE(any_text(shown.texts, "glottic opening 40 %"));
+  EXPECT_TRUE(any_text(shown.texts, "laser dot: red (nothing named)"));
+  EXPECT_TRUE(any_text(shown.texts, "gum force 12.0 N (red)"));
+  EXPECT_EQ(std::count_if(shown.texts.begin(), shown.texts.end(),
+                          [](const std::string& text) { return text.find("trachea") != std::string::npos; }),
+            2);  // on the view and in the panel
   // The panel is its flat colour where no text is (bottom right corner); the view is not (it drew the anatomy).
   const std::uint8_t* panel = shown.image.pixel(shown.image.width - 2, height - 2);
   EXPECT_EQ(panel[0], 24);
@@ -76,6 +86,47 @@ TEST(LiveView, DrawsTheSimulatedStateWithGuidanceOverlaysAndTheKeyPanel) {
   frame.time_s = 1.5 + scene.model.settings.frame_dt_s;
   view.push(frame, state);
   EXPECT_TRUE(any_text(view.compose({}).texts, "[free]"));
+}
+// The hand-over between the simulation and the render thread: the renderer takes only whole frames (a frame's
+// State, time and tick always belong together, while the simulation publishes as fast as it can on another
+// thread), always the newest, and the events of frames it skipped come with the next frame it takes.
+TEST(FrameMailbox, TheRendererTakesWholeNewestFramesAndNoEventIsLost) {
+  FrameMailbox mailbox;
+  constexpr int kFrames = 3000;
+  std::thread simulation([&] {
+    sim::State state;
+    for (int tick = 0; tick < kFrames; ++tick) {
+      state.time_s = tick / 60.0;
+      state.frame = static_cast<std::uint64_t>(tick);
+      state.positions_m.assign(200, Eigen::Vector3d::Constant(tick));
+      LiveFrame frame;
+      frame.time_s = state.time_s;
+      frame.events.push_back({frame.time_s, 2, static_cast<double>(tick)});
+      mailbox.publish(frame, state, tick, tick % 2 == 0);
+    }
+    mailbox.close();
+  });
+  PublishedFrame taken;
+  std::int64_t last_tick = -1;
+  std::vector<double> event_values;
+  for (bool open = true; open;) {
+    open = !mailbox.closed();
+    if (!mailbox.take(taken)) continue;
+    ASSERT_GT(taken.tick, last_tick);
+    last_tick = taken.tick;
+    ASSERT_EQ(taken.state.frame, static_cast<std::uint64_t>(taken.tick));
+    ASSERT_EQ(taken.frame.time_s, taken.state.time_s);
+    ASSERT_EQ(taken.scope_active, taken.tick % 2 == 0);
+    ASSERT_EQ(taken.state.positions_m.size(), 200u);
+    for (const Eigen::Vector3d& p : taken.state.positions_m) ASSERT_EQ(p.x(), static_cast<double>(taken.tick));
+    for (const LoggedEvent& event : taken.frame.events) event_values.push_back(event.value);
+  }
+  simulation.join();
+  EXPECT_EQ(last_tick, kFrames - 1);  // the last frame is always taken
+  ASSERT_EQ(event_values.size(), static_cast<size_t>(kFrames));
+  for (int i = 0; i < kFrames; ++i) ASSERT_EQ(event_values[i], i);
+  EXPECT_EQ(mailbox.published(), kFrames);
+  EXPECT_LE(mailbox.taken(), kFrames);
 }
 }  // namespace
 }  // namespace eti::render

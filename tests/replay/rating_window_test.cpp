@@ -13,12 +13,14 @@
 #include <algorithm>
 #include <chrono>
 #include <cstdlib>
+#include <opencv2/highgui.hpp>
 #include <thread>
 
 #include "eti/replay/live_view.hpp"
 #include "eti/replay/offscreen_context.hpp"
 #include "eti/replay/rating_session.hpp"
 #include "eti/replay/replay_viewer.hpp"
+#include "run_command.hpp"
 #include "trial_log_fixture.hpp"
 #include "xvfb.hpp"
 
@@ -196,6 +198,41 @@ TEST(LiveWindow, EveryTabAndKeyArrivesUnderXvfb) {
   }
   waitpid(keys, nullptr, 0);
   EXPECT_EQ(got, (std::vector<int>{9, 'w', 'a', 9, 's', 'd', 13}));
+}
+// The live window resized (xdotool windowsize) to a wide and to a tall size: the image shown, the split panes and
+// the panel together, is scaled into the window whole, its proportions kept (HighGUI's image rectangle), so no
+// overlay or panel line is cut off at any window size.
+TEST(LiveWindow, ResizedTheWholeImageIsShownWithItsProportions) {
+  const Xvfb& xvfb = shared_xvfb();
+  if (!xvfb.ready()) GTEST_SKIP() << "Xvfb or xdotool is not available here";
+  setenv("DISPLAY", xvfb.display().c_str(), 1);
+  setenv("QT_QPA_PLATFORM", "xcb", 1);
+  auto window = make_live_window("eti record", 20.0);
+  ShownFrame frame;
+  frame.image.width = 650;
+  frame.image.height = 220;
+  frame.image.rgba.assign(650 * 220 * 4, 90);
+  auto pump = [&](int ms) {
+    for (int i = 0; i < ms / 20; ++i) {
+      window->show(frame);
+      window->pressed_keys(20);
+    }
+  };
+  pump(600);
+  const cv::Rect first = cv::getWindowImageRect("eti record");
+  EXPECT_NEAR(first.width, 650, 2);
+  EXPECT_NEAR(first.height, 220, 2);
+  for (const auto& [width_px, height_px] : {std::pair{1000, 700}, std::pair{400, 500}}) {
+    test::run_command(fmt::format("DISPLAY={} xdotool search --name 'eti record' windowsize {} {}", xvfb.display(),
+                                  width_px, height_px));
+    pump(800);
+    const cv::Rect shown = cv::getWindowImageRect("eti record");
+    SCOPED_TRACE(fmt::format("window {}x{}: image {}x{}", width_px, height_px, shown.width, shown.height));
+    EXPECT_LE(shown.width, width_px);
+    EXPECT_LE(shown.height, height_px);
+    EXPECT_GE(std::max(shown.width, shown.height), std::min(width_px, height_px) / 2);  // scaled, not left small
+    EXPECT_NEAR(static_cast<double>(shown.width) / shown.height, 650.0 / 220.0, 0.04);
+  }
 }
 }  // namespace
 }  // namespace eti::render

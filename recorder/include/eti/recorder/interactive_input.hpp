@@ -12,9 +12,11 @@
 //   i / k   pitch tip up / down (about y)     j / l   yaw tip left / right (z)    q / e   roll (-x / +x)
 //   t / g   head up / down (head stick)       y / h   jaw open / close            b / n   table up / down
 //   space   suction trigger (held)            Tab     switch instrument           Enter / Esc   finish the trial
+//   p       pause / resume the trial clock (InteractiveSource: no frame is stepped while paused)
 // Mouse, the active instrument: left drag moves it (right: -y, down: -z), right drag turns it (right: yaw tip right,
 // down: pitch tip down), the wheel moves it forward / back (+x / -x).
 #include <array>
+#include <atomic>
 #include <chrono>
 #include <cstdint>
 #include <deque>
@@ -44,6 +46,7 @@ struct InteractiveRates {
 constexpr int kKeyTab = 9;
 constexpr int kKeyEnter = 13;
 constexpr int kKeyEscape = 27;
+constexpr int kKeyPause = 'p';  // InteractiveSource: pauses / resumes the trial clock
 
 /// One line of the key help (what the window's help panel and replay/INTERACTIVE.md show).
 struct InteractiveKeyHelp {
@@ -133,6 +136,11 @@ class InteractiveSource final : public InputSource {
   /// Paced: the wall clock since the first poll (0 before it), which the frames' lag is measured against.
   std::optional<double> clock_s() const override;
 
+  /// True while the trial clock is paused (P); from any thread.
+  bool paused() const { return paused_; }
+  /// Wall time spent paused so far, s; from any thread.
+  double paused_s() const { return paused_s_; }
+
   /// From any thread: an input to apply at the first sample due at or after the wall time it was read (the trial's
   /// lag behind the wall clock at that poll subtracted), so the samples, and the log, follow when the keys were
   /// read, not when the window drew. Events not yet due wait for a later poll.
@@ -150,6 +158,7 @@ class InteractiveSource final : public InputSource {
   SensorSample make_sample(std::size_t sensor, std::int64_t index);
   void apply(const InteractiveEvent& event);
   void apply_due(std::chrono::steady_clock::time_point due);
+  void wait_while_paused();
   InteractiveMotion motion_;
   InteractiveSourceOptions options_;
   std::vector<SensorInfo> sensors_;
@@ -163,5 +172,8 @@ class InteractiveSource final : public InputSource {
   std::deque<InteractiveEvent> posted_;        // under posted_mutex_, in the order read
   std::deque<InteractiveEvent> pending_;       // taken from posted_, not yet due
   std::chrono::steady_clock::duration lag_{};  // wall clock minus trial time at this poll
+  std::atomic<bool> paused_ = false;
+  std::atomic<double> paused_s_ = 0.0;
+  std::chrono::steady_clock::time_point paused_at_;
 };
 }  // namespace eti::recorder
