@@ -101,6 +101,18 @@ BenchRun render_run() {
           {{"rendering the split view at 640x480 with overlays (OSMesa)", fps}}};
 }
 
+BenchRun live_run() {
+  auto live = [](const std::string& out) {
+    const Captures c =
+        row(out, R"(shown #\s+fps over #\s+s driven; simulation #x real time.*median #\s+ms, max #\s+ms)");
+    return fmt::format("{} frames/s shown at {}x real time; key to photon median {} ms, max {} ms", c[0], c[2], c[3],
+                       c[4]);
+  };
+  return {"live",
+          {{"bench", "live"}},
+          {{"the live window, 640x480 split view with overlays on term-default, scripted keys (llvmpipe)", live}}};
+}
+
 BenchRun haptics_run() {
   auto loop = [](const std::string& out) {
     const Captures c = row(out, R"(^haptic loop: #\s+ticks \(#\s+Hz\), period p50 #\s+ms, p99 #\s+ms)");
@@ -167,8 +179,8 @@ std::vector<std::string> line_captures(const std::string& output, const std::str
 }
 
 const std::vector<BenchRun>& bench_runs() {
-  static const std::vector<BenchRun> runs{scene_run(),   record_run(),   seek_run(),    threads_run(), render_run(),
-                                          haptics_run(), features_run(), scoring_run(), cohort_run()};
+  static const std::vector<BenchRun> runs{scene_run(), record_run(),  seek_run(),     threads_run(), render_run(),
+                                          live_run(),  haptics_run(), features_run(), scoring_run(), cohort_run()};
   return runs;
 }
 
