@@ -18,7 +18,11 @@ namespace fs = std::filesystem;
 using test::run_command;
 using test::shell_quote;
 
-std::string eti_command(const std::string& arguments) { return shell_quote(ETI_EXECUTABLE) + " " + arguments; }
+// The viewer draws with Mesa and writes its text through cairo and fontconfig, whose caches LeakSanitizer reports
+// (the GL tests run without leak checks for the same reason); every other sanitizer check stays on.
+std::string eti_command(const std::string& arguments) {
+  return "ASAN_OPTIONS=detect_leaks=0:abort_on_error=1 " + shell_quote(ETI_EXECUTABLE) + " " + arguments;
+}
 
 // The rows of a ratings CSV (data-schema/ratings-v1.md) as (score, scale): the third and fourth fields.
 std::vector<std::pair<int, int>> scores(const fs::path& csv) {
