@@ -90,7 +90,7 @@ TEST(ViewCommand, TheRatingScaleIsTheModelsAndAMismatchIsRefused) {
 }
 // Without a display the window commands say what to do instead, exit 1 and write nothing (HighGUI's Qt would abort
 // the process).
-TEST(ViewCommand, WindowCommandsWithoutADisplaySayWhatToDoInstead) {
+TEST(ViewCommand, WindowCommandsWithoutADisplayNameTheAlternatives) {
   test::TempDir dir;
   const fs::path log = dir / "t.h5";
   test::write_minimal_trial_log(log, {});
